@@ -1,0 +1,453 @@
+"""Typed-port component models: the bottom layer of the toolkit.
+
+A :class:`Component` declares its ports (parameters, inputs, outputs) as
+:class:`Port` objects and advances itself with :meth:`Component.step`. It knows
+nothing of FMI, files or logging, so its physics can be unit-tested directly.
+
+Life cycle, mirrored by every master and by the FMU adapter::
+
+    c = Thermal(n_bays=16)            # structural parameters fix the port shapes
+    c.set("alpha_s", 0.6)             # tunable-before-init parameters, validated
+    c.initialize(t0)                  # derived data, initial outputs
+    c.set("sun_dir", [0, 0, 1])       # inputs, held over the step
+    c.step(t, h)                      # advance t -> t + h, outputs updated
+    s = c.get_state(); c.set_state(s) # complete internal state
+
+All port values live in one dictionary of numpy arrays (vectors) and Python
+scalars; the mutable internal state a component needs beyond its ports lives in
+``self.state`` (a dict of arrays/scalars) so that :meth:`get_state` can capture
+everything with a deep copy.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .errors import ComponentError, ParameterError, PortError
+
+__all__ = [
+    "Port",
+    "Range",
+    "Choice",
+    "Predicate",
+    "Component",
+    "parameter",
+    "input_port",
+    "output_port",
+    "CAUSALITIES",
+    "TYPES",
+]
+
+CAUSALITIES = ("parameter", "input", "output")
+TYPES = ("Real", "Integer", "Boolean", "String")
+_PY_TYPES: dict[str, type] = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+
+
+# --------------------------------------------------------------------------- validators
+@dataclass(frozen=True)
+class Range:
+    """Allowed interval for a numeric parameter (applies element-wise to vectors).
+
+    Parameters
+    ----------
+    lo, hi : float, optional
+        Bounds; ``None`` means unbounded.
+    lo_open, hi_open : bool
+        Whether the bound itself is excluded.
+    """
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def ok(self, value: Any) -> bool:
+        a = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(a)):
+            return False
+        if self.lo is not None:
+            if np.any(a <= self.lo) if self.lo_open else np.any(a < self.lo):
+                return False
+        if self.hi is not None:
+            if np.any(a >= self.hi) if self.hi_open else np.any(a > self.hi):
+                return False
+        return True
+
+    def describe(self) -> str:
+        left = "(" if (self.lo_open or self.lo is None) else "["
+        right = ")" if (self.hi_open or self.hi is None) else "]"
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        return f"a finite number in {left}{lo}, {hi}{right}"
+
+
+@dataclass(frozen=True)
+class Choice:
+    """Allowed set of values (typically strings)."""
+
+    options: tuple
+
+    def ok(self, value: Any) -> bool:
+        return value in self.options
+
+    def describe(self) -> str:
+        return "one of " + ", ".join(repr(o) for o in self.options)
+
+
+@dataclass(frozen=True)
+class Predicate:
+    """Arbitrary check with a human-readable statement of what is expected."""
+
+    fn: Callable[[Any], bool]
+    text: str
+
+    def ok(self, value: Any) -> bool:
+        try:
+            return bool(self.fn(value))
+        except Exception:  # a predicate that cannot evaluate means "not valid"
+            return False
+
+    def describe(self) -> str:
+        return self.text
+
+
+Validator = Range | Choice | Predicate
+
+
+# --------------------------------------------------------------------------- ports
+@dataclass(frozen=True)
+class Port:
+    """One typed port of a component.
+
+    Parameters
+    ----------
+    name : str
+        Identifier (``[A-Za-z_][A-Za-z0-9_]*``). Vector elements become FMI
+        scalar variables ``name[1]`` .. ``name[n]``.
+    causality : {'parameter', 'input', 'output'}
+    type : {'Real', 'Integer', 'Boolean', 'String'}
+    size : int or None
+        ``None`` for a scalar, ``n >= 1`` for a fixed-length vector.
+    unit : str
+        SI unit in FMI/Modelica notation (``"K"``, ``"rad/s"``, ``"N.m"``,
+        ``"kg.m2"``); ``""`` for dimensionless or non-numeric.
+    description : str
+    start : scalar or sequence
+        Start value (a scalar is broadcast over a vector port).
+    check : Range, Choice or Predicate, optional
+        Validator applied whenever a parameter is set.
+    structural : bool
+        A structural parameter fixes port sizes or model topology; it can only
+        be given to the constructor (for an FMU: at build time).
+    """
+
+    name: str
+    causality: str
+    type: str = "Real"
+    size: int | None = None
+    unit: str = ""
+    description: str = ""
+    start: Any = 0.0
+    check: Validator | None = None
+    structural: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.name.isidentifier():
+            raise ValueError(f"port name {self.name!r} is not an identifier")
+        if self.causality not in CAUSALITIES:
+            raise ValueError(f"port {self.name!r}: causality must be one of {CAUSALITIES}")
+        if self.type not in TYPES:
+            raise ValueError(f"port {self.name!r}: type must be one of {TYPES}")
+        if self.size is not None and (not isinstance(self.size, int) or self.size < 1):
+            raise ValueError(f"port {self.name!r}: size must be None or a positive int")
+        if self.structural and self.causality != "parameter":
+            raise ValueError(f"port {self.name!r}: only parameters can be structural")
+
+    @property
+    def is_vector(self) -> bool:
+        return self.size is not None
+
+    @property
+    def n(self) -> int:
+        """Number of scalar elements (1 for a scalar)."""
+        return 1 if self.size is None else self.size
+
+    def scalar_names(self) -> list[str]:
+        """FMI scalar variable names in structured naming convention."""
+        if self.size is None:
+            return [self.name]
+        return [f"{self.name}[{i + 1}]" for i in range(self.size)]
+
+    def coerce(self, value: Any, owner: str = "component") -> Any:
+        """Convert ``value`` to this port's storage form or raise :class:`PortError`."""
+        pytype = _PY_TYPES[self.type]
+        if self.size is None:
+            if isinstance(value, np.ndarray) and value.size == 1:
+                value = value.reshape(()).item()
+            if self.type == "String":
+                if not isinstance(value, str):
+                    raise PortError(f"{owner}.{self.name}: expected a String, got {type(value).__name__}")
+                return value
+            if isinstance(value, (list, tuple, np.ndarray)):
+                raise PortError(f"{owner}.{self.name}: expected a scalar {self.type}, got a sequence")
+            try:
+                if self.type == "Integer" and isinstance(value, float) and not float(value).is_integer():
+                    raise ValueError
+                return pytype(value)
+            except (TypeError, ValueError):
+                raise PortError(f"{owner}.{self.name}: expected a {self.type}, got {value!r}") from None
+        dtype = {"Real": float, "Integer": np.int64, "Boolean": bool, "String": object}[self.type]
+        try:
+            a = np.array(value, dtype=dtype)
+        except (TypeError, ValueError):
+            raise PortError(f"{owner}.{self.name}: expected {self.size} values of type {self.type}") from None
+        if a.ndim == 0:
+            a = np.full(self.size, a.item(), dtype=dtype)
+        if a.shape != (self.size,):
+            raise PortError(
+                f"{owner}.{self.name}: expected a vector of length {self.size}, got shape {a.shape}"
+            )
+        return a
+
+    def start_value(self) -> Any:
+        return self.coerce(self.start, "start")
+
+
+def parameter(name: str, start: Any, unit: str = "", description: str = "", *,
+              type: str = "Real", size: int | None = None, check: Validator | None = None,
+              structural: bool = False) -> Port:
+    """Shorthand for a parameter :class:`Port`."""
+    return Port(name, "parameter", type, size, unit, description, start, check, structural)
+
+
+def input_port(name: str, unit: str = "", description: str = "", *, start: Any = 0.0,
+               type: str = "Real", size: int | None = None) -> Port:
+    """Shorthand for an input :class:`Port`."""
+    return Port(name, "input", type, size, unit, description, start)
+
+
+def output_port(name: str, unit: str = "", description: str = "", *, start: Any = 0.0,
+                type: str = "Real", size: int | None = None) -> Port:
+    """Shorthand for an output :class:`Port`."""
+    return Port(name, "output", type, size, unit, description, start)
+
+
+# --------------------------------------------------------------------------- component
+class Component:
+    """Base class of every component model.
+
+    Subclasses set the class attributes :attr:`model_name` and
+    :attr:`model_description`, implement :meth:`declare_ports` (which may use
+    the structural parameters in ``self.structural``), and override
+    :meth:`on_initialize` and :meth:`on_step`. Inside those, read values with
+    ``self[name]`` and write outputs with ``self[name] = value``; keep every
+    other mutable quantity in ``self.state``.
+
+    Parameters
+    ----------
+    instance_name : str, optional
+        Name used in error messages (defaults to the model name).
+    **params
+        Parameter values (structural ones included); unknown names are an
+        error listing the valid ones.
+    """
+
+    model_name: ClassVar[str] = "Component"
+    model_description: ClassVar[str] = ""
+    #: Default experiment written into the FMU: (start, stop, step).
+    default_experiment: ClassVar[tuple[float, float, float]] = (0.0, 1.0, 1e-2)
+    #: Structural parameters with their defaults (they fix port shapes).
+    structural_defaults: ClassVar[Mapping[str, Any]] = {}
+
+    def __init__(self, instance_name: str | None = None, **params: Any) -> None:
+        self.instance_name = instance_name or self.model_name
+        self.structural: dict[str, Any] = dict(self.structural_defaults)
+        struct_given = {k: v for k, v in params.items() if k in self.structural}
+        self.structural.update(struct_given)
+        ports = list(self.declare_ports())
+        names = [p.name for p in ports]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ComponentError(f"{self.instance_name}: duplicate port names {sorted(dup)}")
+        self._ports: dict[str, Port] = {p.name: p for p in ports}
+        for k in self.structural:
+            if k not in self._ports:
+                raise ComponentError(
+                    f"{self.instance_name}: structural parameter {k!r} must also be declared as a port"
+                )
+        self._values: dict[str, Any] = {}
+        self.state: dict[str, Any] = {}
+        self.initialized = False
+        problems = []
+        for p in ports:
+            if p.causality == "parameter" and p.name in self.structural:
+                val = self.structural[p.name]
+            else:
+                val = p.start
+            try:
+                self._values[p.name] = p.coerce(val, self.instance_name)
+                if p.causality == "parameter":
+                    self._check_parameter(p, self._values[p.name])
+            except (PortError, ParameterError) as exc:
+                problems.append(str(exc))
+        for k, v in params.items():
+            if k in self.structural:
+                continue
+            try:
+                self.set(k, v)
+            except (PortError, ParameterError, ComponentError) as exc:
+                problems.append(str(exc))
+        if problems:
+            raise ParameterError("; ".join(problems))
+        for k in self.structural:
+            self.structural[k] = self._values[k]
+
+    # ---------------------------------------------------------------- to override
+    def declare_ports(self) -> Iterable[Port]:
+        """Return every port; may depend on ``self.structural``."""
+        return ()
+
+    def on_initialize(self, t0: float) -> None:
+        """Compute derived data from parameters, set state and initial outputs."""
+
+    def on_step(self, t: float, h: float) -> None:
+        """Advance internal state from ``t`` to ``t + h`` with inputs held."""
+        raise NotImplementedError
+
+    def on_parameter(self, name: str, value: Any) -> None:
+        """Hook called after a parameter changes (default: nothing)."""
+
+    # ---------------------------------------------------------------- ports
+    @property
+    def ports(self) -> dict[str, Port]:
+        """Ports by name, in declaration order."""
+        return self._ports
+
+    def ports_of(self, causality: str) -> list[Port]:
+        """Ports of one causality, in declaration order."""
+        return [p for p in self._ports.values() if p.causality == causality]
+
+    def port(self, name: str) -> Port:
+        """The port ``name``; unknown names raise a :class:`PortError` listing the valid ones."""
+        try:
+            return self._ports[name]
+        except KeyError:
+            raise PortError(
+                f"{self.instance_name}: no port {name!r}; ports are: {', '.join(self._ports)}"
+            ) from None
+
+    def __getitem__(self, name: str) -> Any:
+        try:
+            return self._values[name]
+        except KeyError:
+            self.port(name)
+            raise
+
+    def __setitem__(self, name: str, value: Any) -> None:
+        # internal write (outputs from on_step / on_initialize): coerce, no causality check
+        self._values[name] = self._ports[name].coerce(value, self.instance_name) if name in self._ports else value
+
+    def get(self, name: str) -> Any:
+        """Value of a port (a copy for vectors)."""
+        self.port(name)
+        v = self._values[name]
+        return v.copy() if isinstance(v, np.ndarray) else v
+
+    def set(self, name: str, value: Any) -> None:
+        """Set a parameter or input from outside, with validation.
+
+        Raises
+        ------
+        PortError
+            Unknown port, output port, wrong type or shape.
+        ParameterError
+            Parameter value outside its allowed values, or a structural
+            parameter changed after construction.
+        """
+        p = self.port(name)
+        if p.causality == "output":
+            raise PortError(f"{self.instance_name}.{name}: is an output and cannot be set")
+        v = p.coerce(value, self.instance_name)
+        if p.causality == "parameter":
+            if p.structural and name in self.structural and not _equal(v, self.structural[name]):
+                raise ParameterError(
+                    f"{self.instance_name}.{name}: structural parameter, fixed at construction "
+                    f"(value {self.structural[name]!r}); build a new component to change it"
+                )
+            self._check_parameter(p, v)
+            self._values[name] = v
+            self.on_parameter(name, v)
+        else:
+            self._values[name] = v
+
+    def _check_parameter(self, p: Port, v: Any) -> None:
+        if p.check is not None and not p.check.ok(v):
+            raise ParameterError(
+                f"{self.instance_name}.{p.name} = {_short(v)}: expected {p.check.describe()}"
+            )
+
+    # ---------------------------------------------------------------- scalar (FMI) view
+    def scalar_variables(self) -> list[tuple[str, Port, int | None]]:
+        """Flattened FMI view: ``(scalar_name, port, element_index_or_None)``."""
+        out = []
+        for p in self._ports.values():
+            if p.size is None:
+                out.append((p.name, p, None))
+            else:
+                out.extend((f"{p.name}[{i + 1}]", p, i) for i in range(p.size))
+        return out
+
+    # ---------------------------------------------------------------- life cycle
+    def initialize(self, t0: float = 0.0) -> None:
+        """Validate the parameters as a whole and initialise state and outputs."""
+        self.t = float(t0)
+        self.on_initialize(float(t0))
+        self.initialized = True
+
+    def step(self, t: float, h: float) -> None:
+        """Advance from ``t`` to ``t + h`` with inputs held (zero-order hold)."""
+        if not self.initialized:
+            raise ComponentError(f"{self.instance_name}: step() before initialize()")
+        if not (h > 0.0) or not math.isfinite(h):
+            raise ComponentError(f"{self.instance_name}: step size must be > 0, got {h!r}")
+        self.on_step(float(t), float(h))
+        self.t = float(t) + float(h)
+
+    def get_state(self) -> dict[str, Any]:
+        """Complete internal state (deep copy): port values, ``self.state``, time."""
+        return copy.deepcopy({
+            "values": self._values,
+            "state": self.state,
+            "t": getattr(self, "t", 0.0),
+            "initialized": self.initialized,
+        })
+
+    def set_state(self, snapshot: Mapping[str, Any]) -> None:
+        """Restore a snapshot taken with :meth:`get_state`."""
+        snap = copy.deepcopy(dict(snapshot))
+        self._values = snap["values"]
+        self.state = snap["state"]
+        self.t = snap["t"]
+        self.initialized = snap["initialized"]
+
+    def parameters(self) -> dict[str, Any]:
+        """Current parameter values by name."""
+        return {p.name: self.get(p.name) for p in self.ports_of("parameter")}
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.instance_name!r}: {len(self._ports)} ports>"
+
+
+def _equal(a: Any, b: Any) -> bool:
+    return bool(np.array_equal(np.asarray(a), np.asarray(b)))
+
+
+def _short(v: Any) -> str:
+    if isinstance(v, np.ndarray):
+        return np.array2string(v, threshold=6, precision=4)
+    return repr(v)
