@@ -1,0 +1,20 @@
+"""`cosim reproduce`: the paper's analyses, each printed beside the paper's value.
+
+Each section lives in its own module, which exposes::
+
+    run(section: str) -> dict          # the section's JSON object
+    report(section: str, result: dict) -> list[str]   # markdown lines, ours beside the paper's
+
+:data:`SECTIONS` maps section names (the JSON keys) to those modules.
+"""
+
+from __future__ import annotations
+
+SECTIONS: dict[str, str] = {
+    "modal": "cosim.reproduce.modal",
+    "thermal": "cosim.reproduce.thermal",
+    "vibration": "cosim.reproduce.vibration",
+    "uncontrolled": "cosim.reproduce.attitude",
+    "controlled": "cosim.reproduce.attitude",
+    "cosim": "cosim.reproduce.cosim_study",
+}

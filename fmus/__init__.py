@@ -1,0 +1,1 @@
+"""FMU export: the generic pythonfmu adapter; built .fmu files land here."""
