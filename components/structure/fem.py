@@ -1,0 +1,427 @@
+"""Finite-element model of a hoop truss: mesh, sparse assembly, constraints, modes.
+
+The mesh is built from a :class:`~components.structure.geometry.HoopTruss`:
+every beam is split into ``elements_per_beam`` equal frame elements (paper
+eq. 15-16, element of :mod:`components.structure.beam`). Node numbering: the
+``2N`` truss nodes first, in the order of the geometry (paper node ``k`` is
+index ``k-1``), then the interior nodes of beam 0, beam 1, ... so a DOF vector
+restricted to its first ``6 * 2N`` entries is the truss-node displacement.
+DOF ``6 * node + c`` with ``c`` in ``ux, uy, uz, rx, ry, rz`` (global frame).
+
+Modal analysis solves ``K phi = w^2 M phi`` on the free DOFs (all six DOFs of
+every clamped node removed; the paper's nodes 1 and 17 by default) and returns
+mass-normalised modes expanded to the full DOF vector (zeros at clamped DOFs).
+Small models use dense ``scipy.linalg.eigh``; large ones sparse shift-invert
+Lanczos (``scipy.sparse.linalg.eigsh``) followed by a Rayleigh-Ritz clean-up
+that makes the modes M-orthonormal to round-off even for repeated frequencies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import ParameterError
+from .beam import Material, TubeSection, global_matrices, thermal_load_local, tube_section
+from .geometry import HoopTruss
+
+__all__ = [
+    "FrameMesh",
+    "FEModel",
+    "ModalResult",
+    "build_mesh",
+    "build_model",
+    "modal_analysis",
+    "mode_labels",
+    "thermal_load",
+    "thermal_load_matrices",
+    "DENSE_LIMIT",
+]
+
+#: Free-DOF count up to which :func:`modal_analysis` uses a dense eigensolver by default.
+DENSE_LIMIT = 1500
+
+
+@dataclass(frozen=True)
+class FrameMesh:
+    """Frame-element mesh of a hoop truss.
+
+    Attributes
+    ----------
+    truss : HoopTruss
+        The geometry the mesh was built from.
+    elements_per_beam : int
+    nodes : ndarray (n_nodes, 3)
+        Truss nodes first (``truss.n_nodes`` of them), then interior nodes.
+    elements : ndarray (n_elements, 2) of int
+        Node indices of each element; elements of beam ``b`` are
+        ``b * elements_per_beam ... (b + 1) * elements_per_beam - 1``, from node i to j.
+    element_beam : ndarray (n_elements,) of int
+        Parent beam of every element.
+    frames : ndarray (n_elements, 3, 3)
+        Local frame (rows ex, ey, ez) of every element (that of its beam).
+    lengths : ndarray (n_elements,)
+    """
+
+    truss: HoopTruss
+    elements_per_beam: int
+    nodes: np.ndarray
+    elements: np.ndarray
+    element_beam: np.ndarray
+    frames: np.ndarray
+    lengths: np.ndarray
+
+    @property
+    def n_nodes(self) -> int:
+        return self.nodes.shape[0]
+
+    @property
+    def n_dof(self) -> int:
+        return 6 * self.nodes.shape[0]
+
+    @property
+    def n_elements(self) -> int:
+        return self.elements.shape[0]
+
+    def fixed_dofs(self) -> np.ndarray:
+        """All six DOFs of every clamped truss node (sorted)."""
+        c = np.asarray(self.truss.clamped, dtype=int)
+        return np.sort((6 * c[:, None] + np.arange(6)[None, :]).ravel())
+
+    def free_dofs(self) -> np.ndarray:
+        """DOFs not clamped (sorted)."""
+        mask = np.ones(self.n_dof, dtype=bool)
+        mask[self.fixed_dofs()] = False
+        return np.flatnonzero(mask)
+
+
+def build_mesh(truss: HoopTruss, elements_per_beam: int = 1) -> FrameMesh:
+    """Split every beam of ``truss`` into ``elements_per_beam`` equal elements.
+
+    Raises
+    ------
+    ParameterError
+        If ``elements_per_beam`` is not an integer >= 1.
+    """
+    if not isinstance(elements_per_beam, (int, np.integer)) or elements_per_beam < 1:
+        raise ParameterError(
+            f"mesh.elements_per_beam = {elements_per_beam!r}: expected an integer >= 1"
+        )
+    ne = int(elements_per_beam)
+    nb = truss.n_beams
+    n0 = truss.n_nodes
+    pi = truss.nodes[truss.beams[:, 0]]
+    pj = truss.nodes[truss.beams[:, 1]]
+    if ne > 1:
+        s = np.arange(1, ne) / ne  # interior stations
+        interior = pi[:, None, :] + s[None, :, None] * (pj - pi)[:, None, :]  # (nb, ne-1, 3)
+        nodes = np.vstack([truss.nodes, interior.reshape(-1, 3)])
+        ids = n0 + np.arange(nb * (ne - 1)).reshape(nb, ne - 1)
+        chain = np.column_stack([truss.beams[:, 0], ids, truss.beams[:, 1]])  # (nb, ne+1)
+    else:
+        nodes = truss.nodes.copy()
+        chain = truss.beams.copy()
+    elements = np.stack([chain[:, :-1], chain[:, 1:]], axis=-1).reshape(-1, 2)
+    element_beam = np.repeat(np.arange(nb), ne)
+    frames = np.repeat(truss.frames, ne, axis=0)
+    lengths = np.repeat(truss.lengths / ne, ne)
+    return FrameMesh(truss, ne, nodes, elements.astype(int), element_beam, frames, lengths)
+
+
+@dataclass(frozen=True)
+class FEModel:
+    """Assembled finite-element model.
+
+    Attributes
+    ----------
+    mesh : FrameMesh
+    material : Material
+    section : TubeSection
+    K, M : scipy.sparse.csr_matrix (n_dof, n_dof)
+        Global stiffness and consistent mass matrices, unconstrained.
+    """
+
+    mesh: FrameMesh
+    material: Material
+    section: TubeSection
+    K: sp.csr_matrix
+    M: sp.csr_matrix
+
+    def mass(self) -> float:
+        """Total mass from the mass matrix (rigid translation along x), kg."""
+        t = np.zeros(self.mesh.n_dof)
+        t[0::6] = 1.0
+        return float(t @ (self.M @ t))
+
+
+def _element_dofs(elements: np.ndarray) -> np.ndarray:
+    base = 6 * elements  # (n, 2)
+    return np.concatenate([base[:, :1] + np.arange(6), base[:, 1:] + np.arange(6)], axis=1)
+
+
+def build_model(truss: HoopTruss, elements_per_beam: int = 1, material: Material | None = None,
+                section: TubeSection | None = None) -> FEModel:
+    """Mesh and assemble the sparse global ``K`` and ``M`` of eq. (15).
+
+    Parameters
+    ----------
+    truss : HoopTruss
+    elements_per_beam : int
+    material : Material, optional
+        Default: steel of Table 1 (E 210 GPa, nu 0.3, rho 7860 kg/m3).
+    section : TubeSection, optional
+        Default: the tube of Table 4 (R 9.733 mm, r 9.53 mm).
+
+    Returns
+    -------
+    FEModel
+    """
+    material = material or Material()
+    section = section or tube_section()
+    mesh = build_mesh(truss, elements_per_beam)
+    ke, me = global_matrices(mesh.lengths, mesh.frames, material, section)
+    dofs = _element_dofs(mesh.elements)
+    rows = np.repeat(dofs, 12, axis=1).ravel()
+    cols = np.tile(dofs, (1, 12)).ravel()
+    n = mesh.n_dof
+    K = sp.coo_matrix((ke.ravel(), (rows, cols)), shape=(n, n)).tocsr()
+    M = sp.coo_matrix((me.ravel(), (rows, cols)), shape=(n, n)).tocsr()
+    # remove assembly round-off asymmetry (element matrices are symmetric to round-off)
+    K = ((K + K.T) * 0.5).tocsr()
+    M = ((M + M.T) * 0.5).tocsr()
+    return FEModel(mesh, material, section, K, M)
+
+
+@dataclass(frozen=True)
+class ModalResult:
+    """Modes of a finite-element model.
+
+    Attributes
+    ----------
+    omega : ndarray (n_modes,)
+        Circular frequencies (rad/s), ascending; rigid-body modes give ~0.
+    Phi : ndarray (n_dof, n_modes)
+        Mass-normalised mode shapes (``Phi^T M Phi = I``), full DOF vector with
+        zeros at the constrained DOFs.
+    constrained : bool
+        Whether the clamped DOFs were removed.
+    """
+
+    omega: np.ndarray
+    Phi: np.ndarray
+    constrained: bool
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return self.omega / (2.0 * np.pi)
+
+
+def modal_analysis(model: FEModel, n_modes: int = 6, constrained: bool = True,
+                   method: str = "auto", sigma: float | None = None) -> ModalResult:
+    """Lowest ``n_modes`` modes of ``K phi = w^2 M phi`` (eq. 15 without P).
+
+    Parameters
+    ----------
+    model : FEModel
+    n_modes : int
+        Number of modes (>= 1, at most the number of free DOFs; at most
+        ``n_free - 1`` for the sparse solver).
+    constrained : bool
+        Remove the clamped DOFs of the truss (paper: nodes 1 and 17). With
+        ``False`` the free-free structure is analysed (six rigid-body modes).
+    method : {'auto', 'dense', 'sparse'}
+        ``'auto'``: dense up to :data:`DENSE_LIMIT` free DOFs, else sparse.
+    sigma : float, optional
+        Shift for the sparse shift-invert solver (rad^2/s^2). Default 0 for a
+        constrained model, a small negative value for a free-free one (so that
+        ``K - sigma M`` stays positive definite).
+
+    Returns
+    -------
+    ModalResult
+
+    Raises
+    ------
+    ParameterError
+        Bad ``n_modes`` or ``method``, or constrained modes asked for a model
+        without clamped nodes.
+    """
+    mesh = model.mesh
+    if method not in ("auto", "dense", "sparse"):
+        raise ParameterError(f"modal.method = {method!r}: expected 'auto', 'dense' or 'sparse'")
+    if constrained:
+        if len(mesh.truss.clamped) == 0:
+            raise ParameterError(
+                "modal.constrained: the truss has no clamped node; give clamped nodes "
+                "or ask for free-free modes (constrained=False)"
+            )
+        free = mesh.free_dofs()
+    else:
+        free = np.arange(mesh.n_dof)
+    nf = free.size
+    if not isinstance(n_modes, (int, np.integer)) or n_modes < 1 or n_modes > nf:
+        raise ParameterError(
+            f"modal.n_modes = {n_modes!r}: expected an integer in 1..{nf} (the number of free DOFs)"
+        )
+    Kf = model.K[free][:, free]
+    Mf = model.M[free][:, free]
+    if method == "auto":
+        method = "dense" if nf <= DENSE_LIMIT else "sparse"
+    if method == "sparse" and n_modes >= nf:
+        method = "dense"
+    if method == "dense":
+        w2, v = sla.eigh(Kf.toarray(), Mf.toarray(), subset_by_index=[0, n_modes - 1])
+    else:
+        if sigma is None:
+            if constrained:
+                sigma = 0.0
+            else:
+                # a shift well below the first elastic eigenvalue, scaled to the model
+                sigma = -1e-6 * float(Kf.diagonal().mean() / Mf.diagonal().mean())
+        # a few extra Ritz vectors make the wanted ones converge robustly
+        k = min(nf - 1, n_modes + min(10, max(2, n_modes // 2)))
+        lu = spla.splu((Kf - sigma * Mf).tocsc())
+        op = spla.LinearOperator((nf, nf), matvec=lu.solve, dtype=float)
+        _, v = spla.eigsh(Kf, k=k, M=Mf, sigma=sigma, which="LM", OPinv=op, tol=1e-12)
+        # Rayleigh-Ritz on the subspace: exact M-orthonormality, clean repeated modes
+        kr = v.T @ (Kf @ v)
+        mr = v.T @ (Mf @ v)
+        w2, y = sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+        w2 = w2[:n_modes]
+        v = v @ y[:, :n_modes]
+    # deterministic signs: the largest-magnitude entry of each mode is positive
+    idx = np.argmax(np.abs(v), axis=0)
+    v = v * np.sign(v[idx, np.arange(v.shape[1])])
+    phi = np.zeros((mesh.n_dof, n_modes))
+    phi[free] = v
+    omega = np.sqrt(np.clip(w2, 0.0, None))
+    return ModalResult(omega, phi, bool(constrained))
+
+
+def mode_labels(model: FEModel, Phi: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """Label modes by where their kinetic energy goes (an honest, simple rule).
+
+    The translational kinetic energy of each mode at unit modal velocity,
+    ``phi^T M_t phi`` with the lumped (row-sum) translational mass of the truss
+    nodes, is split into the ring's cylindrical directions at each node: radial
+    ``e_r``, tangential ``e_t`` and axial ``z``. The tangential part is further
+    split into the part where the top and bottom rings move together (the
+    average of node k and k+N) and the part where they move oppositely (the
+    half-difference: the rings twist against each other). The label is the
+    largest of the four shares:
+
+    * ``'respiration'``: radial (the ring breathes / ovalises in its plane);
+    * ``'bend'``: axial (out-of-plane bending of the ring);
+    * ``'roll'``: tangential, rings together (the ring swings in its plane);
+    * ``'torsion'``: tangential, rings opposite (twist of the truss wall).
+
+    Parameters
+    ----------
+    model : FEModel
+    Phi : ndarray (n_dof, n_modes)
+
+    Returns
+    -------
+    labels : list of str
+    shares : ndarray (n_modes, 4)
+        Energy shares (respiration, bend, roll, torsion), each row sums to 1.
+    """
+    truss = model.mesh.truss
+    N = truss.n_bays
+    nn = truss.n_nodes
+    # lumped translational mass per node: row sums of the ux block of M (same for uy, uz)
+    ones = np.zeros(model.mesh.n_dof)
+    ones[0::6] = 1.0
+    mnode_all = (model.M @ ones)[0::6]
+    # interior-node mass goes to the truss nodes only approximately; use the truss-node
+    # positions for directions and all nodes' masses via their nearest ring angle
+    nodes = model.mesh.nodes
+    ang = np.arctan2(nodes[:, 1], nodes[:, 0])
+    er = np.column_stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)])
+    et = np.column_stack([-np.sin(ang), np.cos(ang), np.zeros_like(ang)])
+    ez = np.array([0.0, 0.0, 1.0])
+    shares = np.zeros((Phi.shape[1], 4))
+    for m in range(Phi.shape[1]):
+        u = Phi[:, m].reshape(-1, 6)[:, :3]
+        ur = np.einsum("ij,ij->i", u, er)
+        ut = np.einsum("ij,ij->i", u, et)
+        uz = u @ ez
+        e_r = np.sum(mnode_all * ur**2)
+        e_z = np.sum(mnode_all * uz**2)
+        # tangential: split truss nodes into in-phase and anti-phase ring parts
+        mt = mnode_all[:nn]
+        utt = ut[:nn]
+        avg = 0.5 * (utt[:N] + utt[N:])
+        dif = 0.5 * (utt[:N] - utt[N:])
+        wgt = 0.5 * (mt[:N] + mt[N:])
+        e_roll = 2.0 * np.sum(wgt * avg**2)
+        e_tors = 2.0 * np.sum(wgt * dif**2)
+        # interior nodes' tangential energy: attribute in proportion
+        e_t_int = np.sum(mnode_all[nn:] * ut[nn:] ** 2)
+        tot_t = e_roll + e_tors
+        if tot_t > 0:
+            e_roll += e_t_int * e_roll / tot_t
+            e_tors += e_t_int * e_tors / tot_t
+        s = np.array([e_r, e_z, e_roll, e_tors])
+        shares[m] = s / s.sum() if s.sum() > 0 else s
+    names = np.array(["respiration", "bend", "roll", "torsion"])
+    labels = [str(names[i]) for i in np.argmax(shares, axis=1)]
+    return labels, shares
+
+
+def thermal_load_matrices(model: FEModel) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+    """Linear maps from per-beam temperatures to global nodal loads (eq. 19-21).
+
+    ``P = alpha_T * (B_mean @ (T_mean - T0) + B_y @ T_y + B_z @ T_z)``: columns are
+    the global nodal loads of a unit (1 K, with ``alpha_T = 1``) value on one
+    beam, applied to every element of that beam (the temperatures are uniform
+    along a beam).
+
+    Returns
+    -------
+    B_mean, B_y, B_z : scipy.sparse.csr_matrix (n_dof, n_beams)
+    """
+    mesh = model.mesh
+    ne = mesh.n_elements
+    nb = mesh.truss.n_beams
+    one = np.ones(ne)
+    zero = np.zeros(ne)
+    dofs = _element_dofs(mesh.elements)
+    T = mesh.frames  # (ne, 3, 3), rows = local axes
+    out = []
+    for a, b, c in ((one, zero, zero), (zero, one, zero), (zero, zero, one)):
+        fl = thermal_load_local(model.material.E, model.section, 1.0, a, b, c)  # (ne, 12)
+        fg = np.einsum("eji,ebj->ebi", T, fl.reshape(ne, 4, 3)).reshape(ne, 12)  # T^T f
+        rows = dofs.ravel()
+        cols = np.repeat(mesh.element_beam, 12)
+        out.append(sp.coo_matrix((fg.ravel(), (rows, cols)), shape=(mesh.n_dof, nb)).tocsr())
+    return out[0], out[1], out[2]
+
+
+def thermal_load(model: FEModel, T_mean: np.ndarray, T_y: np.ndarray, T_z: np.ndarray,
+                 T_ref: float, alpha_T: float) -> np.ndarray:
+    """Global nodal thermal load vector ``P`` of eq. (19)-(21).
+
+    Parameters
+    ----------
+    model : FEModel
+    T_mean, T_y, T_z : array (n_beams,)
+        Per-beam mean temperature and perturbation amplitudes along the local
+        ``ey``, ``ez`` axes (K).
+    T_ref : float
+        Stress-free temperature T0 (K).
+    alpha_T : float
+        Thermal expansion coefficient (1/K).
+
+    Returns
+    -------
+    ndarray (n_dof,)
+    """
+    nb = model.mesh.truss.n_beams
+    T_mean, T_y, T_z = (np.broadcast_to(np.asarray(a, dtype=float), (nb,)) for a in (T_mean, T_y, T_z))
+    bm, by, bz = thermal_load_matrices(model)
+    return alpha_T * (bm @ (T_mean - T_ref) + by @ T_y + bz @ T_z)
