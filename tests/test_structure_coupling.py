@@ -79,7 +79,7 @@ def test_delta_complete_mode_set_bounded_by_flexible_inertia():
 
 
 def test_modal_thermal_force_is_phi_t_p(mm):
-    from components.structure.fem import thermal_load
+    from components.structure.thermal_loads import thermal_load
 
     rng = np.random.default_rng(1)
     nb = mm.truss.n_beams

@@ -35,7 +35,8 @@ import scipy.sparse as sp
 from ..errors import ParameterError
 from ..spacecraft import SpacecraftConfig
 from .beam import Material, TubeSection, tube_section
-from .fem import FEModel, build_model, modal_analysis, mode_labels, thermal_load_matrices
+from .fem import FEModel, build_model, modal_analysis, mode_labels
+from .thermal_loads import thermal_load_matrices
 from .geometry import HoopTruss, hoop_truss
 
 __all__ = ["ModalModel", "modal_model", "rigid_body_modes", "skew"]

@@ -26,7 +26,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import ParameterError
-from .beam import Material, TubeSection, global_matrices, thermal_load_local, tube_section
+from .beam import Material, TubeSection, global_matrices, tube_section
 from .geometry import HoopTruss
 
 __all__ = [
@@ -37,8 +37,7 @@ __all__ = [
     "build_model",
     "modal_analysis",
     "mode_labels",
-    "thermal_load",
-    "thermal_load_matrices",
+    "element_dofs",
     "DENSE_LIMIT",
 ]
 
@@ -158,7 +157,8 @@ class FEModel:
         return float(t @ (self.M @ t))
 
 
-def _element_dofs(elements: np.ndarray) -> np.ndarray:
+def element_dofs(elements: np.ndarray) -> np.ndarray:
+    """Global DOF indices ``(n_elements, 12)`` of elements given by their node pairs."""
     base = 6 * elements  # (n, 2)
     return np.concatenate([base[:, :1] + np.arange(6), base[:, 1:] + np.arange(6)], axis=1)
 
@@ -184,7 +184,7 @@ def build_model(truss: HoopTruss, elements_per_beam: int = 1, material: Material
     section = section or tube_section()
     mesh = build_mesh(truss, elements_per_beam)
     ke, me = global_matrices(mesh.lengths, mesh.frames, material, section)
-    dofs = _element_dofs(mesh.elements)
+    dofs = element_dofs(mesh.elements)
     rows = np.repeat(dofs, 12, axis=1).ravel()
     cols = np.tile(dofs, (1, 12)).ravel()
     n = mesh.n_dof
@@ -371,57 +371,3 @@ def mode_labels(model: FEModel, Phi: np.ndarray) -> tuple[list[str], np.ndarray]
     names = np.array(["respiration", "bend", "roll", "torsion"])
     labels = [str(names[i]) for i in np.argmax(shares, axis=1)]
     return labels, shares
-
-
-def thermal_load_matrices(model: FEModel) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
-    """Linear maps from per-beam temperatures to global nodal loads (eq. 19-21).
-
-    ``P = alpha_T * (B_mean @ (T_mean - T0) + B_y @ T_y + B_z @ T_z)``: columns are
-    the global nodal loads of a unit (1 K, with ``alpha_T = 1``) value on one
-    beam, applied to every element of that beam (the temperatures are uniform
-    along a beam).
-
-    Returns
-    -------
-    B_mean, B_y, B_z : scipy.sparse.csr_matrix (n_dof, n_beams)
-    """
-    mesh = model.mesh
-    ne = mesh.n_elements
-    nb = mesh.truss.n_beams
-    one = np.ones(ne)
-    zero = np.zeros(ne)
-    dofs = _element_dofs(mesh.elements)
-    T = mesh.frames  # (ne, 3, 3), rows = local axes
-    out = []
-    for a, b, c in ((one, zero, zero), (zero, one, zero), (zero, zero, one)):
-        fl = thermal_load_local(model.material.E, model.section, 1.0, a, b, c)  # (ne, 12)
-        fg = np.einsum("eji,ebj->ebi", T, fl.reshape(ne, 4, 3)).reshape(ne, 12)  # T^T f
-        rows = dofs.ravel()
-        cols = np.repeat(mesh.element_beam, 12)
-        out.append(sp.coo_matrix((fg.ravel(), (rows, cols)), shape=(mesh.n_dof, nb)).tocsr())
-    return out[0], out[1], out[2]
-
-
-def thermal_load(model: FEModel, T_mean: np.ndarray, T_y: np.ndarray, T_z: np.ndarray,
-                 T_ref: float, alpha_T: float) -> np.ndarray:
-    """Global nodal thermal load vector ``P`` of eq. (19)-(21).
-
-    Parameters
-    ----------
-    model : FEModel
-    T_mean, T_y, T_z : array (n_beams,)
-        Per-beam mean temperature and perturbation amplitudes along the local
-        ``ey``, ``ez`` axes (K).
-    T_ref : float
-        Stress-free temperature T0 (K).
-    alpha_T : float
-        Thermal expansion coefficient (1/K).
-
-    Returns
-    -------
-    ndarray (n_dof,)
-    """
-    nb = model.mesh.truss.n_beams
-    T_mean, T_y, T_z = (np.broadcast_to(np.asarray(a, dtype=float), (nb,)) for a in (T_mean, T_y, T_z))
-    bm, by, bz = thermal_load_matrices(model)
-    return alpha_T * (bm @ (T_mean - T_ref) + by @ T_y + bz @ T_z)

@@ -1,0 +1,212 @@
+"""The structural-modal component: the clamped antenna in modal coordinates.
+
+State: mass-normalised modal coordinates ``eta`` and rates ``eta_dot`` of the
+first ``n_modes`` constrained modes of the antenna (clamped at paper nodes 1
+and 17). Over a macro step of length ``h`` with the inputs held, the modal
+equations of READING.md section 3 (paper eq. 22-23),
+
+    eta'' + 2 zeta Lambda^(1/2) eta' + Lambda eta = Phi^T P_thermal - delta w'
+
+are solved exactly: for every mode the affine ODE is written as an augmented
+linear system ``[eta, eta', f]' = [[0, 1, 0], [-w^2, -2 zeta w, 1], [0, 0, 0]]``
+whose matrix exponential (``scipy.linalg.expm``, cached per step size) is the
+zero-order-hold discrete state space. Any macro step is therefore stable and
+exact for held inputs; all co-simulation error is coupling error.
+
+The flexible torque on the hub (paper eq. 24),
+
+    D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^(1/2) eta'),
+
+is about the system mass centre in the body (= antenna) axes, so that the
+attitude component integrates ``(J - delta^T delta) w' = -w x (J w) + Tc + D``.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable
+
+import numpy as np
+from scipy.linalg import expm
+
+from ..base import Component, Port, Predicate, Range, input_port, output_port, parameter
+from ..errors import ParameterError
+from ..spacecraft import SpacecraftConfig
+from .coupling import ModalModel, modal_model
+
+__all__ = ["StructureModal", "discrete_modal_step"]
+
+
+def discrete_modal_step(omega: np.ndarray, zeta: float, h: float) -> np.ndarray:
+    """Zero-order-hold transition of decoupled modal oscillators.
+
+    Parameters
+    ----------
+    omega : array (n,)
+        Circular frequencies (rad/s).
+    zeta : float
+        Modal damping ratio.
+    h : float
+        Step (s).
+
+    Returns
+    -------
+    ndarray (n, 2, 3)
+        For mode ``i``: ``[eta, eta'](t + h) = F[i] @ [eta, eta', f](t)`` with the
+        modal force ``f`` held over the step (rows 0-1 of the 3x3 exponential).
+    """
+    out = np.empty((len(omega), 2, 3))
+    for i, w in enumerate(np.asarray(omega, dtype=float)):
+        a = np.array([[0.0, 1.0, 0.0], [-w * w, -2.0 * zeta * w, 1.0], [0.0, 0.0, 0.0]])
+        out[i] = expm(a * h)[:2]
+    return out
+
+
+class StructureModal(Component):
+    """Hoop-truss antenna in modal coordinates (paper Section 3.1 and eq. 22-24).
+
+    Ports
+    -----
+    structural parameters: ``n_bays`` (16), ``n_modes`` (3), ``elements_per_beam`` (1).
+    parameters: ``bay_width``, ``height`` (m), ``r_outer``, ``r_inner`` (m), ``E`` (Pa),
+    ``nu``, ``rho`` (kg/m3), ``alpha_T`` (1/K), ``T_ref`` (K, stress-free T0),
+    ``zeta`` (modal damping ratio), ``hub_mass`` (kg), ``hub_inertia`` (9, kg.m2,
+    row-major about the hub centre), ``boom_length`` (m), ``eta0``, ``eta_dot0``
+    (initial modal state).
+    inputs: ``T_mean``, ``T_y``, ``T_z`` (per beam, K), ``w`` (rad/s), ``w_dot`` (rad/s2).
+    outputs: ``eta``, ``eta_dot`` (mass-normalised modal coordinates, kg^0.5 m and
+    kg^0.5 m/s, declared dimensionless), ``D`` (N.m), ``u_nodes``, ``rot_nodes``
+    (node-major x, y, z of the 2N truss nodes, antenna frame; m, rad).
+    """
+
+    model_name = "Structure"
+    model_description = ("Hoop-truss antenna (3D frame FEM) in mass-normalised modal coordinates: "
+                         "thermal loads eq. 19-21, flexible torque on the hub eq. 24; exact ZOH step")
+    default_experiment = (0.0, 100.0, 0.1)
+    structural_defaults = {"n_bays": 16, "n_modes": 3, "elements_per_beam": 1}
+
+    def __init__(self, instance_name: str | None = None, **params) -> None:
+        super().__init__(instance_name, **params)
+        n = self.structural["n_bays"]
+        e = self.structural["elements_per_beam"]
+        n_free = 6 * (2 * n + 4 * n * (e - 1)) - 12
+        if self.structural["n_modes"] > n_free:
+            raise ParameterError(
+                f"{self.instance_name}.n_modes = {self.structural['n_modes']}: expected at most "
+                f"{n_free} (the number of free DOFs of the clamped truss)"
+            )
+
+    def declare_ports(self) -> Iterable[Port]:
+        n = int(self.structural["n_bays"])
+        nm = max(1, int(self.structural["n_modes"]))
+        nb = max(1, 4 * n)
+        nn = max(1, 2 * n)
+        pos = Range(0.0, None, lo_open=True)
+        nonneg = Range(0.0, None)
+        cfg = SpacecraftConfig()
+        return [
+            parameter("n_bays", 16, "", "number of bays N (>= 3)", type="Integer",
+                      check=Range(3, None), structural=True),
+            parameter("n_modes", 3, "", "number of kept constrained modes", type="Integer",
+                      check=Range(1, None), structural=True),
+            parameter("elements_per_beam", 1, "", "frame elements per beam", type="Integer",
+                      check=Range(1, None), structural=True),
+            parameter("bay_width", 2.0, "m", "chord length L between ring nodes", check=pos),
+            parameter("height", 2.0, "m", "ring separation", check=pos),
+            parameter("r_outer", 9.733e-3, "m", "tube outer radius R", check=pos),
+            parameter("r_inner", 9.53e-3, "m", "tube inner radius r (< r_outer)", check=pos),
+            parameter("E", 210e9, "Pa", "Young's modulus", check=pos),
+            parameter("nu", 0.3, "", "Poisson's ratio", check=Range(-1.0, 0.5, True, True)),
+            parameter("rho", 7860.0, "kg/m3", "density", check=pos),
+            parameter("alpha_T", 1e-8, "1/K", "thermal expansion coefficient (Table 4)", check=nonneg),
+            parameter("T_ref", 330.0, "K", "stress-free initial temperature T0", check=pos),
+            parameter("zeta", 0.0, "", "modal damping ratio (all modes)", check=Range(0.0, 1.0, False, True)),
+            parameter("hub_mass", 100.0, "kg", "hub mass Mb", check=pos),
+            parameter("hub_inertia", cfg.hub_inertia.ravel().tolist(), "kg.m2",
+                      "hub inertia about its mass centre, 3x3 row-major, body axes", size=9,
+                      check=Predicate(_spd9, "a symmetric positive definite 3x3 matrix (9 values, row-major)")),
+            parameter("boom_length", 2.5, "m", "clamped post to hub mass centre along x", check=nonneg),
+            parameter("eta0", 0.0, "", "initial modal coordinates (kg^0.5 m)", size=nm, check=Range()),
+            parameter("eta_dot0", 0.0, "", "initial modal rates (kg^0.5 m/s)", size=nm, check=Range()),
+            input_port("T_mean", "K", "per-beam mean temperature", size=nb, start=330.0),
+            input_port("T_y", "K", "per-beam cos(phi) perturbation amplitude along local ey", size=nb),
+            input_port("T_z", "K", "per-beam cos(phi) perturbation amplitude along local ez", size=nb),
+            input_port("w", "rad/s", "hub angular rate, body axes", size=3),
+            input_port("w_dot", "rad/s2", "hub angular acceleration, body axes", size=3),
+            output_port("eta", "", "mass-normalised modal coordinates (kg^0.5 m)", size=nm),
+            output_port("eta_dot", "", "mass-normalised modal rates (kg^0.5 m/s)", size=nm),
+            output_port("D", "N.m", "flexible torque on the hub about the system mass centre (eq. 24)", size=3),
+            output_port("u_nodes", "m", "truss-node displacements, node-major x,y,z, antenna frame", size=3 * nn),
+            output_port("rot_nodes", "rad", "truss-node rotations, node-major x,y,z, antenna frame", size=3 * nn),
+        ]
+
+    # ------------------------------------------------------------------ model
+    @property
+    def model(self) -> ModalModel:
+        """The :class:`ModalModel` behind this component (after :meth:`initialize`)."""
+        return self._mm
+
+    def on_initialize(self, t0: float) -> None:
+        if self["r_inner"] >= self["r_outer"]:
+            raise ParameterError(
+                f"{self.instance_name}.r_inner = {self['r_inner']!r}: expected less than "
+                f"r_outer = {self['r_outer']!r} (m)"
+            )
+        self._mm = modal_model(
+            n_bays=int(self["n_bays"]), bay_width=self["bay_width"], height=self["height"],
+            r_outer=self["r_outer"], r_inner=self["r_inner"], E=self["E"], nu=self["nu"],
+            rho=self["rho"], n_modes=int(self["n_modes"]),
+            elements_per_beam=int(self["elements_per_beam"]), hub_mass=self["hub_mass"],
+            hub_inertia=tuple(self["hub_inertia"]), boom_length=self["boom_length"],
+        )
+        self._disc: dict[float, np.ndarray] = {}
+        self._zeta = float(self["zeta"])
+        self.state = {"eta": np.array(self["eta0"], dtype=float),
+                      "eta_dot": np.array(self["eta_dot0"], dtype=float)}
+        self._outputs()
+
+    def _transition(self, h: float) -> np.ndarray:
+        f = self._disc.get(h)
+        if f is None:
+            if len(self._disc) > 16:  # variable macro steps: keep the cache bounded
+                self._disc.clear()
+            f = discrete_modal_step(self._mm.omega, self._zeta, h)
+            self._disc[h] = f
+        return f
+
+    def modal_thermal_force(self) -> np.ndarray:
+        """``Phi^T P`` for the current temperature inputs (eq. 19-21)."""
+        return self._mm.modal_thermal_force(self["T_mean"], self["T_y"], self["T_z"],
+                                            self["T_ref"], self["alpha_T"])
+
+    def on_step(self, t: float, h: float) -> None:
+        f = self.modal_thermal_force() - self._mm.delta @ self["w_dot"]  # eq. (23), inputs held
+        F = self._transition(h)
+        eta, eta_dot = self.state["eta"], self.state["eta_dot"]
+        new_eta = F[:, 0, 0] * eta + F[:, 0, 1] * eta_dot + F[:, 0, 2] * f
+        new_dot = F[:, 1, 0] * eta + F[:, 1, 1] * eta_dot + F[:, 1, 2] * f
+        self.state = {"eta": new_eta, "eta_dot": new_dot}
+        self._outputs()
+
+    def modal_energy(self) -> float:
+        """Elastic plus kinetic energy of the kept modes ``(eta'^2 + w^2 eta^2) / 2`` (J)."""
+        eta, eta_dot = self.state["eta"], self.state["eta_dot"]
+        return float(0.5 * np.sum(eta_dot**2 + (self._mm.omega * eta) ** 2))
+
+    def _outputs(self) -> None:
+        mm = self._mm
+        eta, eta_dot = self.state["eta"], self.state["eta_dot"]
+        w = mm.omega
+        q = self.modal_thermal_force()
+        # eq. (24): D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')
+        self["D"] = -mm.delta.T @ (q - w * w * eta - 2.0 * self._zeta * w * eta_dot)
+        self["eta"] = eta
+        self["eta_dot"] = eta_dot
+        u, r = mm.node_displacements(eta)
+        self["u_nodes"] = u.ravel()
+        self["rot_nodes"] = r.ravel()
+
+
+def _spd9(v) -> bool:
+    a = np.asarray(v, dtype=float).reshape(3, 3)
+    return bool(np.all(np.isfinite(a)) and np.allclose(a, a.T, rtol=1e-12, atol=1e-12 * np.abs(a).max())
+                and np.all(np.linalg.eigvalsh(a) > 0))
