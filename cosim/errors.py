@@ -1,0 +1,43 @@
+"""Errors of the master. All derive from :class:`components.errors.CosimError`."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from components.errors import ComponentError, CosimError, ParameterError, PortError, StepError
+
+__all__ = [
+    "CosimError", "ComponentError", "ParameterError", "PortError", "StepError",
+    "ConfigurationError", "FMUError", "SlaveStepError", "NonFiniteError", "Interrupted",
+]
+
+
+class ConfigurationError(CosimError, ValueError):
+    """The system is inconsistent; ``problems`` lists every problem found."""
+
+    def __init__(self, problems: Sequence[str], what: str = "system") -> None:
+        self.problems = list(problems)
+        n = len(self.problems)
+        head = f"{what}: {n} problem{'s' if n != 1 else ''}: " if n > 1 else f"{what}: "
+        super().__init__(head + "; ".join(self.problems))
+
+
+class FMUError(CosimError, RuntimeError):
+    """An FMU file could not be loaded or an FMI call failed."""
+
+
+class SlaveStepError(StepError):
+    """A slave failed to step; carries the slave name and the step's start time."""
+
+    def __init__(self, message: str, slave: str = "", time: float = float("nan")) -> None:
+        super().__init__(message)
+        self.slave = slave
+        self.time = time
+
+
+class NonFiniteError(SlaveStepError):
+    """A slave produced NaN or infinity on an output."""
+
+
+class Interrupted(CosimError, KeyboardInterrupt):
+    """The run was interrupted (Ctrl-C); results up to then were saved."""

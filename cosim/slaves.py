@@ -1,0 +1,456 @@
+"""The one slave interface of the master, and its two implementations.
+
+* :class:`InProcessSlave` calls a :class:`components.base.Component` directly:
+  running a system with these is the reference master (no FMI boundary).
+* :class:`FMUSlave` runs any FMI 2.0 co-simulation FMU through fmpy, ours or a
+  third party's, and learns its ports from the model description.
+
+Both expose the same *scalar-variable* view (FMI names such as ``T_mean[3]``),
+grouped into ports (``T_mean`` of size 64) so that systems can connect whole
+vectors or single elements. Values move through precompiled accessors
+(:meth:`Slave.reader` / :meth:`Slave.writer`) so the hot loop does no name
+look-ups.
+"""
+
+from __future__ import annotations
+
+import re
+import zipfile
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from components.base import Component
+from components.errors import ComponentError, CosimError, PortError
+
+from .errors import FMUError, SlaveStepError
+
+__all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_ports"]
+
+_ELEM = re.compile(r"^(?P<base>.+)\[(?P<i>\d+)\]$")
+
+
+@dataclass(frozen=True)
+class VarInfo:
+    """One FMI scalar variable (or component port element)."""
+
+    name: str
+    causality: str  # parameter | input | output | local | calculatedParameter | independent
+    type: str  # Real | Integer | Boolean | String | Enumeration
+    unit: str = ""
+    start: Any = None
+    description: str = ""
+    vr: int = -1
+
+
+@dataclass
+class PortInfo:
+    """Scalar variables grouped into a port: ``x`` or ``x[1]..x[n]``."""
+
+    name: str
+    causality: str
+    type: str
+    unit: str
+    scalars: list[str] = field(default_factory=list)
+
+    @property
+    def size(self) -> int | None:
+        return None if self.scalars == [self.name] else len(self.scalars)
+
+
+def group_ports(variables: Sequence[VarInfo]) -> dict[str, PortInfo]:
+    """Group scalar variables into ports by the structured naming convention.
+
+    ``x[1]``..``x[n]`` (contiguous, same causality, type and unit) form the vector
+    port ``x``; anything else stays a scalar port under its own name.
+    """
+    groups: dict[str, list[tuple[int, VarInfo]]] = {}
+    order: list[str] = []
+    for v in variables:
+        m = _ELEM.match(v.name)
+        key = m.group("base") if m else v.name
+        idx = int(m.group("i")) if m else 0
+        if key not in groups:
+            groups[key] = []
+            order.append(key)
+        groups[key].append((idx, v))
+    ports: dict[str, PortInfo] = {}
+    for key in order:
+        items = groups[key]
+        first = items[0][1]
+        same = all(v.causality == first.causality and v.type == first.type and v.unit == first.unit
+                   for _, v in items)
+        idx = [i for i, _ in items]
+        if len(items) == 1 and idx[0] == 0:
+            ports[key] = PortInfo(key, first.causality, first.type, first.unit, [first.name])
+        elif same and sorted(idx) == list(range(1, len(idx) + 1)):
+            scal = [v.name for _, v in sorted(items, key=lambda t: t[0])]
+            ports[key] = PortInfo(key, first.causality, first.type, first.unit, scal)
+        else:  # irregular: every element is its own scalar port
+            for _, v in items:
+                ports[v.name] = PortInfo(v.name, v.causality, v.type, v.unit, [v.name])
+    return ports
+
+
+class Slave(ABC):
+    """What the master needs of a simulator (see module docstring)."""
+
+    name: str
+    kind: str
+    model_name: str
+    variables: dict[str, VarInfo]
+    ports: dict[str, PortInfo]
+
+    # life cycle ------------------------------------------------------------
+    @abstractmethod
+    def setup(self, start_time: float, stop_time: float) -> None:
+        """Instantiate and set up the experiment."""
+
+    @abstractmethod
+    def set_parameters(self, values: dict[str, Any]) -> None:
+        """Set parameters (scalar FMI names or whole vector ports) before initialisation."""
+
+    @abstractmethod
+    def initialize(self) -> None:
+        """Enter and exit initialisation mode."""
+
+    @abstractmethod
+    def do_step(self, t: float, h: float) -> None:
+        """Advance from ``t`` to ``t + h``; raise :class:`SlaveStepError` on failure."""
+
+    @abstractmethod
+    def terminate(self) -> None:
+        """End the simulation and free resources (safe to call twice)."""
+
+    # values ------------------------------------------------------------------
+    @abstractmethod
+    def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """A function returning the current values of ``scalars`` as a float array."""
+
+    @abstractmethod
+    def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
+        """A function setting ``scalars`` (inputs) from an array."""
+
+    # state ------------------------------------------------------------------------
+    @abstractmethod
+    def get_state(self) -> Any:
+        """Opaque snapshot of the slave's whole state."""
+
+    @abstractmethod
+    def set_state(self, state: Any) -> None:
+        """Restore a snapshot from :meth:`get_state`."""
+
+    @property
+    def can_get_set_state(self) -> bool:
+        return True
+
+
+# ------------------------------------------------------------------------------ in-process
+class InProcessSlave(Slave):
+    """A component object called directly (the reference master's slave)."""
+
+    kind = "inprocess"
+
+    def __init__(self, name: str, component: Component) -> None:
+        self.name = name
+        self.component = component
+        component.instance_name = name
+        self.model_name = component.model_name
+        self.variables = {}
+        for sname, port, idx in component.scalar_variables():
+            start = None
+            if port.causality != "output":
+                sv = port.start_value()
+                start = sv if idx is None else sv[idx]
+            self.variables[sname] = VarInfo(sname, port.causality, port.type, port.unit, start,
+                                            port.description)
+        self.ports = {p.name: PortInfo(p.name, p.causality, p.type, p.unit, p.scalar_names())
+                      for p in component.ports.values()}
+        self._t0 = 0.0
+
+    def setup(self, start_time: float, stop_time: float) -> None:
+        self._t0 = float(start_time)
+
+    def set_parameters(self, values: dict[str, Any]) -> None:
+        c = self.component
+        for key, val in values.items():
+            m = _ELEM.match(key)
+            if m and m.group("base") in c.ports:
+                arr = c.get(m.group("base"))
+                arr[int(m.group("i")) - 1] = val
+                c.set(m.group("base"), arr)
+            else:
+                c.set(key, val)
+
+    def initialize(self) -> None:
+        self.component.initialize(self._t0)
+
+    def do_step(self, t: float, h: float) -> None:
+        try:
+            self.component.step(t, h)
+        except CosimError as exc:
+            raise SlaveStepError(f"slave {self.name!r}: step at t={t:.9g} s failed: {exc}",
+                                 slave=self.name, time=t) from exc
+        except Exception as exc:  # a bug or a numerical failure inside the model
+            raise SlaveStepError(
+                f"slave {self.name!r}: step at t={t:.9g} s failed: {type(exc).__name__}: {exc}",
+                slave=self.name, time=t) from exc
+
+    def terminate(self) -> None:
+        pass
+
+    def _locate(self, scalars: Sequence[str]) -> list[tuple[str, int | None]]:
+        out = []
+        for s in scalars:
+            m = _ELEM.match(s)
+            if m and m.group("base") in self.component.ports and self.component.ports[m.group("base")].size:
+                out.append((m.group("base"), int(m.group("i")) - 1))
+            else:
+                out.append((s, None))
+        return out
+
+    def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        loc = self._locate(scalars)
+        values = lambda: self.component._values  # noqa: E731 - dict replaced by set_state
+        # fast path: a whole vector port in order
+        if loc and all(i is not None for _, i in loc) and len({p for p, _ in loc}) == 1:
+            pname = loc[0][0]
+            idx = np.array([i for _, i in loc])
+            if np.array_equal(idx, np.arange(self.component.ports[pname].size)):
+                return lambda: np.asarray(values()[pname], dtype=float).copy()
+            return lambda: np.asarray(values()[pname], dtype=float)[idx]
+
+        def read() -> np.ndarray:
+            v = values()
+            return np.array([float(v[p]) if i is None else float(v[p][i]) for p, i in loc])
+        return read
+
+    def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
+        loc = self._locate(scalars)
+        ports = self.component.ports
+        if loc and all(i is not None for _, i in loc) and len({p for p, _ in loc}) == 1:
+            pname = loc[0][0]
+            idx = np.array([i for _, i in loc])
+
+            def write_vec(a: np.ndarray) -> None:
+                self.component._values[pname][idx] = a
+            return write_vec
+        conv = [{"Real": float, "Integer": int, "Boolean": bool}.get(ports[p].type, float) for p, _ in loc]
+
+        def write(a: np.ndarray) -> None:
+            v = self.component._values
+            for (p, i), x, f in zip(loc, a, conv):
+                if i is None:
+                    v[p] = f(x)
+                else:
+                    v[p][i] = x
+        return write
+
+    def get_state(self) -> Any:
+        return self.component.get_state()
+
+    def set_state(self, state: Any) -> None:
+        self.component.set_state(state)
+
+
+# ------------------------------------------------------------------------------ FMU
+class FMUSlave(Slave):
+    """Any FMI 2.0 co-simulation FMU, through fmpy.
+
+    Parameters
+    ----------
+    name : str
+        Instance name in the system.
+    path : path
+        The ``.fmu`` file.
+    """
+
+    kind = "fmu"
+
+    def __init__(self, name: str, path: str | Path) -> None:
+        from fmpy import read_model_description
+
+        self.name = name
+        self.path = Path(path)
+        if not self.path.exists():
+            raise FMUError(f"slave {name!r}: FMU file not found: {self.path}")
+        if not zipfile.is_zipfile(self.path):
+            raise FMUError(f"slave {name!r}: {self.path} is not an FMU (not a zip archive)")
+        try:
+            md = read_model_description(str(self.path), validate=False)
+        except Exception as exc:
+            raise FMUError(f"slave {name!r}: cannot read modelDescription.xml of {self.path}: {exc}") from None
+        if md.fmiVersion != "2.0":
+            raise FMUError(f"slave {name!r}: {self.path} is FMI {md.fmiVersion}; only FMI 2.0 is supported")
+        if md.coSimulation is None:
+            raise FMUError(f"slave {name!r}: {self.path} has no co-simulation interface (model exchange only)")
+        self.md = md
+        self.model_name = md.modelName
+        self.variables = {}
+        for v in md.modelVariables:
+            unit = v.unit or (v.declaredType.unit if v.declaredType is not None and getattr(v.declaredType, "unit", None) else "")
+            self.variables[v.name] = VarInfo(v.name, v.causality, v.type, unit or "", v.start,
+                                             v.description or "", v.valueReference)
+        self.ports = group_ports([v for v in self.variables.values()
+                                  if v.causality in ("parameter", "input", "output")])
+        self._fmu = None
+        self._unzip = None
+        self._log: list[str] = []
+        self._callbacks = None
+
+    @property
+    def can_get_set_state(self) -> bool:
+        return bool(self.md.coSimulation.canGetAndSetFMUstate)
+
+    # -- FMI calls with the FMU's own log in the error -----------------------------
+    def _call(self, what: str, fn: Callable, *args: Any) -> Any:
+        self._log.clear()
+        try:
+            return fn(*args)
+        except Exception as exc:
+            detail = "; ".join(m for m in self._log if "Traceback" not in m)[-400:] or str(exc)
+            raise FMUError(f"slave {self.name!r}: {what} failed: {detail}") from None
+
+    def _logger(self, component, instance_name, status, category, message) -> None:
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        if status >= 1:  # warning and worse
+            self._log.append(text.strip())
+
+    def setup(self, start_time: float, stop_time: float) -> None:
+        from ctypes import byref
+
+        from fmpy import extract
+        from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE,
+                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                               fmi2CallbackLoggerTYPE, free)
+
+        self._unzip = extract(str(self.path))
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(byref(cb))
+        except Exception:  # pragma: no cover - optional in fmpy
+            pass
+        self._callbacks = cb  # keep alive: the FMU holds pointers into it
+        try:
+            self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzip,
+                                  modelIdentifier=self.md.coSimulation.modelIdentifier,
+                                  instanceName=self.name)
+        except Exception as exc:
+            raise FMUError(f"slave {self.name!r}: cannot load the binary of {self.path} for this platform: {exc}") from None
+        self._call("fmi2Instantiate", self._fmu.instantiate, False, cb, True)
+        self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
+        self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+
+    def set_parameters(self, values: dict[str, Any]) -> None:
+        for key, val in values.items():
+            if key in self.ports and self.ports[key].size:
+                names = self.ports[key].scalars
+                vals = np.broadcast_to(np.asarray(val), (len(names),))
+            else:
+                names, vals = [key], [val]
+            for n, x in zip(names, vals):
+                v = self.variables[n]
+                setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
+                          "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[v.type]
+                if v.type == "String":
+                    x = str(x).encode("utf-8") if not isinstance(x, bytes) else x
+                elif v.type == "Integer":
+                    x = int(x)
+                elif v.type == "Boolean":
+                    x = bool(x)
+                else:
+                    x = float(x)
+                self._call(f"setting parameter {n} = {x!r}", setter, [v.vr], [x])
+
+    def initialize(self) -> None:
+        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+
+    def do_step(self, t: float, h: float) -> None:
+        self._log.clear()
+        try:
+            self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        except Exception as exc:
+            detail = next((m for m in reversed(self._log) if "Traceback" not in m), str(exc))
+            raise SlaveStepError(f"slave {self.name!r}: step at t={t:.9g} s failed: {detail}",
+                                 slave=self.name, time=t) from None
+
+    def terminate(self) -> None:
+        if self._fmu is not None:
+            fmu, self._fmu = self._fmu, None
+            try:
+                fmu.terminate()
+            except Exception:
+                pass
+            try:
+                fmu.freeInstance()
+            except Exception:
+                pass
+        if self._unzip is not None:
+            import shutil
+
+            shutil.rmtree(self._unzip, ignore_errors=True)
+            self._unzip = None
+
+    def _refs(self, scalars: Sequence[str]) -> tuple[list[int], str]:
+        types = {self.variables[s].type for s in scalars}
+        if len(types) != 1:
+            raise PortError(f"slave {self.name!r}: cannot move variables of mixed types {sorted(types)} at once")
+        return [self.variables[s].vr for s in scalars], types.pop()
+
+    def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        if not scalars:
+            return lambda: np.zeros(0)
+        # group by type, keep order
+        groups: dict[str, list[int]] = {}
+        for pos, s in enumerate(scalars):
+            groups.setdefault(self.variables[s].type, []).append(pos)
+        parts = []
+        for typ, pos in groups.items():
+            vrs = [self.variables[scalars[p]].vr for p in pos]
+            getter = {"Real": "getReal", "Integer": "getInteger", "Boolean": "getBoolean",
+                      "Enumeration": "getInteger"}.get(typ)
+            if getter is None:
+                raise PortError(f"slave {self.name!r}: {typ} variables cannot be recorded or connected numerically")
+            parts.append((np.array(pos), vrs, getter))
+        n = len(scalars)
+
+        def read() -> np.ndarray:
+            out = np.empty(n)
+            for pos, vrs, getter in parts:
+                out[pos] = getattr(self._fmu, getter)(vrs)
+            return out
+        return read
+
+    def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
+        vrs, typ = self._refs(scalars)
+        if typ == "Real":
+            return lambda a: self._fmu.setReal(vrs, [float(x) for x in a])
+        if typ in ("Integer", "Enumeration"):
+            return lambda a: self._fmu.setInteger(vrs, [int(round(x)) for x in a])
+        if typ == "Boolean":
+            return lambda a: self._fmu.setBoolean(vrs, [bool(x) for x in a])
+        raise PortError(f"slave {self.name!r}: cannot connect {typ} inputs")
+
+    def get_state(self) -> Any:
+        if not self.can_get_set_state:
+            raise ComponentError(f"slave {self.name!r}: the FMU cannot get/set its state (canGetAndSetFMUstate=false)")
+        st = self._call("fmi2GetFMUstate", self._fmu.getFMUstate)
+        try:
+            return bytes(self._call("fmi2SerializeFMUstate", self._fmu.serializeFMUstate, st))
+        finally:
+            self._fmu.freeFMUstate(st)
+
+    def set_state(self, state: Any) -> None:
+        st = self._call("fmi2DeSerializeFMUstate", self._fmu.deSerializeFMUstate, state)
+        try:
+            self._call("fmi2SetFMUstate", self._fmu.setFMUstate, st)
+        finally:
+            self._fmu.freeFMUstate(st)

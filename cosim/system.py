@@ -1,0 +1,331 @@
+"""A system: components or FMUs, parameters, connections, steps and times.
+
+Built in a script::
+
+    sys = System(stop_time=10.0, macro_step=1e-3, algorithm="gauss-seidel")
+    sys.add("mass1", model="CoupledMass", parameters={"x0": 1.0})
+    sys.add("mass2", fmu="other_tool.fmu", step_multiple=2)
+    sys.connect("mass1.x", "mass2.x_other")
+    ex = sys.build(master="inprocess")      # every check happens here
+    result = ex.run()
+
+or read from TOML with :meth:`System.from_toml` (see ``examples/oscillator.toml``).
+Connections name whole ports (``a.x``, vector or scalar) or single elements
+(``a.x[2]``, 1-based as in FMI). Every problem is collected and raised at once
+as a :class:`~cosim.errors.ConfigurationError` before the first step.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+from components.catalog import CATALOG, load_class
+from components.errors import CosimError
+from components.units import parse_unit
+
+from .errors import ConfigurationError, FMUError
+from .slaves import FMUSlave, InProcessSlave, Slave
+
+__all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "ALGORITHMS"]
+
+MASTERS = ("fmu", "inprocess")
+ALGORITHMS = ("jacobi", "gauss-seidel")
+_REF = re.compile(r"^(?P<comp>[A-Za-z_][A-Za-z0-9_]*)\.(?P<port>[A-Za-z_][A-Za-z0-9_.]*?)(\[(?P<i>\d+)\])?$")
+
+
+@dataclass
+class ComponentSpec:
+    """One member of a system."""
+
+    name: str
+    model: str | None = None
+    fmu: Path | None = None
+    parameters: dict[str, Any] = field(default_factory=dict)
+    step_multiple: int = 1
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``source`` (an output) drives ``target`` (an input)."""
+
+    source: str
+    target: str
+
+
+class System:
+    """A co-simulation system (see module docstring).
+
+    Parameters
+    ----------
+    start_time, stop_time : float
+        Seconds; ``stop_time - start_time`` must be a whole number of macro steps.
+    macro_step : float
+        Base communication step (s); each slave steps every ``step_multiple`` of it.
+    algorithm : {'jacobi', 'gauss-seidel'}
+    order : sequence of str, optional
+        Gauss-Seidel order; default from the connection graph.
+    record : 'outputs', 'connected' or list of str
+        What the results table and recorders log: every output (default), only
+        connected signals, or the listed ports/elements.
+    record_every : int
+        Record every n-th base step.
+    """
+
+    def __init__(self, start_time: float = 0.0, stop_time: float = 1.0, macro_step: float = 1e-3,
+                 algorithm: str = "jacobi", order: Sequence[str] | None = None,
+                 record: str | Sequence[str] = "outputs", record_every: int = 1,
+                 name: str = "system") -> None:
+        self.name = name
+        self.start_time = start_time
+        self.stop_time = stop_time
+        self.macro_step = macro_step
+        self.algorithm = algorithm
+        self.order = list(order) if order else None
+        self.record = record
+        self.record_every = record_every
+        self.components: dict[str, ComponentSpec] = {}
+        self.connections: list[Connection] = []
+        self._duplicates: list[str] = []
+        self.base_dir = Path.cwd()
+
+    # ------------------------------------------------------------------ building
+    def add(self, name: str, model: str | None = None, fmu: str | Path | None = None,
+            parameters: dict[str, Any] | None = None, step_multiple: int = 1) -> "System":
+        """Add a catalogued component (``model``) or an FMU file (``fmu``)."""
+        if name in self.components:
+            self._duplicates.append(name)
+        self.components[name] = ComponentSpec(name, model, Path(fmu) if fmu is not None else None,
+                                              dict(parameters or {}), step_multiple)
+        return self
+
+    def connect(self, source: str, target: str) -> "System":
+        """Connect output ``source`` to input ``target`` (``comp.port`` or ``comp.port[i]``)."""
+        self.connections.append(Connection(source, target))
+        return self
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> "System":
+        """Read a system file (see ``examples/oscillator.toml`` for the format)."""
+        path = Path(path)
+        if not path.exists():
+            raise ConfigurationError([f"system file not found: {path}"])
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigurationError([f"{path}: not valid TOML: {exc}"]) from None
+        problems = []
+        known_top = {"system", "components", "connections"}
+        for k in data:
+            if k not in known_top:
+                problems.append(f"{path.name}: unknown table [{k}]; expected {sorted(known_top)}")
+        s = dict(data.get("system", {}))
+        known_sys = {"name", "start_time", "stop_time", "macro_step", "algorithm", "order", "record", "record_every"}
+        for k in list(s):
+            if k not in known_sys:
+                problems.append(f"[system]: unknown key {k!r}; keys are {sorted(known_sys)}")
+                s.pop(k)
+        system = cls(**s)
+        system.base_dir = path.parent.resolve()
+        comps = data.get("components", {})
+        if not comps:
+            problems.append(f"{path.name}: no [components.NAME] tables")
+        known_comp = {"model", "fmu", "parameters", "step_multiple"}
+        for name, spec in comps.items():
+            bad = set(spec) - known_comp
+            if bad:
+                problems.append(f"[components.{name}]: unknown key(s) {sorted(bad)}; keys are {sorted(known_comp)}")
+            fmu = spec.get("fmu")
+            if fmu is not None:
+                fmu = Path(fmu)
+                if not fmu.is_absolute():
+                    fmu = system.base_dir / fmu
+            system.add(name, spec.get("model"), fmu, spec.get("parameters", {}), spec.get("step_multiple", 1))
+        for i, c in enumerate(data.get("connections", [])):
+            if set(c) != {"from", "to"}:
+                problems.append(f"connections[{i}]: expected keys 'from' and 'to', got {sorted(c)}")
+                continue
+            system.connect(c["from"], c["to"])
+        if problems:
+            raise ConfigurationError(problems, what=str(path))
+        return system
+
+    # ------------------------------------------------------------------ checks
+    def _check_settings(self) -> list[str]:
+        p = []
+        h, t0, t1 = self.macro_step, self.start_time, self.stop_time
+        if not isinstance(h, (int, float)) or not math.isfinite(h) or h <= 0:
+            p.append(f"macro step must be a number > 0 s, got {h!r}")
+        if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in (t0, t1)):
+            p.append(f"start and stop time must be finite numbers, got {t0!r} and {t1!r}")
+        elif t1 <= t0:
+            p.append(f"stop time {t1!r} s must be after start time {t0!r} s")
+        elif not p:
+            n = (t1 - t0) / h
+            if abs(n - round(n)) > 1e-6 * max(1.0, n):
+                p.append(f"stop time - start time = {t1 - t0!r} s is not a whole number of macro steps of {h!r} s")
+        if self.algorithm not in ALGORITHMS:
+            p.append(f"algorithm {self.algorithm!r} is unknown; algorithms are: {', '.join(ALGORITHMS)}")
+        if not isinstance(self.record_every, int) or self.record_every < 1:
+            p.append(f"record_every must be an integer >= 1, got {self.record_every!r}")
+        for d in self._duplicates:
+            p.append(f"component name {d!r} is used twice")
+        for spec in self.components.values():
+            if not spec.name.isidentifier():
+                p.append(f"component name {spec.name!r} is not an identifier")
+            if not isinstance(spec.step_multiple, int) or spec.step_multiple < 1:
+                p.append(f"{spec.name}: step_multiple must be an integer >= 1, got {spec.step_multiple!r}")
+            if (spec.model is None) == (spec.fmu is None):
+                p.append(f"{spec.name}: give exactly one of 'model' (one of {', '.join(CATALOG)}) or 'fmu' (a file)")
+            elif spec.model is not None and spec.model not in CATALOG:
+                p.append(f"{spec.name}: no component model {spec.model!r}; models are: {', '.join(CATALOG)}")
+        if self.order is not None:
+            unknown = [o for o in self.order if o not in self.components]
+            missing = [c for c in self.components if c not in self.order]
+            if unknown:
+                p.append(f"order names unknown component(s) {unknown}; components are: {', '.join(self.components)}")
+            if missing:
+                p.append(f"order must list every component; missing {missing}")
+        return p
+
+    def _make_slave(self, spec: ComponentSpec, master: str, fmu_dir: Path | None) -> Slave:
+        if spec.fmu is not None:
+            return FMUSlave(spec.name, spec.fmu)
+        cls = load_class(spec.model)
+        structural = {k: v for k, v in spec.parameters.items() if k in cls.structural_defaults}
+        if master == "inprocess":
+            return InProcessSlave(spec.name, cls(instance_name=spec.name, **structural))
+        from .fmucache import fmu_for
+
+        return FMUSlave(spec.name, fmu_for(spec.model, structural, fmu_dir))
+
+    def build(self, master: str = "inprocess", fmu_dir: str | Path | None = None,
+              observers: Sequence[Any] = ()) -> "Execution":
+        """Check everything, create the slaves and return a ready :class:`Execution`.
+
+        Parameters
+        ----------
+        master : {'fmu', 'inprocess'}
+            ``fmu`` runs catalogued components as FMUs (built on demand into a
+            cache, or taken from ``fmu_dir``); ``inprocess`` calls them directly.
+            Components given as ``fmu`` files always run as FMUs.
+        fmu_dir : path, optional
+            Folder with prebuilt ``<Model>.fmu`` files to use instead of the cache.
+        observers : sequence
+            Observers to attach (see :mod:`cosim.observers`).
+        """
+        from .execution import Execution
+
+        problems = self._check_settings()
+        if master not in MASTERS:
+            problems.append(f"master {master!r} is unknown; masters are: {', '.join(MASTERS)}")
+        if problems:
+            raise ConfigurationError(problems, what=self.name)
+        slaves: dict[str, Slave] = {}
+        for spec in self.components.values():
+            try:
+                slaves[spec.name] = self._make_slave(spec, master, Path(fmu_dir) if fmu_dir else None)
+            except CosimError as exc:
+                problems.append(str(exc))
+        if problems:
+            raise ConfigurationError(problems, what=self.name)
+        problems += self._check_parameters(slaves)
+        links, p2 = self._resolve_connections(slaves)
+        problems += p2
+        if problems:
+            for s in slaves.values():
+                s.terminate()
+            raise ConfigurationError(problems, what=self.name)
+        return Execution(self, slaves, links, list(observers))
+
+    def _check_parameters(self, slaves: dict[str, Slave]) -> list[str]:
+        p = []
+        for spec in self.components.values():
+            s = slaves[spec.name]
+            params = [n for n, port in s.ports.items() if port.causality == "parameter"]
+            for k in spec.parameters:
+                base = re.sub(r"\[\d+\]$", "", k)
+                ok = (k in s.variables and s.variables[k].causality == "parameter") or base in params
+                if not ok:
+                    p.append(f"{spec.name}: no parameter {k!r}; parameters are: {', '.join(params) or '(none)'}")
+            if isinstance(s, InProcessSlave):
+                # validate the values now, with the component's own validators
+                cls = type(s.component)
+                settable = {k: v for k, v in spec.parameters.items()
+                            if k not in cls.structural_defaults and re.sub(r"\[\d+\]$", "", k) in params}
+                try:
+                    s.set_parameters(settable)
+                except CosimError as exc:
+                    p.append(str(exc))
+        return p
+
+    def _parse_ref(self, ref: str, slaves: dict[str, Slave], want: str) -> tuple[Any, list[str]] | str:
+        m = _REF.match(ref.strip()) if isinstance(ref, str) else None
+        if not m:
+            return f"connection end {ref!r}: expected 'component.port' or 'component.port[i]'"
+        comp, port, idx = m.group("comp"), m.group("port"), m.group("i")
+        if comp not in slaves:
+            return f"connection end {ref!r}: no component {comp!r}; components are: {', '.join(slaves)}"
+        s = slaves[comp]
+        if port not in s.ports:
+            if port + (f"[{idx}]" if idx else "") in s.ports:  # irregular element names
+                port, idx = port + f"[{idx}]", None
+            else:
+                same = [n for n, pi in s.ports.items() if pi.causality == want]
+                return (f"connection end {ref!r}: {comp} has no port {port!r}; its {want}s are: "
+                        f"{', '.join(same) or '(none)'}")
+        pi = s.ports[port]
+        if pi.causality != want:
+            role = "source" if want == "output" else "target"
+            return f"connection {role} {ref!r} is {'an' if pi.causality[0] in 'aeiou' else 'a'} {pi.causality}, expected an {want}"
+        if idx is not None:
+            i = int(idx)
+            if pi.size is None or not 1 <= i <= pi.size:
+                return f"connection end {ref!r}: element [{i}] out of range for port {port} of size {pi.size or 1}"
+            return (comp, pi, [pi.scalars[i - 1]]), [pi.scalars[i - 1]]
+        return (comp, pi, list(pi.scalars)), list(pi.scalars)
+
+    def _resolve_connections(self, slaves: dict[str, Slave]):
+        problems: list[str] = []
+        links = []
+        driven: dict[tuple[str, str], str] = {}
+        for c in self.connections:
+            src = self._parse_ref(c.source, slaves, "output")
+            dst = self._parse_ref(c.target, slaves, "input")
+            bad = [x for x in (src, dst) if isinstance(x, str)]
+            if bad:
+                problems.extend(bad)
+                continue
+            (scomp, spi, sscal), _ = src
+            (dcomp, dpi, dscal), _ = dst
+            label = f"{c.source} -> {c.target}"
+            if len(sscal) != len(dscal):
+                problems.append(f"{label}: size mismatch, {len(sscal)} value(s) to {len(dscal)}")
+                continue
+            if spi.type != dpi.type and not ({spi.type, dpi.type} <= {"Integer", "Enumeration"}):
+                problems.append(f"{label}: type mismatch, {spi.type} to {dpi.type}")
+                continue
+            if not _units_agree(spi.unit, dpi.unit):
+                problems.append(f"{label}: unit mismatch, {spi.unit or 'dimensionless'!s} to {dpi.unit or 'dimensionless'}")
+                continue
+            for sc in dscal:
+                key = (dcomp, sc)
+                if key in driven:
+                    problems.append(f"input {dcomp}.{sc} has two sources: {driven[key]} and {c.source}")
+                else:
+                    driven[key] = c.source
+            links.append((scomp, sscal, dcomp, dscal))
+        return links, problems
+
+
+def _units_agree(a: str, b: str) -> bool:
+    if (a or "") == (b or ""):
+        return True
+    try:
+        return parse_unit(a).same_as(parse_unit(b))
+    except CosimError:
+        return False
