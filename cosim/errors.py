@@ -15,10 +15,11 @@ __all__ = [
 class ConfigurationError(CosimError, ValueError):
     """The system is inconsistent; ``problems`` lists every problem found."""
 
-    def __init__(self, problems: Sequence[str], what: str = "system") -> None:
+    def __init__(self, problems: Sequence[str], what: str | None = None) -> None:
         self.problems = list(problems)
         n = len(self.problems)
-        head = f"{what}: {n} problem{'s' if n != 1 else ''}: " if n > 1 else f"{what}: "
+        prefix = f"{what}: " if what else ""
+        head = f"{prefix}{n} problems: " if n > 1 else prefix
         super().__init__(head + "; ".join(self.problems))
 
 

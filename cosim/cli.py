@@ -1,0 +1,174 @@
+"""The ``cosim`` command line (also ``python -m cosim``).
+
+Sub-commands: ``build``, ``run``, ``modal``, ``reproduce``, ``ports``. A user
+mistake gets one line on stderr (``cosim: error: ...``) and exit status 2 (bad
+input) or 1 (the run failed); never a traceback. Ctrl-C exits with 130 after
+the results computed so far are saved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from components.errors import CosimError
+
+__all__ = ["main", "build_parser"]
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    from components.catalog import CATALOG
+    from fmus.adapter import build_fmu
+
+    models = args.model or list(CATALOG)
+    unknown = [m for m in models if m not in CATALOG]
+    if unknown:
+        raise CosimError(f"unknown model(s) {unknown}; models are: {', '.join(CATALOG)}")
+    for m in models:
+        p = build_fmu(m, args.out)
+        print(f"wrote {p}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .observers import CSVWriter, ProgressBar
+    from .system import System
+
+    system = System.from_toml(args.system)
+    if args.macro_step is not None:
+        system.macro_step = args.macro_step
+    if args.stop_time is not None:
+        system.stop_time = args.stop_time
+    if args.algorithm is not None:
+        system.algorithm = args.algorithm
+    observers: list = []
+    if args.csv:
+        observers.append(CSVWriter(args.csv))
+    extras = []
+    if args.rrd or args.connect:
+        from .rerun_observer import RerunRecorder
+
+        extras = _recording_extras(system)
+        observers.append(RerunRecorder(path=args.rrd, address=args.connect, extras=extras,
+                                       recording_name=system.name))
+    if not args.quiet:
+        observers.append(ProgressBar())
+    ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers)
+    try:
+        result = ex.run(raise_errors=False)
+    finally:
+        ex.terminate()
+    saved = [str(p) for p in (args.csv, args.rrd) if p]
+    if result.error is not None:
+        t = ex.time_of(result.steps)
+        tail = f"; results up to t={t:.9g} s saved in {', '.join(saved)}" if saved else ""
+        if isinstance(result.error, KeyboardInterrupt):
+            print(f"cosim: interrupted at t={t:.9g} s{tail}", file=sys.stderr)
+            return 130
+        if isinstance(result.error, CosimError):
+            print(f"cosim: error: {result.error}{tail}", file=sys.stderr)
+            return 1
+        raise result.error
+    if not args.quiet:
+        calls = ", ".join(f"{k} {v}" for k, v in result.calls.items())
+        print(f"{system.name}: {result.steps} macro steps of {system.macro_step:g} s to t={ex.time_of(result.steps):g} s "
+              f"({args.master} master, {system.algorithm}) in {result.wall_s:.2f} s; steps per slave: {calls}")
+        for p in saved:
+            print(f"wrote {p}")
+    return 0
+
+
+def _recording_extras(system) -> list:
+    """3D views for systems that contain a hoop-truss structure."""
+    try:
+        from .truss_view import extras_for
+    except ImportError:
+        return []
+    return extras_for(system)
+
+
+def _cmd_modal(args: argparse.Namespace) -> int:
+    from . import modal_cli
+
+    return int(modal_cli.main(args) or 0)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce.driver import main as reproduce_main
+
+    return int(reproduce_main(args) or 0)
+
+
+def _cmd_ports(args: argparse.Namespace) -> int:
+    from .portdoc import ports_markdown
+
+    print(ports_markdown(args.model or None))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``cosim``."""
+    p = argparse.ArgumentParser(prog="cosim", description="FMI co-simulation of a spacecraft with a hoop-truss antenna.")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    b = sub.add_parser("build", help="write one FMU per component")
+    b.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "fmus"),
+                   help="folder for the .fmu files (default: fmus/)")
+    b.add_argument("--model", action="append", help="build only this model (repeatable)")
+    b.set_defaults(func=_cmd_build)
+
+    r = sub.add_parser("run", help="run a system file")
+    r.add_argument("system", help="system TOML file")
+    r.add_argument("--master", choices=["fmu", "inprocess"], default="fmu")
+    r.add_argument("--macro-step", type=float, help="base macro step (s)")
+    r.add_argument("--stop-time", type=float, help="stop time (s)")
+    r.add_argument("--algorithm", choices=["jacobi", "gauss-seidel"])
+    r.add_argument("--csv", help="write the results table here")
+    r.add_argument("--rrd", help="write a Rerun recording here")
+    r.add_argument("--connect", help="stream to a Rerun viewer at this gRPC address instead")
+    r.add_argument("--fmu-dir", help="use prebuilt FMUs from this folder (default: build into the cache)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    r.set_defaults(func=_cmd_run)
+
+    m = sub.add_parser("modal", help="modal analysis of a hoop truss")
+    try:
+        from . import modal_cli
+
+        modal_cli.add_arguments(m)
+    except ImportError:  # pragma: no cover - structure not installed
+        pass
+    m.set_defaults(func=_cmd_modal)
+
+    rp = sub.add_parser("reproduce", help="run the paper's analyses beside the paper's values")
+    rp.add_argument("--only", nargs="+", metavar="SECTION", help="sections to run")
+    rp.add_argument("--json", help="write the results as JSON here")
+    rp.add_argument("--report", help="write the markdown report here (default with no --only: docs/reproduction.md)")
+    rp.set_defaults(func=_cmd_reproduce)
+
+    po = sub.add_parser("ports", help="print the port table of the components (markdown)")
+    po.add_argument("--model", action="append", help="only this model (repeatable)")
+    po.set_defaults(func=_cmd_ports)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``cosim``; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("cosim: interrupted", file=sys.stderr)
+        return 130
+    except CosimError as exc:
+        print(f"cosim: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
