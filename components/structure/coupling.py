@@ -156,6 +156,11 @@ class ModalModel:
     Q_y: np.ndarray
     Q_z: np.ndarray
 
+    def __repr__(self) -> str:
+        f = ", ".join(f"{x:.4g}" for x in self.frequencies_hz)
+        return (f"<ModalModel {self.truss.n_bays} bays, {self.fe.mesh.n_elements} elements, "
+                f"{self.n_modes} modes [{f}] Hz, antenna {self.antenna_mass:.4g} kg>")
+
     @property
     def n_modes(self) -> int:
         return self.omega.shape[0]
@@ -318,7 +323,9 @@ def modal_model(n_bays: int = 16, bay_width: float = 2.0, height: float = 2.0,
     ParameterError
         For any invalid argument (one line naming it).
     """
-    hi = None if hub_inertia is None else tuple(float(v) for v in np.ravel(hub_inertia))
+    if hub_inertia is None:  # canonical cache key: the explicit default inertia
+        hub_inertia = SpacecraftConfig().hub_inertia * (float(hub_mass) / SpacecraftConfig().hub_mass)
+    hi = tuple(float(v) for v in np.ravel(hub_inertia))
     if not isinstance(n_bays, (int, np.integer)) or isinstance(n_bays, bool):
         raise ParameterError(f"modal_model.n_bays = {n_bays!r}: expected an integer >= 3")
     if not isinstance(n_modes, (int, np.integer)) or isinstance(n_modes, bool):

@@ -27,13 +27,14 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ParameterError
 from .beam import Material, TubeSection, global_matrices, tube_section
-from .geometry import HoopTruss
+from .geometry import HoopTruss, beam_frame
 
 __all__ = [
     "FrameMesh",
     "FEModel",
     "ModalResult",
     "build_mesh",
+    "straight_beam",
     "build_model",
     "modal_analysis",
     "mode_labels",
@@ -129,6 +130,34 @@ def build_mesh(truss: HoopTruss, elements_per_beam: int = 1) -> FrameMesh:
     frames = np.repeat(truss.frames, ne, axis=0)
     lengths = np.repeat(truss.lengths / ne, ne)
     return FrameMesh(truss, ne, nodes, elements.astype(int), element_beam, frames, lengths)
+
+
+def straight_beam(p0: np.ndarray = (0.0, 0.0, 0.0), p1: np.ndarray = (1.0, 0.0, 0.0),
+                  clamped: tuple[int, ...] = (1,)) -> HoopTruss:
+    """A single beam from ``p0`` to ``p1`` as a one-beam "truss" (for verification).
+
+    Parameters
+    ----------
+    p0, p1 : array (3,)
+        End points (m); the local frame follows the geometry convention.
+    clamped : tuple of int
+        1-based clamped ends: ``(1,)`` a cantilever clamped at ``p0``, ``()`` free-free.
+
+    Returns
+    -------
+    HoopTruss
+        With ``n_bays = 0`` (not a ring: :func:`mode_labels` does not apply).
+    """
+    p0 = np.asarray(p0, dtype=float)
+    p1 = np.asarray(p1, dtype=float)
+    bad = [c for c in clamped if c not in (1, 2)]
+    if bad:
+        raise ParameterError(f"straight_beam.clamped: node(s) {bad} do not exist; nodes are 1, 2")
+    L = float(np.linalg.norm(p1 - p0))
+    if not L > 0:
+        raise ParameterError("straight_beam: expected distinct end points")
+    return HoopTruss(0, L, 0.0, 0.0, np.vstack([p0, p1]), np.array([[0, 1]]), np.array([0]),
+                     beam_frame(p0, p1)[None], np.array([L]), tuple(int(c) - 1 for c in clamped))
 
 
 @dataclass(frozen=True)
@@ -271,28 +300,31 @@ def modal_analysis(model: FEModel, n_modes: int = 6, constrained: bool = True,
     Mf = model.M[free][:, free]
     if method == "auto":
         method = "dense" if nf <= DENSE_LIMIT else "sparse"
-    if method == "sparse" and n_modes >= nf:
-        method = "dense"
-    if method == "dense":
-        w2, v = sla.eigh(Kf.toarray(), Mf.toarray(), subset_by_index=[0, n_modes - 1])
+    if sigma is None:
+        if constrained:
+            sigma = 0.0
+        else:
+            # a shift well below the first elastic eigenvalue, scaled to the model, so that
+            # K - sigma M is positive definite even with rigid-body modes
+            sigma = -1e-6 * float(Kf.diagonal().mean() / Mf.diagonal().mean())
+    # a few extra vectors make the wanted ones converge robustly
+    k = min(nf - 1, n_modes + min(10, max(2, n_modes // 2)))
+    lu = spla.splu((Kf - sigma * Mf).tocsc())
+    if method == "dense" or k <= n_modes:
+        k = min(nf, max(k, n_modes))
+        _, v = sla.eigh(Kf.toarray(), Mf.toarray(), subset_by_index=[0, k - 1])
+        # one inverse iteration with the shifted factorisation: the dense solver's error on
+        # the low modes is ~eps * (largest eigenvalue); this brings it down to ~eps * w^2
+        v = lu.solve(np.asarray(Mf @ v))
     else:
-        if sigma is None:
-            if constrained:
-                sigma = 0.0
-            else:
-                # a shift well below the first elastic eigenvalue, scaled to the model
-                sigma = -1e-6 * float(Kf.diagonal().mean() / Mf.diagonal().mean())
-        # a few extra Ritz vectors make the wanted ones converge robustly
-        k = min(nf - 1, n_modes + min(10, max(2, n_modes // 2)))
-        lu = spla.splu((Kf - sigma * Mf).tocsc())
         op = spla.LinearOperator((nf, nf), matvec=lu.solve, dtype=float)
         _, v = spla.eigsh(Kf, k=k, M=Mf, sigma=sigma, which="LM", OPinv=op, tol=1e-12)
-        # Rayleigh-Ritz on the subspace: exact M-orthonormality, clean repeated modes
-        kr = v.T @ (Kf @ v)
-        mr = v.T @ (Mf @ v)
-        w2, y = sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
-        w2 = w2[:n_modes]
-        v = v @ y[:, :n_modes]
+    # Rayleigh-Ritz on the subspace: exact M-orthonormality, clean repeated modes
+    kr = v.T @ (Kf @ v)
+    mr = v.T @ (Mf @ v)
+    w2, y = sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+    w2 = w2[:n_modes]
+    v = v @ y[:, :n_modes]
     # deterministic signs: the largest-magnitude entry of each mode is positive
     idx = np.argmax(np.abs(v), axis=0)
     v = v * np.sign(v[idx, np.arange(v.shape[1])])
