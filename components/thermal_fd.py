@@ -32,7 +32,7 @@ from scipy.integrate import solve_ivp
 from .errors import ParameterError
 from .thermal import SIGMA, TubeThermal
 
-__all__ = ["FDResult", "circumferential_fd", "lit_fraction_cells"]
+__all__ = ["FDResult", "circumferential_fd", "lit_fraction_cells", "compare_with_harmonic"]
 
 
 @dataclass(frozen=True)
@@ -167,3 +167,73 @@ def circumferential_fd(t_eval: Any, S_normal: Any, tube: TubeThermal | None = No
     pert = (2.0 / N) * np.einsum("bnt,n->bt", T, np.cos(phi)) / sinc
     pert_sin = (2.0 / N) * np.einsum("bnt,n->bt", T, np.sin(phi)) / sinc
     return FDResult(t_eval, phi, T, mean, pert, pert_sin)
+
+
+def compare_with_harmonic(t_end: float = 3600.0, dt: float = 1.0, *, n_points: int = 128,
+                          beta0_deg: float = 60.0, T0: float = 330.0, t_eclipse_exit: float = 0.0,
+                          penumbra_s: float = 0.0) -> dict[str, Any]:
+    """Error of the two-harmonic :class:`~components.thermal.Thermal` model against eq. (17).
+
+    Runs the component in paper mode (Table 4 data) and this finite-volume
+    reference for the four beam classes on the same output grid.
+
+    Returns
+    -------
+    dict
+        ``t``, per-class arrays ``mean_h``, ``mean_fd``, ``pert_h``, ``pert_fd``
+        (shape (4, nt)), and the error figures: ``err_mean_rel`` (largest
+        ``|mean_h - mean_fd| / mean_fd`` over the run, per class),
+        ``err_pert_over_final`` (largest ``|pert_h - pert_fd|`` over the run
+        divided by the final FD amplitude), ``err_pert_rel_lit`` (largest
+        pointwise ``|pert_h - pert_fd| / pert_fd`` once the flux is fully on
+        and the FD amplitude exceeds 1 % of its final value).
+    """
+    from .structure.geometry import BEAM_CLASSES
+    from .thermal import Thermal, paper_class_betas
+
+    comp = Thermal(beta0_deg=beta0_deg, T0=T0, t_eclipse_exit=t_eclipse_exit, penumbra_s=penumbra_s)
+    comp.initialize(0.0)
+    tube = comp.tube()
+    cls = comp.truss().beam_class
+    first = np.array([int(np.flatnonzero(cls == k)[0]) for k in range(len(BEAM_CLASSES))])
+    n = int(round(t_end / dt))
+    t = dt * np.arange(n + 1)
+    mean_h = np.empty((first.size, n + 1))
+    pert_h = np.empty_like(mean_h)
+    mean_h[:, 0], pert_h[:, 0] = comp["T_mean"][first], 0.0
+    for i in range(n):
+        comp.step(t[i], dt)
+        mean_h[:, i + 1] = comp["T_mean"][first]
+        pert_h[:, i + 1] = np.hypot(comp["T_y"], comp["T_z"])[first]
+    betas = np.array(list(paper_class_betas(beta0_deg).values()))
+    fd = circumferential_fd(t, tube.S0 * np.abs(np.cos(np.radians(betas))), tube, T0=T0,
+                            n_points=n_points, t_eclipse_exit=t_eclipse_exit, penumbra_s=penumbra_s)
+    err_pert = np.abs(pert_h - fd.pert)
+    lit = (t >= t_eclipse_exit + penumbra_s)[None, :] & (fd.pert > 0.01 * fd.pert[:, -1:])
+    rel_lit = np.where(lit, err_pert / np.where(lit, fd.pert, 1.0), 0.0)
+    return {
+        "t": t, "classes": list(BEAM_CLASSES), "beta_deg": betas,
+        "mean_h": mean_h, "mean_fd": fd.mean, "pert_h": pert_h, "pert_fd": fd.pert,
+        "err_mean_rel": np.max(np.abs(mean_h - fd.mean) / fd.mean, axis=1),
+        "err_pert_over_final": np.max(err_pert, axis=1) / fd.pert[:, -1],
+        "err_pert_rel_lit": np.max(rel_lit, axis=1),
+    }
+
+
+def main() -> None:
+    """Print the error table of ``docs/thermal.md`` (``python -m components.thermal_fd``)."""
+    cases = [("flux on at t = 0", {}),
+             ("eclipse exit at 20 s, 30 s penumbra", {"t_eclipse_exit": 20.0, "penumbra_s": 30.0})]
+    for label, kw in cases:
+        for n_points in (64, 128, 256):
+            r = compare_with_harmonic(3600.0, 1.0, n_points=n_points, **kw)
+            print(f"{label}, N = {n_points}, 0..3600 s, dt = 1 s")
+            print("  class             beta  max|dmean|/mean  max|dpert|/pert_final  max|dpert|/pert (lit)")
+            for j, name in enumerate(r["classes"]):
+                print(f"  {name:17s} {r['beta_deg'][j]:5.0f}  {100 * r['err_mean_rel'][j]:13.4f} %"
+                      f"  {100 * r['err_pert_over_final'][j]:19.4f} %"
+                      f"  {100 * r['err_pert_rel_lit'][j]:19.4f} %")
+
+
+if __name__ == "__main__":
+    main()
