@@ -107,8 +107,15 @@ def test_labels_from_energy_shares(paper_model):
     labels, shares = mode_labels(paper_model, res.Phi)
     assert_allclose(shares.sum(axis=1), 1.0)
     # Table 2 says roll, bend, respiration, torsion, respiration, respiration; our energy
-    # rule agrees except mode 4, which it finds dominated by axial (out-of-plane) motion
+    # rule agrees except mode 4, which it finds dominated by axial (out-of-plane) motion;
+    # of the six it is the one with the largest torsion (section twist) share
     assert labels == ["roll", "bend", "respiration", "bend", "respiration", "respiration"]
+    assert np.argmax(shares[:, 3]) == 3 and shares[3, 3] > 0.1
+    # the labels do not depend on the subdivision
+    fine = build_model(hoop_truss(), 3)
+    lf, sf = mode_labels(fine, modal_analysis(fine, 6, method="sparse").Phi)
+    assert lf == labels
+    assert_allclose(sf, shares, atol=2e-3)
 
 
 def test_bad_input_errors():

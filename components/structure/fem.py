@@ -335,21 +335,26 @@ def modal_analysis(model: FEModel, n_modes: int = 6, constrained: bool = True,
 
 
 def mode_labels(model: FEModel, Phi: np.ndarray) -> tuple[list[str], np.ndarray]:
-    """Label modes by where their kinetic energy goes (an honest, simple rule).
+    """Label modes by how the truss wall moves (a simple, stated rule).
 
-    The translational kinetic energy of each mode at unit modal velocity,
-    ``phi^T M_t phi`` with the lumped (row-sum) translational mass of the truss
-    nodes, is split into the ring's cylindrical directions at each node: radial
-    ``e_r``, tangential ``e_t`` and axial ``z``. The tangential part is further
-    split into the part where the top and bottom rings move together (the
-    average of node k and k+N) and the part where they move oppositely (the
-    half-difference: the rings twist against each other). The label is the
-    largest of the four shares:
+    The hoop truss is treated as a curved beam (the ring) whose cross-section
+    is the wall of the truss: at every post ``k`` the top node ``k`` and the
+    bottom node ``k + N`` form the section. Their translations are written in
+    the post's cylindrical axes (radial ``e_r``, tangential ``e_t``, axial
+    ``z``) and split into the in-phase part (mean of the two nodes: the
+    section translates) and the anti-phase part (half-difference: the section
+    rotates). The squared amplitudes, summed over the posts, are grouped as
 
-    * ``'respiration'``: radial (the ring breathes / ovalises in its plane);
-    * ``'bend'``: axial (out-of-plane bending of the ring);
-    * ``'roll'``: tangential, rings together (the ring swings in its plane);
-    * ``'torsion'``: tangential, rings opposite (twist of the truss wall).
+    * ``'respiration'``: radial, in phase (in-plane bending of the ring: it breathes/ovalises);
+    * ``'roll'``: tangential, in phase (the ring swings in its own plane);
+    * ``'bend'``: axial, in or out of phase, and tangential out of phase (the
+      section rotates about the radial axis): out-of-plane bending of the ring;
+    * ``'torsion'``: radial, out of phase (the section rotates about the ring's
+      tangent: torsion of the ring).
+
+    The label is the largest share. Only the ``2N`` truss nodes enter, with
+    equal weights (every post carries the same mass), so the labels do not
+    depend on the beam subdivision.
 
     Parameters
     ----------
@@ -360,46 +365,26 @@ def mode_labels(model: FEModel, Phi: np.ndarray) -> tuple[list[str], np.ndarray]
     -------
     labels : list of str
     shares : ndarray (n_modes, 4)
-        Energy shares (respiration, bend, roll, torsion), each row sums to 1.
+        Shares (respiration, bend, roll, torsion); each row sums to 1.
     """
     truss = model.mesh.truss
     N = truss.n_bays
-    nn = truss.n_nodes
-    # lumped translational mass per node: row sums of the ux block of M (same for uy, uz)
-    ones = np.zeros(model.mesh.n_dof)
-    ones[0::6] = 1.0
-    mnode_all = (model.M @ ones)[0::6]
-    # interior-node mass goes to the truss nodes only approximately; use the truss-node
-    # positions for directions and all nodes' masses via their nearest ring angle
-    nodes = model.mesh.nodes
-    ang = np.arctan2(nodes[:, 1], nodes[:, 0])
-    er = np.column_stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)])
-    et = np.column_stack([-np.sin(ang), np.cos(ang), np.zeros_like(ang)])
-    ez = np.array([0.0, 0.0, 1.0])
+    if N < 3:
+        raise ParameterError("mode_labels: expected a hoop truss (>= 3 bays)")
+    nodes = truss.nodes
+    ang = np.arctan2(nodes[:N, 1], nodes[:N, 0])
+    er = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(N)])
+    et = np.column_stack([-np.sin(ang), np.cos(ang), np.zeros(N)])
     shares = np.zeros((Phi.shape[1], 4))
     for m in range(Phi.shape[1]):
-        u = Phi[:, m].reshape(-1, 6)[:, :3]
-        ur = np.einsum("ij,ij->i", u, er)
-        ut = np.einsum("ij,ij->i", u, et)
-        uz = u @ ez
-        e_r = np.sum(mnode_all * ur**2)
-        e_z = np.sum(mnode_all * uz**2)
-        # tangential: split truss nodes into in-phase and anti-phase ring parts
-        mt = mnode_all[:nn]
-        utt = ut[:nn]
-        avg = 0.5 * (utt[:N] + utt[N:])
-        dif = 0.5 * (utt[:N] - utt[N:])
-        wgt = 0.5 * (mt[:N] + mt[N:])
-        e_roll = 2.0 * np.sum(wgt * avg**2)
-        e_tors = 2.0 * np.sum(wgt * dif**2)
-        # interior nodes' tangential energy: attribute in proportion
-        e_t_int = np.sum(mnode_all[nn:] * ut[nn:] ** 2)
-        tot_t = e_roll + e_tors
-        if tot_t > 0:
-            e_roll += e_t_int * e_roll / tot_t
-            e_tors += e_t_int * e_tors / tot_t
-        s = np.array([e_r, e_z, e_roll, e_tors])
-        shares[m] = s / s.sum() if s.sum() > 0 else s
-    names = np.array(["respiration", "bend", "roll", "torsion"])
-    labels = [str(names[i]) for i in np.argmax(shares, axis=1)]
+        u = Phi[: 6 * truss.n_nodes, m].reshape(-1, 6)[:, :3]
+        top, bot = u[:N], u[N:]
+        avg, dif = 0.5 * (top + bot), 0.5 * (top - bot)
+        ra, rd = np.einsum("ij,ij->i", avg, er), np.einsum("ij,ij->i", dif, er)
+        ta, td = np.einsum("ij,ij->i", avg, et), np.einsum("ij,ij->i", dif, et)
+        za, zd = avg[:, 2], dif[:, 2]
+        e = np.array([np.sum(ra**2), np.sum(za**2 + zd**2 + td**2), np.sum(ta**2), np.sum(rd**2)])
+        shares[m] = e / e.sum() if e.sum() > 0 else e
+    names = ("respiration", "bend", "roll", "torsion")
+    labels = [names[i] for i in np.argmax(shares, axis=1)]
     return labels, shares
