@@ -358,7 +358,7 @@ class Execution:
 
 
 def _is_structural(spec: Any, key: str) -> bool:
-    if spec.model is None:
+    if spec.model is None or spec.fmu is not None:
         return False
     from components.catalog import load_class
 

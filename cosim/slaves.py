@@ -14,6 +14,7 @@ look-ups.
 
 from __future__ import annotations
 
+import atexit
 import re
 import zipfile
 from abc import ABC, abstractmethod
@@ -31,6 +32,15 @@ from .errors import FMUError, SlaveStepError
 __all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_ports"]
 
 _ELEM = re.compile(r"^(?P<base>.+)\[(?P<i>\d+)\]$")
+_EXTRACTED: list[str] = []
+
+
+@atexit.register
+def _remove_extracted() -> None:
+    import shutil
+
+    for d in _EXTRACTED:
+        shutil.rmtree(d, ignore_errors=True)
 
 
 @dataclass(frozen=True)
@@ -328,6 +338,7 @@ class FMUSlave(Slave):
                                fmi2CallbackLoggerTYPE, free)
 
         self._unzip = extract(str(self.path))
+        _EXTRACTED.append(self._unzip)
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(self._logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -393,11 +404,10 @@ class FMUSlave(Slave):
                 fmu.freeInstance()
             except Exception:
                 pass
-        if self._unzip is not None:
-            import shutil
-
-            shutil.rmtree(self._unzip, ignore_errors=True)
-            self._unzip = None
+        # The extracted folder is removed at interpreter exit, not here: a
+        # Python FMU's modules stay imported and may still be needed by other
+        # instances of the same FMU in this process.
+        self._unzip = None
 
     def _refs(self, scalars: Sequence[str]) -> tuple[list[int], str]:
         types = {self.variables[s].type for s in scalars}

@@ -47,6 +47,7 @@ class ComponentSpec:
     fmu: Path | None = None
     parameters: dict[str, Any] = field(default_factory=dict)
     step_multiple: int = 1
+    instance: Any = None
 
 
 @dataclass(frozen=True)
@@ -95,12 +96,17 @@ class System:
 
     # ------------------------------------------------------------------ building
     def add(self, name: str, model: str | None = None, fmu: str | Path | None = None,
-            parameters: dict[str, Any] | None = None, step_multiple: int = 1) -> "System":
-        """Add a catalogued component (``model``) or an FMU file (``fmu``)."""
+            parameters: dict[str, Any] | None = None, step_multiple: int = 1,
+            component: Any = None) -> "System":
+        """Add a member: a catalogued ``model``, an ``fmu`` file, or a ``component`` object.
+
+        A component object (any :class:`components.base.Component`) always runs
+        as an in-process slave, whichever master is chosen.
+        """
         if name in self.components:
             self._duplicates.append(name)
         self.components[name] = ComponentSpec(name, model, Path(fmu) if fmu is not None else None,
-                                              dict(parameters or {}), step_multiple)
+                                              dict(parameters or {}), step_multiple, component)
         return self
 
     def connect(self, source: str, target: str) -> "System":
@@ -179,7 +185,7 @@ class System:
                 p.append(f"component name {spec.name!r} is not an identifier")
             if not isinstance(spec.step_multiple, int) or spec.step_multiple < 1:
                 p.append(f"{spec.name}: step_multiple must be an integer >= 1, got {spec.step_multiple!r}")
-            if (spec.model is None) == (spec.fmu is None):
+            if sum(x is not None for x in (spec.model, spec.fmu, spec.instance)) != 1:
                 p.append(f"{spec.name}: give exactly one of 'model' (one of {', '.join(CATALOG)}) or 'fmu' (a file)")
             elif spec.model is not None and spec.model not in CATALOG:
                 p.append(f"{spec.name}: no component model {spec.model!r}; models are: {', '.join(CATALOG)}")
@@ -193,6 +199,8 @@ class System:
         return p
 
     def _make_slave(self, spec: ComponentSpec, master: str, fmu_dir: Path | None) -> Slave:
+        if spec.instance is not None:
+            return InProcessSlave(spec.name, spec.instance)
         if spec.fmu is not None:
             return FMUSlave(spec.name, spec.fmu)
         cls = load_class(spec.model)

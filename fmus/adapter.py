@@ -4,11 +4,12 @@ One generic adapter (``slave_template.py``) serves every component. For each
 build we:
 
 1. copy the ``components`` package into a private package named
-   ``hooptruss_components_<hash>`` (the hash covers the package source), so an
-   FMU carries the exact code it runs and two FMUs built from different code
-   never share modules in one process;
-2. write the slave script ``cosim_<Model>_<hash>.py`` from the template (its
-   own module name per FMU and per structural-parameter set);
+   ``hooptruss_components_<build id>``, unique to this FMU file, so an FMU
+   carries the exact code it runs and two FMUs never share modules in one
+   process (not even two builds of the same code, whose folders may be
+   extracted and removed independently);
+2. write the slave script ``cosim_<Model>_<build id>.py`` from the template
+   (its own module name per FMU);
 3. let pythonfmu pack script, package and its binary into ``<Model>.fmu``.
 
 Components must import each other only with relative imports for step 1 to
@@ -23,6 +24,7 @@ import re
 import shutil
 import sys
 import tempfile
+import uuid
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -107,9 +109,9 @@ def build_fmu(model: str, out_dir: str | Path = _HERE, structural: Mapping[str, 
         )
     probe = cls(**structural)
     structural_json = json.dumps({k: _jsonable(v) for k, v in probe.structural.items()}, sort_keys=True)
-    digest = package_hash(model + structural_json)
-    pkg = f"hooptruss_components_{package_hash()}"
-    script_module = f"cosim_{model}_{digest}"
+    build_id = uuid.uuid4().hex[:12]
+    pkg = f"hooptruss_components_{build_id}"
+    script_module = f"cosim_{model}_{build_id}"
 
     template = (_HERE / "slave_template.py").read_text()
     version = _version()

@@ -1,0 +1,174 @@
+"""The generic FMU adapter: standard conformance, self-containment, state."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from cosim.cli import main as cosim_main
+from cosim.slaves import FMUSlave
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("fmus")
+    assert cosim_main(["build", "--out", str(out), "--model", "CoupledMass"]) == 0
+    return out
+
+
+def test_build_writes_valid_fmu(built):
+    fmu = built / "CoupledMass.fmu"
+    assert fmu.exists()
+    assert validate_fmu(str(fmu)) == []
+    md = read_model_description(str(fmu))
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    units = {v.name: v.unit for v in md.modelVariables}
+    assert units["x"] == "m" and units["F_coupling"] == "N" and units["c"] == "N.s/m"
+    assert {u.name for u in md.unitDefinitions} >= {"m", "N", "kg"}
+    outputs = [u.variable.name for u in md.outputs]
+    assert sorted(outputs) == ["F_coupling", "v", "x"]
+    assert sorted(u.variable.name for u in md.initialUnknowns) == sorted(outputs)
+    assert float(md.defaultExperiment.stopTime) == 10.0
+
+
+def test_fmu_runs_alone_under_fmpy(built):
+    """A free mass (neighbour input held at 0): x = x0 cos(w t)."""
+    r = simulate_fmu(str(built / "CoupledMass.fmu"), stop_time=2.0, step_size=0.01,
+                     start_values={"x0": 0.2, "k": 3.0, "kc": 1.0, "m": 1.0})
+    np.testing.assert_allclose(r["x"], 0.2 * np.cos(2.0 * r["time"]), atol=1e-12)
+
+
+def test_vector_ports_use_structured_names(tmp_path):
+    pytest.importorskip("components.thermal")
+    from fmus.adapter import build_fmu
+
+    fmu = build_fmu("Thermal", tmp_path)
+    assert validate_fmu(str(fmu)) == []
+    names = [v.name for v in read_model_description(str(fmu)).modelVariables]
+    assert "T_mean[1]" in names and "T_mean[64]" in names and "T_mean[65]" not in names
+    assert "sun_dir[3]" in names
+
+
+def test_two_of_our_fmus_in_one_process(built, tmp_path):
+    """Two different FMUs (own module names, private packages) loaded and stepped together."""
+    pytest.importorskip("components.thermal")
+    from fmus.adapter import build_fmu
+
+    thermal = build_fmu("Thermal", tmp_path)
+    a = FMUSlave("mass", built / "CoupledMass.fmu")
+    b = FMUSlave("thermal", thermal)
+    c = FMUSlave("mass_b", built / "CoupledMass.fmu")  # and a second instance of the first
+    try:
+        for s in (a, b, c):
+            s.setup(0.0, 1.0)
+        a.set_parameters({"x0": 0.1})
+        c.set_parameters({"x0": 0.3})
+        for s in (a, b, c):
+            s.initialize()
+        for k in range(10):
+            for s in (a, b, c):
+                s.do_step(0.1 * k, 0.1)
+        xa, xc = a.reader(["x"])()[0], c.reader(["x"])()[0]
+        assert xc == pytest.approx(3 * xa, rel=1e-12)  # linear, independent instances
+        assert np.all(b.reader(["T_mean[1]", "T_mean[64]"])() > 0)
+    finally:
+        for s in (a, b, c):
+            s.terminate()
+
+
+def test_fmu_state_round_trip(built):
+    s = FMUSlave("m", built / "CoupledMass.fmu")
+    s.setup(0.0, 10.0)
+    s.set_parameters({"x0": 0.1, "c": 0.3})
+    s.initialize()
+    write = s.writer(["x_other"])
+    read = s.reader(["x", "v", "F_coupling"])
+    t = 0.0
+    for k in range(20):
+        write(np.array([0.01 * k]))
+        s.do_step(t, 0.01)
+        t += 0.01
+    snap = s.get_state()
+    after = []
+    for k in range(20):
+        write(np.array([np.sin(k)]))
+        s.do_step(0.2 + 0.01 * k, 0.01)
+        after.append(read())
+    s.set_state(snap)
+    again = []
+    for k in range(20):
+        write(np.array([np.sin(k)]))
+        s.do_step(0.2 + 0.01 * k, 0.01)
+        again.append(read())
+    s.terminate()
+    np.testing.assert_array_equal(np.array(after), np.array(again))
+
+
+def test_fmu_runs_without_our_package(built, tmp_path):
+    """A Python that has fmpy, numpy and scipy but not hooptruss-cosim runs our FMU.
+
+    The interpreter starts with ``-S -I`` (no site-packages, no user paths) and
+    gets a path holding only links to the third-party packages it needs.
+    """
+    import fmpy
+    import numpy
+    import scipy
+
+    site = Path(numpy.__file__).resolve().parent.parent
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for entry in site.iterdir():
+        name = entry.name.lower()
+        if name.startswith(("numpy", "scipy", "fmpy", "lxml", "attr", "jinja2", "markupsafe", "lark",
+                            "msgpack", "nbformat", "fastjsonschema", "jsonschema", "referencing", "rpds",
+                            "traitlets", "jupyter_core", "platformdirs", "typing_extensions")):
+            (lib / entry.name).symlink_to(entry)
+    code = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(lib)!r})
+        try:
+            import components
+        except ImportError:
+            pass
+        else:
+            raise SystemExit("our package is importable: the test is not isolated")
+        from fmpy import simulate_fmu
+        r = simulate_fmu({str(built / 'CoupledMass.fmu')!r}, stop_time=1.0, step_size=0.01,
+                         start_values={{'x0': 0.2, 'k': 3.0, 'kc': 1.0}}, validate=False)
+        print(repr(float(r['x'][-1])))
+    """)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    p = subprocess.run([sys.executable, "-S", "-I", "-c", code], capture_output=True, text=True,
+                       env=env, cwd=tmp_path, timeout=120)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert float(p.stdout.strip().splitlines()[-1]) == pytest.approx(0.2 * np.cos(2.0), abs=1e-12)
+
+
+def test_fmu_step_failure_reports_component_message(built):
+    s = FMUSlave("m", built / "CoupledMass.fmu")
+    s.setup(0.0, 1.0)
+    s.initialize()
+    from cosim.errors import SlaveStepError
+
+    with pytest.raises(SlaveStepError, match=r"slave 'm': step at t=0 s failed: .*step size must be > 0"):
+        s.do_step(0.0, -1.0)
+    s.terminate()
+
+
+def test_fmu_rejects_bad_parameter_with_its_message(built):
+    from cosim.errors import FMUError
+
+    s = FMUSlave("m", built / "CoupledMass.fmu")
+    s.setup(0.0, 1.0)
+    with pytest.raises(FMUError, match=r"m.m = -1.0: expected a finite number in \(0, inf\)"):
+        s.set_parameters({"m": -1.0})
+    s.terminate()
