@@ -1,0 +1,475 @@
+"""Rigid-flexible coupled attitude dynamics of the spacecraft (paper eq. 22-24, 27).
+
+Model
+-----
+Hybrid coordinates (READING.md section 3): the body frame has its origin at the
+system mass centre and axes parallel to the antenna frame; the antenna's
+clamped modes ``eta`` (mass-normalised, eigenvalues ``Lambda = diag(omega^2)``)
+couple to the body rate ``w`` through ``delta = Phi^T M G``::
+
+    J w' + delta^T eta'' + w x (J w + delta^T eta') = Tc                 (22)
+    eta'' + 2 zeta Lambda^1/2 eta' + Lambda eta + delta w' = Phi^T P      (23)
+
+Eliminating ``eta''`` gives the effective-inertia form of eq. (24) that this
+component integrates::
+
+    (J - delta^T delta) w' = -w x (J w + delta^T eta') + Tc + D,
+    D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')
+
+``D`` (the flexible torque) comes from the structure component, computed from
+its own state; ``eta'`` from the structure too (input ``eta_dot``, default 0).
+
+Which gyroscopic term. Eq. (22) is Euler's law ``h' + w x h = Tc`` for the
+total body-frame angular momentum ``h = J w + delta^T eta'`` (hub plus antenna,
+to first order in the elastic motion), so the gyroscopic term is
+``w x h = w x (J w + delta^T eta')``. With it, the inertial momentum
+``R(q) h`` is conserved *exactly* by the model when ``Tc = 0`` whatever the
+thermal load (internal forces); with the paper's ``w x (J w)`` it drifts at
+``O(|w| |delta^T eta'|)``. We keep the full term; the difference is second
+order in small quantities and invisible in the paper's figures.
+
+Kinematics: a scalar-first unit quaternion ``q`` (body -> inertial),
+``q' = 1/2 q (x) [0, w]``, renormalised after every sub-step; the Euler angles
+are outputs only, in the 3-2-1 sequence of :mod:`components.kinematics`.
+
+Step: classical RK4 over ``ceil(h / max_substep)`` equal sub-steps with the
+inputs ``Tc``, ``D``, ``eta_dot`` held (zero-order hold).
+
+Direct feedthrough: ``w_dot`` is the algebraic right-hand side of eq. (24) at
+the current state and the *latest* inputs, so it depends directly on ``Tc``,
+``D`` and ``eta_dot`` (it is recomputed whenever one of them is set, and at the
+end of every step). ``H`` depends directly on ``eta_dot``. No other output
+depends on an input directly. The structure takes ``w`` and ``w_dot``; since
+the structure's ``D`` depends only on its own state, the loop has no algebraic
+cycle.
+
+Coupling data (``J``, ``delta``, modal frequencies) comes from
+:func:`components.structure.coupling.modal_model`, computed once per parameter
+set (cached), never typed in. ``coupling = 'rigid'`` keeps ``J`` but sets
+``delta = 0`` (a rigid antenna); ``'hub_only'`` uses the hub alone
+(``J = hub_inertia``, ``delta = 0``): the rigid-body limit used in the tests.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .base import Choice, Component, Predicate, Range, input_port, output_port, parameter
+from .errors import ParameterError, StepError
+from .kinematics import quat_derivative, quat_to_dcm, quat_to_euler
+from .spacecraft import SpacecraftConfig
+
+__all__ = [
+    "Attitude",
+    "CouplingData",
+    "InertiaCheck",
+    "coupling_data",
+    "inertia_problem",
+    "effective_inertia",
+    "angular_acceleration",
+    "body_momentum",
+    "attitude_rhs",
+    "rk4_attitude_step",
+    "DEFAULT_SUN_INERTIAL",
+    "TRUSS_DEFAULTS",
+]
+
+def _paper_sun(beta0_deg: float = 60.0) -> tuple[float, float, float]:
+    # the paper's lighting of bay 1 (Section 3.2): in that bay's face plane, beta0
+    # from the ring axis z towards the chord from node 1 to node 2 (the same
+    # direction as the thermal component's default sun_dir)
+    from .structure.geometry import hoop_truss
+
+    nodes = hoop_truss(16, 2.0, 2.0).nodes
+    c = nodes[1] - nodes[0]
+    c = c / np.linalg.norm(c)
+    b = math.radians(beta0_deg)
+    s = math.cos(b) * np.array([0.0, 0.0, 1.0]) + math.sin(b) * c
+    return tuple(float(v) for v in s / np.linalg.norm(s))
+
+
+#: Default sun direction in the inertial frame (= antenna frame at q = identity):
+#: the paper's beta0 = 60 deg lighting (Section 3.2, Table 4): 60 deg from the
+#: ring axis z towards the chord of bay 1 (node 1 to node 2), in that bay's
+#: face plane, so bay 1's horizontal beams see beta = 60 deg, its vertical
+#: 30 deg and its diagonals 75 and 15 deg.
+DEFAULT_SUN_INERTIAL = _paper_sun(60.0)
+
+#: Truss and material parameters passed to ``modal_model`` (paper Tables 1 and 4).
+TRUSS_DEFAULTS: dict[str, Any] = {
+    "bay_width": 2.0,
+    "height": 2.0,
+    "r_outer": 9.733e-3,
+    "r_inner": 9.53e-3,
+    "E": 210e9,
+    "nu": 0.3,
+    "rho": 7860.0,
+    "elements_per_beam": 1,
+}
+
+
+# --------------------------------------------------------------------------- validation
+def inertia_problem(value: Any) -> str | None:
+    """What is wrong with an inertia matrix, or ``None`` if it is physical.
+
+    Parameters
+    ----------
+    value : array-like of 9 (row-major) or (3, 3)
+        Inertia (kg m^2).
+
+    Returns
+    -------
+    str or None
+        A one-line reason: not 9 finite values, not symmetric, not positive
+        definite, or principal moments violating the triangle inequality
+        ``I1 + I2 >= I3`` (true of every real mass distribution).
+    """
+    try:
+        a = np.asarray(value, dtype=float).reshape(3, 3)
+    except (TypeError, ValueError):
+        return "9 values (row-major 3x3) are needed"
+    if not np.all(np.isfinite(a)):
+        return "not all finite"
+    scale = max(np.abs(a).max(), 1e-300)
+    asym = np.abs(a - a.T).max()
+    if asym > 1e-9 * scale:
+        return f"not symmetric (max |J - J^T| = {asym:.3g})"
+    lam = np.linalg.eigvalsh(0.5 * (a + a.T))
+    if lam[0] <= 0.0:
+        return f"not positive definite (smallest principal moment {lam[0]:.6g})"
+    if lam[0] + lam[1] < lam[2] * (1.0 - 1e-12):
+        return (f"principal moments {lam[0]:.6g}, {lam[1]:.6g}, {lam[2]:.6g} violate the "
+                f"triangle inequality I1 + I2 >= I3")
+    return None
+
+
+class InertiaCheck:
+    """Port validator for a 3x3 inertia given as 9 row-major values.
+
+    Behaves like :class:`components.base.Predicate` but its description says
+    which requirement failed (symmetry, positive definiteness, triangle
+    inequality). Create one per port (it remembers the last failure).
+    """
+
+    _base = ("a symmetric positive-definite inertia (9 values, row-major, kg.m2) whose "
+             "principal moments satisfy the triangle inequality")
+
+    def __init__(self) -> None:
+        self._why: str | None = None
+
+    def ok(self, value: Any) -> bool:
+        self._why = inertia_problem(value)
+        return self._why is None
+
+    def describe(self) -> str:
+        return self._base + (f"; this one is {self._why}" if self._why else "")
+
+
+# --------------------------------------------------------------------------- coupling data
+@dataclass(frozen=True)
+class CouplingData:
+    """What the attitude dynamics needs from the structural model.
+
+    Attributes
+    ----------
+    J : ndarray (3, 3)
+        Whole-spacecraft rigid inertia about the system mass centre (kg m^2).
+    delta : ndarray (n_modes, 3)
+        Rigid-elastic coupling ``Phi^T M G`` (kg^1/2 m).
+    omega : ndarray (n_modes,)
+        Modal angular frequencies (rad/s).
+    J_eff : ndarray (3, 3)
+        ``J - delta^T delta`` (the effective inertia of eq. 24).
+    """
+
+    J: np.ndarray
+    delta: np.ndarray
+    omega: np.ndarray
+
+    @property
+    def J_eff(self) -> np.ndarray:
+        return effective_inertia(self.J, self.delta)
+
+
+def _tuple(x: Any) -> tuple:
+    return tuple(float(v) for v in np.asarray(x, dtype=float).ravel())
+
+
+@functools.lru_cache(maxsize=32)
+def _modal_cached(key: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    from .structure.coupling import modal_model  # late: the structure is optional for 'hub_only'
+
+    kw = dict(key)
+    kw["hub_inertia"] = list(kw["hub_inertia"])
+    m = modal_model(**kw)
+    return (np.array(m.J_total, dtype=float).reshape(3, 3),
+            np.array(m.delta, dtype=float).reshape(-1, 3),
+            np.array(m.omega, dtype=float).ravel())
+
+
+def coupling_data(*, n_modes: int = 3, n_bays: int = 16, hub_mass: float = 100.0,
+                  hub_inertia: Sequence[float] | None = None, boom_length: float | None = None,
+                  coupling: str = "flexible", **truss: Any) -> CouplingData:
+    """Coupling data of the spacecraft, from the structural FEM (cached).
+
+    Parameters
+    ----------
+    n_modes, n_bays : int
+        Kept modes (paper: 3) and bays (paper: 16).
+    hub_mass : float
+        kg (paper: 100).
+    hub_inertia : sequence of 9 floats, optional
+        Row-major, about the hub's mass centre (default :class:`SpacecraftConfig`).
+    boom_length : float, optional
+        m (default :class:`SpacecraftConfig`).
+    coupling : {'flexible', 'rigid', 'hub_only'}
+        ``'rigid'`` zeroes ``delta``; ``'hub_only'`` returns the hub alone.
+    **truss
+        ``bay_width, height, r_outer, r_inner, E, nu, rho, elements_per_beam``
+        (defaults :data:`TRUSS_DEFAULTS`).
+
+    Returns
+    -------
+    CouplingData
+    """
+    cfg = SpacecraftConfig()
+    hub_j = np.asarray(cfg.hub_inertia if hub_inertia is None else hub_inertia, dtype=float).reshape(3, 3)
+    boom = cfg.boom_length if boom_length is None else float(boom_length)
+    if coupling == "hub_only":
+        return CouplingData(hub_j.copy(), np.zeros((int(n_modes), 3)), np.zeros(int(n_modes)))
+    kw = {**TRUSS_DEFAULTS, **truss}
+    kw["elements_per_beam"] = int(kw["elements_per_beam"])
+    key = tuple(sorted({**{k: (float(v) if k != "elements_per_beam" else int(v)) for k, v in kw.items()},
+                        "n_bays": int(n_bays), "n_modes": int(n_modes), "hub_mass": float(hub_mass),
+                        "hub_inertia": _tuple(hub_j), "boom_length": boom}.items()))
+    J, delta, omega = _modal_cached(key)
+    if coupling == "rigid":
+        delta = np.zeros_like(delta)
+    return CouplingData(J.copy(), delta.copy(), omega.copy())
+
+
+# --------------------------------------------------------------------------- physics
+def effective_inertia(J: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """``J - delta^T delta`` (eq. 24), checked positive definite.
+
+    Raises
+    ------
+    ParameterError
+        If the effective inertia is not positive definite (the modal coupling
+        is larger than the structure can carry: inconsistent data).
+    """
+    J = np.asarray(J, dtype=float).reshape(3, 3)
+    delta = np.asarray(delta, dtype=float).reshape(-1, 3)
+    je = J - delta.T @ delta
+    je = 0.5 * (je + je.T)
+    lam = np.linalg.eigvalsh(je)
+    if lam[0] <= 0.0:
+        raise ParameterError(
+            f"effective inertia J - delta^T delta is not positive definite (eigenvalues {lam}); "
+            "the coupling data is inconsistent"
+        )
+    return je
+
+
+def body_momentum(w: np.ndarray, eta_dot: np.ndarray, J: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """Total angular momentum in body axes, ``h = J w + delta^T eta'`` (N m s)."""
+    return J @ w + delta.T @ eta_dot
+
+
+def angular_acceleration(w: np.ndarray, Tc: np.ndarray, D: np.ndarray, eta_dot: np.ndarray,
+                         J: np.ndarray, delta: np.ndarray, J_eff_inv: np.ndarray) -> np.ndarray:
+    """Body angular acceleration from eq. (24) (rad/s^2).
+
+    ``w' = (J - delta^T delta)^-1 (-w x (J w + delta^T eta') + Tc + D)``.
+    """
+    h = J @ w + delta.T @ eta_dot
+    return J_eff_inv @ (Tc + D - np.cross(w, h))
+
+
+def attitude_rhs(q: np.ndarray, w: np.ndarray, Tc: np.ndarray, D: np.ndarray, eta_dot: np.ndarray,
+                 J: np.ndarray, delta: np.ndarray, J_eff_inv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Time derivatives ``(q', w')`` of the attitude state (eq. 24 and the quaternion kinematics)."""
+    return quat_derivative(q, w), angular_acceleration(w, Tc, D, eta_dot, J, delta, J_eff_inv)
+
+
+def rk4_attitude_step(q: np.ndarray, w: np.ndarray, h: float, n_sub: int,
+                      wdot: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Advance ``(q, w)`` by ``h`` with ``n_sub`` RK4 sub-steps, renormalising ``q``.
+
+    Parameters
+    ----------
+    q, w : ndarray
+        Quaternion (4,) and body rate (3,).
+    h : float
+        Step (s).
+    n_sub : int
+        Number of equal sub-steps.
+    wdot : callable
+        ``w -> w'`` with the inputs held (see :func:`angular_acceleration`).
+    """
+    dt = h / n_sub
+    for _ in range(n_sub):
+        k1q, k1w = quat_derivative(q, w), wdot(w)
+        w2 = w + 0.5 * dt * k1w
+        k2q, k2w = quat_derivative(q + 0.5 * dt * k1q, w2), wdot(w2)
+        w3 = w + 0.5 * dt * k2w
+        k3q, k3w = quat_derivative(q + 0.5 * dt * k2q, w3), wdot(w3)
+        w4 = w + dt * k3w
+        k4q, k4w = quat_derivative(q + dt * k3q, w4), wdot(w4)
+        q = q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        w = w + dt / 6.0 * (k1w + 2 * k2w + 2 * k3w + k4w)
+        q = q / np.linalg.norm(q)
+    return q, w
+
+
+def _nonzero_finite(v: Any) -> bool:
+    a = np.asarray(v, dtype=float)
+    return bool(np.all(np.isfinite(a)) and np.linalg.norm(a) > 0)
+
+
+# --------------------------------------------------------------------------- component
+class Attitude(Component):
+    """Rigid-flexible coupled attitude dynamics, eq. (24), quaternion inside.
+
+    Ports
+    -----
+    parameters
+        ``hub_mass`` (kg), ``hub_inertia`` (9, kg.m2, row-major, about the hub
+        mass centre), ``boom_length`` (m), ``n_modes`` and ``n_bays``
+        (structural), truss/material data ``bay_width, height, r_outer,
+        r_inner, E, nu, rho, elements_per_beam`` (passed to ``modal_model``),
+        ``coupling`` ('flexible', 'rigid', 'hub_only'), ``q0`` (4, scalar
+        first, body -> inertial), ``w0`` (3, rad/s), ``sun_inertial`` (3),
+        ``max_substep`` (s).
+    inputs
+        ``Tc`` (3, N.m), ``D`` (3, N.m), ``eta_dot`` (n_modes, modal rates).
+    outputs
+        ``euler`` (3, rad; roll, pitch, yaw, 3-2-1), ``gimbal_lock`` (Boolean),
+        ``w`` (3, rad/s), ``w_dot`` (3, rad/s2), ``q`` (4), ``sun_dir`` (3,
+        body/antenna frame), ``H`` (3, N.m.s, inertial total angular momentum).
+    """
+
+    model_name = "Attitude"
+    model_description = ("Rigid-flexible coupled attitude dynamics of a spacecraft with a hoop-truss "
+                         "antenna (effective-inertia form of eq. 24, Liu et al. 2022), quaternion state")
+    default_experiment = (0.0, 10.0, 1e-3)
+    structural_defaults = {"n_modes": 3, "n_bays": 16}
+
+    def declare_ports(self):
+        cfg = SpacecraftConfig()
+        n = int(self.structural["n_modes"])
+        pos = Range(0.0, None, lo_open=True)
+        t = TRUSS_DEFAULTS
+        return [
+            parameter("hub_mass", cfg.hub_mass, "kg", "hub (rigid main body) mass; paper Mb = 100 kg", check=pos),
+            parameter("hub_inertia", np.asarray(cfg.hub_inertia).ravel().tolist(), "kg.m2",
+                      "hub inertia about its mass centre, row-major 3x3 (not in the paper: SMAP-like box, "
+                      "see components/spacecraft.py)", size=9, check=InertiaCheck()),
+            parameter("boom_length", cfg.boom_length, "m",
+                      "clamped post to hub mass centre (not in the paper; components/spacecraft.py)",
+                      check=Range(0.0, None)),
+            parameter("n_modes", 3, "", "kept antenna modes (paper: 3)", type="Integer",
+                      check=Range(1, None), structural=True),
+            parameter("n_bays", 16, "", "hoop-truss bays (paper: 16)", type="Integer",
+                      check=Range(3, None), structural=True),
+            parameter("bay_width", t["bay_width"], "m", "chord length L", check=pos),
+            parameter("height", t["height"], "m", "ring separation", check=pos),
+            parameter("r_outer", t["r_outer"], "m", "tube outer radius R", check=pos),
+            parameter("r_inner", t["r_inner"], "m", "tube inner radius r", check=pos),
+            parameter("E", t["E"], "Pa", "Young's modulus", check=pos),
+            parameter("nu", t["nu"], "", "Poisson's ratio", check=Range(-1.0, 0.5, lo_open=True, hi_open=True)),
+            parameter("rho", t["rho"], "kg/m3", "tube density", check=pos),
+            parameter("elements_per_beam", 1, "", "frame elements per beam", type="Integer", check=Range(1, None)),
+            parameter("coupling", "flexible", "",
+                      "'flexible' (FEM delta), 'rigid' (delta = 0, same J), 'hub_only' (J = hub_inertia)",
+                      type="String", check=Choice(("flexible", "rigid", "hub_only"))),
+            parameter("q0", [1.0, 0.0, 0.0, 0.0], "", "initial quaternion, scalar first, body -> inertial",
+                      size=4, check=Predicate(_nonzero_finite, "a non-zero finite quaternion (it is normalised)")),
+            parameter("w0", [0.0, 0.0, 0.0], "rad/s", "initial body rate", size=3, check=Range()),
+            parameter("sun_inertial", list(DEFAULT_SUN_INERTIAL), "",
+                      "sun direction in the inertial frame (normalised); default the paper's beta0 = 60 deg "
+                      "lighting of bay 1 (60 deg from the ring axis towards the chord node 1 -> 2)", size=3,
+                      check=Predicate(_nonzero_finite, "a non-zero finite direction")),
+            parameter("max_substep", 1e-2, "s", "largest RK4 sub-step inside one step", check=pos),
+            input_port("Tc", "N.m", "control torque, body axes", size=3),
+            input_port("D", "N.m", "flexible torque on the hub from the structure (eq. 24)", size=3),
+            input_port("eta_dot", "", "modal rates from the structure (for J w + delta^T eta_dot)", size=n),
+            output_port("euler", "rad", "roll, pitch, yaw (3-2-1 sequence; roll = 0 at gimbal lock)", size=3),
+            output_port("gimbal_lock", "", "pitch at +-90 deg: roll/yaw not separable", type="Boolean",
+                        start=False),
+            output_port("w", "rad/s", "body angular rate", size=3),
+            output_port("w_dot", "rad/s2", "body angular acceleration (eq. 24, latest inputs)", size=3),
+            output_port("q", "", "attitude quaternion, scalar first, body -> inertial", size=4,
+                        start=[1.0, 0.0, 0.0, 0.0]),
+            output_port("sun_dir", "", "sun direction in the body (antenna) frame = R(q)^T sun_inertial",
+                        size=3, start=list(DEFAULT_SUN_INERTIAL)),
+            output_port("H", "N.m.s", "total angular momentum R(q) (J w + delta^T eta_dot), inertial frame",
+                        size=3),
+        ]
+
+    # ---------------------------------------------------------------- life cycle
+    def coupling(self) -> CouplingData:
+        """Coupling data for the current parameters (from the structural FEM, cached)."""
+        truss = {k: self[k] for k in TRUSS_DEFAULTS}
+        return coupling_data(n_modes=self.structural["n_modes"], n_bays=self.structural["n_bays"],
+                             hub_mass=self["hub_mass"], hub_inertia=self["hub_inertia"],
+                             boom_length=self["boom_length"], coupling=self["coupling"], **truss)
+
+    def on_initialize(self, t0: float) -> None:
+        if self["r_inner"] >= self["r_outer"]:
+            raise ParameterError(f"{self.instance_name}.r_inner = {self['r_inner']!r}: expected < r_outer "
+                                 f"= {self['r_outer']!r}")
+        cd = self.coupling()
+        J_eff = effective_inertia(cd.J, cd.delta)
+        q = np.asarray(self["q0"], dtype=float)
+        s = np.asarray(self["sun_inertial"], dtype=float)
+        self.state = {
+            "q": q / np.linalg.norm(q),
+            "w": np.asarray(self["w0"], dtype=float).copy(),
+            "J": cd.J, "delta": cd.delta, "J_eff_inv": np.linalg.inv(J_eff),
+            "sun": s / np.linalg.norm(s),
+        }
+        self._outputs()
+
+    def on_step(self, t: float, h: float) -> None:
+        st = self.state
+        Tc = np.asarray(self["Tc"], dtype=float)
+        D = np.asarray(self["D"], dtype=float)
+        ed = np.asarray(self["eta_dot"], dtype=float)
+        J, delta, Jinv = st["J"], st["delta"], st["J_eff_inv"]
+        n_sub = max(1, math.ceil(h / self["max_substep"] - 1e-9))
+        q, w = rk4_attitude_step(st["q"], st["w"], h, n_sub,
+                                 lambda w_: angular_acceleration(w_, Tc, D, ed, J, delta, Jinv))
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))):
+            raise StepError(f"{self.instance_name}: non-finite attitude state at t = {t + h:.9g} s")
+        st["q"], st["w"] = q, w
+        self._outputs()
+
+    def set(self, name: str, value: Any) -> None:
+        """Set a parameter or input; ``w_dot`` and ``H`` follow the inputs (direct feedthrough)."""
+        super().set(name, value)
+        if self.initialized and self.ports[name].causality == "input":
+            self._feedthrough()
+
+    # ---------------------------------------------------------------- outputs
+    def _feedthrough(self) -> None:
+        st = self.state
+        Tc, D, ed = self["Tc"], self["D"], self["eta_dot"]
+        self["w_dot"] = angular_acceleration(st["w"], Tc, D, ed, st["J"], st["delta"], st["J_eff_inv"])
+        R = quat_to_dcm(st["q"])
+        self["H"] = R @ body_momentum(st["w"], ed, st["J"], st["delta"])
+
+    def _outputs(self) -> None:
+        st = self.state
+        euler, lock = quat_to_euler(st["q"])
+        self["euler"] = euler
+        self["gimbal_lock"] = lock
+        self["w"] = st["w"]
+        self["q"] = st["q"]
+        self["sun_dir"] = quat_to_dcm(st["q"]).T @ st["sun"]
+        self._feedthrough()

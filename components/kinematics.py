@@ -1,0 +1,185 @@
+"""Attitude kinematics: quaternions, the 3-2-1 Euler sequence and its rate matrices.
+
+Conventions (used by the attitude component, the controllers and the reference):
+
+* Quaternion ``q = [q0, q1, q2, q3]``, **scalar first**, unit norm, rotating body
+  vectors into the inertial frame: ``v_inertial = R(q) v_body``.
+* Angular rate ``w`` is the body rate of the body frame relative to the inertial
+  frame, in body axes; ``q' = 1/2 q (x) [0, w]`` (quaternion product).
+* Euler angles ``[roll, pitch, yaw] = [phi, theta, psi]`` in the aerospace
+  **3-2-1 (z-y'-x'') sequence**: ``R = Rz(psi) Ry(theta) Rx(phi)``.
+  Roll and yaw lie in (-pi, pi], pitch in [-pi/2, pi/2].
+* Euler rates (the paper's eq. 27, ``theta' = R(theta) w``, whose printed matrix
+  is garbled; this is the standard 3-2-1 matrix)::
+
+      phi'   = p + (q sin phi + r cos phi) tan theta
+      theta' =      q cos phi - r sin phi
+      psi'   =     (q sin phi + r cos phi) / cos theta
+
+  singular at pitch = +-90 deg (gimbal lock). Its inverse
+  :func:`euler_rate_inverse` (``w = E(theta) theta'``) is finite everywhere,
+  which is what the controller needs (eq. 31 uses ``R^-1``).
+
+At the singularity :func:`quat_to_euler` reports ``gimbal_lock = True`` and
+returns finite angles: roll set to 0, the whole rotation about the vertical in
+yaw (only ``yaw - roll`` or ``yaw + roll`` is defined there), pitch exactly
++-pi/2. Nothing here ever returns NaN for a finite unit quaternion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "GIMBAL_LOCK_COS",
+    "quat_multiply",
+    "quat_normalize",
+    "quat_to_dcm",
+    "quat_from_euler",
+    "quat_to_euler",
+    "quat_derivative",
+    "quat_from_axis_angle",
+    "euler_rate_matrix",
+    "euler_rate_inverse",
+    "euler_rate_inverse_dot",
+    "skew",
+]
+
+#: Pitch is reported as singular (gimbal lock) when ``cos(pitch)`` is below this.
+GIMBAL_LOCK_COS = 1e-6
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrix ``[v]x`` with ``[v]x u = v x u``."""
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a (x) b`` of scalar-first quaternions."""
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return np.array([
+        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+        a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+        a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+        a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+    ])
+
+
+def quat_normalize(q: np.ndarray) -> np.ndarray:
+    """``q / |q|`` (the sign is kept, so an integrated quaternion stays continuous)."""
+    q = np.asarray(q, dtype=float)
+    n = np.linalg.norm(q)
+    if not np.isfinite(n) or n == 0.0:
+        raise ValueError(f"quaternion {q!r} cannot be normalised")
+    return q / n
+
+
+def quat_derivative(q: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``q' = 1/2 q (x) [0, w]`` for body rate ``w`` (rad/s)."""
+    q0, q1, q2, q3 = q
+    p, r_, s = w
+    return 0.5 * np.array([
+        -q1 * p - q2 * r_ - q3 * s,
+        q0 * p + q2 * s - q3 * r_,
+        q0 * r_ + q3 * p - q1 * s,
+        q0 * s + q1 * r_ - q2 * p,
+    ])
+
+
+def quat_to_dcm(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix ``R(q)`` taking body components to inertial components."""
+    q0, q1, q2, q3 = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
+        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)],
+        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)],
+    ])
+
+
+def quat_from_axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Quaternion of a rotation by ``angle`` (rad) about the unit vector ``axis``."""
+    axis = np.asarray(axis, dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    return np.concatenate([[np.cos(0.5 * angle)], np.sin(0.5 * angle) * axis])
+
+
+def quat_from_euler(euler: np.ndarray) -> np.ndarray:
+    """Quaternion of the 3-2-1 Euler angles ``[roll, pitch, yaw]`` (rad)."""
+    phi, theta, psi = 0.5 * np.asarray(euler, dtype=float)
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    q = np.array([
+        cp * ct * cf + sp * st * sf,
+        cp * ct * sf - sp * st * cf,
+        cp * st * cf + sp * ct * sf,
+        sp * ct * cf - cp * st * sf,
+    ])
+    return quat_normalize(q)
+
+
+def quat_to_euler(q: np.ndarray) -> tuple[np.ndarray, bool]:
+    """3-2-1 Euler angles of a quaternion, with the singular pitch flagged.
+
+    Parameters
+    ----------
+    q : array (4,)
+        Scalar-first quaternion (normalised here).
+
+    Returns
+    -------
+    euler : ndarray (3,)
+        ``[roll, pitch, yaw]`` (rad), always finite.
+    gimbal_lock : bool
+        True when ``cos(pitch) < GIMBAL_LOCK_COS``; roll is then set to 0 and
+        yaw carries the rotation about the vertical.
+    """
+    q0, q1, q2, q3 = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    s = 2.0 * (q0 * q2 - q1 * q3)  # sin(pitch)
+    s = min(1.0, max(-1.0, s))
+    c = np.hypot(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))  # |cos(pitch)|
+    pitch = np.arctan2(s, c)
+    if c < GIMBAL_LOCK_COS:
+        # R = Rz(psi) Ry(+-pi/2) Rx(phi) depends on psi -+ phi only; report phi = 0
+        yaw = np.arctan2(-2.0 * (q1 * q2 - q0 * q3), 1.0 - 2.0 * (q1 * q1 + q3 * q3))
+        return np.array([0.0, np.copysign(0.5 * np.pi, s), yaw]), True
+    roll = np.arctan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+    yaw = np.arctan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    return np.array([roll, pitch, yaw]), False
+
+
+def euler_rate_matrix(euler: np.ndarray) -> np.ndarray:
+    """``R(theta)`` of eq. (27), ``theta' = R w``, 3-2-1 sequence (singular at pitch +-90 deg).
+
+    Raises
+    ------
+    ValueError
+        At the singular pitch (``cos(pitch) < GIMBAL_LOCK_COS``).
+    """
+    phi, theta, _ = euler
+    ct = np.cos(theta)
+    if abs(ct) < GIMBAL_LOCK_COS:
+        raise ValueError(f"Euler rate matrix is singular at pitch = {np.degrees(theta):.6g} deg")
+    sf, cf, tt = np.sin(phi), np.cos(phi), np.tan(theta)
+    return np.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
+
+
+def euler_rate_inverse(euler: np.ndarray) -> np.ndarray:
+    """``E(theta) = R(theta)^-1``: ``w = E theta'`` (finite at every attitude)."""
+    phi, theta, _ = euler
+    sf, cf, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+    return np.array([[1.0, 0.0, -st], [0.0, cf, sf * ct], [0.0, -sf, cf * ct]])
+
+
+def euler_rate_inverse_dot(euler: np.ndarray, euler_dot: np.ndarray) -> np.ndarray:
+    """Time derivative of :func:`euler_rate_inverse` along ``theta'``."""
+    phi, theta, _ = euler
+    dphi, dtheta, _ = euler_dot
+    sf, cf, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+    return np.array([
+        [0.0, 0.0, -ct * dtheta],
+        [0.0, -sf * dphi, cf * ct * dphi - sf * st * dtheta],
+        [0.0, -cf * dphi, -sf * ct * dphi - cf * st * dtheta],
+    ])
