@@ -1,0 +1,251 @@
+"""Bad input gets one clear line naming the culprit; results up to a failure are kept."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from components.base import Component, input_port, output_port
+from cosim.cli import main as cosim_main
+from cosim.errors import ConfigurationError, Interrupted, SlaveStepError
+from cosim.observers import CSVWriter
+from cosim.rerun_observer import RerunRecorder
+from cosim.rrd import read_scalars
+from cosim.system import System
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def write_system(tmp_path: Path, c_fmu: Path, connections: list[tuple[str, str]], extra: str = "",
+                 src_fmu: str | None = None, lag_params: str = "k = 2.0") -> Path:
+    conns = "\n".join(f'[[connections]]\nfrom = "{a}"\nto = "{b}"\n' for a, b in connections)
+    text = f"""
+[system]
+stop_time = 1.0
+macro_step = 0.01
+{extra}
+
+[components.src]
+fmu = "{src_fmu or c_fmu}"
+parameters = {{ y0 = 300.0, k = 1e-9 }}
+
+[components.lag]
+fmu = "{c_fmu}"
+parameters = {{ {lag_params} }}
+
+{conns}
+"""
+    p = tmp_path / "sys.toml"
+    p.write_text(text)
+    return p
+
+
+def run_cli(args: list[str], capsys) -> tuple[int, str]:
+    code = cosim_main(args)
+    err = capsys.readouterr().err.strip()
+    return code, err
+
+
+def one_line(err: str) -> str:
+    lines = [l for l in err.splitlines() if l.strip()]
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    assert lines[0].startswith("cosim: ")
+    return lines[0]
+
+
+def test_missing_fmu_file(tmp_path, c_fmu, capsys):
+    p = write_system(tmp_path, c_fmu, [("src.y", "lag.u")], src_fmu=str(tmp_path / "nothere.fmu"))
+    code, err = run_cli(["run", str(p), "--quiet"], capsys)
+    assert code == 2
+    assert "slave 'src': FMU file not found" in one_line(err)
+
+
+def test_file_that_is_not_a_zip(tmp_path, c_fmu, capsys):
+    bad = tmp_path / "bad.fmu"
+    bad.write_text("not a zip")
+    p = write_system(tmp_path, c_fmu, [("src.y", "lag.u")], src_fmu=str(bad))
+    code, err = run_cli(["run", str(p), "--quiet"], capsys)
+    assert code == 2 and "is not an FMU (not a zip archive)" in one_line(err)
+
+
+def test_fmu_without_cosimulation(tmp_path, c_fmu, capsys):
+    me = tmp_path / "me.fmu"
+    md = (ROOT / "tests/data/cfmu/modelDescription.xml").read_text()
+    md = md.replace('<CoSimulation modelIdentifier="lag"', '<ModelExchange modelIdentifier="lag"')
+    with zipfile.ZipFile(me, "w") as z:
+        z.writestr("modelDescription.xml", md)
+    p = write_system(tmp_path, c_fmu, [("src.y", "lag.u")], src_fmu=str(me))
+    code, err = run_cli(["run", str(p), "--quiet"], capsys)
+    assert code == 2 and "has no co-simulation interface" in one_line(err)
+
+
+@pytest.mark.parametrize("conn, message", [
+    (("nope.y", "lag.u"), r"no component 'nope'; components are: src, lag"),
+    (("src.yy", "lag.u"), r"src has no port 'yy'; its outputs are: y, v"),
+    (("src.y", "lag.y"), r"connection target 'lag.y' is an output, expected an input"),
+    (("src.y", "lag.count"), r"src.y -> lag.count: type mismatch, Real to Integer"),
+    (("src.y", "lag.T_degC"), r"src.y -> lag.T_degC: unit mismatch, K to degC"),
+    (("src.v", "lag.u"), r"src.v -> lag.u: size mismatch, 2 value\(s\) to 1"),
+])
+def test_bad_connections(tmp_path, c_fmu, capsys, conn, message):
+    p = write_system(tmp_path, c_fmu, [conn])
+    code, err = run_cli(["run", str(p), "--quiet"], capsys)
+    assert code == 2
+    import re
+
+    assert re.search(message, one_line(err)), err
+
+
+def test_input_with_two_sources(tmp_path, c_fmu, capsys):
+    p = write_system(tmp_path, c_fmu, [("src.y", "lag.u"), ("src.v[1]", "lag.u")])
+    code, err = run_cli(["run", str(p), "--quiet"], capsys)
+    assert code == 2 and "input lag.u has two sources: src.y and src.v[1]" in one_line(err)
+
+
+def test_every_problem_listed_at_once(tmp_path, c_fmu, capsys):
+    p = write_system(tmp_path, c_fmu, [("src.y", "lag.T_degC"), ("src.v", "lag.u"), ("x.y", "lag.u")],
+                     lag_params="k = 2.0, kk = 1.0")
+    code, err = run_cli(["run", str(p), "--quiet"], capsys)
+    line = one_line(err)
+    assert code == 2 and "4 problems" in line
+    assert "no parameter 'kk'" in line and "unit mismatch" in line and "size mismatch" in line and "no component 'x'" in line
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--macro-step", "0"], "macro step must be a number > 0 s"),
+    (["--macro-step", "-0.1"], "macro step must be a number > 0 s"),
+    (["--stop-time", "-1"], "stop time -1.0 s must be after start time 0.0 s"),
+    (["--macro-step", "0.3"], "is not a whole number of macro steps"),
+])
+def test_bad_times(tmp_path, c_fmu, capsys, args, message):
+    p = write_system(tmp_path, c_fmu, [("src.y", "lag.u")])
+    code, err = run_cli(["run", str(p), "--quiet", *args], capsys)
+    assert code == 2 and message in one_line(err)
+
+
+def test_unknown_model_and_parameter(tmp_path, capsys):
+    p = tmp_path / "s.toml"
+    p.write_text('[system]\nstop_time=1.0\n[components.a]\nmodel="Nope"\n[components.b]\nmodel="CoupledMass"\nparameters={mass=1.0}\n')
+    code, err = run_cli(["run", str(p), "--quiet", "--master", "inprocess"], capsys)
+    line = one_line(err)
+    assert code == 2 and "no component model 'Nope'; models are: CoupledMass" in line
+
+
+def test_bad_parameter_value(tmp_path, capsys):
+    p = tmp_path / "s.toml"
+    p.write_text('[system]\nstop_time=1.0\n[components.b]\nmodel="CoupledMass"\nparameters={m=-2.0, mass=1}\n')
+    for master in ("inprocess", "fmu"):
+        code, err = run_cli(["run", str(p), "--quiet", "--master", master], capsys)
+        line = one_line(err)
+        assert code == 2 and "no parameter 'mass'; parameters are: m, k, c, kc, x0, v0" in line
+
+
+def read_csv(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_step_failure_names_slave_and_time_and_keeps_results(tmp_path, c_fmu, capsys):
+    p = write_system(tmp_path, c_fmu, [("src.y", "lag.u")], lag_params="k = 2.0, fail_time = 0.5")
+    a, rrd = tmp_path / "a.csv", tmp_path / "a.rrd"
+    code, err = run_cli(["run", str(p), "--quiet", "--csv", str(a), "--rrd", str(rrd)], capsys)
+    line = one_line(err)
+    assert code == 1
+    assert "slave 'lag': step at t=0.5 s failed: lag: deliberate failure" in line
+    assert f"results up to t=0.5 s saved in {a}" in line
+    head, v = read_csv(a)
+    assert v[-1, 0] == pytest.approx(0.5) and len(v) == 51
+    rec = read_scalars(rrd)
+    t, y = rec["lag/y"]
+    assert t[-1] == 500_000_000 and len(t) == 51
+    np.testing.assert_array_equal(y[:, 0], v[:, head.index("lag.y")])
+
+
+def test_nan_output_stops_with_slave_port_and_time(tmp_path, c_fmu, capsys):
+    p = write_system(tmp_path, c_fmu, [("src.y", "lag.u")], lag_params="k = 2.0, nan_time = 0.3")
+    a = tmp_path / "a.csv"
+    code, err = run_cli(["run", str(p), "--quiet", "--csv", str(a)], capsys)
+    line = one_line(err)
+    assert code == 1 and "slave 'lag': output y is nan at t=0.3 s" in line
+    _, v = read_csv(a)
+    assert v[-1, 0] == pytest.approx(0.29)
+
+
+def test_rrd_reads_back_same_values_as_csv(oscillator_toml, tmp_path, capsys):
+    a, rrd = tmp_path / "a.csv", tmp_path / "a.rrd"
+    assert cosim_main(["run", str(oscillator_toml), "--master", "inprocess", "--csv", str(a),
+                       "--rrd", str(rrd), "--quiet", "--stop-time", "2"]) == 0
+    head, v = read_csv(a)
+    rec = read_scalars(rrd)
+    for col in head[1:]:
+        comp, var = col.split(".")
+        t, y = rec[f"{comp}/{var}"]
+        np.testing.assert_array_equal(t, np.round(v[:, 0] * 1e9).astype(np.int64))
+        np.testing.assert_array_equal(y[:, 0], v[:, head.index(col)])
+
+
+class Bomb(Component):
+    """Raises an exception (or a KeyboardInterrupt) when stepped at t >= t_fail."""
+
+    model_name = "Bomb"
+
+    def __init__(self, t_fail, exc, **kw):
+        super().__init__(**kw)
+        self.t_fail, self.exc = t_fail, exc
+
+    def declare_ports(self):
+        return [input_port("u", "m"), output_port("y", "m")]
+
+    def on_step(self, t, h):
+        if t >= self.t_fail - 1e-12:
+            raise self.exc
+        self["y"] = 2.0 * self["u"]
+
+
+@pytest.mark.parametrize("exc, expected", [(RuntimeError("boom"), SlaveStepError), (KeyboardInterrupt(), Interrupted)])
+def test_exception_leaves_readable_recording_and_csv(tmp_path, exc, expected):
+    s = System(stop_time=2.0, macro_step=0.01)
+    s.add("m", model="CoupledMass", parameters={"x0": 0.1})
+    s.add("b", component=Bomb(0.7, exc))
+    s.connect("m.x", "b.u")
+    a, rrd = tmp_path / "a.csv", tmp_path / "a.rrd"
+    ex = s.build("inprocess", observers=[CSVWriter(a), RerunRecorder(rrd, batch=7)])
+    with pytest.raises(expected) as info:
+        ex.run()
+    if expected is SlaveStepError:
+        assert "slave 'b': step at t=0.7 s failed: RuntimeError: boom" in str(info.value)
+    head, v = read_csv(a)
+    assert v[-1, 0] == pytest.approx(0.7)
+    t, y = read_scalars(rrd)["b/y"]
+    assert t[-1] == 700_000_000
+    np.testing.assert_array_equal(y[:, 0], v[:, head.index("b.y")])
+
+
+def test_ctrl_c_on_cli_keeps_results(tmp_path, oscillator_toml):
+    a, rrd = tmp_path / "a.csv", tmp_path / "a.rrd"
+    env = dict(os.environ)
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(oscillator_toml), "--master", "inprocess",
+                             "--stop-time", "10000", "--csv", str(a), "--rrd", str(rrd)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.time() + 60
+    while time.time() < deadline and (not a.exists() or a.stat().st_size < 50_000):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted at t=" in err and "Traceback" not in err
+    head, v = read_csv(a)
+    t, y = read_scalars(rrd)["mass1/x"]
+    assert len(v) > 100 and len(t) == len(v)
+    np.testing.assert_array_equal(y[:, 0], v[:, head.index("mass1.x")])
