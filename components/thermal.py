@@ -54,11 +54,13 @@ The three equations per beam are integrated together, vectorised over the
 beams, with the classical Runge-Kutta scheme on sub-steps of at most
 ``min(max_substep, 0.1 tau_min)`` (``tau_min = C / (G + 4 sigma eps Tmax^3)``,
 the fastest time constant at the current temperatures, about 21 s with
-Table 4 data); the macro step is split at the eclipse exit and penumbra end,
-where the forcing has kinks. A macro step of 1 ms is one sub-step; 10 s is
-10 sub-steps of 1 s. The truncation error is about ``(dt/tau)^4 / 120``
-relative, below 1e-7 with the defaults, so results do not depend on the macro
-step (measured in ``docs/thermal.md``).
+Table 4 data); sub-steps shorter than ``1e-3 tau_min`` use Heun's 2-stage
+scheme instead (global error below ``(dt/tau)^2 / 6 < 2e-7``). The macro step
+is split at the eclipse exit and penumbra end, where the forcing has kinks. A
+macro step of 1 ms is one Heun sub-step, 1 s one RK4 sub-step, 10 s ten. The
+results do not depend on the macro step beyond 1e-6 relative (measured in
+``docs/thermal.md``: 0.01 s against 10 s agree to 2e-11 in the mean and 6e-9 of
+the perturbation amplitude).
 """
 
 from __future__ import annotations
@@ -297,7 +299,10 @@ def _pieces(a: float, b: float, t_exit: float, pen: float) -> list[tuple[float, 
 
 # --------------------------------------------------------------------------- component
 def _n_bays_ok(v: Any) -> bool:
-    return int(v) == v and int(v) >= 3
+    try:
+        return int(v) == v and int(v) >= 3
+    except (TypeError, ValueError, OverflowError):
+        return False
 
 
 class Thermal(Component):
@@ -333,7 +338,7 @@ class Thermal(Component):
     structural_defaults = {"n_bays": 16}
 
     def declare_ports(self) -> Iterable[Port]:
-        n_bays = int(self.structural["n_bays"]) if _n_bays_ok_safe(self.structural["n_bays"]) else 16
+        n_bays = int(self.structural["n_bays"]) if _n_bays_ok(self.structural["n_bays"]) else 16
         nb = 4 * n_bays
         pos = Range(0.0, None, lo_open=True)
         frac = Range(0.0, 1.0, lo_open=True)
@@ -500,13 +505,6 @@ def _flux_factor_scalar(t: float, t_exit: float, pen: float) -> float:
     if pen > 0.0:
         return min(1.0, max(0.0, (t - t_exit) / pen))
     return 1.0 if t >= t_exit else 0.0
-
-
-def _n_bays_ok_safe(v: Any) -> bool:
-    try:
-        return _n_bays_ok(v)
-    except (TypeError, ValueError):
-        return False
 
 
 def _rhs(x: np.ndarray, f: float, A: np.ndarray, b: float, kc: float) -> np.ndarray:
