@@ -377,3 +377,14 @@ def test_helper_errors():
         sun_for_bay_face(truss, 16, 60.0)
     with pytest.raises(ParameterError, match=r"expected a finite non-zero 3-vector"):
         geometric_lighting(truss, [0, 0, 0])
+
+
+def test_hot_side_faces_the_sun_in_the_structures_frames():
+    # T = Tbar + T_y cos(phi_y) + T_z cos(phi_z): the sun along a beam's +ey makes T_y > 0
+    truss = hoop_truss()
+    for j in (0, 20, 40, 60):
+        ey, ez = truss.frames[j, 1], truss.frames[j, 2]
+        c = _run_geo(ey, 60.0)
+        assert c["T_y"][j] > 5.0 and abs(c["T_z"][j]) < 1e-12
+        c = _run_geo(-ez, 60.0)
+        assert c["T_z"][j] < -5.0 and abs(c["T_y"][j]) < 1e-12
