@@ -47,7 +47,7 @@ class RerunRecorder(Observer):
     """
 
     def __init__(self, path: str | Path | None = None, address: str | None = None,
-                 application_id: str = "hooptruss-cosim", batch: int = 500,
+                 application_id: str = "hooptruss-cosim", batch: int = 2000,
                  extras: Sequence[Any] = (), recording_name: str | None = None) -> None:
         if (path is None) == (address is None):
             raise ValueError("RerunRecorder: give exactly one of path (.rrd) or address (viewer)")

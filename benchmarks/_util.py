@@ -1,0 +1,29 @@
+"""Helpers for the benchmark scripts: machine line and README section updates."""
+
+from __future__ import annotations
+
+import os
+import platform
+import re
+from datetime import date
+from pathlib import Path
+
+README = Path(__file__).resolve().parent / "README.md"
+
+
+def machine() -> str:
+    """One line describing where the figures were measured."""
+    return (f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"{date.today().isoformat()}")
+
+
+def update_section(title: str, body: str) -> None:
+    """Replace (or append) the ``## title`` section of benchmarks/README.md."""
+    text = README.read_text() if README.exists() else "# Benchmarks\n\nFigures written by the scripts in this folder; rerun a script to refresh its section.\n"
+    block = f"## {title}\n\n{body.strip()}\n"
+    pattern = re.compile(rf"^## {re.escape(title)}\n.*?(?=^## |\Z)", re.S | re.M)
+    if pattern.search(text):
+        text = pattern.sub(block + "\n", text)
+    else:
+        text = text.rstrip() + "\n\n" + block
+    README.write_text(text.rstrip() + "\n")
