@@ -12,8 +12,10 @@ Modal analysis solves ``K phi = w^2 M phi`` on the free DOFs (all six DOFs of
 every clamped node removed; the paper's nodes 1 and 17 by default) and returns
 mass-normalised modes expanded to the full DOF vector (zeros at clamped DOFs).
 Small models use dense ``scipy.linalg.eigh``; large ones sparse shift-invert
-Lanczos (``scipy.sparse.linalg.eigsh``) followed by a Rayleigh-Ritz clean-up
-that makes the modes M-orthonormal to round-off even for repeated frequencies.
+Lanczos (``scipy.sparse.linalg.eigsh``). Both are followed by one inverse
+iteration and a Rayleigh-Ritz projection of the shift-inverted operator, which
+makes the modes M-orthonormal to round-off (repeated frequencies included) and
+keeps the low frequencies of very flexible rings accurate.
 """
 
 from __future__ import annotations
@@ -313,18 +315,23 @@ def modal_analysis(model: FEModel, n_modes: int = 6, constrained: bool = True,
     if method == "dense" or k <= n_modes:
         k = min(nf, max(k, n_modes))
         _, v = sla.eigh(Kf.toarray(), Mf.toarray(), subset_by_index=[0, k - 1])
-        # one inverse iteration with the shifted factorisation: the dense solver's error on
-        # the low modes is ~eps * (largest eigenvalue); this brings it down to ~eps * w^2
-        v = lu.solve(np.asarray(Mf @ v))
     else:
         op = spla.LinearOperator((nf, nf), matvec=lu.solve, dtype=float)
-        _, v = spla.eigsh(Kf, k=k, M=Mf, sigma=sigma, which="LM", OPinv=op, tol=1e-12)
-    # Rayleigh-Ritz on the subspace: exact M-orthonormality, clean repeated modes
-    kr = v.T @ (Kf @ v)
-    mr = v.T @ (Mf @ v)
-    w2, y = sla.eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
-    w2 = w2[:n_modes]
-    v = v @ y[:, :n_modes]
+        _, v = spla.eigsh(Kf, k=k, M=Mf, sigma=sigma, which="LM", OPinv=op, tol=1e-12,
+                          v0=np.ones(nf))
+    # Rayleigh-Ritz on the shift-inverted operator S = (K - sigma M)^-1 M, on the basis
+    # X = S V (one inverse iteration). Projecting S rather than K matters: for a flexible
+    # ring the low modes move most elements almost rigidly, and v^T K v then loses ~1e-5
+    # to cancellation, while S is applied through a backward-stable factorisation.
+    # The result is exactly M-orthonormal and clean for repeated frequencies.
+    x = lu.solve(np.asarray(Mf @ v))
+    mx = np.asarray(Mf @ x)
+    a = mx.T @ lu.solve(mx)
+    b = x.T @ mx
+    nu_, y = sla.eigh(0.5 * (a + a.T), 0.5 * (b + b.T))
+    order = np.argsort(nu_)[::-1][:n_modes]  # largest 1/(w^2 - sigma) first
+    w2 = sigma + 1.0 / nu_[order]
+    v = x @ y[:, order]
     # deterministic signs: the largest-magnitude entry of each mode is positive
     idx = np.argmax(np.abs(v), axis=0)
     v = v * np.sign(v[idx, np.arange(v.shape[1])])
