@@ -372,7 +372,7 @@ class FMUSlave(Slave):
                 setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
                           "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[v.type]
                 if v.type == "String":
-                    x = str(x).encode("utf-8") if not isinstance(x, bytes) else x
+                    x = x.decode("utf-8") if isinstance(x, bytes) else str(x)
                 elif v.type == "Integer":
                     x = int(x)
                 elif v.type == "Boolean":
