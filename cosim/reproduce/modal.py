@@ -20,6 +20,9 @@ PAPER_HZ = (0.0956, 0.1450, 0.2656, 0.5135, 0.5621, 0.9534)
 PAPER_LABELS = ("roll", "bend", "respiration", "torsion", "respiration", "respiration")
 #: The paper's antenna mass Ma (kg): 128 m of tube, i.e. 64 beams of 2 m.
 PAPER_MASS_KG = 12.3595
+#: Table 3, first printed row of node 2 (the extracted table lost its layout: which
+#: component each row is, is not recoverable; this row compares with our x at node 2).
+PAPER_TABLE3_NODE2_ROW1 = (-0.0675, 0.0487, 0.1634, 0.1483, -0.3308, 0.4136)
 
 
 def run(section: str = "modal") -> dict[str, Any]:
@@ -41,6 +44,11 @@ def run(section: str = "modal") -> dict[str, Any]:
     fine = modal_model(n_modes=n, elements_per_beam=4)
     f = mm.frequencies_hz
     paper = np.array(PAPER_HZ)
+    # Table 3's normalisation is not stated; unit largest nodal translation per mode
+    # reproduces its magnitudes (signs of modes are arbitrary)
+    trans = mm.Phi[mm.node_dofs[:, :3].ravel()]
+    scale = np.abs(trans).max(axis=0)
+    table3 = {str(k): (mm.Phi[mm.node_dofs[k - 1, :3]] / scale).tolist() for k in (2, 32)}
     rel = f / paper - 1.0
     return {
         "frequencies_hz": [float(x) for x in f],
@@ -53,6 +61,8 @@ def run(section: str = "modal") -> dict[str, Any]:
         "paper_labels": list(PAPER_LABELS),
         "label_shares": [[float(x) for x in row] for row in mm.label_shares],
         "frequencies_hz_4_elements_per_beam": [float(x) for x in fine.frequencies_hz],
+        "table3_unit_max_translation": table3,
+        "paper_table3_node2_row1": list(PAPER_TABLE3_NODE2_ROW1),
     }
 
 
@@ -72,7 +82,21 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
         "",
         f"Antenna mass: ours {result['mass_kg']:.3f} kg (diagonals 2*sqrt(2) m), paper "
         f"{result['paper_mass_kg']:.4f} kg (= 128 m of tube, as if every beam were 2 m long).",
-        "Labels come from the modal kinetic energy shares (radial: respiration, axial: bend, "
-        "tangential with both rings in phase: roll, in anti-phase: torsion).",
+        "Labels: largest share of the posts' motion (top and bottom node as the ring's section): "
+        "radial in phase = respiration, axial or section rotation about the radius = bend, "
+        "tangential in phase = roll, radial in anti-phase (section twist) = torsion.",
     ]
+    if "table3_unit_max_translation" in result:
+        ours = result["table3_unit_max_translation"]["2"][0]
+        lines += [
+            "",
+            "Table 3 (normalisation not stated; with the largest nodal translation of each mode set to 1):",
+            "",
+            "| mode | 1 | 2 | 3 | 4 | 5 | 6 |",
+            "|---|---|---|---|---|---|---|",
+            "| node 2 x, ours | " + " | ".join(f"{v:+.4f}" for v in ours) + " |",
+            "| node 2 first row, paper | " + " | ".join(f"{v:+.4f}" for v in result["paper_table3_node2_row1"]) + " |",
+            "",
+            "The extracted Table 3 lost its row layout, so only magnitudes are compared; mode signs are arbitrary.",
+        ]
     return lines
