@@ -16,6 +16,7 @@ CATALOG: dict[str, str] = {
     "Structure": "components.structure.component:StructureModal",
     "Attitude": "components.attitude:Attitude",
     "Controller": "components.controller:SlidingModeController",
+    "PDController": "components.controller:PDController",
 }
 
 

@@ -1,0 +1,600 @@
+"""Attitude controllers: the paper's double-loop integral sliding mode, and an LQR-designed PID.
+
+Both are discrete, as a flight computer runs them: they sample their inputs at
+``t_k = k * sample_time`` and hold the torque (zero-order hold) until the next
+sample. Inside a co-simulation step ``step(t, h)`` the controller samples at
+``t`` if a sample instant falls in ``[t, t + h)`` (so a master stepping it at
+``h = sample_time`` gets one update per step; at ``h > sample_time`` it still
+updates once per step, with the integrals advanced by the elapsed time). The
+new torque is an output as soon as the step returns: with a Gauss-Seidel
+master that steps the controller before the attitude it acts over
+``[t_k, t_k+1)`` (no delay); with a Jacobi master it acts one macro step later
+(one-sample computational delay). The monolithic reference offers both.
+
+Double-loop integral sliding mode (paper Section 4.2, eq. 28-36)::
+
+    outer:  theta_e = theta_c - theta,          s_w = theta_e + K1 int(theta_e)     (28)
+            w_c = R^-1 (theta_c' + K1 theta_e + rho1 s_w)                           (31)
+    inner:  w_e = w_c - w,                      s_n = w_e + K2 int(w_e)             (34)
+            Tc = w x (J w) + J (w_c' + K2 w_e) + rho2 sw(s_n) + k s_n              (36)
+
+then clipped to +-torque_limit per axis (momentum wheels, 0.03 N m).
+``R^-1 = E(theta)`` is the inverse Euler-rate matrix of the 3-2-1 sequence
+(:func:`components.kinematics.euler_rate_inverse`), finite at every attitude.
+``theta_c`` is held between samples, so ``theta_c' = 0``.
+
+Derivative of the rate command ``w_c'`` (``derivative`` parameter):
+
+* ``'analytic'`` (default): differentiate eq. (31) along the model,
+  ``w_c' = E'(theta, theta') v + E v'`` with ``v = K1 theta_e + rho1 s_w``,
+  ``theta' = R(theta) w`` from the *measured* rate (eq. 27) and
+  ``v' = -(K1 + rho1) theta' + rho1 K1 theta_e``. Exact for the continuous law,
+  no noise amplification, no start-up transient. At gimbal lock (``R``
+  singular) it falls back to the backward difference.
+* ``'backward'``: ``(w_c[k] - w_c[k-1]) / dt``, what a flight code without a
+  model would do; it lags by half a sample.
+
+Switching function ``sw`` (``switching``): ``'sign'`` as in the paper, or
+``'sat'``, ``sat(s_n / phi)`` with boundary layer ``phi``. With rho2 = 3 N m
+(100 x the wheel limit) the sign term alone saturates the wheels whenever
+``s_n`` changes sign: the torque chatters between +-0.03 N m at the sample
+rate. The boundary layer removes the chatter (see docs/attitude.md for which
+reproduces the paper better).
+
+Integrals are rectangle sums with the current error (``I_k = I_k-1 + dt e_k``,
+``dt`` the time since the previous sample, 0 at the first sample).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .attitude import InertiaCheck, coupling_data
+from .base import Choice, Component, Range, input_port, output_port, parameter
+from .errors import ParameterError
+from .kinematics import (GIMBAL_LOCK_COS, euler_rate_inverse, euler_rate_inverse_dot,
+                         euler_rate_matrix)
+
+__all__ = [
+    "SlidingModeController",
+    "PDController",
+    "SMCGains",
+    "SMCState",
+    "smc_sample",
+    "PIDGains",
+    "pid_sample",
+    "design_pid_lqr",
+    "default_controller_inertia",
+    "wrap_angle",
+    "linearized_plant",
+    "pid_continuous",
+    "smc_linear",
+    "loop_margins",
+    "PID_BANDWIDTH",
+]
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to (-pi, pi] (exact for angles already in that interval)."""
+    a = np.asarray(a, dtype=float)
+    return np.where((a > -np.pi) & (a <= np.pi), a, np.pi - np.mod(np.pi - a, 2.0 * np.pi))
+
+
+@functools.lru_cache(maxsize=4)
+def _default_inertia(kind: str) -> tuple:
+    cd = coupling_data()
+    J = cd.J_eff if kind == "effective" else cd.J
+    return tuple(float(v) for v in np.asarray(J).ravel())
+
+
+def default_controller_inertia(kind: str = "effective") -> list[float]:
+    """Inertia the controllers use by default, from the structural FEM with the default spacecraft.
+
+    Parameters
+    ----------
+    kind : {'effective', 'total'}
+        ``'effective'``: ``J - delta^T delta``, the ``J`` of the paper's eq. (24)
+        and therefore of eq. (36) (the sliding-mode default); ``'total'``: the
+        whole rigid spacecraft ``J`` (the low-frequency inertia, used for the
+        PID design).
+
+    Returns
+    -------
+    list of 9 floats (row-major, kg m^2)
+    """
+    if kind not in ("effective", "total"):
+        raise ValueError(f"kind = {kind!r}: expected 'effective' or 'total'")
+    return list(_default_inertia(kind))
+
+
+# --------------------------------------------------------------------------- sliding mode
+@dataclass(frozen=True)
+class SMCGains:
+    """Gains and settings of the double-loop sliding-mode law (eq. 28-36)."""
+
+    rho1: float
+    K1: np.ndarray
+    rho2: float
+    K2: np.ndarray
+    k: np.ndarray
+    J: np.ndarray
+    torque_limit: float
+    switching: str = "sat"
+    phi: float = 1e-4
+    derivative: str = "analytic"
+
+
+@dataclass
+class SMCState:
+    """Discrete state of the sliding-mode controller between samples."""
+
+    I1: np.ndarray          # int theta_e dt (rad s)
+    I2: np.ndarray          # int w_e dt (rad)
+    w_c_prev: np.ndarray    # previous rate command (for the backward difference)
+    started: bool = False
+
+    @classmethod
+    def zero(cls) -> "SMCState":
+        return cls(np.zeros(3), np.zeros(3), np.zeros(3), False)
+
+    def copy(self) -> "SMCState":
+        return SMCState(self.I1.copy(), self.I2.copy(), self.w_c_prev.copy(), self.started)
+
+
+def _switch(s: np.ndarray, how: str, phi: float) -> np.ndarray:
+    if how == "sign":
+        return np.sign(s)
+    return np.clip(s / phi, -1.0, 1.0)
+
+
+def smc_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, st: SMCState, dt: float,
+               g: SMCGains) -> tuple[dict[str, np.ndarray], SMCState]:
+    """One sample of the double-loop integral sliding-mode law.
+
+    Parameters
+    ----------
+    euler, w, euler_cmd : ndarray (3,)
+        Measured roll/pitch/yaw (rad, 3-2-1), body rate (rad/s), commanded angles (rad).
+    st : SMCState
+        State after the previous sample (not modified).
+    dt : float
+        Time since the previous sample (s); ignored at the first sample.
+    g : SMCGains
+
+    Returns
+    -------
+    out : dict
+        ``Tc`` (saturated, N m), ``Tc_unsat``, ``w_cmd`` (rad/s), ``w_cmd_dot``
+        (rad/s2), ``s_w``, ``s_n``.
+    new_state : SMCState
+    """
+    euler = np.asarray(euler, dtype=float)
+    w = np.asarray(w, dtype=float)
+    dt = dt if st.started else 0.0
+    th_e = wrap_angle(np.asarray(euler_cmd, dtype=float) - euler)          # eq. (28)
+    I1 = st.I1 + dt * th_e
+    s_w = th_e + g.K1 * I1
+    E = euler_rate_inverse(euler)
+    v = g.K1 * th_e + g.rho1 * s_w                                          # theta_c' = 0
+    w_c = E @ v                                                             # eq. (31)
+    w_e = w_c - w
+    I2 = st.I2 + dt * w_e
+    s_n = w_e + g.K2 * I2                                                   # eq. (34)
+    use_analytic = g.derivative == "analytic" and abs(np.cos(euler[1])) >= GIMBAL_LOCK_COS
+    if use_analytic:
+        th_dot = euler_rate_matrix(euler) @ w                               # eq. (27)
+        v_dot = -(g.K1 + g.rho1) * th_dot + g.rho1 * g.K1 * th_e
+        w_c_dot = euler_rate_inverse_dot(euler, th_dot) @ v + E @ v_dot
+    else:
+        w_c_dot = (w_c - st.w_c_prev) / dt if (st.started and dt > 0) else np.zeros(3)
+    Jw = g.J @ w
+    Tc = np.cross(w, Jw) + g.J @ (w_c_dot + g.K2 * w_e) \
+        + g.rho2 * _switch(s_n, g.switching, g.phi) + g.k * s_n            # eq. (36)
+    Tc_sat = np.clip(Tc, -g.torque_limit, g.torque_limit)
+    out = {"Tc": Tc_sat, "Tc_unsat": Tc, "w_cmd": w_c, "w_cmd_dot": w_c_dot, "s_w": s_w, "s_n": s_n}
+    return out, SMCState(I1, I2, w_c, True)
+
+
+class _Sampler:
+    """Sample-instant bookkeeping shared by the discrete controllers."""
+
+    @staticmethod
+    def due(t: float, h: float, next_k: int, ts: float) -> bool:
+        return next_k * ts < t + h - 1e-9 * min(h, ts)
+
+    @staticmethod
+    def next_index(t: float, ts: float) -> int:
+        return int(np.floor(t / ts + 1e-9)) + 1
+
+
+class SlidingModeController(Component):
+    """The paper's double-loop integral sliding-mode attitude controller, discrete (ZOH).
+
+    Ports
+    -----
+    parameters
+        ``rho1`` (1/s), ``K1`` (3, 1/s), ``rho2`` (N.m), ``K2`` (3, 1/s), ``k``
+        (3, N.m.s), ``J`` (9, kg.m2, row-major; default the effective inertia
+        ``J - delta^T delta`` of the default spacecraft, eq. 24), ``torque_limit``
+        (N.m per axis), ``switching`` ('sat' or 'sign'), ``phi`` (boundary
+        layer of ``sat``), ``sample_time`` (s), ``derivative`` ('analytic' or
+        'backward', how ``w_c'`` is obtained).
+    inputs
+        ``euler`` (3, rad), ``w`` (3, rad/s), ``euler_cmd`` (3, rad).
+    outputs
+        ``Tc`` (3, N.m, saturated), ``w_cmd`` (3, rad/s), ``s_w`` (3, rad),
+        ``s_n`` (3, rad/s).
+    """
+
+    model_name = "Controller"
+    model_description = ("Double-loop integral sliding-mode attitude controller (Liu et al. 2022, "
+                         "eq. 28-36), discrete with zero-order hold, per-axis torque limit")
+    default_experiment = (0.0, 10.0, 1e-3)
+
+    def declare_ports(self):
+        pos = Range(0.0, None, lo_open=True)
+        nonneg = Range(0.0, None)
+        return [
+            parameter("rho1", 3.0, "1/s", "outer-loop reaching gain (paper: 3)", check=pos),
+            parameter("K1", [10.0] * 3, "1/s", "outer integral gain diag (paper: 10)", size=3, check=pos),
+            parameter("rho2", 3.0, "N.m", "inner switching gain (paper: 3)", check=nonneg),
+            parameter("K2", [100.0] * 3, "1/s", "inner integral gain diag (paper: 100)", size=3, check=pos),
+            parameter("k", [300.0] * 3, "N.m.s", "inner linear gain diag (paper: 300)", size=3, check=nonneg),
+            parameter("J", default_controller_inertia("effective"), "kg.m2",
+                      "inertia used by the law, row-major (default: J - delta^T delta of the default "
+                      "spacecraft, the J of eq. 24)", size=9, check=InertiaCheck()),
+            parameter("torque_limit", 0.03, "N.m", "per-axis wheel torque limit (paper: 0.03)", check=pos),
+            parameter("switching", "sat", "", "'sign' (paper) or 'sat' (boundary layer phi)",
+                      type="String", check=Choice(("sign", "sat"))),
+            parameter("phi", 1e-4, "rad/s", "boundary-layer width of sat(s_n/phi)", check=pos),
+            parameter("sample_time", 1e-3, "s", "controller sample period (zero-order hold)", check=pos),
+            parameter("derivative", "analytic", "",
+                      "rate-command derivative: 'analytic' (eq. 31 differentiated along eq. 27) or "
+                      "'backward' (difference of samples)", type="String",
+                      check=Choice(("analytic", "backward"))),
+            input_port("euler", "rad", "measured roll, pitch, yaw (3-2-1)", size=3),
+            input_port("w", "rad/s", "measured body rate", size=3),
+            input_port("euler_cmd", "rad", "commanded roll, pitch, yaw", size=3),
+            output_port("Tc", "N.m", "control torque, saturated per axis", size=3),
+            output_port("w_cmd", "rad/s", "rate command w_c (eq. 31)", size=3),
+            output_port("s_w", "rad", "outer sliding surface (eq. 28)", size=3),
+            output_port("s_n", "rad/s", "inner sliding surface (eq. 34)", size=3),
+        ]
+
+    def gains(self) -> SMCGains:
+        """The current parameters as an :class:`SMCGains`."""
+        return SMCGains(float(self["rho1"]), np.asarray(self["K1"], float), float(self["rho2"]),
+                        np.asarray(self["K2"], float), np.asarray(self["k"], float),
+                        np.asarray(self["J"], float).reshape(3, 3), float(self["torque_limit"]),
+                        self["switching"], float(self["phi"]), self["derivative"])
+
+    def on_initialize(self, t0: float) -> None:
+        self.state = {"smc": SMCState.zero(), "next_k": int(np.ceil(t0 / self["sample_time"] - 1e-9)),
+                      "t_last": t0}
+        self._gains = self.gains()
+        for name in ("Tc", "w_cmd", "s_w", "s_n"):
+            self[name] = np.zeros(3)
+
+    def on_parameter(self, name: str, value: Any) -> None:
+        if self.initialized:
+            self._gains = self.gains()
+
+    def on_step(self, t: float, h: float) -> None:
+        st = self.state
+        ts = self["sample_time"]
+        if not _Sampler.due(t, h, st["next_k"], ts):
+            return
+        out, st["smc"] = smc_sample(self["euler"], self["w"], self["euler_cmd"], st["smc"],
+                                    t - st["t_last"], self._gains)
+        st["t_last"] = t
+        st["next_k"] = max(st["next_k"] + 1, _Sampler.next_index(t, ts))
+        for name in ("Tc", "w_cmd", "s_w", "s_n"):
+            self[name] = out[name]
+
+    def set_state(self, snapshot) -> None:
+        super().set_state(snapshot)
+        self._gains = self.gains()
+
+
+# --------------------------------------------------------------------------- comparison PID (LQR)
+@dataclass(frozen=True)
+class PIDGains:
+    """Per-axis PID gains (N m/rad, N m s/rad, N m/(rad s)) and the torque limit."""
+
+    Kp: np.ndarray
+    Kd: np.ndarray
+    Ki: np.ndarray
+    torque_limit: float
+
+
+def design_pid_lqr(J: np.ndarray, bandwidth: float = 1.0, integral: bool = True) -> PIDGains:
+    """Per-axis PID gains from an LQR design (python-control) on the rigid-body axis model.
+
+    The axis model is ``J_ii theta'' = T`` with state ``[int theta, theta, theta']``.
+    Bryson-style weights put the closed-loop poles near ``bandwidth``:
+    ``Q = diag((bw^3)^2... )`` scaled so that an angle error ``e`` costs like a
+    torque ``J_ii bw^2 e``. The flexible modes are not in the design model; the
+    margins on the full linearised rigid-flexible plant are checked separately
+    (:func:`loop_margins`, docs/attitude.md).
+
+    Parameters
+    ----------
+    J : array (3, 3) or 9
+        Inertia of the design model (its diagonal is used), kg m^2.
+    bandwidth : float
+        Target closed-loop bandwidth (rad/s).
+    integral : bool
+        Include the integral state (PID) or not (PD).
+
+    Returns
+    -------
+    PIDGains
+        (``torque_limit`` left at 0.03 N m.)
+    """
+    import control
+
+    J = np.asarray(J, dtype=float).reshape(3, 3)
+    wb = float(bandwidth)
+    if not wb > 0:
+        raise ParameterError(f"design_pid_lqr.bandwidth = {bandwidth!r}: expected > 0 rad/s")
+    kp, kd, ki = np.zeros(3), np.zeros(3), np.zeros(3)
+    for i in range(3):
+        j = J[i, i]
+        if integral:
+            A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]])
+            B = np.array([[0.0], [0.0], [1.0 / j]])
+            Q = np.diag([wb ** 2, 1.0, 1.0 / wb ** 2]) * (j * wb ** 2) ** 2
+            K, _, _ = control.lqr(A, B, Q, np.eye(1))
+            ki[i], kp[i], kd[i] = K[0]
+        else:
+            A = np.array([[0.0, 1.0], [0.0, 0.0]])
+            B = np.array([[0.0], [1.0 / j]])
+            Q = np.diag([1.0, 1.0 / wb ** 2]) * (j * wb ** 2) ** 2
+            K, _, _ = control.lqr(A, B, Q, np.eye(1))
+            kp[i], kd[i] = K[0]
+    return PIDGains(kp, kd, ki, 0.03)
+
+
+@functools.lru_cache(maxsize=4)
+def _default_pid(bandwidth: float) -> tuple[tuple, tuple, tuple]:
+    g = design_pid_lqr(np.asarray(default_controller_inertia("total")), bandwidth, integral=False)
+    return tuple(g.Kp), tuple(g.Kd), tuple(g.Ki)
+
+
+#: Default design bandwidth of the comparison controller (rad/s). The default is a
+#: PD (no integral): with the flexible modes (free-free 1.67-2.2 rad/s) near
+#: 1 rad/s the LQR PID is unstable on the rigid-flexible plant above ~0.5 rad/s,
+#: while the collocated PD keeps > 40 dB gain and > 40 deg phase margin
+#: (docs/attitude.md).
+PID_BANDWIDTH = 1.0
+
+
+def pid_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, integ: np.ndarray, dt: float,
+               g: PIDGains) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """One sample of the PID law ``Tc = Kp e + Ki int e - Kd w`` (saturated, anti-windup).
+
+    ``e = theta_c - theta`` (wrapped). The integral is frozen on axes whose
+    torque is saturated in the direction that would grow it (conditional
+    integration), so a long saturation does not wind it up.
+
+    Returns
+    -------
+    out : dict
+        ``Tc``, ``Tc_unsat``, ``w_cmd`` (``(Kp e + Ki int e) / Kd``, the rate the
+        loop drives towards).
+    integ : ndarray (3,)
+        Updated integral of the angle error (rad s).
+    """
+    e = wrap_angle(np.asarray(euler_cmd, float) - np.asarray(euler, float))
+    trial = integ + dt * e
+    T = g.Kp * e + g.Ki * trial - g.Kd * np.asarray(w, float)
+    windup = (np.abs(T) > g.torque_limit) & (np.sign(T) == np.sign(e))
+    integ = np.where(windup, integ, trial)
+    T = g.Kp * e + g.Ki * integ - g.Kd * np.asarray(w, float)
+    w_cmd = (g.Kp * e + g.Ki * integ) / g.Kd
+    return {"Tc": np.clip(T, -g.torque_limit, g.torque_limit), "Tc_unsat": T, "w_cmd": w_cmd}, integ
+
+
+class PDController(Component):
+    """Comparison attitude controller: per-axis PID with LQR-designed gains, discrete (ZOH).
+
+    Gains default to :func:`design_pid_lqr` (PD, no integral) on the
+    whole-spacecraft inertia (from the structural FEM) at
+    :data:`PID_BANDWIDTH`; ``Ki > 0`` makes it a PID. Same torque limit and
+    sampling as the sliding-mode controller, so the two can be swapped in a
+    system file.
+
+    Ports
+    -----
+    parameters
+        ``Kp`` (3, N.m/rad), ``Kd`` (3, N.m.s/rad), ``Ki`` (3, N.m/(rad.s)),
+        ``torque_limit`` (N.m), ``sample_time`` (s).
+    inputs
+        ``euler`` (3, rad), ``w`` (3, rad/s), ``euler_cmd`` (3, rad).
+    outputs
+        ``Tc`` (3, N.m), ``w_cmd`` (3, rad/s).
+    """
+
+    model_name = "PDController"
+    model_description = ("Comparison PID attitude controller, gains from an LQR design (python-control), "
+                         "discrete with zero-order hold, per-axis torque limit")
+    default_experiment = (0.0, 10.0, 1e-3)
+
+    def declare_ports(self):
+        kp, kd, ki = _default_pid(PID_BANDWIDTH)
+        pos = Range(0.0, None, lo_open=True)
+        return [
+            parameter("Kp", list(kp), "N.m/rad", "proportional gain per axis", size=3, check=pos),
+            parameter("Kd", list(kd), "N.m.s/rad", "rate gain per axis", size=3, check=pos),
+            parameter("Ki", list(ki), "N.m/(rad.s)", "integral gain per axis (default 0: PD)", size=3,
+                      check=Range(0.0, None)),
+            parameter("torque_limit", 0.03, "N.m", "per-axis wheel torque limit", check=pos),
+            parameter("sample_time", 1e-3, "s", "controller sample period (zero-order hold)", check=pos),
+            input_port("euler", "rad", "measured roll, pitch, yaw (3-2-1)", size=3),
+            input_port("w", "rad/s", "measured body rate", size=3),
+            input_port("euler_cmd", "rad", "commanded roll, pitch, yaw", size=3),
+            output_port("Tc", "N.m", "control torque, saturated per axis", size=3),
+            output_port("w_cmd", "rad/s", "rate the loop drives towards", size=3),
+        ]
+
+    def gains(self) -> PIDGains:
+        """The current parameters as a :class:`PIDGains`."""
+        return PIDGains(np.asarray(self["Kp"], float), np.asarray(self["Kd"], float),
+                        np.asarray(self["Ki"], float), float(self["torque_limit"]))
+
+    def on_initialize(self, t0: float) -> None:
+        self.state = {"integ": np.zeros(3), "next_k": int(np.ceil(t0 / self["sample_time"] - 1e-9)),
+                      "t_last": t0, "started": False}
+        self["Tc"] = np.zeros(3)
+        self["w_cmd"] = np.zeros(3)
+
+    def on_step(self, t: float, h: float) -> None:
+        st = self.state
+        ts = self["sample_time"]
+        if not _Sampler.due(t, h, st["next_k"], ts):
+            return
+        dt = (t - st["t_last"]) if st["started"] else 0.0
+        out, st["integ"] = pid_sample(self["euler"], self["w"], self["euler_cmd"], st["integ"], dt,
+                                      self.gains())
+        st["t_last"], st["started"] = t, True
+        st["next_k"] = max(st["next_k"] + 1, _Sampler.next_index(t, ts))
+        self["Tc"] = out["Tc"]
+        self["w_cmd"] = out["w_cmd"]
+
+
+# --------------------------------------------------------------------------- linear analysis
+def linearized_plant(J: np.ndarray, delta: np.ndarray, omega: np.ndarray, zeta: float = 0.0):
+    """Linearised rigid-flexible plant about rest (eq. 22-23, 27 at theta = w = 0).
+
+    State ``[theta (3), w (3), eta (n), eta' (n)]``, input the torque (3),
+    outputs ``[theta, w]`` (6). Thermal forcing is a disturbance and is left out.
+
+    Returns
+    -------
+    control.StateSpace
+    """
+    import control
+
+    J = np.asarray(J, float).reshape(3, 3)
+    delta = np.asarray(delta, float).reshape(-1, 3)
+    omega = np.asarray(omega, float)
+    n = omega.size
+    Ji = np.linalg.inv(J - delta.T @ delta)
+    Lam = np.diag(omega**2)
+    C2 = np.diag(2.0 * zeta * omega)
+    A = np.zeros((6 + 2 * n, 6 + 2 * n))
+    A[0:3, 3:6] = np.eye(3)                                   # theta' = w
+    A[3:6, 6:6 + n] = Ji @ delta.T @ Lam                      # w' = Jeff^-1 (T + delta^T (Lam eta + C eta'))
+    A[3:6, 6 + n:] = Ji @ delta.T @ C2
+    A[6:6 + n, 6 + n:] = np.eye(n)
+    A[6 + n:, 6:6 + n] = -Lam - delta @ A[3:6, 6:6 + n]       # eta'' = -Lam eta - C eta' - delta w'
+    A[6 + n:, 6 + n:] = -C2 - delta @ A[3:6, 6 + n:]
+    B = np.zeros((6 + 2 * n, 3))
+    B[3:6] = Ji
+    B[6 + n:] = -delta @ Ji
+    C = np.zeros((6, 6 + 2 * n))
+    C[0:6, 0:6] = np.eye(6)
+    return control.ss(A, B, C, np.zeros((6, 3)))
+
+
+def pid_continuous(g: PIDGains):
+    """The PID of :func:`pid_sample` (no saturation) as a continuous system ``[theta, w] -> Tc``.
+
+    ``Tc = -(Kp + Ki / s) theta - Kd w`` with ``theta_c = 0``; no integrator
+    states when ``Ki = 0`` (a PD).
+    """
+    import control
+
+    D = np.hstack([-np.diag(g.Kp), -np.diag(g.Kd)])
+    if not np.any(g.Ki):
+        return control.ss(np.zeros((0, 0)), np.zeros((0, 6)), np.zeros((3, 0)), D)
+    return control.ss(np.zeros((3, 3)), np.hstack([-np.eye(3), np.zeros((3, 3))]), np.diag(g.Ki), D)
+
+
+def loop_margins(plant, ctrl, axis: int, delay: float = 0.0, n_freq: int = 20000,
+                 w_range: tuple[float, float] = (1e-3, 1e4)) -> dict[str, float]:
+    """Loop-at-a-time stability margins at one torque channel, the other two loops closed.
+
+    The loop is ``L = -K(s) P(s)`` (negative feedback), broken at the plant's
+    torque input ``axis``; the sampled controller's zero-order hold and
+    computation are represented by a pure delay ``delay`` (typically half a
+    sample, or 1.5 samples with a one-sample computational delay) as a
+    3rd-order Pade approximation on every channel. Margins are computed by
+    python-control (:func:`control.stability_margins`) on a frequency-response
+    grid (robust with the lightly damped flexible modes).
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous plant ``Tc -> [theta, w]`` (:func:`linearized_plant`).
+    ctrl : control.StateSpace
+        Continuous controller ``[theta, w] -> Tc`` (:func:`pid_continuous`).
+    axis : int
+        0, 1, 2 for roll, pitch, yaw.
+    delay : float
+        Loop delay (s).
+    n_freq : int
+        Frequency grid points (log spaced over ``w_range``, rad/s).
+
+    Returns
+    -------
+    dict
+        ``gain_margin`` (ratio; inf if the phase never crosses -180 deg),
+        ``gain_margin_dB``, ``phase_margin_deg``, ``stability_margin``
+        (min |1 + L|), ``w_gain_crossover``, ``w_phase_crossover`` (rad/s),
+        ``closed_loop_stable`` (all poles of the full MIMO loop in the open
+        left half plane, max real part below -1e-9), ``max_real_pole``.
+    """
+    import control
+
+    P = plant
+    if delay > 0:
+        num, den = control.pade(delay, 3)
+        d1 = control.ss(control.tf(num, den))
+        Dl = control.append(d1, d1, d1)
+        P = plant * Dl
+    L = -(ctrl * P)
+    F = np.diag([0.0 if j == axis else 1.0 for j in range(3)])
+    Li = control.feedback(L, F, sign=-1)[axis, axis]
+    w = np.logspace(np.log10(w_range[0]), np.log10(w_range[1]), n_freq)
+    gm, pm, sm, wpc, wgc, _ = control.stability_margins(control.frd(Li, w))
+    cl = control.feedback(L, np.eye(3), sign=-1)
+    pr = float(np.max(cl.poles().real))
+    return {"gain_margin": float(gm),
+            "gain_margin_dB": float(20 * np.log10(gm)) if np.isfinite(gm) and gm > 0 else float("inf"),
+            "phase_margin_deg": float(pm), "stability_margin": float(sm),
+            "w_gain_crossover": float(wgc), "w_phase_crossover": float(wpc),
+            "closed_loop_stable": pr < -1e-9, "max_real_pole": pr}
+
+
+def smc_linear(g: SMCGains):
+    """The sliding-mode law linearised at rest inside its boundary layer, ``[theta, w] -> Tc``.
+
+    With ``switching = 'sat'`` and ``|s_n| < phi`` the law of eq. (28)-(36) is
+    linear: ``rho2 sat(s_n/phi) + k s_n = (rho2/phi + k) s_n``; at
+    ``theta = w = 0`` ``E = I`` and the gyroscopic term is second order. The
+    analytic ``w_c'`` is used. States ``[int theta_e, int w_e]``. (With
+    ``'sign'`` there is no linearisation: the relay's describing-function gain
+    is unbounded at small ``s_n``, i.e. a limit cycle at the sample rate.)
+    """
+    import control
+
+    K1, K2, r1 = g.K1, g.K2, g.rho1
+    kk = (g.rho2 / g.phi if g.switching == "sat" else 0.0) + g.k
+    J = g.J
+    I3 = np.eye(3)
+    A = np.zeros((6, 6))
+    A[3:6, 0:3] = np.diag(r1 * K1)                          # I2' = w_e, w_e = w_c - w
+    B = np.zeros((6, 6))
+    B[0:3, 0:3] = -I3                                       # I1' = theta_e = -theta
+    B[3:6, 0:3] = -np.diag(K1 + r1)
+    B[3:6, 3:6] = -I3
+    # w_c = -(K1 + rho1) theta + rho1 K1 I1; w_c' = -(K1 + rho1) w - rho1 K1 theta
+    C = np.hstack([J @ np.diag(K2 * r1 * K1) + np.diag(kk * r1 * K1), np.diag(kk * K2)])
+    D = np.hstack([J @ (-np.diag(r1 * K1) - np.diag(K2 * (K1 + r1))) - np.diag(kk * (K1 + r1)),
+                   J @ (-np.diag(K1 + r1) - np.diag(K2)) - np.diag(kk)])
+    return control.ss(A, B, C, D)
