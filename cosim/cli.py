@@ -102,8 +102,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_ports(args: argparse.Namespace) -> int:
-    from .portdoc import ports_markdown
+    from .portdoc import ports_markdown, sync_readme
 
+    if args.update_readme:
+        current = sync_readme(Path(__file__).resolve().parent.parent / "README.md")
+        print("README.md port tables " + ("were current" if current else "updated"))
+        return 0
     print(ports_markdown(args.model or None))
     return 0
 
@@ -149,6 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     po = sub.add_parser("ports", help="print the port table of the components (markdown)")
     po.add_argument("--model", action="append", help="only this model (repeatable)")
+    po.add_argument("--update-readme", action="store_true", help="regenerate the tables in README.md")
     po.set_defaults(func=_cmd_ports)
     return p
 

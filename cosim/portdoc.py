@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
 from typing import Sequence
 
 from components.catalog import CATALOG, load_class
 
-__all__ = ["ports_markdown"]
+__all__ = ["ports_markdown", "sync_readme"]
 
 
 def ports_markdown(models: Sequence[str] | None = None) -> str:
@@ -27,3 +29,19 @@ def ports_markdown(models: Sequence[str] | None = None) -> str:
             out.append(f"| `{p.name}` | {kind} | {p.type} | {size} | {p.unit or '-'} | {p.description} |")
         out.append("")
     return "\n".join(out)
+
+
+_BLOCK = re.compile(r"(<!-- ports:begin[^\n]*-->\n).*?(<!-- ports:end -->)", re.S)
+
+
+def sync_readme(path: str | Path, write: bool = True) -> bool:
+    """Regenerate the port tables between the README's ``ports:begin/end`` markers.
+
+    Returns True when the file already was current. With ``write=False`` only checks.
+    """
+    path = Path(path)
+    text = path.read_text()
+    new = _BLOCK.sub(lambda m: m.group(1) + ports_markdown() + "\n" + m.group(2), text)
+    if write and new != text:
+        path.write_text(new)
+    return new == text
