@@ -149,3 +149,16 @@ def test_state_roundtrip_and_default_model_shared():
     c.step(1.0, 1.0)
     assert_allclose(c.get("eta"), a, rtol=0, atol=0)
     assert c.model is modal_model()
+
+
+def test_centrifugal_switch():
+    on = StructureModal()
+    off = StructureModal(centrifugal=False)
+    for c in (on, off):
+        c.set("w", [0.0, 0.0, 0.05])
+        c.initialize(0.0)
+        c.step(0.0, 3.0)
+    assert np.all(off.get("eta") == 0.0)
+    q = on.model.modal_centrifugal_force([0.0, 0.0, 0.05])
+    w = on.model.omega
+    assert_allclose(on.get("eta"), q / w**2 * (1 - np.cos(3.0 * w)), rtol=1e-10)

@@ -95,3 +95,14 @@ def test_bad_hub_inertia():
         modal_model(hub_inertia=[-1.0, 0, 0, 0, 1, 0, 0, 0, 1])
     with pytest.raises(ParameterError, match="hub_mass"):
         modal_model(hub_mass=0.0)
+
+
+def test_modal_centrifugal_force(mm):
+    w = np.array([0.01, -0.02, 0.03])
+    r = mm.fe.mesh.nodes - mm.system_cm
+    a = -np.cross(w, np.cross(w, r))
+    field = np.zeros((r.shape[0], 6))
+    field[:, :3] = a
+    assert_allclose(mm.modal_centrifugal_force(w), mm.Phi.T @ (mm.fe.M @ field.ravel()), rtol=1e-10,
+                    atol=1e-14)
+    assert_allclose(mm.modal_centrifugal_force(-w), mm.modal_centrifugal_force(w))  # quadratic

@@ -5,7 +5,10 @@ first ``n_modes`` constrained modes of the antenna (clamped at paper nodes 1
 and 17). Over a macro step of length ``h`` with the inputs held, the modal
 equations of READING.md section 3 (paper eq. 22-23),
 
-    eta'' + 2 zeta Lambda^(1/2) eta' + Lambda eta = Phi^T P_thermal - delta w'
+    eta'' + 2 zeta Lambda^(1/2) eta' + Lambda eta = Phi^T P - delta w'
+
+(``P``: the thermal loads of eq. 19-21 plus, by default, the centrifugal load
+``-w x (w x r)`` of the hub rate, the quadratic term of eq. 23)
 
 are solved exactly: for every mode the affine ODE is written as an augmented
 linear system ``[eta, eta', f]' = [[0, 1, 0], [-w^2, -2 zeta w, 1], [0, 0, 0]]``
@@ -70,7 +73,8 @@ class StructureModal(Component):
     parameters: ``bay_width``, ``height`` (m), ``r_outer``, ``r_inner`` (m), ``E`` (Pa),
     ``nu``, ``rho`` (kg/m3), ``alpha_T`` (1/K), ``T_ref`` (K, stress-free T0),
     ``zeta`` (modal damping ratio), ``hub_mass`` (kg), ``hub_inertia`` (9, kg.m2,
-    row-major about the hub centre), ``boom_length`` (m), ``eta0``, ``eta_dot0``
+    row-major about the hub centre), ``boom_length`` (m), ``centrifugal`` (Boolean,
+    default true: the centrifugal load of the rate ``w``), ``eta0``, ``eta_dot0``
     (initial modal state).
     inputs: ``T_mean``, ``T_y``, ``T_z`` (per beam, K), ``w`` (rad/s), ``w_dot`` (rad/s2).
     outputs: ``eta``, ``eta_dot`` (mass-normalised modal coordinates, kg^0.5 m and
@@ -125,6 +129,8 @@ class StructureModal(Component):
                       "hub inertia about its mass centre, 3x3 row-major, body axes", size=9,
                       check=Predicate(_spd9, "a symmetric positive definite 3x3 matrix (9 values, row-major)")),
             parameter("boom_length", 2.5, "m", "clamped post to hub mass centre along x", check=nonneg),
+            parameter("centrifugal", True, "", "include the centrifugal load of the hub rate w "
+                      "(quadratic term of eq. 23)", type="Boolean"),
             parameter("eta0", 0.0, "", "initial modal coordinates (kg^0.5 m)", size=nm, check=Range()),
             parameter("eta_dot0", 0.0, "", "initial modal rates (kg^0.5 m/s)", size=nm, check=Range()),
             input_port("T_mean", "K", "per-beam mean temperature", size=nb, start=330.0),
@@ -178,8 +184,15 @@ class StructureModal(Component):
         return self._mm.modal_thermal_force(self["T_mean"], self["T_y"], self["T_z"],
                                             self["T_ref"], self["alpha_T"])
 
+    def modal_load(self) -> np.ndarray:
+        """All external modal loads ``Phi^T P``: thermal and (optionally) centrifugal."""
+        q = self.modal_thermal_force()
+        if self["centrifugal"]:
+            q = q + self._mm.modal_centrifugal_force(self["w"])
+        return q
+
     def on_step(self, t: float, h: float) -> None:
-        f = self.modal_thermal_force() - self._mm.delta @ self["w_dot"]  # eq. (23), inputs held
+        f = self.modal_load() - self._mm.delta @ self["w_dot"]  # eq. (23), inputs held
         F = self._transition(h)
         eta, eta_dot = self.state["eta"], self.state["eta_dot"]
         new_eta = F[:, 0, 0] * eta + F[:, 0, 1] * eta_dot + F[:, 0, 2] * f
@@ -196,7 +209,7 @@ class StructureModal(Component):
         mm = self._mm
         eta, eta_dot = self.state["eta"], self.state["eta_dot"]
         w = mm.omega
-        q = self.modal_thermal_force()
+        q = self.modal_load()
         # eq. (24): D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')
         self["D"] = -mm.delta.T @ (q - w * w * eta - 2.0 * self._zeta * w * eta_dot)
         self["eta"] = eta

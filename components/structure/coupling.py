@@ -131,6 +131,8 @@ class ModalModel:
         Whole spacecraft's rigid inertia (hub + antenna) about the system mass centre.
     Q_mean, Q_y, Q_z : ndarray (n_modes, n_beams)
         ``Phi^T B`` of the thermal load maps: see :meth:`modal_thermal_force`.
+    Q_centrifugal : ndarray (n_modes, 3, 3)
+        Modal centrifugal load per entry of ``w w^T``: see :meth:`modal_centrifugal_force`.
     """
 
     truss: HoopTruss
@@ -155,6 +157,7 @@ class ModalModel:
     Q_mean: np.ndarray
     Q_y: np.ndarray
     Q_z: np.ndarray
+    Q_centrifugal: np.ndarray
 
     def __repr__(self) -> str:
         f = ", ".join(f"{x:.4g}" for x in self.frequencies_hz)
@@ -197,6 +200,25 @@ class ModalModel:
         nb = self.truss.n_beams
         tm, ty, tz = (np.broadcast_to(np.asarray(a, dtype=float), (nb,)) for a in (T_mean, T_y, T_z))
         return alpha_T * (self.Q_mean @ (tm - T_ref) + self.Q_y @ ty + self.Q_z @ tz)
+
+    def modal_centrifugal_force(self, w: np.ndarray) -> np.ndarray:
+        """Modal centrifugal load of a steady body rate ``w`` (the quadratic term of eq. 23).
+
+        Every antenna point at ``r`` from the system mass centre feels the inertial
+        acceleration ``-w x (w x r) = (|w|^2 I - w w^T) r``; its modal force is
+        ``Phi^T M a``, linear in the entries of ``w w^T``.
+
+        Parameters
+        ----------
+        w : array (3,)
+            Body rate, body axes (rad/s).
+
+        Returns
+        -------
+        ndarray (n_modes,)
+        """
+        w = np.asarray(w, dtype=float)
+        return np.einsum("mjk,jk->m", self.Q_centrifugal, np.outer(w, w))
 
     def node_displacements(self, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Truss-node translations and rotations from modal coordinates ``Phi eta``.
@@ -268,6 +290,18 @@ def _modal_model_cached(n_bays: int, bay_width: float, height: float, r_outer: f
     _, G = rigid_body_modes(nodes, c_sys)
     delta = Phi.T @ (M @ G)
 
+    # centrifugal fields: a_i = tr(S) r_i - S r_i, S = w w^T; the (j, k) entry of S
+    # contributes delta_jk r_i - e_j r_ik to the translation of node i
+    r = nodes - c_sys[None, :]
+    qc = np.zeros((Phi.shape[1], 3, 3))
+    for j in range(3):
+        for k in range(3):
+            fld = np.zeros((nodes.shape[0], 6))
+            if j == k:
+                fld[:, :3] += r
+            fld[:, j] -= r[:, k]
+            qc[:, j, k] = Phi.T @ (M @ fld.ravel())
+
     bm, by, bz = thermal_load_matrices(fe)
     nn = truss.n_nodes
     node_dofs = 6 * np.arange(nn)[:, None] + np.arange(6)[None, :]
@@ -280,7 +314,7 @@ def _modal_model_cached(n_bays: int, bay_width: float, height: float, r_outer: f
         system_mass=m_sys, system_cm=_frozen(c_sys), system_cm_body=_frozen(c_sys - cfg_hub_pos),
         J_total=_frozen(0.5 * (J_tot + J_tot.T)),
         Q_mean=_frozen(np.asarray((bm.T @ Phi).T)), Q_y=_frozen(np.asarray((by.T @ Phi).T)),
-        Q_z=_frozen(np.asarray((bz.T @ Phi).T)),
+        Q_z=_frozen(np.asarray((bz.T @ Phi).T)), Q_centrifugal=_frozen(qc),
     )
 
 
