@@ -1,0 +1,110 @@
+"""Monolithic reference: conservation, rigid limit, closed loop, agreement with the components."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from components.attitude import Attitude
+from components.controller import SlidingModeController
+from components.errors import ParameterError
+from components.reference import MonolithicReference, run_reference
+from components.structure.component import StructureModal
+from components.thermal import Thermal
+
+W0 = [1e-3, -2e-3, 1.5e-3]
+
+
+def test_momentum_conserved_without_control_to_1e_9():
+    """Tc = 0, thermal shock on: R(q) (J w + delta^T eta') constant over 100 s."""
+    r = run_reference(100.0, controller=None, attitude={"w0": W0})
+    dH, rel = r.momentum_drift()
+    assert np.linalg.norm(r.H[0]) > 1.0
+    assert rel < 1e-9
+    # the thermal load really acts: the antenna moves and exchanges momentum with the hub
+    assert np.abs(r.eta).max() > 1e-7 and np.abs(r.D).max() > 1e-7
+
+
+def test_momentum_conserved_from_rest_paper_initial_condition():
+    """theta(0) = 0, w(0) = 0: H stays 0 to 1e-9 of the momentum hub and antenna exchange."""
+    r = run_reference(100.0, controller=None)
+    dH, rel = r.momentum_drift()
+    exchanged = np.linalg.norm(r.w @ r.extra["J"].T, axis=1).max()
+    assert exchanged > 1e-9
+    assert rel < 1e-9
+    # bounded excursion, no divergence: the attitude is far below a degree
+    assert np.degrees(np.abs(r.euler)).max() < 1e-3
+
+
+def test_rigid_antenna_attitude_stays_zero_under_thermal_shock():
+    """delta = 0 (the paper's 'single rigid body'): thermal loads cannot move the hub."""
+    r = run_reference(20.0, controller=None, attitude={"coupling": "rigid"})
+    assert np.abs(r.euler).max() == 0.0
+    assert np.abs(r.w).max() == 0.0
+
+
+@pytest.mark.parametrize("switching, alpha_T", [("sat", 1e-8), ("sign", 1e-8), ("sat", 1e-5)])
+def test_paper_gains_with_thermal_shock_meet_torque_and_accuracy(switching, alpha_T):
+    """|Tc| <= 0.03 N m per axis at all times; attitude error < 1e-3 deg after 1 s."""
+    r = run_reference(2.0, controller="smc", structure={"alpha_T": alpha_T},
+                      controller_params={"switching": switching})
+    assert np.abs(r.Tc).max() <= 0.03
+    after = r.t >= 1.0
+    assert np.degrees(np.abs(r.euler[after])).max() < 1e-3
+    if switching == "sign":   # rho2 = 3 N m: the wheel torque chatters at its limit
+        assert np.isclose(np.abs(r.Tc).max(), 0.03)
+    else:                     # boundary layer: the torque follows the disturbance
+        assert np.abs(r.Tc).max() < 0.5 * 0.03
+        assert np.abs(r.Tc[-1] + r.D[-1]).max() < 0.05 * np.abs(r.D[-1]).max()
+
+
+def _cosim(t_end: float, h: float, control: bool, w0=(0.0, 0.0, 0.0)):
+    """The four components stepped in-process (controller first, then thermal, structure, attitude)."""
+    th, st, at = Thermal(), StructureModal(), Attitude(w0=list(w0))
+    c = SlidingModeController(sample_time=h)
+    for x in (th, st, at, c):
+        x.initialize(0.0)
+    E, H = [], []
+    for k in range(int(round(t_end / h))):
+        t = k * h
+        c.set("euler", at["euler"])
+        c.set("w", at["w"])
+        c.step(t, h)
+        th.step(t, h)
+        for name in ("T_mean", "T_y", "T_z"):
+            st.set(name, th[name])
+        st.set("w", at["w"])
+        st.set("w_dot", at["w_dot"])
+        st.step(t, h)
+        at.set("Tc", c["Tc"] if control else np.zeros(3))
+        at.set("D", st["D"])
+        at.set("eta_dot", st["eta_dot"])
+        at.step(t, h)
+        E.append(at["euler"])
+        H.append(at["H"])
+    return np.array(E), np.array(H)
+
+
+def test_reference_agrees_with_inprocess_components_controlled():
+    E, _ = _cosim(2.0, 1e-3, True)
+    r = run_reference(2.0, "smc")
+    err = np.abs(E - r.euler[1:]).max(0) / np.abs(r.euler).max(0)
+    assert err.max() < 0.05
+
+
+def test_cosim_momentum_error_is_first_order_coupling_error():
+    drifts = []
+    for h in (1e-2, 5e-3):
+        E, H = _cosim(20.0, h, False, W0)
+        drifts.append(np.abs(H - H[0]).max() / np.linalg.norm(H[0]))
+    r = run_reference(20.0, None, attitude={"w0": W0}, t_segment=1e-2)
+    assert r.momentum_drift()[1] < 1e-9
+    assert 1e-8 < drifts[0] < 1e-4
+    assert 1.7 < drifts[0] / drifts[1] < 2.3   # halves with the macro step
+
+
+def test_reference_rejects_inconsistent_spacecraft():
+    with pytest.raises(ParameterError, match="different spacecraft"):
+        MonolithicReference(attitude={"boom_length": 2.5}, structure={"boom_length": 3.0})
+    with pytest.raises(ParameterError, match="controller"):
+        MonolithicReference(controller="lqg")
