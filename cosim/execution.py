@@ -156,9 +156,13 @@ class Execution:
 
     # ------------------------------------------------------------ value movement
     def _compile(self) -> None:
-        self._transfers: dict[str, list[tuple[Callable, Callable]]] = {n: [] for n in self.slaves}
+        # each transfer: [source, reader, writer, source version last moved (or None: always move)]
+        self._transfers: dict[str, list[list]] = {n: [] for n in self.slaves}
         for scomp, sscal, dcomp, dscal in self.links:
-            self._transfers[dcomp].append((self.slaves[scomp].reader(sscal), self.slaves[dcomp].writer(dscal)))
+            skip = self.slaves[scomp].no_feedthrough(sscal)
+            self._transfers[dcomp].append([scomp, self.slaves[scomp].reader(sscal),
+                                           self.slaves[dcomp].writer(dscal), -1 if skip else None])
+        self.version = {n: 0 for n in self.slaves}
         # recorded columns
         cols: list[tuple[str, str]] = []
         rec = self.system.record
@@ -204,9 +208,27 @@ class Execution:
             self._checks.append((scomp, sscal, self.slaves[scomp].reader(sscal)))
 
     def transfer_to(self, name: str) -> None:
-        """Set every connected input of slave ``name`` from its source's outputs."""
-        for read, write in self._transfers[name]:
+        """Set every connected input of slave ``name`` from its source's outputs.
+
+        A value is not moved again when its source has not stepped since the
+        last move and declares no direct feedthrough (its outputs then cannot
+        have changed): multi-rate sources cost nothing between their steps.
+        """
+        version = self.version
+        for tr in self._transfers[name]:
+            src, read, write, seen = tr
+            if seen is not None:
+                v = version[src]
+                if v == seen:
+                    continue
+                tr[3] = v
             write(read())
+
+    def _invalidate_transfers(self) -> None:
+        for trs in self._transfers.values():
+            for tr in trs:
+                if tr[3] is not None:
+                    tr[3] = -1
 
     def time_of(self, n: int) -> float:
         """Master time of base step ``n`` (integer count, never accumulated)."""
@@ -217,6 +239,7 @@ class Execution:
         steps = min(m, self.n_steps - n)
         s.do_step(self.time_of(n), steps * self.h)
         self.calls[s.name] += 1
+        self.version[s.name] += 1
 
     def read_row(self) -> np.ndarray:
         """Current values of every recorded column."""
@@ -339,6 +362,7 @@ class Execution:
         for n, st in snap["slaves"].items():
             self.slaves[n].set_state(st)
         self.n = snap["n"]
+        self._invalidate_transfers()
         for s in self.slave_list:
             self.transfer_to(s.name)
 

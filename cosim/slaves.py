@@ -157,6 +157,10 @@ class Slave(ABC):
     def can_get_set_state(self) -> bool:
         return True
 
+    def no_feedthrough(self, scalars: Sequence[str]) -> bool:
+        """True when these outputs change only when the slave steps (not when inputs are set)."""
+        return False
+
 
 # ------------------------------------------------------------------------------ in-process
 class InProcessSlave(Slave):
@@ -183,6 +187,11 @@ class InProcessSlave(Slave):
 
     def setup(self, start_time: float, stop_time: float) -> None:
         self._t0 = float(start_time)
+
+    def no_feedthrough(self, scalars: Sequence[str]) -> bool:
+        # components compute outputs in initialize/step only; inputs are written
+        # straight into the port values without recomputing anything
+        return True
 
     def set_parameters(self, values: dict[str, Any]) -> None:
         c = self.component
@@ -314,6 +323,10 @@ class FMUSlave(Slave):
     @property
     def can_get_set_state(self) -> bool:
         return bool(self.md.coSimulation.canGetAndSetFMUstate)
+
+    def no_feedthrough(self, scalars: Sequence[str]) -> bool:
+        deps = {u.variable.name: u.dependencies for u in self.md.outputs}
+        return all(deps.get(s) == [] for s in scalars)
 
     # -- FMI calls with the FMU's own log in the error -----------------------------
     def _call(self, what: str, fn: Callable, *args: Any) -> Any:

@@ -122,6 +122,10 @@ class SlaveTemplate(Fmi2Slave):
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")
         if outputs is not None:
+            # A component's outputs change only in initialize/step, never when an
+            # input is set: no direct feedthrough (dependencies="" in FMI terms).
+            for u in outputs.findall("Unknown"):
+                u.set("dependencies", "")
             iu = SubElement(structure, "InitialUnknowns")
             for u in outputs.findall("Unknown"):
                 SubElement(iu, "Unknown", index=u.get("index"))
