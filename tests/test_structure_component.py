@@ -162,3 +162,15 @@ def test_centrifugal_switch():
     q = on.model.modal_centrifugal_force([0.0, 0.0, 0.05])
     w = on.model.omega
     assert_allclose(on.get("eta"), q / w**2 * (1 - np.cos(3.0 * w)), rtol=1e-10)
+
+
+def test_parameter_change_after_initialize_rebuilds_model():
+    c = StructureModal(eta_dot0=[1e-3, 0, 0])
+    c.initialize(0.0)
+    w1 = c.model.omega.copy()
+    c.set("E", 4 * 210e9)  # frequencies scale with sqrt(E)
+    assert_allclose(c.model.omega, 2 * w1, rtol=1e-9)
+    assert_allclose(c.get("eta_dot"), [1e-3, 0, 0])  # state kept
+    c.set("zeta", 0.1)
+    c.step(0.0, 1.0)
+    assert c.modal_energy() < 0.5 * 1e-6

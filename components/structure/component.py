@@ -151,7 +151,22 @@ class StructureModal(Component):
         """The :class:`ModalModel` behind this component (after :meth:`initialize`)."""
         return self._mm
 
+    _MODEL_PARAMETERS = frozenset({"bay_width", "height", "r_outer", "r_inner", "E", "nu", "rho",
+                                   "hub_mass", "hub_inertia", "boom_length", "zeta"})
+
+    def on_parameter(self, name: str, value) -> None:
+        # a model parameter changed after initialisation: rebuild the modes, keep eta, eta'
+        if self.initialized and name in self._MODEL_PARAMETERS:
+            self._build_model()
+            self._outputs()
+
     def on_initialize(self, t0: float) -> None:
+        self._build_model()
+        self.state = {"eta": np.array(self["eta0"], dtype=float),
+                      "eta_dot": np.array(self["eta_dot0"], dtype=float)}
+        self._outputs()
+
+    def _build_model(self) -> None:
         if self["r_inner"] >= self["r_outer"]:
             raise ParameterError(
                 f"{self.instance_name}.r_inner = {self['r_inner']!r}: expected less than "
@@ -166,9 +181,6 @@ class StructureModal(Component):
         )
         self._disc: dict[float, np.ndarray] = {}
         self._zeta = float(self["zeta"])
-        self.state = {"eta": np.array(self["eta0"], dtype=float),
-                      "eta_dot": np.array(self["eta_dot0"], dtype=float)}
-        self._outputs()
 
     def _transition(self, h: float) -> np.ndarray:
         f = self._disc.get(h)
