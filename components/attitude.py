@@ -288,7 +288,12 @@ def angular_acceleration(w: np.ndarray, Tc: np.ndarray, D: np.ndarray, eta_dot: 
     ``w' = (J - delta^T delta)^-1 (-w x (J w + delta^T eta') + Tc + D)``.
     """
     h = J @ w + delta.T @ eta_dot
-    return J_eff_inv @ (Tc + D - np.cross(w, h))
+    return J_eff_inv @ (Tc + D - _cross(w, h))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # np.cross costs ~15 us on 3-vectors; this is the hot path of every integrator here
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def attitude_rhs(q: np.ndarray, w: np.ndarray, Tc: np.ndarray, D: np.ndarray, eta_dot: np.ndarray,

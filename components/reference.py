@@ -167,6 +167,13 @@ class MonolithicReference:
         self.T_ref = float(self.struct["T_ref"])
         self.n = n_modes
         self.nb = 4 * n_bays
+        self._Q = np.hstack([mm.Q_mean, mm.Q_y, mm.Q_z])
+        self._Tref_vec = np.concatenate([np.full(self.nb, self.T_ref), np.zeros(2 * self.nb)])
+        x_test = np.random.default_rng(0).normal(size=(3, self.nb)) + self.T_ref
+        if not np.allclose(self._thermal_force(x_test),
+                           mm.modal_thermal_force(x_test[0], x_test[1], x_test[2], self.T_ref, self.alpha_T),
+                           rtol=1e-12, atol=1e-30):
+            raise AssertionError("MonolithicReference: stacked thermal projection differs from the structure's")
         ts = self.therm.state
         self.th = ts
         self.sun = st["sun"]
@@ -206,7 +213,9 @@ class MonolithicReference:
                                self.th["x"].ravel()])
 
     def _thermal_force(self, x: np.ndarray) -> np.ndarray:
-        return self.mm.modal_thermal_force(x[0], x[1], x[2], self.T_ref, self.alpha_T)
+        # = ModalModel.modal_thermal_force(x[0], x[1], x[2], T_ref, alpha_T) (checked at construction),
+        # with the three projections stacked into one matrix product for speed
+        return self.alpha_T * (self._Q @ (x.ravel() - self._Tref_vec))
 
     def _lighting(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.th["paper"]:
@@ -234,12 +243,15 @@ class MonolithicReference:
         return np.concatenate([quat_derivative(q, w), wd, eta_dot, edd, dx.ravel()])
 
     def _atol(self) -> np.ndarray:
+        # Absolute tolerances per block. The attitude under thermal load is tiny
+        # (~1e-14 rad with Table 4 data), so q and w need absolute tolerances far
+        # below their size: atol * 1e-9 (1e-24 by default); modal states ~1e-6:
+        # atol * 1e-5; temperatures ~300 K: atol * 1e6 (1e-9 K).
         n = self.n
         a = np.empty(7 + 2 * n + 3 * self.nb)
-        a[0:4] = self.atol
-        a[4:7] = self.atol
-        a[7:7 + 2 * n] = self.atol
-        a[7 + 2 * n:] = self.atol * 1e6  # temperatures ~300 K
+        a[0:7] = self.atol * 1e-9
+        a[7:7 + 2 * n] = self.atol * 1e-5
+        a[7 + 2 * n:] = self.atol * 1e6
         return a
 
     # ---------------------------------------------------------------- run
@@ -271,6 +283,7 @@ class MonolithicReference:
         atol = self._atol()
         rec: dict[str, list] = {k: [] for k in ("t", "q", "euler", "w", "w_dot", "eta", "eta_dot", "D",
                                                  "H", "Tc", "Tc_unsat", "w_cmd", "s_w", "s_n", "T_mean")}
+        h_try = ts           # first step of the next segment: the largest step of the previous one
         smc_state = SMCState.zero()
         integ = np.zeros(3)
         pending = np.zeros(3)
@@ -303,16 +316,17 @@ class MonolithicReference:
                 rec["D"].append(D)
                 rec["H"].append(quat_to_dcm(q) @ body_momentum(w, eta_dot, self.J, self.delta))
                 for key in ("Tc", "Tc_unsat", "w_cmd", "s_w", "s_n"):
-                    rec[key].append(np.asarray(out[key], dtype=float).copy())
+                    rec[key].append(np.asarray(out.get(key, zero), dtype=float).copy())
                 rec["T_mean"].append(float(x[0].mean()))
             if k == n_seg:
                 break
             sol = solve_ivp(self.rhs, (t, t + ts), y, method="DOP853", rtol=self.rtol, atol=atol,
-                            args=(Tc,))
+                            args=(Tc,), first_step=min(h_try, (t + ts) - t))
             if not sol.success:
                 raise StepError(f"MonolithicReference: solve_ivp failed at t = {t:.9g} s: {sol.message}")
             y = sol.y[:, -1].copy()
             y[0:4] /= np.linalg.norm(y[0:4])
+            h_try = float(np.diff(sol.t).max()) if sol.t.size > 1 else ts
         res = ReferenceResult(**{k: np.array(v) for k, v in rec.items()})
         res.extra = {"J": self.J, "delta": self.delta, "omega": self.omega}
         return res
