@@ -15,9 +15,11 @@ from components.errors import CosimError
 
 from . import SECTIONS
 
-__all__ = ["run_sections", "render_markdown", "main", "DEFAULT_REPORT"]
+__all__ = ["run_sections", "render_markdown", "main", "DEFAULT_REPORT", "DEFAULT_JSON"]
 
 DEFAULT_REPORT = Path(__file__).resolve().parents[2] / "docs" / "reproduction.md"
+#: The JSON that the default report is rendered from (committed beside it).
+DEFAULT_JSON = DEFAULT_REPORT.with_suffix(".json")
 
 
 def _module(section: str):
@@ -68,10 +70,13 @@ def main(args: argparse.Namespace) -> int:
     """``cosim reproduce [--only SECTION ...] [--json FILE] [--report FILE]``."""
     sections = list(dict.fromkeys(args.only)) if args.only else list(SECTIONS)
     results = run_sections(sections)
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
-        print(f"wrote {args.json}")
+    targets = [args.json] if args.json else []
+    if not args.only and not args.report:
+        targets.append(DEFAULT_JSON)
+    for target in targets:
+        Path(target).parent.mkdir(parents=True, exist_ok=True)
+        Path(target).write_text(json.dumps(results, indent=2) + "\n")
+        print(f"wrote {target}")
     report = args.report or (None if args.only else DEFAULT_REPORT)
     if report:
         Path(report).parent.mkdir(parents=True, exist_ok=True)
