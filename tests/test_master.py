@@ -142,3 +142,21 @@ def test_vector_element_connection(c_fmu):
     with s.build("fmu") as ex:
         r = ex.run()
     assert r.column("lag.y")[-1] == pytest.approx(2.0 * (1 - np.exp(-5.0)), rel=1e-9)
+
+
+def test_progress_bar_only_on_a_terminal():
+    import io
+
+    from cosim.observers import ProgressBar
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    pipe, tty = io.StringIO(), Tty()
+    for stream in (pipe, tty):
+        with osc.make_system(macro_step=1e-3, stop_time=0.5).build("inprocess", observers=[ProgressBar(stream)]) as ex:
+            ex.run()
+    assert pipe.getvalue() == ""
+    out = tty.getvalue()
+    assert "100.0%" in out and "t=0.5/0.5 s" in out and out.endswith("\n")
