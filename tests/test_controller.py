@@ -203,7 +203,8 @@ def test_linearised_smc_is_stable_with_margins(plant):
         for axis in range(3):
             m = loop_margins(plant, C, axis, delay=0.5e-3)
             assert m["gain_margin_dB"] > 15.0 and m["phase_margin_deg"] > 60.0
-            assert m["max_real_pole"] < 1e-6   # flexible modes: essentially undamped, not unstable
+            # undamped antenna modes stay at |Re| ~ 1e-6 1/s (the accuracy of the eigenvalues here)
+            assert m["max_real_pole"] < 1e-5
 
 
 def test_pd_component_saturates_and_does_not_wind_up():

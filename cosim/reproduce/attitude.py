@@ -67,13 +67,17 @@ def _at(r, t: float) -> int:
     return int(np.argmin(np.abs(r.t - t)))
 
 
-def _settling(t: np.ndarray, err: np.ndarray, level: float) -> float:
-    """First time after which ``err`` stays at or below ``level`` (0 if it never exceeds it)."""
+def _settling(t: np.ndarray, err: np.ndarray, level: float) -> float | None:
+    """First time after which ``err`` stays at or below ``level``.
+
+    0 if it never exceeds it; ``None`` if it is above it at the end of the run
+    (not settled: JSON has no infinity).
+    """
     above = np.nonzero(err > level)[0]
     if above.size == 0:
         return 0.0
     if above[-1] == len(t) - 1:
-        return float("inf")
+        return None
     return float(t[above[-1] + 1])
 
 
@@ -179,6 +183,10 @@ def margins(delay: float = 0.5 * SAMPLE_TIME) -> dict[str, list[dict[str, float]
     return out
 
 
+def _s(v: float | None) -> str:
+    return "not settled" if v is None else f"{v:.3g}"
+
+
 def _fmt(v: list[float]) -> str:
     return ", ".join(f"{x:.3g}" for x in v)
 
@@ -224,9 +232,9 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
         "|---|---|---|---|---|---|",
         f"| max torque (N m) | {r['torque_max_Nm']:.3g} | {r['sign']['torque_max_Nm']:.3g} | "
         f"{r['alpha_T_1.2e-5']['torque_max_Nm']:.3g} | {r['pd']['torque_max_Nm']:.3g} | <= {p['torque_max_Nm']} |",
-        f"| settling to {r['settling_level_deg']:g} deg (s) | {r['settling_time_s']:.3g} | "
-        f"{r['sign']['settling_time_s']:.3g} | {r['alpha_T_1.2e-5']['settling_time_s']:.3g} | "
-        f"{r['pd']['settling_time_s']:.3g} | about {p['settling_time_s']:g} |",
+        f"| settling to {r['settling_level_deg']:g} deg (s) | {_s(r['settling_time_s'])} | "
+        f"{_s(r['sign']['settling_time_s'])} | {_s(r['alpha_T_1.2e-5']['settling_time_s'])} | "
+        f"{_s(r['pd']['settling_time_s'])} | about {p['settling_time_s']:g} |",
         f"| max error after 1 s (deg) | {r['max_error_after_1s_deg']:.3g} | {r['sign']['max_error_after_1s_deg']:.3g} | "
         f"{r['alpha_T_1.2e-5']['max_error_after_1s_deg']:.3g} | {r['pd']['max_error_after_1s_deg']:.3g} | "
         f"{max(p['angle_bias_deg']['1']):.3g} |",
