@@ -42,7 +42,11 @@ rate. The boundary layer removes the chatter (see docs/attitude.md for which
 reproduces the paper better).
 
 Integrals are rectangle sums with the current error (``I_k = I_k-1 + dt e_k``,
-``dt`` the time since the previous sample, 0 at the first sample).
+``dt`` the time since the previous sample, 0 at the first sample). The paper's
+law has no anti-windup: when the wheels saturate for long (a large initial
+error) the integrals wind up and the loop oscillates with growing amplitude;
+``anti_windup = True`` freezes both integrals on saturated axes (conditional
+integration, an addition of ours, off by default).
 """
 
 from __future__ import annotations
@@ -126,6 +130,7 @@ class SMCGains:
     switching: str = "sat"
     phi: float = 1e-4
     derivative: str = "analytic"
+    anti_windup: bool = False
 
 
 @dataclass
@@ -195,6 +200,12 @@ def smc_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, st: SMCS
     Tc = np.cross(w, Jw) + g.J @ (w_c_dot + g.K2 * w_e) \
         + g.rho2 * _switch(s_n, g.switching, g.phi) + g.k * s_n            # eq. (36)
     Tc_sat = np.clip(Tc, -g.torque_limit, g.torque_limit)
+    if g.anti_windup:
+        # conditional integration (not in the paper): on saturated axes keep the
+        # integrals of the previous sample, so a long saturation cannot wind them up
+        sat_axes = np.abs(Tc) > g.torque_limit
+        I1 = np.where(sat_axes, st.I1, I1)
+        I2 = np.where(sat_axes, st.I2, I2)
     out = {"Tc": Tc_sat, "Tc_unsat": Tc, "w_cmd": w_c, "w_cmd_dot": w_c_dot, "s_w": s_w, "s_n": s_n}
     return out, SMCState(I1, I2, w_c, True)
 
@@ -221,8 +232,9 @@ class SlidingModeController(Component):
         (3, N.m.s), ``J`` (9, kg.m2, row-major; default the effective inertia
         ``J - delta^T delta`` of the default spacecraft, eq. 24), ``torque_limit``
         (N.m per axis), ``switching`` ('sat' or 'sign'), ``phi`` (boundary
-        layer of ``sat``), ``sample_time`` (s), ``derivative`` ('analytic' or
-        'backward', how ``w_c'`` is obtained).
+        layer of ``sat``), ``sample_time`` (s), ``anti_windup`` (Boolean, off:
+        the paper's law), ``derivative`` ('analytic' or 'backward', how ``w_c'``
+        is obtained).
     inputs
         ``euler`` (3, rad), ``w`` (3, rad/s), ``euler_cmd`` (3, rad).
     outputs
@@ -252,6 +264,8 @@ class SlidingModeController(Component):
                       type="String", check=Choice(("sign", "sat"))),
             parameter("phi", 1e-4, "rad/s", "boundary-layer width of sat(s_n/phi)", check=pos),
             parameter("sample_time", 1e-3, "s", "controller sample period (zero-order hold)", check=pos),
+            parameter("anti_windup", False, "", "freeze both integrals on saturated axes (not in the paper)",
+                      type="Boolean"),
             parameter("derivative", "analytic", "",
                       "rate-command derivative: 'analytic' (eq. 31 differentiated along eq. 27) or "
                       "'backward' (difference of samples)", type="String",
@@ -270,7 +284,7 @@ class SlidingModeController(Component):
         return SMCGains(float(self["rho1"]), np.asarray(self["K1"], float), float(self["rho2"]),
                         np.asarray(self["K2"], float), np.asarray(self["k"], float),
                         np.asarray(self["J"], float).reshape(3, 3), float(self["torque_limit"]),
-                        self["switching"], float(self["phi"]), self["derivative"])
+                        self["switching"], float(self["phi"]), self["derivative"], bool(self["anti_windup"]))
 
     def on_initialize(self, t0: float) -> None:
         self.state = {"smc": SMCState.zero(), "next_k": int(np.ceil(t0 / self["sample_time"] - 1e-9)),

@@ -250,3 +250,17 @@ def test_bad_controller_inertia_is_rejected(J, why):
 def test_unknown_switching_is_rejected():
     with pytest.raises(ParameterError, match=r"Controller\.switching.*'sign', 'sat'"):
         SlidingModeController(switching="tanh")
+
+
+def test_anti_windup_freezes_integrals_on_saturated_axes_only():
+    g = _gains(anti_windup=True)
+    st = SMCState(np.full(3, 1e-3), np.full(3, 1e-4), np.zeros(3), True)
+    # a large roll error saturates roll; pitch and yaw stay in the linear range
+    out, new = smc_sample([0.1, 0.0, 0.0], np.zeros(3), np.zeros(3), st, 1e-3, g)
+    assert abs(out["Tc_unsat"][0]) > 0.03
+    assert new.I1[0] == st.I1[0] and new.I2[0] == st.I2[0]
+    plain, new_plain = smc_sample([0.1, 0.0, 0.0], np.zeros(3), np.zeros(3), st, 1e-3, _gains())
+    assert new_plain.I1[0] != st.I1[0]
+    for ax in (1, 2):
+        if abs(out["Tc_unsat"][ax]) <= 0.03:
+            assert new.I1[ax] == new_plain.I1[ax]
