@@ -10,8 +10,10 @@ with, at every instant (no held inputs, no coupling delay):
 * thermal (eq. 17-18): the thermal component's reduced tube equations,
   :func:`components.thermal._rhs`, with its lighting (paper classes, or the
   sun direction ``R(q)^T s_inertial`` in geometric mode);
-* structure (eq. 19-23): modal thermal force ``Phi^T P`` from
-  :meth:`ModalModel.modal_thermal_force`, flexible torque
+* structure (eq. 19-23): modal load ``Phi^T P`` = thermal force
+  (:meth:`ModalModel.modal_thermal_force`) plus, when the structure's
+  ``centrifugal`` parameter is on (its default), the centrifugal load of the
+  hub rate (:meth:`ModalModel.modal_centrifugal_force`), flexible torque
   ``D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')`` (eq. 24) and
   ``eta'' = Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta' - delta w'``;
 * attitude (eq. 24): :func:`components.attitude.angular_acceleration` and the
@@ -169,6 +171,14 @@ class MonolithicReference:
         self.nb = 4 * n_bays
         self._Q = np.hstack([mm.Q_mean, mm.Q_y, mm.Q_z])
         self._Tref_vec = np.concatenate([np.full(self.nb, self.T_ref), np.zeros(2 * self.nb)])
+        # the structure's optional centrifugal modal load of the hub rate (quadratic term of eq. 23)
+        self.centrifugal = bool(self.struct["centrifugal"]) if "centrifugal" in self.struct.ports else False
+        self._Qc = np.asarray(mm.Q_centrifugal).reshape(self.n, 9) if self.centrifugal else None
+        if self.centrifugal:
+            w_test = np.array([0.3, -0.2, 0.7])
+            if not np.allclose(self._Qc @ np.outer(w_test, w_test).ravel(), mm.modal_centrifugal_force(w_test),
+                               rtol=1e-12, atol=0.0):
+                raise AssertionError("MonolithicReference: centrifugal projection differs from the structure's")
         x_test = np.random.default_rng(0).normal(size=(3, self.nb)) + self.T_ref
         if not np.allclose(self._thermal_force(x_test),
                            mm.modal_thermal_force(x_test[0], x_test[1], x_test[2], self.T_ref, self.alpha_T),
@@ -217,6 +227,13 @@ class MonolithicReference:
         # with the three projections stacked into one matrix product for speed
         return self.alpha_T * (self._Q @ (x.ravel() - self._Tref_vec))
 
+    def modal_load(self, x: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """``Phi^T P``: thermal (eq. 19-21) plus, if the structure has it on, centrifugal."""
+        F = self._thermal_force(x)
+        if self.centrifugal:
+            F = F + self._Qc @ np.outer(w, w).ravel()
+        return F
+
     def _lighting(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.th["paper"]:
             return self.th["A"], self.th["gabs"]
@@ -235,7 +252,7 @@ class MonolithicReference:
         A, _ = self._lighting(q)
         f = _flux_factor_scalar(t, self.t_exit, self.pen)
         dx = _rhs(x, f, A, self.th["b"], self.th["kc"])                       # eq. (17-18)
-        F = self._thermal_force(x)                                             # Phi^T P, eq. (19-21)
+        F = self.modal_load(x, w)                                              # Phi^T P, eq. (19-21, 23)
         D = self.flexible_torque(eta, eta_dot, F)                              # eq. (24)
         wd = angular_acceleration(w, Tc, D, eta_dot, self.J, self.delta, self.J_eff_inv)
         om = self.omega
@@ -304,7 +321,7 @@ class MonolithicReference:
                     out["Tc"], pending = pending, out["Tc"]
             Tc = np.asarray(out["Tc"], dtype=float)
             if k % record_every == 0 or k == n_seg:
-                F = self._thermal_force(x)
+                F = self.modal_load(x, w)
                 D = self.flexible_torque(eta, eta_dot, F)
                 rec["t"].append(t)
                 rec["q"].append(q.copy())
