@@ -46,7 +46,9 @@ Integrals are rectangle sums with the current error (``I_k = I_k-1 + dt e_k``,
 law has no anti-windup: when the wheels saturate for long (a large initial
 error) the integrals wind up and the loop oscillates with growing amplitude;
 ``anti_windup = True`` freezes both integrals on saturated axes (conditional
-integration, an addition of ours, off by default).
+integration, an addition of ours, off by default; a field of
+:class:`SMCGains` used by :func:`smc_sample` and the monolithic reference, not
+yet a component parameter).
 """
 
 from __future__ import annotations
@@ -232,9 +234,8 @@ class SlidingModeController(Component):
         (3, N.m.s), ``J`` (9, kg.m2, row-major; default the effective inertia
         ``J - delta^T delta`` of the default spacecraft, eq. 24), ``torque_limit``
         (N.m per axis), ``switching`` ('sat' or 'sign'), ``phi`` (boundary
-        layer of ``sat``), ``sample_time`` (s), ``anti_windup`` (Boolean, off:
-        the paper's law), ``derivative`` ('analytic' or 'backward', how ``w_c'``
-        is obtained).
+        layer of ``sat``), ``sample_time`` (s), ``derivative`` ('analytic' or
+        'backward', how ``w_c'`` is obtained).
     inputs
         ``euler`` (3, rad), ``w`` (3, rad/s), ``euler_cmd`` (3, rad).
     outputs
@@ -264,8 +265,6 @@ class SlidingModeController(Component):
                       type="String", check=Choice(("sign", "sat"))),
             parameter("phi", 1e-4, "rad/s", "boundary-layer width of sat(s_n/phi)", check=pos),
             parameter("sample_time", 1e-3, "s", "controller sample period (zero-order hold)", check=pos),
-            parameter("anti_windup", False, "", "freeze both integrals on saturated axes (not in the paper)",
-                      type="Boolean"),
             parameter("derivative", "analytic", "",
                       "rate-command derivative: 'analytic' (eq. 31 differentiated along eq. 27) or "
                       "'backward' (difference of samples)", type="String",
@@ -284,7 +283,7 @@ class SlidingModeController(Component):
         return SMCGains(float(self["rho1"]), np.asarray(self["K1"], float), float(self["rho2"]),
                         np.asarray(self["K2"], float), np.asarray(self["k"], float),
                         np.asarray(self["J"], float).reshape(3, 3), float(self["torque_limit"]),
-                        self["switching"], float(self["phi"]), self["derivative"], bool(self["anti_windup"]))
+                        self["switching"], float(self["phi"]), self["derivative"])
 
     def on_initialize(self, t0: float) -> None:
         self.state = {"smc": SMCState.zero(), "next_k": int(np.ceil(t0 / self["sample_time"] - 1e-9)),

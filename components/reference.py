@@ -37,6 +37,7 @@ same parameters as a co-simulation would use.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -130,6 +131,9 @@ class MonolithicReference:
         Computational delay of the controller (see module docstring).
     rtol, atol : float
         solve_ivp tolerances (``atol`` is scaled per state block).
+    anti_windup : bool
+        Sliding mode only: conditional integration on saturated axes
+        (:attr:`SMCGains.anti_windup`, not in the paper).
     """
 
     def __init__(self, attitude: Mapping[str, Any] | None = None,
@@ -137,7 +141,8 @@ class MonolithicReference:
                  thermal: Mapping[str, Any] | None = None,
                  controller: str | None = "smc",
                  controller_params: Mapping[str, Any] | None = None,
-                 delay_samples: int = 0, rtol: float = 1e-12, atol: float = 1e-15) -> None:
+                 delay_samples: int = 0, rtol: float = 1e-12, atol: float = 1e-15,
+                 anti_windup: bool = False) -> None:
         self.att = Attitude("attitude", **dict(attitude or {}))
         self.att.initialize(0.0)
         n_modes = self.att.structural["n_modes"]
@@ -199,6 +204,9 @@ class MonolithicReference:
             self.ctrl = None
         if self.ctrl is not None:
             self.ctrl.initialize(0.0)
+            self.gains = self.ctrl.gains()
+            if controller == "smc" and anti_windup:
+                self.gains = dataclasses.replace(self.gains, anti_windup=True)
         if delay_samples not in (0, 1):
             raise ParameterError(f"MonolithicReference.delay_samples = {delay_samples!r}: expected 0 or 1")
         self.delay = delay_samples
@@ -313,9 +321,9 @@ class MonolithicReference:
             if self.ctrl is not None:
                 cmd = np.zeros(3)
                 if self.controller == "smc":
-                    out, smc_state = smc_sample(euler, w, cmd, smc_state, ts, self.ctrl.gains())
+                    out, smc_state = smc_sample(euler, w, cmd, smc_state, ts, self.gains)
                 else:
-                    out, integ = pid_sample(euler, w, cmd, integ, ts if k > 0 else 0.0, self.ctrl.gains())
+                    out, integ = pid_sample(euler, w, cmd, integ, ts if k > 0 else 0.0, self.gains)
                 out = dict(out)
                 if self.delay:
                     out["Tc"], pending = pending, out["Tc"]

@@ -253,7 +253,9 @@ def test_unknown_switching_is_rejected():
 
 
 def test_anti_windup_freezes_integrals_on_saturated_axes_only():
-    g = _gains(anti_windup=True)
+    import dataclasses
+
+    g = dataclasses.replace(_gains(), anti_windup=True)
     st = SMCState(np.full(3, 1e-3), np.full(3, 1e-4), np.zeros(3), True)
     # a large roll error saturates roll; pitch and yaw stay in the linear range
     out, new = smc_sample([0.1, 0.0, 0.0], np.zeros(3), np.zeros(3), st, 1e-3, g)
