@@ -33,6 +33,7 @@ __all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_
 
 _ELEM = re.compile(r"^(?P<base>.+)\[(?P<i>\d+)\]$")
 _EXTRACTED: list[str] = []
+_LOADED: list[Any] = []  # FMU libraries stay loaded until the interpreter exits
 
 
 @atexit.register
@@ -318,6 +319,7 @@ class FMUSlave(Slave):
         self._fmu = None
         self._unzip = None
         self._log: list[str] = []
+        self._errors = 0
         self._callbacks = None
 
     @property
@@ -330,17 +332,26 @@ class FMUSlave(Slave):
 
     # -- FMI calls with the FMU's own log in the error -----------------------------
     def _call(self, what: str, fn: Callable, *args: Any) -> Any:
+        """One FMI call; an error status, or an error the FMU logged, raises :class:`FMUError`."""
         self._log.clear()
+        self._errors = 0
         try:
-            return fn(*args)
+            out = fn(*args)
         except Exception as exc:
-            detail = "; ".join(m for m in self._log if "Traceback" not in m)[-400:] or str(exc)
-            raise FMUError(f"slave {self.name!r}: {what} failed: {detail}") from None
+            raise FMUError(f"slave {self.name!r}: {what} failed: {self._detail() or exc}") from None
+        if self._errors:  # logged with status error but returned OK (Python FMUs do)
+            raise FMUError(f"slave {self.name!r}: {what} failed: {self._detail()}")
+        return out
+
+    def _detail(self) -> str:
+        return "; ".join(m for m in self._log if "Traceback" not in m)[-400:]
 
     def _logger(self, component, instance_name, status, category, message) -> None:
         text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
         if status >= 1:  # warning and worse
             self._log.append(text.strip())
+        if status >= 3:
+            self._errors += 1
 
     def setup(self, start_time: float, stop_time: float) -> None:
         from ctypes import byref
@@ -414,9 +425,13 @@ class FMUSlave(Slave):
             except Exception:
                 pass
             try:
-                fmu.freeInstance()
+                # free the instance but never unload the shared library: a Python FMU's
+                # objects can outlive its instance in the interpreter and the garbage
+                # collector would then run code that is no longer mapped (segfault)
+                fmu.fmi2FreeInstance(fmu.component)
             except Exception:
                 pass
+            _LOADED.append(fmu)
         # The extracted folder is removed at interpreter exit, not here: a
         # Python FMU's modules stay imported and may still be needed by other
         # instances of the same FMU in this process.

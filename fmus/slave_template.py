@@ -49,6 +49,7 @@ class SlaveTemplate(Fmi2Slave):
         self.default_experiment = DefaultExperiment(*cls.default_experiment)
         self._c = cls(instance_name=self.instance_name, **_STRUCTURAL)
         self._t0 = float(cls.default_experiment[0])
+        self._failed = None
         self._units = {}
         for name, port, idx in self._c.scalar_variables():
             self._register(name, port, idx)
@@ -67,12 +68,16 @@ class SlaveTemplate(Fmi2Slave):
 
         if port.causality == "parameter":
             def setter(v):
-                if idx is None:
-                    self._c.set(pname, v)
-                else:
-                    arr = self._c.get(pname)
-                    arr[idx] = v
-                    self._c.set(pname, arr)
+                # never let an exception cross into pythonfmu (see _fail)
+                try:
+                    if idx is None:
+                        self._c.set(pname, v)
+                    else:
+                        arr = self._c.get(pname)
+                        arr[idx] = v
+                        self._c.set(pname, arr)
+                except Exception as exc:
+                    self._fail(str(exc) or f"setting {name} failed")
             kw = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                       initial=Fmi2Initial.exact)
         elif port.causality == "input":
@@ -132,17 +137,30 @@ class SlaveTemplate(Fmi2Slave):
         return root
 
     # -- life cycle ----------------------------------------------------------------
+    # pythonfmu 0.7.0 turns a Python exception escaping into it into a C++ exception
+    # whose clean-up corrupts the interpreter (a segfault at a later garbage
+    # collection). So nothing here raises: a failure is logged with status error
+    # (the host sees the message at once) and the next doStep returns fmi2Error.
+    def _fail(self, message):
+        self._failed = message
+        self.log(message, Fmi2Status.error)
+
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._t0 = float(start_time)
 
     def exit_initialization_mode(self):
+        if self._failed:
+            return
         try:
             self._c.initialize(self._t0)
-        except Exception as exc:  # reported to the master through the FMI logger
-            self.log(f"{self.instance_name}: initialisation failed: {exc}", Fmi2Status.error)
-            raise
+        except Exception as exc:
+            self._fail(f"{self.instance_name}: initialisation failed: {exc}")
 
     def do_step(self, current_time, step_size):
+        if self._failed:
+            self.log(f"{self.instance_name}: cannot step after an earlier error: {self._failed}",
+                     Fmi2Status.error)
+            return False
         try:
             self._c.step(current_time, step_size)
         except Exception as exc:
@@ -158,7 +176,10 @@ class SlaveTemplate(Fmi2Slave):
         return {"component": self._c.get_state()}
 
     def _set_fmu_state(self, state):
-        self._c.set_state(state["component"])
+        try:
+            self._c.set_state(state["component"])
+        except Exception as exc:
+            self._fail(f"{self.instance_name}: cannot restore the FMU state: {exc}")
 
     @staticmethod
     def _fmu_state_to_bytes(state):

@@ -51,3 +51,34 @@ def c_fmu(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def oscillator_toml() -> Path:
     return ROOT / "examples" / "oscillator.toml"
+
+
+def simulate_in_subprocess(fmu: Path, tmp: Path, input_csv: Path | None = None, **kwargs) -> "np.ndarray":
+    """``fmpy.simulate_fmu`` in a fresh interpreter (another master process), result as a record array.
+
+    fmpy unloads an FMU's shared library when its simulation ends; doing that
+    to a Python FMU inside the test process can leave objects whose code is
+    unmapped, so other masters' runs happen in their own process, as they would
+    in another tool.
+    """
+    import json
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    out = tmp / f"{fmu.stem}_result.npy"
+    code = (
+        "import json, sys, numpy as np\n"
+        "from fmpy import simulate_fmu\n"
+        "from fmpy.util import read_csv\n"
+        "kw = json.loads(sys.argv[3])\n"
+        "if sys.argv[2]:\n"
+        "    kw['input'] = read_csv(sys.argv[2])\n"
+        "r = simulate_fmu(sys.argv[1], **kw)\n"
+        "np.save(sys.argv[4], r)\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code, str(fmu), str(input_csv or ""), json.dumps(kwargs), str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return np.load(out)

@@ -11,11 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from cosim.cli import main as cosim_main
 from cosim.slaves import FMUSlave
+
+from .conftest import simulate_in_subprocess
 
 
 @pytest.fixture(scope="module")
@@ -40,10 +42,10 @@ def test_build_writes_valid_fmu(built):
     assert float(md.defaultExperiment.stopTime) == 10.0
 
 
-def test_fmu_runs_alone_under_fmpy(built):
+def test_fmu_runs_alone_under_fmpy(built, tmp_path):
     """A free mass (neighbour input held at 0): x = x0 cos(w t)."""
-    r = simulate_fmu(str(built / "CoupledMass.fmu"), stop_time=2.0, step_size=0.01,
-                     start_values={"x0": 0.2, "k": 3.0, "kc": 1.0, "m": 1.0})
+    r = simulate_in_subprocess(built / "CoupledMass.fmu", tmp_path, stop_time=2.0, step_size=0.01,
+                               start_values={"x0": 0.2, "k": 3.0, "kc": 1.0, "m": 1.0})
     np.testing.assert_allclose(r["x"], 0.2 * np.cos(2.0 * r["time"]), atol=1e-12)
 
 

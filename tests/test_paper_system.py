@@ -75,9 +75,9 @@ def test_recording_has_every_coupled_signal_and_the_3d_truss(tmp_path, capsys):
 
 def test_each_fmu_runs_alone_under_fmpy_with_inputs_from_csv(tmp_path):
     """fmpy.simulate_fmu drives each FMU alone from the inputs the co-simulation gave it."""
-    from fmpy import simulate_fmu
-
     from cosim.fmucache import fmu_for
+
+    from .conftest import simulate_in_subprocess
 
     s = paper_system(stop_time=0.2, algorithm="jacobi")
     inputs = {"thermal": ["sun_dir"], "structure": ["T_mean", "T_y", "T_z", "w", "w_dot"],
@@ -100,14 +100,12 @@ def test_each_fmu_runs_alone_under_fmpy_with_inputs_from_csv(tmp_path):
         csv_path = tmp_path / f"{comp}_inputs.csv"
         np.savetxt(csv_path, np.column_stack([table[n] for n in table.dtype.names]), delimiter=",",
                    header=",".join(table.dtype.names), comments="")
-        from fmpy.util import read_csv
-
         fmu = fmu_for(spec.model)
         params = {k: v for k, v in spec.parameters.items() if not isinstance(v, (list, tuple))}
         out_cols = [c for c in r.columns if c.split(".")[0] == comp and c.split(".")[1].split("[")[0] in outputs[comp]]
-        res = simulate_fmu(str(fmu), start_time=0.0, stop_time=0.2, step_size=step, output_interval=step,
-                           input=read_csv(str(csv_path)), start_values=params,
-                           output=[c.split(".", 1)[1] for c in out_cols])
+        res = simulate_in_subprocess(fmu, tmp_path, csv_path, start_time=0.0, stop_time=0.2, step_size=step,
+                                     output_interval=step, start_values=params,
+                                     output=[c.split(".", 1)[1] for c in out_cols])
         for c in out_cols:
             np.testing.assert_allclose(res[c.split(".", 1)[1]], r.column(c)[rows], rtol=1e-9, atol=1e-15,
                                        err_msg=f"{comp}: {c}")
