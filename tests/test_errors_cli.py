@@ -249,3 +249,29 @@ def test_ctrl_c_on_cli_keeps_results(tmp_path, oscillator_toml):
     t, y = read_scalars(rrd)["mass1/x"]
     assert len(v) > 100 and len(t) == len(v)
     np.testing.assert_array_equal(y[:, 0], v[:, head.index("mass1.x")])
+
+
+@pytest.mark.parametrize("master", ["fmu", "inprocess"])
+def test_initialisation_failure_names_component_and_parameters(master):
+    """A check that needs two parameters runs at initialisation; over FMI it still reads as one line."""
+    s = System(stop_time=0.1, macro_step=0.01)
+    s.add("t", model="Thermal", parameters={"r_inner": 0.02})
+    with pytest.raises(ConfigurationError, match=r"t.r_inner = 0.02, r_outer = 0.009733: expected r_inner < r_outer"):
+        s.build(master).run()
+
+
+def test_fmu_rejects_bad_parameter_and_keeps_working(tmp_path):
+    """A rejected value (logged error, no exception across pythonfmu) leaves the process healthy."""
+    import gc
+
+    from cosim.errors import FMUError
+    from cosim.fmucache import fmu_for
+    from cosim.slaves import FMUSlave
+
+    for _ in range(3):
+        s = FMUSlave("m", fmu_for("CoupledMass"))
+        s.setup(0.0, 1.0)
+        with pytest.raises(FMUError, match=r"m.m = -1.0: expected a finite number in \(0, inf\)"):
+            s.set_parameters({"m": -1.0})
+        s.terminate()
+        gc.collect()
