@@ -237,12 +237,18 @@ def test_ctrl_c_on_cli_keeps_results(tmp_path, oscillator_toml):
     env = dict(os.environ)
     proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(oscillator_toml), "--master", "inprocess",
                              "--stop-time", "10000", "--csv", str(a), "--rrd", str(rrd)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            # a background job may inherit SIGINT ignored; a user's terminal does not
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 60
     while time.time() < deadline and (not a.exists() or a.stat().st_size < 50_000):
         time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    try:
+        out, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
     assert proc.returncode == 130, err
     assert "interrupted at t=" in err and "Traceback" not in err
     head, v = read_csv(a)
