@@ -3,7 +3,9 @@
 Master time is an integer count ``n`` of base macro steps; the time of step
 ``n`` is ``t0 + n * h`` (never accumulated). A slave with step multiple ``m``
 steps at every ``n`` divisible by ``m``, over ``m * h`` (clipped at the stop
-time), and its outputs are held in between.
+time); its outputs are published when master time reaches the end of that
+step and held in between, so no slave or recorder ever sees a value before its
+time (see :meth:`Execution.publish`).
 
 * :class:`Jacobi`: every due slave steps from the same inputs (values at
   ``t_n``); values move after all have stepped.
@@ -49,7 +51,7 @@ class Algorithm(ABC):
 
     @abstractmethod
     def step(self, ex: "Execution", n: int) -> None:
-        """Advance the system from base step ``n`` to ``n + 1``."""
+        """Advance the system from base step ``n`` to ``n + 1`` (ending with ``ex.publish(n + 1)``)."""
 
 
 class Jacobi(Algorithm):
@@ -61,6 +63,7 @@ class Jacobi(Algorithm):
         for s in ex.slave_list:
             if n % ex.multiple[s.name] == 0:
                 ex.step_slave(s, n)
+        ex.publish(n + 1)
         for s in ex.slave_list:
             if (n + 1) % ex.multiple[s.name] == 0:
                 ex.transfer_to(s.name)
@@ -85,6 +88,7 @@ class GaussSeidel(Algorithm):
             if n % ex.multiple[s.name] == 0:
                 ex.transfer_to(s.name)
                 ex.step_slave(s, n)
+        ex.publish(n + 1)
 
 
 def graph_order(names: Sequence[str], links: Sequence[tuple]) -> list[str]:
@@ -155,13 +159,40 @@ class Execution:
         self.started = False
 
     # ------------------------------------------------------------ value movement
+    def _reader(self, name: str, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """Reader of a slave's *published* outputs.
+
+        A slave stepping every base step publishes as it steps. A slave with step
+        multiple ``m > 1`` that stepped at ``t_n`` holds its values at
+        ``t_n+m`` internally from then on; they are published (visible to the
+        other slaves and to the recorders) only when master time reaches
+        ``t_n+m``, and until then the values of ``t_n`` are held.
+        """
+        live = self.slaves[name].reader(scalars)
+        if self.multiple[name] == 1:
+            return live
+        slot = [live, None]  # filled when the slaves are initialised
+        self._pub[name].append(slot)
+        return lambda: slot[1]
+
+    def publish(self, n: int) -> None:
+        """Publish the outputs of every multi-rate slave whose step ends at base step ``n``."""
+        for name, slots in self._pub.items():
+            if slots and (n % self.multiple[name] == 0 or n == self.n_steps):
+                for slot in slots:
+                    slot[1] = slot[0]()
+                self.version[name] += 1
+
     def _compile(self) -> None:
-        # each transfer: [source, reader, writer, source version last moved (or None: always move)]
+        self._pub: dict[str, list[list]] = {n: [] for n in self.slaves}
+        # each transfer: [source, published reader, writer, source version last moved
+        # (None: always move), live reader (for initialisation)]
         self._transfers: dict[str, list[list]] = {n: [] for n in self.slaves}
         for scomp, sscal, dcomp, dscal in self.links:
             skip = self.slaves[scomp].no_feedthrough(sscal)
-            self._transfers[dcomp].append([scomp, self.slaves[scomp].reader(sscal),
-                                           self.slaves[dcomp].writer(dscal), -1 if skip else None])
+            self._transfers[dcomp].append([scomp, self._reader(scomp, sscal),
+                                           self.slaves[dcomp].writer(dscal), -1 if skip else None,
+                                           self.slaves[scomp].reader(sscal)])
         self.version = {n: 0 for n in self.slaves}
         # recorded columns
         cols: list[tuple[str, str]] = []
@@ -200,12 +231,12 @@ class Execution:
             by_slave.setdefault(c, []).append((i, v))
         for c, items in by_slave.items():
             idx = np.array([i for i, _ in items])
-            self._col_slaves.append((c, idx, self.slaves[c].reader([v for _, v in items]),
+            self._col_slaves.append((c, idx, self._reader(c, [v for _, v in items]),
                                      [v for _, v in items]))
         # connected outputs are checked for NaN even when not recorded
         self._checks = []
         for scomp, sscal, _, _ in self.links:
-            self._checks.append((scomp, sscal, self.slaves[scomp].reader(sscal)))
+            self._checks.append((scomp, sscal, self._reader(scomp, sscal)))
 
     def transfer_to(self, name: str) -> None:
         """Set every connected input of slave ``name`` from its source's outputs.
@@ -216,13 +247,15 @@ class Execution:
         """
         version = self.version
         for tr in self._transfers[name]:
-            src, read, write, seen = tr
+            src, read, write, seen, _ = tr
             if seen is not None:
                 v = version[src]
                 if v == seen:
                     continue
+                write(read())
                 tr[3] = v
-            write(read())
+            else:
+                write(read())
 
     def _invalidate_transfers(self) -> None:
         for trs in self._transfers.values():
@@ -239,7 +272,8 @@ class Execution:
         steps = min(m, self.n_steps - n)
         s.do_step(self.time_of(n), steps * self.h)
         self.calls[s.name] += 1
-        self.version[s.name] += 1
+        if m == 1:
+            self.version[s.name] += 1  # multi-rate slaves change version when they publish
 
     def read_row(self) -> np.ndarray:
         """Current values of every recorded column."""
@@ -275,10 +309,17 @@ class Execution:
 
     # ------------------------------------------------------------ running
     def initialize(self) -> None:
-        """Set up, parameterise and initialise every slave (idempotent)."""
+        """Set up, parameterise and initialise every slave (idempotent).
+
+        Slaves leave initialisation one after another in the connection
+        graph's order, each after its connected inputs were set from the
+        outputs of those already initialised, so initial outputs are computed
+        from connected values wherever the graph allows (not from start values).
+        """
         if self.started:
             return
         problems = []
+        ready = []
         for spec in self.system.components.values():
             s = self.slaves[spec.name]
             try:
@@ -289,12 +330,26 @@ class Execution:
                 else:
                     params = {k: v for k, v in params.items() if not _is_structural(spec, k)}
                 s.set_parameters(params)
-                s.initialize()
+                ready.append(spec.name)
             except CosimError as exc:
                 problems.append(str(exc))
+        if not problems:
+            done: set[str] = set()
+            for name in graph_order(ready, self.links):
+                try:
+                    for src, _, write, _, live in self._transfers[name]:
+                        if src in done:
+                            write(live())
+                    self.slaves[name].initialize()
+                    done.add(name)
+                except CosimError as exc:
+                    problems.append(str(exc))
         if problems:
             self.terminate()
             raise ConfigurationError(problems, what=f"{self.system.name} initialisation")
+        for name, slots in self._pub.items():
+            for slot in slots:
+                slot[1] = slot[0]()
         self.algorithm.initialize(self)
         self.started = True
 
@@ -355,12 +410,16 @@ class Execution:
 
     def save_state(self) -> dict[str, Any]:
         """Snapshot of every slave and the master's step counter."""
-        return {"n": self.n, "slaves": {n: s.get_state() for n, s in self.slaves.items()}}
+        return {"n": self.n, "slaves": {n: s.get_state() for n, s in self.slaves.items()},
+                "published": {n: [slot[1].copy() for slot in slots] for n, slots in self._pub.items()}}
 
     def restore_state(self, snap: dict[str, Any]) -> None:
         """Restore a snapshot from :meth:`save_state`."""
         for n, st in snap["slaves"].items():
             self.slaves[n].set_state(st)
+        for n, values in snap["published"].items():
+            for slot, v in zip(self._pub[n], values):
+                slot[1] = v.copy()
         self.n = snap["n"]
         self._invalidate_transfers()
         for s in self.slave_list:

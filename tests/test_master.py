@@ -80,6 +80,8 @@ class Counter(Component):
 
 
 def test_multirate_calls_and_hold():
+    """A slave stepped every 10 base steps: a tenth of the calls, outputs published at the end of
+    each of its steps and held in between (never seen before their time)."""
     s = System(stop_time=1.0, macro_step=0.01, algorithm="jacobi")
     s.add("fast", model="CoupledMass", parameters={"x0": 0.1})
     slow = Counter()
@@ -91,13 +93,30 @@ def test_multirate_calls_and_hold():
     assert [h for _, h in slow.log] == pytest.approx([0.1] * 10, rel=1e-12)
     np.testing.assert_allclose([t for t, _ in slow.log], 0.1 * np.arange(10), atol=1e-12)
     calls = r.column("slow.calls")
-    # held between its steps: constant on each block of 10 base steps
-    for k in range(10):
-        block = calls[10 * k + 1: 10 * k + 11]
-        assert np.all(block == k + 1)
-    # it saw the fast slave's output at its own step times (Jacobi: t_n)
+    n = np.arange(len(r.time))
+    # at base step n the slow slave has *completed* floor(n / 10) steps
+    np.testing.assert_array_equal(calls, n // 10)
+    # its step from t_10k used the fast slave's x(t_10k), published at t_10(k+1), held 10 steps
     x = r.column("fast.x")
-    np.testing.assert_array_equal(r.column("slow.u_seen")[10::10], x[0:100:10])
+    u_seen = r.column("slow.u_seen")
+    for k in range(10):
+        np.testing.assert_array_equal(u_seen[10 * (k + 1): 10 * (k + 2)], x[10 * k])
+
+
+def test_multirate_consumer_sees_held_values():
+    """A fast consumer of a slow source sees the source's value of its last completed step."""
+    s = System(stop_time=0.02, macro_step=1e-3, algorithm="gauss-seidel")
+    s.add("slow", model="CoupledMass", parameters={"v0": 1.0, "k": 0.0, "kc": 0.0}, step_multiple=5)
+    seen = Counter()
+    s.add("fast", component=seen)
+    s.connect("slow.x", "fast.u")
+    with s.build("inprocess") as ex:
+        r = ex.run()
+    # slow moves at 1 m/s: its published x is 5 ms * k at base steps 5k..5k+4
+    n = np.arange(len(r.time))
+    np.testing.assert_allclose(r.column("slow.x"), 1e-3 * 5 * (n // 5), atol=1e-15)
+    # the fast slave, stepped from t_n with the input moved at t_n, saw the same held value
+    np.testing.assert_allclose(r.column("fast.u_seen")[1:], 1e-3 * 5 * ((n[1:] - 1) // 5), atol=1e-15)
 
 
 def test_execution_state_round_trip_fmu():
