@@ -35,13 +35,14 @@ are outputs only, in the 3-2-1 sequence of :mod:`components.kinematics`.
 Step: classical RK4 over ``ceil(h / max_substep)`` equal sub-steps with the
 inputs ``Tc``, ``D``, ``eta_dot`` held (zero-order hold).
 
-Direct feedthrough: ``w_dot`` is the algebraic right-hand side of eq. (24) at
-the current state and the *latest* inputs, so it depends directly on ``Tc``,
-``D`` and ``eta_dot`` (it is recomputed whenever one of them is set, and at the
-end of every step). ``H`` depends directly on ``eta_dot``. No other output
-depends on an input directly. The structure takes ``w`` and ``w_dot``; since
-the structure's ``D`` depends only on its own state, the loop has no algebraic
-cycle.
+Outputs and inputs: like every component, the outputs are computed in
+``initialize`` and at the end of ``step`` only, never when an input is set, so
+the FMU has no direct feedthrough (``dependencies=""``). ``w_dot`` is the
+right-hand side of eq. (24) at the new state with the inputs ``Tc``, ``D``,
+``eta_dot`` held over the step just taken, and ``H`` uses the held ``eta_dot``;
+a master that moves new inputs sees them reflected after the next step (a
+coupling delay of one macro step, part of the co-simulation error the
+monolithic reference measures).
 
 Coupling data (``J``, ``delta``, modal frequencies) comes from
 :func:`components.structure.coupling.modal_model`, computed once per parameter
@@ -455,14 +456,8 @@ class Attitude(Component):
         st["q"], st["w"] = q, w
         self._outputs()
 
-    def set(self, name: str, value: Any) -> None:
-        """Set a parameter or input; ``w_dot`` and ``H`` follow the inputs (direct feedthrough)."""
-        super().set(name, value)
-        if self.initialized and self.ports[name].causality == "input":
-            self._feedthrough()
-
     # ---------------------------------------------------------------- outputs
-    def _feedthrough(self) -> None:
+    def _rates(self) -> None:
         st = self.state
         Tc, D, ed = self["Tc"], self["D"], self["eta_dot"]
         self["w_dot"] = angular_acceleration(st["w"], Tc, D, ed, st["J"], st["delta"], st["J_eff_inv"])
@@ -477,4 +472,4 @@ class Attitude(Component):
         self["w"] = st["w"]
         self["q"] = st["q"]
         self["sun_dir"] = quat_to_dcm(st["q"]).T @ st["sun"]
-        self._feedthrough()
+        self._rates()

@@ -70,7 +70,8 @@ def test_rigid_coupling_uses_fem_inertia_with_zero_delta():
     assert_allclose(att.state["J"], cd.J)
     assert np.all(att.state["delta"] == 0)
     att.set("Tc", [0.0, 0.03, 0.0])
-    assert_allclose(att["w_dot"], np.linalg.solve(cd.J, [0.0, 0.03, 0.0]), rtol=1e-12)
+    att.step(0.0, 1e-6)  # w_dot follows the held torque after the step (w ~ 3e-11 rad/s: no gyroscopic term)
+    assert_allclose(att["w_dot"], np.linalg.solve(cd.J, [0.0, 0.03, 0.0]), rtol=1e-9)
 
 
 # --------------------------------------------------------------------------- flexible coupling
@@ -105,14 +106,13 @@ def test_effective_inertia_rejects_inconsistent_delta():
         effective_inertia(np.eye(3), 2.0 * np.eye(3))
 
 
-def test_w_dot_is_direct_feedthrough_of_latest_inputs():
+def test_w_dot_follows_the_inputs_held_over_the_step():
+    """Outputs change only in step (no direct feedthrough, as the FMU declares)."""
     att = Attitude(coupling="hub_only", hub_inertia=AXI, w0=[0.0, 0.1, 0.2])
     att.initialize(0.0)
+    w_dot0 = att.get("w_dot")
     att.set("D", [0.1, 0.0, 0.0])
-    w = att["w"]
-    expected = np.linalg.solve(np.diag([10.0, 10.0, 16.0]),
-                               np.array([0.1, 0, 0]) - np.cross(w, np.diag([10.0, 10.0, 16.0]) @ w))
-    assert_allclose(att["w_dot"], expected, rtol=1e-14)
+    assert_allclose(att["w_dot"], w_dot0, rtol=0, atol=0)  # setting an input changes no output
     att.step(0.0, 0.01)
     w = att["w"]
     expected = np.linalg.solve(np.diag([10.0, 10.0, 16.0]),
@@ -124,8 +124,9 @@ def test_momentum_output_includes_antenna_rates():
     att = Attitude()
     att.initialize(0.0)
     att.set("eta_dot", [1e-3, -2e-3, 5e-4])
+    att.step(0.0, 1e-9)  # at rest, no torque: w stays 0 to round-off
     cd = coupling_data()
-    assert_allclose(att["H"], cd.delta.T @ np.array([1e-3, -2e-3, 5e-4]), rtol=1e-12)
+    assert_allclose(att["H"], cd.delta.T @ np.array([1e-3, -2e-3, 5e-4]), rtol=1e-6)
 
 
 def test_quaternion_stays_normalised_and_sun_rotates():
