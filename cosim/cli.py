@@ -56,6 +56,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.quiet:
         observers.append(ProgressBar())
     ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers)
+    ex.initialize()  # bad parameter values surface here: exit 2, before any output is written
     try:
         result = ex.run(raise_errors=False)
     finally:

@@ -1,7 +1,7 @@
 """FMUs of catalogued components, built on demand and cached by content.
 
 ``--master fmu`` needs an FMU per catalogued component. A prebuilt file in a
-given folder (``cosim build --out DIR``) is used when present; otherwise the
+given folder (``cosim build --out DIR``, given as ``fmu_dir``) must exist and match; otherwise the
 FMU is built once into ``$COSIM_FMU_CACHE`` (default
 ``~/.cache/hooptruss-cosim``) under a key made of the component package's
 content hash and the structural parameters, so it is never stale.
@@ -31,10 +31,23 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
     from fmus.adapter import build_fmu, package_hash
 
     structural = dict(structural or {})
-    if fmu_dir is not None and not structural:
-        candidate = Path(fmu_dir) / f"{model}.fmu"
-        if candidate.exists():
-            return candidate
+    if fmu_dir is not None:
+        from components.catalog import load_class
+        from components.errors import ComponentError
+
+        fmu_dir = Path(fmu_dir)
+        candidate = fmu_dir / f"{model}.fmu"
+        if not fmu_dir.is_dir():
+            raise ComponentError(f"--fmu-dir {fmu_dir}: no such folder")
+        if not candidate.exists():
+            raise ComponentError(f"--fmu-dir {fmu_dir}: no {candidate.name} (write it with `cosim build --out {fmu_dir}`)")
+        defaults = dict(load_class(model).structural_defaults)
+        changed = {k: v for k, v in structural.items() if defaults.get(k) != v}
+        if changed:
+            raise ComponentError(
+                f"--fmu-dir {fmu_dir}: {candidate.name} is built with the default structural parameters "
+                f"{defaults}, the system asks for {changed}; drop --fmu-dir to build a matching FMU")
+        return candidate
     key = json.dumps({k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in sorted(structural.items())})
     tag = hashlib.sha256(key.encode()).hexdigest()[:8]
     folder = cache_dir() / package_hash()

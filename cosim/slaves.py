@@ -386,24 +386,43 @@ class FMUSlave(Slave):
 
     def set_parameters(self, values: dict[str, Any]) -> None:
         for key, val in values.items():
-            if key in self.ports and self.ports[key].size:
-                names = self.ports[key].scalars
-                vals = np.broadcast_to(np.asarray(val), (len(names),))
+            port = self.ports.get(key)
+            if port is not None and port.size:
+                names = port.scalars
+                arr = np.asarray(val, dtype=object)
+                if arr.ndim == 0:
+                    arr = np.full(len(names), val, dtype=object)
+                if arr.shape != (len(names),):
+                    raise FMUError(f"slave {self.name!r}: parameter {key} = {val!r}: expected {len(names)} values")
+                vals = list(arr)
             else:
                 names, vals = [key], [val]
             for n, x in zip(names, vals):
                 v = self.variables[n]
                 setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
                           "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[v.type]
-                if v.type == "String":
-                    x = x.decode("utf-8") if isinstance(x, bytes) else str(x)
-                elif v.type == "Integer":
-                    x = int(x)
-                elif v.type == "Boolean":
-                    x = bool(x)
-                else:
-                    x = float(x)
-                self._call(f"setting parameter {n} = {x!r}", setter, [v.vr], [x])
+                self._call(f"setting parameter {n} = {x!r}", setter, [v.vr], [self._convert(n, v.type, x)])
+
+    def _convert(self, name: str, typ: str, x: Any) -> Any:
+        """A parameter value as the FMI type wants it, or a one-line FMUError."""
+        bad = FMUError(f"slave {self.name!r}: parameter {name} = {x!r}: expected {'an' if typ[0] in 'IE' else 'a'} {typ}")
+        if typ == "String":
+            if isinstance(x, bytes):
+                return x.decode("utf-8")
+            if not isinstance(x, str):
+                raise bad
+            return x
+        if typ == "Boolean":
+            if isinstance(x, (bool, np.bool_)) or (isinstance(x, (int, np.integer)) and x in (0, 1)):
+                return bool(x)
+            raise bad
+        if isinstance(x, (str, bytes, bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
+            raise bad
+        if typ in ("Integer", "Enumeration"):
+            if float(x) != int(x):
+                raise bad
+            return int(x)
+        return float(x)
 
     def initialize(self) -> None:
         self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)

@@ -86,7 +86,7 @@ class System:
         self.stop_time = stop_time
         self.macro_step = macro_step
         self.algorithm = algorithm
-        self.order = list(order) if order else None
+        self.order = (list(order) if isinstance(order, (list, tuple)) else order) if order else None
         self.record = record
         self.record_every = record_every
         self.components: dict[str, ComponentSpec] = {}
@@ -129,7 +129,11 @@ class System:
         for k in data:
             if k not in known_top:
                 problems.append(f"{path.name}: unknown table [{k}]; expected {sorted(known_top)}")
-        s = dict(data.get("system", {}))
+        s = data.get("system", {})
+        if not isinstance(s, dict):
+            problems.append(f"{path.name}: 'system' must be a table [system], got {type(s).__name__}")
+            s = {}
+        s = dict(s)
         known_sys = {"name", "start_time", "stop_time", "macro_step", "algorithm", "order", "record", "record_every"}
         for k in list(s):
             if k not in known_sys:
@@ -138,22 +142,40 @@ class System:
         system = cls(**s)
         system.base_dir = path.parent.resolve()
         comps = data.get("components", {})
+        if not isinstance(comps, dict):
+            problems.append(f"{path.name}: 'components' must be tables [components.NAME]")
+            comps = {}
         if not comps:
             problems.append(f"{path.name}: no [components.NAME] tables")
         known_comp = {"model", "fmu", "parameters", "step_multiple"}
         for name, spec in comps.items():
+            if not isinstance(spec, dict):
+                problems.append(f"components.{name}: must be a table [components.{name}], got {type(spec).__name__}")
+                continue
             bad = set(spec) - known_comp
             if bad:
                 problems.append(f"[components.{name}]: unknown key(s) {sorted(bad)}; keys are {sorted(known_comp)}")
+            params = spec.get("parameters", {})
+            if not isinstance(params, dict):
+                problems.append(f"[components.{name}]: 'parameters' must be a table, got {type(params).__name__}")
+                params = {}
             fmu = spec.get("fmu")
             if fmu is not None:
+                if not isinstance(fmu, str):
+                    problems.append(f"[components.{name}]: 'fmu' must be a file path string")
+                    continue
                 fmu = Path(fmu)
                 if not fmu.is_absolute():
                     fmu = system.base_dir / fmu
-            system.add(name, spec.get("model"), fmu, spec.get("parameters", {}), spec.get("step_multiple", 1))
-        for i, c in enumerate(data.get("connections", [])):
-            if set(c) != {"from", "to"}:
-                problems.append(f"connections[{i}]: expected keys 'from' and 'to', got {sorted(c)}")
+            system.add(name, spec.get("model"), fmu, params, spec.get("step_multiple", 1))
+        conns = data.get("connections", [])
+        if not isinstance(conns, list):
+            problems.append(f"{path.name}: 'connections' must be an array of tables [[connections]]")
+            conns = []
+        for i, c in enumerate(conns):
+            if not isinstance(c, dict) or set(c) != {"from", "to"}:
+                got = sorted(c) if isinstance(c, dict) else type(c).__name__
+                problems.append(f"connections[{i}]: expected a table with keys 'from' and 'to', got {got}")
                 continue
             system.connect(c["from"], c["to"])
         if problems:
@@ -164,9 +186,9 @@ class System:
     def _check_settings(self) -> list[str]:
         p = []
         h, t0, t1 = self.macro_step, self.start_time, self.stop_time
-        if not isinstance(h, (int, float)) or not math.isfinite(h) or h <= 0:
+        if not _number(h) or not math.isfinite(h) or h <= 0:
             p.append(f"macro step must be a number > 0 s, got {h!r}")
-        if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in (t0, t1)):
+        if not all(_number(x) and math.isfinite(x) for x in (t0, t1)):
             p.append(f"start and stop time must be finite numbers, got {t0!r} and {t1!r}")
         elif t1 <= t0:
             p.append(f"stop time {t1!r} s must be after start time {t0!r} s")
@@ -176,14 +198,23 @@ class System:
                 p.append(f"stop time - start time = {t1 - t0!r} s is not a whole number of macro steps of {h!r} s")
         if self.algorithm not in ALGORITHMS:
             p.append(f"algorithm {self.algorithm!r} is unknown; algorithms are: {', '.join(ALGORITHMS)}")
-        if not isinstance(self.record_every, int) or self.record_every < 1:
+        if not isinstance(self.record_every, int) or isinstance(self.record_every, bool) or self.record_every < 1:
             p.append(f"record_every must be an integer >= 1, got {self.record_every!r}")
+        rec = self.record
+        if not (rec in ("outputs", "connected") or (isinstance(rec, (list, tuple))
+                                                       and all(isinstance(r, str) for r in rec))):
+            p.append(f"record must be 'outputs', 'connected' or a list of 'component.port' names, got {rec!r}")
+        if not isinstance(self.name, str):
+            p.append(f"name must be a string, got {self.name!r}")
+        if self.order is not None and not (isinstance(self.order, list) and all(isinstance(o, str) for o in self.order)):
+            p.append(f"order must be a list of component names, got {self.order!r}")
+            self.order = None
         for d in self._duplicates:
             p.append(f"component name {d!r} is used twice")
         for spec in self.components.values():
             if not spec.name.isidentifier():
                 p.append(f"component name {spec.name!r} is not an identifier")
-            if not isinstance(spec.step_multiple, int) or spec.step_multiple < 1:
+            if not isinstance(spec.step_multiple, int) or isinstance(spec.step_multiple, bool) or spec.step_multiple < 1:
                 p.append(f"{spec.name}: step_multiple must be an integer >= 1, got {spec.step_multiple!r}")
             if sum(x is not None for x in (spec.model, spec.fmu, spec.instance)) != 1:
                 p.append(f"{spec.name}: give exactly one of 'model' (one of {', '.join(CATALOG)}) or 'fmu' (a file)")
@@ -248,7 +279,12 @@ class System:
             for s in slaves.values():
                 s.terminate()
             raise ConfigurationError(problems, what=self.name)
-        return Execution(self, slaves, links, list(observers))
+        try:
+            return Execution(self, slaves, links, list(observers))
+        except CosimError:
+            for s in slaves.values():
+                s.terminate()
+            raise
 
     def _check_parameters(self, slaves: dict[str, Slave]) -> list[str]:
         p = []
@@ -328,6 +364,10 @@ class System:
                     driven[key] = c.source
             links.append((scomp, sscal, dcomp, dscal))
         return links, problems
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 def _units_agree(a: str, b: str) -> bool:

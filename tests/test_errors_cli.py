@@ -281,3 +281,61 @@ def test_fmu_rejects_bad_parameter_and_keeps_working(tmp_path):
             s.set_parameters({"m": -1.0})
         s.terminate()
         gc.collect()
+
+
+@pytest.mark.parametrize("params, message", [
+    ('x0 = "abc"', r"x0( = 'abc')?: expected a Real"),
+    ("x0 = [0.1, 0.2]", r"x0.*: expected a (scalar )?Real"),
+    ("m = -1.0", r"m = -1.0: expected a finite number in \(0, inf\)"),
+])
+@pytest.mark.parametrize("master", ["fmu", "inprocess"])
+def test_bad_parameter_values_both_masters(tmp_path, capsys, params, message, master):
+    import re
+
+    p = tmp_path / "s.toml"
+    p.write_text(f'[system]\nstop_time=1.0\n[components.b]\nmodel="CoupledMass"\nparameters={{{params}}}\n')
+    code, err = run_cli(["run", str(p), "--quiet", "--master", master, "--csv", str(tmp_path / "a.csv")], capsys)
+    assert code == 2 and re.search(message, one_line(err)), err
+    assert not (tmp_path / "a.csv").exists()  # nothing written for a rejected system
+
+
+def test_boolean_parameter_rejects_strings(c_fmu, tmp_path):
+    from cosim.errors import FMUError
+    from cosim.slaves import FMUSlave
+
+    s = FMUSlave("lag", c_fmu)
+    s.setup(0.0, 1.0)
+    with pytest.raises(FMUError, match=r"parameter k = 'false': expected a Real"):
+        s.set_parameters({"k": "false"})
+    with pytest.raises(FMUError, match=r"parameter k = True: expected a Real"):
+        s.set_parameters({"k": True})
+    s.terminate()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("system = 5\n[components.a]\nmodel='CoupledMass'\n", "'system' must be a table"),
+    ("[system]\nstop_time=1.0\n[components]\nmass1 = 3\n", "components.mass1: must be a table"),
+    ("[system]\nstop_time=1.0\n[components.a]\nmodel='CoupledMass'\nparameters = 5\n", "'parameters' must be a table"),
+    ("[system]\nstop_time=1.0\nrecord = 5\n[components.a]\nmodel='CoupledMass'\n", "record must be 'outputs', 'connected' or a list"),
+    ("[system]\nstop_time=1.0\nrecord = 'all'\n[components.a]\nmodel='CoupledMass'\n", "record must be 'outputs', 'connected' or a list"),
+    ("[system]\nstop_time=1.0\norder = 'a'\n[components.a]\nmodel='CoupledMass'\n", "order must be a list of component names"),
+    ("[system]\nstop_time=1.0\nmacro_step = true\n[components.a]\nmodel='CoupledMass'\n", "macro step must be a number > 0 s"),
+    ("connections = [1]\n[system]\nstop_time=1.0\n[components.a]\nmodel='CoupledMass'\n", "connections[0]: expected a table"),
+    ("[system\nstop_time=1.0\n", "not valid TOML"),
+])
+def test_malformed_system_files(tmp_path, capsys, text, message):
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    code, err = run_cli(["run", str(p), "--quiet", "--master", "inprocess"], capsys)
+    assert code == 2 and message in one_line(err), err
+
+
+def test_fmu_dir_must_hold_the_fmus(oscillator_toml, tmp_path, capsys):
+    code, err = run_cli(["run", str(oscillator_toml), "--quiet", "--fmu-dir", str(tmp_path / "none")], capsys)
+    assert code == 2 and "--fmu-dir" in one_line(err) and "no such folder" in err
+    code, err = run_cli(["run", str(oscillator_toml), "--quiet", "--fmu-dir", str(tmp_path)], capsys)
+    assert code == 2 and "no CoupledMass.fmu" in one_line(err)
+    assert cosim_main(["build", "--out", str(tmp_path), "--model", "CoupledMass"]) == 0
+    capsys.readouterr()
+    code, err = run_cli(["run", str(oscillator_toml), "--quiet", "--fmu-dir", str(tmp_path), "--stop-time", "0.1"], capsys)
+    assert code == 0 and err == ""
