@@ -372,10 +372,26 @@ def design_pid_lqr(J: np.ndarray, bandwidth: float = 1.0, integral: bool = True)
     return PIDGains(kp, kd, ki, 0.03)
 
 
+def pd_lqr_closed_form(J: np.ndarray, bandwidth: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """The PD gains of :func:`design_pid_lqr` (``integral=False``) in closed form.
+
+    For ``J theta'' = T`` with ``Q = diag(q1, q2)`` and ``R = 1`` the Riccati
+    solution gives ``Kp = sqrt(q1)`` and ``Kd = sqrt(q2 + 2 J sqrt(q1))``.
+    Used for the component's defaults so that its FMU does not need python-control
+    on the host; a test checks it against ``control.lqr``.
+    """
+    jd = np.diag(np.asarray(J, dtype=float).reshape(3, 3))
+    wb = float(bandwidth)
+    scale = (jd * wb ** 2) ** 2
+    q1, q2 = scale, scale / wb ** 2
+    kp = np.sqrt(q1)
+    return kp, np.sqrt(q2 + 2.0 * jd * kp)
+
+
 @functools.lru_cache(maxsize=4)
 def _default_pid(bandwidth: float) -> tuple[tuple, tuple, tuple]:
-    g = design_pid_lqr(np.asarray(default_controller_inertia("total")), bandwidth, integral=False)
-    return tuple(g.Kp), tuple(g.Kd), tuple(g.Ki)
+    kp, kd = pd_lqr_closed_form(np.asarray(default_controller_inertia("total")), bandwidth)
+    return tuple(kp), tuple(kd), (0.0, 0.0, 0.0)
 
 
 #: Default design bandwidth of the comparison controller (rad/s). The default is a

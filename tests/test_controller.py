@@ -266,3 +266,15 @@ def test_anti_windup_freezes_integrals_on_saturated_axes_only():
     for ax in (1, 2):
         if abs(out["Tc_unsat"][ax]) <= 0.03:
             assert new.I1[ax] == new_plain.I1[ax]
+
+
+def test_pd_defaults_closed_form_equal_python_control_lqr():
+    """The component's default PD gains (no python-control on an FMU host) are control.lqr's."""
+    from components.controller import default_controller_inertia, design_pid_lqr, pd_lqr_closed_form
+
+    J = np.asarray(default_controller_inertia("total"))
+    for bw in (0.3, 1.0, 2.0):
+        g = design_pid_lqr(J, bw, integral=False)
+        kp, kd = pd_lqr_closed_form(J, bw)
+        np.testing.assert_allclose(kp, g.Kp, rtol=1e-9)
+        np.testing.assert_allclose(kd, g.Kd, rtol=1e-9)

@@ -115,15 +115,17 @@ def test_fmu_state_round_trip(built):
     np.testing.assert_array_equal(np.array(after), np.array(again))
 
 
-def test_fmu_runs_without_our_package(built, tmp_path):
-    """A Python that has fmpy, numpy and scipy but not hooptruss-cosim runs our FMU.
+def test_fmus_run_without_our_package(built, tmp_path):
+    """A Python that has fmpy, numpy and scipy but not hooptruss-cosim (nor python-control) runs
+    every one of our FMUs.
 
     The interpreter starts with ``-S -I`` (no site-packages, no user paths) and
     gets a path holding only links to the third-party packages it needs.
     """
-    import fmpy
     import numpy
-    import scipy
+
+    from components.catalog import CATALOG
+    from cosim.fmucache import fmu_for
 
     site = Path(numpy.__file__).resolve().parent.parent
     lib = tmp_path / "lib"
@@ -134,25 +136,32 @@ def test_fmu_runs_without_our_package(built, tmp_path):
                             "msgpack", "nbformat", "fastjsonschema", "jsonschema", "referencing", "rpds",
                             "traitlets", "jupyter_core", "platformdirs", "typing_extensions")):
             (lib / entry.name).symlink_to(entry)
+    fmus = {m: str(fmu_for(m)) for m in CATALOG}
     code = textwrap.dedent(f"""
         import sys
         sys.path.insert(0, {str(lib)!r})
-        try:
-            import components
-        except ImportError:
-            pass
-        else:
-            raise SystemExit("our package is importable: the test is not isolated")
+        for forbidden in ("components", "cosim", "control"):
+            try:
+                __import__(forbidden)
+            except ImportError:
+                pass
+            else:
+                raise SystemExit(forbidden + " is importable: the test is not isolated")
         from fmpy import simulate_fmu
-        r = simulate_fmu({str(built / 'CoupledMass.fmu')!r}, stop_time=1.0, step_size=0.01,
+        r = simulate_fmu({fmus['CoupledMass']!r}, stop_time=1.0, step_size=0.01,
                          start_values={{'x0': 0.2, 'k': 3.0, 'kc': 1.0}}, validate=False)
         print(repr(float(r['x'][-1])))
+        for name, path in {fmus!r}.items():
+            simulate_fmu(path, stop_time=0.05, step_size=0.01, validate=False)
+            print("ran", name)
     """)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
     p = subprocess.run([sys.executable, "-S", "-I", "-c", code], capture_output=True, text=True,
-                       env=env, cwd=tmp_path, timeout=120)
+                       env=env, cwd=tmp_path, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
-    assert float(p.stdout.strip().splitlines()[-1]) == pytest.approx(0.2 * np.cos(2.0), abs=1e-12)
+    lines = p.stdout.strip().splitlines()
+    assert float(lines[0]) == pytest.approx(0.2 * np.cos(2.0), abs=1e-12)
+    assert sorted(l.split()[1] for l in lines[1:]) == sorted(CATALOG)
 
 
 def test_fmu_step_failure_reports_component_message(built):
