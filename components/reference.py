@@ -154,10 +154,14 @@ class MonolithicReference:
         spar.update(dict(structure or {}))
         self.struct = StructureModal("structure", **spar)
         self.struct.initialize(0.0)
-        tpar = {"n_bays": n_bays}
+        tpar = {"n_bays": n_bays, "bay_width": spar["bay_width"], "height": spar["height"]}
         tpar.update(dict(thermal or {}))
         self.therm = Thermal("thermal", **tpar)
         self.therm.initialize(0.0)
+        for k in ("bay_width", "height", "r_outer", "r_inner"):
+            if not np.isclose(float(self.therm[k]), float(self.struct[k]), rtol=1e-12, atol=0):
+                raise ParameterError(f"MonolithicReference: thermal.{k} = {self.therm[k]!r} but structure.{k} = "
+                                     f"{self.struct[k]!r}; the two must describe the same truss")
         mm = self.struct.model
         st = self.att.state
         self.J, self.delta = st["J"], st["delta"]
