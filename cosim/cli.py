@@ -15,7 +15,7 @@ from typing import Sequence
 
 from components.errors import CosimError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "console_main", "build_parser"]
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -176,5 +176,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+def console_main() -> None:
+    """The ``cosim`` console script and ``python -m cosim``: :func:`main`, then exit.
+
+    After FMUs were loaded the process leaves without interpreter teardown
+    (:func:`cosim.slaves.exit_without_teardown`); everything is saved by then.
+    """
+    code = main()
+    from .slaves import exit_without_teardown
+
+    exit_without_teardown(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console_main()

@@ -34,6 +34,36 @@ __all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_
 _ELEM = re.compile(r"^(?P<base>.+)\[(?P<i>\d+)\]$")
 _EXTRACTED: list[str] = []
 _LOADED: list[Any] = []  # FMU libraries stay loaded until the interpreter exits
+_STATE = {"loaded": False}
+
+
+def fmus_loaded() -> bool:
+    """Whether this process has loaded any FMU binary (see :func:`exit_without_teardown`)."""
+    return _STATE["loaded"]
+
+
+def exit_without_teardown(code: int) -> None:
+    """Flush and leave the process at once if an FMU was loaded, else return.
+
+    pythonfmu 0.7.0's binary runs C++ static destructors that touch Python after
+    the interpreter has been finalised; in a process that loaded many of its
+    FMUs this intermittently ends in a heap-corruption abort *after* all work
+    was done and saved. Leaving with ``os._exit`` skips that teardown (files
+    are closed and flushed first by our observers; here we flush stdio and
+    remove the extracted FMU folders).
+    """
+    if not fmus_loaded():
+        return
+    import os
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:
+            pass
+    _remove_extracted()
+    os._exit(int(code))
 
 
 @atexit.register
@@ -42,6 +72,7 @@ def _remove_extracted() -> None:
 
     for d in _EXTRACTED:
         shutil.rmtree(d, ignore_errors=True)
+    _EXTRACTED.clear()
 
 
 @dataclass(frozen=True)
@@ -363,6 +394,7 @@ class FMUSlave(Slave):
 
         self._unzip = extract(str(self.path))
         _EXTRACTED.append(self._unzip)
+        _STATE["loaded"] = True
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(self._logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)

@@ -82,3 +82,16 @@ def simulate_in_subprocess(fmu: Path, tmp: Path, input_csv: Path | None = None, 
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-3000:]
     return np.load(out)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config._cosim_exitstatus = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """Leave without interpreter teardown once FMUs were loaded (pythonfmu 0.7.0's binary can
+    abort in its C++ static destructors after Python finalised; see cosim.slaves)."""
+    from cosim.slaves import exit_without_teardown
+
+    exit_without_teardown(getattr(config, "_cosim_exitstatus", 0))
