@@ -8,21 +8,31 @@ The error is then pure coupling error: inputs held over a macro step and, for
 Jacobi, the one-step delay of every exchanged signal.
 
 Controller sampling: 1 ms (the paper's flight computer) for macro steps up to
-1 ms (the controller's step multiple makes it sample every 1 ms), the macro
-step itself above that. The reference uses the same sample time and no
+1 ms, the macro step itself above that (it cannot sample faster than it gets
+inputs). The controller is stepped every macro step and samples on its own
+clock (its ``sample_time``), so with Gauss-Seidel its torque acts from the
+sample instant on; had it been a multi-rate slave (step multiple 1 ms / h), FMI
+semantics would publish each torque only at the end of its 1 ms step, a
+one-sample delay. The reference uses the same sample time and no
 computational delay (``delay_samples = 0``), the ideal against which both
 algorithms are measured.
+
+Stability and accuracy are reported apart. A run is *stable* when it finishes
+with finite values and its angles stay within ten times the reference's
+excursion (it does not run away from the sampled closed loop it models). The
+sampled controller itself has a limit too: with the paper's gains (inner loop
+~300 rad/s) the reference grows once the sample time reaches a few ms, which the
+tables show in the reference's own excursion.
 
 Scenarios:
 
 * ``paper``: the paper's initial condition (at rest, on target) and the thermal
-  shock. With Table 4's ``alpha_T = 1e-8 1/K`` the attitude moves by ~1e-13 rad,
-  so its co-simulation error sits at round-off and shows no order.
+  shock. With Table 4's ``alpha_T = 1e-8 1/K`` the attitude moves by only
+  ~1e-13 rad; the coupling error is still resolved (1e-16..1e-14 rad).
 * ``perturbed``: the same plus an initial body rate ``w0`` (a residual rate of
   a few 1e-4 rad/s, as after a slew) that the controller removes; the coupled
   loop (saturated torque, modes excited through ``delta``) then moves by
-  ~1e-4 rad and the coupling error is measurable. The orders and the largest
-  stable macro step are fitted here.
+  ~2e-4 rad, well above round-off.
 """
 
 from __future__ import annotations
@@ -39,17 +49,16 @@ W0_PERTURBED = (3e-4, -2e-4, 1e-4)
 T_END = 1.0
 CONTROL_TS = 1e-3
 DEFAULT_STEP = 1e-3
-#: A run is stable when it finishes and its angle error stays below this share of the reference excursion.
-STABLE_FRACTION = 0.1
+#: A run is stable when it finishes and its angles stay within this many reference excursions.
+STABLE_FACTOR = 10.0
 SIGNALS = {"euler": "attitude.euler", "w": "attitude.w", "D": "structure.D", "Tc": "controller.Tc"}
 
 
-def _sample_time(h: float) -> tuple[float, int]:
-    """Controller sample time and step multiple for macro step ``h``."""
+def _sample_time(h: float) -> float:
+    """Controller sample time for macro step ``h``: 1 ms, or ``h`` when that is longer."""
     if h < CONTROL_TS:
-        m = int(round(CONTROL_TS / h))
-        return m * h, m
-    return h, 1
+        return int(round(CONTROL_TS / h)) * h
+    return h
 
 
 def _reference(ts: float, w0: tuple | None, cache: dict) -> Any:
@@ -67,12 +76,11 @@ def _reference(ts: float, w0: tuple | None, cache: dict) -> Any:
 def _cosim(h: float, algorithm: str, master: str, w0: tuple | None):
     from cosim.paper import paper_system
 
-    ts, m = _sample_time(h)
+    ts = _sample_time(h)
     # every exchange step scales with h (thermal every 10 macro steps, as in paper.toml)
     s = paper_system(macro_step=h, stop_time=T_END, algorithm=algorithm, thermal_multiple=10,
                      attitude={"w0": list(w0)} if w0 else None, control={"sample_time": ts},
                      record=[*SIGNALS.values()])
-    s.components["controller"].step_multiple = m
     t = time.perf_counter()
     with s.build(master) as ex:
         r = ex.run(raise_errors=False)
@@ -91,6 +99,11 @@ def _errors(r: Any, ref: Any) -> dict[str, float]:
         theirs = getattr(ref, key)[ok]  # Tc: the torque acting from t on, as the controller's output at t
         out[key] = float(np.max(np.abs(ours - theirs))) if len(idx) else float("nan")
     return out
+
+
+def _peak_angle(r: Any) -> float:
+    col = SIGNALS["euler"]
+    return float(np.max(np.abs(np.column_stack([r.column(f"{col}[{i}]") for i in (1, 2, 3)]))))
 
 
 def _order(steps: list[float], errs: list[float]) -> float:
@@ -112,7 +125,7 @@ def run(section: str = "cosim", master: str = "fmu", steps: tuple = MACRO_STEPS)
         step: ``scenario``, ``algorithm``, ``macro_step_s``, ``max_abs_error_rad``
         (attitude angles), ``errors`` per signal, ``wall_s``, ``stable``),
         ``order`` (fitted slope of the angle error over the stable steps up to
-        1e-2 s, per scenario and algorithm), ``largest_stable_macro_step_s``,
+        1 ms, one reference, per scenario and algorithm), ``largest_stable_macro_step_s``,
         ``reference_wall_s`` and the settings.
     """
     from cosim.paper import paper_system
@@ -129,17 +142,19 @@ def run(section: str = "cosim", master: str = "fmu", steps: tuple = MACRO_STEPS)
     for scenario, w0 in (("paper", None), ("perturbed", W0_PERTURBED)):
         for algorithm in ("gauss-seidel", "jacobi"):
             for h in steps:
-                ts, _ = _sample_time(h)
+                ts = _sample_time(h)
                 ref, _ = _reference(ts, w0, cache)
                 r, wall = _cosim(h, algorithm, master, w0)
                 finished = r.error is None
                 errs = _errors(r, ref) if finished else {k: float("nan") for k in SIGNALS}
                 scale = float(np.abs(ref.euler).max())
-                stable = bool(finished and np.isfinite(errs["euler"]) and errs["euler"] < STABLE_FRACTION * scale)
+                peak = _peak_angle(r) if finished else float("nan")
+                stable = bool(finished and np.isfinite(errs["euler"]) and peak <= STABLE_FACTOR * scale)
                 runs.append({"scenario": scenario, "algorithm": algorithm, "macro_step_s": h,
                              "controller_sample_s": ts, "max_abs_error_rad": errs["euler"], "errors": errs,
                              "wall_s": round(wall, 3), "stable": stable,
-                             "reference_max_abs_angle_rad": scale,
+                             "reference_max_abs_angle_rad": scale, "max_abs_angle_rad": peak,
+                             "relative_error": errs["euler"] / scale if scale > 0 else float("nan"),
                              "failure": None if finished else str(r.error)})
     order: dict[str, dict[str, float]] = {}
     largest: dict[str, dict[str, float | None]] = {}
@@ -191,16 +206,16 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
                             ("perturbed", f"perturbed scenario (plus w0 = {r['w0_perturbed_rad_s']} rad/s)")):
         sel = [x for x in r["runs"] if x["scenario"] == scenario]
         lines += [f"### {title}", "",
-                  "| macro step (s) | controller sample (s) | reference max abs angle (rad) | Gauss-Seidel angle error (rad) | wall (s) | Jacobi angle error (rad) | wall (s) |",
+                  "| macro step (s) | controller sample (s) | reference max abs angle (rad) | Gauss-Seidel angle error (rad, % of excursion) | wall (s) | Jacobi angle error (rad, % of excursion) | wall (s) |",
                   "|---|---|---|---|---|---|---|"]
         for h in sorted({x["macro_step_s"] for x in sel}):
             first = next(x for x in sel if x["macro_step_s"] == h)
             row = [f"{h:g}", f"{first['controller_sample_s']:g}", f"{first['reference_max_abs_angle_rad']:.3g}"]
             for alg in ("gauss-seidel", "jacobi"):
                 x = next(x for x in sel if x["algorithm"] == alg and x["macro_step_s"] == h)
-                e = f"{x['max_abs_error_rad']:.3g}" if x["stable"] else ("unstable" if x["failure"] is None else "failed")
-                if not x["stable"] and np.isfinite(x["max_abs_error_rad"]):
-                    e += f" ({x['max_abs_error_rad']:.2g})"
+                e = f"{x['max_abs_error_rad']:.3g} ({100 * x['relative_error']:.2g}%)"
+                if not x["stable"]:
+                    e = "failed" if x["failure"] else f"unstable (peak {x['max_abs_angle_rad']:.2g})"
                 row += [e, f"{x['wall_s']:.2f}"]
             lines.append("| " + " | ".join(row) + " |")
         o = r["order"][scenario]
@@ -209,6 +224,6 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
                   f"Fitted order (slope of log error over log step, stable steps up to 1 ms, one reference): "
                   f"Gauss-Seidel {o['gauss-seidel']:.2f}, Jacobi {o['jacobi']:.2f}. Largest stable macro step: "
                   f"Gauss-Seidel {lg['gauss-seidel']}, Jacobi {lg['jacobi']} s (stable: the run finishes and its "
-                  f"angle error stays below {STABLE_FRACTION:.0%} of the reference excursion).", ""]
+                  f"angles stay within {STABLE_FACTOR:g} times the reference excursion).", ""]
     lines.append("Reference wall times (s): " + ", ".join(f"{k} {v:g}" for k, v in r["reference_wall_s"].items()) + ".")
     return lines
