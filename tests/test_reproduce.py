@@ -56,8 +56,7 @@ def test_unknown_section_is_one_line(capsys):
 
 def test_committed_report_is_rendered_from_committed_json():
     """docs/reproduction.md is exactly what its JSON renders to (regenerate with `cosim reproduce`)."""
-    if not DEFAULT_JSON.exists():
-        pytest.skip("docs/reproduction.json not generated yet")
+    assert DEFAULT_JSON.exists() and DEFAULT_REPORT.exists(), "run `cosim reproduce` and commit docs/reproduction.*"
     results = json.loads(DEFAULT_JSON.read_text())
     assert set(results) - {"_meta"} == set(SECTIONS)
     assert DEFAULT_REPORT.read_text() == render_markdown(results)
