@@ -21,7 +21,7 @@ def test_toml_is_the_script_system():
     b = paper_system(record_every=10)
     for attr in ("start_time", "stop_time", "macro_step", "algorithm", "order", "record_every"):
         assert getattr(a, attr) == getattr(b, attr), attr
-    assert list(a.components) == list(b.components) or set(a.components) == set(b.components)
+    assert list(a.components) == list(b.components)
     for name, spec in b.components.items():
         other = a.components[name]
         assert (other.model, other.step_multiple, other.parameters) == (spec.model, spec.step_multiple, spec.parameters), name
