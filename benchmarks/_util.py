@@ -17,6 +17,19 @@ def machine() -> str:
             f"{date.today().isoformat()}")
 
 
+def run_wall(system, master: str, observers=()) -> float:
+    """Wall time of ``system.build(master).run()`` alone (build and initialisation excluded)."""
+    import time
+
+    ex = system.build(master, observers=list(observers))
+    ex.initialize()
+    t = time.perf_counter()
+    ex.run()
+    wall = time.perf_counter() - t
+    ex.terminate()
+    return wall
+
+
 def update_section(title: str, body: str) -> None:
     """Replace (or append) the ``## title`` section of benchmarks/README.md."""
     text = README.read_text() if README.exists() else "# Benchmarks\n\nFigures written by the scripts in this folder; rerun a script to refresh its section.\n"

@@ -13,13 +13,12 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "examples"))
 
-from _util import machine, update_section  # noqa: E402
+from _util import machine, run_wall, update_section  # noqa: E402
 
 import oscillator as osc  # noqa: E402
 from cosim.observers import CSVWriter  # noqa: E402
@@ -29,13 +28,7 @@ from cosim.rerun_observer import RerunRecorder  # noqa: E402
 def timed(master: str, steps: int, observers_factory=lambda d: []) -> float:
     with tempfile.TemporaryDirectory() as d:
         s = osc.make_system(macro_step=1e-3, stop_time=steps * 1e-3)
-        ex = s.build(master, observers=observers_factory(Path(d)))
-        ex.initialize()
-        t = time.perf_counter()
-        ex.run()
-        wall = time.perf_counter() - t
-        ex.terminate()
-    return wall
+        return run_wall(s, master, observers_factory(Path(d)))
 
 
 def main() -> None:

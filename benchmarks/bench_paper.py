@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _util import machine, update_section  # noqa: E402
+from _util import machine, run_wall, update_section  # noqa: E402
 
 from components.reference import run_reference  # noqa: E402
 from cosim.system import System  # noqa: E402
@@ -29,13 +29,7 @@ PAPER = Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.t
 def cosim_wall(master: str, stop: float) -> float:
     s = System.from_toml(PAPER)
     s.stop_time = stop
-    ex = s.build(master)
-    ex.initialize()
-    t = time.perf_counter()
-    ex.run()
-    wall = time.perf_counter() - t
-    ex.terminate()
-    return wall
+    return run_wall(s, master)
 
 
 def main() -> None:

@@ -224,6 +224,16 @@ class _Sampler:
         return int(np.floor(t / ts + 1e-9)) + 1
 
 
+def _measurement_ports() -> list:
+    """The inputs and the torque output that both controllers share (swappable in a system)."""
+    return [
+        input_port("euler", "rad", "measured roll, pitch, yaw (3-2-1)", size=3),
+        input_port("w", "rad/s", "measured body rate", size=3),
+        input_port("euler_cmd", "rad", "commanded roll, pitch, yaw", size=3),
+        output_port("Tc", "N.m", "control torque, saturated per axis", size=3),
+    ]
+
+
 class SlidingModeController(Component):
     """The paper's double-loop integral sliding-mode attitude controller, discrete (ZOH).
 
@@ -269,10 +279,7 @@ class SlidingModeController(Component):
                       "rate-command derivative: 'analytic' (eq. 31 differentiated along eq. 27) or "
                       "'backward' (difference of samples)", type="String",
                       check=Choice(("analytic", "backward"))),
-            input_port("euler", "rad", "measured roll, pitch, yaw (3-2-1)", size=3),
-            input_port("w", "rad/s", "measured body rate", size=3),
-            input_port("euler_cmd", "rad", "commanded roll, pitch, yaw", size=3),
-            output_port("Tc", "N.m", "control torque, saturated per axis", size=3),
+            *_measurement_ports(),
             output_port("w_cmd", "rad/s", "rate command w_c (eq. 31)", size=3),
             output_port("s_w", "rad", "outer sliding surface (eq. 28)", size=3),
             output_port("s_n", "rad/s", "inner sliding surface (eq. 34)", size=3),
@@ -463,10 +470,7 @@ class PDController(Component):
                       check=Range(0.0, None)),
             parameter("torque_limit", 0.03, "N.m", "per-axis wheel torque limit", check=pos),
             parameter("sample_time", 1e-3, "s", "controller sample period (zero-order hold)", check=pos),
-            input_port("euler", "rad", "measured roll, pitch, yaw (3-2-1)", size=3),
-            input_port("w", "rad/s", "measured body rate", size=3),
-            input_port("euler_cmd", "rad", "commanded roll, pitch, yaw", size=3),
-            output_port("Tc", "N.m", "control torque, saturated per axis", size=3),
+            *_measurement_ports(),
             output_port("w_cmd", "rad/s", "rate the loop drives towards", size=3),
         ]
 
