@@ -183,3 +183,19 @@ def test_fmu_rejects_bad_parameter_with_its_message(built):
     with pytest.raises(FMUError, match=r"m.m = -1.0: expected a finite number in \(0, inf\)"):
         s.set_parameters({"m": -1.0})
     s.terminate()
+
+
+@pytest.mark.parametrize("model", ["CoupledMass", "Thermal", "Structure", "Attitude", "Controller", "PDController"])
+def test_every_catalogued_fmu_validates_clean(model):
+    from components.catalog import load_class
+    from cosim.fmucache import fmu_for
+
+    fmu = fmu_for(model)
+    assert validate_fmu(str(fmu)) == []
+    md = read_model_description(str(fmu))
+    comp = load_class(model)()
+    n_scalars = sum(p.n for p in comp.ports.values())
+    assert len(md.modelVariables) == n_scalars
+    real_with_unit = [v for v in md.modelVariables if v.type == "Real" and v.unit]
+    assert {v.unit for v in real_with_unit} <= {u.name for u in md.unitDefinitions}
+    assert len(md.initialUnknowns) == len(md.outputs) > 0
