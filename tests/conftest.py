@@ -59,7 +59,9 @@ def simulate_in_subprocess(fmu: Path, tmp: Path, input_csv: Path | None = None, 
     fmpy unloads an FMU's shared library when its simulation ends; doing that
     to a Python FMU inside the test process can leave objects whose code is
     unmapped, so other masters' runs happen in their own process, as they would
-    in another tool.
+    in another tool. The child leaves with ``os._exit`` once its result is
+    saved: pythonfmu 0.7.0's binary can abort during interpreter teardown
+    (README, "Using our FMUs in other tools"), after the simulation is done.
     """
     import json
     import subprocess
@@ -77,6 +79,7 @@ def simulate_in_subprocess(fmu: Path, tmp: Path, input_csv: Path | None = None, 
         "    kw['input'] = read_csv(sys.argv[2])\n"
         "r = simulate_fmu(sys.argv[1], **kw)\n"
         "np.save(sys.argv[4], r)\n"
+        "import os; sys.stdout.flush(); sys.stderr.flush(); os._exit(0)\n"
     )
     p = subprocess.run([sys.executable, "-c", code, str(fmu), str(input_csv or ""), json.dumps(kwargs), str(out)],
                        capture_output=True, text=True, timeout=300)

@@ -154,6 +154,10 @@ def test_fmus_run_without_our_package(built, tmp_path):
         for name, path in {fmus!r}.items():
             simulate_fmu(path, stop_time=0.05, step_size=0.01, validate=False)
             print("ran", name)
+        # skip interpreter teardown, where pythonfmu 0.7.0's binary can abort (README)
+        import os
+        sys.stdout.flush()
+        os._exit(0)
     """)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
     p = subprocess.run([sys.executable, "-S", "-I", "-c", code], capture_output=True, text=True,
