@@ -233,10 +233,13 @@ class Execution:
             idx = np.array([i for i, _ in items])
             self._col_slaves.append((c, idx, self._reader(c, [v for _, v in items]),
                                      [v for _, v in items]))
-        # connected outputs are checked for NaN even when not recorded
+        # connected outputs are checked for NaN even when not recorded (the recorded ones are in the row)
+        recorded = set(cols)
         self._checks = []
         for scomp, sscal, _, _ in self.links:
-            self._checks.append((scomp, sscal, self._reader(scomp, sscal)))
+            extra = [sc for sc in sscal if (scomp, sc) not in recorded]
+            if extra:
+                self._checks.append((scomp, extra, self._reader(scomp, extra)))
 
     def transfer_to(self, name: str) -> None:
         """Set every connected input of slave ``name`` from its source's outputs.
@@ -283,18 +286,9 @@ class Execution:
         return row
 
     def _check_finite(self, row: np.ndarray, t: float) -> None:
-        if np.all(np.isfinite(row)):
-            ok = True
-        else:
-            ok = False
-        if ok:
-            for comp, sscal, read in self._checks:
-                v = read()
-                if not np.all(np.isfinite(v)):
-                    ok = False
-                    break
-            if ok:
-                return
+        """Raise :class:`NonFiniteError` naming slave, output and time if a recorded or connected value is not finite."""
+        if np.all(np.isfinite(row)) and all(np.all(np.isfinite(read())) for _, _, read in self._checks):
+            return
         for comp, idx, _, names in self._col_slaves:
             bad = [nm for nm, x in zip(names, row[idx]) if not math.isfinite(x)]
             if bad:
