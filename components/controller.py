@@ -46,9 +46,8 @@ Integrals are rectangle sums with the current error (``I_k = I_k-1 + dt e_k``,
 law has no anti-windup: when the wheels saturate for long (a large initial
 error) the integrals wind up and the loop oscillates with growing amplitude;
 ``anti_windup = True`` freezes both integrals on saturated axes (conditional
-integration, an addition of ours, off by default; a field of
-:class:`SMCGains` used by :func:`smc_sample` and the monolithic reference, not
-yet a component parameter).
+integration, an addition of ours, off by default: the Boolean parameter
+``anti_windup``).
 """
 
 from __future__ import annotations
@@ -279,6 +278,8 @@ class SlidingModeController(Component):
                       "rate-command derivative: 'analytic' (eq. 31 differentiated along eq. 27) or "
                       "'backward' (difference of samples)", type="String",
                       check=Choice(("analytic", "backward"))),
+            parameter("anti_windup", False, "", "freeze both integrals on saturated axes (not in the paper)",
+                      type="Boolean"),
             *_measurement_ports(),
             output_port("w_cmd", "rad/s", "rate command w_c (eq. 31)", size=3),
             output_port("s_w", "rad", "outer sliding surface (eq. 28)", size=3),
@@ -290,7 +291,8 @@ class SlidingModeController(Component):
         return SMCGains(float(self["rho1"]), np.asarray(self["K1"], float), float(self["rho2"]),
                         np.asarray(self["K2"], float), np.asarray(self["k"], float),
                         np.asarray(self["J"], float).reshape(3, 3), float(self["torque_limit"]),
-                        self["switching"], float(self["phi"]), self["derivative"])
+                        self["switching"], float(self["phi"]), self["derivative"],
+                        bool(self["anti_windup"]))
 
     def on_initialize(self, t0: float) -> None:
         self.state = {"smc": SMCState.zero(), "next_k": int(np.ceil(t0 / self["sample_time"] - 1e-9)),
