@@ -26,9 +26,10 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
+from .errors import ConfigurationError
 from .system import System
 
-__all__ = ["paper_system", "PAPER_CONNECTIONS", "PAPER_ORDER"]
+__all__ = ["paper_system", "PAPER_CONNECTIONS", "PAPER_ORDER", "SHARED"]
 
 PAPER_CONNECTIONS: list[tuple[str, str]] = [
     ("attitude.sun_dir", "thermal.sun_dir"),
@@ -46,12 +47,22 @@ PAPER_CONNECTIONS: list[tuple[str, str]] = [
 
 PAPER_ORDER = ["controller", "thermal", "structure", "attitude"]
 
+#: Parameters that describe the one spacecraft and that each component holding them must agree on.
+SHARED = {
+    "thermal": ("n_bays", "bay_width", "height", "r_outer", "r_inner", "rho"),
+    "structure": ("n_bays", "n_modes", "elements_per_beam", "bay_width", "height", "r_outer", "r_inner",
+                  "E", "nu", "rho", "hub_mass", "hub_inertia", "boom_length"),
+    "attitude": ("n_bays", "n_modes", "elements_per_beam", "bay_width", "height", "r_outer", "r_inner",
+                 "E", "nu", "rho", "hub_mass", "hub_inertia", "boom_length"),
+}
+
 
 def paper_system(macro_step: float = 1e-3, stop_time: float = 10.0, algorithm: str = "gauss-seidel",
                  thermal_multiple: int = 10, controller: str | None = "Controller",
                  thermal: Mapping[str, Any] | None = None, structure: Mapping[str, Any] | None = None,
                  attitude: Mapping[str, Any] | None = None, control: Mapping[str, Any] | None = None,
-                 record: Any = "outputs", record_every: int = 1) -> System:
+                 record: Any = "outputs", record_every: int = 1,
+                 spacecraft: Mapping[str, Any] | None = None) -> System:
     """The paper's four-component system.
 
     Parameters
@@ -67,6 +78,12 @@ def paper_system(macro_step: float = 1e-3, stop_time: float = 10.0, algorithm: s
         ``None`` for the uncontrolled spacecraft.
     thermal, structure, attitude, control : mapping, optional
         Parameter overrides per component.
+    spacecraft : mapping, optional
+        Truss, material and hub parameters (keys of :data:`SHARED`) given once
+        and passed to every component that has them, so the thermal, structural
+        and attitude models describe the same spacecraft. A per-component
+        override of a shared parameter that disagrees with another component's
+        is a :class:`~cosim.errors.ConfigurationError`.
     record, record_every
         What to record (see :class:`cosim.system.System`).
     """
@@ -74,11 +91,27 @@ def paper_system(macro_step: float = 1e-3, stop_time: float = 10.0, algorithm: s
     s = System(stop_time=stop_time, macro_step=macro_step, algorithm=algorithm,
                order=order if algorithm == "gauss-seidel" else None, record=record,
                record_every=record_every, name="paper")
+    sc = dict(spacecraft or {})
+    unknown = sorted(set(sc) - set(SHARED["structure"]) - set(SHARED["thermal"]))
+    if unknown:
+        raise ConfigurationError([f"spacecraft: unknown parameter(s) {unknown}; shared parameters are: "
+                                  f"{', '.join(SHARED['structure'])}"], what="paper_system")
     tpar = {"mode": "paper", "beta0_deg": 60.0, "T0": 330.0, "t_eclipse_exit": 0.0}
-    tpar.update(thermal or {})
-    s.add("thermal", model="Thermal", parameters=tpar, step_multiple=thermal_multiple)
-    s.add("structure", model="Structure", parameters=dict(structure or {}))
-    s.add("attitude", model="Attitude", parameters=dict(attitude or {}))
+    params = {"thermal": tpar, "structure": {}, "attitude": {}}
+    for comp, given in (("thermal", thermal), ("structure", structure), ("attitude", attitude)):
+        params[comp].update({k: v for k, v in sc.items() if k in SHARED[comp]})
+        params[comp].update(given or {})
+    problems = []
+    for key in SHARED["structure"]:
+        vals = {c: params[c][key] for c in params if key in params[c]}
+        if len(vals) > 1 and len({repr(v) for v in vals.values()}) > 1:
+            problems.append(f"{key} differs between components: " + ", ".join(f"{c} {v!r}" for c, v in vals.items())
+                            + "; give it once in spacecraft=")
+    if problems:
+        raise ConfigurationError(problems, what="paper_system")
+    s.add("thermal", model="Thermal", parameters=params["thermal"], step_multiple=thermal_multiple)
+    s.add("structure", model="Structure", parameters=params["structure"])
+    s.add("attitude", model="Attitude", parameters=params["attitude"])
     if controller:
         cpar = {"sample_time": macro_step}
         cpar.update(control or {})

@@ -109,3 +109,17 @@ def test_each_fmu_runs_alone_under_fmpy_with_inputs_from_csv(tmp_path):
         for c in out_cols:
             np.testing.assert_allclose(res[c.split(".", 1)[1]], r.column(c)[rows], rtol=1e-9, atol=1e-15,
                                        err_msg=f"{comp}: {c}")
+
+
+def test_spacecraft_parameters_reach_every_component_and_must_agree():
+    from cosim.errors import ConfigurationError
+
+    s = paper_system(spacecraft={"bay_width": 2.5, "height": 2.5, "hub_mass": 150.0})
+    assert s.components["thermal"].parameters["bay_width"] == 2.5
+    assert "hub_mass" not in s.components["thermal"].parameters
+    assert s.components["structure"].parameters["hub_mass"] == 150.0
+    assert s.components["attitude"].parameters["height"] == 2.5
+    with pytest.raises(ConfigurationError, match=r"bay_width differs between components: thermal 2.0, structure 3.0"):
+        paper_system(thermal={"bay_width": 2.0}, structure={"bay_width": 3.0})
+    with pytest.raises(ConfigurationError, match=r"unknown parameter\(s\) \['bays'\]"):
+        paper_system(spacecraft={"bays": 12})
