@@ -164,10 +164,12 @@ class InertiaCheck:
         self._why: str | None = None
 
     def ok(self, value: Any) -> bool:
+        """Whether ``value`` is a valid inertia matrix (see :func:`inertia_problem`)."""
         self._why = inertia_problem(value)
         return self._why is None
 
     def describe(self) -> str:
+        """What was wrong with the last value checked, for error messages."""
         return self._base + (f"; this one is {self._why}" if self._why else "")
 
 

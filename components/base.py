@@ -67,6 +67,7 @@ class Range:
     hi_open: bool = False
 
     def ok(self, value: Any) -> bool:
+        """Whether ``value`` (scalar or array, element-wise) lies in the interval."""
         a = np.asarray(value, dtype=float)
         if not np.all(np.isfinite(a)):
             return False
@@ -79,6 +80,7 @@ class Range:
         return True
 
     def describe(self) -> str:
+        """What is expected, for error messages."""
         left = "(" if (self.lo_open or self.lo is None) else "["
         right = ")" if (self.hi_open or self.hi is None) else "]"
         lo = "-inf" if self.lo is None else f"{self.lo:g}"
@@ -93,9 +95,11 @@ class Choice:
     options: tuple
 
     def ok(self, value: Any) -> bool:
+        """Whether ``value`` is one of the options."""
         return value in self.options
 
     def describe(self) -> str:
+        """What is expected, for error messages."""
         return "one of " + ", ".join(repr(o) for o in self.options)
 
 
@@ -107,12 +111,14 @@ class Predicate:
     text: str
 
     def ok(self, value: Any) -> bool:
+        """Whether the predicate holds for ``value`` (False if it cannot be evaluated)."""
         try:
             return bool(self.fn(value))
         except Exception:  # a predicate that cannot evaluate means "not valid"
             return False
 
     def describe(self) -> str:
+        """What is expected, for error messages."""
         return self.text
 
 
@@ -215,6 +221,7 @@ class Port:
         return a
 
     def start_value(self) -> Any:
+        """The start value in storage form (vector ports: an array of ``size``)."""
         return self.coerce(self.start, "start")
 
 

@@ -148,6 +148,7 @@ class SMCState:
         return cls(np.zeros(3), np.zeros(3), np.zeros(3), False)
 
     def copy(self) -> "SMCState":
+        """An independent copy (arrays copied)."""
         return SMCState(self.I1.copy(), self.I2.copy(), self.w_c_prev.copy(), self.started)
 
 

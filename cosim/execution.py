@@ -271,6 +271,7 @@ class Execution:
         return self.t0 + n * self.h
 
     def step_slave(self, s: Slave, n: int) -> None:
+        """Step slave ``s`` from base step ``n`` over its multiple (clipped at the stop time)."""
         m = self.multiple[s.name]
         steps = min(m, self.n_steps - n)
         s.do_step(self.time_of(n), steps * self.h)

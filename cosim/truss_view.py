@@ -73,6 +73,7 @@ class TrussView:
         self.base = self.truss.nodes - self.hub  # node positions in the body frame (origin: hub CM)
 
     def setup(self, rec: Any, ex: Any) -> None:
+        """Log the static geometry (hub, boom, undeformed truss) and the first frame."""
         import rerun as rr
 
         self.rr = rr
@@ -112,6 +113,7 @@ class TrussView:
         self._last_frame = t_ns
 
     def rows(self, times_ns: np.ndarray, block: np.ndarray) -> None:
+        """Log a 3D frame for every ``frame_dt`` of sim time in a block of recorded rows."""
         if self.u_idx is None and self.q_idx is None:
             return
         t = times_ns.astype(np.int64)
@@ -123,6 +125,7 @@ class TrussView:
             self._frame(int(t[k]), u, q)
 
     def views(self) -> list:
+        """The blueprint views this extra adds."""
         import rerun.blueprint as rrb
 
         return [rrb.Spatial3DView(origin="/world", name=f"spacecraft (deformation x{self.scale:g})")]
@@ -137,6 +140,7 @@ class ClassTemperatures:
                                 float(params.get("height", 2.0)))
 
     def setup(self, rec: Any, ex: Any) -> None:
+        """Find the thermal columns and name the per-class series."""
         import rerun as rr
 
         self.rr = rr
@@ -155,6 +159,7 @@ class ClassTemperatures:
             self.rec.log(ent, rr.SeriesLines(names=names), static=True)
 
     def rows(self, times_ns: np.ndarray, block: np.ndarray) -> None:
+        """Send the class averages of a block of recorded rows."""
         if self.i_mean is None:
             return
         rr = self.rr
@@ -168,6 +173,7 @@ class ClassTemperatures:
             self.rec.send_columns("thermal_classes/T_pert", indexes=index, columns=rr.Scalars.columns(scalars=pert))
 
     def views(self) -> list:
+        """The blueprint views this extra adds."""
         import rerun.blueprint as rrb
 
         return [rrb.TimeSeriesView(origin="/thermal_classes", name="temperature per beam class")]
