@@ -179,3 +179,21 @@ def test_progress_bar_only_on_a_terminal():
     assert pipe.getvalue() == ""
     out = tty.getvalue()
     assert "100.0%" in out and "t=0.5/0.5 s" in out and out.endswith("\n")
+
+
+def test_example_master_script_runs_and_prints_its_numbers():
+    """examples/oscillator.py as a user runs it: FMU = in-process, errors halve with the step."""
+    import re
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parent.parent
+    p = subprocess.run([sys.executable, str(root / "examples" / "oscillator.py")], capture_output=True,
+                       text=True, timeout=300, cwd=root)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "max |difference| over all signals: 0.000e+00" in p.stdout
+    rows = [list(map(float, l.split())) for l in p.stdout.splitlines() if re.match(r"\s*\d\.\de-0\d\s", l)]
+    assert len(rows) == 4
+    steps, jac, gs = (np.array(c) for c in zip(*rows))
+    assert np.all(gs < jac)
+    np.testing.assert_allclose(jac[:-1] / jac[1:], 2.0, rtol=0.05)  # first order
