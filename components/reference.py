@@ -38,7 +38,6 @@ same parameters as a co-simulation would use.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 

@@ -20,7 +20,6 @@ iterative or extrapolating algorithms can join later.
 from __future__ import annotations
 
 import math
-import signal
 import time as _time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -30,7 +29,7 @@ import numpy as np
 
 from components.errors import CosimError
 
-from .errors import ConfigurationError, Interrupted, NonFiniteError, SlaveStepError
+from .errors import ConfigurationError, Interrupted, NonFiniteError
 from .slaves import Slave
 
 if TYPE_CHECKING:

@@ -22,14 +22,17 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from components.catalog import CATALOG, load_class
 from components.errors import CosimError
 from components.units import parse_unit
 
-from .errors import ConfigurationError, FMUError
+from .errors import ConfigurationError
 from .slaves import FMUSlave, InProcessSlave, Slave
+
+if TYPE_CHECKING:
+    from .execution import Execution
 
 __all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "ALGORITHMS"]
 

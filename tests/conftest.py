@@ -8,6 +8,7 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import numpy
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -53,7 +54,7 @@ def oscillator_toml() -> Path:
     return ROOT / "examples" / "oscillator.toml"
 
 
-def simulate_in_subprocess(fmu: Path, tmp: Path, input_csv: Path | None = None, **kwargs) -> "np.ndarray":
+def simulate_in_subprocess(fmu: Path, tmp: Path, input_csv: Path | None = None, **kwargs) -> "numpy.ndarray":
     """``fmpy.simulate_fmu`` in a fresh interpreter (another master process), result as a record array.
 
     fmpy unloads an FMU's shared library when its simulation ends; doing that

@@ -6,7 +6,6 @@ import importlib
 import inspect
 import pkgutil
 
-import pytest
 
 SKIP = ("fmus.slave_template", "cosim.__main__")
 

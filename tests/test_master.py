@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from components.base import Component, input_port, output_port
-from components.oscillator import two_mass_exact
 from cosim.cli import main as cosim_main
 from cosim.execution import graph_order
 from cosim.system import System

@@ -6,7 +6,6 @@ import scipy.linalg as sla
 from numpy.testing import assert_allclose
 
 from components.errors import ParameterError
-from components.structure.beam import Material, tube_section
 from components.structure.coupling import modal_model
 from components.structure.fem import build_mesh, build_model, modal_analysis, mode_labels
 from components.structure.geometry import hoop_truss

@@ -5,7 +5,7 @@ import pytest
 import scipy.sparse.linalg as spla
 from numpy.testing import assert_allclose
 
-from components.structure.beam import Material, global_matrices, thermal_load_local, tube_section
+from components.structure.beam import global_matrices, thermal_load_local, tube_section
 from components.structure.fem import build_model, straight_beam
 from components.structure.geometry import hoop_truss
 from components.structure.thermal_loads import thermal_load
@@ -66,7 +66,6 @@ def test_cantilever_perturbation_curvature(axis):
     Tm = 8.0
     ty, tz = (Tm, 0.0) if axis == "y" else (0.0, Tm)
     P = thermal_load(model, 330.0, ty, tz, 330.0, ALPHA)
-    fixed = np.arange(6)
     free = np.arange(6, model.mesh.n_dof)
     u = np.zeros(model.mesh.n_dof)
     u[free] = spla.spsolve(model.K[free][:, free].tocsc(), P[free])

@@ -26,15 +26,14 @@ hub), the modes are zero there.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..errors import ParameterError
 from ..spacecraft import SpacecraftConfig
-from .beam import Material, TubeSection, tube_section
+from .beam import Material, tube_section
 from .fem import FEModel, build_model, modal_analysis, mode_labels
 from .thermal_loads import thermal_load_matrices
 from .geometry import HoopTruss, hoop_truss

@@ -20,7 +20,7 @@ keeps the low frequencies of very flexible rings accurate.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
