@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _util import machine, run_wall, update_section  # noqa: E402
 
-from components.reference import run_reference  # noqa: E402
+from hooptruss.reference import run_reference  # noqa: E402
 from cosim.system import System  # noqa: E402
 
 PAPER = Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.toml"

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Iterable, Mapping
 
@@ -41,9 +42,29 @@ __all__ = [
     "output_port",
     "CAUSALITIES",
     "TYPES",
+    "element_name",
+    "split_element",
 ]
 
 CAUSALITIES = ("parameter", "input", "output")
+_ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<i>[0-9]+)\]$")
+
+
+def element_name(base: str, index: int) -> str:
+    """FMI structured name of element ``index`` (1-based) of vector ``base``: ``base[index]``."""
+    return f"{base}[{index}]"
+
+
+def split_element(name: str) -> tuple[str, int | None]:
+    """Inverse of :func:`element_name`: ``"x[3]"`` -> ``("x", 3)``; a plain name -> ``(name, None)``.
+
+    Only a trailing ``[digits]`` is an index (``a[1].b`` and ``x[]`` are plain names).
+    """
+    m = _ELEMENT.match(name)
+    if m is None:
+        return name, None
+    return m.group("base"), int(m.group("i"))
+
 TYPES = ("Real", "Integer", "Boolean", "String")
 _PY_TYPES: dict[str, type] = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
@@ -175,10 +196,6 @@ class Port:
             raise ValueError(f"port {self.name!r}: only parameters can be structural")
 
     @property
-    def is_vector(self) -> bool:
-        return self.size is not None
-
-    @property
     def n(self) -> int:
         """Number of scalar elements (1 for a scalar)."""
         return 1 if self.size is None else self.size
@@ -187,7 +204,7 @@ class Port:
         """FMI scalar variable names in structured naming convention."""
         if self.size is None:
             return [self.name]
-        return [f"{self.name}[{i + 1}]" for i in range(self.size)]
+        return [element_name(self.name, i + 1) for i in range(self.size)]
 
     def coerce(self, value: Any, owner: str = "component") -> Any:
         """Convert ``value`` to this port's storage form or raise :class:`PortError`."""
@@ -270,6 +287,19 @@ class Component:
     default_experiment: ClassVar[tuple[float, float, float]] = (0.0, 1.0, 1e-2)
     #: Structural parameters with their defaults (they fix port shapes).
     structural_defaults: ClassVar[Mapping[str, Any]] = {}
+
+    @classmethod
+    def split_structural(cls, params: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Split parameter values into ``(structural, the rest)``.
+
+        Structural values are given to the constructor (or baked into an FMU);
+        the rest are set before initialisation. Element names (``x[2]``) of a
+        structural parameter count as structural.
+        """
+        structural, rest = {}, {}
+        for k, v in params.items():
+            (structural if split_element(k)[0] in cls.structural_defaults else rest)[k] = v
+        return structural, rest
 
     def __init__(self, instance_name: str | None = None, **params: Any) -> None:
         self.instance_name = instance_name or self.model_name
@@ -406,7 +436,7 @@ class Component:
             if p.size is None:
                 out.append((p.name, p, None))
             else:
-                out.extend((f"{p.name}[{i + 1}]", p, i) for i in range(p.size))
+                out.extend((element_name(p.name, i + 1), p, i) for i in range(p.size))
         return out
 
     # ---------------------------------------------------------------- life cycle

@@ -253,7 +253,7 @@ class SlidingModeController(Component):
         ``s_n`` (3, rad/s).
     """
 
-    model_name = "Controller"
+    model_name = "SlidingModeController"
     model_description = ("Double-loop integral sliding-mode attitude controller (Liu et al. 2022, "
                          "eq. 28-36), discrete with zero-order hold, per-axis torque limit")
     default_experiment = (0.0, 10.0, 1e-3)
@@ -439,7 +439,7 @@ def pid_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, integ: n
 
 
 class PDController(Component):
-    """Comparison attitude controller: per-axis PID with LQR-designed gains, discrete (ZOH).
+    """Comparison attitude controller: per-axis PD (PID when ``Ki > 0``), LQR-designed gains, discrete (ZOH).
 
     Gains default to :func:`design_pid_lqr` (PD, no integral) on the
     whole-spacecraft inertia (from the structural FEM) at
@@ -459,7 +459,7 @@ class PDController(Component):
     """
 
     model_name = "PDController"
-    model_description = ("Comparison PID attitude controller, gains from an LQR design (python-control), "
+    model_description = ("Comparison PD attitude controller (PID with Ki > 0), gains from an LQR design, "
                          "discrete with zero-order hold, per-axis torque limit")
     default_experiment = (0.0, 10.0, 1e-3)
 

@@ -84,7 +84,10 @@ __all__ = [
     "geometric_lighting",
     "sun_for_bay_face",
     "bay_beams",
+    "lighting_forcing",
     "flux_factor",
+    "tube_rhs",
+    "flux_factor_scalar",
 ]
 
 #: Stefan-Boltzmann constant (W/(m2.K4)), CODATA 2018.
@@ -411,7 +414,7 @@ class Thermal(Component):
         if d["paper"]:
             _, g = paper_lighting(truss, self["beta0_deg"])
             d["g"] = g
-            d["A"], d["gabs"] = _forcing(g, d["aS"])
+            d["A"], d["gabs"] = lighting_forcing(g, d["aS"])
         return d
 
     def on_initialize(self, t0: float) -> None:
@@ -451,7 +454,7 @@ class Thermal(Component):
             g, A, gabs = st["g"], st["A"], st["gabs"]
         else:
             g = self._lighting()
-            A, gabs = _forcing(g, st["aS"])
+            A, gabs = lighting_forcing(g, st["aS"])
         b, kc = st["b"], st["kc"]
         x = st["x"]
         tmax = float(x[0].max())
@@ -484,14 +487,14 @@ class Thermal(Component):
         self["T_z"] = x[2]
         if gabs is None:  # geometric mode before the first step: the input may still be unset
             try:
-                gabs = _forcing(self._lighting(), 1.0)[1]
+                gabs = lighting_forcing(self._lighting(), 1.0)[1]
             except StepError:
                 gabs = np.zeros(x.shape[1])
-        f = _flux_factor_scalar(t, self["t_eclipse_exit"], self["penumbra_s"])
+        f = flux_factor_scalar(t, self["t_eclipse_exit"], self["penumbra_s"])
         self["S_normal"] = (self["S0"] * f) * gabs
 
 
-def _forcing(g: np.ndarray, aS: float) -> tuple[np.ndarray, np.ndarray]:
+def lighting_forcing(g: np.ndarray, aS: float) -> tuple[np.ndarray, np.ndarray]:
     """Forcing rows (mean, T_y, T_z) per unit flux factor (K/s), eq. (18), and ``|cos beta|``."""
     gabs = np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2)
     A = np.empty((3, g.shape[0]))
@@ -501,13 +504,14 @@ def _forcing(g: np.ndarray, aS: float) -> tuple[np.ndarray, np.ndarray]:
     return A, gabs
 
 
-def _flux_factor_scalar(t: float, t_exit: float, pen: float) -> float:
+def flux_factor_scalar(t: float, t_exit: float, pen: float) -> float:
+    """Eclipse-exit factor of the solar flux at ``t``: 0 before ``t_exit``, a linear ramp over ``pen`` s, then 1."""
     if pen > 0.0:
         return min(1.0, max(0.0, (t - t_exit) / pen))
     return 1.0 if t >= t_exit else 0.0
 
 
-def _rhs(x: np.ndarray, f: float, A: np.ndarray, b: float, kc: float) -> np.ndarray:
+def tube_rhs(x: np.ndarray, f: float, A: np.ndarray, b: float, kc: float) -> np.ndarray:
     """Right-hand side of the reduced eq. (18) for all beams; ``x`` rows Tbar, T_y, T_z."""
     tb = x[0]
     t3 = tb * tb * tb
@@ -519,71 +523,15 @@ def _rhs(x: np.ndarray, f: float, A: np.ndarray, b: float, kc: float) -> np.ndar
 
 def _heun(x: np.ndarray, dt: float, f0: float, f1: float, A: np.ndarray, b: float,
           kc: float) -> np.ndarray:
-    k1 = _rhs(x, f0, A, b, kc)
-    k2 = _rhs(x + dt * k1, f1, A, b, kc)
+    k1 = tube_rhs(x, f0, A, b, kc)
+    k2 = tube_rhs(x + dt * k1, f1, A, b, kc)
     return x + (0.5 * dt) * (k1 + k2)
 
 
 def _rk4(x: np.ndarray, dt: float, f0: float, fm: float, f1: float, A: np.ndarray, b: float,
          kc: float) -> np.ndarray:
-    k1 = _rhs(x, f0, A, b, kc)
-    k2 = _rhs(x + (0.5 * dt) * k1, fm, A, b, kc)
-    k3 = _rhs(x + (0.5 * dt) * k2, fm, A, b, kc)
-    k4 = _rhs(x + dt * k3, f1, A, b, kc)
+    k1 = tube_rhs(x, f0, A, b, kc)
+    k2 = tube_rhs(x + (0.5 * dt) * k1, fm, A, b, kc)
+    k3 = tube_rhs(x + (0.5 * dt) * k2, fm, A, b, kc)
+    k4 = tube_rhs(x + dt * k3, f1, A, b, kc)
     return x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-
-
-def main() -> None:
-    """Print the step-independence and cost figures of ``docs/thermal.md``.
-
-    ``python -m components.thermal``
-    """
-    import time
-
-    def run(h: float, t_end: float, every_s: float, **kw: Any) -> np.ndarray:
-        c = Thermal(**kw)
-        c.initialize(0.0)
-        if c["mode"] == "geometric":
-            c.set("sun_dir", [0.3, -0.4, 0.85])
-        n, every = int(round(t_end / h)), int(round(every_s / h))
-        out = []
-        for i in range(n):
-            c.step(i * h, h)
-            if (i + 1) % every == 0:
-                out.append(np.concatenate([c["T_mean"], c["T_y"], c["T_z"]]))
-        return np.array(out)
-
-    kw = {"t_eclipse_exit": 3.7, "penumbra_s": 8.0}
-    nb = 64
-    print("step independence, paper mode, eclipse exit 3.7 s, penumbra 8 s, 0..600 s, every 10 s")
-    ref = run(1e-3, 600.0, 10.0, **kw)
-    amp = np.max(np.hypot(ref[:, nb:2 * nb], ref[:, 2 * nb:]))
-    for h in (1e-2, 0.1, 1.0, 10.0):
-        r = run(h, 600.0, 10.0, **kw)
-        dm = np.max(np.abs(r[:, :nb] - ref[:, :nb]) / ref[:, :nb])
-        dp = np.max(np.abs(r[:, nb:] - ref[:, nb:])) / amp
-        print(f"  h = {h:6g} s vs 1 ms: max |dT_mean|/T_mean = {dm:.1e}, "
-              f"max |dT_y|,|dT_z| / max amplitude = {dp:.1e}")
-    r1, r2 = run(1e-2, 600.0, 10.0, **kw), run(10.0, 600.0, 10.0, **kw)
-    print(f"  h = 0.01 s vs 10 s: mean {np.max(np.abs(r1[:, :nb] - r2[:, :nb]) / r2[:, :nb]):.1e}, "
-          f"perturbation {np.max(np.abs(r1[:, nb:] - r2[:, nb:])) / amp:.1e}")
-    print("cost per step() call (64 beams)")
-    for mode in ("paper", "geometric"):
-        for h in (1e-3, 1e-2, 1.0, 10.0):
-            c = Thermal(mode=mode)
-            c.initialize(0.0)
-            n = 20000 if h < 1 else 2000
-            t0 = time.perf_counter()
-            for i in range(n):
-                c.step(i * h, h)
-            print(f"  {mode:9s} h = {h:6g} s: {(time.perf_counter() - t0) / n * 1e6:6.1f} us")
-    c = Thermal()
-    c.initialize(0.0)
-    t0 = time.perf_counter()
-    for _ in range(2000):
-        c.set_state(c.get_state())
-    print(f"  get_state + set_state: {(time.perf_counter() - t0) / 2000 * 1e6:.1f} us")
-
-
-if __name__ == "__main__":
-    main()

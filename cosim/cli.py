@@ -1,6 +1,8 @@
 """The ``cosim`` command line (also ``python -m cosim``).
 
-Sub-commands: ``build``, ``run``, ``modal``, ``reproduce``, ``ports``. A user
+Generic sub-commands: ``build``, ``run``, ``ports``, ``inspect``; installed
+applications add theirs through :mod:`cosim.registry` (the spacecraft
+application adds ``modal`` and ``reproduce``). A user
 mistake gets one line on stderr (``cosim: error: ...``) and exit status 2 (bad
 input) or 1 (the run failed); never a traceback. Ctrl-C exits with 130 after
 the results computed so far are saved.
@@ -19,15 +21,18 @@ __all__ = ["main", "console_main", "build_parser"]
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from components.catalog import CATALOG
     from fmus.adapter import build_fmu
 
-    models = args.model or list(CATALOG)
-    unknown = [m for m in models if m not in CATALOG]
+    from .registry import registry
+
+    names = registry.model_names()
+    models = args.model or names
+    unknown = [m for m in models if not registry.has_model(m)]
     if unknown:
-        raise CosimError(f"unknown model(s) {unknown}; models are: {', '.join(CATALOG)}")
+        raise CosimError(f"unknown model(s) {unknown}; models are: {', '.join(names)}")
     for m in models:
-        p = build_fmu(m, args.out)
+        entry = registry.model(m)
+        p = build_fmu(entry.load(), args.out, model_name=entry.name)
         print(f"wrote {p}")
     return 0
 
@@ -50,7 +55,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.rrd or args.connect:
         from .rerun_observer import RerunRecorder
 
-        extras = _recording_extras(system)
+        from .registry import registry
+
+        extras = registry.extras_for(system)
         observers.append(RerunRecorder(path=args.rrd, address=args.connect, extras=extras,
                                        recording_name=system.name))
     if not args.quiet:
@@ -81,25 +88,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _recording_extras(system) -> list:
-    """3D views for systems that contain a hoop-truss structure."""
-    try:
-        from .truss_view import extras_for
-    except ImportError:
-        return []
-    return extras_for(system)
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    from .portdoc import fmu_markdown, ports_markdown
+    from .registry import registry
 
-
-def _cmd_modal(args: argparse.Namespace) -> int:
-    from . import modal_cli
-
-    return int(modal_cli.main(args) or 0)
-
-
-def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce.driver import main as reproduce_main
-
-    return int(reproduce_main(args) or 0)
+    what = args.what
+    if what.endswith(".fmu") or Path(what).is_file():
+        print(fmu_markdown(Path(what)))
+    elif registry.has_model(what):
+        print(ports_markdown([what]))
+    else:
+        raise CosimError(f"inspect {what!r}: not an FMU file nor a model; models are: "
+                         f"{', '.join(registry.model_names())}")
+    return 0
 
 
 def _cmd_ports(args: argparse.Namespace) -> int:
@@ -115,12 +116,15 @@ def _cmd_ports(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``cosim``."""
-    p = argparse.ArgumentParser(prog="cosim", description="FMI co-simulation of a spacecraft with a hoop-truss antenna.")
+    from .registry import registry
+
+    p = argparse.ArgumentParser(prog="cosim", description=(
+        "FMI co-simulation master: build FMUs of registered components, run systems of FMUs and "
+        "components, inspect ports. Installed applications add their own commands."))
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
-    b = sub.add_parser("build", help="write one FMU per component")
-    b.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "fmus"),
-                   help="folder for the .fmu files (default: fmus/)")
+    b = sub.add_parser("build", help="write one FMU per registered model")
+    b.add_argument("--out", default="fmus", help="folder for the .fmu files (default: ./fmus)")
     b.add_argument("--model", action="append", help="build only this model (repeatable)")
     b.set_defaults(func=_cmd_build)
 
@@ -137,25 +141,26 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     r.set_defaults(func=_cmd_run)
 
-    m = sub.add_parser("modal", help="modal analysis of a hoop truss")
-    try:
-        from . import modal_cli
-
-        modal_cli.add_arguments(m)
-    except ImportError:  # pragma: no cover - structure not installed
-        pass
-    m.set_defaults(func=_cmd_modal)
-
-    rp = sub.add_parser("reproduce", help="run the paper's analyses beside the paper's values")
-    rp.add_argument("--only", nargs="+", metavar="SECTION", help="sections to run")
-    rp.add_argument("--json", help="write the results as JSON here")
-    rp.add_argument("--report", help="write the markdown report here (default with no --only: docs/reproduction.md)")
-    rp.set_defaults(func=_cmd_reproduce)
-
     po = sub.add_parser("ports", help="print the port table of the components (markdown)")
     po.add_argument("--model", action="append", help="only this model (repeatable)")
     po.add_argument("--update-readme", action="store_true", help="regenerate the tables in README.md")
     po.set_defaults(func=_cmd_ports)
+
+    ins = sub.add_parser("inspect", help="print the ports of an FMU file or a registered model")
+    ins.add_argument("what", help="an .fmu file or a model name")
+    ins.set_defaults(func=_cmd_inspect)
+
+    try:
+        commands = list(registry.commands.values()) if registry.load_plugins() is None else []
+    except CosimError as exc:  # a broken plugin: the generic commands still work
+        print(f"cosim: warning: {exc}", file=sys.stderr)
+        commands = []
+    for cmd in commands:
+        if cmd.name in sub.choices:
+            continue
+        cp = sub.add_parser(cmd.name, help=cmd.help)
+        cmd.add_arguments(cp)
+        cp.set_defaults(func=lambda a, run=cmd.run: int(run(a) or 0))
     return p
 
 

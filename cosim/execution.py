@@ -1,4 +1,4 @@
-"""Running a built system: the algorithms and the execution that owns them.
+"""Running a built system: the execution that owns the slaves and moves values.
 
 Master time is an integer count ``n`` of base macro steps; the time of step
 ``n`` is ``t0 + n * h`` (never accumulated). A slave with step multiple ``m``
@@ -7,110 +7,86 @@ time); its outputs are published when master time reaches the end of that
 step and held in between, so no slave or recorder ever sees a value before its
 time (see :meth:`Execution.publish`).
 
-* :class:`Jacobi`: every due slave steps from the same inputs (values at
-  ``t_n``); values move after all have stepped.
-* :class:`GaussSeidel`: slaves step one after another in a fixed order; each
-  takes its inputs just before stepping, so it sees the outputs at ``t_{n+1}``
-  of those before it.
-
-Both are replaceable objects with ``initialize(ex)`` and ``step(ex, n)``, so
-iterative or extrapolating algorithms can join later.
+An :class:`Execution` is made of named records only: :class:`Member` (a slave,
+its step multiple and the parameters to set), :class:`Link` (which scalars of
+one slave drive which of another), and an :class:`~cosim.algorithms.Algorithm`
+object. It does not know :class:`~cosim.system.System`, which builds it
+(:meth:`cosim.system.System.build`), nor how slaves were found.
 """
 
 from __future__ import annotations
 
 import math
 import time as _time
-from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from components.errors import CosimError
 
+from .algorithms import Algorithm, graph_order
 from .errors import ConfigurationError, Interrupted, NonFiniteError
+from .observers import Observer, Table
 from .slaves import Slave
 
-if TYPE_CHECKING:
-    from .system import System
-
-__all__ = ["Execution", "Algorithm", "Jacobi", "GaussSeidel", "RunResult", "graph_order"]
+__all__ = ["Execution", "Member", "Link", "RunResult"]
 
 
-class Algorithm(ABC):
-    """A co-simulation algorithm: how slaves are stepped and values moved."""
+@dataclass
+class Member:
+    """One slave of an execution.
 
-    name = "algorithm"
-
-    def initialize(self, ex: "Execution") -> None:
-        """Called once after the slaves are initialised (default: move all values)."""
-        for s in ex.slave_list:
-            ex.transfer_to(s.name)
-
-    @abstractmethod
-    def step(self, ex: "Execution", n: int) -> None:
-        """Advance the system from base step ``n`` to ``n + 1`` (ending with ``ex.publish(n + 1)``)."""
-
-
-class Jacobi(Algorithm):
-    """Fixed-step Jacobi: all due slaves step in parallel from the same inputs."""
-
-    name = "jacobi"
-
-    def step(self, ex: "Execution", n: int) -> None:
-        for s in ex.slave_list:
-            if n % ex.multiple[s.name] == 0:
-                ex.step_slave(s, n)
-        ex.publish(n + 1)
-        for s in ex.slave_list:
-            if (n + 1) % ex.multiple[s.name] == 0:
-                ex.transfer_to(s.name)
-
-
-class GaussSeidel(Algorithm):
-    """Fixed-step Gauss-Seidel in a given order (default: from the connection graph)."""
-
-    name = "gauss-seidel"
-
-    def __init__(self, order: Sequence[str] | None = None) -> None:
-        self.order = list(order) if order else None
-
-    def initialize(self, ex: "Execution") -> None:
-        if self.order is None:
-            self.order = graph_order([s.name for s in ex.slave_list], ex.links)
-        self._slaves = [ex.slaves[n] for n in self.order]
-        super().initialize(ex)
-
-    def step(self, ex: "Execution", n: int) -> None:
-        for s in self._slaves:
-            if n % ex.multiple[s.name] == 0:
-                ex.transfer_to(s.name)
-                ex.step_slave(s, n)
-        ex.publish(n + 1)
-
-
-def graph_order(names: Sequence[str], links: Sequence[tuple]) -> list[str]:
-    """A Gauss-Seidel order from the connection graph.
-
-    Kahn's topological sort of "source feeds target"; when only cycles remain,
-    the slave with the fewest not-yet-updated sources goes next (ties by
-    declaration order), which breaks each feedback loop once.
+    Attributes
+    ----------
+    slave : Slave
+    step_multiple : int
+        The slave steps every this many base macro steps.
+    parameters : dict
+        Values set before initialisation (scalar FMI names or whole ports);
+        structural parameters are already consumed by the resolver.
     """
-    deps = {n: set() for n in names}
-    for scomp, _, dcomp, _ in links:
-        if scomp != dcomp:
-            deps[dcomp].add(scomp)
-    done: list[str] = []
-    left = list(names)
-    while left:
-        ready = [n for n in left if deps[n] <= set(done)]
-        if not ready:
-            ready = [min(left, key=lambda n: (len(deps[n] - set(done)), left.index(n)))]
-        nxt = ready[0]
-        done.append(nxt)
-        left.remove(nxt)
-    return done
+
+    slave: Slave
+    step_multiple: int = 1
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Link:
+    """Scalars ``source_scalars`` of slave ``source`` drive ``target_scalars`` of ``target``."""
+
+    source: str
+    source_scalars: tuple[str, ...]
+    target: str
+    target_scalars: tuple[str, ...]
+
+
+@dataclass
+class _Published:
+    """Published view of a multi-rate slave's outputs: ``live`` read when its step ends."""
+
+    live: Callable[[], np.ndarray]
+    value: np.ndarray | None = None
+
+    def refresh(self) -> None:
+        self.value = self.live()
+
+
+@dataclass
+class _Transfer:
+    """One link, compiled: read the (published) source, write the target.
+
+    ``seen`` is the source version last moved (``None``: always move, the source
+    may have direct feedthrough); ``live`` reads the source's current outputs
+    (used at initialisation, before anything is published).
+    """
+
+    source: str
+    read: Callable[[], np.ndarray]
+    write: Callable[[np.ndarray], None]
+    live: Callable[[], np.ndarray]
+    seen: int | None = None
 
 
 @dataclass
@@ -135,24 +111,47 @@ class RunResult:
 
 
 class Execution:
-    """A built, checked system ready to run (create it with :meth:`System.build`)."""
+    """A built, checked system ready to run (usually made by :meth:`cosim.system.System.build`).
 
-    def __init__(self, system: "System", slaves: dict[str, Slave], links: list[tuple],
-                 observers: list[Any]) -> None:
-        self.system = system
-        self.slaves = slaves
-        self.slave_list = list(slaves.values())
-        self.links = links
+    Parameters
+    ----------
+    members : mapping of str to Member
+        The slaves by name, in declaration order (initialisation follows the
+        connection graph from there).
+    links : sequence of Link
+    algorithm : Algorithm
+    start_time, stop_time, macro_step : float
+        Seconds; the run has ``round((stop - start) / macro_step)`` base steps.
+    record : 'outputs', 'connected' or list of str
+        What the results table and observers get: every numeric output, only
+        the connected ones, or the listed ``component.port`` /
+        ``component.variable`` names.
+    record_every : int
+        Record every n-th base step (and the last).
+    name : str
+        For messages.
+    observers : sequence of Observer
+    """
+
+    def __init__(self, members: Mapping[str, Member], links: Sequence[Link], algorithm: Algorithm, *,
+                 start_time: float = 0.0, stop_time: float = 1.0, macro_step: float = 1e-3,
+                 record: str | Sequence[str] = "outputs", record_every: int = 1, name: str = "system",
+                 observers: Sequence[Observer] = ()) -> None:
+        self.name = name
+        self.members = dict(members)
+        self.names = list(self.members)
+        self.slaves = {n: m.slave for n, m in self.members.items()}
+        self.links = list(links)
+        self.algorithm = algorithm
         self.observers = list(observers)
-        self.h = float(system.macro_step)
-        self.t0 = float(system.start_time)
-        self.n_steps = int(round((system.stop_time - system.start_time) / self.h))
-        self.multiple = {n: system.components[n].step_multiple for n in slaves}
-        self.calls = {n: 0 for n in slaves}
-        if system.algorithm == "jacobi":
-            self.algorithm: Algorithm = Jacobi()
-        else:
-            self.algorithm = GaussSeidel(system.order)
+        self.record = record
+        self.record_every = int(record_every)
+        self.h = float(macro_step)
+        self.t0 = float(start_time)
+        self.stop_time = float(stop_time)
+        self.n_steps = int(round((self.stop_time - self.t0) / self.h))
+        self.multiple = {n: int(m.step_multiple) for n, m in self.members.items()}
+        self.calls = {n: 0 for n in self.members}
         self._compile()
         self.n = 0
         self.started = False
@@ -170,44 +169,62 @@ class Execution:
         live = self.slaves[name].reader(scalars)
         if self.multiple[name] == 1:
             return live
-        slot = [live, None]  # filled when the slaves are initialised
-        self._pub[name].append(slot)
-        return lambda: slot[1]
+        pub = _Published(live)  # filled when the slaves are initialised
+        self._published[name].append(pub)
+        return lambda: pub.value
 
     def publish(self, n: int) -> None:
         """Publish the outputs of every multi-rate slave whose step ends at base step ``n``."""
-        for name, slots in self._pub.items():
-            if slots and (n % self.multiple[name] == 0 or n == self.n_steps):
-                for slot in slots:
-                    slot[1] = slot[0]()
+        for name, pubs in self._published.items():
+            if pubs and (n % self.multiple[name] == 0 or n == self.n_steps):
+                for pub in pubs:
+                    pub.refresh()
                 self.version[name] += 1
 
     def _compile(self) -> None:
-        self._pub: dict[str, list[list]] = {n: [] for n in self.slaves}
-        # each transfer: [source, published reader, writer, source version last moved
-        # (None: always move), live reader (for initialisation)]
-        self._transfers: dict[str, list[list]] = {n: [] for n in self.slaves}
-        for scomp, sscal, dcomp, dscal in self.links:
-            skip = self.slaves[scomp].no_feedthrough(sscal)
-            self._transfers[dcomp].append([scomp, self._reader(scomp, sscal),
-                                           self.slaves[dcomp].writer(dscal), -1 if skip else None,
-                                           self.slaves[scomp].reader(sscal)])
+        self._published: dict[str, list[_Published]] = {n: [] for n in self.slaves}
+        self._transfers: dict[str, list[_Transfer]] = {n: [] for n in self.slaves}
+        for link in self.links:
+            src = self.slaves[link.source]
+            skip = src.no_feedthrough(link.source_scalars)
+            self._transfers[link.target].append(_Transfer(
+                link.source, self._reader(link.source, link.source_scalars),
+                self.slaves[link.target].writer(link.target_scalars),
+                src.reader(link.source_scalars), -1 if skip else None))
         self.version = {n: 0 for n in self.slaves}
-        # recorded columns
+        cols = self._recorded_columns()
+        self.columns = [f"{c}.{v}" for c, v in cols]
+        self._col_slaves = []
+        by_slave: dict[str, list[tuple[int, str]]] = {}
+        for i, (c, v) in enumerate(cols):
+            by_slave.setdefault(c, []).append((i, v))
+        for c, items in by_slave.items():
+            idx = np.array([i for i, _ in items])
+            self._col_slaves.append((c, idx, self._reader(c, [v for _, v in items]),
+                                     [v for _, v in items]))
+        # connected outputs are checked for NaN even when not recorded (the recorded ones are in the row)
+        recorded = set(cols)
+        self._checks = []
+        for link in self.links:
+            extra = [sc for sc in link.source_scalars if (link.source, sc) not in recorded]
+            if extra:
+                self._checks.append((link.source, extra, self._reader(link.source, extra)))
+
+    def _recorded_columns(self) -> list[tuple[str, str]]:
         cols: list[tuple[str, str]] = []
-        rec = self.system.record
+        rec = self.record
         if rec == "outputs":
-            for s in self.slave_list:
+            for name, s in self.slaves.items():
                 for pi in s.ports.values():
                     if pi.causality == "output" and pi.type in ("Real", "Integer", "Boolean"):
-                        cols += [(s.name, sc) for sc in pi.scalars]
+                        cols += [(name, sc) for sc in pi.scalars]
         elif rec == "connected":
             seen = set()
-            for scomp, sscal, _, _ in self.links:
-                for sc in sscal:
-                    if (scomp, sc) not in seen:
-                        seen.add((scomp, sc))
-                        cols.append((scomp, sc))
+            for link in self.links:
+                for sc in link.source_scalars:
+                    if (link.source, sc) not in seen:
+                        seen.add((link.source, sc))
+                        cols.append((link.source, sc))
         else:
             problems = []
             for r in rec:
@@ -222,23 +239,8 @@ class Execution:
                 else:
                     problems.append(f"record {r!r}: {comp} has no variable {var!r}; ports are: {', '.join(s.ports)}")
             if problems:
-                raise ConfigurationError(problems, what=self.system.name)
-        self.columns = [f"{c}.{v}" for c, v in cols]
-        self._col_slaves = []
-        by_slave: dict[str, list[tuple[int, str]]] = {}
-        for i, (c, v) in enumerate(cols):
-            by_slave.setdefault(c, []).append((i, v))
-        for c, items in by_slave.items():
-            idx = np.array([i for i, _ in items])
-            self._col_slaves.append((c, idx, self._reader(c, [v for _, v in items]),
-                                     [v for _, v in items]))
-        # connected outputs are checked for NaN even when not recorded (the recorded ones are in the row)
-        recorded = set(cols)
-        self._checks = []
-        for scomp, sscal, _, _ in self.links:
-            extra = [sc for sc in sscal if (scomp, sc) not in recorded]
-            if extra:
-                self._checks.append((scomp, extra, self._reader(scomp, extra)))
+                raise ConfigurationError(problems, what=self.name)
+        return cols
 
     def transfer_to(self, name: str) -> None:
         """Set every connected input of slave ``name`` from its source's outputs.
@@ -249,34 +251,37 @@ class Execution:
         """
         version = self.version
         for tr in self._transfers[name]:
-            src, read, write, seen, _ = tr
-            if seen is not None:
-                v = version[src]
-                if v == seen:
+            if tr.seen is not None:
+                v = version[tr.source]
+                if v == tr.seen:
                     continue
-                write(read())
-                tr[3] = v
+                tr.write(tr.read())
+                tr.seen = v
             else:
-                write(read())
+                tr.write(tr.read())
 
     def _invalidate_transfers(self) -> None:
         for trs in self._transfers.values():
             for tr in trs:
-                if tr[3] is not None:
-                    tr[3] = -1
+                if tr.seen is not None:
+                    tr.seen = -1
 
     def time_of(self, n: int) -> float:
         """Master time of base step ``n`` (integer count, never accumulated)."""
         return self.t0 + n * self.h
 
-    def step_slave(self, s: Slave, n: int) -> None:
-        """Step slave ``s`` from base step ``n`` over its multiple (clipped at the stop time)."""
-        m = self.multiple[s.name]
+    def due(self, name: str, n: int) -> bool:
+        """Whether slave ``name`` starts a step at base step ``n``."""
+        return n % self.multiple[name] == 0
+
+    def step_slave(self, name: str, n: int) -> None:
+        """Step slave ``name`` from base step ``n`` over its multiple (clipped at the stop time)."""
+        m = self.multiple[name]
         steps = min(m, self.n_steps - n)
-        s.do_step(self.time_of(n), steps * self.h)
-        self.calls[s.name] += 1
+        self.slaves[name].do_step(self.time_of(n), steps * self.h)
+        self.calls[name] += 1
         if m == 1:
-            self.version[s.name] += 1  # multi-rate slaves change version when they publish
+            self.version[name] += 1  # multi-rate slaves change version when they publish
 
     def read_row(self) -> np.ndarray:
         """Current values of every recorded column."""
@@ -314,114 +319,107 @@ class Execution:
             return
         problems = []
         ready = []
-        for spec in self.system.components.values():
-            s = self.slaves[spec.name]
+        for name, member in self.members.items():
             try:
-                s.setup(self.t0, float(self.system.stop_time))
-                params = dict(spec.parameters)
-                if hasattr(s, "component"):
-                    params = {k: v for k, v in params.items() if k not in type(s.component).structural_defaults}
-                else:
-                    params = {k: v for k, v in params.items() if not _is_structural(spec, k)}
-                s.set_parameters(params)
-                ready.append(spec.name)
+                member.slave.setup(self.t0, self.stop_time)
+                member.slave.set_parameters(dict(member.parameters))
+                ready.append(name)
             except CosimError as exc:
                 problems.append(str(exc))
         if not problems:
             done: set[str] = set()
             for name in graph_order(ready, self.links):
                 try:
-                    for src, _, write, _, live in self._transfers[name]:
-                        if src in done:
-                            write(live())
+                    for tr in self._transfers[name]:
+                        if tr.source in done:
+                            tr.write(tr.live())
                     self.slaves[name].initialize()
                     done.add(name)
                 except CosimError as exc:
                     problems.append(str(exc))
         if problems:
             self.terminate()
-            raise ConfigurationError(problems, what=f"{self.system.name} initialisation")
-        for name, slots in self._pub.items():
-            for slot in slots:
-                slot[1] = slot[0]()
+            raise ConfigurationError(problems, what=f"{self.name} initialisation")
+        for pubs in self._published.values():
+            for pub in pubs:
+                pub.refresh()
         self.algorithm.initialize(self)
         self.started = True
 
     def run(self, until_step: int | None = None, raise_errors: bool = True) -> RunResult:
         """Run to the stop time (or to base step ``until_step``) and return the results.
 
-        Observers are finished whatever happens, so results and recordings up
-        to a failure or a Ctrl-C are saved; then the error is raised (unless
-        ``raise_errors`` is false, when it is stored in the result).
+        The results table is an observer (:class:`cosim.observers.Table`) like
+        the CSV and Rerun ones. Observers are finished whatever happens, so
+        results and recordings up to a failure or a Ctrl-C are saved; then the
+        error is raised (unless ``raise_errors`` is false, when it is stored in
+        the result).
         """
         t_wall = _time.perf_counter()
-        every = self.system.record_every
+        every = self.record_every
         last = self.n_steps if until_step is None else min(until_step, self.n_steps)
-        times: list[float] = []
-        rows: list[np.ndarray] = []
+        table = Table()
+        observers = [table, *self.observers]
+        started: list[Observer] = []
         error: BaseException | None = None
         try:
             self.initialize()
-            for ob in self.observers:
+            for ob in observers:
                 ob.start(self)
-            row = self.read_row()
-            self._check_finite(row, self.time_of(self.n))
-            times.append(self.time_of(self.n))
-            rows.append(row)
-            for ob in self.observers:
-                ob.record(self.n, times[-1], row)
+                started.append(ob)
+            self._record(observers, self.n)
             while self.n < last:
                 n = self.n
                 self.algorithm.step(self, n)
                 self.n = n + 1
                 if self.n % every == 0 or self.n == last:
-                    t = self.time_of(self.n)
-                    row = self.read_row()
-                    self._check_finite(row, t)
-                    times.append(t)
-                    rows.append(row)
-                    for ob in self.observers:
-                        ob.record(self.n, t, row)
+                    self._record(observers, self.n)
         except KeyboardInterrupt:
-            error = Interrupted(f"{self.system.name}: interrupted at t={self.time_of(self.n):.9g} s; "
+            error = Interrupted(f"{self.name}: interrupted at t={self.time_of(self.n):.9g} s; "
                                 "results up to then were saved")
         except BaseException as exc:
             error = exc
         finally:
-            for ob in self.observers:
+            for ob in started:
                 try:
                     ob.finish(self, error)
                 except Exception as exc:  # an observer failing must not hide the run's error
                     if error is None:
                         error = exc
-        result = RunResult(self.columns, np.array(times),
-                           np.array(rows) if rows else np.zeros((0, len(self.columns))),
+        result = RunResult(self.columns, table.times(), table.values(len(self.columns)),
                            _time.perf_counter() - t_wall, self.n, error, dict(self.calls))
         if error is not None and raise_errors:
             self.terminate()
             raise error
         return result
 
+    def _record(self, observers: Sequence[Observer], n: int) -> None:
+        t = self.time_of(n)
+        row = self.read_row()
+        self._check_finite(row, t)
+        for ob in observers:
+            ob.record(n, t, row)
+
     def save_state(self) -> dict[str, Any]:
-        """Snapshot of every slave and the master's step counter."""
+        """Snapshot of every slave, the published values and the master's step counter."""
         return {"n": self.n, "slaves": {n: s.get_state() for n, s in self.slaves.items()},
-                "published": {n: [slot[1].copy() for slot in slots] for n, slots in self._pub.items()}}
+                "published": {n: [pub.value.copy() for pub in pubs] for n, pubs in self._published.items()}}
 
     def restore_state(self, snap: dict[str, Any]) -> None:
         """Restore a snapshot from :meth:`save_state`."""
         for n, st in snap["slaves"].items():
             self.slaves[n].set_state(st)
         for n, values in snap["published"].items():
-            for slot, v in zip(self._pub[n], values):
-                slot[1] = v.copy()
+            for pub, v in zip(self._published[n], values):
+                pub.value = v.copy()
         self.n = snap["n"]
         self._invalidate_transfers()
-        for s in self.slave_list:
-            self.transfer_to(s.name)
+        for name in self.names:
+            self.transfer_to(name)
 
     def terminate(self) -> None:
         """Terminate and free every slave."""
-        for s in self.slave_list:
+        for s in self.slaves.values():
             try:
                 s.terminate()
             except Exception:
@@ -432,11 +430,3 @@ class Execution:
 
     def __exit__(self, *exc: Any) -> None:
         self.terminate()
-
-
-def _is_structural(spec: Any, key: str) -> bool:
-    if spec.model is None or spec.fmu is not None:
-        return False
-    from components.catalog import load_class
-
-    return key in load_class(spec.model).structural_defaults

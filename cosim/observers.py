@@ -1,4 +1,4 @@
-"""Read-only observers of a run: results table (CSV) and progress bar.
+"""Read-only observers of a run: the in-memory table, CSV, progress bar.
 
 An observer has ``start(ex)``, ``record(n, t, row)`` (after every recorded
 step, with the values of ``ex.columns``) and ``finish(ex, error)`` (always
@@ -15,7 +15,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-__all__ = ["Observer", "CSVWriter", "ProgressBar"]
+__all__ = ["Observer", "Table", "CSVWriter", "ProgressBar"]
 
 
 class Observer:
@@ -29,6 +29,30 @@ class Observer:
 
     def finish(self, ex: Any, error: BaseException | None) -> None:
         """Called once at the end, whatever happened."""
+
+
+class Table(Observer):
+    """The results table in memory: every recorded row, as :class:`cosim.execution.RunResult` returns it."""
+
+    def __init__(self) -> None:
+        self._times: list[float] = []
+        self._rows: list[np.ndarray] = []
+
+    def start(self, ex: Any) -> None:
+        self._times.clear()
+        self._rows.clear()
+
+    def record(self, n: int, t: float, row: np.ndarray) -> None:
+        self._times.append(t)
+        self._rows.append(row)
+
+    def times(self) -> np.ndarray:
+        """Recorded times (s)."""
+        return np.array(self._times)
+
+    def values(self, n_columns: int) -> np.ndarray:
+        """Recorded rows, shape ``(n_rows, n_columns)``."""
+        return np.array(self._rows) if self._rows else np.zeros((0, n_columns))
 
 
 class CSVWriter(Observer):

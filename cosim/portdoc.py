@@ -1,4 +1,4 @@
-"""Port tables generated from the components' declarations (README, docs)."""
+"""Port tables generated from the registered components' declarations (README, docs) and of FMU files."""
 
 from __future__ import annotations
 
@@ -6,20 +6,18 @@ import re
 from pathlib import Path
 from typing import Sequence
 
-from components.catalog import CATALOG, load_class
+from .registry import registry
 
-__all__ = ["ports_markdown", "sync_readme"]
+__all__ = ["ports_markdown", "fmu_markdown", "sync_readme"]
 
 
 def ports_markdown(models: Sequence[str] | None = None) -> str:
-    """A markdown table per component: port, causality, type, size, unit, description."""
+    """A markdown table per registered model: port, causality, type, size, unit, description."""
     out = []
-    for model in models or list(CATALOG):
-        try:
-            c = load_class(model)()
-        except ImportError:
-            continue
-        out.append(f"#### {model}\n")
+    for model in models or registry.model_names():
+        entry = registry.model(model)
+        c = entry.load()()
+        out.append(f"#### {entry.name}\n")
         out.append(f"{c.model_description}\n")
         out.append("| port | causality | type | size | unit | description |")
         out.append("|---|---|---|---|---|---|")
@@ -28,6 +26,24 @@ def ports_markdown(models: Sequence[str] | None = None) -> str:
             size = "1" if p.size is None else str(p.size)
             out.append(f"| `{p.name}` | {kind} | {p.type} | {size} | {p.unit or '-'} | {p.description} |")
         out.append("")
+    return "\n".join(out)
+
+
+def fmu_markdown(path: Path) -> str:
+    """Model name, FMI version and the port table of an FMU file (from its model description)."""
+    from .slaves import FMUSlave
+
+    s = FMUSlave(path.stem, path)
+    md = s.md
+    out = [f"#### {s.model_name} ({path.name}, FMI {md.fmiVersion} co-simulation)\n"]
+    if md.description:
+        out.append(f"{md.description}\n")
+    out.append("| port | causality | type | size | unit | description |")
+    out.append("|---|---|---|---|---|---|")
+    for p in s.ports.values():
+        first = s.variables[p.scalars[0]]
+        size = "1" if p.size is None else str(p.size)
+        out.append(f"| `{p.name}` | {p.causality} | {p.type} | {size} | {p.unit or '-'} | {first.description} |")
     return "\n".join(out)
 
 

@@ -15,7 +15,6 @@ look-ups.
 from __future__ import annotations
 
 import atexit
-import re
 import zipfile
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -24,14 +23,13 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from components.base import Component
+from components.base import Component, split_element
 from components.errors import ComponentError, CosimError, PortError
 
 from .errors import FMUError, SlaveStepError
 
 __all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_ports"]
 
-_ELEM = re.compile(r"^(?P<base>.+)\[(?P<i>\d+)\]$")
 _EXTRACTED: list[str] = []
 _LOADED: list[Any] = []  # FMU libraries stay loaded until the interpreter exits
 _STATE = {"loaded": False}
@@ -112,9 +110,8 @@ def group_ports(variables: Sequence[VarInfo]) -> dict[str, PortInfo]:
     groups: dict[str, list[tuple[int, VarInfo]]] = {}
     order: list[str] = []
     for v in variables:
-        m = _ELEM.match(v.name)
-        key = m.group("base") if m else v.name
-        idx = int(m.group("i")) if m else 0
+        key, i = split_element(v.name)
+        idx = 0 if i is None else i
         if key not in groups:
             groups[key] = []
             order.append(key)
@@ -228,11 +225,11 @@ class InProcessSlave(Slave):
     def set_parameters(self, values: dict[str, Any]) -> None:
         c = self.component
         for key, val in values.items():
-            m = _ELEM.match(key)
-            if m and m.group("base") in c.ports:
-                arr = c.get(m.group("base"))
-                arr[int(m.group("i")) - 1] = val
-                c.set(m.group("base"), arr)
+            base, i = split_element(key)
+            if i is not None and base in c.ports:
+                arr = c.get(base)
+                arr[i - 1] = val
+                c.set(base, arr)
             else:
                 c.set(key, val)
 
@@ -256,9 +253,9 @@ class InProcessSlave(Slave):
     def _locate(self, scalars: Sequence[str]) -> list[tuple[str, int | None]]:
         out = []
         for s in scalars:
-            m = _ELEM.match(s)
-            if m and m.group("base") in self.component.ports and self.component.ports[m.group("base")].size:
-                out.append((m.group("base"), int(m.group("i")) - 1))
+            base, i = split_element(s)
+            if i is not None and base in self.component.ports and self.component.ports[base].size:
+                out.append((base, i - 1))
             else:
                 out.append((s, None))
         return out

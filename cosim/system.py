@@ -10,6 +10,11 @@ Built in a script::
     result = ex.run()
 
 or read from TOML with :meth:`System.from_toml` (see ``examples/oscillator.toml``).
+``model`` names are resolved by the registry (:mod:`cosim.registry`: whatever
+the installed applications registered), ``fmu`` files by the FMU loader, and
+component objects run in process (:mod:`cosim.resolve`). The algorithm is a
+name of the registry (``"jacobi"``, ``"gauss-seidel"``) or an
+:class:`~cosim.algorithms.Algorithm` object.
 Connections name whole ports (``a.x``, vector or scalar) or single elements
 (``a.x[2]``, 1-based as in FMI). Every problem is collected and raised at once
 as a :class:`~cosim.errors.ConfigurationError` before the first step.
@@ -22,23 +27,23 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import Any, Sequence
 
-from components.catalog import CATALOG, load_class
+from components.base import split_element
 from components.errors import CosimError
 from components.units import parse_unit
 
+from .algorithms import Algorithm
 from .errors import ConfigurationError
-from .slaves import FMUSlave, InProcessSlave, Slave
+from .execution import Execution, Link, Member
+from .registry import registry
+from .resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
+from .slaves import InProcessSlave, Slave
 
-if TYPE_CHECKING:
-    from .execution import Execution
-
-__all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "ALGORITHMS"]
+__all__ = ["System", "ComponentSpec", "Connection", "MASTERS"]
 
 MASTERS = ("fmu", "inprocess")
-ALGORITHMS = ("jacobi", "gauss-seidel")
-_REF = re.compile(r"^(?P<comp>[A-Za-z_][A-Za-z0-9_]*)\.(?P<port>[A-Za-z_][A-Za-z0-9_.]*?)(\[(?P<i>\d+)\])?$")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 
 
 @dataclass
@@ -70,9 +75,10 @@ class System:
         Seconds; ``stop_time - start_time`` must be a whole number of macro steps.
     macro_step : float
         Base communication step (s); each slave steps every ``step_multiple`` of it.
-    algorithm : {'jacobi', 'gauss-seidel'}
+    algorithm : str or Algorithm
+        A registered name (``'jacobi'``, ``'gauss-seidel'``) or an algorithm object.
     order : sequence of str, optional
-        Gauss-Seidel order; default from the connection graph.
+        Stepping order for a named algorithm; default from the connection graph.
     record : 'outputs', 'connected' or list of str
         What the results table and recorders log: every output (default), only
         connected signals, or the listed ports/elements.
@@ -81,7 +87,7 @@ class System:
     """
 
     def __init__(self, start_time: float = 0.0, stop_time: float = 1.0, macro_step: float = 1e-3,
-                 algorithm: str = "jacobi", order: Sequence[str] | None = None,
+                 algorithm: str | Algorithm = "jacobi", order: Sequence[str] | None = None,
                  record: str | Sequence[str] = "outputs", record_every: int = 1,
                  name: str = "system") -> None:
         self.name = name
@@ -199,8 +205,9 @@ class System:
             n = (t1 - t0) / h
             if abs(n - round(n)) > 1e-6 * max(1.0, n):
                 p.append(f"stop time - start time = {t1 - t0!r} s is not a whole number of macro steps of {h!r} s")
-        if self.algorithm not in ALGORITHMS:
-            p.append(f"algorithm {self.algorithm!r} is unknown; algorithms are: {', '.join(ALGORITHMS)}")
+        if not isinstance(self.algorithm, Algorithm) and (not isinstance(self.algorithm, str)
+                                                           or self.algorithm not in registry.algorithms):
+            p.append(f"algorithm {self.algorithm!r} is unknown; algorithms are: {', '.join(registry.algorithms)}")
         if not isinstance(self.record_every, int) or isinstance(self.record_every, bool) or self.record_every < 1:
             p.append(f"record_every must be an integer >= 1, got {self.record_every!r}")
         rec = self.record
@@ -219,10 +226,11 @@ class System:
                 p.append(f"component name {spec.name!r} is not an identifier")
             if not isinstance(spec.step_multiple, int) or isinstance(spec.step_multiple, bool) or spec.step_multiple < 1:
                 p.append(f"{spec.name}: step_multiple must be an integer >= 1, got {spec.step_multiple!r}")
+            models = ", ".join(registry.model_names())
             if sum(x is not None for x in (spec.model, spec.fmu, spec.instance)) != 1:
-                p.append(f"{spec.name}: give exactly one of 'model' (one of {', '.join(CATALOG)}) or 'fmu' (a file)")
-            elif spec.model is not None and spec.model not in CATALOG:
-                p.append(f"{spec.name}: no component model {spec.model!r}; models are: {', '.join(CATALOG)}")
+                p.append(f"{spec.name}: give exactly one of 'model' (one of {models}) or 'fmu' (a file)")
+            elif spec.model is not None and not registry.has_model(spec.model):
+                p.append(f"{spec.name}: no component model {spec.model!r}; models are: {models}")
         if self.order is not None:
             unknown = [o for o in self.order if o not in self.components]
             missing = [c for c in self.components if c not in self.order]
@@ -232,78 +240,78 @@ class System:
                 p.append(f"order must list every component; missing {missing}")
         return p
 
-    def _make_slave(self, spec: ComponentSpec, master: str, fmu_dir: Path | None) -> Slave:
-        if spec.instance is not None:
-            return InProcessSlave(spec.name, spec.instance)
-        if spec.fmu is not None:
-            return FMUSlave(spec.name, spec.fmu)
-        cls = load_class(spec.model)
-        structural = {k: v for k, v in spec.parameters.items() if k in cls.structural_defaults}
-        if master == "inprocess":
-            return InProcessSlave(spec.name, cls(instance_name=spec.name, **structural))
-        from .fmucache import fmu_for
-
-        return FMUSlave(spec.name, fmu_for(spec.model, structural, fmu_dir))
+    def _algorithm(self) -> Algorithm:
+        if isinstance(self.algorithm, Algorithm):
+            if self.order is not None:
+                raise ConfigurationError(["give the order to the algorithm object, not to the system"],
+                                         what=self.name)
+            return self.algorithm
+        return registry.algorithm(self.algorithm, order=self.order)
 
     def build(self, master: str = "inprocess", fmu_dir: str | Path | None = None,
-              observers: Sequence[Any] = ()) -> "Execution":
-        """Check everything, create the slaves and return a ready :class:`Execution`.
+              observers: Sequence[Any] = (), resolvers: Sequence[Resolver] = DEFAULT_RESOLVERS) -> Execution:
+        """Check everything, create the slaves and return a ready :class:`~cosim.execution.Execution`.
 
         Parameters
         ----------
         master : {'fmu', 'inprocess'}
-            ``fmu`` runs catalogued components as FMUs (built on demand into a
+            ``fmu`` runs registered models as FMUs (built on demand into a
             cache, or taken from ``fmu_dir``); ``inprocess`` calls them directly.
             Components given as ``fmu`` files always run as FMUs.
         fmu_dir : path, optional
             Folder with prebuilt ``<Model>.fmu`` files to use instead of the cache.
         observers : sequence
             Observers to attach (see :mod:`cosim.observers`).
+        resolvers : sequence of Resolver
+            How members become slaves (default :data:`cosim.resolve.DEFAULT_RESOLVERS`).
         """
-        from .execution import Execution
-
         problems = self._check_settings()
         if master not in MASTERS:
             problems.append(f"master {master!r} is unknown; masters are: {', '.join(MASTERS)}")
         if problems:
             raise ConfigurationError(problems, what=self.name)
-        slaves: dict[str, Slave] = {}
+        members: dict[str, Member] = {}
+        fdir = Path(fmu_dir) if fmu_dir else None
         for spec in self.components.values():
             try:
-                slaves[spec.name] = self._make_slave(spec, master, Path(fmu_dir) if fmu_dir else None)
+                members[spec.name] = resolve_member(spec, master, fdir, resolvers)
             except CosimError as exc:
                 problems.append(str(exc))
-        if problems:
+
+        def give_up() -> None:
+            for m in members.values():
+                m.slave.terminate()
             raise ConfigurationError(problems, what=self.name)
-        problems += self._check_parameters(slaves)
-        links, p2 = self._resolve_connections(slaves)
+
+        if problems:
+            give_up()
+        problems += self._check_parameters(members)
+        links, p2 = self._resolve_connections({n: m.slave for n, m in members.items()})
         problems += p2
         if problems:
-            for s in slaves.values():
-                s.terminate()
-            raise ConfigurationError(problems, what=self.name)
+            give_up()
         try:
-            return Execution(self, slaves, links, list(observers))
+            return Execution(members, links, self._algorithm(), start_time=self.start_time,
+                             stop_time=self.stop_time, macro_step=self.macro_step, record=self.record,
+                             record_every=self.record_every, name=self.name, observers=list(observers))
         except CosimError:
-            for s in slaves.values():
-                s.terminate()
+            for m in members.values():
+                m.slave.terminate()
             raise
 
-    def _check_parameters(self, slaves: dict[str, Slave]) -> list[str]:
+    def _check_parameters(self, members: dict[str, Member]) -> list[str]:
         p = []
-        for spec in self.components.values():
-            s = slaves[spec.name]
+        for name, member in members.items():
+            s = member.slave
             params = [n for n, port in s.ports.items() if port.causality == "parameter"]
-            for k in spec.parameters:
-                base = re.sub(r"\[\d+\]$", "", k)
-                ok = (k in s.variables and s.variables[k].causality == "parameter") or base in params
+            spec_params = self.components[name].parameters
+            for k in spec_params:
+                ok = (k in s.variables and s.variables[k].causality == "parameter") or split_element(k)[0] in params
                 if not ok:
-                    p.append(f"{spec.name}: no parameter {k!r}; parameters are: {', '.join(params) or '(none)'}")
+                    p.append(f"{name}: no parameter {k!r}; parameters are: {', '.join(params) or '(none)'}")
             if isinstance(s, InProcessSlave):
                 # validate the values now, with the component's own validators
-                cls = type(s.component)
-                settable = {k: v for k, v in spec.parameters.items()
-                            if k not in cls.structural_defaults and re.sub(r"\[\d+\]$", "", k) in params}
+                settable = {k: v for k, v in member.parameters.items() if split_element(k)[0] in params}
                 try:
                     s.set_parameters(settable)
                 except CosimError as exc:
@@ -311,16 +319,16 @@ class System:
         return p
 
     def _parse_ref(self, ref: str, slaves: dict[str, Slave], want: str) -> tuple[Any, list[str]] | str:
-        m = _REF.match(ref.strip()) if isinstance(ref, str) else None
-        if not m:
+        comp, _, rest = ref.strip().partition(".") if isinstance(ref, str) else ("", "", "")
+        port, idx = split_element(rest)
+        if not (comp.isidentifier() and _NAME.match(port)):
             return f"connection end {ref!r}: expected 'component.port' or 'component.port[i]'"
-        comp, port, idx = m.group("comp"), m.group("port"), m.group("i")
         if comp not in slaves:
             return f"connection end {ref!r}: no component {comp!r}; components are: {', '.join(slaves)}"
         s = slaves[comp]
         if port not in s.ports:
-            if port + (f"[{idx}]" if idx else "") in s.ports:  # irregular element names
-                port, idx = port + f"[{idx}]", None
+            if rest in s.ports:  # irregular element names
+                port, idx = rest, None
             else:
                 same = [n for n, pi in s.ports.items() if pi.causality == want]
                 return (f"connection end {ref!r}: {comp} has no port {port!r}; its {want}s are: "
@@ -330,7 +338,7 @@ class System:
             role = "source" if want == "output" else "target"
             return f"connection {role} {ref!r} is {'an' if pi.causality[0] in 'aeiou' else 'a'} {pi.causality}, expected an {want}"
         if idx is not None:
-            i = int(idx)
+            i = idx
             if pi.size is None or not 1 <= i <= pi.size:
                 return f"connection end {ref!r}: element [{i}] out of range for port {port} of size {pi.size or 1}"
             return (comp, pi, [pi.scalars[i - 1]]), [pi.scalars[i - 1]]
@@ -365,7 +373,7 @@ class System:
                     problems.append(f"input {dcomp}.{sc} has two sources: {driven[key]} and {c.source}")
                 else:
                     driven[key] = c.source
-            links.append((scomp, sscal, dcomp, dscal))
+            links.append(Link(scomp, tuple(sscal), dcomp, tuple(dscal)))
         return links, problems
 
 

@@ -1,24 +1,31 @@
 """Build an FMI 2.0 co-simulation FMU from any component's port declarations.
 
-One generic adapter (``slave_template.py``) serves every component. For each
-build we:
+One generic adapter (``slave_template.py``) serves every component class. For
+each build we:
 
-1. copy the ``components`` package into a private package named
-   ``hooptruss_components_<build id>``, unique to this FMU file, so an FMU
-   carries the exact code it runs and two FMUs never share modules in one
-   process (not even two builds of the same code, whose folders may be
-   extracted and removed independently);
-2. write the slave script ``cosim_<Model>_<build id>.py`` from the template
-   (its own module name per FMU);
-3. let pythonfmu pack script, package and its binary into ``<Model>.fmu``.
+1. find the modules the component's module needs: the transitive closure of
+   its imports inside its own top-level package (plus the ``__init__`` of every
+   package on the way), read from the source with :mod:`ast`. Nothing else of
+   the package goes into the FMU: analysis, reference and report modules that
+   the component does not import stay out, and editing them changes no FMU;
+2. copy those modules into a private package named ``fmu_<package>_<build
+   id>``, unique to this FMU file, so an FMU carries the exact code it runs and
+   two FMUs never share modules in one process;
+3. write the slave script ``cosim_<Model>_<build id>.py`` from the template
+   (its own module name per FMU), with the unit definitions computed here;
+4. let pythonfmu pack script, package and its binary into ``<Model>.fmu``.
 
-Components must import each other only with relative imports for step 1 to
-work (checked here).
+Components must import the rest of their package with relative imports for
+step 2 to work (checked here), and must subclass
+:class:`components.base.Component` (the port protocol). :func:`code_hash` is
+the content hash of exactly what step 1 packs: the FMU cache keys on it.
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
+import importlib
 import json
 import re
 import sys
@@ -27,58 +34,152 @@ import uuid
 from pathlib import Path
 from typing import Any, Mapping
 
-import components
-from components.catalog import CATALOG
+from components.base import Component
 from components.errors import ComponentError
+from components.units import parse_unit
 
-__all__ = ["build_fmu", "build_all", "package_hash"]
+__all__ = ["build_fmu", "code_files", "code_hash", "resolve_class"]
 
 _HERE = Path(__file__).resolve().parent
-_PKG_DIR = Path(components.__file__).resolve().parent
-_ABS_IMPORT = re.compile(r"^\s*(from|import)\s+components(\.|\s|$)", re.M)
 
 
-def _package_files() -> list[Path]:
-    return sorted(p for p in _PKG_DIR.rglob("*.py") if "__pycache__" not in p.parts)
+def resolve_class(target: type | str) -> type:
+    """A component class from itself or from ``"package.module:Class"``."""
+    if isinstance(target, str):
+        module, _, name = target.partition(":")
+        try:
+            cls = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError, ValueError) as exc:
+            raise ComponentError(f"cannot import component class {target!r}: {exc}") from None
+    else:
+        cls = target
+    if not (isinstance(cls, type) and issubclass(cls, Component)):
+        raise ComponentError(f"{target!r} is not a components.base.Component subclass")
+    return cls
 
 
-def package_hash(extra: str = "") -> str:
-    """Short content hash of the component package (plus ``extra``)."""
-    h = hashlib.sha256()
-    for p in _package_files():
-        h.update(str(p.relative_to(_PKG_DIR)).encode())
-        h.update(p.read_bytes())
-    h.update(extra.encode())
-    return h.hexdigest()[:10]
+def _package_root(module_name: str) -> tuple[str, Path]:
+    top = module_name.split(".")[0]
+    mod = importlib.import_module(top)
+    if not getattr(mod, "__file__", None) or Path(mod.__file__).name != "__init__.py":
+        raise ComponentError(f"component module {module_name!r} must live in a package (a folder with __init__.py)")
+    return top, Path(mod.__file__).resolve().parent
 
 
-def _copy_package(dest: Path) -> None:
-    for p in _package_files():
-        text = p.read_text()
-        if _ABS_IMPORT.search(text):
+def _module_file(root: Path, top: str, dotted: str) -> Path | None:
+    rel = dotted.split(".")[1:]
+    base = root.joinpath(*rel) if rel else root
+    if (base / "__init__.py").exists():
+        return base / "__init__.py"
+    if base.with_suffix(".py").exists() and rel:
+        return base.with_suffix(".py")
+    return None
+
+
+def _imports_of(path: Path, dotted: str, top: str) -> tuple[set[str], list[str]]:
+    """Modules of package ``top`` that ``path`` (module ``dotted``) imports, and absolute imports of ``top``."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    is_pkg = path.name == "__init__.py"
+    here = dotted.split(".") if is_pkg else dotted.split(".")[:-1]
+    out: set[str] = set()
+    absolute: list[str] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = here[: len(here) - node.level + 1] if node.level > 1 else list(here)
+                mod = ".".join(base + ([node.module] if node.module else []))
+                out.add(mod)
+                for alias in node.names:  # "from . import x" may name a submodule
+                    out.add(f"{mod}.{alias.name}")
+            elif node.module and (node.module == top or node.module.startswith(top + ".")):
+                absolute.append(node.module)
+        elif isinstance(node, ast.Import):
+            absolute += [a.name for a in node.names if a.name == top or a.name.startswith(top + ".")]
+    return out, absolute
+
+
+def code_files(target: type | str) -> tuple[str, Path, list[Path]]:
+    """The package files an FMU of this component carries.
+
+    Returns
+    -------
+    package : str
+        The top-level package name.
+    root : pathlib.Path
+        Its folder.
+    files : list of pathlib.Path
+        Every module the component's module needs (transitively, inside the
+        package), and the ``__init__.py`` of each package on the way; sorted.
+
+    Raises
+    ------
+    ComponentError
+        If a needed module imports its own package absolutely.
+    """
+    cls = resolve_class(target)
+    top, root = _package_root(cls.__module__)
+    todo = [cls.__module__]
+    seen: set[str] = set()
+    files: set[Path] = set()
+    while todo:
+        dotted = todo.pop()
+        if dotted in seen:
+            continue
+        seen.add(dotted)
+        path = _module_file(root, top, dotted)
+        if path is None:
+            continue  # "from .x import name": name is not a module
+        files.add(path)
+        parts = dotted.split(".")
+        for k in range(1, len(parts)):  # parent packages' __init__ run on import
+            todo.append(".".join(parts[:k]))
+        deps, absolute = _imports_of(path, dotted, top)
+        if absolute:
             raise ComponentError(
-                f"{p.relative_to(_PKG_DIR.parent)}: imports 'components' absolutely; "
-                "components must use relative imports to be packed into an FMU"
-            )
-        target = dest / p.relative_to(_PKG_DIR)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_text(text)
+                f"{path.relative_to(root.parent)}: imports {absolute[0]!r} absolutely; modules packed into "
+                f"an FMU must import their own package ({top}) with relative imports")
+        todo.extend(deps)
+    return top, root, sorted(files)
 
 
-def build_fmu(model: str, out_dir: str | Path = _HERE, structural: Mapping[str, Any] | None = None,
-              fmu_name: str | None = None) -> Path:
-    """Build the FMU of one catalogued component.
+def code_hash(target: type | str, extra: str = "") -> str:
+    """Short content hash of what an FMU of this component carries (code, template, adapter)."""
+    _, root, files = code_files(target)
+    h = hashlib.sha256()
+    for p in files:
+        h.update(str(p.relative_to(root)).encode())
+        h.update(p.read_bytes())
+    h.update((_HERE / "slave_template.py").read_bytes())
+    h.update(Path(__file__).read_bytes())
+    h.update(extra.encode())
+    return h.hexdigest()[:12]
+
+
+def _unit_definitions(cls: type, structural: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    probe = cls(**structural)
+    out = {}
+    for p in probe.ports.values():
+        if p.type == "Real" and p.unit:
+            out[p.unit] = parse_unit(p.unit).base_unit_attrib()
+    return out
+
+
+def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mapping[str, Any] | None = None,
+              fmu_name: str | None = None, model_name: str | None = None) -> Path:
+    """Build the FMU of one component class.
 
     Parameters
     ----------
-    model : str
-        Key of :data:`components.catalog.CATALOG` (``"Thermal"``, ...).
+    target : type or str
+        A :class:`components.base.Component` subclass or ``"package.module:Class"``.
     out_dir : path
         Where the ``.fmu`` is written (created if missing).
     structural : mapping, optional
         Structural parameter values baked into the FMU (they fix port sizes).
     fmu_name : str, optional
-        File name (default ``<model>.fmu``).
+        File name (default ``<model_name>.fmu``).
+    model_name : str, optional
+        The FMU's model name and identifier (default: the class's ``model_name``).
 
     Returns
     -------
@@ -87,18 +188,10 @@ def build_fmu(model: str, out_dir: str | Path = _HERE, structural: Mapping[str, 
     """
     from pythonfmu.builder import FmuBuilder
 
-    try:
-        path = CATALOG[model]
-    except KeyError:
-        raise ComponentError(f"no component model {model!r}; models are: {', '.join(CATALOG)}") from None
-    module, cls_name = path.split(":")
-    if not module.startswith("components."):
-        raise ComponentError(f"{model}: catalogued class {path!r} is not inside the components package")
-    rel_module = module[len("components."):]
-    # fail early (and with the component's own message) on bad structural parameters
-    from components.catalog import load_class
-
-    cls = load_class(model)
+    cls = resolve_class(target)
+    model = model_name or cls.model_name
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", model):
+        raise ComponentError(f"model name {model!r} must be an identifier (it names the FMU's binary)")
     structural = dict(structural or {})
     unknown = set(structural) - set(cls.structural_defaults)
     if unknown:
@@ -106,18 +199,21 @@ def build_fmu(model: str, out_dir: str | Path = _HERE, structural: Mapping[str, 
             f"{model}: unknown structural parameter(s) {sorted(unknown)}; structural parameters are: "
             f"{', '.join(cls.structural_defaults) or '(none)'}"
         )
-    probe = cls(**structural)
+    probe = cls(**structural)  # fail early, with the component's own message
     structural_json = json.dumps({k: _jsonable(v) for k, v in probe.structural.items()}, sort_keys=True)
+    top, root, files = code_files(cls)
     build_id = uuid.uuid4().hex[:12]
-    pkg = f"hooptruss_components_{build_id}"
+    pkg = f"fmu_{top}_{build_id}"
     script_module = f"cosim_{model}_{build_id}"
+    rel_module = cls.__module__[len(top) + 1:]
 
     template = (_HERE / "slave_template.py").read_text()
     version = _version()
+    units_json = json.dumps(_unit_definitions(cls, probe.structural), sort_keys=True)
     script = (template.replace("SlaveTemplate", model)
-              .replace("@PKG@", pkg).replace("@MODULE@", rel_module).replace("@CLASS@", cls_name)
-              .replace("@STRUCTURAL@", structural_json).replace("@VERSION@", version)
-              .replace("@GENERATOR@", f"hooptruss-cosim {version}"))
+              .replace("@PKG@", pkg).replace("@MODULE@", rel_module).replace("@CLASS@", cls.__name__)
+              .replace("'@STRUCTURAL@'", repr(structural_json)).replace("'@UNITS@'", repr(units_json))
+              .replace("@VERSION@", version).replace("@GENERATOR@", f"hooptruss-cosim {version}"))
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     dest = out_dir / (fmu_name or f"{model}.fmu")
@@ -125,7 +221,10 @@ def build_fmu(model: str, out_dir: str | Path = _HERE, structural: Mapping[str, 
         tmp = Path(tmp)
         script_path = tmp / f"{script_module}.py"
         script_path.write_text(script)
-        _copy_package(tmp / pkg)
+        for p in files:
+            target_path = tmp / pkg / p.relative_to(root)
+            target_path.parent.mkdir(parents=True, exist_ok=True)
+            target_path.write_bytes(p.read_bytes())
         try:
             FmuBuilder.build_FMU(
                 script_path, dest=dest, project_files=[tmp / pkg],
@@ -140,14 +239,6 @@ def build_fmu(model: str, out_dir: str | Path = _HERE, structural: Mapping[str, 
             while str(tmp) in sys.path:
                 sys.path.remove(str(tmp))
     return dest
-
-
-def build_all(out_dir: str | Path = _HERE, models: list[str] | None = None) -> list[Path]:
-    """Build every catalogued component whose module imports (or those named)."""
-    out = []
-    for model in models or list(CATALOG):
-        out.append(build_fmu(model, out_dir))
-    return out
 
 
 def _jsonable(v: Any) -> Any:

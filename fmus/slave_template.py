@@ -2,7 +2,8 @@
 
 This file is a template: :mod:`fmus.adapter` replaces the class name
 ``SlaveTemplate`` and the ``@...@`` markers, then pythonfmu packs it with a
-private copy of the component package (``@PKG@``) into the FMU's resources.
+private copy of the modules the component needs (package ``@PKG@``) into the
+FMU's resources.
 It maps a :class:`components.base.Component`'s typed ports onto FMI 2.0 scalar
 variables (vector ports as ``name[1]`` .. ``name[n]``) and its complete
 internal state onto the FMU state.
@@ -24,10 +25,12 @@ _MODULE = "@MODULE@"
 _CLASS = "@CLASS@"
 _STRUCTURAL = json.loads('@STRUCTURAL@')
 _GENERATOR = "@GENERATOR@"
+#: <BaseUnit> attributes per unit string, computed at build time (fmus.adapter)
+_UNITS = json.loads('@UNITS@')
 
 _VARTYPE = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _PYTYPE = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
-_DISCRETE = {"Real": Fmi2Variability.continuous, "Integer": Fmi2Variability.discrete,
+_VARIABILITY = {"Real": Fmi2Variability.continuous, "Integer": Fmi2Variability.discrete,
              "Boolean": Fmi2Variability.discrete, "String": Fmi2Variability.discrete}
 
 
@@ -86,10 +89,10 @@ class SlaveTemplate(Fmi2Slave):
                     self._c._values[pname] = pytype(v)
                 else:
                     self._c._values[pname][idx] = v
-            kw = dict(causality=Fmi2Causality.input, variability=_DISCRETE[port.type])
+            kw = dict(causality=Fmi2Causality.input, variability=_VARIABILITY[port.type])
         else:
             setter = None
-            kw = dict(causality=Fmi2Causality.output, variability=_DISCRETE[port.type],
+            kw = dict(causality=Fmi2Causality.output, variability=_VARIABILITY[port.type],
                       initial=Fmi2Initial.calculated)
         desc = port.description or None
         if idx is not None and desc:
@@ -108,7 +111,6 @@ class SlaveTemplate(Fmi2Slave):
     # -- model description -------------------------------------------------------
     def to_xml(self, model_options=dict()):
         root = super().to_xml(model_options)
-        units = importlib.import_module(_PKG + ".units")
         # unit attribute on every Real variable with a unit
         for sv in root.iter("ScalarVariable"):
             unit = self._units.get(sv.get("name"))
@@ -119,8 +121,7 @@ class SlaveTemplate(Fmi2Slave):
             ud = Element("UnitDefinitions")
             for u in sorted(set(self._units.values())):
                 el = SubElement(ud, "Unit", name=u)
-                parsed = units.parse_unit(u)
-                SubElement(el, "BaseUnit", parsed.base_unit_attrib())
+                SubElement(el, "BaseUnit", _UNITS[u])
             children = list(root)
             root.insert(children.index(root.find("CoSimulation")) + 1, ud)
         # <InitialUnknowns>: every output (initial="calculated"), in index order

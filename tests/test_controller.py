@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from components.attitude import coupling_data
-from components.catalog import load_class
+from cosim.registry import registry
 from components.controller import (PDController, SlidingModeController, SMCState, design_pid_lqr,
                                    linearized_plant, loop_margins, pid_continuous, smc_linear,
                                    smc_sample, wrap_angle)
@@ -160,8 +160,9 @@ def test_default_inertia_is_the_effective_inertia_of_eq_24():
 
 
 def test_catalog_registers_both_controllers():
-    assert load_class("Controller") is SlidingModeController
-    assert load_class("PDController") is PDController
+    assert registry.component_class("SlidingModeController") is SlidingModeController
+    assert registry.component_class("Controller") is SlidingModeController  # the older name, an alias
+    assert registry.component_class("PDController") is PDController
     assert PDController.model_name == "PDController"
 
 

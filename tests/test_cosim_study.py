@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.reproduce import cosim_study as cs
+from hooptruss.reproduce import cosim_study as cs
 
 
 @pytest.fixture(scope="module")

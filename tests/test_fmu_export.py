@@ -49,10 +49,10 @@ def test_fmu_runs_alone_under_fmpy(built, tmp_path):
 
 
 def test_vector_ports_use_structured_names(tmp_path):
-    pytest.importorskip("components.thermal")
+    from components.thermal import Thermal
     from fmus.adapter import build_fmu
 
-    fmu = build_fmu("Thermal", tmp_path)
+    fmu = build_fmu(Thermal, tmp_path)
     assert validate_fmu(str(fmu)) == []
     names = [v.name for v in read_model_description(str(fmu)).modelVariables]
     assert "T_mean[1]" in names and "T_mean[64]" in names and "T_mean[65]" not in names
@@ -61,10 +61,10 @@ def test_vector_ports_use_structured_names(tmp_path):
 
 def test_two_of_our_fmus_in_one_process(built, tmp_path):
     """Two different FMUs (own module names, private packages) loaded and stepped together."""
-    pytest.importorskip("components.thermal")
+    from components.thermal import Thermal
     from fmus.adapter import build_fmu
 
-    thermal = build_fmu("Thermal", tmp_path)
+    thermal = build_fmu(Thermal, tmp_path)
     a = FMUSlave("mass", built / "CoupledMass.fmu")
     b = FMUSlave("thermal", thermal)
     c = FMUSlave("mass_b", built / "CoupledMass.fmu")  # and a second instance of the first
@@ -123,8 +123,8 @@ def test_fmus_run_without_our_package(built, tmp_path):
     """
     import numpy
 
-    from components.catalog import CATALOG
     from cosim.fmucache import fmu_for
+    from hooptruss.catalog import CATALOG
 
     site = Path(numpy.__file__).resolve().parent.parent
     lib = tmp_path / "lib"
@@ -188,15 +188,16 @@ def test_fmu_rejects_bad_parameter_with_its_message(built):
     s.terminate()
 
 
-@pytest.mark.parametrize("model", ["CoupledMass", "Thermal", "Structure", "Attitude", "Controller", "PDController"])
+@pytest.mark.parametrize("model", ["CoupledMass", "Thermal", "Structure", "Attitude", "SlidingModeController",
+                                   "PDController"])
 def test_every_catalogued_fmu_validates_clean(model):
-    from components.catalog import load_class
     from cosim.fmucache import fmu_for
+    from cosim.registry import registry
 
     fmu = fmu_for(model)
     assert validate_fmu(str(fmu)) == []
     md = read_model_description(str(fmu))
-    comp = load_class(model)()
+    comp = registry.component_class(model)()
     n_scalars = sum(p.n for p in comp.ports.values())
     assert len(md.modelVariables) == n_scalars
     real_with_unit = [v for v in md.modelVariables if v.type == "Real" and v.unit]

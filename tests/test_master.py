@@ -11,7 +11,8 @@ import pytest
 
 from components.base import Component, input_port, output_port
 from cosim.cli import main as cosim_main
-from cosim.execution import graph_order
+from cosim.algorithms import graph_order
+from cosim.execution import Link
 from cosim.system import System
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "examples"))
@@ -132,7 +133,7 @@ def test_execution_state_round_trip_fmu():
 
 
 def test_graph_order_breaks_cycles():
-    links = [("a", [], "b", []), ("b", [], "c", []), ("c", [], "b", []), ("d", [], "a", [])]
+    links = [Link(a, (), b, ()) for a, b in (("a", "b"), ("b", "c"), ("c", "b"), ("d", "a"))]
     assert graph_order(["a", "b", "c", "d"], links) == ["d", "a", "b", "c"]
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cosim.cli import main as cosim_main
-from cosim.paper import paper_system
+from hooptruss.paper import paper_system
 from cosim.rrd import read_entities, read_scalars
 from cosim.system import System
 

@@ -8,7 +8,7 @@ import pytest
 from components.attitude import Attitude
 from components.controller import SlidingModeController
 from components.errors import ParameterError
-from components.reference import MonolithicReference, run_reference
+from hooptruss.reference import MonolithicReference, run_reference
 from components.structure.component import StructureModal
 from components.thermal import Thermal
 

@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from cosim.reproduce import SECTIONS
-from cosim.reproduce import attitude as rep
+from hooptruss.reproduce import SECTIONS
+from hooptruss.reproduce import attitude as rep
 
 
 def test_sections_are_registered():
-    assert SECTIONS["uncontrolled"] == SECTIONS["controlled"] == "cosim.reproduce.attitude"
+    assert SECTIONS["uncontrolled"] == SECTIONS["controlled"] == "hooptruss.reproduce.attitude"
 
 
 def test_paper_tables_are_reordered_to_roll_pitch_yaw():

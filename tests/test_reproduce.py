@@ -7,8 +7,8 @@ import json
 import pytest
 
 from cosim.cli import main as cosim_main
-from cosim.reproduce import SECTIONS
-from cosim.reproduce.driver import DEFAULT_JSON, DEFAULT_REPORT, render_markdown, run_sections
+from hooptruss.reproduce import SECTIONS
+from hooptruss.reproduce.driver import DEFAULT_JSON, DEFAULT_REPORT, render_markdown, run_sections
 
 
 @pytest.fixture(scope="module")

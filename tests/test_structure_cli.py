@@ -8,8 +8,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from components.errors import ParameterError
-from cosim import modal_cli
-from cosim.reproduce import modal as rep_modal
+from hooptruss import modal_cli
+from hooptruss.reproduce import modal as rep_modal
 
 
 def _args(*argv):

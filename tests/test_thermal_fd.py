@@ -9,7 +9,7 @@ import pytest
 
 from components.errors import ParameterError
 from components.thermal import SIGMA, TubeThermal
-from components.thermal_fd import circumferential_fd, compare_with_harmonic, lit_fraction_cells
+from hooptruss.thermal_fd import circumferential_fd, compare_with_harmonic, lit_fraction_cells
 
 TUBE = TubeThermal()
 

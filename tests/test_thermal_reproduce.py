@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from components.thermal import TubeThermal
-from cosim.reproduce import SECTIONS
-from cosim.reproduce import thermal as section
+from hooptruss.reproduce import SECTIONS
+from hooptruss.reproduce import thermal as section
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +22,7 @@ def result():
 
 
 def test_registered():
-    assert SECTIONS["thermal"] == "cosim.reproduce.thermal"
+    assert SECTIONS["thermal"] == "hooptruss.reproduce.thermal"
 
 
 def test_json_contract(result):

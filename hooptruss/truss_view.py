@@ -17,9 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from components.catalog import load_class
+from components.attitude import Attitude
 from components.spacecraft import SpacecraftConfig
+from components.structure.component import StructureModal
 from components.structure.geometry import BEAM_CLASSES, hoop_truss
+from components.thermal import Thermal
+from cosim.registry import registry
 
 __all__ = ["TrussView", "ClassTemperatures", "extras_for", "DEFAULT_SCALE"]
 
@@ -31,16 +34,18 @@ DEFAULT_SCALE = 1e6
 
 def _params(system: Any, name: str) -> dict[str, Any]:
     spec = system.components[name]
-    cls = load_class(spec.model)
-    comp = cls(**{k: v for k, v in spec.parameters.items() if k in cls.structural_defaults})
-    vals = comp.parameters()
+    cls = registry.component_class(spec.model)
+    structural, _ = cls.split_structural(spec.parameters)
+    vals = cls(**structural).parameters()
     vals.update(spec.parameters)
     return vals
 
 
-def _find(system: Any, model: str) -> str | None:
+def _find(system: Any, cls: type) -> str | None:
+    """The first member whose registered model is ``cls`` (or a subclass)."""
     for name, spec in system.components.items():
-        if spec.model == model:
+        if spec.model is not None and registry.has_model(spec.model) \
+                and issubclass(registry.component_class(spec.model), cls):
             return name
     return None
 
@@ -182,10 +187,10 @@ class ClassTemperatures:
 def extras_for(system: Any, scale: float = DEFAULT_SCALE) -> list:
     """The Rerun extras that fit ``system`` (3D truss view, class temperatures)."""
     out: list = []
-    st = _find(system, "Structure")
+    st = _find(system, StructureModal)
     if st is not None:
-        out.append(TrussView(st, _find(system, "Attitude"), _params(system, st), scale=scale))
-    th = _find(system, "Thermal")
+        out.append(TrussView(st, _find(system, Attitude), _params(system, st), scale=scale))
+    th = _find(system, Thermal)
     if th is not None:
         out.append(ClassTemperatures(th, _params(system, th)))
     return out

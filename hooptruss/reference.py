@@ -8,7 +8,7 @@ one state vector
 with, at every instant (no held inputs, no coupling delay):
 
 * thermal (eq. 17-18): the thermal component's reduced tube equations,
-  :func:`components.thermal._rhs`, with its lighting (paper classes, or the
+  :func:`components.thermal.tube_rhs`, with its lighting (paper classes, or the
   sun direction ``R(q)^T s_inertial`` in geometric mode);
 * structure (eq. 19-23): modal load ``Phi^T P`` = thermal force
   (:meth:`ModalModel.modal_thermal_force`) plus, when the structure's
@@ -44,12 +44,12 @@ from typing import Any, Mapping
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .attitude import Attitude, angular_acceleration, body_momentum, effective_inertia
-from .controller import PDController, SlidingModeController, SMCState, pid_sample, smc_sample
-from .errors import ParameterError, StepError
-from .kinematics import quat_derivative, quat_to_dcm, quat_to_euler
-from .structure.component import StructureModal
-from .thermal import Thermal, _flux_factor_scalar, _forcing, _rhs
+from components.attitude import Attitude, angular_acceleration, body_momentum, effective_inertia
+from components.controller import PDController, SlidingModeController, SMCState, pid_sample, smc_sample
+from components.errors import ParameterError, StepError
+from components.kinematics import quat_derivative, quat_to_dcm, quat_to_euler
+from components.structure.component import StructureModal
+from components.thermal import Thermal, flux_factor_scalar, lighting_forcing, tube_rhs
 
 __all__ = ["ReferenceResult", "MonolithicReference", "run_reference"]
 
@@ -250,7 +250,7 @@ class MonolithicReference:
             return self.th["A"], self.th["gabs"]
         s_body = quat_to_dcm(q).T @ self.sun
         g = self.th["frames"] @ s_body
-        return _forcing(g, self.th["aS"])
+        return lighting_forcing(g, self.th["aS"])
 
     def flexible_torque(self, eta: np.ndarray, eta_dot: np.ndarray, F: np.ndarray) -> np.ndarray:
         """``D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')`` (eq. 24)."""
@@ -261,8 +261,8 @@ class MonolithicReference:
         """Right-hand side of the coupled ODE with the control torque ``Tc`` held."""
         q, w, eta, eta_dot, x = self._split(y)
         A, _ = self._lighting(q)
-        f = _flux_factor_scalar(t, self.t_exit, self.pen)
-        dx = _rhs(x, f, A, self.th["b"], self.th["kc"])                       # eq. (17-18)
+        f = flux_factor_scalar(t, self.t_exit, self.pen)
+        dx = tube_rhs(x, f, A, self.th["b"], self.th["kc"])                       # eq. (17-18)
         F = self.modal_load(x, w)                                              # Phi^T P, eq. (19-21, 23)
         D = self.flexible_torque(eta, eta_dot, F)                              # eq. (24)
         wd = angular_acceleration(w, Tc, D, eta_dot, self.J, self.delta, self.J_eff_inv)

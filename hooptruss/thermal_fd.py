@@ -29,8 +29,8 @@ import numpy as np
 from scipy import sparse
 from scipy.integrate import solve_ivp
 
-from .errors import ParameterError
-from .thermal import SIGMA, TubeThermal
+from components.errors import ParameterError
+from components.thermal import SIGMA, TubeThermal
 
 __all__ = ["FDResult", "circumferential_fd", "lit_fraction_cells", "compare_with_harmonic"]
 
@@ -188,8 +188,8 @@ def compare_with_harmonic(t_end: float = 3600.0, dt: float = 1.0, *, n_points: i
         pointwise ``|pert_h - pert_fd| / pert_fd`` once the flux is fully on
         and the FD amplitude exceeds 1 % of its final value).
     """
-    from .structure.geometry import BEAM_CLASSES
-    from .thermal import Thermal, paper_class_betas
+    from components.structure.geometry import BEAM_CLASSES
+    from components.thermal import Thermal, paper_class_betas
 
     comp = Thermal(beta0_deg=beta0_deg, T0=T0, t_eclipse_exit=t_eclipse_exit, penumbra_s=penumbra_s)
     comp.initialize(0.0)
@@ -221,7 +221,7 @@ def compare_with_harmonic(t_end: float = 3600.0, dt: float = 1.0, *, n_points: i
 
 
 def main() -> None:
-    """Print the error table of ``docs/thermal.md`` (``python -m components.thermal_fd``)."""
+    """Print the error table of ``docs/thermal.md`` (``python -m hooptruss.thermal_fd``)."""
     cases = [("flux on at t = 0", {}),
              ("eclipse exit at 20 s, 30 s penumbra", {"t_eclipse_exit": 20.0, "penumbra_s": 30.0})]
     for label, kw in cases:

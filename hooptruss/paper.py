@@ -26,8 +26,8 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from .errors import ConfigurationError
-from .system import System
+from cosim.errors import ConfigurationError
+from cosim.system import System
 
 __all__ = ["paper_system", "PAPER_CONNECTIONS", "PAPER_ORDER", "SHARED"]
 
@@ -58,7 +58,7 @@ SHARED = {
 
 
 def paper_system(macro_step: float = 1e-3, stop_time: float = 10.0, algorithm: str = "gauss-seidel",
-                 thermal_multiple: int = 10, controller: str | None = "Controller",
+                 thermal_multiple: int = 10, controller: str | None = "SlidingModeController",
                  thermal: Mapping[str, Any] | None = None, structure: Mapping[str, Any] | None = None,
                  attitude: Mapping[str, Any] | None = None, control: Mapping[str, Any] | None = None,
                  record: Any = "outputs", record_every: int = 1,
@@ -74,7 +74,7 @@ def paper_system(macro_step: float = 1e-3, stop_time: float = 10.0, algorithm: s
     thermal_multiple : int
         The thermal component steps every this many base steps.
     controller : str or None
-        Catalogued controller model (``"Controller"``, ``"PDController"``) or
+        Registered controller model (``"SlidingModeController"``, ``"PDController"``) or
         ``None`` for the uncontrolled spacecraft.
     thermal, structure, attitude, control : mapping, optional
         Parameter overrides per component.

@@ -11,10 +11,10 @@ Each section lives in its own module, which exposes::
 from __future__ import annotations
 
 SECTIONS: dict[str, str] = {
-    "modal": "cosim.reproduce.modal",
-    "thermal": "cosim.reproduce.thermal",
-    "vibration": "cosim.reproduce.vibration",
-    "uncontrolled": "cosim.reproduce.attitude",
-    "controlled": "cosim.reproduce.attitude",
-    "cosim": "cosim.reproduce.cosim_study",
+    "modal": "hooptruss.reproduce.modal",
+    "thermal": "hooptruss.reproduce.thermal",
+    "vibration": "hooptruss.reproduce.vibration",
+    "uncontrolled": "hooptruss.reproduce.attitude",
+    "controlled": "hooptruss.reproduce.attitude",
+    "cosim": "hooptruss.reproduce.cosim_study",
 }

@@ -7,7 +7,7 @@ reach its steady state, and prints per class the final mean and perturbation
 temperatures beside their closed-form steady states and the 2 % settling
 times, then the paper's qualitative statements about Figures 8-9 beside what
 the model gives. A finite-volume solution of eq. (17) around the
-circumference (:func:`components.thermal_fd.circumferential_fd`) checks the
+circumference (:func:`hooptruss.thermal_fd.circumferential_fd`) checks the
 two-harmonic reduction over the first hour.
 """
 
@@ -19,7 +19,7 @@ import numpy as np
 
 from components.structure.geometry import BEAM_CLASSES
 from components.thermal import Thermal, paper_class_betas
-from components.thermal_fd import circumferential_fd
+from hooptruss.thermal_fd import circumferential_fd
 
 __all__ = ["run", "report", "settling_time", "reaching_time", "T_END_S", "MACRO_STEP_S"]
 

@@ -1,6 +1,6 @@
 """`cosim reproduce --only uncontrolled controlled`: attitude beside Figure 14 and Tables 5-6.
 
-Both sections run the monolithic reference (:mod:`components.reference`:
+Both sections run the monolithic reference (:mod:`hooptruss.reference`:
 thermal + modal structure + attitude + sampled controller as one ODE, solved
 with solve_ivp DOP853 at rtol 1e-12), not the co-simulation, so the numbers
 carry no coupling error. The paper's scenario: the spacecraft at rest
@@ -100,7 +100,7 @@ def _controlled_metrics(r) -> dict[str, Any]:
 
 
 def _run_uncontrolled() -> dict[str, Any]:
-    from components.reference import run_reference
+    from hooptruss.reference import run_reference
 
     flex = run_reference(600.0, controller=None, t_segment=0.5)
     dH, rel = flex.momentum_drift()
@@ -127,7 +127,7 @@ def _run_uncontrolled() -> dict[str, Any]:
 
 
 def _run_controlled() -> dict[str, Any]:
-    from components.reference import run_reference
+    from hooptruss.reference import run_reference
 
     t_end = 7.0
     cp = {"sample_time": SAMPLE_TIME}
@@ -156,7 +156,7 @@ def run(section: str) -> dict[str, Any]:
         return _run_uncontrolled()
     if section == "controlled":
         return _run_controlled()
-    raise ValueError(f"cosim.reproduce.attitude: unknown section {section!r}; expected 'uncontrolled' or 'controlled'")
+    raise ValueError(f"hooptruss.reproduce.attitude: unknown section {section!r}; expected 'uncontrolled' or 'controlled'")
 
 
 def margins(delay: float = 0.5 * SAMPLE_TIME) -> dict[str, list[dict[str, float]]]:
@@ -218,7 +218,7 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
             "a non-conservative model error.",
         ]
     if section != "controlled":
-        raise ValueError(f"cosim.reproduce.attitude: unknown section {section!r}")
+        raise ValueError(f"hooptruss.reproduce.attitude: unknown section {section!r}")
     r = result
     p = r["paper"]
     lines = [

@@ -2,7 +2,7 @@
 
 The paper's four components run as FMUs under our master, Jacobi and
 Gauss-Seidel, at macro steps from 1e-4 s to 1e-1 s, against
-:class:`components.reference.MonolithicReference` (the same physics as one
+:class:`hooptruss.reference.MonolithicReference` (the same physics as one
 tight-tolerance ODE, the controller sampled exactly as in the co-simulation).
 The error is then pure coupling error: inputs held over a macro step and, for
 Jacobi, the one-step delay of every exchanged signal.
@@ -62,7 +62,7 @@ def _sample_time(h: float) -> float:
 
 
 def _reference(ts: float, w0: tuple | None, cache: dict) -> Any:
-    from components.reference import run_reference
+    from hooptruss.reference import run_reference
 
     key = (round(ts, 12), w0)
     if key not in cache:
@@ -74,7 +74,7 @@ def _reference(ts: float, w0: tuple | None, cache: dict) -> Any:
 
 
 def _cosim(h: float, algorithm: str, master: str, w0: tuple | None):
-    from cosim.paper import paper_system
+    from hooptruss.paper import paper_system
 
     ts = _sample_time(h)
     # every exchange step scales with h (thermal every 10 macro steps, as in paper.toml)
@@ -128,7 +128,7 @@ def run(section: str = "cosim", master: str = "fmu", steps: tuple = MACRO_STEPS)
         1 ms, one reference, per scenario and algorithm), ``largest_stable_macro_step_s``,
         ``reference_wall_s`` and the settings.
     """
-    from cosim.paper import paper_system
+    from hooptruss.paper import paper_system
 
     # FMU against in-process on every recorded signal, default step, 1 s
     res = {}

@@ -1,0 +1,136 @@
+"""Co-simulation algorithms: how slaves are stepped and values moved.
+
+An algorithm is an object handed to :class:`cosim.execution.Execution`
+(``System(algorithm=GaussSeidel(order=[...]))``, or by name through
+:data:`cosim.registry.registry`: ``"jacobi"``, ``"gauss-seidel"``). It has
+``initialize(ex)`` (once, after the slaves are initialised) and ``step(ex, n)``
+(advance base step ``n`` to ``n + 1``), and uses only the execution's public
+methods: :meth:`~cosim.execution.Execution.due`,
+:meth:`~cosim.execution.Execution.step_slave`,
+:meth:`~cosim.execution.Execution.transfer_to` and
+:meth:`~cosim.execution.Execution.publish`. Iterative coupling with rollback
+(``ex.save_state``/``ex.restore_state``), input extrapolation or adaptive steps
+join as new classes, registered under a name.
+
+* :class:`Jacobi`: every due slave steps from the same inputs (values at
+  ``t_n``); values move after all have stepped.
+* :class:`GaussSeidel`: slaves step one after another in a fixed order; each
+  takes its inputs just before stepping, so it sees the outputs at ``t_{n+1}``
+  of those before it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import TYPE_CHECKING, Iterable, Sequence
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from .execution import Execution
+
+__all__ = ["Algorithm", "Jacobi", "GaussSeidel", "graph_order", "ALGORITHMS"]
+
+
+class Algorithm(ABC):
+    """A co-simulation algorithm (see module docstring).
+
+    Parameters
+    ----------
+    order : sequence of str, optional
+        The order in which slaves are stepped (every slave once); default:
+        the connection graph's order (:func:`graph_order`).
+    """
+
+    name = "algorithm"
+
+    def __init__(self, order: Sequence[str] | None = None) -> None:
+        self.order = list(order) if order else None
+
+    def initialize(self, ex: "Execution") -> None:
+        """Called once after the slaves are initialised: fix the order, move all values."""
+        if self.order is None:
+            self.order = self.default_order(ex)
+        self._names = list(self.order)
+        for name in self._names:
+            ex.transfer_to(name)
+
+    def default_order(self, ex: "Execution") -> list[str]:
+        """The order used when none is given: the connection graph's."""
+        return graph_order(ex.names, ex.links)
+
+    @abstractmethod
+    def step(self, ex: "Execution", n: int) -> None:
+        """Advance the system from base step ``n`` to ``n + 1`` (ending with ``ex.publish(n + 1)``)."""
+
+
+class Jacobi(Algorithm):
+    """Fixed-step Jacobi: all due slaves step from the same inputs, then values move."""
+
+    name = "jacobi"
+
+    def default_order(self, ex: "Execution") -> list[str]:
+        """Declaration order (the values do not depend on it)."""
+        return list(ex.names)
+
+    def step(self, ex: "Execution", n: int) -> None:
+        """Step every due slave, publish, then move the inputs of those due next."""
+        for name in self._names:
+            if ex.due(name, n):
+                ex.step_slave(name, n)
+        ex.publish(n + 1)
+        for name in self._names:
+            if ex.due(name, n + 1):
+                ex.transfer_to(name)
+
+
+class GaussSeidel(Algorithm):
+    """Fixed-step Gauss-Seidel in a given order (default: from the connection graph)."""
+
+    name = "gauss-seidel"
+
+    def step(self, ex: "Execution", n: int) -> None:
+        """Move each due slave's inputs just before it steps, in order; then publish."""
+        for name in self._names:
+            if ex.due(name, n):
+                ex.transfer_to(name)
+                ex.step_slave(name, n)
+        ex.publish(n + 1)
+
+
+#: The built-in algorithms by name (the registry starts with these).
+ALGORITHMS = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
+
+
+def graph_order(names: Sequence[str], links: Iterable) -> list[str]:
+    """A Gauss-Seidel order from the connection graph.
+
+    Kahn's topological sort of "source feeds target"; when only cycles remain,
+    the slave with the fewest not-yet-updated sources goes next (ties by
+    declaration order), which breaks each feedback loop once.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The slaves, in declaration order.
+    links : iterable
+        Objects with ``source`` and ``target`` slave names
+        (:class:`cosim.execution.Link`); links naming other slaves are ignored.
+
+    Returns
+    -------
+    list of str
+        A permutation of ``names``.
+    """
+    deps: dict[str, set[str]] = {n: set() for n in names}
+    for link in links:
+        if link.source != link.target and link.target in deps and link.source in deps:
+            deps[link.target].add(link.source)
+    done: list[str] = []
+    done_set: set[str] = set()
+    left = list(names)
+    while left:
+        ready = [n for n in left if deps[n] <= done_set]
+        nxt = ready[0] if ready else min(left, key=lambda n: (len(deps[n] - done_set), left.index(n)))
+        done.append(nxt)
+        done_set.add(nxt)
+        left.remove(nxt)
+    return done

@@ -1,0 +1,110 @@
+"""Model resolution: how a system member becomes a slave.
+
+A system names each member by one of: a component object (``component=``), an
+FMU file (``fmu=``) or a registered model name (``model=``). A *resolver*
+turns such a description into a :class:`cosim.execution.Member` (the slave plus
+the parameter values still to set), or returns ``None`` when the description
+is not its kind. :class:`cosim.system.System` asks its resolvers in turn
+(:data:`DEFAULT_RESOLVERS` unless given), much as libcosim's
+``model_uri_resolver`` does. The system description itself knows nothing of
+how models are found.
+
+* :class:`ComponentResolver`: a component object, run in process.
+* :class:`FMUFileResolver`: any FMI 2.0 co-simulation FMU file, through fmpy.
+* :class:`ModelResolver`: a model name of :data:`cosim.registry.registry`, run
+  in process (``master="inprocess"``) or as an FMU built on demand into the
+  content-addressed cache (``master="fmu"``, :mod:`cosim.fmucache`).
+
+Structural parameters (those that fix port sizes) are consumed here, once: a
+model's go to its constructor (in process) or into the FMU build; what is
+left in :attr:`Member.parameters` is set before initialisation.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Protocol, Sequence
+
+from components.errors import ComponentError
+
+from .execution import Member
+from .registry import Registry, registry as _default_registry
+from .slaves import FMUSlave, InProcessSlave
+
+__all__ = ["Resolver", "ComponentResolver", "FMUFileResolver", "ModelResolver", "DEFAULT_RESOLVERS",
+           "resolve_member"]
+
+
+class Resolver(Protocol):
+    """Turns a member description into a :class:`Member`, or ``None`` if it is not its kind."""
+
+    def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
+        """``spec`` has ``name``, ``model``, ``fmu``, ``instance``, ``parameters``, ``step_multiple``."""
+
+
+class ComponentResolver:
+    """A component object given to the system: always an in-process slave."""
+
+    def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
+        """An :class:`InProcessSlave` of ``spec.instance``; structural values must match it."""
+        if spec.instance is None:
+            return None
+        comp = spec.instance
+        structural, rest = type(comp).split_structural(spec.parameters)
+        differ = {k: v for k, v in structural.items() if comp.structural.get(k) != v}
+        if differ:
+            raise ComponentError(f"{spec.name}: structural parameter(s) {differ} differ from the component "
+                                 f"object's {comp.structural}; build the object with them")
+        return Member(InProcessSlave(spec.name, comp), spec.step_multiple, rest)
+
+
+class FMUFileResolver:
+    """An FMU file: every parameter is set through FMI."""
+
+    def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
+        """An :class:`FMUSlave` of ``spec.fmu``."""
+        if spec.fmu is None:
+            return None
+        return Member(FMUSlave(spec.name, spec.fmu), spec.step_multiple, dict(spec.parameters))
+
+
+class ModelResolver:
+    """A registered model name (see :mod:`cosim.registry`).
+
+    Parameters
+    ----------
+    models : Registry, optional
+        Where names are looked up (default: the process-wide registry).
+    """
+
+    def __init__(self, models: Registry | None = None) -> None:
+        self.models = models or _default_registry
+
+    def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
+        """In process or as a cached FMU, by ``master``."""
+        if spec.model is None:
+            return None
+        entry = self.models.model(spec.model)
+        cls = entry.load()
+        structural, rest = cls.split_structural(spec.parameters)
+        if master == "inprocess":
+            return Member(InProcessSlave(spec.name, cls(instance_name=spec.name, **structural)),
+                          spec.step_multiple, rest)
+        from .fmucache import fmu_for
+
+        return Member(FMUSlave(spec.name, fmu_for(entry.name, structural, fmu_dir, cls=cls)),
+                      spec.step_multiple, rest)
+
+
+#: The resolvers a system uses unless told otherwise, asked in this order.
+DEFAULT_RESOLVERS: tuple[Resolver, ...] = (ComponentResolver(), FMUFileResolver(), ModelResolver())
+
+
+def resolve_member(spec: Any, master: str, fmu_dir: Path | None,
+                   resolvers: Sequence[Resolver] = DEFAULT_RESOLVERS) -> Member:
+    """The first resolver's answer for ``spec``; an error naming the member if none has one."""
+    for r in resolvers:
+        member = r.resolve(spec, master, fmu_dir)
+        if member is not None:
+            return member
+    raise ComponentError(f"{spec.name}: no resolver knows this member (give 'model', 'fmu' or a component)")
