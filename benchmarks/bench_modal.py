@@ -40,7 +40,7 @@ def run_case(n_bays: int, epb: int, n_modes: int) -> dict:
 
     import numpy as np
 
-    from components.structure.coupling import _modal_model_cached
+    from components.structure.coupling import modal_model
     from components.structure.fem import build_model, modal_analysis
     from components.structure.geometry import hoop_truss
 
@@ -54,8 +54,7 @@ def run_case(n_bays: int, epb: int, n_modes: int) -> dict:
     _, peak_fe = tracemalloc.get_traced_memory()
     tracemalloc.reset_peak()
     t3 = time.perf_counter()
-    mm = _modal_model_cached(n_bays, 2.0, 2.0, 9.733e-3, 9.53e-3, 210e9, 0.3, 7860.0, n_modes, epb,
-                             100.0, None, 2.5)
+    mm = modal_model(n_bays=n_bays, n_modes=n_modes, elements_per_beam=epb)
     t4 = time.perf_counter()
     _, peak_mm = tracemalloc.get_traced_memory()
     tracemalloc.stop()

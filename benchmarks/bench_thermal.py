@@ -66,6 +66,20 @@ def main() -> None:
     for _ in range(2000):
         c.set_state(c.get_state())
     print(f"  get_state + set_state: {(time.perf_counter() - t0) / 2000 * 1e6:.1f} us")
+    # budgets that used to be asserted in tests/test_thermal*.py (a wall time is not a unit test)
+    c = Thermal()
+    c.initialize(0.0)
+    n = 2000
+    t0 = time.perf_counter()
+    for i in range(n):
+        c.step(i * 1e-3, 1e-3)
+    per = (time.perf_counter() - t0) / n
+    print(f"  paper mode, h = 1 ms, {n} steps from t = 0: {per * 1e6:.1f} us per step (budget 500 us)")
+    from hooptruss.reproduce import thermal as section
+
+    t0 = time.perf_counter()
+    section.run("thermal")
+    print(f"`cosim reproduce --only thermal` section run: {time.perf_counter() - t0:.2f} s (budget 10 s)")
 
 
 if __name__ == "__main__":

@@ -53,7 +53,6 @@ set (cached), never typed in. ``coupling = 'rigid'`` keeps ``J`` but sets
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -63,7 +62,7 @@ import numpy as np
 from .base import Choice, Component, Predicate, Range, input_port, output_port, parameter
 from .errors import ParameterError, StepError
 from .kinematics import quat_derivative, quat_to_dcm, quat_to_euler
-from .spacecraft import SpacecraftConfig
+from .spacecraft import HUB, STEEL, TRUSS, TUBE
 
 __all__ = [
     "Attitude",
@@ -74,7 +73,6 @@ __all__ = [
     "effective_inertia",
     "angular_acceleration",
     "body_momentum",
-    "attitude_rhs",
     "rk4_attitude_step",
     "DEFAULT_SUN_INERTIAL",
     "TRUSS_DEFAULTS",
@@ -86,7 +84,7 @@ def _paper_sun(beta0_deg: float = 60.0) -> tuple[float, float, float]:
     # direction as the thermal component's default sun_dir)
     from .structure.geometry import hoop_truss
 
-    nodes = hoop_truss(16, 2.0, 2.0).nodes
+    nodes = hoop_truss(TRUSS.n_bays, TRUSS.bay_width, TRUSS.height).nodes
     c = nodes[1] - nodes[0]
     c = c / np.linalg.norm(c)
     b = math.radians(beta0_deg)
@@ -101,16 +99,16 @@ def _paper_sun(beta0_deg: float = 60.0) -> tuple[float, float, float]:
 #: 30 deg and its diagonals 75 and 15 deg.
 DEFAULT_SUN_INERTIAL = _paper_sun(60.0)
 
-#: Truss and material parameters passed to ``modal_model`` (paper Tables 1 and 4).
+#: Truss and material parameters passed to ``modal_model`` (from :mod:`components.spacecraft`).
 TRUSS_DEFAULTS: dict[str, Any] = {
-    "bay_width": 2.0,
-    "height": 2.0,
-    "r_outer": 9.733e-3,
-    "r_inner": 9.53e-3,
-    "E": 210e9,
-    "nu": 0.3,
-    "rho": 7860.0,
-    "elements_per_beam": 1,
+    "bay_width": TRUSS.bay_width,
+    "height": TRUSS.height,
+    "r_outer": TUBE.r_outer,
+    "r_inner": TUBE.r_inner,
+    "E": STEEL.E,
+    "nu": STEEL.nu,
+    "rho": STEEL.rho,
+    "elements_per_beam": TRUSS.elements_per_beam,
 }
 
 
@@ -199,26 +197,14 @@ class CouplingData:
         return effective_inertia(self.J, self.delta)
 
 
-def _tuple(x: Any) -> tuple:
-    return tuple(float(v) for v in np.asarray(x, dtype=float).ravel())
-
-
-@functools.lru_cache(maxsize=32)
-def _modal_cached(key: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    from .structure.coupling import modal_model  # late: the structure is optional for 'hub_only'
-
-    kw = dict(key)
-    kw["hub_inertia"] = list(kw["hub_inertia"])
-    m = modal_model(**kw)
-    return (np.array(m.J_total, dtype=float).reshape(3, 3),
-            np.array(m.delta, dtype=float).reshape(-1, 3),
-            np.array(m.omega, dtype=float).ravel())
-
-
-def coupling_data(*, n_modes: int = 3, n_bays: int = 16, hub_mass: float = 100.0,
+def coupling_data(*, n_modes: int = 3, n_bays: int = TRUSS.n_bays, hub_mass: float = HUB.hub_mass,
                   hub_inertia: Sequence[float] | None = None, boom_length: float | None = None,
                   coupling: str = "flexible", **truss: Any) -> CouplingData:
     """Coupling data of the spacecraft, from the structural FEM (cached).
+
+    The same computation as the structure component's
+    (:func:`components.structure.coupling.modal_model`, with the same
+    defaults), so the two always describe one spacecraft.
 
     Parameters
     ----------
@@ -227,9 +213,9 @@ def coupling_data(*, n_modes: int = 3, n_bays: int = 16, hub_mass: float = 100.0
     hub_mass : float
         kg (paper: 100).
     hub_inertia : sequence of 9 floats, optional
-        Row-major, about the hub's mass centre (default :class:`SpacecraftConfig`).
+        Row-major, about the hub's mass centre (default :data:`components.spacecraft.HUB`).
     boom_length : float, optional
-        m (default :class:`SpacecraftConfig`).
+        m (default :data:`components.spacecraft.HUB`).
     coupling : {'flexible', 'rigid', 'hub_only'}
         ``'rigid'`` zeroes ``delta``; ``'hub_only'`` returns the hub alone.
     **truss
@@ -240,20 +226,22 @@ def coupling_data(*, n_modes: int = 3, n_bays: int = 16, hub_mass: float = 100.0
     -------
     CouplingData
     """
-    cfg = SpacecraftConfig()
-    hub_j = np.asarray(cfg.hub_inertia if hub_inertia is None else hub_inertia, dtype=float).reshape(3, 3)
-    boom = cfg.boom_length if boom_length is None else float(boom_length)
+    hub_j = np.asarray(HUB.hub_inertia if hub_inertia is None else hub_inertia, dtype=float).reshape(3, 3)
+    boom = HUB.boom_length if boom_length is None else float(boom_length)
     if coupling == "hub_only":
         return CouplingData(hub_j.copy(), np.zeros((int(n_modes), 3)), np.zeros(int(n_modes)))
+    from .structure.coupling import modal_model  # late: the structure is not needed for 'hub_only'
+
     kw = {**TRUSS_DEFAULTS, **truss}
     kw["elements_per_beam"] = int(kw["elements_per_beam"])
-    key = tuple(sorted({**{k: (float(v) if k != "elements_per_beam" else int(v)) for k, v in kw.items()},
-                        "n_bays": int(n_bays), "n_modes": int(n_modes), "hub_mass": float(hub_mass),
-                        "hub_inertia": _tuple(hub_j), "boom_length": boom}.items()))
-    J, delta, omega = _modal_cached(key)
+    m = modal_model(n_bays=int(n_bays), n_modes=int(n_modes), hub_mass=float(hub_mass),
+                    hub_inertia=hub_j.ravel(), boom_length=boom, **kw)
+    J = np.array(m.J_total, dtype=float).reshape(3, 3)
+    delta = np.array(m.delta, dtype=float).reshape(-1, 3)
+    omega = np.array(m.omega, dtype=float).ravel()
     if coupling == "rigid":
         delta = np.zeros_like(delta)
-    return CouplingData(J.copy(), delta.copy(), omega.copy())
+    return CouplingData(J, delta, omega)
 
 
 # --------------------------------------------------------------------------- physics
@@ -297,12 +285,6 @@ def angular_acceleration(w: np.ndarray, Tc: np.ndarray, D: np.ndarray, eta_dot: 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     # np.cross costs ~15 us on 3-vectors; this is the hot path of every integrator here
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def attitude_rhs(q: np.ndarray, w: np.ndarray, Tc: np.ndarray, D: np.ndarray, eta_dot: np.ndarray,
-                 J: np.ndarray, delta: np.ndarray, J_eff_inv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Time derivatives ``(q', w')`` of the attitude state (eq. 24 and the quaternion kinematics)."""
-    return quat_derivative(q, w), angular_acceleration(w, Tc, D, eta_dot, J, delta, J_eff_inv)
 
 
 def rk4_attitude_step(q: np.ndarray, w: np.ndarray, h: float, n_sub: int,
@@ -366,10 +348,10 @@ class Attitude(Component):
     model_description = ("Rigid-flexible coupled attitude dynamics of a spacecraft with a hoop-truss "
                          "antenna (effective-inertia form of eq. 24, Liu et al. 2022), quaternion state")
     default_experiment = (0.0, 10.0, 1e-3)
-    structural_defaults = {"n_modes": 3, "n_bays": 16}
+    structural_defaults = {"n_modes": 3, "n_bays": TRUSS.n_bays}
 
     def declare_ports(self):
-        cfg = SpacecraftConfig()
+        cfg = HUB
         n = int(self.structural["n_modes"])
         pos = Range(0.0, None, lo_open=True)
         t = TRUSS_DEFAULTS
@@ -383,7 +365,7 @@ class Attitude(Component):
                       check=Range(0.0, None)),
             parameter("n_modes", 3, "", "kept antenna modes (paper: 3)", type="Integer",
                       check=Range(1, None), structural=True),
-            parameter("n_bays", 16, "", "hoop-truss bays (paper: 16)", type="Integer",
+            parameter("n_bays", TRUSS.n_bays, "", "hoop-truss bays (paper: 16)", type="Integer",
                       check=Range(3, None), structural=True),
             parameter("bay_width", t["bay_width"], "m", "chord length L", check=pos),
             parameter("height", t["height"], "m", "ring separation", check=pos),
@@ -392,7 +374,7 @@ class Attitude(Component):
             parameter("E", t["E"], "Pa", "Young's modulus", check=pos),
             parameter("nu", t["nu"], "", "Poisson's ratio", check=Range(-1.0, 0.5, lo_open=True, hi_open=True)),
             parameter("rho", t["rho"], "kg/m3", "tube density", check=pos),
-            parameter("elements_per_beam", 1, "", "frame elements per beam", type="Integer", check=Range(1, None)),
+            parameter("elements_per_beam", TRUSS.elements_per_beam, "", "frame elements per beam", type="Integer", check=Range(1, None)),
             parameter("coupling", "flexible", "",
                       "'flexible' (FEM delta), 'rigid' (delta = 0, same J), 'hub_only' (J = hub_inertia)",
                       type="String", check=Choice(("flexible", "rigid", "hub_only"))),

@@ -73,6 +73,7 @@ import numpy as np
 
 from .base import Choice, Component, Port, Predicate, Range, input_port, output_port, parameter
 from .errors import ParameterError, StepError
+from .spacecraft import STEEL, SURFACE, T_INITIAL, TRUSS, TUBE
 from .structure.geometry import BEAM_CLASSES, HoopTruss, hoop_truss
 
 __all__ = [
@@ -119,14 +120,14 @@ class TubeThermal:
         is the radius of eq. (17), as in the paper's Table 4.
     """
 
-    alpha_s: float = 0.6
-    eps: float = 0.13
-    S0: float = 1350.0
-    k_phi: float = 16.6
-    c: float = 502.0
-    rho: float = 7860.0
-    r_outer: float = 9.733e-3
-    r_inner: float = 9.53e-3
+    alpha_s: float = SURFACE.alpha_s
+    eps: float = SURFACE.eps
+    S0: float = SURFACE.S0
+    k_phi: float = SURFACE.k_phi
+    c: float = SURFACE.c
+    rho: float = STEEL.rho
+    r_outer: float = TUBE.r_outer
+    r_inner: float = TUBE.r_inner
 
     @property
     def h(self) -> float:
@@ -338,43 +339,43 @@ class Thermal(Component):
         "harmonic temperature per beam (Liu et al. 2022, eq. 17-18)"
     )
     default_experiment = (0.0, 600.0, 1.0)
-    structural_defaults = {"n_bays": 16}
+    structural_defaults = {"n_bays": TRUSS.n_bays}
 
     def declare_ports(self) -> Iterable[Port]:
         n_bays = int(self.structural["n_bays"]) if _n_bays_ok(self.structural["n_bays"]) else 16
         nb = 4 * n_bays
         pos = Range(0.0, None, lo_open=True)
         frac = Range(0.0, 1.0, lo_open=True)
-        sun0 = sun_for_bay_face(hoop_truss(n_bays, 2.0, 2.0), 0, 60.0)
+        sun0 = sun_for_bay_face(hoop_truss(n_bays, TRUSS.bay_width, TRUSS.height), 0, 60.0)
         return [
-            parameter("n_bays", 16, "", "number of bays of the hoop truss (n_beams = 4 n_bays)",
+            parameter("n_bays", TRUSS.n_bays, "", "number of bays of the hoop truss (n_beams = 4 n_bays)",
                       type="Integer", structural=True,
                       check=Predicate(_n_bays_ok, "an integer >= 3")),
             parameter("mode", "paper", "", "lighting: 'paper' (four beam classes from beta0) or "
                       "'geometric' (every beam from the sun_dir input)", type="String",
                       check=Choice(("paper", "geometric"))),
-            parameter("bay_width", 2.0, "m", "chord length between neighbouring ring nodes", check=pos),
-            parameter("height", 2.0, "m", "ring separation", check=pos),
+            parameter("bay_width", TRUSS.bay_width, "m", "chord length between neighbouring ring nodes", check=pos),
+            parameter("height", TRUSS.height, "m", "ring separation", check=pos),
             parameter("beta0_deg", 60.0, "deg", "paper mode: solar radiation angle of the horizontal beams",
                       check=Range(-90.0, 90.0)),
-            parameter("S0", 1350.0, "W/m2", "solar flux", check=Range(0.0, None)),
-            parameter("alpha_s", 0.6, "1", "solar absorptivity of the tube surface", check=frac),
-            parameter("eps", 0.13, "1", "infrared emissivity of the tube surface", check=frac),
-            parameter("k_phi", 16.6, "W/(m.K)", "circumferential thermal conductivity",
+            parameter("S0", SURFACE.S0, "W/m2", "solar flux", check=Range(0.0, None)),
+            parameter("alpha_s", SURFACE.alpha_s, "1", "solar absorptivity of the tube surface", check=frac),
+            parameter("eps", SURFACE.eps, "1", "infrared emissivity of the tube surface", check=frac),
+            parameter("k_phi", SURFACE.k_phi, "W/(m.K)", "circumferential thermal conductivity",
                       check=Range(0.0, None)),
-            parameter("c", 502.0, "J/(kg.K)", "specific heat", check=pos),
-            parameter("rho", 7860.0, "kg/m3", "density", check=pos),
-            parameter("r_outer", 9.733e-3, "m", "outer tube radius R", check=pos),
-            parameter("r_inner", 9.53e-3, "m", "inner tube radius r (wall h = R - r > 0)",
+            parameter("c", SURFACE.c, "J/(kg.K)", "specific heat", check=pos),
+            parameter("rho", STEEL.rho, "kg/m3", "density", check=pos),
+            parameter("r_outer", TUBE.r_outer, "m", "outer tube radius R", check=pos),
+            parameter("r_inner", TUBE.r_inner, "m", "inner tube radius r (wall h = R - r > 0)",
                       check=Range(0.0, None)),
-            parameter("T0", 330.0, "K", "initial (uniform) temperature of every beam", check=pos),
+            parameter("T0", T_INITIAL, "K", "initial (uniform) temperature of every beam", check=pos),
             parameter("t_eclipse_exit", 0.0, "s", "time the solar flux switches on", check=Range()),
             parameter("penumbra_s", 0.0, "s", "duration of the linear flux ramp after eclipse exit",
                       check=Range(0.0, None)),
             parameter("max_substep", 1.0, "s", "largest internal Runge-Kutta step", check=pos),
             input_port("sun_dir", "1", "sun direction in the antenna frame (geometric mode; "
                        "any non-zero length)", start=sun0, size=3),
-            output_port("T_mean", "K", "mean temperature of each beam", start=330.0, size=nb),
+            output_port("T_mean", "K", "mean temperature of each beam", start=T_INITIAL, size=nb),
             output_port("T_y", "K", "cos(phi) perturbation amplitude along the beam's local ey",
                         start=0.0, size=nb),
             output_port("T_z", "K", "cos(phi) perturbation amplitude along the beam's local ez",

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
+from components.spacecraft import T_INITIAL
 from cosim.errors import ConfigurationError
 from cosim.system import System
 
@@ -96,7 +97,7 @@ def paper_system(macro_step: float = 1e-3, stop_time: float = 10.0, algorithm: s
     if unknown:
         raise ConfigurationError([f"spacecraft: unknown parameter(s) {unknown}; shared parameters are: "
                                   f"{', '.join(SHARED['structure'])}"], what="paper_system")
-    tpar = {"mode": "paper", "beta0_deg": 60.0, "T0": 330.0, "t_eclipse_exit": 0.0}
+    tpar = {"mode": "paper", "beta0_deg": 60.0, "T0": T_INITIAL, "t_eclipse_exit": 0.0}
     params = {"thermal": tpar, "structure": {}, "attitude": {}}
     for comp, given in (("thermal", thermal), ("structure", structure), ("attitude", attitude)):
         params[comp].update({k: v for k, v in sc.items() if k in SHARED[comp]})

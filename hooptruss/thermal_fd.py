@@ -30,6 +30,7 @@ from scipy import sparse
 from scipy.integrate import solve_ivp
 
 from components.errors import ParameterError
+from components.spacecraft import T_INITIAL
 from components.thermal import SIGMA, TubeThermal
 
 __all__ = ["FDResult", "circumferential_fd", "lit_fraction_cells", "compare_with_harmonic"]
@@ -75,7 +76,7 @@ def lit_fraction_cells(n_points: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def circumferential_fd(t_eval: Any, S_normal: Any, tube: TubeThermal | None = None, *,
-                       T0: float = 330.0, n_points: int = 128, t_eclipse_exit: float = 0.0,
+                       T0: float = T_INITIAL, n_points: int = 128, t_eclipse_exit: float = 0.0,
                        penumbra_s: float = 0.0, rtol: float = 1e-9,
                        atol: float = 1e-7) -> FDResult:
     """Solve eq. (17) around the circumference for one or more beams.
@@ -170,7 +171,7 @@ def circumferential_fd(t_eval: Any, S_normal: Any, tube: TubeThermal | None = No
 
 
 def compare_with_harmonic(t_end: float = 3600.0, dt: float = 1.0, *, n_points: int = 128,
-                          beta0_deg: float = 60.0, T0: float = 330.0, t_eclipse_exit: float = 0.0,
+                          beta0_deg: float = 60.0, T0: float = T_INITIAL, t_eclipse_exit: float = 0.0,
                           penumbra_s: float = 0.0) -> dict[str, Any]:
     """Error of the two-harmonic :class:`~components.thermal.Thermal` model against eq. (17).
 

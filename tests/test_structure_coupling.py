@@ -106,3 +106,49 @@ def test_modal_centrifugal_force(mm):
     assert_allclose(mm.modal_centrifugal_force(w), mm.Phi.T @ (mm.fe.M @ field.ravel()), rtol=1e-10,
                     atol=1e-14)
     assert_allclose(mm.modal_centrifugal_force(-w), mm.modal_centrifugal_force(w))  # quadratic
+
+
+@pytest.mark.parametrize("hub", [
+    {"hub_mass": 150.0},
+    {"hub_mass": 80.0, "boom_length": 4.0},
+    {"hub_mass": 120.0, "hub_inertia": [30.0, 1.0, 0.0, 1.0, 25.0, 0.5, 0.0, 0.5, 18.0], "boom_length": 1.0},
+])
+def test_structure_and_attitude_describe_one_spacecraft(hub):
+    """The structure component's coupling data and the attitude's agree for non-default hubs.
+
+    Before the defaults had one source, ``modal_model`` scaled the default hub
+    inertia with ``hub_mass`` and ``attitude.coupling_data`` did not (10 kg m^2
+    apart at 150 kg). Both components are built as a system would build them.
+    """
+    from components.attitude import Attitude
+    from components.structure.component import StructureModal
+
+    st = StructureModal(instance_name="structure")
+    at = Attitude(instance_name="attitude")
+    for c in (st, at):
+        for k, v in hub.items():
+            c.set(k, v)
+        c.initialize(0.0)
+    mm = st.model
+    cd = at.coupling()
+    np.testing.assert_allclose(cd.J, mm.J_total, rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(cd.delta, mm.delta, rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(cd.omega, mm.omega, rtol=1e-14, atol=0.0)
+    # and the hub itself is the one asked for, not a default
+    from components.spacecraft import HUB
+
+    want = np.asarray(hub.get("hub_inertia", HUB.hub_inertia.ravel()), dtype=float).reshape(3, 3)
+    np.testing.assert_array_equal(mm.hub_inertia, want)
+    assert mm.hub_mass == hub["hub_mass"]
+
+
+def test_modal_model_default_hub_inertia_does_not_scale_with_mass():
+    from components.spacecraft import HUB
+
+    a = modal_model(hub_mass=150.0)
+    b = modal_model(hub_mass=150.0, hub_inertia=HUB.hub_inertia.ravel())
+    assert a is b
+    from components.attitude import coupling_data
+
+    # the two library entry points, with their defaults, give one spacecraft (they differed by ~10 kg m^2)
+    np.testing.assert_allclose(coupling_data(hub_mass=150.0).J, a.J_total, rtol=1e-14, atol=0.0)

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..spacecraft import STEEL, TUBE
 
 __all__ = [
     "TubeSection",
@@ -84,9 +85,9 @@ class Material:
         Density (kg/m^3).
     """
 
-    E: float = 210e9
-    nu: float = 0.3
-    rho: float = 7860.0
+    E: float = STEEL.E
+    nu: float = STEEL.nu
+    rho: float = STEEL.rho
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.E) and self.E > 0):
@@ -102,7 +103,7 @@ class Material:
         return self.E / (2.0 * (1.0 + self.nu))
 
 
-def tube_section(r_outer: float = 9.733e-3, r_inner: float = 9.53e-3) -> TubeSection:
+def tube_section(r_outer: float = TUBE.r_outer, r_inner: float = TUBE.r_inner) -> TubeSection:
     """Section of a thin-walled tube (paper Table 1 and 4: R = 9.733 mm, r = 9.53 mm).
 
     Raises

@@ -33,7 +33,7 @@ from scipy.linalg import expm
 
 from ..base import Component, Port, Predicate, Range, input_port, output_port, parameter
 from ..errors import ParameterError
-from ..spacecraft import SpacecraftConfig
+from ..spacecraft import HUB, STEEL, T_INITIAL, TRUSS, TUBE
 from .coupling import ModalModel, modal_model
 
 __all__ = ["StructureModal", "discrete_modal_step"]
@@ -86,7 +86,7 @@ class StructureModal(Component):
     model_description = ("Hoop-truss antenna (3D frame FEM) in mass-normalised modal coordinates: "
                          "thermal loads eq. 19-21, flexible torque on the hub eq. 24; exact ZOH step")
     default_experiment = (0.0, 100.0, 0.1)
-    structural_defaults = {"n_bays": 16, "n_modes": 3, "elements_per_beam": 1}
+    structural_defaults = {"n_bays": TRUSS.n_bays, "n_modes": 3, "elements_per_beam": TRUSS.elements_per_beam}
 
     def __init__(self, instance_name: str | None = None, **params) -> None:
         super().__init__(instance_name, **params)
@@ -106,34 +106,33 @@ class StructureModal(Component):
         nn = max(1, 2 * n)
         pos = Range(0.0, None, lo_open=True)
         nonneg = Range(0.0, None)
-        cfg = SpacecraftConfig()
         return [
-            parameter("n_bays", 16, "", "number of bays N (>= 3)", type="Integer",
+            parameter("n_bays", TRUSS.n_bays, "", "number of bays N (>= 3)", type="Integer",
                       check=Range(3, None), structural=True),
             parameter("n_modes", 3, "", "number of kept constrained modes", type="Integer",
                       check=Range(1, None), structural=True),
-            parameter("elements_per_beam", 1, "", "frame elements per beam", type="Integer",
+            parameter("elements_per_beam", TRUSS.elements_per_beam, "", "frame elements per beam", type="Integer",
                       check=Range(1, None), structural=True),
-            parameter("bay_width", 2.0, "m", "chord length L between ring nodes", check=pos),
-            parameter("height", 2.0, "m", "ring separation", check=pos),
-            parameter("r_outer", 9.733e-3, "m", "tube outer radius R", check=pos),
-            parameter("r_inner", 9.53e-3, "m", "tube inner radius r (< r_outer)", check=pos),
-            parameter("E", 210e9, "Pa", "Young's modulus", check=pos),
-            parameter("nu", 0.3, "", "Poisson's ratio", check=Range(-1.0, 0.5, True, True)),
-            parameter("rho", 7860.0, "kg/m3", "density", check=pos),
-            parameter("alpha_T", 1e-8, "1/K", "thermal expansion coefficient (Table 4)", check=nonneg),
-            parameter("T_ref", 330.0, "K", "stress-free initial temperature T0", check=pos),
+            parameter("bay_width", TRUSS.bay_width, "m", "chord length L between ring nodes", check=pos),
+            parameter("height", TRUSS.height, "m", "ring separation", check=pos),
+            parameter("r_outer", TUBE.r_outer, "m", "tube outer radius R", check=pos),
+            parameter("r_inner", TUBE.r_inner, "m", "tube inner radius r (< r_outer)", check=pos),
+            parameter("E", STEEL.E, "Pa", "Young's modulus", check=pos),
+            parameter("nu", STEEL.nu, "", "Poisson's ratio", check=Range(-1.0, 0.5, True, True)),
+            parameter("rho", STEEL.rho, "kg/m3", "density", check=pos),
+            parameter("alpha_T", STEEL.alpha_T, "1/K", "thermal expansion coefficient (Table 4)", check=nonneg),
+            parameter("T_ref", T_INITIAL, "K", "stress-free initial temperature T0", check=pos),
             parameter("zeta", 0.0, "", "modal damping ratio (all modes)", check=Range(0.0, 1.0, False, True)),
-            parameter("hub_mass", 100.0, "kg", "hub mass Mb", check=pos),
-            parameter("hub_inertia", cfg.hub_inertia.ravel().tolist(), "kg.m2",
+            parameter("hub_mass", HUB.hub_mass, "kg", "hub mass Mb", check=pos),
+            parameter("hub_inertia", HUB.hub_inertia.ravel().tolist(), "kg.m2",
                       "hub inertia about its mass centre, 3x3 row-major, body axes", size=9,
                       check=Predicate(_spd9, "a symmetric positive definite 3x3 matrix (9 values, row-major)")),
-            parameter("boom_length", 2.5, "m", "clamped post to hub mass centre along x", check=nonneg),
+            parameter("boom_length", HUB.boom_length, "m", "clamped post to hub mass centre along x", check=nonneg),
             parameter("centrifugal", True, "", "include the centrifugal load of the hub rate w "
                       "(quadratic term of eq. 23)", type="Boolean"),
             parameter("eta0", 0.0, "", "initial modal coordinates (kg^0.5 m)", size=nm, check=Range()),
             parameter("eta_dot0", 0.0, "", "initial modal rates (kg^0.5 m/s)", size=nm, check=Range()),
-            input_port("T_mean", "K", "per-beam mean temperature", size=nb, start=330.0),
+            input_port("T_mean", "K", "per-beam mean temperature", size=nb, start=T_INITIAL),
             input_port("T_y", "K", "per-beam cos(phi) perturbation amplitude along local ey", size=nb),
             input_port("T_z", "K", "per-beam cos(phi) perturbation amplitude along local ez", size=nb),
             input_port("w", "rad/s", "hub angular rate, body axes", size=3),

@@ -32,7 +32,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..errors import ParameterError
-from ..spacecraft import SpacecraftConfig
+from ..spacecraft import HUB, STEEL, TRUSS, TUBE, SpacecraftConfig
 from .beam import Material, tube_section
 from .fem import FEModel, build_model, modal_analysis, mode_labels
 from .thermal_loads import thermal_load_matrices
@@ -241,7 +241,7 @@ def _modal_model_cached(n_bays: int, bay_width: float, height: float, r_outer: f
     if not (np.isfinite(boom_length) and boom_length >= 0):
         raise ParameterError(f"modal_model.boom_length = {boom_length!r}: expected a length >= 0 (m)")
     if hub_inertia is None:
-        jh = SpacecraftConfig().hub_inertia * (hub_mass / SpacecraftConfig().hub_mass)
+        jh = np.array(HUB.hub_inertia, dtype=float)
     else:
         if len(hub_inertia) != 9:
             raise ParameterError(
@@ -317,12 +317,12 @@ def _modal_model_cached(n_bays: int, bay_width: float, height: float, r_outer: f
     )
 
 
-def modal_model(n_bays: int = 16, bay_width: float = 2.0, height: float = 2.0,
-                r_outer: float = 9.733e-3, r_inner: float = 9.53e-3, E: float = 210e9,
-                nu: float = 0.3, rho: float = 7860.0, n_modes: int = 3,
-                elements_per_beam: int = 1, hub_mass: float = 100.0,
+def modal_model(n_bays: int = TRUSS.n_bays, bay_width: float = TRUSS.bay_width, height: float = TRUSS.height,
+                r_outer: float = TUBE.r_outer, r_inner: float = TUBE.r_inner, E: float = STEEL.E,
+                nu: float = STEEL.nu, rho: float = STEEL.rho, n_modes: int = 3,
+                elements_per_beam: int = TRUSS.elements_per_beam, hub_mass: float = HUB.hub_mass,
                 hub_inertia: tuple | list | np.ndarray | None = None,
-                boom_length: float = 2.5) -> ModalModel:
+                boom_length: float = HUB.boom_length) -> ModalModel:
     """Modes of the clamped antenna and the spacecraft coupling data (cached).
 
     Parameters
@@ -342,7 +342,7 @@ def modal_model(n_bays: int = 16, bay_width: float = 2.0, height: float = 2.0,
         kg (paper: 100).
     hub_inertia : sequence of 9 floats or None
         Hub inertia about its mass centre, 3x3 row-major (kg m^2); ``None``: the
-        box of :class:`components.spacecraft.SpacecraftConfig` scaled to ``hub_mass``.
+        default of :data:`components.spacecraft.HUB` (fixed, whatever ``hub_mass``).
     boom_length : float
         Post-to-hub-mass-centre distance along x (m).
 
@@ -357,7 +357,7 @@ def modal_model(n_bays: int = 16, bay_width: float = 2.0, height: float = 2.0,
         For any invalid argument (one line naming it).
     """
     if hub_inertia is None:  # canonical cache key: the explicit default inertia
-        hub_inertia = SpacecraftConfig().hub_inertia * (float(hub_mass) / SpacecraftConfig().hub_mass)
+        hub_inertia = HUB.hub_inertia
     hi = tuple(float(v) for v in np.ravel(hub_inertia))
     if not isinstance(n_bays, (int, np.integer)) or isinstance(n_bays, bool):
         raise ParameterError(f"modal_model.n_bays = {n_bays!r}: expected an integer >= 3")

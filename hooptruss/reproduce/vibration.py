@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from components.spacecraft import T_INITIAL
+
 __all__ = ["run", "report", "PAPER", "STEEL_ALPHA_T"]
 
 #: Paper, Section 3.2 text for Figures 10 and 11 (node 25: Figure 12 only, no numbers in the text).
@@ -38,7 +40,7 @@ PAPER: dict[str, dict[str, list[float]] | None] = {
 #: Typical thermal expansion coefficient of steel (1/K).
 STEEL_ALPHA_T = 1.2e-5
 NODES = (5, 9, 25)
-T0 = 330.0
+T0 = T_INITIAL
 
 
 def _temperatures(t_end: float, dt: float):
