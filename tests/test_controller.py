@@ -43,7 +43,8 @@ def test_smc_sample_is_eq_28_to_36():
     assert_allclose(out["s_n"], s_n, rtol=1e-12)
     assert_allclose(out["Tc_unsat"], Tc, rtol=1e-12)
     assert_allclose(out["Tc"], np.clip(Tc, -0.03, 0.03))
-    assert_allclose(new.I1, I1) and assert_allclose(new.I2, st.I2 + dt * w_e)
+    assert_allclose(new.I1, I1, rtol=1e-12)
+    assert_allclose(new.I2, st.I2 + dt * w_e, rtol=1e-12)
 
 
 def test_analytic_rate_command_derivative_matches_finite_difference():
@@ -254,19 +255,53 @@ def test_unknown_switching_is_rejected():
 
 
 def test_anti_windup_freezes_integrals_on_saturated_axes_only():
+    """Roll saturated, pitch and yaw in the linear range: only roll's integrals freeze.
+
+    A 5 urad roll error already asks for ~3 N m (rho2 sat(s_n/phi) alone is 3 N m), far above
+    0.03; pitch and yaw see only a few-nrad error and the J_xz cross-coupling (~0.3 % of the roll
+    demand), so they stay below the limit. Without anti-windup every axis integrates.
+    """
     import dataclasses
 
-    g = dataclasses.replace(_gains(), anti_windup=True)
-    st = SMCState(np.full(3, 1e-3), np.full(3, 1e-4), np.zeros(3), True)
-    # a large roll error saturates roll; pitch and yaw stay in the linear range
-    out, new = smc_sample([0.1, 0.0, 0.0], np.zeros(3), np.zeros(3), st, 1e-3, g)
-    assert abs(out["Tc_unsat"][0]) > 0.03
+    plain_g = _gains()
+    g = dataclasses.replace(plain_g, anti_windup=True)
+    assert not plain_g.anti_windup
+    st = SMCState(np.array([2e-7, 1e-8, -1e-8]), np.array([1e-7, 1e-9, -2e-9]), np.zeros(3), True)
+    euler, dt = np.array([5e-6, 2e-9, -1e-9]), 1e-3
+    out, new = smc_sample(euler, np.zeros(3), np.zeros(3), st, dt, g)
+    plain, new_plain = smc_sample(euler, np.zeros(3), np.zeros(3), st, dt, plain_g)
+    # the scenario really is "roll saturated, pitch and yaw not" (same law, the flag only gates the state)
+    assert_allclose(out["Tc_unsat"], plain["Tc_unsat"], rtol=0, atol=0)
+    assert abs(out["Tc_unsat"][0]) > 10 * 0.03
+    assert np.all(np.abs(out["Tc_unsat"][1:]) < 0.03)
+    th_e = -euler
+    I1_free = st.I1 + dt * th_e
+    # without anti-windup: every axis integrates (the roll integral moves by dt * theta_e)
+    assert_allclose(new_plain.I1, I1_free, rtol=1e-12)
+    assert new_plain.I1[0] != st.I1[0] and new_plain.I2[0] != st.I2[0]
+    # with it: roll keeps the previous integrals exactly, pitch and yaw integrate as without
     assert new.I1[0] == st.I1[0] and new.I2[0] == st.I2[0]
-    plain, new_plain = smc_sample([0.1, 0.0, 0.0], np.zeros(3), np.zeros(3), st, 1e-3, _gains())
-    assert new_plain.I1[0] != st.I1[0]
-    for ax in (1, 2):
-        if abs(out["Tc_unsat"][ax]) <= 0.03:
-            assert new.I1[ax] == new_plain.I1[ax]
+    np.testing.assert_array_equal(new.I1[1:], new_plain.I1[1:])
+    np.testing.assert_array_equal(new.I2[1:], new_plain.I2[1:])
+    assert np.all(new.I1[1:] != st.I1[1:]) and np.all(new.I2[1:] != st.I2[1:])
+
+
+def test_anti_windup_holds_the_integrals_through_a_long_saturation():
+    """50 samples of a held 0.1 rad roll error: frozen with anti-windup, wound up without."""
+    import dataclasses
+
+    plain_g = _gains()
+    g = dataclasses.replace(plain_g, anti_windup=True)
+    st_aw = st_plain = SMCState.zero()
+    euler, dt, n = np.array([0.1, 0.0, 0.0]), 1e-3, 50
+    for _ in range(n):
+        out, st_aw = smc_sample(euler, np.zeros(3), np.zeros(3), st_aw, dt, g)
+        assert abs(out["Tc_unsat"][0]) > 0.03           # saturated at every sample
+        _, st_plain = smc_sample(euler, np.zeros(3), np.zeros(3), st_plain, dt, plain_g)
+    assert st_aw.I1[0] == 0.0 and st_aw.I2[0] == 0.0
+    # the first sample has dt = 0 (not started), then n - 1 samples integrate -0.1 rad
+    assert_allclose(st_plain.I1[0], -(n - 1) * dt * 0.1, rtol=1e-12)
+    assert st_plain.I2[0] != 0.0
 
 
 def test_pd_defaults_closed_form_equal_python_control_lqr():

@@ -103,6 +103,7 @@ def test_each_fmu_runs_alone_under_fmpy_with_inputs_from_csv(tmp_path):
         fmu = fmu_for(spec.model)
         params = {k: v for k, v in spec.parameters.items() if not isinstance(v, (list, tuple))}
         out_cols = [c for c in r.columns if c.split(".")[0] == comp and c.split(".")[1].split("[")[0] in outputs[comp]]
+        assert in_cols and out_cols, comp   # else the comparison loop below would check nothing
         res = simulate_in_subprocess(fmu, tmp_path, csv_path, start_time=0.0, stop_time=0.2, step_size=step,
                                      output_interval=step, start_values=params,
                                      output=[c.split(".", 1)[1] for c in out_cols])

@@ -45,16 +45,23 @@ def test_rigid_antenna_attitude_stays_zero_under_thermal_shock():
 
 @pytest.mark.parametrize("switching, alpha_T", [("sat", 1e-8), ("sign", 1e-8), ("sat", 1e-5)])
 def test_paper_gains_with_thermal_shock_meet_torque_and_accuracy(switching, alpha_T):
-    """|Tc| <= 0.03 N m per axis at all times; attitude error < 1e-3 deg after 1 s."""
+    """The applied torque is the law's clipped to 0.03 N m; attitude error < 1e-3 deg after 1 s.
+
+    (``|Tc| <= 0.03`` alone would hold for any law: the clip guarantees it. What can fail is
+    that the reference applies exactly ``clip(Tc_unsat)`` at every sample, that the sign law
+    really drives the demand beyond the limit, and that the sat law never needs the clip.)
+    """
     r = run_reference(2.0, controller="smc", structure={"alpha_T": alpha_T},
                       controller_params={"switching": switching})
-    assert np.abs(r.Tc).max() <= 0.03
+    np.testing.assert_array_equal(r.Tc, np.clip(r.Tc_unsat, -0.03, 0.03))
     after = r.t >= 1.0
     assert np.degrees(np.abs(r.euler[after])).max() < 1e-3
     if switching == "sign":   # rho2 = 3 N m: the wheel torque chatters at its limit
-        assert np.isclose(np.abs(r.Tc).max(), 0.03)
-    else:                     # boundary layer: the torque follows the disturbance
-        assert np.abs(r.Tc).max() < 0.5 * 0.03
+        assert np.abs(r.Tc_unsat).max() > 1.0                 # the demand is far beyond the limit
+        assert (np.abs(r.Tc_unsat) > 0.03).mean() > 0.5        # saturated most of the time
+        assert np.abs(r.Tc).max() == 0.03
+    else:                     # boundary layer: the torque follows the disturbance, unclipped
+        assert np.abs(r.Tc_unsat).max() < 0.5 * 0.03
         assert np.abs(r.Tc[-1] + r.D[-1]).max() < 0.05 * np.abs(r.D[-1]).max()
 
 

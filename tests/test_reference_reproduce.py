@@ -39,7 +39,10 @@ def test_uncontrolled_section():
 def test_controlled_section():
     r = rep.run("controlled")
     json.dumps(r)
-    assert r["torque_max_Nm"] <= 0.03 and r["sign"]["torque_max_Nm"] <= 0.03
+    # (<= 0.03 would hold for any law: the per-axis clip guarantees it.) The boundary-layer law
+    # never reaches the limit; the sign law sits on it.
+    assert r["torque_max_Nm"] < 0.5 * 0.03
+    assert r["sign"]["torque_max_Nm"] == 0.03
     assert r["max_error_after_1s_deg"] < 1e-3
     assert set(r["angle_bias_deg"]) == set(rep.TABLE5_TIMES)
     assert set(r["rate_bias_deg_s"]) == set(rep.TABLE6_TIMES)

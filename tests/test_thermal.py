@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -304,17 +303,6 @@ def test_state_round_trip_is_exact():
         d.step(0.5 * i, 0.5)
     for a, p in zip(first, ("T_mean", "T_y", "T_z", "S_normal")):
         np.testing.assert_array_equal(a, d.get(p))
-
-
-def test_step_cost_small_macro_step():
-    c = Thermal()
-    c.initialize(0.0)
-    n = 2000
-    t0 = time.perf_counter()
-    for i in range(n):
-        c.step(i * 1e-3, 1e-3)
-    per = (time.perf_counter() - t0) / n
-    assert per < 500e-6, f"{per * 1e6:.0f} us per step"
 
 
 # --------------------------------------------------------------------------- bad input
