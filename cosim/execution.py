@@ -17,6 +17,8 @@ object. It does not know :class:`~cosim.system.System`, which builds it
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time as _time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
@@ -108,6 +110,42 @@ class RunResult:
         except ValueError:
             raise KeyError(f"no recorded column {name!r}; columns are: {', '.join(self.columns[:20])}"
                            + (" ..." if len(self.columns) > 20 else "")) from None
+
+
+class _DeferredInterrupt:
+    """Ctrl-C during a run takes effect between macro steps, not inside a step or an observer.
+
+    In the main thread with Python's default SIGINT handler, the first SIGINT
+    only sets :attr:`pending`, which the run loop checks after every step; so
+    no slave is interrupted mid-step and no observer mid-row (an interrupted
+    recorder used to write a batch twice). A second SIGINT raises at once, for
+    a step that never returns. Anywhere else nothing changes.
+    """
+
+    def __init__(self) -> None:
+        self.pending = False
+        self._old: Any = None
+
+    def __enter__(self) -> "_DeferredInterrupt":
+        if threading.current_thread() is threading.main_thread() \
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._old = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.pending:
+            raise KeyboardInterrupt
+        self.pending = True
+
+    def check(self) -> None:
+        """Raise :class:`KeyboardInterrupt` if a Ctrl-C arrived since the last check."""
+        if self.pending:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
 
 
 class Execution:
@@ -362,18 +400,21 @@ class Execution:
         observers = [table, *self.observers]
         started: list[Observer] = []
         error: BaseException | None = None
+        guard = _DeferredInterrupt()
         try:
-            self.initialize()
-            for ob in observers:
-                ob.start(self)
-                started.append(ob)
-            self._record(observers, self.n)
-            while self.n < last:
-                n = self.n
-                self.algorithm.step(self, n)
-                self.n = n + 1
-                if self.n % every == 0 or self.n == last:
-                    self._record(observers, self.n)
+            with guard:
+                self.initialize()
+                for ob in observers:
+                    ob.start(self)
+                    started.append(ob)
+                self._record(observers, self.n)
+                while self.n < last:
+                    guard.check()
+                    n = self.n
+                    self.algorithm.step(self, n)
+                    self.n = n + 1
+                    if self.n % every == 0 or self.n == last:
+                        self._record(observers, self.n)
         except KeyboardInterrupt:
             error = Interrupted(f"{self.name}: interrupted at t={self.time_of(self.n):.9g} s; "
                                 "results up to then were saved")

@@ -61,6 +61,7 @@ class RerunRecorder(Observer):
         self.rec = None
         self._times: list[int] = []
         self._rows: list[np.ndarray] = []
+        self._sent = 0  # parts (entities, then extras) of the current batch already sent
 
     # -------------------------------------------------------------- observer
     def start(self, ex: Any) -> None:
@@ -130,12 +131,19 @@ class RerunRecorder(Observer):
         times = np.array(self._times, dtype=np.int64).astype("timedelta64[ns]")
         block = np.vstack(self._rows)
         index = [rr.TimeColumn("sim_time", duration=times)]
-        for entity, idx, _ in self._entities:
-            self.rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=block[:, idx]))
-        for extra in self.extras:
-            extra.rows(times, block)
-        self._times.clear()
-        self._rows.clear()
+        # Resumable: an interruption (Ctrl-C) between two sends leaves the batch and
+        # the position of the first part not yet sent, and finish() sends only the
+        # rest. Sending the whole batch again duplicated its rows in the recording.
+        parts = len(self._entities) + len(self.extras)
+        while self._sent < parts:
+            k = self._sent
+            if k < len(self._entities):
+                entity, idx, _ = self._entities[k]
+                self.rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=block[:, idx]))
+            else:
+                self.extras[k - len(self._entities)].rows(times, block)
+            self._sent = k + 1
+        self._times, self._rows, self._sent = [], [], 0
         self.rec.flush()
 
     def finish(self, ex: Any, error: BaseException | None) -> None:
