@@ -2,7 +2,7 @@
 
 Model
 -----
-Hybrid coordinates (READING.md section 3): the body frame has its origin at the
+Hybrid coordinates (paper Sections 2 and 4.1): the body frame has its origin at the
 system mass centre and axes parallel to the antenna frame; the antenna's
 clamped modes ``eta`` (mass-normalised, eigenvalues ``Lambda = diag(omega^2)``)
 couple to the body rate ``w`` through ``delta = Phi^T M G``::

@@ -12,7 +12,7 @@ a value is written once. Paper values are cited (Liu et al. 2022, Tables 1 and
   docs/reproduction.md for what steel's 1.2e-5 gives);
 * surface and heat (Table 4): alpha_s 0.6, eps 0.13, k_phi 16.6 W/(m K),
   c 502 J/(kg K), S0 1350 W/m2; initial temperature 330 K (not in the paper:
-  READING.md section 2 bounds it between 308 K and 364 K);
+  the paper, Section 3.2 bounds it between 308 K and 364 K);
 * hub (not in the paper but its mass Mb = 100 kg): a box of 1.0 x 1.0 x 1.2 m,
   principal axes along the body axes. Its inertia is a fixed default, not
   scaled with ``hub_mass``: a component's port default cannot depend on

@@ -1,4 +1,4 @@
-"""The paper's system: thermal, structural-modal, attitude and controller, wired as in DESIGN.md.
+"""The paper's system: thermal, structural-modal, attitude and controller, wired as in docs/cosim.md.
 
 ::
 

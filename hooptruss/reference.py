@@ -1,6 +1,6 @@
 """Monolithic reference: thermal + modal structure + attitude + controller as one ODE.
 
-The ground truth for co-simulation error (DESIGN.md). The continuous part is
+The ground truth for co-simulation error (docs/cosim.md). The continuous part is
 one state vector
 
     y = [q (4), w (3), eta (n), eta' (n), Tbar, T_y, T_z (3 x n_beams)]
@@ -37,7 +37,6 @@ same parameters as a co-simulation would use.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -130,9 +129,6 @@ class MonolithicReference:
         Computational delay of the controller (see module docstring).
     rtol, atol : float
         solve_ivp tolerances (``atol`` is scaled per state block).
-    anti_windup : bool
-        Sliding mode only: conditional integration on saturated axes
-        (:attr:`SMCGains.anti_windup`, not in the paper).
     """
 
     def __init__(self, attitude: Mapping[str, Any] | None = None,
@@ -140,8 +136,7 @@ class MonolithicReference:
                  thermal: Mapping[str, Any] | None = None,
                  controller: str | None = "smc",
                  controller_params: Mapping[str, Any] | None = None,
-                 delay_samples: int = 0, rtol: float = 1e-12, atol: float = 1e-15,
-                 anti_windup: bool = False) -> None:
+                 delay_samples: int = 0, rtol: float = 1e-12, atol: float = 1e-15) -> None:
         self.att = Attitude("attitude", **dict(attitude or {}))
         self.att.initialize(0.0)
         n_modes = self.att.structural["n_modes"]
@@ -182,16 +177,6 @@ class MonolithicReference:
         # the structure's optional centrifugal modal load of the hub rate (quadratic term of eq. 23)
         self.centrifugal = bool(self.struct["centrifugal"]) if "centrifugal" in self.struct.ports else False
         self._Qc = np.asarray(mm.Q_centrifugal).reshape(self.n, 9) if self.centrifugal else None
-        if self.centrifugal:
-            w_test = np.array([0.3, -0.2, 0.7])
-            if not np.allclose(self._Qc @ np.outer(w_test, w_test).ravel(), mm.modal_centrifugal_force(w_test),
-                               rtol=1e-12, atol=0.0):
-                raise AssertionError("MonolithicReference: centrifugal projection differs from the structure's")
-        x_test = np.random.default_rng(0).normal(size=(3, self.nb)) + self.T_ref
-        if not np.allclose(self._thermal_force(x_test),
-                           mm.modal_thermal_force(x_test[0], x_test[1], x_test[2], self.T_ref, self.alpha_T),
-                           rtol=1e-12, atol=1e-30):
-            raise AssertionError("MonolithicReference: stacked thermal projection differs from the structure's")
         ts = self.therm.state
         self.th = ts
         self.sun = st["sun"]
@@ -207,9 +192,7 @@ class MonolithicReference:
             self.ctrl = None
         if self.ctrl is not None:
             self.ctrl.initialize(0.0)
-            self.gains = self.ctrl.gains()
-            if controller == "smc" and anti_windup:
-                self.gains = dataclasses.replace(self.gains, anti_windup=True)
+            self.gains = self.ctrl.gains()  # anti-windup and the rest: controller_params
         if delay_samples not in (0, 1):
             raise ParameterError(f"MonolithicReference.delay_samples = {delay_samples!r}: expected 0 or 1")
         self.delay = delay_samples
@@ -234,7 +217,7 @@ class MonolithicReference:
                                self.th["x"].ravel()])
 
     def _thermal_force(self, x: np.ndarray) -> np.ndarray:
-        # = ModalModel.modal_thermal_force(x[0], x[1], x[2], T_ref, alpha_T) (checked at construction),
+        # = ModalModel.modal_thermal_force(x[0], x[1], x[2], T_ref, alpha_T) (tests/test_reference_consistency.py),
         # with the three projections stacked into one matrix product for speed
         return self.alpha_T * (self._Q @ (x.ravel() - self._Tref_vec))
 

@@ -1,6 +1,6 @@
 """The layering, checked on the source: dependencies point one way and there are no import cycles.
 
-DESIGN.md: app (hooptruss) -> cosim -> (fmus, the component protocol); app ->
+The layout (README, "Layout"): app (hooptruss) -> cosim -> (fmus, the component protocol); app ->
 components. The generic master may use only the component protocol (ports,
 units, errors) of ``components``, never a physics model nor the application.
 Every import counts, also one inside a function; only ``if TYPE_CHECKING:``

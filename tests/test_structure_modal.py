@@ -27,7 +27,7 @@ def test_table2_within_1p5_percent(paper_model):
 
 
 def test_uniform_diagonals_lower_mode1(paper_model):
-    # READING.md: with all diagonals one way mode 1 is ~3.6 % below Table 2
+    # with all diagonals one way mode 1 is ~3.6 % below Table 2
     f1 = modal_analysis(build_model(hoop_truss(pattern="uniform")), 1).frequencies_hz[0]
     assert -0.05 < f1 / TABLE2_HZ[0] - 1 < -0.025
 

@@ -57,7 +57,7 @@ def test_closed_form_steady_states_match_hand_computation():
         assert TUBE.steady_pert(beta) == pytest.approx(0.6 * 1350 * cb / 2 / k, rel=1e-14)
         assert TUBE.tau_pert(beta) == pytest.approx(C / k, rel=1e-14)
         assert TUBE.tau_mean(beta) == pytest.approx(C / (4 * SIGMA * 0.13 * tb ** 3), rel=1e-14)
-    # READING.md section 2 table (rounded there)
+    # the closed-form table of docs/thermal.md (rounded there)
     np.testing.assert_allclose(TUBE.steady_mean([15, 30, 60, 75]), [428.7, 417.2, 363.7, 308.5], atol=0.06)
     np.testing.assert_allclose(TUBE.steady_pert([15, 30, 60, 75]), [10.3, 9.3, 5.5, 2.9], atol=0.06)
     np.testing.assert_allclose(TUBE.tau_mean([15, 30, 60, 75]), [345, 374, 565, 926], atol=0.6)

@@ -3,7 +3,7 @@
 State: mass-normalised modal coordinates ``eta`` and rates ``eta_dot`` of the
 first ``n_modes`` constrained modes of the antenna (clamped at paper nodes 1
 and 17). Over a macro step of length ``h`` with the inputs held, the modal
-equations of READING.md section 3 (paper eq. 22-23),
+equations of paper Sections 2 and 4.1 (paper eq. 22-23),
 
     eta'' + 2 zeta Lambda^(1/2) eta' + Lambda eta = Phi^T P - delta w'
 
@@ -21,7 +21,8 @@ The flexible torque on the hub (paper eq. 24),
     D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^(1/2) eta'),
 
 is about the system mass centre in the body (= antenna) axes, so that the
-attitude component integrates ``(J - delta^T delta) w' = -w x (J w) + Tc + D``.
+attitude component integrates ``(J - delta^T delta) w' = -w x (J w + delta^T eta') + Tc + D``
+(the full gyroscopic term of the total momentum, see :mod:`components.attitude`).
 """
 
 from __future__ import annotations

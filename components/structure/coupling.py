@@ -15,7 +15,7 @@ Frames and points
   (:class:`components.spacecraft.SpacecraftConfig`; the boom is massless and rigid).
 * ``delta``, ``J_total`` and the antenna inertia ``antenna_inertia_about_system_cm``
   are about the SYSTEM mass centre (hub + antenna), body/antenna axes: this is the
-  point of eq. (24) ``(J - delta^T delta) w' = -w x (J w) + Tc + D``.
+  point of eq. (24) ``(J - delta^T delta) w' = -w x (J w + delta^T eta') + Tc + D``.
 
 ``delta = Phi^T M G`` where ``G`` maps a small rotation ``theta`` of the whole
 spacecraft about the system mass centre to the antenna's nodal DOFs:
