@@ -118,6 +118,12 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``cosim``."""
     from .registry import registry
 
+    try:
+        registry.load_plugins()
+        commands = list(registry.commands.values())
+    except CosimError as exc:  # a broken plugin: the generic commands still work
+        print(f"cosim: warning: {exc}", file=sys.stderr)
+        commands = []
     p = argparse.ArgumentParser(prog="cosim", description=(
         "FMI co-simulation master: build FMUs of registered components, run systems of FMUs and "
         "components, inspect ports. Installed applications add their own commands."))
@@ -133,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--master", choices=["fmu", "inprocess"], default="fmu")
     r.add_argument("--macro-step", type=float, help="base macro step (s)")
     r.add_argument("--stop-time", type=float, help="stop time (s)")
-    r.add_argument("--algorithm", choices=["jacobi", "gauss-seidel"])
+    r.add_argument("--algorithm", choices=sorted(registry.algorithms))
     r.add_argument("--csv", help="write the results table here")
     r.add_argument("--rrd", help="write a Rerun recording here")
     r.add_argument("--connect", help="stream to a Rerun viewer at this gRPC address instead")
@@ -150,11 +156,6 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("what", help="an .fmu file or a model name")
     ins.set_defaults(func=_cmd_inspect)
 
-    try:
-        commands = list(registry.commands.values()) if registry.load_plugins() is None else []
-    except CosimError as exc:  # a broken plugin: the generic commands still work
-        print(f"cosim: warning: {exc}", file=sys.stderr)
-        commands = []
     for cmd in commands:
         if cmd.name in sub.choices:
             continue
@@ -176,6 +177,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `cosim ports | head`: the reader left; not an error of ours
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except CosimError as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 2

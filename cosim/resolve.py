@@ -84,8 +84,11 @@ class ModelResolver:
         """In process or as a cached FMU, by ``master``."""
         if spec.model is None:
             return None
-        entry = self.models.model(spec.model)
-        cls = entry.load()
+        try:
+            entry = self.models.model(spec.model)
+            cls = entry.load()
+        except ComponentError as exc:
+            raise ComponentError(f"{spec.name}: {exc}") from None
         structural, rest = cls.split_structural(spec.parameters)
         if master == "inprocess":
             return Member(InProcessSlave(spec.name, cls(instance_name=spec.name, **structural)),

@@ -226,11 +226,11 @@ class System:
                 p.append(f"component name {spec.name!r} is not an identifier")
             if not isinstance(spec.step_multiple, int) or isinstance(spec.step_multiple, bool) or spec.step_multiple < 1:
                 p.append(f"{spec.name}: step_multiple must be an integer >= 1, got {spec.step_multiple!r}")
-            models = ", ".join(registry.model_names())
             if sum(x is not None for x in (spec.model, spec.fmu, spec.instance)) != 1:
-                p.append(f"{spec.name}: give exactly one of 'model' (one of {models}) or 'fmu' (a file)")
-            elif spec.model is not None and not registry.has_model(spec.model):
-                p.append(f"{spec.name}: no component model {spec.model!r}; models are: {models}")
+                p.append(f"{spec.name}: give exactly one of 'model' (one of "
+                         f"{', '.join(registry.model_names())}) or 'fmu' (a file)")
+            elif spec.model is not None and not isinstance(spec.model, str):
+                p.append(f"{spec.name}: 'model' must be a model name string, got {spec.model!r}")
         if self.order is not None:
             unknown = [o for o in self.order if o not in self.components]
             missing = [c for c in self.components if c not in self.order]

@@ -7,10 +7,13 @@ each build we:
    its imports inside its own top-level package (plus the ``__init__`` of every
    package on the way), read from the source with :mod:`ast`. Nothing else of
    the package goes into the FMU: analysis, reference and report modules that
-   the component does not import stay out, and editing them changes no FMU;
-2. copy those modules into a private package named ``fmu_<package>_<build
-   id>``, unique to this FMU file, so an FMU carries the exact code it runs and
-   two FMUs never share modules in one process;
+   the component does not import stay out, and editing them changes no FMU.
+   A component of another package (a user's) that imports the protocol
+   (``from components.base import Component``) brings those modules too;
+2. copy those modules into private packages named ``fmu_<package>_<build
+   id>``, unique to this FMU file (a user's absolute imports of the protocol
+   are rewritten to the private name), so an FMU carries the exact code it
+   runs and two FMUs never share modules in one process;
 3. write the slave script ``cosim_<Model>_<build id>.py`` from the template
    (its own module name per FMU), with the unit definitions computed here;
 4. let pythonfmu pack script, package and its binary into ``<Model>.fmu``.
@@ -38,9 +41,11 @@ from components.base import Component
 from components.errors import ComponentError
 from components.units import parse_unit
 
-__all__ = ["build_fmu", "code_files", "code_hash", "resolve_class"]
+__all__ = ["build_fmu", "code_files", "code_hash", "resolve_class", "PROTOCOL"]
 
 _HERE = Path(__file__).resolve().parent
+#: The package of the component protocol (ports, units, errors) every component builds on.
+PROTOCOL = "components"
 
 
 def resolve_class(target: type | str) -> type:
@@ -76,13 +81,15 @@ def _module_file(root: Path, top: str, dotted: str) -> Path | None:
     return None
 
 
-def _imports_of(path: Path, dotted: str, top: str) -> tuple[set[str], list[str]]:
-    """Modules of package ``top`` that ``path`` (module ``dotted``) imports, and absolute imports of ``top``."""
+def _imports_of(path: Path, dotted: str, top: str) -> tuple[set[str], list[ast.AST]]:
+    """Modules of package ``top`` that ``path`` (module ``dotted``) imports relatively, and its
+    absolute import statements of ``top`` or of the component protocol (:data:`PROTOCOL`)."""
     tree = ast.parse(path.read_text(), filename=str(path))
     is_pkg = path.name == "__init__.py"
     here = dotted.split(".") if is_pkg else dotted.split(".")[:-1]
     out: set[str] = set()
-    absolute: list[str] = []
+    absolute: list[ast.AST] = []
+    watched = {top, PROTOCOL}
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
             if node.level:
@@ -91,36 +98,26 @@ def _imports_of(path: Path, dotted: str, top: str) -> tuple[set[str], list[str]]
                 out.add(mod)
                 for alias in node.names:  # "from . import x" may name a submodule
                     out.add(f"{mod}.{alias.name}")
-            elif node.module and (node.module == top or node.module.startswith(top + ".")):
-                absolute.append(node.module)
+            elif node.module and node.module.split(".")[0] in watched:
+                absolute.append(node)
         elif isinstance(node, ast.Import):
-            absolute += [a.name for a in node.names if a.name == top or a.name.startswith(top + ".")]
+            if any(a.name.split(".")[0] in watched for a in node.names):
+                absolute.append(node)
     return out, absolute
 
 
-def code_files(target: type | str) -> tuple[str, Path, list[Path]]:
-    """The package files an FMU of this component carries.
+def _absolute_names(node: ast.AST) -> list[str]:
+    if isinstance(node, ast.ImportFrom):
+        return [node.module or ""]
+    return [a.name for a in node.names]  # type: ignore[attr-defined]
 
-    Returns
-    -------
-    package : str
-        The top-level package name.
-    root : pathlib.Path
-        Its folder.
-    files : list of pathlib.Path
-        Every module the component's module needs (transitively, inside the
-        package), and the ``__init__.py`` of each package on the way; sorted.
 
-    Raises
-    ------
-    ComponentError
-        If a needed module imports its own package absolutely.
-    """
-    cls = resolve_class(target)
-    top, root = _package_root(cls.__module__)
-    todo = [cls.__module__]
+def _closure(top: str, root: Path, start: list[str]) -> tuple[set[Path], set[str]]:
+    """Files of package ``top`` that modules ``start`` need, and the protocol modules they import."""
+    todo = list(start)
     seen: set[str] = set()
     files: set[Path] = set()
+    protocol: set[str] = set()
     while todo:
         dotted = todo.pop()
         if dotted in seen:
@@ -134,25 +131,78 @@ def code_files(target: type | str) -> tuple[str, Path, list[Path]]:
         for k in range(1, len(parts)):  # parent packages' __init__ run on import
             todo.append(".".join(parts[:k]))
         deps, absolute = _imports_of(path, dotted, top)
-        if absolute:
-            raise ComponentError(
-                f"{path.relative_to(root.parent)}: imports {absolute[0]!r} absolutely; modules packed into "
-                f"an FMU must import their own package ({top}) with relative imports")
+        for node in absolute:
+            for name in _absolute_names(node):
+                if name.split(".")[0] == top:
+                    raise ComponentError(
+                        f"{path.relative_to(root.parent)}: imports {name!r} absolutely; modules packed into "
+                        f"an FMU must import their own package ({top}) with relative imports")
+                if top != PROTOCOL:
+                    if isinstance(node, ast.Import) and "." in name and not any(a.asname for a in node.names):
+                        raise ComponentError(
+                            f"{path.relative_to(root.parent)}: 'import {name}' cannot be packed into an FMU; "
+                            f"write 'from {name} import ...'")
+                    protocol.add(name)
+                    for alias in getattr(node, "names", []) if isinstance(node, ast.ImportFrom) else []:
+                        protocol.add(f"{name}.{alias.name}")
         todo.extend(deps)
-    return top, root, sorted(files)
+    return files, protocol
+
+
+def code_files(target: type | str) -> dict[str, tuple[Path, list[Path]]]:
+    """The package files an FMU of this component carries, by top-level package.
+
+    The component's own package contributes every module its module needs
+    (transitively, through relative imports) and the ``__init__.py`` of each
+    package on the way. A component outside :data:`PROTOCOL` (a user's
+    package) that imports the component protocol absolutely
+    (``from components.base import Component``) brings those protocol modules
+    and what they need, as a second package.
+
+    Returns
+    -------
+    dict
+        ``package -> (root folder, sorted files)``; the component's package first.
+
+    Raises
+    ------
+    ComponentError
+        If a needed module imports its own package absolutely.
+    """
+    cls = resolve_class(target)
+    top, root = _package_root(cls.__module__)
+    files, protocol = _closure(top, root, [cls.__module__])
+    out = {top: (root, sorted(files))}
+    if protocol:
+        proot = _package_root(PROTOCOL)[1]
+        pfiles, _ = _closure(PROTOCOL, proot, sorted(protocol))
+        out[PROTOCOL] = (proot, sorted(pfiles))
+    return out
 
 
 def code_hash(target: type | str, extra: str = "") -> str:
     """Short content hash of what an FMU of this component carries (code, template, adapter)."""
-    _, root, files = code_files(target)
     h = hashlib.sha256()
-    for p in files:
-        h.update(str(p.relative_to(root)).encode())
-        h.update(p.read_bytes())
+    for top, (root, files) in code_files(target).items():
+        for p in files:
+            h.update(f"{top}/{p.relative_to(root)}".encode())
+            h.update(p.read_bytes())
     h.update((_HERE / "slave_template.py").read_bytes())
     h.update(Path(__file__).read_bytes())
     h.update(extra.encode())
     return h.hexdigest()[:12]
+
+
+def _rewrite_protocol_imports(text: str, private: str) -> str:
+    """``from components.x import y`` -> ``from <private>.x import y`` on the import lines only."""
+    tree = ast.parse(text)
+    lines = text.splitlines(keepends=True)
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Import, ast.ImportFrom)) and any(
+                n.split(".")[0] == PROTOCOL for n in _absolute_names(node) if n):
+            for ln in range(node.lineno - 1, node.end_lineno):
+                lines[ln] = re.sub(rf"\b{PROTOCOL}\b", private, lines[ln])
+    return "".join(lines)
 
 
 def _unit_definitions(cls: type, structural: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
@@ -201,9 +251,11 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
         )
     probe = cls(**structural)  # fail early, with the component's own message
     structural_json = json.dumps({k: _jsonable(v) for k, v in probe.structural.items()}, sort_keys=True)
-    top, root, files = code_files(cls)
+    packages = code_files(cls)
+    top = next(iter(packages))
     build_id = uuid.uuid4().hex[:12]
     pkg = f"fmu_{top}_{build_id}"
+    private = {t: f"fmu_{t}_{build_id}" for t in packages}
     script_module = f"cosim_{model}_{build_id}"
     rel_module = cls.__module__[len(top) + 1:]
 
@@ -221,20 +273,24 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
         tmp = Path(tmp)
         script_path = tmp / f"{script_module}.py"
         script_path.write_text(script)
-        for p in files:
-            target_path = tmp / pkg / p.relative_to(root)
-            target_path.parent.mkdir(parents=True, exist_ok=True)
-            target_path.write_bytes(p.read_bytes())
+        for t, (root, files) in packages.items():
+            for p in files:
+                target_path = tmp / private[t] / p.relative_to(root)
+                target_path.parent.mkdir(parents=True, exist_ok=True)
+                text = p.read_text()
+                if t != PROTOCOL and PROTOCOL in private:
+                    text = _rewrite_protocol_imports(text, private[PROTOCOL])
+                target_path.write_text(text)
         try:
             FmuBuilder.build_FMU(
-                script_path, dest=dest, project_files=[tmp / pkg],
+                script_path, dest=dest, project_files=[tmp / private[t] for t in packages],
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                 canHandleVariableCommunicationStepSize=True,
             )
         finally:
             # the builder imported our script and private package: forget them
             for name in list(sys.modules):
-                if name == script_module or name == pkg or name.startswith(pkg + "."):
+                if name == script_module or any(name == q or name.startswith(q + ".") for q in private.values()):
                     del sys.modules[name]
             while str(tmp) in sys.path:
                 sys.path.remove(str(tmp))

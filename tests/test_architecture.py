@@ -148,10 +148,10 @@ def test_fmus_carry_only_what_their_component_imports():
     from components.structure.component import StructureModal
     from fmus.adapter import code_files
 
-    _, root, files = code_files(CoupledMass)
+    (root, files), = code_files(CoupledMass).values()
     assert sorted(str(p.relative_to(root)) for p in files) == ["__init__.py", "base.py", "errors.py",
                                                                "oscillator.py"]
-    _, root, files = code_files(StructureModal)
+    (root, files), = code_files(StructureModal).values()
     names = {str(p.relative_to(root)) for p in files}
     assert {"structure/component.py", "structure/coupling.py", "structure/__init__.py"} <= names
     assert not names & {"thermal.py", "attitude.py", "controller.py", "oscillator.py"}
