@@ -1,0 +1,1 @@
+"""Independent verification models of the spacecraft with the hoop-truss antenna."""
