@@ -239,3 +239,21 @@ def test_momentum_conserved_reduced_free_flying_with_recoil(temps):
     eta_s = f[6:] / mm.omega**2
     th_s, _ = rd.quasi_static_offset(mm.J_total, mm.system_mass, mm.delta.T @ eta_s)
     assert np.abs(sol.y[3:6]).max() < 3 * np.abs(th_s).max() + 1e-30
+
+
+def test_static_correction_along_thermal_transient():
+    """3 modes + residual along the 600 s transient from 330 K, against all constrained modes."""
+    from hooptruss.issue10_numbers import transient_check
+
+    r = transient_check(3, 600.0, 0.1)
+    print(f"transient, max over nodes and time: modal only {r['err_modal']:.3f}, "
+          f"corrected {r['err_corrected']:.2e} (of {r['scale']:.3e} m)")
+    assert r["err_corrected"] < 1e-2
+    assert r["err_modal"] > 0.5
+
+
+def test_residual_inertial_maps_shape_and_orthogonality():
+    mm = modal_model(n_modes=3)
+    A_r, A_t = rd.residual_inertial_maps(mm)
+    assert A_r.shape == (192, 3) and A_t.shape == (192, 3)
+    assert np.abs(A_r[:6]).max() == 0.0  # clamped node 1

@@ -117,6 +117,7 @@ __all__ = [
     "residual_flexibility",
     "residual_flexibility_maps",
     "residual_maps",
+    "residual_inertial_maps",
     "translation_participation",
     "free_flying_parts",
     "free_flying_matrices",
@@ -283,6 +284,28 @@ def residual_maps(mm: ModalModel) -> ResidualMaps:
     bm, by, bz = thermal_load_matrices(mm.fe)
     return residual_flexibility_maps(mm.fe, np.asarray(mm.Phi), np.asarray(mm.omega), bm, by, bz,
                                      np.asarray(mm.system_cm))
+
+
+def residual_inertial_maps(mm: ModalModel) -> tuple[np.ndarray, np.ndarray]:
+    """Residual response to the hub's rigid accelerations, on the truss-node DOFs.
+
+    The complete mode-acceleration formula is
+    ``u = Phi eta + R (P - M G_r w' - M G_t x'')``: the truncated modes also respond
+    quasi-statically to the inertial load of the hub's angular and linear
+    acceleration. Valid only while ``w'`` varies slowly compared with the first
+    truncated mode (not for the 300 rad/s rate loop's transients).
+
+    Returns
+    -------
+    A_r, A_t : ndarray (6 n_nodes, 3)
+        ``R M G_r`` (m per rad/s^2) and ``R M G_t`` (m per m/s^2); the correction is
+        ``-(A_r w' + A_t x'')``.
+    """
+    Gt, Gr = rigid_body_modes(mm.fe.mesh.nodes, np.asarray(mm.system_cm))
+    nn = mm.fe.mesh.truss.n_nodes
+    out = residual_flexibility(mm.fe, np.asarray(mm.Phi), np.asarray(mm.omega),
+                               np.asarray(mm.fe.M @ np.hstack([Gr, Gt])))
+    return np.ascontiguousarray(out[:6 * nn, :3]), np.ascontiguousarray(out[:6 * nn, 3:])
 
 
 # --------------------------------------------------------------------------- free flight, recoil
