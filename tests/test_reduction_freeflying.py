@@ -257,3 +257,37 @@ def test_residual_inertial_maps_shape_and_orthogonality():
     A_r, A_t = rd.residual_inertial_maps(mm)
     assert A_r.shape == (192, 3) and A_t.shape == (192, 3)
     assert np.abs(A_r[:6]).max() == 0.0  # clamped node 1
+
+
+def test_paper_form_in_recoil_modes_reproduces_free_flying_response(temps):
+    """(xi, w) with (J - delta_xi^T delta_xi) w' = D_xi equals the (x, theta, eta) integration."""
+    import scipy.linalg as sla
+
+    mm = modal_model(n_modes=6)
+    rm = rd.recoil_model(mm)
+    M, K = rd.free_flying_matrices(mm, recoil=True)
+    n = M.shape[0]
+    f = np.zeros(n)
+    f[6:] = mm.modal_thermal_force(*temps, T_REF, ALPHA)
+    lu = sla.lu_factor(M)
+    t_eval = np.linspace(0.0, 100.0, 101)
+    full = solve_ivp(lambda t, y: np.concatenate([y[n:], sla.lu_solve(lu, f - K @ y[:n])]),
+                     (0.0, 100.0), np.zeros(2 * n), method="DOP853", rtol=1e-12, atol=1e-20, t_eval=t_eval)
+    qxi = rm.Psi.T @ f[6:]  # = Q_xi T
+    Jinv = np.linalg.inv(rm.J_eff)
+    k = rm.nu.size
+
+    def rhs(t, y):
+        xi, xd, th, w = y[:k], y[k:2 * k], y[2 * k:2 * k + 3], y[2 * k + 3:]
+        D = -rm.delta_xi.T @ (qxi - rm.nu**2 * xi)
+        wd = Jinv @ D
+        return np.concatenate([xd, qxi - rm.nu**2 * xi - rm.delta_xi @ wd, w, wd])
+
+    red = solve_ivp(rhs, (0.0, 100.0), np.zeros(2 * k + 6), method="DOP853", rtol=1e-12, atol=1e-20,
+                    t_eval=t_eval)
+    th_full, th_red = full.y[3:6], red.y[2 * k:2 * k + 3]
+    assert_allclose(th_red, th_full, rtol=0, atol=1e-8 * np.abs(th_full).max())
+    eta_red = rm.Psi @ red.y[:k]
+    assert_allclose(eta_red, full.y[6:n], rtol=0, atol=1e-8 * np.abs(full.y[6:n]).max())
+    # the hub translation is slaved: x = -P_t_xi^T xi / m
+    assert_allclose(-rm.P_t_xi.T @ red.y[:k] / rm.m, full.y[:3], rtol=0, atol=1e-8 * np.abs(full.y[:3]).max())
