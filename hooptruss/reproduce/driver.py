@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import platform
+import sys
 import time
-from datetime import date
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -27,27 +26,35 @@ def _module(section: str):
 
 
 def run_sections(sections: Sequence[str], echo: bool = True) -> dict[str, Any]:
-    """Run each section; returns ``{section: result}`` (plus ``_meta``)."""
+    """Run each section; returns ``{section: result}`` plus ``_meta = {"sections": [...]}``.
+
+    The result is a function of the code alone: no wall times, dates or machine details
+    (those are benchmark figures, see ``benchmarks/``). With ``echo`` each section's report
+    is printed, followed by its wall time on stderr, which is not part of the result.
+    """
     unknown = [s for s in sections if s not in SECTIONS]
     if unknown:
         raise CosimError(f"unknown section(s) {unknown}; sections are: {', '.join(SECTIONS)}")
     out: dict[str, Any] = {}
-    timing: dict[str, float] = {}
     for s in sections:
         t = time.perf_counter()
         result = _module(s).run(s)
-        timing[s] = round(time.perf_counter() - t, 3)
         out[s] = result
         if echo:
             print("\n".join(_module(s).report(s, result)))
             print()
-    out["_meta"] = {"sections": list(sections), "wall_s": timing, "date": date.today().isoformat(),
-                    "python": platform.python_version()}
+            print(f"[{s}: {time.perf_counter() - t:.2f} s]", file=sys.stderr)
+    out["_meta"] = {"sections": list(sections)}
     return out
 
 
 def render_markdown(results: dict[str, Any]) -> str:
-    """The markdown report: a pure function of the JSON results."""
+    """The markdown report: a pure function of the JSON results.
+
+    Only ``_meta["sections"]`` (the order) is read from ``_meta``; anything else there (the
+    wall times, date and Python version that older JSON files carry) is not rendered, so the
+    report is byte-for-byte reproducible.
+    """
     meta = results.get("_meta", {})
     lines = [
         "# Reproduction of Liu et al. 2022 (Appl. Sci. 12, 1071)",
@@ -59,10 +66,6 @@ def render_markdown(results: dict[str, Any]) -> str:
     for s in meta.get("sections", [k for k in results if not k.startswith("_")]):
         lines += _module(s).report(s, results[s])
         lines.append("")
-    wall = meta.get("wall_s", {})
-    if wall:
-        lines.append("Section wall times (s): " + ", ".join(f"{k} {v:g}" for k, v in wall.items())
-                     + f"; Python {meta.get('python', '?')}, {meta.get('date', '?')}.")
     return "\n".join(lines).rstrip() + "\n"
 
 
