@@ -61,7 +61,7 @@ import numpy as np
 
 from .base import Choice, Component, Predicate, Range, input_port, output_port, parameter
 from .errors import ParameterError, StepError
-from .kinematics import quat_derivative, quat_to_dcm, quat_to_euler
+from .kinematics import quat_derivative, quat_from_rotation_vector, quat_multiply, quat_to_dcm, quat_to_euler
 from .spacecraft import HUB, STEEL, TRUSS, TUBE
 
 __all__ = [
@@ -113,13 +113,17 @@ TRUSS_DEFAULTS: dict[str, Any] = {
 
 
 # --------------------------------------------------------------------------- validation
-def inertia_problem(value: Any) -> str | None:
+def inertia_problem(value: Any, rigid: bool = True) -> str | None:
     """What is wrong with an inertia matrix, or ``None`` if it is physical.
 
     Parameters
     ----------
     value : array-like of 9 (row-major) or (3, 3)
         Inertia (kg m^2).
+    rigid : bool
+        A rigid body's inertia (the triangle inequality holds); ``False`` for
+        an effective inertia such as ``J - delta^T delta``, which need only be
+        symmetric positive definite.
 
     Returns
     -------
@@ -141,7 +145,7 @@ def inertia_problem(value: Any) -> str | None:
     lam = np.linalg.eigvalsh(0.5 * (a + a.T))
     if lam[0] <= 0.0:
         return f"not positive definite (smallest principal moment {lam[0]:.6g})"
-    if lam[0] + lam[1] < lam[2] * (1.0 - 1e-12):
+    if rigid and lam[0] + lam[1] < lam[2] * (1.0 - 1e-12):
         return (f"principal moments {lam[0]:.6g}, {lam[1]:.6g}, {lam[2]:.6g} violate the "
                 f"triangle inequality I1 + I2 >= I3")
     return None
@@ -155,15 +159,15 @@ class InertiaCheck:
     inequality). Create one per port (it remembers the last failure).
     """
 
-    _base = ("a symmetric positive-definite inertia (9 values, row-major, kg.m2) whose "
-             "principal moments satisfy the triangle inequality")
-
-    def __init__(self) -> None:
+    def __init__(self, rigid: bool = True) -> None:
         self._why: str | None = None
+        self.rigid = rigid
+        self._base = ("a symmetric positive-definite inertia (9 values, row-major, kg.m2)"
+                      + (" whose principal moments satisfy the triangle inequality" if rigid else ""))
 
     def ok(self, value: Any) -> bool:
         """Whether ``value`` is a valid inertia matrix (see :func:`inertia_problem`)."""
-        self._why = inertia_problem(value)
+        self._why = inertia_problem(value, self.rigid)
         return self._why is None
 
     def describe(self) -> str:
@@ -199,7 +203,7 @@ class CouplingData:
 
 def coupling_data(*, n_modes: int = 3, n_bays: int = TRUSS.n_bays, hub_mass: float = HUB.hub_mass,
                   hub_inertia: Sequence[float] | None = None, boom_length: float | None = None,
-                  coupling: str = "flexible", **truss: Any) -> CouplingData:
+                  coupling: str = "flexible", recoil: bool = True, **truss: Any) -> CouplingData:
     """Coupling data of the spacecraft, from the structural FEM (cached).
 
     The same computation as the structure component's
@@ -218,6 +222,9 @@ def coupling_data(*, n_modes: int = 3, n_bays: int = TRUSS.n_bays, hub_mass: flo
         m (default :data:`components.spacecraft.HUB`).
     coupling : {'flexible', 'rigid', 'hub_only'}
         ``'rigid'`` zeroes ``delta``; ``'hub_only'`` returns the hub alone.
+    recoil : bool
+        Recoil modes (hub free to translate, the default) or the paper's
+        hub-pinned clamped modes (:func:`components.structure.reduction.coupled_modes`).
     **truss
         ``bay_width, height, r_outer, r_inner, E, nu, rho, elements_per_beam``
         (defaults :data:`TRUSS_DEFAULTS`).
@@ -231,12 +238,14 @@ def coupling_data(*, n_modes: int = 3, n_bays: int = TRUSS.n_bays, hub_mass: flo
     if coupling == "hub_only":
         return CouplingData(hub_j.copy(), np.zeros((int(n_modes), 3)), np.zeros(int(n_modes)))
     from .structure.coupling import modal_model  # late: the structure is not needed for 'hub_only'
+    from .structure.reduction import coupled_modes
 
     kw = {**TRUSS_DEFAULTS, **truss}
     kw["elements_per_beam"] = int(kw["elements_per_beam"])
-    m = modal_model(n_bays=int(n_bays), n_modes=int(n_modes), hub_mass=float(hub_mass),
-                    hub_inertia=hub_j.ravel(), boom_length=boom, **kw)
-    J = np.array(m.J_total, dtype=float).reshape(3, 3)
+    mm = modal_model(n_bays=int(n_bays), n_modes=int(n_modes), hub_mass=float(hub_mass),
+                     hub_inertia=hub_j.ravel(), boom_length=boom, **kw)
+    m = coupled_modes(mm, bool(recoil), False)
+    J = np.array(m.J, dtype=float).reshape(3, 3)
     delta = np.array(m.delta, dtype=float).reshape(-1, 3)
     omega = np.array(m.omega, dtype=float).ravel()
     if coupling == "rigid":
@@ -375,6 +384,11 @@ class Attitude(Component):
             parameter("nu", t["nu"], "", "Poisson's ratio", check=Range(-1.0, 0.5, lo_open=True, hi_open=True)),
             parameter("rho", t["rho"], "kg/m3", "tube density", check=pos),
             parameter("elements_per_beam", TRUSS.elements_per_beam, "", "frame elements per beam", type="Integer", check=Range(1, None)),
+            parameter("recoil", True, "", "recoil modes (hub free to translate); false: the paper's "
+                      "hub-pinned clamped modes (must match the structure's)", type="Boolean"),
+            parameter("torque_model", "physical", "", "'physical' (gyroscopic term of the total momentum) "
+                      "or 'paper_as_written' (w x (J w), with the structure's external-torque D)",
+                      type="String", check=Choice(("physical", "paper_as_written"))),
             parameter("coupling", "flexible", "",
                       "'flexible' (FEM delta), 'rigid' (delta = 0, same J), 'hub_only' (J = hub_inertia)",
                       type="String", check=Choice(("flexible", "rigid", "hub_only"))),
@@ -389,6 +403,8 @@ class Attitude(Component):
             input_port("Tc", "N.m", "control torque, body axes", size=3),
             input_port("D", "N.m", "flexible torque on the hub from the structure (eq. 24)", size=3),
             input_port("eta_dot", "", "modal rates from the structure (for J w + delta^T eta_dot)", size=n),
+            input_port("theta_res", "rad", "hub rotation from the structure's static correction, added to the "
+                       "integrated attitude", size=3),
             output_port("euler", "rad", "roll, pitch, yaw (3-2-1 sequence; roll = 0 at gimbal lock)", size=3),
             output_port("gimbal_lock", "", "pitch at +-90 deg: roll/yaw not separable", type="Boolean",
                         start=False),
@@ -408,7 +424,8 @@ class Attitude(Component):
         truss = {k: self[k] for k in TRUSS_DEFAULTS}
         return coupling_data(n_modes=self.structural["n_modes"], n_bays=self.structural["n_bays"],
                              hub_mass=self["hub_mass"], hub_inertia=self["hub_inertia"],
-                             boom_length=self["boom_length"], coupling=self["coupling"], **truss)
+                             boom_length=self["boom_length"], coupling=self["coupling"],
+                             recoil=bool(self["recoil"]), **truss)
 
     def on_initialize(self, t0: float) -> None:
         if self["r_inner"] >= self["r_outer"]:
@@ -430,7 +447,7 @@ class Attitude(Component):
         st = self.state
         Tc = np.asarray(self["Tc"], dtype=float)
         D = np.asarray(self["D"], dtype=float)
-        ed = np.asarray(self["eta_dot"], dtype=float)
+        ed = self._gyro_eta_dot()
         J, delta, Jinv = st["J"], st["delta"], st["J_eff_inv"]
         n_sub = max(1, math.ceil(h / self["max_substep"] - 1e-9))
         q, w = rk4_attitude_step(st["q"], st["w"], h, n_sub,
@@ -441,19 +458,35 @@ class Attitude(Component):
         self._outputs()
 
     # ---------------------------------------------------------------- outputs
+    def _gyro_eta_dot(self) -> np.ndarray:
+        # 'paper_as_written' keeps the paper's gyroscopic term w x (J w): no modal momentum in it
+        if self["torque_model"] == "paper_as_written":
+            return np.zeros_like(self["eta_dot"], dtype=float)
+        return np.asarray(self["eta_dot"], dtype=float)
+
     def _rates(self) -> None:
         st = self.state
         Tc, D, ed = self["Tc"], self["D"], self["eta_dot"]
-        self["w_dot"] = angular_acceleration(st["w"], Tc, D, ed, st["J"], st["delta"], st["J_eff_inv"])
+        self["w_dot"] = angular_acceleration(st["w"], Tc, D, self._gyro_eta_dot(), st["J"], st["delta"],
+                                             st["J_eff_inv"])
         R = quat_to_dcm(st["q"])
         self["H"] = R @ body_momentum(st["w"], ed, st["J"], st["delta"])
 
+    def hub_quaternion(self) -> np.ndarray:
+        """Attitude of the hub: the integrated ``q`` turned by the structure's ``theta_res`` (body axes)."""
+        th = np.asarray(self["theta_res"], dtype=float)
+        q = self.state["q"]
+        if not th.any() or self["coupling"] != "flexible":  # a rigid antenna does not deform
+            return q
+        return quat_multiply(q, quat_from_rotation_vector(th))
+
     def _outputs(self) -> None:
         st = self.state
-        euler, lock = quat_to_euler(st["q"])
+        q = self.hub_quaternion()
+        euler, lock = quat_to_euler(q)
         self["euler"] = euler
         self["gimbal_lock"] = lock
         self["w"] = st["w"]
-        self["q"] = st["q"]
-        self["sun_dir"] = quat_to_dcm(st["q"]).T @ st["sun"]
+        self["q"] = q
+        self["sun_dir"] = quat_to_dcm(q).T @ st["sun"]
         self._rates()

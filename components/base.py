@@ -218,17 +218,31 @@ class Port:
                 return value
             if isinstance(value, (list, tuple, np.ndarray)):
                 raise PortError(f"{owner}.{self.name}: expected a scalar {self.type}, got a sequence")
+            if isinstance(value, (str, bytes)) and self.type != "String":
+                # bool("False") is True and float("1e3") a silent parse: a text is not a number
+                raise PortError(f"{owner}.{self.name}: expected a {self.type}, got the text {value!r}")
             try:
                 if self.type == "Integer" and isinstance(value, float) and not float(value).is_integer():
                     raise ValueError
                 return pytype(value)
-            except (TypeError, ValueError):
-                raise PortError(f"{owner}.{self.name}: expected a {self.type}, got {value!r}") from None
+            except (TypeError, ValueError, OverflowError):
+                raise PortError(f"{owner}.{self.name}: expected a {self.type}, got {_short(value)}") from None
         dtype = {"Real": float, "Integer": np.int64, "Boolean": bool, "String": object}[self.type]
+        bad = PortError(f"{owner}.{self.name}: expected {self.size} values of type {self.type}")
         try:
-            a = np.array(value, dtype=dtype)
-        except (TypeError, ValueError):
-            raise PortError(f"{owner}.{self.name}: expected {self.size} values of type {self.type}") from None
+            if self.type == "Integer":
+                f = np.array(value, dtype=float)  # fractions must not be truncated
+                if not np.all(np.isfinite(f)) or np.any(f != np.round(f)) or np.any(np.abs(f) >= 2.0**63):
+                    raise bad
+                a = np.array(value, dtype=dtype)
+            else:
+                a = np.array(value, dtype=dtype)
+        except (TypeError, ValueError, OverflowError):
+            raise bad from None
+        if self.type == "String" and not all(isinstance(x, str) for x in a.ravel()):
+            raise bad  # an object array takes anything
+        if self.type == "Boolean" and any(isinstance(x, (str, bytes)) for x in np.ravel(np.array(value, dtype=object))):
+            raise bad  # np.array("False", dtype=bool) is True
         if a.ndim == 0:
             a = np.full(self.size, a.item(), dtype=dtype)
         if a.shape != (self.size,):

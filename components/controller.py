@@ -86,7 +86,9 @@ __all__ = [
 def wrap_angle(a: np.ndarray) -> np.ndarray:
     """Angles wrapped to (-pi, pi] (exact for angles already in that interval)."""
     a = np.asarray(a, dtype=float)
-    return np.where((a > -np.pi) & (a <= np.pi), a, np.pi - np.mod(np.pi - a, 2.0 * np.pi))
+    w = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+    w = np.where(w <= -np.pi, w + 2.0 * np.pi, w)  # mod may round up to 2 pi: -pi belongs to +pi
+    return np.where((a > -np.pi) & (a <= np.pi), a, w)
 
 
 @functools.lru_cache(maxsize=4)
@@ -269,7 +271,7 @@ class SlidingModeController(Component):
             parameter("k", [300.0] * 3, "N.m.s", "inner linear gain diag (paper: 300)", size=3, check=nonneg),
             parameter("J", default_controller_inertia("effective"), "kg.m2",
                       "inertia used by the law, row-major (default: J - delta^T delta of the default "
-                      "spacecraft, the J of eq. 24)", size=9, check=InertiaCheck()),
+                      "spacecraft, the J of eq. 24)", size=9, check=InertiaCheck(rigid=False)),
             parameter("torque_limit", 0.03, "N.m", "per-axis wheel torque limit (paper: 0.03)", check=pos),
             parameter("switching", "sat", "", "'sign' (paper) or 'sat' (boundary layer phi)",
                       type="String", check=Choice(("sign", "sat"))),

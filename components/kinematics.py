@@ -28,12 +28,15 @@ yaw (only ``yaw - roll`` or ``yaw + roll`` is defined there), pitch exactly
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
     "GIMBAL_LOCK_COS",
     "quat_multiply",
     "quat_normalize",
+    "quat_from_rotation_vector",
     "quat_to_dcm",
     "quat_from_euler",
     "quat_to_euler",
@@ -105,6 +108,15 @@ def quat_from_axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.concatenate([[np.cos(0.5 * angle)], np.sin(0.5 * angle) * axis])
 
 
+def quat_from_rotation_vector(theta: np.ndarray) -> np.ndarray:
+    """Unit quaternion of the rotation by ``|theta|`` about ``theta`` (exact, also for tiny angles)."""
+    theta = np.asarray(theta, dtype=float)
+    a = float(np.linalg.norm(theta))
+    if a < 1e-6:  # series: the relative error of both terms is below 1e-26
+        return np.array([1.0 - a * a / 8.0, *(0.5 * (1.0 - a * a / 24.0) * theta)])
+    return np.array([math.cos(0.5 * a), *(math.sin(0.5 * a) / a * theta)])
+
+
 def quat_from_euler(euler: np.ndarray) -> np.ndarray:
     """Quaternion of the 3-2-1 Euler angles ``[roll, pitch, yaw]`` (rad)."""
     phi, theta, psi = 0.5 * np.asarray(euler, dtype=float)
@@ -144,10 +156,11 @@ def quat_to_euler(q: np.ndarray) -> tuple[np.ndarray, bool]:
     if c < GIMBAL_LOCK_COS:
         # R = Rz(psi) Ry(+-pi/2) Rx(phi) depends on psi -+ phi only; report phi = 0
         yaw = np.arctan2(-2.0 * (q1 * q2 - q0 * q3), 1.0 - 2.0 * (q1 * q1 + q3 * q3))
-        return np.array([0.0, np.copysign(0.5 * np.pi, s), yaw]), True
+        return np.array([0.0, np.copysign(0.5 * np.pi, s), np.pi if yaw == -np.pi else yaw]), True
     roll = np.arctan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
     yaw = np.arctan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
-    return np.array([roll, pitch, yaw]), False
+    # arctan2(-0.0, x < 0) is -pi: report the documented (-pi, pi]
+    return np.array([np.pi if roll == -np.pi else roll, pitch, np.pi if yaw == -np.pi else yaw]), False
 
 
 def euler_rate_matrix(euler: np.ndarray) -> np.ndarray:

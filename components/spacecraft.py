@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["SpacecraftConfig", "box_inertia", "TRUSS", "TUBE", "STEEL", "SURFACE", "HUB", "T_INITIAL",
+__all__ = ["SpacecraftConfig", "box_inertia", "TRUSS", "TUBE", "STEEL", "SURFACE", "HUB", "T_INITIAL", "T_STRESS_FREE",
            "TrussDefaults", "TubeDefaults", "MaterialDefaults", "SurfaceDefaults"]
 
 
@@ -109,5 +109,9 @@ TUBE = TubeDefaults()
 STEEL = MaterialDefaults()
 SURFACE = SurfaceDefaults()
 HUB = SpacecraftConfig()
-#: Initial (uniform) beam temperature and stress-free temperature (K); not in the paper.
+#: Initial (uniform) beam temperature (K); not in the paper.
 T_INITIAL = 330.0
+#: Stress-free (assembly) temperature of the thermal loads, eq. (19) (K). A different
+#: physical quantity from the initial temperature; the paper uses one T0 for both, so
+#: the default is equal to it.
+T_STRESS_FREE = T_INITIAL

@@ -5,7 +5,7 @@
     attitude.sun_dir --> thermal.sun_dir            (geometric lighting; ignored in paper mode)
     thermal.T_mean/T_y/T_z --> structure.T_mean/T_y/T_z
     attitude.w, w_dot --> structure.w, w_dot
-    structure.D, eta_dot --> attitude.D, eta_dot
+    structure.D, eta_dot, theta_res --> attitude.D, eta_dot, theta_res
     controller.Tc --> attitude.Tc
     attitude.euler, w --> controller.euler, w
 
@@ -41,6 +41,7 @@ PAPER_CONNECTIONS: list[tuple[str, str]] = [
     ("attitude.w_dot", "structure.w_dot"),
     ("structure.D", "attitude.D"),
     ("structure.eta_dot", "attitude.eta_dot"),
+    ("structure.theta_res", "attitude.theta_res"),
     ("controller.Tc", "attitude.Tc"),
     ("attitude.euler", "controller.euler"),
     ("attitude.w", "controller.w"),
@@ -52,9 +53,9 @@ PAPER_ORDER = ["controller", "thermal", "structure", "attitude"]
 SHARED = {
     "thermal": ("n_bays", "bay_width", "height", "r_outer", "r_inner", "rho"),
     "structure": ("n_bays", "n_modes", "elements_per_beam", "bay_width", "height", "r_outer", "r_inner",
-                  "E", "nu", "rho", "hub_mass", "hub_inertia", "boom_length"),
+                  "E", "nu", "rho", "hub_mass", "hub_inertia", "boom_length", "recoil", "torque_model"),
     "attitude": ("n_bays", "n_modes", "elements_per_beam", "bay_width", "height", "r_outer", "r_inner",
-                 "E", "nu", "rho", "hub_mass", "hub_inertia", "boom_length"),
+                 "E", "nu", "rho", "hub_mass", "hub_inertia", "boom_length", "recoil", "torque_model"),
 }
 
 

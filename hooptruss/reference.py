@@ -46,7 +46,8 @@ from scipy.integrate import solve_ivp
 from components.attitude import Attitude, angular_acceleration, body_momentum, effective_inertia
 from components.controller import PDController, SlidingModeController, SMCState, pid_sample, smc_sample
 from components.errors import ParameterError, StepError
-from components.kinematics import quat_derivative, quat_to_dcm, quat_to_euler
+from components.kinematics import (quat_derivative, quat_from_rotation_vector, quat_multiply, quat_to_dcm,
+                                   quat_to_euler)
 from components.structure.component import StructureModal
 from components.thermal import Thermal, flux_factor_scalar, lighting_forcing, tube_rhs
 
@@ -76,8 +77,15 @@ class ReferenceResult:
         Controller internals at the sample (zeros without a controller).
     T_mean : ndarray (m,)
         Mean over the beams of the mean temperature (K), for orientation.
+    x_hub : ndarray (m, 3)
+        Hub translation from the integrated recoil (m), without the residual's share.
+    p : ndarray (m, 3)
+        Linear momentum of hub and modes ``m v + P_t^T eta'`` (N s), from the
+        integrated hub velocity ``v`` (zero-force free flight conserves it).
+    theta_res : ndarray (m, 3)
+        Hub rotation of the static correction (rad), included in ``q`` and ``euler``.
     extra : dict
-        ``J``, ``delta``, ``omega`` used.
+        ``J``, ``delta``, ``omega``, ``P_t``, ``mass`` used.
     """
 
     t: np.ndarray
@@ -95,6 +103,9 @@ class ReferenceResult:
     s_w: np.ndarray
     s_n: np.ndarray
     T_mean: np.ndarray
+    x_hub: np.ndarray
+    p: np.ndarray
+    theta_res: np.ndarray
     extra: dict = field(default_factory=dict)
 
     def momentum_drift(self) -> tuple[float, float]:
@@ -110,6 +121,13 @@ class ReferenceResult:
                     np.linalg.norm(self.w @ J.T, axis=1).max(),
                     np.linalg.norm(self.eta_dot @ delta, axis=1).max(), 1e-300)
         return float(dH), float(dH / scale)
+
+    def linear_momentum_drift(self) -> tuple[float, float]:
+        """``max |p(t) - p(0)|`` (N s) and that relative to ``max_t |P_t^T eta'|`` (the modes' share)."""
+        dp = np.abs(self.p - self.p[0]).max()
+        P_t = self.extra["P_t"]
+        scale = max(np.linalg.norm(self.p[0]), np.linalg.norm(self.eta_dot @ P_t, axis=1).max(), 1e-300)
+        return float(dp), float(dp / scale)
 
 
 class MonolithicReference:
@@ -143,7 +161,7 @@ class MonolithicReference:
         n_bays = self.att.structural["n_bays"]
         spar = {"n_modes": n_modes, "n_bays": n_bays}
         for k in ("hub_mass", "hub_inertia", "boom_length", "bay_width", "height", "r_outer",
-                  "r_inner", "E", "nu", "rho", "elements_per_beam"):
+                  "r_inner", "E", "nu", "rho", "elements_per_beam", "recoil", "torque_model"):
             spar[k] = self.att[k]
         spar.update(dict(structure or {}))
         self.struct = StructureModal("structure", **spar)
@@ -156,14 +174,17 @@ class MonolithicReference:
             if not np.isclose(float(self.therm[k]), float(self.struct[k]), rtol=1e-12, atol=0):
                 raise ParameterError(f"MonolithicReference: thermal.{k} = {self.therm[k]!r} but structure.{k} = "
                                      f"{self.struct[k]!r}; the two must describe the same truss")
-        mm = self.struct.model
+        mm = self.struct.modes  # the coordinates the structure integrates (recoil, correction)
         st = self.att.state
         self.J, self.delta = st["J"], st["delta"]
         if self.att["coupling"] == "flexible" and not (
-                np.allclose(self.J, mm.J_total, rtol=1e-12, atol=0)
+                np.allclose(self.J, mm.J, rtol=1e-12, atol=0)
                 and np.allclose(self.delta, mm.delta, rtol=1e-12, atol=1e-14 * np.abs(mm.delta).max())):
             raise ParameterError("MonolithicReference: the attitude and structure parameters describe "
-                                 "different spacecraft (J or delta differ)")
+                                 "different spacecraft (J or delta differ: hub, truss or recoil)")
+        if self.att["torque_model"] != self.struct["torque_model"]:
+            raise ParameterError("MonolithicReference: attitude.torque_model and structure.torque_model differ")
+        self.paper_as_written = self.struct["torque_model"] == "paper_as_written"
         self.J_eff_inv = np.linalg.inv(effective_inertia(self.J, self.delta))
         self.mm = mm
         self.omega = np.asarray(mm.omega, dtype=float)
@@ -177,6 +198,8 @@ class MonolithicReference:
         # the structure's optional centrifugal modal load of the hub rate (quadratic term of eq. 23)
         self.centrifugal = bool(self.struct["centrifugal"]) if "centrifugal" in self.struct.ports else False
         self._Qc = np.asarray(mm.Q_centrifugal).reshape(self.n, 9) if self.centrifugal else None
+        self.P_t = np.asarray(mm.P_t, dtype=float)
+        self.mass = float(mm.mass)
         ts = self.therm.state
         self.th = ts
         self.sun = st["sun"]
@@ -207,14 +230,31 @@ class MonolithicReference:
         w = y[4:7]
         eta = y[7:7 + n]
         eta_dot = y[7 + n:7 + 2 * n]
-        x = y[7 + 2 * n:].reshape(3, self.nb)
+        x = y[7 + 2 * n:7 + 2 * n + 3 * self.nb].reshape(3, self.nb)
         return q, w, eta, eta_dot, x
 
+    def _hub(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # hub translation and velocity of the recoil (the last six states)
+        return y[-6:-3], y[-3:]
+
     def initial_state(self) -> np.ndarray:
-        """``y(0)`` from the components' initial values."""
-        return np.concatenate([self.att.state["q"], self.att.state["w"],
-                               self.struct.state["eta"], self.struct.state["eta_dot"],
-                               self.th["x"].ravel()])
+        """``y(0)`` from the components' initial values (hub translation from the initial modes)."""
+        eta, eta_dot = self.struct.state["eta"], self.struct.state["eta_dot"]
+        x0 = -(self.P_t.T @ eta) / self.mass
+        v0 = -(self.P_t.T @ eta_dot) / self.mass
+        return np.concatenate([self.att.state["q"], self.att.state["w"], eta, eta_dot,
+                               self.th["x"].ravel(), x0, v0])
+
+    def residual_rotation(self, x: np.ndarray) -> np.ndarray:
+        """Hub rotation of the static correction for the temperatures ``x`` (rad); zero for a rigid antenna."""
+        if self.att["coupling"] != "flexible":
+            return np.zeros(3)
+        return self.mm.residual_offsets(x[0], x[1], x[2], self.T_ref, self.alpha_T)[0]
+
+    def hub_attitude(self, q: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The hub's quaternion (integrated ``q`` turned by the static correction) and that rotation."""
+        th = self.residual_rotation(x)
+        return (quat_multiply(q, quat_from_rotation_vector(th)) if th.any() else q), th
 
     def _thermal_force(self, x: np.ndarray) -> np.ndarray:
         # = ModalModel.modal_thermal_force(x[0], x[1], x[2], T_ref, alpha_T) (tests/test_reference_consistency.py),
@@ -235,10 +275,20 @@ class MonolithicReference:
         g = self.th["frames"] @ s_body
         return lighting_forcing(g, self.th["aS"])
 
-    def flexible_torque(self, eta: np.ndarray, eta_dot: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """``D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')`` (eq. 24)."""
+    def flexible_torque(self, eta: np.ndarray, eta_dot: np.ndarray, F: np.ndarray,
+                        x: np.ndarray | None = None) -> np.ndarray:
+        """``D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')`` (eq. 24).
+
+        With ``torque_model = 'paper_as_written'``: ``D = -delta^T Phi^T P`` (thermal part
+        only, no restoring term; needs the temperatures ``x``).
+        """
+        if self.paper_as_written:
+            return -self.delta.T @ self._thermal_force(x)
         w = self.omega
         return -self.delta.T @ (F - w * w * eta - 2.0 * self.zeta * w * eta_dot)
+
+    def _gyro(self, eta_dot: np.ndarray) -> np.ndarray:
+        return np.zeros_like(eta_dot) if self.paper_as_written else eta_dot
 
     def rhs(self, t: float, y: np.ndarray, Tc: np.ndarray) -> np.ndarray:
         """Right-hand side of the coupled ODE with the control torque ``Tc`` held."""
@@ -247,11 +297,13 @@ class MonolithicReference:
         f = flux_factor_scalar(t, self.t_exit, self.pen)
         dx = tube_rhs(x, f, A, self.th["b"], self.th["kc"])                       # eq. (17-18)
         F = self.modal_load(x, w)                                              # Phi^T P, eq. (19-21, 23)
-        D = self.flexible_torque(eta, eta_dot, F)                              # eq. (24)
-        wd = angular_acceleration(w, Tc, D, eta_dot, self.J, self.delta, self.J_eff_inv)
+        D = self.flexible_torque(eta, eta_dot, F, x)                           # eq. (24)
+        wd = angular_acceleration(w, Tc, D, self._gyro(eta_dot), self.J, self.delta, self.J_eff_inv)
         om = self.omega
         edd = F - om * om * eta - 2.0 * self.zeta * om * eta_dot - self.delta @ wd   # eq. (23)
-        return np.concatenate([quat_derivative(q, w), wd, eta_dot, edd, dx.ravel()])
+        _, v = self._hub(y)
+        vd = -(self.P_t.T @ edd) / self.mass                                   # m x'' + P_t^T eta'' = 0
+        return np.concatenate([quat_derivative(q, w), wd, eta_dot, edd, dx.ravel(), v, vd])
 
     def _atol(self) -> np.ndarray:
         # Absolute tolerances per block. The attitude under thermal load is tiny
@@ -259,10 +311,11 @@ class MonolithicReference:
         # below their size: atol * 1e-9 (1e-24 by default); modal states ~1e-6:
         # atol * 1e-5; temperatures ~300 K: atol * 1e6 (1e-9 K).
         n = self.n
-        a = np.empty(7 + 2 * n + 3 * self.nb)
+        a = np.empty(7 + 2 * n + 3 * self.nb + 6)
         a[0:7] = self.atol * 1e-9
         a[7:7 + 2 * n] = self.atol * 1e-5
-        a[7 + 2 * n:] = self.atol * 1e6
+        a[7 + 2 * n:-6] = self.atol * 1e6
+        a[-6:] = self.atol * 1e-7   # hub recoil ~1e-7 m
         return a
 
     # ---------------------------------------------------------------- run
@@ -293,7 +346,8 @@ class MonolithicReference:
         y = self.initial_state()
         atol = self._atol()
         rec: dict[str, list] = {k: [] for k in ("t", "q", "euler", "w", "w_dot", "eta", "eta_dot", "D",
-                                                 "H", "Tc", "Tc_unsat", "w_cmd", "s_w", "s_n", "T_mean")}
+                                                 "H", "Tc", "Tc_unsat", "w_cmd", "s_w", "s_n", "T_mean",
+                                                 "x_hub", "p", "theta_res")}
         h_try = ts           # first step of the next segment: the largest step of the previous one
         smc_state = SMCState.zero()
         integ = np.zeros(3)
@@ -303,7 +357,8 @@ class MonolithicReference:
             t = k * ts
             q, w, eta, eta_dot, x = self._split(y)
             out = {"Tc": zero, "Tc_unsat": zero, "w_cmd": zero, "s_w": zero, "s_n": zero}
-            euler, _ = quat_to_euler(q)
+            q_hub, theta_res = self.hub_attitude(q, x)
+            euler, _ = quat_to_euler(q_hub)
             if self.ctrl is not None:
                 cmd = np.zeros(3)
                 if self.controller == "smc":
@@ -316,12 +371,17 @@ class MonolithicReference:
             Tc = np.asarray(out["Tc"], dtype=float)
             if k % record_every == 0 or k == n_seg:
                 F = self.modal_load(x, w)
-                D = self.flexible_torque(eta, eta_dot, F)
+                D = self.flexible_torque(eta, eta_dot, F, x)
+                xh, v = self._hub(y)
                 rec["t"].append(t)
-                rec["q"].append(q.copy())
+                rec["q"].append(q_hub.copy())
                 rec["euler"].append(euler)
                 rec["w"].append(w.copy())
-                rec["w_dot"].append(angular_acceleration(w, Tc, D, eta_dot, self.J, self.delta, self.J_eff_inv))
+                rec["w_dot"].append(angular_acceleration(w, Tc, D, self._gyro(eta_dot), self.J, self.delta,
+                                                         self.J_eff_inv))
+                rec["x_hub"].append(xh.copy())
+                rec["p"].append(self.mass * v + self.P_t.T @ eta_dot)
+                rec["theta_res"].append(theta_res)
                 rec["eta"].append(eta.copy())
                 rec["eta_dot"].append(eta_dot.copy())
                 rec["D"].append(D)
@@ -339,7 +399,7 @@ class MonolithicReference:
             y[0:4] /= np.linalg.norm(y[0:4])
             h_try = float(np.diff(sol.t).max()) if sol.t.size > 1 else ts
         res = ReferenceResult(**{k: np.array(v) for k, v in rec.items()})
-        res.extra = {"J": self.J, "delta": self.delta, "omega": self.omega}
+        res.extra = {"J": self.J, "delta": self.delta, "omega": self.omega, "P_t": self.P_t, "mass": self.mass}
         return res
 
 

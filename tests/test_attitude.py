@@ -75,15 +75,20 @@ def test_rigid_coupling_uses_fem_inertia_with_zero_delta():
 
 
 # --------------------------------------------------------------------------- flexible coupling
-def test_coupling_data_from_fem_is_consistent():
-    cd = coupling_data()
+@pytest.mark.parametrize("recoil", [False, True])
+def test_coupling_data_from_fem_is_consistent(recoil):
+    cd = coupling_data(recoil=recoil)
     assert cd.delta.shape == (3, 3) and cd.omega.shape == (3,)
-    assert inertia_problem(cd.J) is None
+    assert inertia_problem(cd.J) is None                       # a rigid body's inertia
     je = cd.J_eff
-    assert np.all(np.linalg.eigvalsh(je) > 0)
-    assert inertia_problem(je) is None
-    # the paper's 0.0956, 0.1450, 0.2656 Hz within 2 %
-    assert_allclose(cd.omega / (2 * np.pi), [0.0956, 0.1450, 0.2656], rtol=0.02)
+    # an effective inertia: positive definite and below J (the antenna's modal mass moves with
+    # the hub only in part); it need not satisfy a rigid body's triangle inequality
+    assert inertia_problem(je, rigid=False) is None
+    assert np.linalg.eigvalsh(cd.J - je).min() >= -1e-12 * np.abs(cd.J).max()
+    if not recoil:  # the clamped modes: the paper's Table 2, 0.0956, 0.1450, 0.2656 Hz, within 2 %
+        assert_allclose(cd.omega / (2 * np.pi), [0.0956, 0.1450, 0.2656], rtol=0.02)
+    else:           # recoil modes are stiffer, mode by mode (a lighter effective modal mass)
+        assert np.all(cd.omega > coupling_data(recoil=False).omega)
 
 
 def test_effective_inertia_form_equals_hybrid_equations():

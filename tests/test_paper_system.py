@@ -81,7 +81,7 @@ def test_each_fmu_runs_alone_under_fmpy_with_inputs_from_csv(tmp_path):
 
     s = paper_system(stop_time=0.2, algorithm="jacobi")
     inputs = {"thermal": ["sun_dir"], "structure": ["T_mean", "T_y", "T_z", "w", "w_dot"],
-              "attitude": ["Tc", "D", "eta_dot"], "controller": ["euler", "w"]}
+              "attitude": ["Tc", "D", "eta_dot", "theta_res"], "controller": ["euler", "w"]}
     outputs = {"thermal": ["T_mean"], "structure": ["eta", "D"], "attitude": ["euler", "w"],
                "controller": ["Tc", "s_n"]}
     s.record = [f"{c}.{p}" for c in inputs for p in inputs[c] + outputs[c]]

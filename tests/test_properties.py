@@ -1,9 +1,8 @@
 """Property-based tests (hypothesis) of the pure helpers: names, port grouping, coercion, units,
 Gauss-Seidel ordering, kinematics and angle wrapping.
 
-Each property is checked on random inputs; the defects these properties found are pinned by the
-``xfail(strict=True)`` examples at the end of their section (they turn into failures, i.e. a
-reminder to drop the marker, once the defect is fixed).
+Each property is checked on random inputs; the examples at the end of a section are the defects these
+properties found (fixed), kept as regression tests.
 """
 
 from __future__ import annotations
@@ -219,9 +218,6 @@ def test_vector_coerce_rejects_wrong_shapes_with_port_error(data, type_, n):
             p.coerce(data.draw(st.lists(st.text(alphabet="xyz", min_size=1), min_size=n, max_size=n)))
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="defect in components/base.py Port.coerce: an Integer vector truncates "
-                          "fractions (np.array(dtype=int64)); the scalar rejects them")
 def test_integer_vector_rejects_fractions():
     try:
         c = _port("Integer", 2).coerce([1.5, 2.0])
@@ -230,8 +226,6 @@ def test_integer_vector_rejects_fractions():
     raise AssertionError(f"coerce([1.5, 2.0]) returned {c!r}")
 
 
-@pytest.mark.xfail(strict=True, raises=OverflowError,
-                   reason="defect in components/base.py Port.coerce: OverflowError escapes, not PortError")
 @pytest.mark.parametrize("type_, size, value", [("Integer", 2, [2**70, 1]), ("Real", None, 2**2000),
                                                  ("Real", 2, [2**2000, 1.0])])
 def test_out_of_range_numbers_raise_port_error(type_, size, value):
@@ -239,9 +233,6 @@ def test_out_of_range_numbers_raise_port_error(type_, size, value):
         _port(type_, size).coerce(value)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="defect in components/base.py Port.coerce: a String vector accepts any "
-                          "object (dtype=object) while the String scalar requires str")
 def test_string_vector_rejects_non_strings():
     try:
         c = _port("String", 2).coerce([1, 2])
@@ -250,8 +241,6 @@ def test_string_vector_rejects_non_strings():
     raise AssertionError(f"coerce([1, 2]) returned {c!r}")
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="defect in components/base.py Port.coerce: Boolean('False') is True (bool(str))")
 def test_boolean_does_not_read_the_string_false_as_true():
     try:
         c = _port("Boolean").coerce("False")
@@ -433,8 +422,7 @@ unit_quats = st.lists(st.floats(-1, 1), min_size=4, max_size=4).map(np.array).fi
 def test_quaternion_euler_quaternion_round_trip(q):
     e, lock = quat_to_euler(q)
     assert np.all(np.isfinite(e))
-    # documented: roll, yaw in (-pi, pi]; arctan2 can give -pi itself (see the xfail below)
-    assert -math.pi <= e[0] <= math.pi and -math.pi / 2 <= e[1] <= math.pi / 2 and -math.pi <= e[2] <= math.pi
+    assert -math.pi < e[0] <= math.pi and -math.pi / 2 <= e[1] <= math.pi / 2 and -math.pi < e[2] <= math.pi
     R = quat_to_dcm(q)
     np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-14)
     assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-14)
@@ -449,9 +437,6 @@ def test_quaternion_euler_quaternion_round_trip(q):
     np.testing.assert_allclose(quat_to_dcm(q2), R, atol=1e-12 / c)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="defect in components/kinematics.py quat_to_euler: roll (or yaw) comes back as "
-                          "-pi (arctan2 of a -0 / tiny negative numerator), outside the documented (-pi, pi]")
 def test_quat_to_euler_roll_is_never_minus_pi():
     e, _ = quat_to_euler(np.array([0.0, 0.0, 1.0, -1e-17]))   # roll = yaw = 180 deg
     assert -math.pi < e[0] <= math.pi and -math.pi < e[2] <= math.pi, e
@@ -472,14 +457,9 @@ def test_gimbal_lock_is_flagged_and_finite(roll, yaw, sign):
 
 
 # --------------------------------------------------------------------------- wrap_angle
-def _near_odd_pi(a):
-    return abs((a - math.pi) / (2 * math.pi) - round((a - math.pi) / (2 * math.pi))) < 1e-12
-
-
 @FAST
 @given(a=st.floats(min_value=-1e4, max_value=1e4))
 def test_wrap_angle_in_range_idempotent_and_congruent(a):
-    assume(not _near_odd_pi(a))  # the boundary itself: see test_wrap_angle_just_above_pi
     w = float(wrap_angle(a))
     assert -math.pi < w <= math.pi
     assert float(wrap_angle(w)) == w
@@ -498,9 +478,6 @@ def test_wrap_angle_is_element_wise(a):
         assert y == wrap_angle(x)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="defect in components/controller.py wrap_angle: pi - mod(pi - a, 2 pi) rounds "
-                          "to -pi for a just above pi (outside (-pi, pi], and wrap(-pi) = pi)")
 def test_wrap_angle_just_above_pi():
     for a in (np.nextafter(math.pi, 4.0), 3 * math.pi):
         w = float(wrap_angle(a))

@@ -66,30 +66,17 @@ def test_paper_gains_with_thermal_shock_meet_torque_and_accuracy(switching, alph
 
 
 def _cosim(t_end: float, h: float, control: bool, w0=(0.0, 0.0, 0.0)):
-    """The four components stepped in-process (controller first, then thermal, structure, attitude)."""
-    th, st, at = Thermal(), StructureModal(), Attitude(w0=list(w0))
-    c = SlidingModeController(sample_time=h)
-    for x in (th, st, at, c):
-        x.initialize(0.0)
-    E, H = [], []
-    for k in range(int(round(t_end / h))):
-        t = k * h
-        c.set("euler", at["euler"])
-        c.set("w", at["w"])
-        c.step(t, h)
-        th.step(t, h)
-        for name in ("T_mean", "T_y", "T_z"):
-            st.set(name, th[name])
-        st.set("w", at["w"])
-        st.set("w_dot", at["w_dot"])
-        st.step(t, h)
-        at.set("Tc", c["Tc"] if control else np.zeros(3))
-        at.set("D", st["D"])
-        at.set("eta_dot", st["eta_dot"])
-        at.step(t, h)
-        E.append(at["euler"])
-        H.append(at["H"])
-    return np.array(E), np.array(H)
+    """The paper's system (one definition, hooptruss.paper) in process, every component at ``h``."""
+    from hooptruss.paper import paper_system
+
+    s = paper_system(macro_step=h, stop_time=t_end, thermal_multiple=1,
+                     controller="SlidingModeController" if control else None,
+                     attitude={"w0": list(w0)}, record=["attitude.euler", "attitude.H"])
+    with s.build(master="inprocess") as ex:
+        r = ex.run()
+    E = np.column_stack([r.column(f"attitude.euler[{i}]") for i in (1, 2, 3)])
+    H = np.column_stack([r.column(f"attitude.H[{i}]") for i in (1, 2, 3)])
+    return E[1:], H[1:]
 
 
 def test_reference_agrees_with_inprocess_components_controlled():

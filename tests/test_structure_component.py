@@ -79,7 +79,7 @@ def test_step_exact_for_held_inputs():
         assert_allclose(big.get("eta_dot"), small.get("eta_dot"), rtol=1e-9, atol=1e-18)
     # closed form for zeta = 0 from rest: eta = f / w^2 (1 - cos w t)
     c = big if False else run(7.3, 1, 0.0)
-    mm = c.model
+    mm = c.modes  # the coordinates the component integrates (recoil modes by default)
     f = mm.modal_thermal_force(ins["T_mean"], ins["T_y"], ins["T_z"], 330.0, 1e-5) - mm.delta @ ins["w_dot"]
     w = mm.omega
     assert_allclose(c.get("eta"), f / w**2 * (1 - np.cos(w * 7.3)), rtol=1e-10)
@@ -95,12 +95,14 @@ def test_discrete_map_matches_rotation():
     assert_allclose(F[:, 0, 2], (1 - np.cos(0.3 * w)) / w**2, rtol=1e-12)
 
 
-def test_flexible_torque_eq24_and_static_balance():
+@pytest.mark.parametrize("static_correction", [False, True])
+def test_flexible_torque_eq24_and_static_balance(static_correction):
     c = StructureModal(zeta=0.5, alpha_T=1e-5)
     c.set("T_y", np.full(64, 10.0))
     c.set("T_mean", np.full(64, 400.0))
+    c.set("static_correction", static_correction)
     c.initialize(0.0)
-    mm = c.model
+    mm = c.modes
     q = c.modal_thermal_force()
     assert_allclose(c.get("D"), -mm.delta.T @ q)  # eta = 0 at start
     for k in range(50):
@@ -108,10 +110,25 @@ def test_flexible_torque_eq24_and_static_balance():
     # heavily damped: settles to the static deflection eta = q / w^2, so D -> 0
     assert_allclose(c.get("eta"), q / mm.omega**2, rtol=1e-6)
     assert np.abs(c.get("D")).max() < 1e-6 * np.abs(mm.delta.T @ q).max()
-    # node outputs are Phi eta at the truss nodes
     u = (mm.Phi @ c.get("eta")).reshape(-1, 6)[:32]
-    assert_allclose(c.get("u_nodes"), u[:, :3].ravel())
-    assert_allclose(c.get("rot_nodes"), u[:, 3:].ravel())
+    if not static_correction:  # node outputs are Phi eta at the truss nodes
+        assert_allclose(c.get("u_nodes"), u[:, :3].ravel())
+        assert_allclose(c.get("rot_nodes"), u[:, 3:].ravel())
+    else:  # at the static state they are the static FE solution K^-1 P of the clamped truss
+        import scipy.sparse.linalg as spla
+
+        from components.structure.thermal_loads import thermal_load
+
+        fe = c.model.fe
+        P = thermal_load(fe, c["T_mean"], c["T_y"], c["T_z"], 330.0, 1e-5)
+        free = fe.mesh.free_dofs()
+        d = np.zeros(fe.mesh.n_dof)
+        d[free] = spla.spsolve(fe.K[free][:, free].tocsc(), np.asarray(P)[free])
+        d = d.reshape(-1, 6)[:32]
+        scale = np.abs(d[:, :3]).max()
+        assert_allclose(c.get("u_nodes"), d[:, :3].ravel(), rtol=0, atol=1e-6 * scale)
+        assert_allclose(c.get("rot_nodes"), d[:, 3:].ravel(), rtol=0, atol=1e-6 * np.abs(d[:, 3:]).max())
+        assert np.abs(u[:, :3] - d[:, :3]).max() > 0.5 * scale  # the three modes alone are far off
     assert_allclose(c.get("u_nodes")[0:3], 0.0)  # node 1 is clamped
 
 
@@ -123,8 +140,8 @@ def test_angular_momentum_exchange():
     constant to the attitude integrator's accuracy."""
     c = StructureModal(eta_dot0=[2e-3, -1e-3, 1e-3])
     c.initialize(0.0)
-    mm = c.model
-    J = mm.J_total
+    mm = c.modes
+    J = mm.J
     Jeff = J - mm.delta.T @ mm.delta
     w = np.zeros(3)
     h = 0.01
@@ -159,8 +176,8 @@ def test_centrifugal_switch():
         c.initialize(0.0)
         c.step(0.0, 3.0)
     assert np.all(off.get("eta") == 0.0)
-    q = on.model.modal_centrifugal_force([0.0, 0.0, 0.05])
-    w = on.model.omega
+    q = on.modes.modal_centrifugal_force([0.0, 0.0, 0.05])
+    w = on.modes.omega
     assert_allclose(on.get("eta"), q / w**2 * (1 - np.cos(3.0 * w)), rtol=1e-10)
 
 

@@ -132,8 +132,9 @@ def test_structure_and_attitude_describe_one_spacecraft(hub):
     mm = st.model
     cd = at.coupling()
     np.testing.assert_allclose(cd.J, mm.J_total, rtol=1e-14, atol=0.0)
-    np.testing.assert_allclose(cd.delta, mm.delta, rtol=1e-14, atol=0.0)
-    np.testing.assert_allclose(cd.omega, mm.omega, rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(cd.J, st.modes.J, rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(cd.delta, st.modes.delta, rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(cd.omega, st.modes.omega, rtol=1e-14, atol=0.0)
     # and the hub itself is the one asked for, not a default
     from components.spacecraft import HUB
 

@@ -1,9 +1,14 @@
-"""The structural-modal component: the clamped antenna in modal coordinates.
+"""The structural-modal component: the antenna in modal coordinates, with recoil and static correction.
 
 State: mass-normalised modal coordinates ``eta`` and rates ``eta_dot`` of the
-first ``n_modes`` constrained modes of the antenna (clamped at paper nodes 1
-and 17). Over a macro step of length ``h`` with the inputs held, the modal
-equations of paper Sections 2 and 4.1 (paper eq. 22-23),
+first ``n_modes`` modes of the antenna (clamped at paper nodes 1 and 17 to the
+hub). With ``recoil`` (default) these are the *recoil modes* of the antenna on
+a hub free to translate (:mod:`components.structure.reduction`, section 2): the
+paper's hybrid-coordinate model pins the system mass centre to the hub frame,
+which puts the free spacecraft's elastic frequencies up to 31 % off; with
+``recoil = false`` they are the paper's clamped modes. Over a macro step of
+length ``h`` with the inputs held, the modal equations of paper Sections 2 and
+4.1 (eq. 22-23; with recoil eq. 23' of the reduction module, same form),
 
     eta'' + 2 zeta Lambda^(1/2) eta' + Lambda eta = Phi^T P - delta w'
 
@@ -15,6 +20,13 @@ linear system ``[eta, eta', f]' = [[0, 1, 0], [-w^2, -2 zeta w, 1], [0, 0, 0]]``
 whose matrix exponential (``scipy.linalg.expm``, cached per step size) is the
 zero-order-hold discrete state space. Any macro step is therefore stable and
 exact for held inputs; all co-simulation error is coupling error.
+
+Nodal displacements: ``Phi eta`` plus, with ``static_correction`` (default),
+the quasi-static response of the truncated modes ``(K^-1 - Phi Lambda^-1 Phi^T) P``
+(mode acceleration); three modes alone miss 92 % of the static thermal
+deformation. The momentum of that residual deformation moves the hub: output
+``theta_res = -J^-1 G_r^T M R P`` is the small rotation the attitude adds to
+its own (input of the same name), ``x_hub`` the hub's translation (recoil).
 
 The flexible torque on the hub (paper eq. 24),
 
@@ -32,10 +44,11 @@ from typing import Iterable
 import numpy as np
 from scipy.linalg import expm
 
-from ..base import Component, Port, Predicate, Range, input_port, output_port, parameter
+from ..base import Choice, Component, Port, Predicate, Range, input_port, output_port, parameter
 from ..errors import ParameterError
-from ..spacecraft import HUB, STEEL, T_INITIAL, TRUSS, TUBE
+from ..spacecraft import HUB, STEEL, T_INITIAL, T_STRESS_FREE, TRUSS, TUBE
 from .coupling import ModalModel, modal_model
+from .reduction import CoupledModes, coupled_modes
 
 __all__ = ["StructureModal", "discrete_modal_step"]
 
@@ -75,17 +88,20 @@ class StructureModal(Component):
     ``nu``, ``rho`` (kg/m3), ``alpha_T`` (1/K), ``T_ref`` (K, stress-free T0),
     ``zeta`` (modal damping ratio), ``hub_mass`` (kg), ``hub_inertia`` (9, kg.m2,
     row-major about the hub centre), ``boom_length`` (m), ``centrifugal`` (Boolean,
-    default true: the centrifugal load of the rate ``w``), ``eta0``, ``eta_dot0``
-    (initial modal state).
+    default true: the centrifugal load of the rate ``w``), ``recoil`` and
+    ``static_correction`` (Boolean, default true), ``torque_model``
+    ('physical' or 'paper_as_written'), ``eta0``, ``eta_dot0`` (initial modal state).
     inputs: ``T_mean``, ``T_y``, ``T_z`` (per beam, K), ``w`` (rad/s), ``w_dot`` (rad/s2).
     outputs: ``eta``, ``eta_dot`` (mass-normalised modal coordinates, kg^0.5 m and
     kg^0.5 m/s, declared dimensionless), ``D`` (N.m), ``u_nodes``, ``rot_nodes``
-    (node-major x, y, z of the 2N truss nodes, antenna frame; m, rad).
+    (node-major x, y, z of the 2N truss nodes, antenna frame; m, rad), ``theta_res``
+    (rad), ``x_hub`` (m).
     """
 
     model_name = "Structure"
-    model_description = ("Hoop-truss antenna (3D frame FEM) in mass-normalised modal coordinates: "
-                         "thermal loads eq. 19-21, flexible torque on the hub eq. 24; exact ZOH step")
+    model_description = ("Hoop-truss antenna (3D frame FEM) in mass-normalised modal coordinates with hub "
+                         "recoil and static correction: thermal loads eq. 19-21, flexible torque on the "
+                         "hub eq. 24; exact ZOH step")
     default_experiment = (0.0, 100.0, 0.1)
     structural_defaults = {"n_bays": TRUSS.n_bays, "n_modes": 3, "elements_per_beam": TRUSS.elements_per_beam}
 
@@ -122,7 +138,8 @@ class StructureModal(Component):
             parameter("nu", STEEL.nu, "", "Poisson's ratio", check=Range(-1.0, 0.5, True, True)),
             parameter("rho", STEEL.rho, "kg/m3", "density", check=pos),
             parameter("alpha_T", STEEL.alpha_T, "1/K", "thermal expansion coefficient (Table 4)", check=nonneg),
-            parameter("T_ref", T_INITIAL, "K", "stress-free initial temperature T0", check=pos),
+            parameter("T_ref", T_STRESS_FREE, "K", "stress-free (assembly) temperature of the thermal loads, "
+                      "eq. 19 (paper: equal to the initial temperature T0)", check=pos),
             parameter("zeta", 0.0, "", "modal damping ratio (all modes)", check=Range(0.0, 1.0, False, True)),
             parameter("hub_mass", HUB.hub_mass, "kg", "hub mass Mb", check=pos),
             parameter("hub_inertia", HUB.hub_inertia.ravel().tolist(), "kg.m2",
@@ -131,6 +148,14 @@ class StructureModal(Component):
             parameter("boom_length", HUB.boom_length, "m", "clamped post to hub mass centre along x", check=nonneg),
             parameter("centrifugal", True, "", "include the centrifugal load of the hub rate w "
                       "(quadratic term of eq. 23)", type="Boolean"),
+            parameter("recoil", True, "", "hub free to translate (recoil modes); false: the paper's "
+                      "hub-pinned hybrid coordinates", type="Boolean"),
+            parameter("static_correction", True, "", "add the truncated modes' quasi-static response "
+                      "(mode acceleration) to displacements and theta_res", type="Boolean"),
+            parameter("torque_model", "physical", "", "'physical' (eq. 24 D with the modal restoring "
+                      "term) or 'paper_as_written' (D = -delta^T Phi^T P, an external torque: "
+                      "reproduces the paper's Figure 14 divergence, not physical)", type="String",
+                      check=Choice(("physical", "paper_as_written"))),
             parameter("eta0", 0.0, "", "initial modal coordinates (kg^0.5 m)", size=nm, check=Range()),
             parameter("eta_dot0", 0.0, "", "initial modal rates (kg^0.5 m/s)", size=nm, check=Range()),
             input_port("T_mean", "K", "per-beam mean temperature", size=nb, start=T_INITIAL),
@@ -143,16 +168,25 @@ class StructureModal(Component):
             output_port("D", "N.m", "flexible torque on the hub about the system mass centre (eq. 24)", size=3),
             output_port("u_nodes", "m", "truss-node displacements, node-major x,y,z, antenna frame", size=3 * nn),
             output_port("rot_nodes", "rad", "truss-node rotations, node-major x,y,z, antenna frame", size=3 * nn),
+            output_port("theta_res", "rad", "hub rotation balancing the momentum of the quasi-static residual "
+                        "deformation (static correction), body axes", size=3),
+            output_port("x_hub", "m", "hub translation relative to the system mass centre (recoil)", size=3),
         ]
 
     # ------------------------------------------------------------------ model
     @property
     def model(self) -> ModalModel:
-        """The :class:`ModalModel` behind this component (after :meth:`initialize`)."""
+        """The :class:`ModalModel` behind this component (clamped modes; after :meth:`initialize`)."""
         return self._mm
 
+    @property
+    def modes(self) -> CoupledModes:
+        """The coordinates this component integrates (recoil / static correction as set)."""
+        return self._cm
+
     _MODEL_PARAMETERS = frozenset({"bay_width", "height", "r_outer", "r_inner", "E", "nu", "rho",
-                                   "hub_mass", "hub_inertia", "boom_length", "zeta"})
+                                   "hub_mass", "hub_inertia", "boom_length", "zeta", "recoil",
+                                   "static_correction", "torque_model"})
 
     def on_parameter(self, name: str, value) -> None:
         # a model parameter changed after initialisation: rebuild the modes, keep eta, eta'
@@ -179,6 +213,7 @@ class StructureModal(Component):
             elements_per_beam=int(self["elements_per_beam"]), hub_mass=self["hub_mass"],
             hub_inertia=tuple(self["hub_inertia"]), boom_length=self["boom_length"],
         )
+        self._cm = coupled_modes(self._mm, bool(self["recoil"]), bool(self["static_correction"]))
         self._disc: dict[float, np.ndarray] = {}
         self._zeta = float(self["zeta"])
 
@@ -187,24 +222,24 @@ class StructureModal(Component):
         if f is None:
             if len(self._disc) > 16:  # variable macro steps: keep the cache bounded
                 self._disc.clear()
-            f = discrete_modal_step(self._mm.omega, self._zeta, h)
+            f = discrete_modal_step(self._cm.omega, self._zeta, h)
             self._disc[h] = f
         return f
 
     def modal_thermal_force(self) -> np.ndarray:
         """``Phi^T P`` for the current temperature inputs (eq. 19-21)."""
-        return self._mm.modal_thermal_force(self["T_mean"], self["T_y"], self["T_z"],
+        return self._cm.modal_thermal_force(self["T_mean"], self["T_y"], self["T_z"],
                                             self["T_ref"], self["alpha_T"])
 
     def modal_load(self) -> np.ndarray:
         """All external modal loads ``Phi^T P``: thermal and (optionally) centrifugal."""
         q = self.modal_thermal_force()
         if self["centrifugal"]:
-            q = q + self._mm.modal_centrifugal_force(self["w"])
+            q = q + self._cm.modal_centrifugal_force(self["w"])
         return q
 
     def on_step(self, t: float, h: float) -> None:
-        f = self.modal_load() - self._mm.delta @ self["w_dot"]  # eq. (23), inputs held
+        f = self.modal_load() - self._cm.delta @ self["w_dot"]  # eq. (23), inputs held
         F = self._transition(h)
         eta, eta_dot = self.state["eta"], self.state["eta_dot"]
         new_eta = F[:, 0, 0] * eta + F[:, 0, 1] * eta_dot + F[:, 0, 2] * f
@@ -215,20 +250,29 @@ class StructureModal(Component):
     def modal_energy(self) -> float:
         """Elastic plus kinetic energy of the kept modes ``(eta'^2 + w^2 eta^2) / 2`` (J)."""
         eta, eta_dot = self.state["eta"], self.state["eta_dot"]
-        return float(0.5 * np.sum(eta_dot**2 + (self._mm.omega * eta) ** 2))
+        return float(0.5 * np.sum(eta_dot**2 + (self._cm.omega * eta) ** 2))
 
     def _outputs(self) -> None:
-        mm = self._mm
+        cm = self._cm
         eta, eta_dot = self.state["eta"], self.state["eta_dot"]
-        w = mm.omega
+        w = cm.omega
         q = self.modal_load()
-        # eq. (24): D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')
-        self["D"] = -mm.delta.T @ (q - w * w * eta - 2.0 * self._zeta * w * eta_dot)
+        if self["torque_model"] == "physical":
+            # eq. (24): D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')
+            self["D"] = -cm.delta.T @ (q - w * w * eta - 2.0 * self._zeta * w * eta_dot)
+        else:
+            # the paper's equations read literally: the modal force on the hub as an external
+            # torque, without the restoring term (unphysical: dH/dt = D, docs/attitude.md)
+            self["D"] = -cm.delta.T @ self.modal_thermal_force()
         self["eta"] = eta
         self["eta_dot"] = eta_dot
-        u, r = mm.node_displacements(eta)
+        args = (self["T_mean"], self["T_y"], self["T_z"], self["T_ref"], self["alpha_T"])
+        u, r = cm.node_displacements(eta, *args)
         self["u_nodes"] = u.ravel()
         self["rot_nodes"] = r.ravel()
+        theta, x_res = cm.residual_offsets(*args)
+        self["theta_res"] = theta
+        self["x_hub"] = cm.hub_translation(eta, x_res)
 
 
 def _spd9(v) -> bool:

@@ -99,6 +99,7 @@ which at the thermal steady state is almost all of the offset.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
@@ -111,6 +112,8 @@ from .fem import FEModel
 from .thermal_loads import thermal_load_matrices
 
 __all__ = [
+    "CoupledModes",
+    "coupled_modes",
     "ResidualMaps",
     "FreeFlyingParts",
     "RecoilModel",
@@ -525,3 +528,147 @@ def quasi_static_offset(J: np.ndarray, m: float, S_r: np.ndarray,
     theta = -np.linalg.solve(np.asarray(J, dtype=float), np.asarray(S_r, dtype=float))
     x = None if S_t is None else -np.asarray(S_t, dtype=float) / float(m)
     return theta, x
+
+
+# --------------------------------------------------------------------------- what the components use
+@dataclass(frozen=True, eq=False)
+class CoupledModes:
+    """The modal data the coupled components integrate, with recoil and static correction as chosen.
+
+    With ``recoil`` the coordinates are the recoil modes ``xi`` (section 2:
+    ``eta = Psi xi``, frequencies ``nu``); without, the clamped modes ``eta`` of
+    the paper's hybrid-coordinate model (the hub pinned to the system mass
+    centre). In both cases the structure and attitude equations keep the form
+    of eq. (23)-(24) with the data below.
+
+    Attributes
+    ----------
+    omega : ndarray (n,)
+        Circular frequencies of the coordinates (rad/s).
+    Phi : ndarray (n_dof, n)
+        Nodal shapes of the coordinates (relative to the hub).
+    delta : ndarray (n, 3)
+        Rotational coupling (kg^0.5 m), about the system mass centre.
+    P_t : ndarray (n, 3)
+        Translational coupling (kg^0.5); the hub translation is
+        ``x = -(P_t^T q + S_t) / m``; zero without recoil.
+    Q_mean, Q_y, Q_z : ndarray (n, n_beams)
+        Modal thermal maps per unit ``alpha_T`` (eq. 19-21 projected).
+    Q_centrifugal : ndarray (n, 3, 3)
+        Modal centrifugal load per entry of ``w w^T``.
+    J : ndarray (3, 3)
+        Rigid system inertia about the system mass centre.
+    J_eff : ndarray (3, 3)
+        ``J - delta^T delta`` (eq. 24, or 24' with recoil).
+    J_inv : ndarray (3, 3)
+        ``J^-1``, for the quasi-static offset of the residual.
+    mass : float
+        System mass (kg).
+    residual : ResidualMaps or None
+        Static-correction maps (``None`` when off).
+    node_dofs : ndarray (n_nodes, 6)
+        Row indices of each truss node's DOFs in ``Phi``.
+    """
+
+    omega: np.ndarray
+    Phi: np.ndarray
+    delta: np.ndarray
+    P_t: np.ndarray
+    Q_mean: np.ndarray
+    Q_y: np.ndarray
+    Q_z: np.ndarray
+    Q_centrifugal: np.ndarray
+    J: np.ndarray
+    J_eff: np.ndarray
+    J_inv: np.ndarray
+    mass: float
+    residual: ResidualMaps | None
+    node_dofs: np.ndarray
+    recoil: bool
+
+    @property
+    def n_modes(self) -> int:
+        """Number of modal coordinates."""
+        return self.omega.shape[0]
+
+    def modal_thermal_force(self, T_mean: np.ndarray, T_y: np.ndarray, T_z: np.ndarray,
+                            T_ref: float, alpha_T: float) -> np.ndarray:
+        """Modal thermal force (eq. 19-21 projected on the coordinates)."""
+        return alpha_T * (self.Q_mean @ (np.asarray(T_mean, dtype=float) - T_ref)
+                          + self.Q_y @ np.asarray(T_y, dtype=float) + self.Q_z @ np.asarray(T_z, dtype=float))
+
+    def modal_centrifugal_force(self, w: np.ndarray) -> np.ndarray:
+        """Modal centrifugal load of the body rate ``w`` (quadratic term of eq. 23)."""
+        w = np.asarray(w, dtype=float)
+        return np.einsum("mjk,jk->m", self.Q_centrifugal, np.outer(w, w))
+
+    def node_displacements(self, q: np.ndarray, T_mean: np.ndarray, T_y: np.ndarray, T_z: np.ndarray,
+                           T_ref: float, alpha_T: float) -> tuple[np.ndarray, np.ndarray]:
+        """Truss-node translations and rotations relative to the hub, ``Phi q (+ R P)`` (m, rad)."""
+        d = self.Phi @ np.asarray(q, dtype=float)
+        u, r = d[self.node_dofs[:, :3]], d[self.node_dofs[:, 3:]]
+        if self.residual is not None:
+            du, dr = self.residual.displacement(T_mean, T_y, T_z, T_ref, alpha_T)
+            u, r = u + du, r + dr
+        return u, r
+
+    def residual_offsets(self, T_mean: np.ndarray, T_y: np.ndarray, T_z: np.ndarray,
+                         T_ref: float, alpha_T: float) -> tuple[np.ndarray, np.ndarray]:
+        """Hub rotation and translation that cancel the momentum of the residual deformation.
+
+        ``theta_res = -J^-1 S_r`` (rad) and ``x_res = -S_t / m`` (m), section 3;
+        zeros without static correction (or ``S_t`` without recoil).
+        """
+        if self.residual is None:
+            return np.zeros(3), np.zeros(3)
+        S_r, S_t = self.residual.first_moments(T_mean, T_y, T_z, T_ref, alpha_T)
+        x = -S_t / self.mass if self.recoil else np.zeros(3)
+        return -self.J_inv @ S_r, x
+
+    def hub_translation(self, q: np.ndarray, x_res: np.ndarray) -> np.ndarray:
+        """Hub translation relative to the system mass centre, ``-(P_t^T q) / m + x_res`` (m)."""
+        return -(self.P_t.T @ np.asarray(q, dtype=float)) / self.mass + x_res
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@lru_cache(maxsize=32)
+def coupled_modes(mm: ModalModel, recoil: bool = True, static_correction: bool = True) -> CoupledModes:
+    """The :class:`CoupledModes` of a modal model (cached per model object and flags).
+
+    Parameters
+    ----------
+    mm : ModalModel
+        From :func:`components.structure.coupling.modal_model` (itself cached,
+        so equal parameters give the same object and the same result here).
+    recoil : bool
+        Hub free to translate (section 2); ``False``: the paper's pinned form.
+    static_correction : bool
+        Add the truncated modes' quasi-static response (section 1).
+    """
+    if recoil:
+        rm = recoil_model(mm)
+        Psi = rm.Psi
+        omega, Phi, delta, P_t = rm.nu, rm.Phi_xi, rm.delta_xi, rm.P_t_xi
+        Qm, Qy, Qz = rm.Q_mean, rm.Q_y, rm.Q_z
+        Qc = np.einsum("mi,mjk->ijk", Psi, np.asarray(mm.Q_centrifugal))
+    else:
+        omega, Phi, delta = np.asarray(mm.omega), np.asarray(mm.Phi), np.asarray(mm.delta)
+        P_t = np.zeros_like(delta)
+        Qm, Qy, Qz, Qc = mm.Q_mean, mm.Q_y, mm.Q_z, mm.Q_centrifugal
+    J = np.asarray(mm.J_total, dtype=float)
+    je = J - delta.T @ delta
+    je = 0.5 * (je + je.T)
+    if np.linalg.eigvalsh(je)[0] <= 0.0:
+        raise ParameterError("coupled_modes: J - delta^T delta is not positive definite; the coupling "
+                             "data is inconsistent")
+    return CoupledModes(
+        omega=_frozen(omega), Phi=_frozen(Phi), delta=_frozen(delta), P_t=_frozen(P_t),
+        Q_mean=_frozen(Qm), Q_y=_frozen(Qy), Q_z=_frozen(Qz), Q_centrifugal=_frozen(Qc),
+        J=_frozen(J), J_eff=_frozen(je), J_inv=_frozen(np.linalg.inv(J)), mass=float(mm.system_mass),
+        residual=residual_maps(mm) if static_correction else None, node_dofs=mm.node_dofs,
+        recoil=bool(recoil))
