@@ -1,4 +1,4 @@
-"""Numbers of docs/issue10_physics_draft.md: convergence table, transient check, Figure 14.
+"""Numbers of docs/structure.md (static correction, recoil) and docs/attitude.md (Figure 14): convergence table, transient check.
 
 Run from the repository root: ``python -m hooptruss.issue10_numbers``.
 """
