@@ -19,6 +19,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from components.base import split_element
+
 from .observers import Observer
 
 __all__ = ["RerunRecorder", "rerun_enabled"]
@@ -84,7 +86,7 @@ class RerunRecorder(Observer):
         order = []
         for i, col in enumerate(ex.columns):
             comp, _, var = col.partition(".")
-            port = var.split("[", 1)[0]
+            port = split_element(var)[0]
             key = (comp, port)
             if key not in groups:
                 groups[key] = []
