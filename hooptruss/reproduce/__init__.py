@@ -17,4 +17,5 @@ SECTIONS: dict[str, str] = {
     "uncontrolled": "hooptruss.reproduce.attitude",
     "controlled": "hooptruss.reproduce.attitude",
     "cosim": "hooptruss.reproduce.cosim_study",
+    "reduction": "hooptruss.reproduce.reduction",
 }
