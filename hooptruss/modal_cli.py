@@ -1,11 +1,18 @@
 """``cosim modal``: modal analysis of a hoop truss from the command line.
 
     cosim modal [--bays N] [--bay-width M] [--height M] [--modes N]
-                [--elements-per-beam N] [--json]
+                [--elements-per-beam N] [--spacecraft] [--json]
 
 Prints the natural frequencies, the mode labels and the mass; with the paper's
 geometry (16 bays, 2 m, 2 m) the table sits beside Table 2. ``--json`` prints
 a JSON object instead, with ``frequencies_hz`` (ascending) and ``mass_kg``.
+
+``--spacecraft``: the elastic modes of the free-flying spacecraft (hub + rigid
+boom + truss, the default hub of :mod:`components.spacecraft`) instead of the
+clamped antenna's: the coupled reduced model with hub recoil from the ``--modes``
+retained clamped modes beside the full free-free FE
+(:mod:`hooptruss.spacecraft_fe`), see :func:`analyse_spacecraft`. The geometry
+options apply to both models.
 """
 
 from __future__ import annotations
@@ -16,7 +23,7 @@ import math
 
 from components.errors import ParameterError
 
-__all__ = ["add_arguments", "main", "analyse"]
+__all__ = ["add_arguments", "main", "analyse", "analyse_spacecraft"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,7 +35,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--modes", type=int, default=6, metavar="N", help="number of modes (default 6)")
     parser.add_argument("--elements-per-beam", type=int, default=1, metavar="N",
                         help="frame elements per beam (default 1)")
+    parser.add_argument("--spacecraft", action="store_true",
+                        help="free-flying spacecraft (hub + boom + truss): reduced model with recoil "
+                             "beside the full FE, instead of the clamped antenna")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+
+def _check(bays: int, bay_width: float, height: float, modes: int, elements_per_beam: int) -> None:
+    if bays is None or bays < 3:
+        raise ParameterError(f"--bays = {bays}: expected an integer >= 3")
+    for name, v in (("--bay-width", bay_width), ("--height", height)):
+        if not (math.isfinite(v) and v > 0):
+            raise ParameterError(f"{name} = {v}: expected a length > 0 (m)")
+    if elements_per_beam < 1:
+        raise ParameterError(f"--elements-per-beam = {elements_per_beam}: expected an integer >= 1")
+    n_free = 6 * (2 * bays + 4 * bays * (elements_per_beam - 1)) - 12
+    if not 1 <= modes <= n_free:
+        raise ParameterError(
+            f"--modes = {modes}: expected an integer in 1..{n_free} (the free DOFs of this truss)"
+        )
 
 
 def analyse(bays: int = 16, bay_width: float = 2.0, height: float = 2.0, modes: int = 6,
@@ -51,18 +76,7 @@ def analyse(bays: int = 16, bay_width: float = 2.0, height: float = 2.0, modes: 
     from components.structure.coupling import modal_model
     from .reproduce.modal import PAPER_HZ, PAPER_LABELS
 
-    if bays is None or bays < 3:
-        raise ParameterError(f"--bays = {bays}: expected an integer >= 3")
-    for name, v in (("--bay-width", bay_width), ("--height", height)):
-        if not (math.isfinite(v) and v > 0):
-            raise ParameterError(f"{name} = {v}: expected a length > 0 (m)")
-    if elements_per_beam < 1:
-        raise ParameterError(f"--elements-per-beam = {elements_per_beam}: expected an integer >= 1")
-    n_free = 6 * (2 * bays + 4 * bays * (elements_per_beam - 1)) - 12
-    if not 1 <= modes <= n_free:
-        raise ParameterError(
-            f"--modes = {modes}: expected an integer in 1..{n_free} (the free DOFs of this truss)"
-        )
+    _check(bays, bay_width, height, modes, elements_per_beam)
     mm = modal_model(n_bays=bays, bay_width=bay_width, height=height, n_modes=modes,
                      elements_per_beam=elements_per_beam)
     out = {
@@ -80,8 +94,86 @@ def analyse(bays: int = 16, bay_width: float = 2.0, height: float = 2.0, modes: 
     return out
 
 
+def analyse_spacecraft(bays: int = 16, bay_width: float = 2.0, height: float = 2.0, modes: int = 6,
+                       elements_per_beam: int = 1) -> dict:
+    """Elastic modes of the free-flying spacecraft: reduced model with recoil beside the full FE.
+
+    ``reduced_frequencies_hz``: the free-flying elastic frequencies of the coupled
+    reduced model built on the ``modes`` retained clamped modes, with hub recoil
+    (:func:`components.structure.reduction.free_flying_frequencies` with
+    ``recoil=True``); ``full_frequencies_hz``: the same number of elastic modes of
+    the full free-free FE of hub + rigid boom + truss
+    (:func:`hooptruss.spacecraft_fe.free_free_modes`). A Ritz projection on the
+    retained modes, the reduced frequencies lie above the full ones and converge
+    to them as ``modes`` grows.
+
+    Returns
+    -------
+    dict
+        Exactly ``reduced_frequencies_hz``, ``full_frequencies_hz`` (ascending,
+        ``n_modes`` each), ``n_modes``, ``mass_kg`` and ``inertia_kg_m2`` (3x3, about
+        the system mass centre), mass properties from the full FE.
+
+    Raises
+    ------
+    ParameterError
+        One line naming the option and what was expected.
+    """
+    _check(bays, bay_width, height, modes, elements_per_beam)
+    full, mm = _spacecraft_models(bays, bay_width, height, modes, elements_per_beam)
+    from components.structure.reduction import free_flying_frequencies
+
+    m, _, J = full[1].mass_properties()
+    return {
+        "reduced_frequencies_hz": [float(w / (2 * math.pi)) for w in free_flying_frequencies(mm, recoil=True)],
+        "full_frequencies_hz": [float(f) for f in full[0].frequencies_hz],
+        "n_modes": modes,
+        "mass_kg": float(m),
+        "inertia_kg_m2": [[float(v) for v in row] for row in J],
+    }
+
+
+def _spacecraft_models(bays, bay_width, height, modes, elements_per_beam):
+    from components.structure.coupling import modal_model
+    from .spacecraft_fe import free_free_modes, spacecraft_model
+
+    sc = spacecraft_model(n_bays=bays, bay_width=bay_width, height=height, elements_per_beam=elements_per_beam)
+    mm = modal_model(n_bays=bays, bay_width=bay_width, height=height, n_modes=modes,
+                     elements_per_beam=elements_per_beam)
+    return (free_free_modes(modes, sc), sc), mm
+
+
+def _main_spacecraft(args: argparse.Namespace) -> int:
+    ebp = getattr(args, "elements_per_beam", 1)
+    res = analyse_spacecraft(args.bays, args.bay_width, args.height, args.modes, ebp)
+    if args.json:
+        print(json.dumps(res, indent=2))
+        return 0
+    from components.structure.coupling import modal_model
+    from components.structure.reduction import free_flying_frequencies
+
+    pinned = free_flying_frequencies(
+        modal_model(n_bays=args.bays, bay_width=args.bay_width, height=args.height, n_modes=args.modes,
+                    elements_per_beam=ebp), recoil=False) / (2 * math.pi)
+    J = res["inertia_kg_m2"]
+    print(f"Free-flying spacecraft: hub + rigid boom + {args.bays}-bay truss ({args.bay_width:g} m, "
+          f"{args.height:g} m, {ebp} element(s) per beam); mass {res['mass_kg']:.3f} kg, inertia about the "
+          f"mass centre diag({J[0][0]:.2f}, {J[1][1]:.2f}, {J[2][2]:.2f}) kg m^2")
+    print(f"Reduced: {res['n_modes']} clamped modes coupled to the free hub, with recoil; full: free-free FE.")
+    print(f"{'mode':>4}  {'reduced (Hz)':>12}  {'full FE (Hz)':>12}  {'error':>9}  "
+          f"{'hub pinned, no recoil (Hz)':>26}  {'error':>9}")
+    for i, (fr, ff, fp) in enumerate(zip(res["reduced_frequencies_hz"], res["full_frequencies_hz"], pinned)):
+        print(f"{i + 1:>4}  {fr:>12.5f}  {ff:>12.5f}  {100 * (fr / ff - 1):>+8.3f}%  {fp:>26.5f}  "
+              f"{100 * (fp / ff - 1):>+8.3f}%")
+    print("Without recoil (hub pinned to the system mass centre, the paper's hybrid coordinates) the "
+          "error does not vanish as modes are added; with recoil it does.")
+    return 0
+
+
 def main(args: argparse.Namespace) -> int:
     """Run ``cosim modal``; prints a table or JSON. Returns the exit status (0)."""
+    if getattr(args, "spacecraft", False):
+        return _main_spacecraft(args)
     res = analyse(args.bays, args.bay_width, args.height, args.modes,
                   getattr(args, "elements_per_beam", 1))
     if args.json:

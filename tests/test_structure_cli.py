@@ -58,3 +58,66 @@ def test_reproduce_modal():
     json.dumps(res)  # JSON-serialisable
     lines = rep_modal.report("modal", res)
     assert sum(ln.startswith("| ") and ln[2].isdigit() for ln in lines) == 6
+
+
+# --------------------------------------------------------------------------- cosim modal --spacecraft
+def _cosim(argv, capsys):
+    from cosim.cli import main
+
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_modal_spacecraft_json_against_the_full_fe(capsys):
+    from hooptruss.spacecraft_fe import free_free_modes, spacecraft_model
+
+    code, out, _ = _cosim(["modal", "--spacecraft", "--modes", "30", "--json"], capsys)
+    assert code == 0
+    res = json.loads(out)
+    assert set(res) == {"reduced_frequencies_hz", "full_frequencies_hz", "n_modes", "mass_kg", "inertia_kg_m2"}
+    red, full = np.array(res["reduced_frequencies_hz"]), np.array(res["full_frequencies_hz"])
+    assert res["n_modes"] == 30 and red.size == full.size == 30
+    assert np.all(np.diff(red) > 0) and np.all(np.diff(full) > 0)
+    # the reduced model converges to the full FE with recoil: first six within 0.5 %
+    assert np.abs(red[:6] / full[:6] - 1).max() < 5e-3
+    # a Ritz projection: never below the full model's frequencies
+    assert np.all(red >= full * (1 - 1e-9))
+    # the full frequencies are the free-free FE's, computed here independently (and at more modes)
+    ff = free_free_modes(40, spacecraft_model())
+    assert_allclose(full, ff.frequencies_hz[:30], rtol=1e-9)
+    # mass properties: the hub (100 kg) plus the antenna, inertia about the mass centre, symmetric
+    assert_allclose(res["mass_kg"], 100.0 + modal_cli.analyse()["mass_kg"], rtol=1e-12)
+    J = np.array(res["inertia_kg_m2"])
+    assert J.shape == (3, 3) and np.allclose(J, J.T) and np.all(np.linalg.eigvalsh(J) > 0)
+
+
+def test_modal_spacecraft_table_shows_what_recoil_fixes(capsys):
+    code, out, _ = _cosim(["modal", "--spacecraft", "--modes", "10"], capsys)
+    assert code == 0
+    rows = [ln.split() for ln in out.splitlines() if ln.strip()[:1].isdigit()]
+    assert len(rows) == 10
+    err_recoil = [abs(float(r[3].rstrip("%"))) for r in rows]
+    err_pinned = [abs(float(r[5].rstrip("%"))) for r in rows]
+    assert max(err_pinned[:6]) > 10.0 and max(err_recoil[:4]) < 1.0
+
+
+def test_modal_spacecraft_other_geometry_agrees_with_its_full_fe(capsys):
+    code, out, _ = _cosim(["modal", "--spacecraft", "--bays", "6", "--modes", "60", "--json"], capsys)
+    assert code == 0
+    res = json.loads(out)
+    assert_allclose(res["reduced_frequencies_hz"][:6], res["full_frequencies_hz"][:6], rtol=1e-3)
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--modes", "0"], r"--modes = 0: expected an integer in 1\.\.180"),
+    (["--modes", "181"], r"--modes = 181: expected an integer in 1\.\.180"),
+    (["--bays", "2"], r"--bays = 2: expected an integer >= 3"),
+    (["--elements-per-beam", "0"], r"--elements-per-beam = 0"),
+])
+def test_modal_spacecraft_bad_input_one_line_exit_2(argv, match, capsys):
+    import re
+
+    code, out, err = _cosim(["modal", "--spacecraft", *argv, "--json"], capsys)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and re.search(match, err), err
