@@ -57,7 +57,11 @@ def test_reproduce_modal():
     assert_allclose(np.array(res["frequencies_hz"]) / res["paper_hz"] - 1, res["relative_error"])
     json.dumps(res)  # JSON-serialisable
     lines = rep_modal.report("modal", res)
-    assert sum(ln.startswith("| ") and ln[2].isdigit() for ln in lines) == 6
+    table2 = lines[:lines.index("", 2)]                     # the first table: Table 2
+    assert sum(ln.startswith("| ") and ln[2].isdigit() for ln in table2) == 6
+    # the convergence study renders one row per number of modes
+    assert sum(ln.startswith(f"| {n} | ") for ln in lines for n in rep_modal.CONVERGENCE_MODES) \
+        >= len(rep_modal.CONVERGENCE_MODES)
 
 
 # --------------------------------------------------------------------------- cosim modal --spacecraft
