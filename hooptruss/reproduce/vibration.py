@@ -18,6 +18,18 @@ the deformations are micrometres, while the paper's Figures 10-12 quote
 centimetres; steel's coefficient is about ``1.2e-5 1/K``, and we report both
 (the model is never tuned to the figures). The ``alpha_T`` that would make
 our node-9 axial displacement equal the paper's is reported too.
+
+Static correction (issue 10): the same steady thermal load through the structure
+component's own reduced data, the default three modes with hub recoil
+(:func:`components.structure.reduction.coupled_modes`), at the static modal state
+``eta = Lambda^-1 Q T`` (the steady state the component's oscillators settle to;
+computed directly rather than by stepping the component): the largest nodal
+displacement modal only and with the static correction ``R P``, beside the full FE
+solution above (largest over the truss nodes of the translation magnitude), and
+the quasi-static attitude offset of zero total momentum,
+modal only ``-J^-1 delta^T eta`` (recoil coordinates), corrected (plus the
+residual's ``theta_res``) and exact (full FE of hub + boom + truss,
+:func:`hooptruss.spacecraft_fe.static_thermal_response`).
 """
 
 from __future__ import annotations
@@ -121,6 +133,7 @@ def run(section: str = "vibration") -> dict[str, Any]:
             peak_vib[n] = np.maximum(peak_vib[n], np.abs(vib[idx[n]]))
             peak_qs[n] = np.maximum(peak_qs[n], np.abs(d_qs[idx[n]]))
     ratio = {str(n): float(peak_vib[n].max() / max(peak_qs[n].max(), 1e-300)) for n in NODES}
+    corr = _static_correction(steady, 1e-8 * d_unit)
     return {
         "alpha_T_table4": 1e-8,
         "alpha_T_steel": STEEL_ALPHA_T,
@@ -134,6 +147,48 @@ def run(section: str = "vibration") -> dict[str, Any]:
             "peak_vibration_per_unit_alpha_m": {str(n): [float(x) for x in peak_vib[n]] for n in NODES},
             "peak_quasistatic_per_unit_alpha_m": {str(n): [float(x) for x in peak_qs[n]] for n in NODES},
             "vibration_to_deformation_ratio": ratio,
+        },
+        **corr,
+    }
+
+
+def _static_correction(steady, d_static: np.ndarray, alpha_T: float = 1e-8, n_modes: int = 3) -> dict[str, Any]:
+    """``static_correction`` and ``quasi_static_attitude_deg`` (module docstring).
+
+    Parameters
+    ----------
+    steady : tuple of arrays
+        Steady ``T_mean, T_y, T_z`` (K).
+    d_static : ndarray
+        Full FE static displacement of the clamped antenna for that load (all DOFs).
+    """
+    from components.structure.coupling import modal_model
+    from components.structure.reduction import coupled_modes
+    from hooptruss.spacecraft_fe import static_thermal_response
+
+    mm = modal_model(n_modes=n_modes)
+    cm = coupled_modes(mm, recoil=True, static_correction=True)
+    eta = cm.modal_thermal_force(*steady, T0, alpha_T) / cm.omega**2
+    u_c, _ = cm.node_displacements(eta, *steady, T0, alpha_T)
+    u_m, _ = coupled_modes(mm, recoil=True, static_correction=False).node_displacements(eta, *steady, T0, alpha_T)
+    u_fe = d_static[mm.node_dofs[:, :3]]
+    th_m = -cm.J_inv @ (cm.delta.T @ eta)
+    th_r, _ = cm.residual_offsets(*steady, T0, alpha_T)
+    exact = static_thermal_response(*steady, T_ref=T0, alpha_T=alpha_T).attitude_deg
+
+    def peak(u):
+        return float(np.linalg.norm(u, axis=1).max())
+
+    return {
+        "static_correction": {
+            "n_modes": n_modes,
+            "max_node_disp_m": {"static_fe": peak(u_fe), "modal_only": peak(u_m), "corrected": peak(u_c)},
+            "max_node_disp_error_m": {"modal_only": peak(u_m - u_fe), "corrected": peak(u_c - u_fe)},
+        },
+        "quasi_static_attitude_deg": {
+            "exact": [float(x) for x in exact],
+            "modal_only": [float(x) for x in np.degrees(th_m)],
+            "corrected": [float(x) for x in np.degrees(th_m + th_r)],
         },
     }
 
@@ -177,4 +232,24 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
         "and the vibration it excites is small: the loads rise over tens of seconds, slower than the antenna's "
         "first period (10.6 s).",
     ]
+    if "static_correction" in r:
+        sc, qa = r["static_correction"], r["quasi_static_attitude_deg"]
+        d, e = sc["max_node_disp_m"], sc["max_node_disp_error_m"]
+        lines += [
+            "",
+            f"Static correction (issue 10): the same steady load through the structure component's reduced data "
+            f"({sc['n_modes']} modes, hub recoil) at its static modal state; largest nodal displacement (m) and "
+            "quasi-static attitude offset of zero total momentum (roll, pitch, yaw; deg):",
+            "",
+            "| | full FE | modal only | with static correction |",
+            "|---|---|---|---|",
+            f"| largest nodal displacement (m) | {d['static_fe']:.4g} | {d['modal_only']:.4g} | {d['corrected']:.4g} |",
+            f"| largest nodal error (m) | | {e['modal_only']:.3g} | {e['corrected']:.3g} |",
+            f"| attitude offset (deg) | {_fmt(qa['exact'], 'deg')} | {_fmt(qa['modal_only'], 'deg')} | "
+            f"{_fmt(qa['corrected'], 'deg')} |",
+            "",
+            "Three modes carry only a fraction of the thermal deformation (the load excites high modes), and the "
+            "attitude offset they imply misses almost all of the roll; the truncated modes' quasi-static response "
+            "R P restores both (the full FE attitude: hub + rigid boom + truss, free).",
+        ]
     return lines
