@@ -13,8 +13,12 @@ damping, the default SMAP-like hub and boom (components/spacecraft.py).
     No torque. The paper's Figure 14 says the attitude diverges; with no
     external torque the total angular momentum is conserved, so the internal
     thermal loads can only shift the attitude by a bounded amount. We report
-    the momentum drift, the peak attitude excursion over 600 s, and the rigid
-    case (delta = 0) for the paper's "single rigid body" curve.
+    the momentum drift (angular and linear), the peak attitude excursion over
+    600 s, and the rigid case (delta = 0) for the paper's "single rigid body"
+    curve. Beside it the ``paper_as_written`` reading (issue 10,
+    :func:`paper_as_written`): ``D = -delta^T Phi^T P`` without the restoring
+    ``Lambda eta`` acts on the hub as an external torque, which reproduces the
+    divergence of Figure 14.
 ``controlled``
     The paper's gains (rho1 = 3, K1 = 10 I, rho2 = 3, K2 = 100 I, k = 300 I),
     wheel limit 0.03 N m, controller at 1 kHz with zero-order hold, boundary
@@ -29,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run", "report", "PAPER", "TABLE5_TIMES", "TABLE6_TIMES", "margins"]
+__all__ = ["run", "report", "PAPER", "TABLE5_TIMES", "TABLE6_TIMES", "margins", "paper_as_written",
+           "momentum_balance"]
 
 TABLE5_TIMES = ("0.5", "0.65", "1", "2", "7")
 TABLE6_TIMES = ("0.5", "0.7", "0.85", "1")
@@ -99,6 +104,86 @@ def _controlled_metrics(r) -> dict[str, Any]:
     }
 
 
+def momentum_balance(ref, r) -> dict[str, float]:
+    """How the inertial angular momentum of a ``paper_as_written`` run changes.
+
+    With ``H = R(q) (J w + delta^T eta')`` and the model's equations
+    (``(J - delta^T delta) w' = -w x J w + D``, ``D = -delta^T Phi^T P_thermal``,
+    ``eta'' + C eta' + Lambda eta + delta w' = Phi^T P``) one finds exactly
+    ``dH/dt = R(q) (D - D_phys + w x delta^T eta')`` with the physical
+    ``D_phys = -delta^T (Phi^T P - Lambda eta - C eta')``: the restoring torque the
+    reading drops acts as an external torque. Quasi-statically ``Lambda eta``
+    follows ``Phi^T P - delta w'``, so the momentum of the paper's attitude
+    equation, ``R (J - delta^T delta) w``, follows ``dH/dt = R(q) D`` (exactly up to
+    the gyroscopic residue ``w x delta^T delta w``), while the total ``H`` also takes
+    up ``delta^T delta w`` (the modes' share of the hub's rate).
+
+    Parameters
+    ----------
+    ref : hooptruss.reference.MonolithicReference
+        The model that ran (paper_as_written).
+    r : hooptruss.reference.ReferenceResult
+        Its result (trapezoidal quadrature over the recording instants).
+
+    Returns
+    -------
+    dict
+        ``H_vs_integral_RD_rel`` = max |H(t) - H(0) - int R D| / max |H(t) - H(0)|;
+        ``J_eff_w_vs_integral_RD_rel``: the same for ``R (J - delta^T delta) w``;
+        ``H_vs_integral_R_dropped_torque_rel``: the exact balance above.
+    """
+    from scipy.integrate import cumulative_trapezoid
+
+    from components.kinematics import quat_from_rotation_vector, quat_multiply, quat_to_dcm
+
+    J, de, om = r.extra["J"], r.extra["delta"], r.extra["omega"]
+    # H is built on the integrated quaternion; r.q carries the static correction's rotation too
+    R = np.array([quat_to_dcm(quat_multiply(q, quat_from_rotation_vector(-th))) for q, th in zip(r.q, r.theta_res)])
+    x0 = np.vstack([np.full(ref.nb, ref.T_ref), np.zeros((2, ref.nb))])   # no thermal load: F = centrifugal only
+    Fc = np.array([ref.modal_load(x0, w) for w in r.w])
+    dropped = (Fc - r.eta * om**2 - 2.0 * ref.zeta * om * r.eta_dot) @ de + np.cross(r.w, r.eta_dot @ de)
+
+    def integral(v):
+        return cumulative_trapezoid(np.einsum("kij,kj->ki", R, v), r.t, axis=0, initial=0.0)
+
+    def rel(a, b):
+        return float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
+
+    dH = r.H - r.H[0]
+    He = np.einsum("kij,kj->ki", R, r.w @ (J - de.T @ de).T)
+    I_D = integral(r.D)
+    return {"H_vs_integral_RD_rel": rel(dH, I_D), "J_eff_w_vs_integral_RD_rel": rel(He - He[0], I_D),
+            "H_vs_integral_R_dropped_torque_rel": rel(dH, integral(dropped))}
+
+
+def paper_as_written(t_end: float = 600.0, t_segment: float = 0.5) -> dict[str, Any]:
+    """The ``paper_as_written`` torque model, uncontrolled: Figure 14's divergence.
+
+    Returns
+    -------
+    dict
+        ``peak_pitch_deg_100s``, ``peak_pitch_deg_600s`` (largest |pitch| up to 100 s
+        and over the run), ``peak_attitude_deg`` (roll, pitch, yaw over the run),
+        ``angular_momentum_drift_rel`` (:meth:`ReferenceResult.momentum_drift`),
+        ``linear_momentum_drift_rel`` and the :func:`momentum_balance` checks.
+    """
+    from hooptruss.reference import MonolithicReference
+
+    pa = {"torque_model": "paper_as_written"}
+    ref = MonolithicReference(attitude=pa, structure=pa, controller=None)
+    r = ref.run(t_end, t_segment=t_segment)
+    e = np.degrees(np.abs(r.euler))
+    return {
+        "t_end_s": float(r.t[-1]),
+        "peak_pitch_deg_100s": float(e[r.t <= 100.0 + 1e-9, 1].max()),
+        "peak_pitch_deg_600s": float(e[r.t <= 600.0 + 1e-9, 1].max()),
+        "peak_attitude_deg": [float(v) for v in e.max(axis=0)],
+        "angular_momentum_drift_rel": r.momentum_drift()[1],
+        "linear_momentum_drift_rel": r.linear_momentum_drift()[1],
+        **momentum_balance(ref, r),
+    }
+
+
 def _run_uncontrolled() -> dict[str, Any]:
     from hooptruss.reference import run_reference
 
@@ -112,6 +197,7 @@ def _run_uncontrolled() -> dict[str, Any]:
     return {
         "angular_momentum_drift_rel": rel,
         "angular_momentum_drift_abs_Nms": dH,
+        "linear_momentum_drift_rel": flex.linear_momentum_drift()[1],
         "angular_momentum_scale_Nms": float(np.linalg.norm(flex.w @ flex.extra["J"].T, axis=1).max()),
         "angular_momentum_drift_rel_spinning": rel_spin,
         "peak_attitude_deg": [float(v) for v in e.max(axis=0)],
@@ -123,6 +209,7 @@ def _run_uncontrolled() -> dict[str, Any]:
         "peak_flexible_torque_Nm": [float(v) for v in np.abs(flex.D).max(axis=0)],
         "rigid_peak_attitude_deg": [float(v) for v in np.degrees(np.abs(rigid.euler)).max(axis=0)],
         "paper": {"figure14": PAPER["figure14"]},
+        "paper_as_written": paper_as_written(600.0),
     }
 
 
@@ -183,6 +270,38 @@ def margins(delay: float = 0.5 * SAMPLE_TIME) -> dict[str, list[dict[str, float]
     return out
 
 
+def _paper_as_written_report(r: dict[str, Any]) -> list[str]:
+    if "paper_as_written" not in r:
+        return []
+    p = r["paper_as_written"]
+    return [
+        "",
+        "| torque model | peak pitch, first 100 s (deg) | peak pitch, 600 s (deg) | angular momentum drift, "
+        "relative | linear momentum drift, relative |",
+        "|---|---|---|---|---|",
+        f"| physical (eq. 24 with the restoring term) | {r['peak_attitude_deg_first_100s'][1]:.3g} | "
+        f"{r['peak_attitude_deg'][1]:.3g} | {r['angular_momentum_drift_rel']:.2e} | "
+        f"{r.get('linear_momentum_drift_rel', float('nan')):.2e} |",
+        f"| paper_as_written (D = -delta^T Phi^T P) | {p['peak_pitch_deg_100s']:.3g} | {p['peak_pitch_deg_600s']:.3g} | "
+        f"{p['angular_momentum_drift_rel']:.2g} | {p['linear_momentum_drift_rel']:.2e} |",
+        "",
+        "The paper_as_written reading takes eq. (24)'s D as the thermal modal force alone, "
+        "D = -delta^T Phi^T P, without the restoring -Lambda eta: the deformation's quasi-static torque then "
+        "acts on the hub like an external torque, angular momentum is not conserved (dH/dt = R(q) D to first "
+        "order), and the uncontrolled attitude diverges like t^2 under the slowly varying D "
+        f"(pitch {p['peak_pitch_deg_100s']:.2g} deg at 100 s, {p['peak_pitch_deg_600s']:.2g} deg at 600 s, ratio "
+        f"{p['peak_pitch_deg_600s'] / p['peak_pitch_deg_100s']:.0f}; 36 for a constant D, more here because D "
+        "still builds up with the slow beams' thermal transient): Figure 14's divergence. It is unphysical: an internal load cannot change the total momentum. Check of "
+        "the balance over the run (trapezoidal quadrature at the 0.5 s records): the momentum of the paper's "
+        "attitude equation R (J - delta^T delta) w follows the integral of R(q) D to "
+        f"{100 * p['J_eff_w_vs_integral_RD_rel']:.2g} % (the rest is its gyroscopic term w x delta^T delta w); "
+        "the total H = R (J w + delta^T eta') follows the integral of the dropped restoring torque "
+        f"R (D - D_phys + w x delta^T eta') to {p['H_vs_integral_R_dropped_torque_rel']:.1e}, and differs from "
+        f"the integral of R D by {100 * p['H_vs_integral_RD_rel']:.0f} %, the modes' share delta^T delta w of the "
+        "momentum (large with recoil: J_eff is a ninth of J in pitch).",
+    ]
+
+
 def _s(v: float | None) -> str:
     return "not settled" if v is None else f"{v:.3g}"
 
@@ -216,6 +335,7 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
             "the bounded amount the antenna's deformation takes up: the attitude stays bounded, far below a "
             "degree. We do not reproduce the divergence of Figure 14; a divergence needs an external torque or "
             "a non-conservative model error.",
+            *_paper_as_written_report(r),
         ]
     if section != "controlled":
         raise ValueError(f"hooptruss.reproduce.attitude: unknown section {section!r}")
