@@ -195,8 +195,6 @@ def test_driver_renders_no_dates_or_wall_times(committed):
     assert not WALL.search(md), md[max(0, WALL.search(md).start() - 80):][:160]
 
 
-@pytest.mark.xfail(strict=True, reason="hooptruss/reproduce/cosim_study.py report() renders wall times "
-                                       "('wall (s)' columns, 'Reference wall times'): not the driver's")
 def test_rendered_report_has_no_dates_or_wall_times(committed):
     md = render_markdown(committed)
     assert not DATE.search(md)

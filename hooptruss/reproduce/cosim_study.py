@@ -37,7 +37,6 @@ Scenarios:
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import numpy as np
@@ -67,9 +66,7 @@ def _reference(ts: float, w0: tuple | None, cache: dict) -> Any:
     key = (round(ts, 12), w0)
     if key not in cache:
         att = {"w0": list(w0)} if w0 else {}
-        t = time.perf_counter()
-        ref = run_reference(T_END, "smc", attitude=att, controller_params={"sample_time": ts})
-        cache[key] = (ref, time.perf_counter() - t)
+        cache[key] = run_reference(T_END, "smc", attitude=att, controller_params={"sample_time": ts})
     return cache[key]
 
 
@@ -81,10 +78,8 @@ def _cosim(h: float, algorithm: str, master: str, w0: tuple | None):
     s = paper_system(macro_step=h, stop_time=T_END, algorithm=algorithm, thermal_multiple=10,
                      attitude={"w0": list(w0)} if w0 else None, control={"sample_time": ts},
                      record=[*SIGNALS.values()])
-    t = time.perf_counter()
     with s.build(master) as ex:
-        r = ex.run(raise_errors=False)
-    return r, time.perf_counter() - t
+        return ex.run(raise_errors=False)
 
 
 def _errors(r: Any, ref: Any) -> dict[str, float]:
@@ -123,10 +118,11 @@ def run(section: str = "cosim", master: str = "fmu", steps: tuple = MACRO_STEPS)
         ``fmu_vs_inprocess_max_abs`` (every recorded signal of the paper system,
         default step), ``runs`` (one object per scenario, algorithm and macro
         step: ``scenario``, ``algorithm``, ``macro_step_s``, ``max_abs_error_rad``
-        (attitude angles), ``errors`` per signal, ``wall_s``, ``stable``),
+        (attitude angles), ``errors`` per signal, ``stable``),
         ``order`` (fitted slope of the angle error over the stable steps up to
-        1 ms, one reference, per scenario and algorithm), ``largest_stable_macro_step_s``,
-        ``reference_wall_s`` and the settings.
+        1 ms, one reference, per scenario and algorithm), ``largest_stable_macro_step_s``
+        and the settings. No wall times: the result is a function of the code alone
+        (timings belong to benchmarks).
     """
     from hooptruss.paper import paper_system
 
@@ -143,8 +139,8 @@ def run(section: str = "cosim", master: str = "fmu", steps: tuple = MACRO_STEPS)
         for algorithm in ("gauss-seidel", "jacobi"):
             for h in steps:
                 ts = _sample_time(h)
-                ref, _ = _reference(ts, w0, cache)
-                r, wall = _cosim(h, algorithm, master, w0)
+                ref = _reference(ts, w0, cache)
+                r = _cosim(h, algorithm, master, w0)
                 finished = r.error is None
                 errs = _errors(r, ref) if finished else {k: float("nan") for k in SIGNALS}
                 scale = float(np.abs(ref.euler).max())
@@ -152,7 +148,7 @@ def run(section: str = "cosim", master: str = "fmu", steps: tuple = MACRO_STEPS)
                 stable = bool(finished and np.isfinite(errs["euler"]) and peak <= STABLE_FACTOR * scale)
                 runs.append({"scenario": scenario, "algorithm": algorithm, "macro_step_s": h,
                              "controller_sample_s": ts, "max_abs_error_rad": errs["euler"], "errors": errs,
-                             "wall_s": round(wall, 3), "stable": stable,
+                             "stable": stable,
                              "reference_max_abs_angle_rad": scale, "max_abs_angle_rad": peak,
                              "relative_error": errs["euler"] / scale if scale > 0 else float("nan"),
                              "failure": None if finished else str(r.error)})
@@ -183,12 +179,11 @@ def run(section: str = "cosim", master: str = "fmu", steps: tuple = MACRO_STEPS)
         "order": order,
         "largest_stable_macro_step_s": largest,
         "default_step_error_rad": {f"{s}/{a}": r["max_abs_error_rad"] for (s, a), r in default.items()},
-        "reference_wall_s": {f"{k[1] or 'paper'}@{k[0]:g}s": round(v[1], 3) for k, v in cache.items()},
     }
 
 
 def report(section: str, result: dict[str, Any]) -> list[str]:
-    """Markdown lines: the error table, orders, stability limit, wall times."""
+    """Markdown lines: the error table, orders, stability limit (no wall times: deterministic)."""
     r = result
     lines = [
         "## Co-simulation against the monolithic reference",
@@ -206,8 +201,8 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
                             ("perturbed", f"perturbed scenario (plus w0 = {r['w0_perturbed_rad_s']} rad/s)")):
         sel = [x for x in r["runs"] if x["scenario"] == scenario]
         lines += [f"### {title}", "",
-                  "| macro step (s) | controller sample (s) | reference max abs angle (rad) | Gauss-Seidel angle error (rad, % of excursion) | wall (s) | Jacobi angle error (rad, % of excursion) | wall (s) |",
-                  "|---|---|---|---|---|---|---|"]
+                  "| macro step (s) | controller sample (s) | reference max abs angle (rad) | Gauss-Seidel angle error (rad, % of excursion) | Jacobi angle error (rad, % of excursion) |",
+                  "|---|---|---|---|---|"]
         for h in sorted({x["macro_step_s"] for x in sel}):
             first = next(x for x in sel if x["macro_step_s"] == h)
             row = [f"{h:g}", f"{first['controller_sample_s']:g}", f"{first['reference_max_abs_angle_rad']:.3g}"]
@@ -216,7 +211,7 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
                 e = f"{x['max_abs_error_rad']:.3g} ({100 * x['relative_error']:.2g}%)"
                 if not x["stable"]:
                     e = "failed" if x["failure"] else f"unstable (peak {x['max_abs_angle_rad']:.2g})"
-                row += [e, f"{x['wall_s']:.2f}"]
+                row.append(e)
             lines.append("| " + " | ".join(row) + " |")
         o = r["order"][scenario]
         lg = r["largest_stable_macro_step_s"][scenario]
@@ -225,5 +220,4 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
                   f"Gauss-Seidel {o['gauss-seidel']:.2f}, Jacobi {o['jacobi']:.2f}. Largest stable macro step: "
                   f"Gauss-Seidel {lg['gauss-seidel']}, Jacobi {lg['jacobi']} s (stable: the run finishes and its "
                   f"angles stay within {STABLE_FACTOR:g} times the reference excursion).", ""]
-    lines.append("Reference wall times (s): " + ", ".join(f"{k} {v:g}" for k, v in r["reference_wall_s"].items()) + ".")
     return lines
