@@ -37,6 +37,7 @@ Scenarios:
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -66,7 +67,9 @@ def _reference(ts: float, w0: tuple | None, cache: dict) -> Any:
     key = (round(ts, 12), w0)
     if key not in cache:
         att = {"w0": list(w0)} if w0 else {}
-        cache[key] = run_reference(T_END, "smc", attitude=att, controller_params={"sample_time": ts})
+        t = time.perf_counter()
+        ref = run_reference(T_END, "smc", attitude=att, controller_params={"sample_time": ts})
+        cache[key] = (ref, time.perf_counter() - t)
     return cache[key]
 
 
@@ -78,8 +81,10 @@ def _cosim(h: float, algorithm: str, master: str, w0: tuple | None):
     s = paper_system(macro_step=h, stop_time=T_END, algorithm=algorithm, thermal_multiple=10,
                      attitude={"w0": list(w0)} if w0 else None, control={"sample_time": ts},
                      record=[*SIGNALS.values()])
+    t = time.perf_counter()
     with s.build(master) as ex:
-        return ex.run(raise_errors=False)
+        r = ex.run(raise_errors=False)
+    return r, time.perf_counter() - t
 
 
 def _errors(r: Any, ref: Any) -> dict[str, float]:
@@ -139,8 +144,9 @@ def run(section: str = "cosim", master: str = "fmu", steps: tuple = MACRO_STEPS)
         for algorithm in ("gauss-seidel", "jacobi"):
             for h in steps:
                 ts = _sample_time(h)
-                ref = _reference(ts, w0, cache)
-                r = _cosim(h, algorithm, master, w0)
+                # the helpers also return wall times (for benchmarks); the result carries none
+                ref, _ = _reference(ts, w0, cache)
+                r, _ = _cosim(h, algorithm, master, w0)
                 finished = r.error is None
                 errs = _errors(r, ref) if finished else {k: float("nan") for k in SIGNALS}
                 scale = float(np.abs(ref.euler).max())
