@@ -56,6 +56,14 @@ ROUND_OFF = {
     "uncontrolled/angular_momentum_drift_rel_spinning": 1e-12,
     "uncontrolled/angular_momentum_drift_abs_Nms": 1e-17,       # 1e-12 of the 9.4e-6 N m s scale
     "thermal/class_spread_K": 1e-9,
+    # exact in the static limit for any number of modes: round-off of a ~1e-10 relative identity
+    "modal/convergence/rows/disp_rel_error_corrected": 1e-8,
+    "vibration/static_correction/max_node_disp_error_m/corrected": 1e-13,   # ~6e-16 m
+    "uncontrolled/linear_momentum_drift_rel": 1e-12,
+    "uncontrolled/paper_as_written/linear_momentum_drift_rel": 1e-12,
+    # errors of 1e-6..1e-9 relative against the full FE (100 modes): differences of eigenvalues
+    # from two solvers, round-off-limited at the small end
+    "modal/convergence/rows/freq_rel_error_recoil": 1e-9,
 }
 
 
