@@ -27,8 +27,12 @@ tables show in the reference's own excursion.
 Scenarios:
 
 * ``paper``: the paper's initial condition (at rest, on target) and the thermal
-  shock. With Table 4's ``alpha_T = 1e-8 1/K`` the attitude moves by only
-  ~1e-13 rad; the coupling error is still resolved (1e-16..1e-14 rad).
+  shock. With Table 4's ``alpha_T = 1e-8 1/K`` the controlled hub moves by only
+  ~2e-11 rad in the first second: the quasi-static rotation of the static
+  correction (``theta_res``, ~3e-10 rad at 1 s) minus what the controller
+  removes. The co-simulation holds ``theta_res`` over each 10 ms thermal step,
+  which is most of its error (~4e-12 rad at 1 ms, first order in the step;
+  none with the thermal component every macro step).
 * ``perturbed``: the same plus an initial body rate ``w0`` (a residual rate of
   a few 1e-4 rad/s, as after a slew) that the controller removes; the coupled
   loop (saturated torque, modes excited through ``delta``) then moves by
