@@ -38,10 +38,11 @@ from hooptruss.reproduce import SECTIONS
 from hooptruss.reproduce.driver import DEFAULT_JSON, render_markdown, run_sections
 
 FAST_SECTIONS = ["modal", "thermal", "vibration", "uncontrolled"]
-SLOW_SECTIONS = ["controlled", "cosim"]
+SLOW_SECTIONS = ["controlled", "cosim", "reduction"]
 
 RTOL = {
     "modal": 1e-9,
+    "reduction": 1e-6,   # monolithic reference runs (DOP853) beside linear algebra
     "vibration": 1e-9,
     "thermal": 1e-9,
     "thermal/fd_reference": 1e-4,
