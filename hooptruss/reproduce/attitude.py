@@ -377,10 +377,12 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
         "Torque bound and settling agree with the paper; the biases do not, by many orders of magnitude. "
         f"With Table 4's alpha_T = 1e-8 1/K the thermal torque on the hub is only "
         f"{max(r['disturbance_max_per_axis_Nm']):.2g} N m, and the 1 kHz loop with the paper's gains (rate-loop "
-        "crossover ~300 rad/s) holds the hub to ~1e-12 deg; the bias scales with alpha_T (real steel, "
-        "1.2e-5 1/K, gives ~1e-9 deg). The paper's 1e-3 deg needs a disturbance or a loop we cannot "
+        f"crossover ~300 rad/s) holds the hub to {r['max_error_after_1s_deg']:.1g} deg after 1 s, most of it "
+        "the quasi-static rotation of the static correction that the controller works off; the bias "
+        f"scales with alpha_T (real steel, 1.2e-5 1/K, gives {r['alpha_T_1.2e-5']['max_error_after_1s_deg']:.1g} "
+        "deg). The paper's 1e-3 deg needs a disturbance or a loop we cannot "
         "infer from the text. With sign() the torque chatters at +-0.03 N m at the sample rate and the bias is "
-        "that limit cycle (~1e-8 deg), not the paper's smooth decay; the boundary layer follows the "
-        "disturbance smoothly (see docs/attitude.md).",
+        f"that limit cycle (~{r['sign']['max_error_after_1s_deg']:.0e} deg), not the paper's smooth decay; the "
+        "boundary layer follows the disturbance smoothly (see docs/attitude.md).",
     ]
     return lines
