@@ -42,6 +42,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .system import System
 
     system = System.from_toml(args.system)
+    system_text = Path(args.system).read_text()
     if args.macro_step is not None:
         system.macro_step = args.macro_step
     if args.stop_time is not None:
@@ -59,7 +60,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         extras = registry.extras_for(system)
         observers.append(RerunRecorder(path=args.rrd, address=args.connect, extras=extras,
-                                       recording_name=system.name))
+                                       recording_name=system.name, system_text=system_text,
+                                       system_label=str(args.system)))
     if not args.quiet:
         observers.append(ProgressBar())
     ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers)

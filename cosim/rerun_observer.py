@@ -7,8 +7,23 @@ cost minutes), the stream is flushed after each batch, and :meth:`finish`
 always sends what is buffered and closes the sink, after an error or Ctrl-C
 too. ``RERUN=off`` in the environment disables recording.
 
+The recording describes itself: each port entity carries its unit (in the
+series names, ``T_mean[1] (K)``, and as a static ``unit`` property); static
+text documents under ``/description`` hold the system file (when the caller
+passes its text), the execution settings, every component's parameter values
+and a table of the units of every logged signal; recording properties repeat
+the settings.
+
+The default blueprint has one time-series view per port, so scales never mix:
+ports with more than :data:`MAX_SERIES_IN_VIEW` elements (per-beam, per-node
+vectors) stay in the recording but are left out of the views (reach them in the
+entity tree).
+
 Extra content (a 3D view, say) plugs in through ``extras``: objects with
-``setup(recorder, ex)``, ``rows(times_ns, block)`` and ``views()``.
+``setup(recorder, ex)``, ``rows(times_ns, block)`` and ``views()``; an extra
+may also have ``layout(recorder, ex)`` returning a whole blueprint container
+(a layout designed per quantity for a known system), which then replaces the
+default one.
 """
 
 from __future__ import annotations
@@ -23,7 +38,15 @@ from components.base import split_element
 
 from .observers import Observer
 
-__all__ = ["RerunRecorder", "rerun_enabled"]
+__all__ = ["RerunRecorder", "rerun_enabled", "MAX_SERIES_IN_VIEW", "series_label"]
+
+#: Ports with more elements than this are logged but not shown in the default views.
+MAX_SERIES_IN_VIEW = 12
+
+
+def series_label(var: str, unit: str) -> str:
+    """The name of a series in the viewer: ``var (unit)``, or ``var`` without a unit."""
+    return f"{var} ({unit})" if unit else var
 
 
 def rerun_enabled() -> bool:
@@ -46,11 +69,19 @@ class RerunRecorder(Observer):
         Rows per ``send_columns`` batch.
     extras : sequence
         Additional content providers (see module docstring).
+    recording_name : str, optional
+        Name shown in the viewer.
+    system_text : str, optional
+        The system description (e.g. the TOML file's text), stored as a static
+        document ``/description/system``.
+    system_label : str, optional
+        Where ``system_text`` came from (a file name), shown in its title.
     """
 
     def __init__(self, path: str | Path | None = None, address: str | None = None,
                  application_id: str = "hooptruss-cosim", batch: int = 2000,
-                 extras: Sequence[Any] = (), recording_name: str | None = None) -> None:
+                 extras: Sequence[Any] = (), recording_name: str | None = None,
+                 system_text: str | None = None, system_label: str | None = None) -> None:
         if (path is None) == (address is None):
             raise ValueError("RerunRecorder: give exactly one of path (.rrd) or address (viewer)")
         self.path = Path(path) if path is not None else None
@@ -59,6 +90,8 @@ class RerunRecorder(Observer):
         self.batch = max(1, int(batch))
         self.extras = list(extras)
         self.recording_name = recording_name
+        self.system_text = system_text
+        self.system_label = system_label
         self.enabled = rerun_enabled()
         self.rec = None
         self._times: list[int] = []
@@ -92,31 +125,145 @@ class RerunRecorder(Observer):
                 groups[key] = []
                 order.append(key)
             groups[key].append((i, var))
+        #: ``(component, port, entity, size, unit)`` of every logged port, in column order
+        self.ports: list[tuple[str, str, str, int, str]] = []
         for comp, port in order:
             items = groups[(comp, port)]
             idx = np.array([i for i, _ in items])
             entity = f"{comp}/{port}"
             names = [v for _, v in items]
+            unit = self.unit_of(ex, comp, port)
             self._entities.append((entity, idx, names))
-            self.rec.log(entity, rr.SeriesLines(names=names), static=True)
+            self.ports.append((comp, port, entity, len(names), unit))
+            self.rec.log(entity, rr.SeriesLines(names=[series_label(v, unit) for v in names]), static=True)
+            self.rec.log(entity, rr.AnyValues(unit=unit or "1", description=self.description_of(ex, comp, port)),
+                         static=True)
+        self._describe(ex)
         for extra in self.extras:
             extra.setup(self, ex)
-        self._send_blueprint(ex, [c for c, _ in order])
+        self._send_blueprint(ex)
 
-    def _send_blueprint(self, ex: Any, components: list[str]) -> None:
+    # -------------------------------------------------------------- describing
+    @staticmethod
+    def unit_of(ex: Any, comp: str, port: str) -> str:
+        """The unit of a port (or scalar variable) of a slave, '' when it has none."""
+        s = ex.slaves.get(comp)
+        if s is None:
+            return ""
+        if port in s.ports:
+            return s.ports[port].unit or ""
+        v = s.variables.get(port)
+        return (v.unit or "") if v is not None else ""
+
+    @staticmethod
+    def description_of(ex: Any, comp: str, port: str) -> str:
+        """The description of a port (its first scalar's), '' when there is none."""
+        s = ex.slaves.get(comp)
+        if s is None:
+            return ""
+        names = s.ports[port].scalars if port in s.ports else [port]
+        v = s.variables.get(names[0]) if names else None
+        return (v.description or "") if v is not None else ""
+
+    def _describe(self, ex: Any) -> None:
+        """Static documents under ``/description`` and recording properties: what this run is."""
+        rr = self._rr
+        alg = getattr(ex.algorithm, "name", type(ex.algorithm).__name__)
+        settings = {"system": str(ex.name), "start_time_s": float(ex.t0), "stop_time_s": float(ex.stop_time),
+                    "macro_step_s": float(ex.h), "algorithm": str(alg), "record_every": int(ex.record_every)}
+        lines = [f"# {ex.name}: execution", "", "| setting | value |", "|---|---|"]
+        lines += [f"| {k} | {v} |" for k, v in settings.items()]
+        lines += ["", "| component | slave | steps every |", "|---|---|---|"]
+        for n, s in ex.slaves.items():
+            lines.append(f"| {n} | {type(s).__name__} | {ex.multiple[n]} x {ex.h:g} s |")
+        lines += ["", "| connection from | to |", "|---|---|"]
+        for link in ex.links:
+            lines.append(f"| {link.source}.{_span(link.source_scalars)} | {link.target}.{_span(link.target_scalars)} |")
+        self.rec.log("description/execution", rr.TextDocument("\n".join(lines), media_type="text/markdown"),
+                     static=True)
+        self.rec.send_property("execution", rr.AnyValues(**settings))
+        if self.system_text is not None:
+            title = f"# system file {self.system_label}" if self.system_label else "# system description"
+            body = f"{title}\n\n```toml\n{self.system_text.rstrip()}\n```\n"
+            self.rec.log("description/system", rr.TextDocument(body, media_type="text/markdown"), static=True)
+        # parameters: every parameter port of every slave, the value set by the system or the default
+        lines = ["# parameters", "", "| component | parameter | value | unit | description |", "|---|---|---|---|---|"]
+        for n, s in ex.slaves.items():
+            given = ex.members[n].parameters if n in ex.members else {}
+            props = {}
+            for p in s.ports.values():
+                if p.causality != "parameter":
+                    continue
+                if p.name in given:
+                    val = given[p.name]
+                else:
+                    starts = [s.variables[sc].start for sc in p.scalars if sc in s.variables]
+                    val = starts[0] if len(starts) == 1 else starts
+                text = _short(val)
+                props[p.name] = text
+                lines.append(f"| {n} | {p.name} | {text} | {p.unit or ''} | "
+                             f"{self.description_of(ex, n, p.name).replace('|', '/')} |")
+            for k, v in given.items():  # structural parameters the slave no longer lists as ports
+                if k not in props:
+                    props[k] = _short(v)
+                    lines.append(f"| {n} | {k} | {props[k]} | | (structural) |")
+            if props:
+                self.rec.send_property(f"parameters/{n}", rr.AnyValues(**props))
+        self.rec.log("description/parameters", rr.TextDocument("\n".join(lines), media_type="text/markdown"),
+                     static=True)
+        lines = ["# logged signals and their units", "", "| entity | elements | unit | description |",
+                 "|---|---|---|---|"]
+        for comp, port, entity, size, unit in self.ports:
+            lines.append(f"| /{entity} | {size} | {unit or '1'} | "
+                         f"{self.description_of(ex, comp, port).replace('|', '/')} |")
+        self.rec.log("description/units", rr.TextDocument("\n".join(lines), media_type="text/markdown"),
+                     static=True)
+        self.rec.send_property("units", rr.AnyValues(**{f"{c}.{p}": (u or "1") for c, p, _, _, u in self.ports}))
+
+    # -------------------------------------------------------------- blueprint
+    def default_views(self) -> dict[str, list]:
+        """One time-series view per port (ports of at most :data:`MAX_SERIES_IN_VIEW` elements), by component."""
         import rerun.blueprint as rrb
 
-        seen = []
-        for c in components:
-            if c not in seen:
-                seen.append(c)
-        ts = [rrb.TimeSeriesView(origin=f"/{c}", name=c) for c in seen]
-        extra_views = [v for e in self.extras for v in e.views()]
-        if extra_views:
-            layout = rrb.Horizontal(rrb.Vertical(*extra_views), rrb.Grid(*ts), column_shares=[2, 3])
-        else:
-            layout = rrb.Grid(*ts)
-        self.rec.send_blueprint(rrb.Blueprint(layout, collapse_panels=False))
+        out: dict[str, list] = {}
+        for comp, port, entity, size, unit in self.ports:
+            if size > MAX_SERIES_IN_VIEW:
+                continue
+            title = f"{comp}.{port}" + (f" ({unit})" if unit else "")
+            out.setdefault(comp, []).append(rrb.TimeSeriesView(
+                origin=f"/{entity}", name=title,
+                plot_legend=rrb.PlotLegend(corner="LeftTop", visible=size > 1)))
+        return out
+
+    def description_views(self) -> list:
+        """Text views of the ``/description`` documents."""
+        import rerun.blueprint as rrb
+
+        docs = (["system"] if self.system_text is not None else []) + ["execution", "parameters", "units"]
+        return [rrb.TextDocumentView(origin=f"/description/{d}", name=d) for d in docs]
+
+    def _send_blueprint(self, ex: Any) -> None:
+        import rerun.blueprint as rrb
+
+        layout = None
+        for e in self.extras:
+            fn = getattr(e, "layout", None)
+            if fn is not None:
+                layout = fn(self, ex)
+                if layout is not None:
+                    break
+        if layout is None:
+            per_comp = self.default_views()
+            tabs = [rrb.Grid(*views, name=comp) for comp, views in per_comp.items()]
+            tabs.append(rrb.Tabs(*self.description_views(), name="description"))
+            main = rrb.Tabs(*tabs) if len(tabs) > 1 else tabs[0]
+            extra_views = [v for e in self.extras for v in e.views()]
+            layout = rrb.Horizontal(rrb.Vertical(*extra_views), main, column_shares=[2, 3]) if extra_views else main
+        # the plots get the room: blueprint and selection panels collapsed, the time panel
+        # following the newest data (a recording opens on its end, a live run follows it)
+        self.rec.send_blueprint(rrb.Blueprint(
+            layout, rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
+            rrb.TimePanel(state="collapsed", timeline="sim_time", play_state="following")))
 
     def record(self, n: int, t: float, row: np.ndarray) -> None:
         if self.rec is None:
@@ -159,3 +306,21 @@ class RerunRecorder(Observer):
             finally:
                 self.rec.disconnect()
                 self.rec = None
+
+
+def _span(scalars: Sequence[str]) -> str:
+    """``x[1..3]`` for a run of vector elements, the name for one scalar."""
+    if len(scalars) == 1:
+        return scalars[0]
+    first, last = split_element(scalars[0]), split_element(scalars[-1])
+    if first[1] is not None and last[1] is not None and first[0] == last[0]:
+        return f"{first[0]}[{first[1]}..{last[1]}]"
+    return ",".join(scalars)
+
+
+def _short(val: Any, limit: int = 120) -> str:
+    """A parameter value as text, shortened for the parameter table."""
+    if isinstance(val, np.ndarray):
+        val = val.tolist()
+    text = repr(val) if isinstance(val, str) else str(val)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
