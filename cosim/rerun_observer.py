@@ -38,10 +38,19 @@ from components.base import split_element
 
 from .observers import Observer
 
-__all__ = ["RerunRecorder", "rerun_enabled", "MAX_SERIES_IN_VIEW", "series_label"]
+__all__ = ["RerunRecorder", "rerun_enabled", "MAX_SERIES_IN_VIEW", "series_label", "whole_run_axis"]
 
 #: Ports with more elements than this are logged but not shown in the default views.
 MAX_SERIES_IN_VIEW = 12
+
+
+def whole_run_axis() -> "Any":
+    """A time axis showing the whole run (the viewer otherwise follows a short window of the newest data)."""
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    inf = rr.TimeRangeBoundary.infinite()
+    return rrb.TimeAxis(view_range=rr.TimeRange(start=inf, end=inf))
 
 
 def series_label(var: str, unit: str) -> str:
@@ -231,7 +240,7 @@ class RerunRecorder(Observer):
                 continue
             title = f"{comp}.{port}" + (f" ({unit})" if unit else "")
             out.setdefault(comp, []).append(rrb.TimeSeriesView(
-                origin=f"/{entity}", name=title,
+                origin=f"/{entity}", name=title, axis_x=whole_run_axis(),
                 plot_legend=rrb.PlotLegend(corner="LeftTop", visible=size > 1)))
         return out
 

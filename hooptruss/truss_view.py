@@ -33,6 +33,7 @@ from components.structure.component import StructureModal
 from components.structure.geometry import BEAM_CLASSES, hoop_truss
 from components.thermal import Thermal
 from cosim.registry import registry
+from cosim.rerun_observer import whole_run_axis
 
 __all__ = ["TrussView", "ClassTemperatures", "PaperPanels", "extras_for", "DEFAULT_SCALE", "CLASS_COLORS",
            "AXIS_COLORS", "NAMED_NODES"]
@@ -334,7 +335,7 @@ class PaperPanels:
         import rerun.blueprint as rrb
 
         def TS(origin: str, name: str, legend: bool = True) -> Any:
-            return rrb.TimeSeriesView(origin=origin, name=name,
+            return rrb.TimeSeriesView(origin=origin, name=name, axis_x=whole_run_axis(),
                                       plot_legend=rrb.PlotLegend(corner="LeftTop", visible=legend))
         rows = []
         if self.i_euler is not None:
