@@ -1,6 +1,6 @@
 """The ``cosim`` command line (also ``python -m cosim``).
 
-Generic sub-commands: ``build``, ``run``, ``ports``, ``inspect``; installed
+Generic sub-commands: ``build``, ``run``, ``ports``, ``inspect``, ``plot``; installed
 applications add theirs through :mod:`cosim.registry` (the spacecraft
 application adds ``modal`` and ``reproduce``). A user
 mistake gets one line on stderr (``cosim: error: ...``) and exit status 2 (bad
@@ -43,6 +43,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     system = System.from_toml(args.system)
     system_text = Path(args.system).read_text()
+    overrides = _parse_sets(args.set or [], system)
+    for comp, key, value in overrides:
+        system.components[comp].parameters[key] = value
+    if overrides:
+        system_text += "\n# command-line overrides (--set)\n" + "".join(
+            f"# components.{c}.parameters.{k} = {v!r}\n" for c, k, v in overrides)
+    if args.record:
+        system.record = [r.strip() for item in args.record for r in item.split(",") if r.strip()]
     if args.macro_step is not None:
         system.macro_step = args.macro_step
     if args.stop_time is not None:
@@ -50,6 +58,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.algorithm is not None:
         system.algorithm = args.algorithm
     observers: list = []
+    default_csv = None
+    if not (args.csv or args.rrd or args.connect):
+        # results always go somewhere: <system name>.csv in the current folder, said at the end
+        default_csv = args.csv = f"{system.name}.csv"
     if args.csv:
         observers.append(CSVWriter(args.csv))
     extras = []
@@ -86,8 +98,109 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"{system.name}: {result.steps} macro steps of {system.macro_step:g} s to t={ex.time_of(result.steps):g} s "
               f"({args.master} master, {system.algorithm}) in {result.wall_s:.2f} s; steps per slave: {calls}")
         for p in saved:
-            print(f"wrote {p}")
+            print(f"wrote {p}" + (" (the default; choose with --csv FILE or --rrd FILE)"
+                                  if p == default_csv else ""))
     return 0
+
+
+def _parse_sets(items: Sequence[str], system) -> list[tuple[str, str, object]]:
+    """``--set comp.param=value`` items as ``(comp, param, value)``; the value is a TOML scalar or array.
+
+    A bare word that is not TOML (``mode=geometric``) is taken as a string.
+    """
+    import re
+    import tomllib
+
+    out = []
+    for item in items:
+        ref, eq, text = item.partition("=")
+        comp, dot, key = ref.strip().partition(".")
+        if not eq or not dot or not comp or not key or not text.strip():
+            raise CosimError(f"--set {item!r}: expected COMPONENT.PARAMETER=VALUE, e.g. thermal.T0=300")
+        if comp not in system.components:
+            raise CosimError(f"--set {item!r}: no component {comp!r}; components are: {', '.join(system.components)}")
+        text = text.strip()
+        try:
+            value = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.-]*", text):
+                value = text
+            else:
+                raise CosimError(f"--set {item!r}: value {text!r} is not a TOML number, boolean, string or array")
+        if isinstance(value, dict):
+            raise CosimError(f"--set {item!r}: value must be a number, boolean, string or array, not a table")
+        out.append((comp, key.strip(), value))
+    return out
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    path = Path(args.csv)
+    if not path.exists():
+        raise CosimError(f"plot: no such file: {path}")
+    if path.is_dir():
+        raise CosimError(f"plot: {path} is a directory; give a results CSV (cosim run ... --csv FILE)")
+    try:
+        header = path.open().readline().strip().split(",")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CosimError(f"plot: cannot read {path}: {exc}") from None
+    if not header or header[0] != "time":
+        raise CosimError(f"plot: {path} is not a results CSV (its first column is not 'time')")
+    from components.base import split_element
+
+    picked: list[str] = []
+    unknown = []
+    for want in args.columns:
+        if want in header[1:]:
+            picked.append(want)
+            continue
+        elems = [c for c in header[1:] if split_element(c.partition(".")[2])[0] == want.partition(".")[2]
+                 and c.partition(".")[0] == want.partition(".")[0]]
+        if elems:
+            picked += elems
+        else:
+            unknown.append(want)
+    if unknown:
+        ports = sorted({c.partition(".")[0] + "." + split_element(c.partition(".")[2])[0] for c in header[1:]})
+        shown = ", ".join(ports[:30]) + (" ..." if len(ports) > 30 else "")
+        raise CosimError(f"plot: no column(s) {unknown} in {path}; columns (ports) are: {shown}")
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as exc:
+        raise CosimError(f"plot: {path}: not a numeric results table: {exc}") from None
+    if data.shape[0] == 0:
+        raise CosimError(f"plot: {path} has no rows")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
+    t = data[:, 0]
+    for c in picked:
+        ax.plot(t, data[:, header.index(c)], label=c, lw=1.2)
+    ax.set_xlabel("time (s)")
+    ax.grid(True, alpha=0.3)
+    if len(picked) <= 12:
+        ax.legend(fontsize=8)
+    ax.set_title(f"{path.name}")
+    out = Path(args.out) if args.out else path.with_suffix(".png")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(out, metadata={"Software": None})
+    plt.close(fig)
+    print(f"wrote {out}")
+    return 0
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("hooptruss-cosim")
+    except Exception:  # not installed: the source tree
+        return "unknown"
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
@@ -129,6 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cosim", description=(
         "FMI co-simulation master: build FMUs of registered components, run systems of FMUs and "
         "components, inspect ports. Installed applications add their own commands."))
+    p.add_argument("--version", action="version", version=f"cosim {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     b = sub.add_parser("build", help="write one FMU per registered model")
@@ -138,11 +252,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a system file")
     r.add_argument("system", help="system TOML file")
-    r.add_argument("--master", choices=["fmu", "inprocess"], default="fmu")
-    r.add_argument("--macro-step", type=float, help="base macro step (s)")
-    r.add_argument("--stop-time", type=float, help="stop time (s)")
-    r.add_argument("--algorithm", choices=sorted(registry.algorithms))
-    r.add_argument("--csv", help="write the results table here")
+    r.add_argument("--master", choices=["fmu", "inprocess"], default="fmu",
+                   help="fmu: every registered model runs as an FMI 2.0 FMU (built into a cache on first "
+                        "use); inprocess: the components are called directly, the reference master "
+                        "(default: fmu)")
+    r.add_argument("--macro-step", type=float, help="base macro step (s); overrides the system file")
+    r.add_argument("--stop-time", type=float, help="stop time (s); overrides the system file")
+    r.add_argument("--algorithm", choices=sorted(registry.algorithms),
+                   help="co-simulation algorithm: jacobi (all slaves from the same inputs) or "
+                        "gauss-seidel (in order, each from the newest outputs); overrides the system file")
+    r.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE",
+                   help="set a parameter (repeatable); VALUE is a TOML number, boolean, string or array, "
+                        "e.g. --set thermal.T0=300 --set structure.n_modes=6")
+    r.add_argument("--record", action="append", metavar="COMP.VAR,...",
+                   help="record only these ports or scalars (comma-separated, repeatable), "
+                        "e.g. --record attitude.euler,controller.Tc")
+    r.add_argument("--csv", help="write the results table here (with neither --csv nor --rrd/--connect: "
+                                 "NAME.csv in the current folder, NAME the system's name)")
     r.add_argument("--rrd", help="write a Rerun recording here")
     r.add_argument("--connect", help="stream to a Rerun viewer at this gRPC address instead")
     r.add_argument("--fmu-dir", help="use prebuilt FMUs from this folder (default: build into the cache)")
@@ -153,6 +279,13 @@ def build_parser() -> argparse.ArgumentParser:
     po.add_argument("--model", action="append", help="only this model (repeatable)")
     po.add_argument("--update-readme", action="store_true", help="regenerate the tables in README.md")
     po.set_defaults(func=_cmd_ports)
+
+    pl = sub.add_parser("plot", help="plot columns of a results CSV into a PNG (matplotlib)")
+    pl.add_argument("csv", metavar="RESULTS.csv", help="a results table written by cosim run --csv")
+    pl.add_argument("columns", nargs="+", metavar="COMP.VAR",
+                    help="columns to plot: a scalar (attitude.euler[2]) or a whole port (attitude.euler)")
+    pl.add_argument("--out", help="PNG file to write (default: the CSV's name with .png)")
+    pl.set_defaults(func=_cmd_plot)
 
     ins = sub.add_parser("inspect", help="print the ports of an FMU file or a registered model")
     ins.add_argument("what", help="an .fmu file or a model name")
