@@ -43,10 +43,17 @@ def _modal_run(args: Any) -> int:
 
 
 def _reproduce_arguments(parser: Any) -> None:
-    parser.add_argument("--only", nargs="+", metavar="SECTION", help="sections to run")
+    from .reproduce import SECTIONS
+
+    parser.add_argument("--only", nargs="+", metavar="SECTION",
+                        help=f"sections to run: {', '.join(SECTIONS)} (default: all)")
     parser.add_argument("--json", help="write the results as JSON here")
     parser.add_argument("--report", help="write the markdown report here "
                                          "(default with no --only: docs/reproduction.md)")
+    parser.add_argument("--figures", metavar="DIR",
+                        help="write PNG equivalents of the paper's Figures 8-18 here and embed them in the "
+                             "report beside each section (default: docs/figures when the default report "
+                             "is regenerated)")
 
 
 def _reproduce_run(args: Any) -> int:

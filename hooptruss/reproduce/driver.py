@@ -48,12 +48,17 @@ def run_sections(sections: Sequence[str], echo: bool = True) -> dict[str, Any]:
     return out
 
 
-def render_markdown(results: dict[str, Any]) -> str:
+def render_markdown(results: dict[str, Any], figures: dict[str, list[str]] | None = None) -> str:
     """The markdown report: a pure function of the JSON results.
 
     Only ``_meta["sections"]`` (the order) is read from ``_meta``; anything else there (the
     wall times, date and Python version that older JSON files carry) is not rendered, so the
     report is byte-for-byte reproducible.
+
+    ``figures`` (``{section: [image path, relative to the report]}``, from
+    :func:`hooptruss.figures.write_figures`) appends an image line after each
+    section's report, beside the paper's statements; without it the report is
+    text only.
     """
     meta = results.get("_meta", {})
     lines = [
@@ -66,6 +71,10 @@ def render_markdown(results: dict[str, Any]) -> str:
     for s in meta.get("sections", [k for k in results if not k.startswith("_")]):
         lines += _module(s).report(s, results[s])
         lines.append("")
+        for fig in (figures or {}).get(s, []):
+            from hooptruss.figures import caption
+
+            lines += [f"![{caption(fig)}]({fig})", ""]
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -81,8 +90,26 @@ def main(args: argparse.Namespace) -> int:
         Path(target).write_text(json.dumps(results, indent=2) + "\n")
         print(f"wrote {target}")
     report = args.report or (None if args.only else DEFAULT_REPORT)
+    fig_dir = getattr(args, "figures", None)
+    if fig_dir is None and report is not None and Path(report).resolve() == DEFAULT_REPORT:
+        from hooptruss.figures import DEFAULT_DIR
+
+        fig_dir = DEFAULT_DIR
+    figures = None
+    if fig_dir:
+        import os
+
+        from hooptruss.figures import write_figures
+
+        t = time.perf_counter()
+        written = write_figures(fig_dir)
+        print(f"[figures: {time.perf_counter() - t:.2f} s]", file=sys.stderr)
+        base = Path(report).resolve().parent if report else Path.cwd()
+        figures = {sec: [Path(os.path.relpath(Path(p).resolve(), base)).as_posix() for p in ps]
+                   for sec, ps in written.items() if sec in results}
+        print(f"wrote {sum(len(v) for v in written.values())} figures into {fig_dir}")
     if report:
         Path(report).parent.mkdir(parents=True, exist_ok=True)
-        Path(report).write_text(render_markdown(results))
+        Path(report).write_text(render_markdown(results, figures))
         print(f"wrote {report}")
     return 0
