@@ -114,6 +114,48 @@ def _cmd_ports(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .study import Study, StudyError, connect, dashboard_link, plot_results
+
+    study = Study.from_toml(args.study, system=args.system)
+    if args.master:
+        study.master = args.master
+    if args.workers is not None and args.workers < 1:
+        raise StudyError(f"--workers must be >= 1, got {args.workers}")
+    if args.plot:  # fail before the runs if the plots cannot be made
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            raise StudyError("--plot needs matplotlib (pip install matplotlib)") from None
+
+    def show(client) -> None:
+        link = dashboard_link(client)
+        n = len(client.nthreads())
+        print(f"{study.name}: {len(study.points())} runs on {n} worker(s) at {client.scheduler.address}"
+              + (f"; dashboard {link}" if link else ""), file=sys.stderr)
+
+    client = connect(args.scheduler, args.connect_timeout) if args.scheduler else None
+    try:
+        df = study.run(client=client, workers=args.workers, out=args.out, csv=args.csv, resume=args.resume,
+                       progress=None if not args.quiet else False, on_client=show)
+    except KeyboardInterrupt:
+        s = study.summary
+        print(f"cosim: study interrupted; {s.get('skipped', 0) + s.get('ok', 0) + s.get('failed', 0)} of "
+              f"{s.get('total', '?')} runs saved in {args.out}; rerun with --resume to finish", file=sys.stderr)
+        return 130
+    finally:
+        if client is not None:
+            client.close()
+    s = study.summary
+    if args.plot:
+        written = plot_results(df, study, args.plot)
+        print(f"wrote {len(written)} plots in {args.plot}")
+    print(f"{study.name}: {s['todo']} runs ({s['ok']} ok, {s['failed']} failed, {s['lost']} lost) in "
+          f"{s['wall_s']:.1f} s on {s['workers']} worker(s), {s['skipped']} already done; wrote "
+          + ", ".join(str(p) for p in (args.out, args.csv) if p))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``cosim``."""
     from .registry import registry
@@ -162,6 +204,20 @@ def build_parser() -> argparse.ArgumentParser:
         cp = sub.add_parser(cmd.name, help=cmd.help)
         cmd.add_arguments(cp)
         cp.set_defaults(func=lambda a, run=cmd.run: int(run(a) or 0))
+
+    sw = sub.add_parser("sweep", help="run a parameter study or Monte Carlo study of a system on Dask")
+    sw.add_argument("system", help="system TOML file")
+    sw.add_argument("--study", required=True, help="study TOML file (docs/studies.md)")
+    sw.add_argument("--scheduler", help="address of a running Dask scheduler (default: a local cluster)")
+    sw.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    sw.add_argument("--out", required=True, help="results table (Parquet), written as runs complete")
+    sw.add_argument("--csv", help="also write the results table as CSV")
+    sw.add_argument("--resume", action="store_true", help="keep the finished rows of --out, run the others")
+    sw.add_argument("--plot", metavar="DIR", help="write PNG plots of each metric here (needs matplotlib)")
+    sw.add_argument("--master", choices=["fmu", "inprocess"], help="override the study's master")
+    sw.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to reach --scheduler")
+    sw.add_argument("--quiet", action="store_true", help="no progress line")
+    sw.set_defaults(func=_cmd_sweep)
     return p
 
 
