@@ -44,6 +44,8 @@ __all__ = [
     "TYPES",
     "element_name",
     "split_element",
+    "STEP_RTOL",
+    "same_step",
 ]
 
 CAUSALITIES = ("parameter", "input", "output")
@@ -64,6 +66,18 @@ def split_element(name: str) -> tuple[str, int | None]:
     if m is None:
         return name, None
     return m.group("base"), int(m.group("i"))
+
+#: Relative tolerance within which two communication step sizes are the same step.
+#: Masters such as fmpy and libcosim pass ``t(n+1) - t(n)``, which differs from the
+#: nominal step in its last digits (about ``eps * t / h`` relative); a cache keyed
+#: on the exact step would recompute at every such change.
+STEP_RTOL = 1e-9
+
+
+def same_step(a: float, b: float, rtol: float = STEP_RTOL) -> bool:
+    """Whether step sizes ``a`` and ``b`` agree to ``rtol`` (relative): reuse a per-step cache."""
+    return abs(a - b) <= rtol * max(abs(a), abs(b))
+
 
 TYPES = ("Real", "Integer", "Boolean", "String")
 _PY_TYPES: dict[str, type] = {"Real": float, "Integer": int, "Boolean": bool, "String": str}

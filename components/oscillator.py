@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from .base import Component, Range, input_port, output_port, parameter
+from .base import Component, Range, input_port, output_port, parameter, same_step
 
 __all__ = ["CoupledMass", "two_mass_exact"]
 
@@ -61,7 +61,7 @@ class CoupledMass(Component):
         return expm(a * h)
 
     def on_step(self, t: float, h: float) -> None:
-        if h != self.state["h"]:
+        if not same_step(h, self.state["h"]):  # t(n+1) - t(n) jitters in its last digits
             self.state["Phi"] = self._transition(h)
             self.state["h"] = h
         y = self.state["Phi"] @ np.array([*self.state["y"], self["x_other"]])

@@ -44,7 +44,7 @@ from typing import Iterable
 import numpy as np
 from scipy.linalg import expm
 
-from ..base import Choice, Component, Port, Predicate, Range, input_port, output_port, parameter
+from ..base import Choice, Component, Port, Predicate, Range, input_port, output_port, parameter, same_step
 from ..errors import ParameterError
 from ..spacecraft import HUB, STEEL, T_INITIAL, T_STRESS_FREE, TRUSS, TUBE
 from .coupling import ModalModel, modal_model
@@ -219,6 +219,8 @@ class StructureModal(Component):
 
     def _transition(self, h: float) -> np.ndarray:
         f = self._disc.get(h)
+        if f is None:  # a step equal to a cached one but for its last digits (t(n+1) - t(n))
+            f = next((v for k, v in self._disc.items() if same_step(k, h)), None)
         if f is None:
             if len(self._disc) > 16:  # variable macro steps: keep the cache bounded
                 self._disc.clear()
