@@ -361,6 +361,7 @@ class Execution:
             try:
                 member.slave.setup(self.t0, self.stop_time)
                 member.slave.set_parameters(dict(member.parameters))
+                member.slave.enter_initialization()
                 ready.append(name)
             except CosimError as exc:
                 problems.append(str(exc))

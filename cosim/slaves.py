@@ -152,9 +152,12 @@ class Slave(ABC):
     def set_parameters(self, values: dict[str, Any]) -> None:
         """Set parameters (scalar FMI names or whole vector ports) before initialisation."""
 
+    def enter_initialization(self) -> None:
+        """Enter initialisation mode (after the start values are set; default: nothing)."""
+
     @abstractmethod
     def initialize(self) -> None:
-        """Enter and exit initialisation mode."""
+        """Leave initialisation mode (entering it first if :meth:`enter_initialization` was not called)."""
 
     @abstractmethod
     def do_step(self, t: float, h: float) -> None:
@@ -411,7 +414,13 @@ class FMUSlave(Slave):
             raise FMUError(f"slave {self.name!r}: cannot load the binary of {self.path} for this platform: {exc}") from None
         self._call("fmi2Instantiate", self._fmu.instantiate, False, cb, True)
         self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
-        self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+        self._in_init = False
+
+    def enter_initialization(self) -> None:
+        """fmi2EnterInitializationMode, once (start values are set before it, as FMI 2.0 allows)."""
+        if not self._in_init:
+            self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+            self._in_init = True
 
     def set_parameters(self, values: dict[str, Any]) -> None:
         for key, val in values.items():
@@ -454,6 +463,7 @@ class FMUSlave(Slave):
         return float(x)
 
     def initialize(self) -> None:
+        self.enter_initialization()
         self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
 
     def do_step(self, t: float, h: float) -> None:

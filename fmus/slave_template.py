@@ -53,6 +53,9 @@ class SlaveTemplate(Fmi2Slave):
         self._c = cls(instance_name=self.instance_name, **_STRUCTURAL)
         self._t0 = float(cls.default_experiment[0])
         self._failed = None
+        # FMI mode: outputs are InitialUnknowns, readable in Initialization Mode
+        self._init_mode = False
+        self._dirty = True  # a parameter or input changed since the last initialize
         self._units = {}
         for name, port, idx in self._c.scalar_variables():
             self._register(name, port, idx)
@@ -62,7 +65,21 @@ class SlaveTemplate(Fmi2Slave):
         pname = port.name
         pytype = _PYTYPE[port.type]
         # closures read self._c._values at call time: set_state replaces that dict
-        if idx is None:
+        if port.causality == "output":
+            # in Initialization Mode an output is computed from the parameters and
+            # inputs set so far (initialize on demand), as a master reading the
+            # InitialUnknowns there (libcosim) expects
+            if idx is None:
+                def getter():
+                    if self._init_mode:
+                        self._initialize_now()
+                    return self._c._values[pname]
+            else:
+                def getter():
+                    if self._init_mode:
+                        self._initialize_now()
+                    return self._c._values[pname][idx]
+        elif idx is None:
             def getter():
                 return self._c._values[pname]
         else:
@@ -72,6 +89,7 @@ class SlaveTemplate(Fmi2Slave):
         if port.causality == "parameter":
             def setter(v):
                 # never let an exception cross into pythonfmu (see _fail)
+                self._dirty = True
                 try:
                     if idx is None:
                         self._c.set(pname, v)
@@ -85,6 +103,7 @@ class SlaveTemplate(Fmi2Slave):
                       initial=Fmi2Initial.exact)
         elif port.causality == "input":
             def setter(v):
+                self._dirty = True
                 if idx is None:
                     self._c._values[pname] = pytype(v)
                 else:
@@ -149,13 +168,26 @@ class SlaveTemplate(Fmi2Slave):
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._t0 = float(start_time)
 
-    def exit_initialization_mode(self):
-        if self._failed:
+    def enter_initialization_mode(self):
+        self._init_mode = True
+        self._dirty = True
+
+    def _initialize_now(self):
+        """Initialise the component from the current parameters and inputs, unless done already."""
+        if self._failed or not self._dirty:
             return
+        self._dirty = False
         try:
             self._c.initialize(self._t0)
         except Exception as exc:
             self._fail(f"{self.instance_name}: initialisation failed: {exc}")
+
+    def exit_initialization_mode(self):
+        self._init_mode = False
+        if self._failed:
+            self.log(self._failed, Fmi2Status.error)  # again: it may have happened in a getter
+            return
+        self._initialize_now()
 
     def do_step(self, current_time, step_size):
         if self._failed:
