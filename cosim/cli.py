@@ -79,9 +79,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"cosim: error: {result.error}{tail}", file=sys.stderr)
             return 1
         raise result.error
+    if result.terminated is not None:
+        print(f"cosim: {result.terminated}; the run ended there normally"
+              + (f", results up to then saved in {', '.join(saved)}" if saved else ""), file=sys.stderr)
     if not args.quiet:
         calls = ", ".join(f"{k} {v}" for k, v in result.calls.items())
-        print(f"{system.name}: {result.steps} macro steps of {system.macro_step:g} s to t={ex.time_of(result.steps):g} s "
+        t_end = result.terminated.time if result.terminated is not None else ex.time_of(result.steps)
+        print(f"{system.name}: {result.steps} macro steps of {system.macro_step:g} s to t={t_end:g} s "
               f"({args.master} master, {system.algorithm}) in {result.wall_s:.2f} s; steps per slave: {calls}")
         for p in saved:
             print(f"wrote {p}")

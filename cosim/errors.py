@@ -9,6 +9,7 @@ from components.errors import ComponentError, CosimError, ParameterError, PortEr
 __all__ = [
     "CosimError", "ComponentError", "ParameterError", "PortError", "StepError",
     "ConfigurationError", "FMUError", "SlaveStepError", "NonFiniteError", "Interrupted",
+    "TerminationRequested",
 ]
 
 
@@ -42,3 +43,14 @@ class NonFiniteError(SlaveStepError):
 
 class Interrupted(CosimError, KeyboardInterrupt):
     """The run was interrupted (Ctrl-C); results up to then were saved."""
+
+
+class TerminationRequested(CosimError):
+    """A slave asked to end the simulation (FMI 2.0: ``fmi2DoStep`` returned ``fmi2Discard``
+    with ``fmi2Terminated`` true): not a failure; the run ends at ``time``, its last
+    successful time."""
+
+    def __init__(self, message: str, slave: str = "", time: float = float("nan")) -> None:
+        super().__init__(message)
+        self.slave = slave
+        self.time = time

@@ -28,7 +28,7 @@ import numpy as np
 from components.errors import CosimError
 
 from .algorithms import Algorithm, graph_order
-from .errors import ConfigurationError, Interrupted, NonFiniteError
+from .errors import ConfigurationError, Interrupted, NonFiniteError, TerminationRequested
 from .observers import Observer, Table
 from .slaves import Slave
 
@@ -56,12 +56,26 @@ class Member:
 
 @dataclass(frozen=True)
 class Link:
-    """Scalars ``source_scalars`` of slave ``source`` drive ``target_scalars`` of ``target``."""
+    """Scalars ``source_scalars`` of slave ``source`` drive ``target_scalars`` of ``target``.
+
+    ``convert`` (``"real"``, ``"integer"``, ``"boolean"``) converts numeric values on the
+    way; ``text`` moves String values.
+    """
 
     source: str
     source_scalars: tuple[str, ...]
     target: str
     target_scalars: tuple[str, ...]
+    convert: str | None = None
+    text: bool = False
+
+
+def _converted(write: Callable[[np.ndarray], None], convert: str | None) -> Callable[[np.ndarray], None]:
+    if convert == "integer":
+        return lambda a: write(np.rint(a))
+    if convert == "boolean":
+        return lambda a: write((np.asarray(a) != 0).astype(float))
+    return write
 
 
 @dataclass
@@ -102,6 +116,19 @@ class RunResult:
     steps: int
     error: BaseException | None = None
     calls: dict[str, int] = field(default_factory=dict)
+    #: set when a slave requested termination: the run ended normally at its time
+    terminated: TerminationRequested | None = None
+    #: String columns (``component.variable``) and their values, one tuple per recorded row
+    text_columns: list[str] = field(default_factory=list)
+    text: list[tuple[str, ...]] = field(default_factory=list)
+
+    def text_column(self, name: str) -> list[str]:
+        """Values of one recorded String column."""
+        try:
+            i = self.text_columns.index(name)
+        except ValueError:
+            raise KeyError(f"no recorded String column {name!r}; they are: {', '.join(self.text_columns) or '(none)'}") from None
+        return [row[i] for row in self.text]
 
     def column(self, name: str) -> np.ndarray:
         """Values of one recorded column (``component.variable``)."""
@@ -193,9 +220,10 @@ class Execution:
         self._compile()
         self.n = 0
         self.started = False
+        self.terminated: TerminationRequested | None = None
 
     # ------------------------------------------------------------ value movement
-    def _reader(self, name: str, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+    def _reader(self, name: str, scalars: Sequence[str], text: bool = False) -> Callable[[], Any]:
         """Reader of a slave's *published* outputs.
 
         A slave stepping every base step publishes as it steps. A slave with step
@@ -204,7 +232,7 @@ class Execution:
         other slaves and to the recorders) only when master time reaches
         ``t_n+m``, and until then the values of ``t_n`` are held.
         """
-        live = self.slaves[name].reader(scalars)
+        live = (self.slaves[name].text_reader if text else self.slaves[name].reader)(scalars)
         if self.multiple[name] == 1:
             return live
         pub = _Published(live)  # filled when the slaves are initialised
@@ -225,13 +253,24 @@ class Execution:
         for link in self.links:
             src = self.slaves[link.source]
             skip = src.no_feedthrough(link.source_scalars)
+            dst = self.slaves[link.target]
+            write = (dst.text_writer(link.target_scalars) if link.text
+                     else _converted(dst.writer(link.target_scalars), link.convert))
             self._transfers[link.target].append(_Transfer(
-                link.source, self._reader(link.source, link.source_scalars),
-                self.slaves[link.target].writer(link.target_scalars),
-                src.reader(link.source_scalars), -1 if skip else None))
+                link.source, self._reader(link.source, link.source_scalars, link.text), write,
+                (src.text_reader if link.text else src.reader)(link.source_scalars), -1 if skip else None))
         self.version = {n: 0 for n in self.slaves}
-        cols = self._recorded_columns()
+        cols, text = self._recorded_columns()
         self.columns = [f"{c}.{v}" for c, v in cols]
+        # String columns: not in the numeric table, in RunResult.text and the CSV (after the numbers)
+        self.text_columns = [f"{c}.{v}" for c, v in text]
+        self._text_readers = []
+        by_text: dict[str, list[str]] = {}
+        for c, v in text:
+            by_text.setdefault(c, []).append(v)
+        for c, names in by_text.items():
+            self._text_readers.append(self._reader(c, names, text=True))
+        self.text_row: list[str] = []
         self._col_slaves = []
         by_slave: dict[str, list[tuple[int, str]]] = {}
         for i, (c, v) in enumerate(cols):
@@ -244,17 +283,20 @@ class Execution:
         recorded = set(cols)
         self._checks = []
         for link in self.links:
+            if link.text:
+                continue
             extra = [sc for sc in link.source_scalars if (link.source, sc) not in recorded]
             if extra:
                 self._checks.append((link.source, extra, self._reader(link.source, extra)))
 
-    def _recorded_columns(self) -> list[tuple[str, str]]:
+    def _recorded_columns(self) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
+        """``(numeric columns, String columns)`` as ``(component, scalar)``."""
         cols: list[tuple[str, str]] = []
         rec = self.record
         if rec == "outputs":
             for name, s in self.slaves.items():
                 for pi in s.ports.values():
-                    if pi.causality == "output" and pi.type in ("Real", "Integer", "Boolean"):
+                    if pi.causality == "output":
                         cols += [(name, sc) for sc in pi.scalars]
         elif rec == "connected":
             seen = set()
@@ -278,7 +320,9 @@ class Execution:
                     problems.append(f"record {r!r}: {comp} has no variable {var!r}; ports are: {', '.join(s.ports)}")
             if problems:
                 raise ConfigurationError(problems, what=self.name)
-        return cols
+        is_text = [self.slaves[c].variables[v].type == "String" if v in self.slaves[c].variables else False
+                   for c, v in cols]
+        return ([cv for cv, t in zip(cols, is_text) if not t], [cv for cv, t in zip(cols, is_text) if t])
 
     def transfer_to(self, name: str) -> None:
         """Set every connected input of slave ``name`` from its source's outputs.
@@ -409,10 +453,19 @@ class Execution:
                     ob.start(self)
                     started.append(ob)
                 self._record(observers, self.n)
-                while self.n < last:
+                while self.n < last and self.terminated is None:
                     guard.check()
                     n = self.n
-                    self.algorithm.step(self, n)
+                    try:
+                        self.algorithm.step(self, n)
+                    except TerminationRequested as req:
+                        # a normal end (FMI: fmi2Terminated): the row at the slave's last
+                        # successful time is kept, as fmpy does
+                        self.n = n + 1
+                        self.terminated = req
+                        self.publish(self.n)
+                        self._record(observers, self.n, t=req.time)
+                        break
                     self.n = n + 1
                     if self.n % every == 0 or self.n == last:
                         self._record(observers, self.n)
@@ -429,15 +482,18 @@ class Execution:
                     if error is None:
                         error = exc
         result = RunResult(self.columns, table.times(), table.values(len(self.columns)),
-                           _time.perf_counter() - t_wall, self.n, error, dict(self.calls))
+                           _time.perf_counter() - t_wall, self.n, error, dict(self.calls),
+                           self.terminated, list(self.text_columns), table.text())
         if error is not None and raise_errors:
             self.terminate()
             raise error
         return result
 
-    def _record(self, observers: Sequence[Observer], n: int) -> None:
-        t = self.time_of(n)
+    def _record(self, observers: Sequence[Observer], n: int, t: float | None = None) -> None:
+        t = self.time_of(n) if t is None else t
         row = self.read_row()
+        if self._text_readers:
+            self.text_row = [x for read in self._text_readers for x in read()]
         self._check_finite(row, t)
         for ob in observers:
             ob.record(n, t, row)

@@ -37,14 +37,24 @@ class Table(Observer):
     def __init__(self) -> None:
         self._times: list[float] = []
         self._rows: list[np.ndarray] = []
+        self._text: list[tuple[str, ...]] = []
+        self._ex: Any = None
 
     def start(self, ex: Any) -> None:
         self._times.clear()
         self._rows.clear()
+        self._text.clear()
+        self._ex = ex if getattr(ex, "text_columns", None) else None
 
     def record(self, n: int, t: float, row: np.ndarray) -> None:
         self._times.append(t)
         self._rows.append(row)
+        if self._ex is not None:
+            self._text.append(tuple(self._ex.text_row))
+
+    def text(self) -> list[tuple[str, ...]]:
+        """Recorded String values, one tuple per row (``ex.text_columns``)."""
+        return list(self._text)
 
     def times(self) -> np.ndarray:
         """Recorded times (s)."""
@@ -71,11 +81,16 @@ class CSVWriter(Observer):
     def start(self, ex: Any) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._f = open(self.path, "w", newline="")
-        self._f.write(",".join(["time", *ex.columns]) + "\n")
+        self._text = list(getattr(ex, "text_columns", []))
+        self._ex = ex
+        self._f.write(",".join(["time", *ex.columns, *self._text]) + "\n")
 
     def record(self, n: int, t: float, row: np.ndarray) -> None:
         assert self._f is not None
-        self._f.write(repr(float(t)) + "," + ",".join(map(repr, row.tolist())) + "\n")
+        parts = [repr(float(t)), *map(repr, row.tolist())]
+        if self._text:  # String columns after the numbers, quoted as CSV wants
+            parts += [_csv_text(x) for x in self._ex.text_row]
+        self._f.write(",".join(parts) + "\n")
         self._k += 1
         if self._k % self.flush_every == 0:
             self._f.flush()
@@ -84,6 +99,12 @@ class CSVWriter(Observer):
         if self._f is not None:
             self._f.close()
             self._f = None
+
+
+def _csv_text(x: str) -> str:
+    if any(ch in x for ch in ',"\n\r') or x != x.strip():
+        return '"' + x.replace('"', '""') + '"'
+    return x
 
 
 class ProgressBar(Observer):

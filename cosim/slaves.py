@@ -26,7 +26,7 @@ import numpy as np
 from components.base import Component, split_element
 from components.errors import ComponentError, CosimError, PortError
 
-from .errors import FMUError, SlaveStepError
+from .errors import FMUError, SlaveStepError, TerminationRequested
 
 __all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_ports"]
 
@@ -84,6 +84,22 @@ class VarInfo:
     start: Any = None
     description: str = ""
     vr: int = -1
+    initial: str | None = None  # exact | approx | calculated (FMI 2.0; None: not given)
+    variability: str | None = None
+    min: Any = None
+    max: Any = None
+
+    @property
+    def settable(self) -> bool:
+        """Whether a start value may be set (FMI 2.0: an input, or not constant with initial exact/approx)."""
+        return self.causality in ("parameter", "input") or (
+            self.variability != "constant" and self.initial in ("exact", "approx"))
+
+    def range_text(self) -> str:
+        """``[min, max]`` (``-inf``/``inf`` where not declared)."""
+        lo = "-inf" if self.min is None else f"{self.min:g}"
+        hi = "inf" if self.max is None else f"{self.max:g}"
+        return f"[{lo}, {hi}]"
 
 
 @dataclass
@@ -175,6 +191,14 @@ class Slave(ABC):
     @abstractmethod
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
         """A function setting ``scalars`` (inputs) from an array."""
+
+    def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
+        """A function returning the current values of String variables ``scalars``."""
+        raise PortError(f"slave {self.name!r}: String variables cannot be read")
+
+    def text_writer(self, scalars: Sequence[str]) -> Callable[[Sequence[str]], None]:
+        """A function setting String inputs ``scalars``."""
+        raise PortError(f"slave {self.name!r}: String inputs cannot be set")
 
     # state ------------------------------------------------------------------------
     @abstractmethod
@@ -300,6 +324,26 @@ class InProcessSlave(Slave):
                     v[p][i] = x
         return write
 
+    def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
+        loc = self._locate(scalars)
+
+        def read() -> list[str]:
+            v = self.component._values
+            return [str(v[p]) if i is None else str(v[p][i]) for p, i in loc]
+        return read
+
+    def text_writer(self, scalars: Sequence[str]) -> Callable[[Sequence[str]], None]:
+        loc = self._locate(scalars)
+
+        def write(a: Sequence[str]) -> None:
+            v = self.component._values
+            for (p, i), x in zip(loc, a):
+                if i is None:
+                    v[p] = str(x)
+                else:
+                    v[p][i] = str(x)
+        return write
+
     def get_state(self) -> Any:
         return self.component.get_state()
 
@@ -308,6 +352,15 @@ class InProcessSlave(Slave):
 
 
 # ------------------------------------------------------------------------------ FMU
+def _number_or_none(x: Any) -> float | None:
+    if x is None:
+        return None
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return None
+
+
 class FMUSlave(Slave):
     """Any FMI 2.0 co-simulation FMU, through fmpy.
 
@@ -342,9 +395,17 @@ class FMUSlave(Slave):
         self.model_name = md.modelName
         self.variables = {}
         for v in md.modelVariables:
-            unit = v.unit or (v.declaredType.unit if v.declaredType is not None and getattr(v.declaredType, "unit", None) else "")
+            dt = v.declaredType
+            unit = v.unit or (dt.unit if dt is not None and getattr(dt, "unit", None) else "")
+            lo = _number_or_none(v.min if v.min is not None else getattr(dt, "min", None))
+            hi = _number_or_none(v.max if v.max is not None else getattr(dt, "max", None))
+            if v.type == "Enumeration" and dt is not None and getattr(dt, "items", None):
+                values = [int(it.value) for it in dt.items]
+                lo = min(values) if lo is None else lo
+                hi = max(values) if hi is None else hi
             self.variables[v.name] = VarInfo(v.name, v.causality, v.type, unit or "", v.start,
-                                             v.description or "", v.valueReference)
+                                             v.description or "", v.valueReference,
+                                             v.initial, v.variability, lo, hi)
         self.ports = group_ports([v for v in self.variables.values()
                                   if v.causality in ("parameter", "input", "output")])
         self._fmu = None
@@ -439,7 +500,8 @@ class FMUSlave(Slave):
                 v = self.variables[n]
                 setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
                           "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[v.type]
-                self._call(f"setting parameter {n} = {x!r}", setter, [v.vr], [self._convert(n, v.type, x)])
+                what = "parameter" if v.causality == "parameter" else "start value"
+                self._call(f"setting {what} {n} = {x!r}", setter, [v.vr], [self._convert(n, v.type, x)])
 
     def _convert(self, name: str, typ: str, x: Any) -> Any:
         """A parameter value as the FMI type wants it, or a one-line FMUError."""
@@ -468,12 +530,36 @@ class FMUSlave(Slave):
 
     def do_step(self, t: float, h: float) -> None:
         self._log.clear()
+        self._errors = 0
         try:
             self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
         except Exception as exc:
+            # fmi2Discard without an error logged: a termination request? (pythonfmu 0.7.0
+            # answers a failed step with fmi2Discard and fmi2Terminated too, but logs the error)
+            if getattr(exc, "status", None) == 2 and not self._errors:
+                self._terminated_at(t, h)
             detail = next((m for m in reversed(self._log) if "Traceback" not in m), str(exc))
             raise SlaveStepError(f"slave {self.name!r}: step at t={t:.9g} s failed: {detail}",
                                  slave=self.name, time=t) from None
+
+    def _terminated_at(self, t: float, h: float) -> None:
+        """Raise :class:`TerminationRequested` if the FMU says fmi2Terminated (else return)."""
+        from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+
+        try:
+            done = bool(self._fmu.getBooleanStatus(fmi2Terminated))
+        except Exception:
+            return
+        if not done:
+            return
+        try:
+            tl = float(self._fmu.getRealStatus(fmi2LastSuccessfulTime))
+        except Exception:
+            tl = t
+        why = next((m for m in reversed(self._log) if "Traceback" not in m), "")
+        raise TerminationRequested(
+            f"slave {self.name!r} requested termination at t={tl:.9g} s (fmi2Discard with fmi2Terminated, "
+            f"in the step from t={t:.9g} s){': ' + why if why else ''}", slave=self.name, time=tl)
 
     def terminate(self) -> None:
         if self._fmu is not None:
@@ -534,6 +620,22 @@ class FMUSlave(Slave):
         if typ == "Boolean":
             return lambda a: self._fmu.setBoolean(vrs, [bool(x) for x in a])
         raise PortError(f"slave {self.name!r}: cannot connect {typ} inputs")
+
+    def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
+        vrs, typ = self._refs(scalars)
+        if typ != "String":
+            raise PortError(f"slave {self.name!r}: {typ} variables are not text")
+
+        def read() -> list[str]:
+            return [x.decode("utf-8", "replace") if isinstance(x, bytes) else ("" if x is None else str(x))
+                    for x in self._fmu.getString(vrs)]
+        return read
+
+    def text_writer(self, scalars: Sequence[str]) -> Callable[[Sequence[str]], None]:
+        vrs, typ = self._refs(scalars)
+        if typ != "String":
+            raise PortError(f"slave {self.name!r}: {typ} inputs are not text")
+        return lambda a: self._fmu.setString(vrs, [str(x) for x in a])
 
     def get_state(self) -> Any:
         if not self.can_get_set_state:

@@ -38,7 +38,7 @@ from .errors import ConfigurationError
 from .execution import Execution, Link, Member
 from .registry import registry
 from .resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
-from .slaves import InProcessSlave, Slave
+from .slaves import FMUSlave, InProcessSlave, Slave
 
 __all__ = ["System", "ComponentSpec", "Connection", "MASTERS"]
 
@@ -58,12 +58,25 @@ class ComponentSpec:
     instance: Any = None
 
 
+#: Explicit type conversions a connection may ask for (``convert = "real"``), by target type.
+CONVERSIONS = {"real": "Real", "integer": "Integer", "boolean": "Boolean"}
+_NUMERIC = ("Real", "Integer", "Boolean", "Enumeration")
+
+
 @dataclass(frozen=True)
 class Connection:
-    """``source`` (an output) drives ``target`` (an input)."""
+    """``source`` (an output) drives ``target`` (an input).
+
+    ``convert`` asks for an explicit type conversion of a numeric source
+    (Real, Integer, Boolean, Enumeration): ``"real"`` (``float``), ``"integer"``
+    (rounded to the nearest integer) or ``"boolean"`` (``x != 0``); the target must
+    have that type. Without it the types must agree (Integer and Enumeration
+    interchange).
+    """
 
     source: str
     target: str
+    convert: str | None = None
 
 
 class System:
@@ -118,9 +131,13 @@ class System:
                                               dict(parameters or {}), step_multiple, component)
         return self
 
-    def connect(self, source: str, target: str) -> "System":
-        """Connect output ``source`` to input ``target`` (``comp.port`` or ``comp.port[i]``)."""
-        self.connections.append(Connection(source, target))
+    def connect(self, source: str, target: str, convert: str | None = None) -> "System":
+        """Connect output ``source`` to input ``target`` (``comp.port`` or ``comp.port[i]``).
+
+        ``convert`` (``"real"``, ``"integer"``, ``"boolean"``) converts a numeric source of
+        another type explicitly (see :class:`Connection`).
+        """
+        self.connections.append(Connection(source, target, convert))
         return self
 
     @classmethod
@@ -182,11 +199,12 @@ class System:
             problems.append(f"{path.name}: 'connections' must be an array of tables [[connections]]")
             conns = []
         for i, c in enumerate(conns):
-            if not isinstance(c, dict) or set(c) != {"from", "to"}:
+            if not isinstance(c, dict) or not {"from", "to"} <= set(c) or set(c) - {"from", "to", "convert"}:
                 got = sorted(c) if isinstance(c, dict) else type(c).__name__
-                problems.append(f"connections[{i}]: expected a table with keys 'from' and 'to', got {got}")
+                problems.append(f"connections[{i}]: expected a table with keys 'from' and 'to' "
+                                f"(and optionally 'convert'), got {got}")
                 continue
-            system.connect(c["from"], c["to"])
+            system.connect(c["from"], c["to"], c.get("convert"))
         if problems:
             raise ConfigurationError(problems, what=str(path))
         return system
@@ -300,18 +318,44 @@ class System:
             raise
 
     def _check_parameters(self, members: dict[str, Member]) -> list[str]:
+        """Start values: names, settability (FMI 2.0: parameters, inputs, initial exact/approx)
+        and, for FMUs, the declared min/max."""
         p = []
         for name, member in members.items():
             s = member.slave
             params = [n for n, port in s.ports.items() if port.causality == "parameter"]
+            settable_ports = [n for n, port in s.ports.items() if port.causality in ("parameter", "input")]
             spec_params = self.components[name].parameters
-            for k in spec_params:
-                ok = (k in s.variables and s.variables[k].causality == "parameter") or split_element(k)[0] in params
-                if not ok:
-                    p.append(f"{name}: no parameter {k!r}; parameters are: {', '.join(params) or '(none)'}")
+            for k, val in spec_params.items():
+                if k in s.variables:
+                    scalars, values = [k], [val]
+                elif k in s.ports:
+                    scalars = list(s.ports[k].scalars)
+                    values = list(val) if isinstance(val, (list, tuple)) and len(val) == len(scalars) else [val] * len(scalars)
+                elif split_element(k)[0] in s.ports and split_element(k)[0] in params:
+                    scalars, values = [], []  # an element of a structural/vector parameter
+                else:
+                    p.append(f"{name}: no parameter {k!r}; parameters are: {', '.join(params) or '(none)'}"
+                             + (f" (inputs and variables with initial exact/approx take start values too)"
+                                if isinstance(s, FMUSlave) else ""))
+                    continue
+                for sc, x in zip(scalars, values):
+                    v = s.variables.get(sc)
+                    if v is None:
+                        continue
+                    if not v.settable:
+                        p.append(f"{name}: {sc} cannot take a start value ({v.causality}, variability "
+                                 f"{v.variability or '-'}, initial {v.initial or '-'}); FMI 2.0 sets parameters, "
+                                 "inputs and variables with initial exact or approx")
+                        break
+                    if isinstance(s, FMUSlave) and v.type in ("Real", "Integer", "Enumeration") \
+                            and _number(x) and (v.min is not None and x < v.min or v.max is not None and x > v.max):
+                        p.append(f"{name} ({s.path.name}): start value {sc} = {x!r} is outside its range "
+                                 f"{v.range_text()}")
+                        break
             if isinstance(s, InProcessSlave):
                 # validate the values now, with the component's own validators
-                settable = {k: v for k, v in member.parameters.items() if split_element(k)[0] in params}
+                settable = {k: v for k, v in member.parameters.items() if split_element(k)[0] in settable_ports}
                 try:
                     s.set_parameters(settable)
                 except CosimError as exc:
@@ -361,8 +405,21 @@ class System:
             if len(sscal) != len(dscal):
                 problems.append(f"{label}: size mismatch, {len(sscal)} value(s) to {len(dscal)}")
                 continue
-            if spi.type != dpi.type and not ({spi.type, dpi.type} <= {"Integer", "Enumeration"}):
-                problems.append(f"{label}: type mismatch, {spi.type} to {dpi.type}")
+            if c.convert is not None:
+                want = CONVERSIONS.get(c.convert) if isinstance(c.convert, str) else None
+                if want is None:
+                    problems.append(f"{label}: convert = {c.convert!r} is unknown; conversions are: "
+                                    f"{', '.join(map(repr, CONVERSIONS))}")
+                    continue
+                if spi.type not in _NUMERIC or dpi.type != want and not (want == "Integer" and dpi.type == "Enumeration"):
+                    problems.append(f"{label}: convert = {c.convert!r} takes a numeric source to a {want} "
+                                    f"input, not {spi.type} to {dpi.type}")
+                    continue
+            elif spi.type != dpi.type and not ({spi.type, dpi.type} <= {"Integer", "Enumeration"}):
+                hint = ""
+                if spi.type in _NUMERIC and dpi.type in ("Real", "Integer", "Boolean"):
+                    hint = f' (ask for a conversion with convert = "{dpi.type.lower()}")'
+                problems.append(f"{label}: type mismatch, {spi.type} to {dpi.type}{hint}")
                 continue
             if not _units_agree(spi.unit, dpi.unit):
                 problems.append(f"{label}: unit mismatch, {spi.unit or 'dimensionless'!s} to {dpi.unit or 'dimensionless'}")
@@ -373,7 +430,9 @@ class System:
                     problems.append(f"input {dcomp}.{sc} has two sources: {driven[key]} and {c.source}")
                 else:
                     driven[key] = c.source
-            links.append(Link(scomp, tuple(sscal), dcomp, tuple(dscal)))
+            links.append(Link(scomp, tuple(sscal), dcomp, tuple(dscal),
+                              c.convert if c.convert is not None and CONVERSIONS[c.convert] != spi.type else None,
+                              spi.type == "String"))
         return links, problems
 
 
@@ -382,7 +441,9 @@ def _number(x: Any) -> bool:
 
 
 def _units_agree(a: str, b: str) -> bool:
-    if (a or "") == (b or ""):
+    """Whether two units are compatible. No unit is *not declared* in FMI (not
+    "dimensionless"), so a variable without one connects to any unit."""
+    if (a or "") == (b or "") or not a or not b:
         return True
     try:
         return parse_unit(a).same_as(parse_unit(b))

@@ -28,25 +28,36 @@ def _fmu_cache(tmp_path_factory):
         os.environ["COSIM_FMU_CACHE"] = old
 
 
-@pytest.fixture(scope="session")
-def c_fmu(tmp_path_factory) -> Path:
-    """A third-party FMI 2.0 CS FMU compiled here from C (tests/data/cfmu)."""
+def compile_c_fmu(src: Path, out: Path, identifier: str, fmu_name: str) -> Path:
+    """Compile ``src/<identifier>.c`` against the FMI headers fmpy ships and pack ``out/<fmu_name>``."""
     import fmpy
 
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler on this machine")
     include = Path(fmpy.__file__).parent / "c-code"
-    out = tmp_path_factory.mktemp("cfmu")
-    so = out / "lag.so"
-    subprocess.run([cc, "-shared", "-fPIC", "-O2", f"-I{include}", str(DATA / "cfmu" / "lag.c"),
+    so = out / f"{identifier}.so"
+    subprocess.run([cc, "-shared", "-fPIC", "-O2", f"-I{include}", str(src / f"{identifier}.c"),
                     "-o", str(so), "-lm"], check=True, capture_output=True)
-    fmu = out / "Lag.fmu"
+    fmu = out / fmu_name
     with zipfile.ZipFile(fmu, "w") as z:
-        z.write(DATA / "cfmu" / "modelDescription.xml", "modelDescription.xml")
-        z.write(so, "binaries/linux64/lag.so")
-        z.write(DATA / "cfmu" / "lag.c", "sources/lag.c")
+        z.write(src / "modelDescription.xml", "modelDescription.xml")
+        z.write(so, f"binaries/linux64/{identifier}.so")
+        z.write(src / f"{identifier}.c", f"sources/{identifier}.c")
     return fmu
+
+
+@pytest.fixture(scope="session")
+def c_fmu(tmp_path_factory) -> Path:
+    """A third-party FMI 2.0 CS FMU compiled here from C (tests/data/cfmu)."""
+    return compile_c_fmu(DATA / "cfmu", tmp_path_factory.mktemp("cfmu"), "lag", "Lag.fmu")
+
+
+@pytest.fixture(scope="session")
+def types_fmu(tmp_path_factory) -> Path:
+    """A C FMU with every FMI 2.0 type, direct feedthrough, an event and a termination request
+    (tests/data/cfmu_types)."""
+    return compile_c_fmu(DATA / "cfmu_types", tmp_path_factory.mktemp("cfmu_types"), "types", "Types.fmu")
 
 
 @pytest.fixture(scope="session")
