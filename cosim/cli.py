@@ -63,6 +63,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.quiet:
         observers.append(ProgressBar())
     ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers)
+    if system.times_note and not args.quiet:
+        print(f"cosim: {system.times_note}", file=sys.stderr)
     ex.initialize()  # bad parameter values surface here: exit 2, before any output is written
     try:
         result = ex.run(raise_errors=False)

@@ -99,14 +99,19 @@ class System:
         Record every n-th base step.
     """
 
-    def __init__(self, start_time: float = 0.0, stop_time: float = 1.0, macro_step: float = 1e-3,
+    #: The master's times when neither the system nor (single-FMU system) the FMU gives them.
+    DEFAULT_TIMES = {"start_time": 0.0, "stop_time": 1.0, "macro_step": 1e-3}
+
+    def __init__(self, start_time: float | None = None, stop_time: float | None = None,
+                 macro_step: float | None = None,
                  algorithm: str | Algorithm = "jacobi", order: Sequence[str] | None = None,
                  record: str | Sequence[str] = "outputs", record_every: int = 1,
                  name: str = "system") -> None:
         self.name = name
-        self.start_time = start_time
-        self.stop_time = stop_time
-        self.macro_step = macro_step
+        #: times not given (None): from a single FMU's DefaultExperiment, else DEFAULT_TIMES
+        self._times = {"start_time": start_time, "stop_time": stop_time, "macro_step": macro_step}
+        #: where the times came from, set by :meth:`build` (a sentence, for the CLI)
+        self.times_note = ""
         self.algorithm = algorithm
         self.order = (list(order) if isinstance(order, (list, tuple)) else order) if order else None
         self.record = record
@@ -115,6 +120,52 @@ class System:
         self.connections: list[Connection] = []
         self._duplicates: list[str] = []
         self.base_dir = Path.cwd()
+
+    # ------------------------------------------------------------------ times
+    def _time(self, key: str) -> Any:
+        v = self._times[key]
+        return self.DEFAULT_TIMES[key] if v is None else v
+
+    start_time = property(lambda self: self._time("start_time"),
+                          lambda self, v: self._times.__setitem__("start_time", v), doc="Start time (s).")
+    stop_time = property(lambda self: self._time("stop_time"),
+                         lambda self, v: self._times.__setitem__("stop_time", v), doc="Stop time (s).")
+    macro_step = property(lambda self: self._time("macro_step"),
+                          lambda self, v: self._times.__setitem__("macro_step", v), doc="Base macro step (s).")
+
+    def _default_times(self) -> None:
+        """Fill the times not given from a single FMU member's DefaultExperiment; say where they come from."""
+        unset = [k for k, v in self._times.items() if v is None]
+        self.times_note = ""
+        if not unset:
+            return
+        specs = list(self.components.values())
+        names = ", ".join(k.replace("_", " ") for k in unset)
+        if len(specs) == 1 and specs[0].fmu is not None and Path(specs[0].fmu).is_file():
+            try:
+                from fmpy import read_model_description
+
+                de = read_model_description(str(specs[0].fmu), validate=False).defaultExperiment
+            except Exception:
+                de = None
+            if de is not None:
+                got = {"start_time": de.startTime, "stop_time": de.stopTime, "macro_step": de.stepSize}
+                used = []
+                for k in unset:
+                    if got[k] is not None:
+                        self._times[k] = float(got[k])
+                        used.append(f"{k.replace('_', ' ')} {float(got[k]):g} s")
+                if used:
+                    self.times_note = (f"{self.name}: {', '.join(used)} from the DefaultExperiment of "
+                                       f"{Path(specs[0].fmu).name}")
+                unset = [k for k in unset if self._times[k] is None]
+                names = ", ".join(k.replace("_", " ") for k in unset)
+        if unset:
+            why = ("a single FMU without them in its DefaultExperiment" if len(specs) == 1 and specs[0].fmu is not None
+                   else "DefaultExperiments are used for single-FMU systems only")
+            note = (f"{self.name}: no {names} given ({why}): using the master's default "
+                    + ", ".join(f"{k.replace('_', ' ')} {self.DEFAULT_TIMES[k]:g} s" for k in unset))
+            self.times_note = f"{self.times_note}; {note}" if self.times_note else note
 
     # ------------------------------------------------------------------ building
     def add(self, name: str, model: str | None = None, fmu: str | Path | None = None,
@@ -283,6 +334,7 @@ class System:
         resolvers : sequence of Resolver
             How members become slaves (default :data:`cosim.resolve.DEFAULT_RESOLVERS`).
         """
+        self._default_times()
         problems = self._check_settings()
         if master not in MASTERS:
             problems.append(f"master {master!r} is unknown; masters are: {', '.join(MASTERS)}")

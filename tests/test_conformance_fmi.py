@@ -177,3 +177,23 @@ def test_start_value_outside_min_max_is_an_error(types_fmu):
     with pytest.raises(ConfigurationError, match=r"m: y cannot take a start value \(output, variability "
                                                  r"continuous, initial calculated\)"):
         s.build("fmu")
+
+
+# ---------------------------------------------------------------- 13.6 DefaultExperiment
+def test_default_experiment_gives_the_times_of_a_single_fmu_system(types_fmu, tmp_path, capsys):
+    toml = tmp_path / "one.toml"
+    toml.write_text(f'[components.m]\nfmu = "{types_fmu}"\n')
+    out = tmp_path / "one.csv"
+    assert cosim_main(["run", str(toml), "--csv", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "start time 0 s, stop time 2 s, macro step 0.1 s from the DefaultExperiment of Types.fmu" in err
+    _, rows = _csv(out)
+    assert len(rows) == 21 and float(rows[-1][0]) == 2.0
+    # the file's times win; with two members the master's defaults are used, and it says so
+    toml.write_text(f'[system]\nstop_time = 0.5\n[components.m]\nfmu = "{types_fmu}"\n'
+                    f'[components.n]\nfmu = "{types_fmu}"\n')
+    assert cosim_main(["run", str(toml), "--csv", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert ("no start time, macro step given (DefaultExperiments are used for single-FMU systems only): "
+            "using the master's default start time 0 s, macro step 0.001 s") in err
+    assert len(_csv(out)[1]) == 501
