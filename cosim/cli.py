@@ -25,11 +25,14 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
     from .registry import registry
 
-    names = registry.model_names()
+    names = registry.model_names(fmu=True)
     models = args.model or names
     unknown = [m for m in models if not registry.has_model(m)]
     if unknown:
         raise CosimError(f"unknown model(s) {unknown}; models are: {', '.join(names)}")
+    inproc = [m for m in models if registry.model(m).inprocess_only]
+    if inproc:
+        raise CosimError(f"model(s) {inproc} run in process only (no FMU); models with FMUs are: {', '.join(names)}")
     for m in models:
         entry = registry.model(m)
         p = build_fmu(entry.load(), args.out, model_name=entry.name)

@@ -14,7 +14,7 @@ __all__ = ["ports_markdown", "fmu_markdown", "sync_readme"]
 def ports_markdown(models: Sequence[str] | None = None) -> str:
     """A markdown table per registered model: port, causality, type, size, unit, description."""
     out = []
-    for model in models or registry.model_names():
+    for model in models or registry.model_names(fmu=True):
         entry = registry.model(model)
         c = entry.load()()
         out.append(f"#### {entry.name}\n")

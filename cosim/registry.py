@@ -57,12 +57,15 @@ class ModelEntry:
         Who registered it (plugin name or ``"script"``), for messages.
     aliases : tuple of str
         Other names that resolve to the same entry.
+    inprocess_only : bool
+        Always runs in process (a master-side source such as ``Table``), never built as an FMU.
     """
 
     name: str
     target: str
     origin: str = "script"
     aliases: tuple[str, ...] = ()
+    inprocess_only: bool = False
 
     def load(self) -> type:
         """Import and return the component class."""
@@ -107,11 +110,11 @@ class Registry:
     _origin: str = "script"
 
     # ------------------------------------------------------------ registering
-    def add_model(self, name: str, target: str, aliases: Iterable[str] = ()) -> None:
-        """Register a component class under ``name`` (and ``aliases``)."""
+    def add_model(self, name: str, target: str, aliases: Iterable[str] = (), inprocess_only: bool = False) -> None:
+        """Register a component class under ``name`` (and ``aliases``); ``inprocess_only``: never as an FMU."""
         if ":" not in target:
             raise ComponentError(f"model {name!r}: target {target!r} must be 'package.module:Class'")
-        entry = ModelEntry(name, target, self._origin, tuple(aliases))
+        entry = ModelEntry(name, target, self._origin, tuple(aliases), inprocess_only)
         self.models[name] = entry
         for a in entry.aliases:
             self.aliases[a] = name
@@ -144,12 +147,15 @@ class Registry:
                     raise ComponentError(f"cosim plugin {ep.name!r} ({ep.value}) failed to register: {exc}") from None
                 finally:
                     self._origin = "script"
+            # the master's own table source, after the plugins' models (unless one took the name)
+            self.models.setdefault("Table", ModelEntry("Table", "cosim.table:TableSource", "cosim",
+                                                       inprocess_only=True))
 
     # ------------------------------------------------------------ look-ups
-    def model_names(self) -> list[str]:
-        """Every registered model name (plugins loaded first)."""
+    def model_names(self, fmu: bool = False) -> list[str]:
+        """Every registered model name (plugins loaded first); ``fmu``: only those built as FMUs."""
         self.load_plugins()
-        return list(self.models)
+        return [n for n, e in self.models.items() if not (fmu and e.inprocess_only)]
 
     def model(self, name: str) -> ModelEntry:
         """The entry of model ``name`` or an alias of it; a one-line error listing the models."""

@@ -89,8 +89,13 @@ class ModelResolver:
             cls = entry.load()
         except ComponentError as exc:
             raise ComponentError(f"{spec.name}: {exc}") from None
-        structural, rest = cls.split_structural(spec.parameters)
-        if master == "inprocess":
+        params = dict(spec.parameters)
+        base = getattr(spec, "base_dir", None)
+        for k in getattr(cls, "path_parameters", ()):  # relative to the system file's folder
+            if isinstance(params.get(k), str) and params[k] and base is not None and not Path(params[k]).is_absolute():
+                params[k] = str(Path(base) / params[k])
+        structural, rest = cls.split_structural(params)
+        if master == "inprocess" or entry.inprocess_only:
             return Member(InProcessSlave(spec.name, cls(instance_name=spec.name, **structural)),
                           spec.step_multiple, rest)
         from .fmucache import fmu_for

@@ -56,6 +56,7 @@ class ComponentSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     step_multiple: int = 1
     instance: Any = None
+    base_dir: Path | None = None  # relative paths among the parameters (a Table's file) start here
 
 
 #: Explicit type conversions a connection may ask for (``convert = "real"``), by target type.
@@ -179,7 +180,7 @@ class System:
         if name in self.components:
             self._duplicates.append(name)
         self.components[name] = ComponentSpec(name, model, Path(fmu) if fmu is not None else None,
-                                              dict(parameters or {}), step_multiple, component)
+                                              dict(parameters or {}), step_multiple, component, self.base_dir)
         return self
 
     def connect(self, source: str, target: str, convert: str | None = None) -> "System":
