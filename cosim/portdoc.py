@@ -40,10 +40,17 @@ def fmu_markdown(path: Path) -> str:
         out.append(f"{md.description}\n")
     out.append("| port | causality | type | size | unit | description |")
     out.append("|---|---|---|---|---|---|")
+    undeclared = False
     for p in s.ports.values():
         first = s.variables[p.scalars[0]]
         size = "1" if p.size is None else str(p.size)
-        out.append(f"| `{p.name}` | {p.causality} | {p.type} | {size} | {p.unit or '-'} | {first.description} |")
+        unit = p.unit or "-"
+        if not p.unit and p.type == "Real":
+            unit, undeclared = "(none)", True
+        out.append(f"| `{p.name}` | {p.causality} | {p.type} | {size} | {unit} | {first.description} |")
+    if undeclared:
+        out.append("\n(none): no unit declared, which FMI does not read as dimensionless; "
+                   "such a variable connects to any unit.")
     return "\n".join(out)
 
 

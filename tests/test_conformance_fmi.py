@@ -197,3 +197,10 @@ def test_default_experiment_gives_the_times_of_a_single_fmu_system(types_fmu, tm
     assert ("no start time, macro step given (DefaultExperiments are used for single-FMU systems only): "
             "using the master's default start time 0 s, macro step 0.001 s") in err
     assert len(_csv(out)[1]) == 501
+
+
+def test_inspect_notes_undeclared_units(types_fmu, capsys):
+    assert cosim_main(["inspect", str(types_fmu)]) == 0
+    out = capsys.readouterr().out
+    assert "| `u` | input | Real | 1 | (none) |" in out and "connects to any unit" in out
+    assert "| `x` | output | Real | 1 | m |" in out

@@ -1,0 +1,85 @@
+"""Every FMI 2.0 CS FMU in a folder (e.g. the Modelica Reference FMUs built from source) through
+``cosim run`` with default settings, against ``fmpy.simulate_fmu`` on the same grid.
+
+    python benchmarks/reference_fmus.py DIR [--tol 1e-9]
+
+For each FMU a one-member system file with no times (so the FMU's DefaultExperiment applies) runs
+with Jacobi and Gauss-Seidel; fmpy simulates with output_interval = the macro step used. Prints a
+markdown table: rows, last time, max |difference| over every numeric output, the String outputs'
+agreement, and whether both met the tolerance. Nothing of the FMUs is kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def _read(path: Path) -> tuple[list[str], list[list[str]]]:
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("folder")
+    ap.add_argument("--tol", type=float, default=1e-9)
+    args = ap.parse_args()
+    from fmpy import read_model_description, simulate_fmu
+
+    print("| FMU | algorithm | rows | last t | outputs | max abs diff | strings equal | ok |")
+    print("|---|---|---|---|---|---|---|---|")
+    bad = 0
+    for fmu in sorted(Path(args.folder).glob("*.fmu")):
+        md = read_model_description(str(fmu))
+        if md.fmiVersion != "2.0" or md.coSimulation is None:
+            continue
+        with tempfile.TemporaryDirectory() as tmp:
+            tmp = Path(tmp)
+            toml = tmp / "s.toml"
+            toml.write_text(f'[components.m]\nfmu = "{fmu.resolve()}"\n')
+            for alg in ("jacobi", "gauss-seidel"):
+                out = tmp / f"{alg}.csv"
+                p = subprocess.run([sys.executable, "-m", "cosim", "run", str(toml), "--algorithm", alg,
+                                    "--csv", str(out), "--quiet"], capture_output=True, text=True)
+                if p.returncode != 0:
+                    print(f"| {fmu.stem} | {alg} | - | - | - | exit {p.returncode}: {p.stderr.strip()[-120:]} | - | no |")
+                    bad += 1
+                    continue
+                head, rows = _read(out)
+                t = np.array([float(r[0]) for r in rows])
+                h = float(t[1] - t[0])
+                de = md.defaultExperiment
+                ref = simulate_fmu(str(fmu), start_time=float(de.startTime or 0.0) if de else 0.0,
+                                   stop_time=float(t[-1]) if not (de and de.stopTime) else float(de.stopTime),
+                                   output_interval=h)
+                n = min(len(t), len(ref))
+                tdiff = np.max(np.abs(ref["time"][:n] - t[:n])) if n else np.inf
+                worst, strings, outs = tdiff, True, 0
+                for name in ref.dtype.names[1:]:
+                    col = head.index(f"m.{name}") if f"m.{name}" in head else None
+                    if col is None:
+                        continue
+                    outs += 1
+                    ours = [r[col] for r in rows[:n]]
+                    if ref[name].dtype.kind in "OSU":
+                        strings &= [str(x) for x in ref[name][:n]] == ours
+                        continue
+                    d = np.max(np.abs(np.array(ours, dtype=float) - ref[name][:n].astype(float)))
+                    worst = max(worst, d)
+                ok = len(t) == len(ref) and worst <= args.tol and strings
+                bad += not ok
+                print(f"| {fmu.stem} | {alg} | {len(t)} (fmpy {len(ref)}) | {t[-1]:g} | {outs} | {worst:.3g} | "
+                      f"{'yes' if strings else 'NO'} | {'yes' if ok else 'NO'} |")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
