@@ -25,11 +25,14 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
     from .registry import registry
 
-    names = registry.model_names()
+    names = registry.model_names(fmu=True)
     models = args.model or names
     unknown = [m for m in models if not registry.has_model(m)]
     if unknown:
         raise CosimError(f"unknown model(s) {unknown}; models are: {', '.join(names)}")
+    inproc = [m for m in models if registry.model(m).inprocess_only]
+    if inproc:
+        raise CosimError(f"model(s) {inproc} run in process only (no FMU); models with FMUs are: {', '.join(names)}")
     for m in models:
         entry = registry.model(m)
         p = build_fmu(entry.load(), args.out, model_name=entry.name)
@@ -77,6 +80,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.quiet:
         observers.append(ProgressBar())
     ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers)
+    if system.times_note and not args.quiet:
+        print(f"cosim: {system.times_note}", file=sys.stderr)
     ex.initialize()  # bad parameter values surface here: exit 2, before any output is written
     try:
         result = ex.run(raise_errors=False)
@@ -93,9 +98,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"cosim: error: {result.error}{tail}", file=sys.stderr)
             return 1
         raise result.error
+    if result.terminated is not None:
+        print(f"cosim: {result.terminated}; the run ended there normally"
+              + (f", results up to then saved in {', '.join(saved)}" if saved else ""), file=sys.stderr)
     if not args.quiet:
         calls = ", ".join(f"{k} {v}" for k, v in result.calls.items())
-        print(f"{system.name}: {result.steps} macro steps of {system.macro_step:g} s to t={ex.time_of(result.steps):g} s "
+        t_end = result.terminated.time if result.terminated is not None else ex.time_of(result.steps)
+        print(f"{system.name}: {result.steps} macro steps of {system.macro_step:g} s to t={t_end:g} s "
               f"({args.master} master, {system.algorithm}) in {result.wall_s:.2f} s; steps per slave: {calls}")
         for p in saved:
             print(f"wrote {p}" + (" (the default; choose with --csv FILE or --rrd FILE)"

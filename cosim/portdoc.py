@@ -14,7 +14,7 @@ __all__ = ["ports_markdown", "fmu_markdown", "sync_readme"]
 def ports_markdown(models: Sequence[str] | None = None) -> str:
     """A markdown table per registered model: port, causality, type, size, unit, description."""
     out = []
-    for model in models or registry.model_names():
+    for model in models or registry.model_names(fmu=True):
         entry = registry.model(model)
         c = entry.load()()
         out.append(f"#### {entry.name}\n")
@@ -40,10 +40,17 @@ def fmu_markdown(path: Path) -> str:
         out.append(f"{md.description}\n")
     out.append("| port | causality | type | size | unit | description |")
     out.append("|---|---|---|---|---|---|")
+    undeclared = False
     for p in s.ports.values():
         first = s.variables[p.scalars[0]]
         size = "1" if p.size is None else str(p.size)
-        out.append(f"| `{p.name}` | {p.causality} | {p.type} | {size} | {p.unit or '-'} | {first.description} |")
+        unit = p.unit or "-"
+        if not p.unit and p.type == "Real":
+            unit, undeclared = "(none)", True
+        out.append(f"| `{p.name}` | {p.causality} | {p.type} | {size} | {unit} | {first.description} |")
+    if undeclared:
+        out.append("\n(none): no unit declared, which FMI does not read as dimensionless; "
+                   "such a variable connects to any unit.")
     return "\n".join(out)
 
 

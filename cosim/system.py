@@ -38,7 +38,7 @@ from .errors import ConfigurationError
 from .execution import Execution, Link, Member
 from .registry import registry
 from .resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
-from .slaves import InProcessSlave, Slave
+from .slaves import FMUSlave, InProcessSlave, Slave
 
 __all__ = ["System", "ComponentSpec", "Connection", "MASTERS"]
 
@@ -56,14 +56,28 @@ class ComponentSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     step_multiple: int = 1
     instance: Any = None
+    base_dir: Path | None = None  # relative paths among the parameters (a Table's file) start here
+
+
+#: Explicit type conversions a connection may ask for (``convert = "real"``), by target type.
+CONVERSIONS = {"real": "Real", "integer": "Integer", "boolean": "Boolean"}
+_NUMERIC = ("Real", "Integer", "Boolean", "Enumeration")
 
 
 @dataclass(frozen=True)
 class Connection:
-    """``source`` (an output) drives ``target`` (an input)."""
+    """``source`` (an output) drives ``target`` (an input).
+
+    ``convert`` asks for an explicit type conversion of a numeric source
+    (Real, Integer, Boolean, Enumeration): ``"real"`` (``float``), ``"integer"``
+    (rounded to the nearest integer) or ``"boolean"`` (``x != 0``); the target must
+    have that type. Without it the types must agree (Integer and Enumeration
+    interchange).
+    """
 
     source: str
     target: str
+    convert: str | None = None
 
 
 class System:
@@ -86,14 +100,19 @@ class System:
         Record every n-th base step.
     """
 
-    def __init__(self, start_time: float = 0.0, stop_time: float = 1.0, macro_step: float = 1e-3,
+    #: The master's times when neither the system nor (single-FMU system) the FMU gives them.
+    DEFAULT_TIMES = {"start_time": 0.0, "stop_time": 1.0, "macro_step": 1e-3}
+
+    def __init__(self, start_time: float | None = None, stop_time: float | None = None,
+                 macro_step: float | None = None,
                  algorithm: str | Algorithm = "jacobi", order: Sequence[str] | None = None,
                  record: str | Sequence[str] = "outputs", record_every: int = 1,
                  name: str = "system") -> None:
         self.name = name
-        self.start_time = start_time
-        self.stop_time = stop_time
-        self.macro_step = macro_step
+        #: times not given (None): from a single FMU's DefaultExperiment, else DEFAULT_TIMES
+        self._times = {"start_time": start_time, "stop_time": stop_time, "macro_step": macro_step}
+        #: where the times came from, set by :meth:`build` (a sentence, for the CLI)
+        self.times_note = ""
         self.algorithm = algorithm
         self.order = (list(order) if isinstance(order, (list, tuple)) else order) if order else None
         self.record = record
@@ -102,6 +121,52 @@ class System:
         self.connections: list[Connection] = []
         self._duplicates: list[str] = []
         self.base_dir = Path.cwd()
+
+    # ------------------------------------------------------------------ times
+    def _time(self, key: str) -> Any:
+        v = self._times[key]
+        return self.DEFAULT_TIMES[key] if v is None else v
+
+    start_time = property(lambda self: self._time("start_time"),
+                          lambda self, v: self._times.__setitem__("start_time", v), doc="Start time (s).")
+    stop_time = property(lambda self: self._time("stop_time"),
+                         lambda self, v: self._times.__setitem__("stop_time", v), doc="Stop time (s).")
+    macro_step = property(lambda self: self._time("macro_step"),
+                          lambda self, v: self._times.__setitem__("macro_step", v), doc="Base macro step (s).")
+
+    def _default_times(self) -> None:
+        """Fill the times not given from a single FMU member's DefaultExperiment; say where they come from."""
+        unset = [k for k, v in self._times.items() if v is None]
+        self.times_note = ""
+        if not unset:
+            return
+        specs = list(self.components.values())
+        names = ", ".join(k.replace("_", " ") for k in unset)
+        if len(specs) == 1 and specs[0].fmu is not None and Path(specs[0].fmu).is_file():
+            try:
+                from fmpy import read_model_description
+
+                de = read_model_description(str(specs[0].fmu), validate=False).defaultExperiment
+            except Exception:
+                de = None
+            if de is not None:
+                got = {"start_time": de.startTime, "stop_time": de.stopTime, "macro_step": de.stepSize}
+                used = []
+                for k in unset:
+                    if got[k] is not None:
+                        self._times[k] = float(got[k])
+                        used.append(f"{k.replace('_', ' ')} {float(got[k]):g} s")
+                if used:
+                    self.times_note = (f"{self.name}: {', '.join(used)} from the DefaultExperiment of "
+                                       f"{Path(specs[0].fmu).name}")
+                unset = [k for k in unset if self._times[k] is None]
+                names = ", ".join(k.replace("_", " ") for k in unset)
+        if unset:
+            why = ("a single FMU without them in its DefaultExperiment" if len(specs) == 1 and specs[0].fmu is not None
+                   else "DefaultExperiments are used for single-FMU systems only")
+            note = (f"{self.name}: no {names} given ({why}): using the master's default "
+                    + ", ".join(f"{k.replace('_', ' ')} {self.DEFAULT_TIMES[k]:g} s" for k in unset))
+            self.times_note = f"{self.times_note}; {note}" if self.times_note else note
 
     # ------------------------------------------------------------------ building
     def add(self, name: str, model: str | None = None, fmu: str | Path | None = None,
@@ -115,12 +180,16 @@ class System:
         if name in self.components:
             self._duplicates.append(name)
         self.components[name] = ComponentSpec(name, model, Path(fmu) if fmu is not None else None,
-                                              dict(parameters or {}), step_multiple, component)
+                                              dict(parameters or {}), step_multiple, component, self.base_dir)
         return self
 
-    def connect(self, source: str, target: str) -> "System":
-        """Connect output ``source`` to input ``target`` (``comp.port`` or ``comp.port[i]``)."""
-        self.connections.append(Connection(source, target))
+    def connect(self, source: str, target: str, convert: str | None = None) -> "System":
+        """Connect output ``source`` to input ``target`` (``comp.port`` or ``comp.port[i]``).
+
+        ``convert`` (``"real"``, ``"integer"``, ``"boolean"``) converts a numeric source of
+        another type explicitly (see :class:`Connection`).
+        """
+        self.connections.append(Connection(source, target, convert))
         return self
 
     @classmethod
@@ -182,11 +251,12 @@ class System:
             problems.append(f"{path.name}: 'connections' must be an array of tables [[connections]]")
             conns = []
         for i, c in enumerate(conns):
-            if not isinstance(c, dict) or set(c) != {"from", "to"}:
+            if not isinstance(c, dict) or not {"from", "to"} <= set(c) or set(c) - {"from", "to", "convert"}:
                 got = sorted(c) if isinstance(c, dict) else type(c).__name__
-                problems.append(f"connections[{i}]: expected a table with keys 'from' and 'to', got {got}")
+                problems.append(f"connections[{i}]: expected a table with keys 'from' and 'to' "
+                                f"(and optionally 'convert'), got {got}")
                 continue
-            system.connect(c["from"], c["to"])
+            system.connect(c["from"], c["to"], c.get("convert"))
         if problems:
             raise ConfigurationError(problems, what=str(path))
         return system
@@ -265,6 +335,7 @@ class System:
         resolvers : sequence of Resolver
             How members become slaves (default :data:`cosim.resolve.DEFAULT_RESOLVERS`).
         """
+        self._default_times()
         problems = self._check_settings()
         if master not in MASTERS:
             problems.append(f"master {master!r} is unknown; masters are: {', '.join(MASTERS)}")
@@ -300,18 +371,44 @@ class System:
             raise
 
     def _check_parameters(self, members: dict[str, Member]) -> list[str]:
+        """Start values: names, settability (FMI 2.0: parameters, inputs, initial exact/approx)
+        and, for FMUs, the declared min/max."""
         p = []
         for name, member in members.items():
             s = member.slave
             params = [n for n, port in s.ports.items() if port.causality == "parameter"]
+            settable_ports = [n for n, port in s.ports.items() if port.causality in ("parameter", "input")]
             spec_params = self.components[name].parameters
-            for k in spec_params:
-                ok = (k in s.variables and s.variables[k].causality == "parameter") or split_element(k)[0] in params
-                if not ok:
-                    p.append(f"{name}: no parameter {k!r}; parameters are: {', '.join(params) or '(none)'}")
+            for k, val in spec_params.items():
+                if k in s.variables:
+                    scalars, values = [k], [val]
+                elif k in s.ports:
+                    scalars = list(s.ports[k].scalars)
+                    values = list(val) if isinstance(val, (list, tuple)) and len(val) == len(scalars) else [val] * len(scalars)
+                elif split_element(k)[0] in s.ports and split_element(k)[0] in params:
+                    scalars, values = [], []  # an element of a structural/vector parameter
+                else:
+                    p.append(f"{name}: no parameter {k!r}; parameters are: {', '.join(params) or '(none)'}"
+                             + (f" (inputs and variables with initial exact/approx take start values too)"
+                                if isinstance(s, FMUSlave) else ""))
+                    continue
+                for sc, x in zip(scalars, values):
+                    v = s.variables.get(sc)
+                    if v is None:
+                        continue
+                    if not v.settable:
+                        p.append(f"{name}: {sc} cannot take a start value ({v.causality}, variability "
+                                 f"{v.variability or '-'}, initial {v.initial or '-'}); FMI 2.0 sets parameters, "
+                                 "inputs and variables with initial exact or approx")
+                        break
+                    if isinstance(s, FMUSlave) and v.type in ("Real", "Integer", "Enumeration") \
+                            and _number(x) and (v.min is not None and x < v.min or v.max is not None and x > v.max):
+                        p.append(f"{name} ({s.path.name}): start value {sc} = {x!r} is outside its range "
+                                 f"{v.range_text()}")
+                        break
             if isinstance(s, InProcessSlave):
                 # validate the values now, with the component's own validators
-                settable = {k: v for k, v in member.parameters.items() if split_element(k)[0] in params}
+                settable = {k: v for k, v in member.parameters.items() if split_element(k)[0] in settable_ports}
                 try:
                     s.set_parameters(settable)
                 except CosimError as exc:
@@ -361,8 +458,21 @@ class System:
             if len(sscal) != len(dscal):
                 problems.append(f"{label}: size mismatch, {len(sscal)} value(s) to {len(dscal)}")
                 continue
-            if spi.type != dpi.type and not ({spi.type, dpi.type} <= {"Integer", "Enumeration"}):
-                problems.append(f"{label}: type mismatch, {spi.type} to {dpi.type}")
+            if c.convert is not None:
+                want = CONVERSIONS.get(c.convert) if isinstance(c.convert, str) else None
+                if want is None:
+                    problems.append(f"{label}: convert = {c.convert!r} is unknown; conversions are: "
+                                    f"{', '.join(map(repr, CONVERSIONS))}")
+                    continue
+                if spi.type not in _NUMERIC or dpi.type != want and not (want == "Integer" and dpi.type == "Enumeration"):
+                    problems.append(f"{label}: convert = {c.convert!r} takes a numeric source to a {want} "
+                                    f"input, not {spi.type} to {dpi.type}")
+                    continue
+            elif spi.type != dpi.type and not ({spi.type, dpi.type} <= {"Integer", "Enumeration"}):
+                hint = ""
+                if spi.type in _NUMERIC and dpi.type in ("Real", "Integer", "Boolean"):
+                    hint = f' (ask for a conversion with convert = "{dpi.type.lower()}")'
+                problems.append(f"{label}: type mismatch, {spi.type} to {dpi.type}{hint}")
                 continue
             if not _units_agree(spi.unit, dpi.unit):
                 problems.append(f"{label}: unit mismatch, {spi.unit or 'dimensionless'!s} to {dpi.unit or 'dimensionless'}")
@@ -373,7 +483,9 @@ class System:
                     problems.append(f"input {dcomp}.{sc} has two sources: {driven[key]} and {c.source}")
                 else:
                     driven[key] = c.source
-            links.append(Link(scomp, tuple(sscal), dcomp, tuple(dscal)))
+            links.append(Link(scomp, tuple(sscal), dcomp, tuple(dscal),
+                              c.convert if c.convert is not None and CONVERSIONS[c.convert] != spi.type else None,
+                              spi.type == "String"))
         return links, problems
 
 
@@ -382,7 +494,9 @@ def _number(x: Any) -> bool:
 
 
 def _units_agree(a: str, b: str) -> bool:
-    if (a or "") == (b or ""):
+    """Whether two units are compatible. No unit is *not declared* in FMI (not
+    "dimensionless"), so a variable without one connects to any unit."""
+    if (a or "") == (b or "") or not a or not b:
         return True
     try:
         return parse_unit(a).same_as(parse_unit(b))
