@@ -35,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--modes", type=int, default=6, metavar="N", help="number of modes (default 6)")
     parser.add_argument("--elements-per-beam", type=int, default=1, metavar="N",
                         help="frame elements per beam (default 1)")
+    parser.add_argument("--rrd", metavar="FILE", help="also write a Rerun recording that animates each mode "
+                                                      "shape of the clamped truss (one 3D view per mode)")
     parser.add_argument("--spacecraft", action="store_true",
                         help="free-flying spacecraft (hub + boom + truss): reduced model with recoil "
                              "beside the full FE, instead of the clamped antenna")
@@ -173,7 +175,22 @@ def _main_spacecraft(args: argparse.Namespace) -> int:
 def main(args: argparse.Namespace) -> int:
     """Run ``cosim modal``; prints a table or JSON. Returns the exit status (0)."""
     if getattr(args, "spacecraft", False):
+        if getattr(args, "rrd", None):
+            raise ParameterError("--rrd animates the clamped truss's modes; it does not combine with --spacecraft")
         return _main_spacecraft(args)
+    if getattr(args, "rrd", None):
+        from pathlib import Path
+
+        from .mode_view import log_modes
+
+        path = Path(args.rrd)
+        if path.is_dir():
+            raise ParameterError(f"--rrd {path}: is a folder; expected a recording file name")
+        res = analyse(args.bays, args.bay_width, args.height, args.modes, getattr(args, "elements_per_beam", 1))
+        log_modes(path, args.modes, n_bays=args.bays, bay_width=args.bay_width, height=args.height,
+                  elements_per_beam=getattr(args, "elements_per_beam", 1))
+        if not args.json:
+            print(f"wrote {path} ({args.modes} mode shapes)")
     res = analyse(args.bays, args.bay_width, args.height, args.modes,
                   getattr(args, "elements_per_beam", 1))
     if args.json:

@@ -125,3 +125,18 @@ def test_modal_spacecraft_bad_input_one_line_exit_2(argv, match, capsys):
     code, out, err = _cosim(["modal", "--spacecraft", *argv, "--json"], capsys)
     assert code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and re.search(match, err), err
+
+
+def test_modal_rrd_writes_one_animated_entity_per_mode(tmp_path, capsys, monkeypatch):
+    from cosim.cli import main
+    from cosim.rrd import read_entities
+
+    monkeypatch.setenv("RERUN", "on")
+    rrd = tmp_path / "modes.rrd"
+    assert main(["modal", "--modes", "3", "--rrd", str(rrd)]) == 0
+    assert f"wrote {rrd}" in capsys.readouterr().out
+    entities = set(read_entities(rrd))
+    assert {f"/modes/mode{k}/beams" for k in (1, 2, 3)} <= entities
+    assert "/modes/mode4/beams" not in entities
+    assert main(["modal", "--rrd", str(tmp_path)]) == 2   # a folder: one line, exit 2
+    assert "is a folder" in capsys.readouterr().err
