@@ -1,6 +1,6 @@
 """The ``cosim`` command line (also ``python -m cosim``).
 
-Generic sub-commands: ``build``, ``run``, ``ports``, ``inspect``, ``plot``; installed
+Generic sub-commands: ``build``, ``run``, ``ports``, ``inspect``, ``plot``, ``sweep``; installed
 applications add theirs through :mod:`cosim.registry` (the spacecraft
 application adds ``modal`` and ``reproduce``). A user
 mistake gets one line on stderr (``cosim: error: ...``) and exit status 2 (bad
