@@ -58,7 +58,15 @@ def test_committed_report_is_rendered_from_committed_json():
     assert DEFAULT_JSON.exists() and DEFAULT_REPORT.exists(), "run `cosim reproduce` and commit docs/reproduction.*"
     results = json.loads(DEFAULT_JSON.read_text())
     assert set(results) - {"_meta"} == set(SECTIONS)
-    assert DEFAULT_REPORT.read_text() == render_markdown(results)
+    from hooptruss.figures import FIGURES
+    from hooptruss.reproduce.driver import committed_figures
+
+    figures = committed_figures()
+    assert sum(len(v) for v in figures.values()) == len(FIGURES)  # every paper figure is there
+    assert DEFAULT_REPORT.read_text() == render_markdown(results, figures)
+    for paths in figures.values():
+        for p in paths:
+            assert f"]({p})" in DEFAULT_REPORT.read_text()   # and embedded
 
 
 @pytest.mark.slow

@@ -287,8 +287,8 @@ def _paper_as_written_report(r: dict[str, Any]) -> list[str]:
         "",
         "The paper_as_written reading takes eq. (24)'s D as the thermal modal force alone, "
         "D = -delta^T Phi^T P, without the restoring -Lambda eta: the deformation's quasi-static torque then "
-        "acts on the hub like an external torque, angular momentum is not conserved (dH/dt = R(q) D to first "
-        "order), and the uncontrolled attitude diverges like t^2 under the slowly varying D "
+        "acts on the hub like an external torque, angular momentum is not conserved (its rate is the dropped "
+        "restoring torque, see below), and the uncontrolled attitude diverges like t^2 under the slowly varying D "
         f"(pitch {p['peak_pitch_deg_100s']:.2g} deg at 100 s, {p['peak_pitch_deg_600s']:.2g} deg at 600 s, ratio "
         f"{p['peak_pitch_deg_600s'] / p['peak_pitch_deg_100s']:.0f}; 36 for a constant D, more here because D "
         "still builds up with the slow beams' thermal transient): Figure 14's divergence. It is unphysical: an internal load cannot change the total momentum. Check of "

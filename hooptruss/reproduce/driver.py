@@ -14,7 +14,7 @@ from components.errors import CosimError
 
 from . import SECTIONS
 
-__all__ = ["run_sections", "render_markdown", "main", "DEFAULT_REPORT", "DEFAULT_JSON"]
+__all__ = ["run_sections", "render_markdown", "committed_figures", "main", "DEFAULT_REPORT", "DEFAULT_JSON"]
 
 DEFAULT_REPORT = Path(__file__).resolve().parents[2] / "docs" / "reproduction.md"
 #: The JSON that the default report is rendered from (committed beside it).
@@ -45,6 +45,26 @@ def run_sections(sections: Sequence[str], echo: bool = True) -> dict[str, Any]:
             print()
             print(f"[{s}: {time.perf_counter() - t:.2f} s]", file=sys.stderr)
     out["_meta"] = {"sections": list(sections)}
+    return out
+
+
+def committed_figures(report: Path = DEFAULT_REPORT) -> dict[str, list[str]]:
+    """The figure embeds of the default report: ``{section: [paths relative to the report]}``.
+
+    The figures of :data:`hooptruss.figures.FIGURES` that exist in
+    ``docs/figures``, in their declared order; what :func:`main` passes to
+    :func:`render_markdown` after writing them.
+    """
+    import os
+
+    from hooptruss.figures import DEFAULT_DIR, FIGURES
+
+    out: dict[str, list[str]] = {}
+    for name, (section, _) in FIGURES.items():
+        path = DEFAULT_DIR / name
+        if path.exists():
+            out.setdefault(section, []).append(
+                Path(os.path.relpath(path.resolve(), Path(report).resolve().parent)).as_posix())
     return out
 
 
