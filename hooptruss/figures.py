@@ -60,7 +60,8 @@ def _vec(res: Any, port: str, n: int) -> np.ndarray:
     return np.column_stack([res.column(f"{port}[{i + 1}]") for i in range(n)])
 
 
-def compute_series(thermal_stop: float | None = None, attitude_stop: float = 10.0) -> dict[str, Any]:
+def compute_series(thermal_stop: float | None = None, attitude_stop: float = 10.0,
+                   figure14_stop: float = 600.0) -> dict[str, Any]:
     """Time series for the figures (plain arrays, a function of the code alone).
 
     Parameters
@@ -69,6 +70,9 @@ def compute_series(thermal_stop: float | None = None, attitude_stop: float = 10.
         Stop time of the thermal scenario (default: the file's, 4000 s).
     attitude_stop : float
         Stop time of the controlled and uncontrolled runs (s).
+    figure14_stop : float
+        Stop time of the monolithic-reference runs of Figure 14, physical and
+        ``paper_as_written`` (s).
     """
     from cosim.system import System
 
@@ -111,6 +115,13 @@ def compute_series(thermal_stop: float | None = None, attitude_stop: float = 10.
             d["Tc"] = _vec(r, "controller.Tc", 3)
             d["limit"] = 0.03
         out[key] = d
+    # Figure 14 over the paper's 600 s: the physical model beside the paper_as_written reading
+    from .reference import run_reference
+
+    for key, tm in (("physical", "physical"), ("paper_as_written", "paper_as_written")):
+        ref = run_reference(figure14_stop, None, attitude={"torque_model": tm}, structure={"torque_model": tm},
+                            t_segment=figure14_stop / 600.0)
+        out["uncontrolled"][key] = {"t": ref.t, "euler_deg": np.degrees(ref.euler)}
     return out
 
 
@@ -189,8 +200,26 @@ def plot_all(series: dict[str, Any], out_dir: str | Path) -> dict[str, list[Path
     paths["fig13_modal_coordinates.png"] = _save(plt, fig, out / "fig13_modal_coordinates.png")
 
     # Figures 14-17: attitude and rates, one panel per axis (their scales differ by decades)
-    for name, key, field, unit in (("fig14_uncontrolled_attitude.png", "uncontrolled", "euler_deg", "deg"),
-                                   ("fig15_16_controlled_attitude.png", "controlled", "euler_deg", "deg"),
+    # Figure 14: |attitude| on a log scale, 600 s, the physical model (bounded: momentum conserved)
+    # beside the paper_as_written reading (the thermal modal force as an external torque: t^2)
+    name = "fig14_uncontrolled_attitude.png"
+    plt, fig, ax = _fig(3, 1, 1.9)
+    for j in range(3):
+        a = ax[j, 0]
+        for key, style, label in (("physical", "-", "physical (momentum conserved)"),
+                                  ("paper_as_written", "--", "paper_as_written (D = -delta^T Phi^T P)")):
+            d = series["uncontrolled"][key]
+            a.semilogy(d["t"][1:], np.abs(d["euler_deg"][1:, j]) + 1e-30, style, color=_c(AXIS_COLORS[j]),
+                       lw=1.3, label=label)
+        a.set_ylabel(f"|{_AX[j]}| (deg)")
+        a.grid(True, alpha=0.3, which="both")
+    ax[0, 0].legend(fontsize=8, loc="lower right")
+    ax[0, 0].set_title(FIGURES[name][1] + f", {series['uncontrolled']['physical']['t'][-1]:g} s: bounded, "
+                       "and the paper's divergence", fontsize=10)
+    ax[-1, 0].set_xlabel("time (s)")
+    paths[name] = _save(plt, fig, out / name)
+
+    for name, key, field, unit in (("fig15_16_controlled_attitude.png", "controlled", "euler_deg", "deg"),
                                    ("fig17_angular_rate.png", "controlled", "w_deg_s", "deg/s")):
         d = series[key]
         plt, fig, ax = _fig(3, 1, 1.9)

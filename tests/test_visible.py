@@ -121,7 +121,7 @@ def test_plot(tmp_path, capsys):
 def test_figures_written_and_deterministic(tmp_path):
     from hooptruss.figures import FIGURES, compute_series, plot_all
 
-    series = compute_series(thermal_stop=200.0, attitude_stop=0.5)
+    series = compute_series(thermal_stop=200.0, attitude_stop=0.5, figure14_stop=12.0)
     a = plot_all(series, tmp_path / "a")
     b = plot_all(series, tmp_path / "b")
     assert sorted(p.name for ps in a.values() for p in ps) == sorted(FIGURES)
