@@ -73,7 +73,7 @@ from components.base import split_element
 from components.errors import ComponentError, CosimError
 
 __all__ = ["Study", "StudyError", "Metric", "Axis", "Distribution", "STATS", "DISTRIBUTIONS", "SYSTEM_KEYS",
-           "run_point", "run_id", "plot_results", "local_cluster"]
+           "run_point", "run_point_isolated", "run_id", "plot_results", "local_cluster"]
 
 #: Built-in statistics of a metric over the recorded samples.
 STATS = ("max", "min", "final", "rms", "mean", "time_above")
@@ -495,6 +495,96 @@ def run_point(system: Any, point: Mapping[str, Any], *, master: str, metrics: Se
             ex.terminate()
         _install_exit_hook()
     row["wall_s"] = time.perf_counter() - t0
+    row["worker"] = _worker_name()
+    return row
+
+
+_RUNNER: list[Any] = []  # this worker's run process (a subprocess.Popen), started on first use
+
+
+def _send(stream: Any, obj: Any) -> None:
+    import pickle
+    import struct
+
+    data = pickle.dumps(obj)
+    stream.write(struct.pack("<Q", len(data)))
+    stream.write(data)
+    stream.flush()
+
+
+def _recv(stream: Any) -> Any:
+    import pickle
+    import struct
+
+    head = stream.read(8)
+    if len(head) < 8:
+        raise EOFError("the run process closed its pipe")
+    (n,) = struct.unpack("<Q", head)
+    data = stream.read(n)
+    if len(data) < n:
+        raise EOFError("the run process closed its pipe")
+    return pickle.loads(data)
+
+
+def _runner() -> Any:
+    import subprocess
+
+    if _RUNNER and _RUNNER[0].poll() is not None:
+        _RUNNER.clear()
+    if not _RUNNER:
+        code = "from cosim.study import _runner_main; _runner_main()"
+        # stderr is the worker's: an unread pipe would block a chatty FMU
+        _RUNNER.append(subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE))
+    return _RUNNER[0]
+
+
+def _runner_main() -> None:
+    """The run process: points in on stdin, rows out on stdout (pickles this package wrote), until EOF."""
+    import os
+
+    from .slaves import exit_without_teardown
+
+    inp, out = sys.stdin.buffer, os.fdopen(os.dup(sys.stdout.fileno()), "wb")
+    sys.stdout = sys.stderr  # nothing a model prints may corrupt the protocol
+    while True:
+        try:
+            system, point, kw = _recv(inp)
+        except EOFError:
+            break
+        _send(out, run_point(system, point, **kw))
+    out.flush()
+    exit_without_teardown(0)  # pythonfmu 0.7.0 can abort in interpreter teardown
+    sys.exit(0)
+
+
+def run_point_isolated(system: Any, point: Mapping[str, Any], **kw: Any) -> dict[str, Any]:
+    """:func:`run_point` in this worker's own run process (the task of FMU-master studies).
+
+    pythonfmu FMUs run Python inside the host process and cross into it at every
+    FMI call. Inside a Dask worker the co-simulation runs in a thread of the task
+    pool beside the worker's event loop and profiler, and an FMU run there was
+    measured 30-45 % slower than in a plain process (in-process runs were not).
+    Each worker therefore keeps one run process (a child started once and
+    reused, so the FMUs' modules and their modal data stay loaded between runs;
+    Dask's daemonic workers cannot use multiprocessing) in which the
+    co-simulation runs on the main thread. It also isolates the worker from an
+    FMU that crashes: a dead run process is a ``failed`` row saying how it died,
+    and the next run starts a new one.
+    """
+    import signal as _signal
+
+    proc = _runner()
+    try:
+        _send(proc.stdin, (system, dict(point), kw))
+        row = _recv(proc.stdout)
+    except (EOFError, BrokenPipeError, OSError):
+        code = proc.wait()
+        _RUNNER.clear()
+        how = f"signal {_signal.Signals(-code).name}" if code < 0 else f"exit status {code}"
+        row = {"run_id": run_id(point), "index": kw.get("index", 0), **point,
+               **{m.name: float("nan") for m in kw.get("metrics", ())}, "status": "failed",
+               "error": f"the run's process died ({how}); see the worker's log", "wall_s": float("nan")}
     row["worker"] = _worker_name()
     return row
 
@@ -1010,7 +1100,8 @@ class Study:
         system = client.scatter(self.system, broadcast=True, hash=False)
         futures = {}
         for i, pt in todo:
-            f = client.submit(run_point, system, pt, index=i, csv_path=self._csv_path(run_id(pt)), pure=False,
+            task = run_point_isolated if kw.get("master") == "fmu" else run_point
+            f = client.submit(task, system, pt, index=i, csv_path=self._csv_path(run_id(pt)), pure=False,
                               **{k: v for k, v in kw.items() if k != "fmus"}, fmus=shipped)
             futures[f] = (i, pt)
         bar = _Progress(len(todo), enabled=progress)
