@@ -73,7 +73,8 @@ from components.base import split_element
 from components.errors import ComponentError, CosimError
 
 __all__ = ["Study", "StudyError", "Metric", "Axis", "Distribution", "STATS", "DISTRIBUTIONS", "SYSTEM_KEYS",
-           "run_point", "run_point_isolated", "run_id", "plot_results", "local_cluster"]
+           "run_point", "run_point_isolated", "run_process", "stop_run_process", "run_id", "plot_results",
+           "local_cluster"]
 
 #: Built-in statistics of a metric over the recorded samples.
 STATS = ("max", "min", "final", "rms", "mean", "time_above")
@@ -537,6 +538,20 @@ def _runner() -> Any:
         _RUNNER.append(subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
                                         stdout=subprocess.PIPE))
     return _RUNNER[0]
+
+
+def run_process() -> Any | None:
+    """This process's run process (a :class:`subprocess.Popen`) if one was started, else ``None``."""
+    return _RUNNER[0] if _RUNNER else None
+
+
+def stop_run_process(timeout: float = 30.0) -> int | None:
+    """End this process's run process (it leaves at the end of its input); its exit status, or ``None``."""
+    if not _RUNNER:
+        return None
+    proc = _RUNNER.pop()
+    proc.stdin.close()
+    return proc.wait(timeout=timeout)
 
 
 def _runner_main() -> None:

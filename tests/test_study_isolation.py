@@ -8,7 +8,7 @@ import signal
 import pytest
 
 from components.oscillator import CoupledMass
-from cosim.study import _RUNNER, run_point_isolated
+from cosim.study import run_point_isolated, run_process, stop_run_process
 from cosim.system import System
 
 
@@ -34,9 +34,9 @@ def test_a_crashing_run_is_a_failed_row_and_the_next_run_gets_a_new_process():
     for _ in range(2):   # a healthy run afterwards, twice in the same (new) run process
         row = run_point_isolated(_system(CoupledMass(x0=0.1)), {}, master="fmu", metrics=[])
         assert row["status"] == "ok", row["error"]
-        pid = _RUNNER[0].pid
+        pid = run_process().pid
         assert first in (None, pid)
         first = pid
     assert os.getpid() != first   # not this process
-    _RUNNER[0].stdin.close()      # the run process ends at EOF
-    assert _RUNNER.pop().wait(timeout=30) == 0
+    assert stop_run_process() == 0   # the run process ends at the end of its input
+    assert run_process() is None
