@@ -258,7 +258,9 @@ class Port:
         if self.type == "Boolean" and any(isinstance(x, (str, bytes)) for x in np.ravel(np.array(value, dtype=object))):
             raise bad  # np.array("False", dtype=bool) is True
         if a.ndim == 0:
-            a = np.full(self.size, a.item(), dtype=dtype)
+            # a list, not np.full: np.full goes through numpy's string type for a str, which drops
+            # trailing NUL characters ('\x00' became '')
+            a = np.array([a.item()] * self.size, dtype=dtype)
         if a.shape != (self.size,):
             raise PortError(
                 f"{owner}.{self.name}: expected a vector of length {self.size}, got shape {a.shape}"

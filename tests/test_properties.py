@@ -8,6 +8,7 @@ properties found (fixed), kept as regression tests.
 from __future__ import annotations
 
 import math
+import os
 import random
 import string
 
@@ -25,7 +26,10 @@ from cosim.algorithms import graph_order
 from cosim.execution import Link
 from cosim.slaves import VarInfo, group_ports
 
-FAST = settings(max_examples=150, deadline=None, database=None)   # no .hypothesis/ in the tree
+# no .hypothesis/ in the tree; under CI the examples are derandomised (the same every run, so a
+# landing never depends on the draw); locally each run explores new ones (HYPOTHESIS_RANDOM=1 too)
+_CI = os.environ.get("CI") == "true" and not os.environ.get("HYPOTHESIS_RANDOM")
+FAST = settings(max_examples=150, deadline=None, database=None, derandomize=_CI)
 
 IDENT = st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,10}", fullmatch=True)
 INDEX = st.integers(min_value=1, max_value=10**6)
@@ -483,3 +487,9 @@ def test_wrap_angle_just_above_pi():
         w = float(wrap_angle(a))
         assert -math.pi < w <= math.pi, (a, w)
         assert float(wrap_angle(w)) == w
+
+
+def test_string_vector_filled_from_a_scalar_keeps_nul_characters():
+    # found by test_vector_coerce_is_idempotent_shaped_and_broadcasts on another seed
+    np.testing.assert_array_equal(_port("String", 2).coerce("a\x00"), np.array(["a\x00", "a\x00"], dtype=object))
+    assert list(_port("String", 1).coerce("\x00")) == ["\x00"]
