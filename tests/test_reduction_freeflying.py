@@ -243,7 +243,7 @@ def test_momentum_conserved_reduced_free_flying_with_recoil(temps):
 
 def test_static_correction_along_thermal_transient():
     """3 modes + residual along the 600 s transient from 330 K, against all constrained modes."""
-    from hooptruss.issue10_numbers import transient_check
+    from hooptruss.transient_check import transient_check
 
     r = transient_check(3, 600.0, 0.1)
     print(f"transient, max over nodes and time: modal only {r['err_modal']:.3f}, "
