@@ -188,6 +188,7 @@ def code_hash(target: type | str, extra: str = "") -> str:
             h.update(f"{top}/{p.relative_to(root)}".encode())
             h.update(p.read_bytes())
     h.update((_HERE / "slave_template.py").read_bytes())
+    h.update((_HERE / "statecodec.py").read_bytes())
     h.update(Path(__file__).read_bytes())
     h.update(extra.encode())
     return h.hexdigest()[:12]
@@ -257,6 +258,9 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     pkg = f"fmu_{top}_{build_id}"
     private = {t: f"fmu_{t}_{build_id}" for t in packages}
     script_module = f"cosim_{model}_{build_id}"
+    codec_module = f"fmu_statecodec_{build_id}"
+    # every serialised state carries this key; a state of another model, code or structure is refused
+    state_key = f"{model}:{code_hash(cls)}:{hashlib.sha256(structural_json.encode()).hexdigest()[:12]}"
     rel_module = cls.__module__[len(top) + 1:]
 
     template = (_HERE / "slave_template.py").read_text()
@@ -265,6 +269,8 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     script = (template.replace("SlaveTemplate", model)
               .replace("@PKG@", pkg).replace("@MODULE@", rel_module).replace("@CLASS@", cls.__name__)
               .replace("'@STRUCTURAL@'", repr(structural_json)).replace("'@UNITS@'", repr(units_json))
+              .replace("@CODEC@", codec_module).replace("@STATEKEY@", state_key)
+              .replace("'@PRIVATE@'", repr(json.dumps({q: t for t, q in private.items()}, sort_keys=True)))
               .replace("@VERSION@", version).replace("@GENERATOR@", f"hooptruss-cosim {version}"))
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -273,6 +279,8 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
         tmp = Path(tmp)
         script_path = tmp / f"{script_module}.py"
         script_path.write_text(script)
+        codec_path = tmp / f"{codec_module}.py"
+        codec_path.write_text((_HERE / "statecodec.py").read_text())
         for t, (root, files) in packages.items():
             for p in files:
                 target_path = tmp / private[t] / p.relative_to(root)
@@ -283,14 +291,14 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
                 target_path.write_text(text)
         try:
             FmuBuilder.build_FMU(
-                script_path, dest=dest, project_files=[tmp / private[t] for t in packages],
+                script_path, dest=dest, project_files=[codec_path, *(tmp / private[t] for t in packages)],
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                 canHandleVariableCommunicationStepSize=True,
             )
         finally:
             # the builder imported our script and private package: forget them
             for name in list(sys.modules):
-                if name == script_module or any(name == q or name.startswith(q + ".") for q in private.values()):
+                if name in (script_module, codec_module) or any(name == q or name.startswith(q + ".") for q in private.values()):
                     del sys.modules[name]
             while str(tmp) in sys.path:
                 sys.path.remove(str(tmp))

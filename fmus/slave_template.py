@@ -11,10 +11,11 @@ internal state onto the FMU state.
 
 import importlib
 import json
-import pickle
+import sys
 import traceback
 from xml.etree.ElementTree import Element, SubElement
 
+import numpy as np
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
@@ -27,6 +28,12 @@ _STRUCTURAL = json.loads('@STRUCTURAL@')
 _GENERATOR = "@GENERATOR@"
 #: <BaseUnit> attributes per unit string, computed at build time (fmus.adapter)
 _UNITS = json.loads('@UNITS@')
+#: FMU states: the binary layout of fmus/statecodec.py (never pickle), private copy @CODEC@
+_CODEC = importlib.import_module("@CODEC@")
+#: written into every serialised state and checked on reading it: model, code and structure
+_STATE_KEY = "@STATEKEY@"
+#: private package name -> the package it copies (dataclass names in states use the latter)
+_PRIVATE = json.loads('@PRIVATE@')
 
 _VARTYPE = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _PYTYPE = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
@@ -209,15 +216,74 @@ class SlaveTemplate(Fmi2Slave):
         return {"component": self._c.get_state()}
 
     def _set_fmu_state(self, state):
+        why = self._state_problem(state)
+        if why:
+            # refused: keep the current state, log the reason with status error, and fail the
+            # next doStep (pythonfmu 0.7.0 cannot return fmi2Error here, only fmi2Fatal by
+            # raising, which destroys the instance), so no host steps on believing it restored
+            self._fail(f"{self.instance_name}: FMU state rejected: {why}")
+            return
         try:
             self._c.set_state(state["component"])
         except Exception as exc:
             self._fail(f"{self.instance_name}: cannot restore the FMU state: {exc}")
 
+    def _state_problem(self, state):
+        """Why ``state`` (from :meth:`_fmu_state_from_bytes`) is not one of this model's, or None."""
+        if not isinstance(state, dict):
+            return "not a state of this FMU"
+        why = state.get("rejected") or state.get("unsaved")
+        if why:
+            return why
+        snap = state.get("component")
+        values = snap.get("values") if isinstance(snap, dict) else None
+        if not isinstance(values, dict) or set(values) != set(self._c._values):
+            return "its port values are not this model's ports"
+        for name, now in self._c._values.items():
+            got = values[name]
+            if isinstance(now, np.ndarray):
+                if not (isinstance(got, np.ndarray) and got.shape == now.shape and got.dtype == now.dtype):
+                    return f"port {name}: expected an array {now.dtype}{list(now.shape)}"
+            elif isinstance(got, np.ndarray) or type(got) is not type(now):
+                return f"port {name}: expected a {type(now).__name__}"
+        return None
+
+    # Serialised states are untrusted bytes from the host: fmus/statecodec.py builds
+    # only plain values and this FMU's own dataclasses, never runs code from them.
+    # pythonfmu calls these two on the class; nothing may raise into it (see _fail).
     @staticmethod
     def _fmu_state_to_bytes(state):
-        return pickle.dumps(state, protocol=4)
+        try:
+            return _CODEC.encode(state, _STATE_KEY, _type_name)
+        except Exception as exc:  # a component state outside the format: refused on restore
+            return _CODEC.encode({"unsaved": f"the state could not be serialised: {exc}"}, _STATE_KEY)
 
     @staticmethod
     def _fmu_state_from_bytes(state):
-        return pickle.loads(state)
+        try:
+            return _CODEC.decode(state, _STATE_KEY, _resolve_type)
+        except Exception as exc:
+            return {"rejected": f"fmi2DeSerializeFMUstate: {exc}"}
+
+
+def _type_name(t):
+    """``package.module:Qualname`` of a dataclass of this FMU, its private package name undone."""
+    mod = t.__module__
+    for private, top in _PRIVATE.items():
+        if mod == private or mod.startswith(private + "."):
+            return top + mod[len(private):] + ":" + t.__qualname__
+    raise TypeError(f"{mod}.{t.__qualname__} is not a class of this FMU")
+
+
+def _resolve_type(name):
+    """The dataclass ``name`` written by :func:`_type_name`, if this FMU has loaded it (no import)."""
+    mod, _, qual = name.partition(":")
+    top, dot, rest = mod.partition(".")
+    private = next((p for p, t in _PRIVATE.items() if t == top), None)
+    module = sys.modules.get(private + dot + rest) if private else None
+    obj = module
+    for part in qual.split(".") if module is not None else ():
+        if not part.isidentifier() or part.startswith("__"):
+            return None
+        obj = getattr(obj, part, None)
+    return obj if isinstance(obj, type) else None
