@@ -331,11 +331,46 @@ class Component:
             (structural if split_element(k)[0] in cls.structural_defaults else rest)[k] = v
         return structural, rest
 
+    @classmethod
+    def canonical_structural(cls, values: Mapping[str, Any], owner: str | None = None) -> dict[str, Any]:
+        """Structural values with the defaults filled in, each converted to its default's type.
+
+        Structural parameters fix port sizes and name FMU builds, so they are
+        strict: an Integer one takes a Python or numpy integer only (not
+        ``16.0``, ``"16"`` or ``True``), a Boolean one a bool, a String one a
+        str, a Real one a finite number. Equal values give equal results (the
+        FMU cache keys on them).
+
+        Raises
+        ------
+        ParameterError
+            One line naming each bad parameter and what was expected.
+        ComponentError
+            A name that is not a structural parameter (element names included).
+        """
+        owner = owner or cls.model_name
+        unknown = [k for k in values if k not in cls.structural_defaults]
+        if unknown:
+            raise ComponentError(
+                f"{owner}: {', '.join(map(repr, unknown))} {'is not a structural parameter' if len(unknown) == 1 else 'are not structural parameters'}"
+                f"; structural parameters are: {', '.join(cls.structural_defaults) or '(none)'}"
+                + (" (a structural parameter is set whole, not by element)"
+                   if any(split_element(str(k))[1] is not None for k in unknown) else ""))
+        out, problems = {}, []
+        for k, default in cls.structural_defaults.items():
+            try:
+                out[k] = _structural_value(values.get(k, default), default, f"{owner}.{k}")
+            except ParameterError as exc:
+                problems.append(str(exc))
+        if problems:
+            raise ParameterError("; ".join(problems))
+        return out
+
     def __init__(self, instance_name: str | None = None, **params: Any) -> None:
         self.instance_name = instance_name or self.model_name
-        self.structural: dict[str, Any] = dict(self.structural_defaults)
-        struct_given = {k: v for k, v in params.items() if k in self.structural}
-        self.structural.update(struct_given)
+        struct_given = {k: v for k, v in params.items() if k in self.structural_defaults}
+        self.structural: dict[str, Any] = self.canonical_structural(struct_given, self.instance_name)
+        self.check_structural()  # bounds, before declare_ports sizes anything by them
         ports = list(self.declare_ports())
         names = [p.name for p in ports]
         dup = {n for n in names if names.count(n) > 1}
@@ -375,6 +410,14 @@ class Component:
             self.structural[k] = self._values[k]
 
     # ---------------------------------------------------------------- to override
+    def check_structural(self) -> None:
+        """Raise :class:`ParameterError` if ``self.structural`` is out of range (default: nothing).
+
+        Called before :meth:`declare_ports`, with values already of the right
+        type (:meth:`canonical_structural`): the place for upper bounds that keep
+        port sizes and memory finite.
+        """
+
     def declare_ports(self) -> Iterable[Port]:
         """Return every port; may depend on ``self.structural``."""
         return ()
@@ -508,6 +551,32 @@ class Component:
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.instance_name!r}: {len(self._ports)} ports>"
+
+
+def _structural_value(v: Any, default: Any, label: str) -> Any:
+    """``v`` as a structural value of the type of ``default`` (see :meth:`Component.canonical_structural`)."""
+    if isinstance(v, np.ndarray) and v.ndim == 0:
+        v = v.item()
+    what = f"the text {v!r}" if isinstance(v, (str, bytes)) else f"{_short(v)} ({type(v).__name__})"
+    if isinstance(default, (bool, np.bool_)):
+        if isinstance(v, (bool, np.bool_)):
+            return bool(v)
+        raise ParameterError(f"{label} = {what}: expected a Boolean (true or false)")
+    if isinstance(default, (int, np.integer)):
+        if isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)):
+            return int(v)
+        raise ParameterError(f"{label} = {what}: expected an integer (a structural parameter takes "
+                             "no fraction, text or Boolean)")
+    if isinstance(default, (float, np.floating)):
+        if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_)) \
+                and math.isfinite(v):
+            return float(v)
+        raise ParameterError(f"{label} = {what}: expected a finite number")
+    if isinstance(default, str):
+        if isinstance(v, str):
+            return v
+        raise ParameterError(f"{label} = {what}: expected a String")
+    return v
 
 
 def _equal(a: Any, b: Any) -> bool:

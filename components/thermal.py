@@ -74,7 +74,7 @@ import numpy as np
 from .base import Choice, Component, Port, Predicate, Range, input_port, output_port, parameter
 from .errors import ParameterError, StepError
 from .spacecraft import STEEL, SURFACE, T_INITIAL, TRUSS, TUBE
-from .structure.geometry import BEAM_CLASSES, HoopTruss, hoop_truss
+from .structure.geometry import BEAM_CLASSES, MAX_BAYS, HoopTruss, hoop_truss
 
 __all__ = [
     "SIGMA",
@@ -304,7 +304,7 @@ def _pieces(a: float, b: float, t_exit: float, pen: float) -> list[tuple[float, 
 # --------------------------------------------------------------------------- component
 def _n_bays_ok(v: Any) -> bool:
     try:
-        return int(v) == v and int(v) >= 3
+        return int(v) == v and 3 <= int(v) <= MAX_BAYS
     except (TypeError, ValueError, OverflowError):
         return False
 
@@ -350,7 +350,7 @@ class Thermal(Component):
         return [
             parameter("n_bays", TRUSS.n_bays, "", "number of bays of the hoop truss (n_beams = 4 n_bays)",
                       type="Integer", structural=True,
-                      check=Predicate(_n_bays_ok, "an integer >= 3")),
+                      check=Predicate(_n_bays_ok, f"an integer in [3, {MAX_BAYS}]")),
             parameter("mode", "paper", "", "lighting: 'paper' (four beam classes from beta0) or "
                       "'geometric' (every beam from the sun_dir input)", type="String",
                       check=Choice(("paper", "geometric"))),

@@ -11,23 +11,134 @@ import rebuilds nothing.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
+import sys
 import threading
+import zipfile
 from pathlib import Path
 from typing import Any, Mapping
 
 from components.errors import ComponentError
 
-__all__ = ["fmu_for", "cache_dir"]
+__all__ = ["fmu_for", "cache_dir", "structural_key", "verify_entry"]
 
 _LOCK = threading.Lock()
+#: Files already verified in this process (path -> (size, mtime_ns)): hash each entry once.
+_VERIFIED: dict[str, tuple[int, int]] = {}
 
 
 def cache_dir() -> Path:
-    """Folder of the FMU cache."""
-    return Path(os.environ.get("COSIM_FMU_CACHE", Path.home() / ".cache" / "hooptruss-cosim"))
+    """Folder of the FMU cache (``$COSIM_FMU_CACHE``, default ``~/.cache/hooptruss-cosim``).
+
+    Raises
+    ------
+    ComponentError
+        ``COSIM_FMU_CACHE`` set but empty (it would build into the current folder).
+    """
+    value = os.environ.get("COSIM_FMU_CACHE")
+    if value is None:
+        return Path.home() / ".cache" / "hooptruss-cosim"
+    if not value.strip():
+        raise ComponentError("COSIM_FMU_CACHE is set but empty; unset it (default ~/.cache/hooptruss-cosim) "
+                             "or name a folder for the FMU cache")
+    return Path(value).expanduser()
+
+
+def structural_key(cls: type, structural: Mapping[str, Any]) -> dict[str, Any]:
+    """The structural parameters an FMU is built with, in canonical form (the cache key).
+
+    Defaults are filled in and values canonicalised by the component
+    (:meth:`components.base.Component.canonical_structural`), so ``{}``,
+    ``{"n_bays": 16}`` and ``{"n_bays": numpy.int64(16)}`` share one entry.
+    """
+    return cls.canonical_structural(structural)
+
+
+def _digest(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def verify_entry(path: Path) -> str | None:
+    """Why the cached FMU ``path`` cannot be used (None: it is intact).
+
+    An entry is intact when ``<path>.sha256`` (written with it) holds the
+    SHA-256 of the archive, and the archive is a readable zip with a
+    ``modelDescription.xml`` and a ``binaries/`` folder.
+    """
+    try:
+        st = path.stat()
+        if _VERIFIED.get(str(path)) == (st.st_size, st.st_mtime_ns):
+            return None
+        recorded = path.with_name(path.name + ".sha256").read_text().split()
+        if not recorded or recorded[0] != _digest(path):
+            return "its SHA-256 differs from the one recorded when it was built (truncated or damaged)"
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+            if "modelDescription.xml" not in names or not any(n.startswith("binaries/") for n in names):
+                return "it has no modelDescription.xml or no binaries/"
+            if z.testzip() is not None:
+                return "a member fails its CRC check"
+    except FileNotFoundError:
+        return "its recorded SHA-256 is missing"
+    except (OSError, zipfile.BadZipFile, UnicodeDecodeError, EOFError) as exc:
+        return f"it cannot be read ({type(exc).__name__}: {exc})"
+    _VERIFIED[str(path)] = (st.st_size, st.st_mtime_ns)
+    return None
+
+
+def _usable_folder(folder: Path) -> None:
+    """Create ``folder`` or raise a one-line ComponentError saying why the cache cannot be used."""
+    root = cache_dir()
+    for p in (root, folder):
+        if p.exists() and not p.is_dir():
+            raise ComponentError(f"FMU cache {root}: {p} is not a folder (set COSIM_FMU_CACHE to a folder)")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise ComponentError(f"FMU cache {root}: a file is in the way of {folder} (COSIM_FMU_CACHE)") from None
+    except OSError as exc:
+        raise ComponentError(f"FMU cache {root}: cannot create {folder}: {exc.strerror or exc} "
+                             "(set COSIM_FMU_CACHE to a writable folder)") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ComponentError(f"FMU cache {root}: {folder} is not writable (set COSIM_FMU_CACHE to a writable folder)")
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _build(cls: type, folder: Path, path: Path, model: str, structural: Mapping[str, Any]) -> None:
+    """Build into a temporary name beside ``path``, record its SHA-256, then rename into place."""
+    from fmus.adapter import build_fmu
+
+    tmp_name = f".{path.stem}.{os.getpid()}.{threading.get_ident()}.fmu"
+    tmp = folder / tmp_name
+    try:
+        build_fmu(cls, folder, structural, fmu_name=tmp_name, model_name=model)
+        _write_atomically(path.with_name(path.name + ".sha256"), f"{_digest(tmp)}  {path.name}\n".encode())
+        os.replace(tmp, path)
+    except OSError as exc:
+        why = "the disk is full" if exc.errno in (errno.ENOSPC, errno.EDQUOT) else (exc.strerror or str(exc))
+        raise ComponentError(f"FMU cache {cache_dir()}: cannot write {path.name}: {why}") from None
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Path | None = None,
@@ -45,8 +156,14 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
         parameters only) to use instead of the cache.
     cls : type, optional
         The component class (default: the registry's for ``model``).
+
+    Raises
+    ------
+    ComponentError
+        Bad structural values, or an unusable cache location (one line each). A
+        cached FMU that fails verification is rebuilt, with a notice on stderr.
     """
-    from fmus.adapter import build_fmu, code_hash
+    from fmus.adapter import code_hash
 
     from .registry import registry
 
@@ -62,20 +179,27 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
             raise ComponentError(f"--fmu-dir {fmu_dir}: no such folder")
         if not candidate.exists():
             raise ComponentError(f"--fmu-dir {fmu_dir}: no {candidate.name} (write it with `cosim build --out {fmu_dir}`)")
-        defaults = dict(cls.structural_defaults)
-        changed = {k: v for k, v in structural.items() if defaults.get(k) != v}
+        defaults = structural_key(cls, {})
+        changed = {k: v for k, v in structural_key(cls, structural).items() if defaults.get(k) != v}
         if changed:
             raise ComponentError(
                 f"--fmu-dir {fmu_dir}: {candidate.name} is built with the default structural parameters "
                 f"{defaults}, the system asks for {changed}; drop --fmu-dir to build a matching FMU")
         return candidate
-    key = json.dumps({k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in sorted(structural.items())})
+    canonical = structural_key(cls, structural)
+    key = json.dumps(canonical, sort_keys=True)
     tag = hashlib.sha256(key.encode()).hexdigest()[:8]
     folder = cache_dir() / code_hash(cls)
     path = folder / f"{model}_{tag}.fmu"
     with _LOCK:
-        if not path.exists():
-            tmp = build_fmu(cls, folder, structural, fmu_name=f".{model}_{tag}.{os.getpid()}.fmu",
-                            model_name=model)
-            os.replace(tmp, path)
+        if path.exists():
+            why = verify_entry(path)
+            if why is None:
+                return path
+            print(f"cosim: cached FMU {path} is unusable: {why}; rebuilding it", file=sys.stderr)
+        _usable_folder(folder)
+        _build(cls, folder, path, model, canonical)
+        why = verify_entry(path)
+        if why is not None:
+            raise ComponentError(f"FMU cache: the FMU just built at {path} is unusable: {why}")
     return path

@@ -15,6 +15,7 @@ look-ups.
 from __future__ import annotations
 
 import atexit
+import os
 import zipfile
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -27,6 +28,8 @@ from components.base import Component, split_element
 from components.errors import ComponentError, CosimError, PortError
 
 from .errors import FMUError, SlaveStepError, TerminationRequested
+from .fmuarchive import (C_IDENTIFIER, MAX_MODEL_DESCRIPTION, one_line, safe_extract, scan_model_description,
+                         validate_variables)
 
 __all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_ports"]
 
@@ -254,8 +257,14 @@ class InProcessSlave(Slave):
         for key, val in values.items():
             base, i = split_element(key)
             if i is not None and base in c.ports:
+                size = c.ports[base].size
+                if size is None:
+                    raise PortError(f"{self.name}.{key}: {base} is a scalar; set it as {base} (no element index)")
+                if not 1 <= i <= size:
+                    raise PortError(f"{self.name}.{key}: element [{i}] out of range; {base} has elements "
+                                    f"[1]..[{size}] (1-based)")
                 arr = c.get(base)
-                arr[i - 1] = val
+                arr[i - 1] = c.ports[base].coerce([val] * size, self.name)[0]  # type-checked element
                 c.set(base, arr)
             else:
                 c.set(key, val)
@@ -351,7 +360,34 @@ class InProcessSlave(Slave):
         self.component.set_state(state)
 
 
+def _element_hint(name: str, ports: dict[str, PortInfo]) -> str:
+    base, i = split_element(name)
+    port = ports.get(base)
+    if i is None or port is None:
+        return ""
+    if port.size is None:
+        return f" ({base} is a scalar: no element index)"
+    return f" (elements of {base} are [1]..[{port.size}], 1-based)"
+
+
+def _import_builder_first() -> None:
+    """Import the installed pythonfmu before any FMU can put its private copy on ``sys.path``
+    (see :func:`fmus.adapter.pythonfmu_builder`); harmless where pythonfmu is absent."""
+    try:
+        import pythonfmu.builder  # noqa: F401
+    except ImportError:
+        pass
+
+
 # ------------------------------------------------------------------------------ FMU
+def _restore_cwd(cwd: str) -> None:
+    try:
+        if os.getcwd() != cwd:
+            os.chdir(cwd)
+    except OSError:
+        os.chdir(cwd)
+
+
 def _number_or_none(x: Any) -> float | None:
     if x is None:
         return None
@@ -381,16 +417,45 @@ class FMUSlave(Slave):
         self.path = Path(path)
         if not self.path.exists():
             raise FMUError(f"slave {name!r}: FMU file not found: {self.path}")
+        if not self.path.is_file():
+            raise FMUError(f"slave {name!r}: {self.path} is not a file (expected an .fmu archive)")
         if not zipfile.is_zipfile(self.path):
             raise FMUError(f"slave {name!r}: {self.path} is not an FMU (not a zip archive)")
         try:
+            with zipfile.ZipFile(self.path) as z:
+                info = z.getinfo("modelDescription.xml")
+                if info.file_size > MAX_MODEL_DESCRIPTION:
+                    raise FMUError(f"slave {name!r}: {self.path}: modelDescription.xml is {info.file_size} "
+                                   f"bytes, more than the {MAX_MODEL_DESCRIPTION} this master reads")
+                xml = z.read(info)
+            raw = scan_model_description(xml)
+            if raw:
+                more = f" (and {len(raw) - 5} more)" if len(raw) > 5 else ""
+                raise FMUError(f"slave {name!r}: {self.path.name}: invalid modelDescription.xml: "
+                               + "; ".join(raw[:5]) + more)
             md = read_model_description(str(self.path), validate=False)
+        except FMUError:
+            raise
+        except KeyError:
+            raise FMUError(f"slave {name!r}: {self.path} has no modelDescription.xml") from None
         except Exception as exc:
-            raise FMUError(f"slave {name!r}: cannot read modelDescription.xml of {self.path}: {exc}") from None
+            raise FMUError(f"slave {name!r}: cannot read modelDescription.xml of {self.path}: "
+                           f"{one_line(exc)}") from None
         if md.fmiVersion != "2.0":
             raise FMUError(f"slave {name!r}: {self.path} is FMI {md.fmiVersion}; only FMI 2.0 is supported")
         if md.coSimulation is None:
             raise FMUError(f"slave {name!r}: {self.path} has no co-simulation interface (model exchange only)")
+        ident = md.coSimulation.modelIdentifier
+        if not isinstance(ident, str) or not C_IDENTIFIER.fullmatch(ident):
+            # FMI 2.0: the modelIdentifier is a C identifier that names the shared library;
+            # anything else ("../x", "/abs", "C:x", "a\\b", NUL) could open a library outside the archive
+            raise FMUError(f"slave {name!r}: {self.path}: modelIdentifier {ident!r} is not a C identifier "
+                           "(FMI 2.0); refusing to load a library by that name")
+        problems = validate_variables(md.modelVariables)
+        if problems:
+            more = f" (and {len(problems) - 5} more)" if len(problems) > 5 else ""
+            raise FMUError(f"slave {name!r}: {self.path.name}: invalid modelDescription.xml: "
+                           + "; ".join(problems[:5]) + more)
         self.md = md
         self.model_name = md.modelName
         self.variables = {}
@@ -417,6 +482,16 @@ class FMUSlave(Slave):
     @property
     def can_get_set_state(self) -> bool:
         return bool(self.md.coSimulation.canGetAndSetFMUstate)
+
+    def _forget_extracted(self) -> None:
+        """Remove this slave's extracted folder now (its library was never loaded)."""
+        import shutil
+
+        if self._unzip is not None:
+            shutil.rmtree(self._unzip, ignore_errors=True)
+            if self._unzip in _EXTRACTED:
+                _EXTRACTED.remove(self._unzip)
+            self._unzip = None
 
     def no_feedthrough(self, scalars: Sequence[str]) -> bool:
         deps = {u.variable.name: u.dependencies for u in self.md.outputs}
@@ -448,14 +523,13 @@ class FMUSlave(Slave):
     def setup(self, start_time: float, stop_time: float) -> None:
         from ctypes import byref
 
-        from fmpy import extract
         from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE,
                                fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
                                fmi2CallbackLoggerTYPE, free)
 
-        self._unzip = extract(str(self.path))
+        _import_builder_first()
+        self._unzip = safe_extract(self.path, f"slave {self.name!r}")
         _EXTRACTED.append(self._unzip)
-        _STATE["loaded"] = True
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(self._logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -467,12 +541,19 @@ class FMUSlave(Slave):
         except Exception:  # pragma: no cover - optional in fmpy
             pass
         self._callbacks = cb  # keep alive: the FMU holds pointers into it
+        cwd = os.getcwd()
         try:
+            _STATE["loaded"] = True
             self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzip,
                                   modelIdentifier=self.md.coSimulation.modelIdentifier,
                                   instanceName=self.name)
         except Exception as exc:
-            raise FMUError(f"slave {self.name!r}: cannot load the binary of {self.path} for this platform: {exc}") from None
+            # fmpy changes into the library's folder to load it and stays there on failure
+            _restore_cwd(cwd)
+            self._forget_extracted()
+            raise FMUError(f"slave {self.name!r}: cannot load the binary of {self.path} for this platform: "
+                           f"{one_line(exc)}") from None
+        _restore_cwd(cwd)
         self._call("fmi2Instantiate", self._fmu.instantiate, False, cb, True)
         self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
         self._in_init = False
@@ -497,7 +578,10 @@ class FMUSlave(Slave):
             else:
                 names, vals = [key], [val]
             for n, x in zip(names, vals):
-                v = self.variables[n]
+                v = self.variables.get(n)
+                if v is None:
+                    raise FMUError(f"slave {self.name!r}: {self.path.name} has no variable {n!r}"
+                                   + _element_hint(n, self.ports))
                 setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
                           "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[v.type]
                 what = "parameter" if v.causality == "parameter" else "start value"

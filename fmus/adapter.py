@@ -41,7 +41,7 @@ from components.base import Component
 from components.errors import ComponentError
 from components.units import parse_unit
 
-__all__ = ["build_fmu", "code_files", "code_hash", "resolve_class", "PROTOCOL"]
+__all__ = ["build_fmu", "code_files", "code_hash", "resolve_class", "pythonfmu_builder", "PROTOCOL"]
 
 _HERE = Path(__file__).resolve().parent
 #: The package of the component protocol (ports, units, errors) every component builds on.
@@ -237,7 +237,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     pathlib.Path
         The written FMU.
     """
-    from pythonfmu.builder import FmuBuilder
+    FmuBuilder = pythonfmu_builder()
 
     cls = resolve_class(target)
     model = model_name or cls.model_name
@@ -302,7 +302,74 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
                     del sys.modules[name]
             while str(tmp) in sys.path:
                 sys.path.remove(str(tmp))
+    problem = _missing_binary(dest, model)
+    if problem:
+        dest.unlink(missing_ok=True)
+        raise ComponentError(f"{model}: the FMU pythonfmu built {problem}; nothing was written")
     return dest
+
+
+def _real_pythonfmu(folder: Path) -> bool:
+    """Whether ``folder`` is an installed pythonfmu (with its binaries), not an FMU's private copy."""
+    return (folder / "resources" / "binaries").is_dir()
+
+
+def pythonfmu_builder() -> type:
+    """pythonfmu's ``FmuBuilder`` from the installed package, never from an FMU's private copy.
+
+    A pythonfmu FMU carries a copy of pythonfmu without binaries in its
+    resources and puts that folder on ``sys.path`` when it loads; if it was the
+    first to import pythonfmu, a later build in the same process would use that
+    copy and write an FMU without ``binaries/``. Here such a copy is set aside
+    (``sys.modules`` and ``sys.path``) and the installed package imported.
+
+    Raises
+    ------
+    ComponentError
+        pythonfmu is not installed.
+    """
+    mod = sys.modules.get("pythonfmu")
+    if mod is not None and getattr(mod, "__file__", None) and not _real_pythonfmu(Path(mod.__file__).parent):
+        for name in [n for n in sys.modules if n == "pythonfmu" or n.startswith("pythonfmu.")]:
+            del sys.modules[name]  # the FMU's objects keep their own references to the copy
+        saved = list(sys.path)
+        sys.path[:] = [e for e in sys.path
+                       if not ((Path(e or ".") / "pythonfmu" / "__init__.py").is_file()
+                               and not _real_pythonfmu(Path(e or ".") / "pythonfmu"))]
+        try:
+            builder = importlib.import_module("pythonfmu.builder")
+        except ImportError as exc:
+            raise ComponentError(f"cannot import the installed pythonfmu to build FMUs: {exc}") from None
+        finally:
+            sys.path[:] = saved
+        return builder.FmuBuilder
+    try:
+        from pythonfmu.builder import FmuBuilder
+    except ImportError as exc:
+        raise ComponentError(f"building FMUs needs pythonfmu: {exc}") from None
+    return FmuBuilder
+
+
+def _missing_binary(fmu: Path, model: str) -> str | None:
+    """What the built ``fmu`` lacks (modelDescription.xml, the binary of this platform), or None."""
+    import platform
+    import zipfile
+
+    system = {"linux": "linux", "darwin": "darwin", "win32": "win"}.get(sys.platform, sys.platform)
+    bits = "64" if sys.maxsize > 2**32 else "32"
+    ext = {"linux": ".so", "darwin": ".dylib", "win": ".dll"}.get(system, ".so")
+    want = f"binaries/{system}{bits}/{model}{ext}"
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            names = set(z.namelist())
+    except (OSError, zipfile.BadZipFile) as exc:
+        return f"is not a readable archive ({exc})"
+    if "modelDescription.xml" not in names:
+        return "has no modelDescription.xml"
+    if want not in names:
+        return (f"has no {want} for this platform ({platform.machine()}); was pythonfmu imported from an "
+                "FMU's private copy?")
+    return None
 
 
 def _jsonable(v: Any) -> Any:

@@ -18,6 +18,7 @@ options apply to both models.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 
@@ -43,14 +44,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 
+#: Lengths ``cosim modal`` accepts (m): outside them the truss is degenerate against its
+#: tubes (radius 9.7 mm; shorter beams are not slender, longer ones overflow the stiffness
+#: ``E I / L^3`` scaling) and the stiffness matrix is singular to double precision.
+MIN_LENGTH, MAX_LENGTH = 0.05, 1.0e4
+#: Largest ratio of height to bay width (either way) accepted by ``cosim modal``.
+MAX_ASPECT = 1.0e3
+
+
 def _check(bays: int, bay_width: float, height: float, modes: int, elements_per_beam: int) -> None:
-    if bays is None or bays < 3:
-        raise ParameterError(f"--bays = {bays}: expected an integer >= 3")
+    from components.structure.geometry import MAX_BAYS, MAX_ELEMENTS_PER_BEAM, check_truss_size
+
+    if bays is None or not 3 <= bays <= MAX_BAYS:
+        raise ParameterError(f"--bays = {bays}: expected an integer in [3, {MAX_BAYS}]")
     for name, v in (("--bay-width", bay_width), ("--height", height)):
         if not (math.isfinite(v) and v > 0):
             raise ParameterError(f"{name} = {v}: expected a length > 0 (m)")
-    if elements_per_beam < 1:
-        raise ParameterError(f"--elements-per-beam = {elements_per_beam}: expected an integer >= 1")
+        if not MIN_LENGTH <= v <= MAX_LENGTH:
+            raise ParameterError(f"{name} = {v:g}: expected a length in [{MIN_LENGTH:g}, {MAX_LENGTH:g}] m "
+                                 "(outside it the truss is degenerate for its 9.7 mm tubes)")
+    if not 1 / MAX_ASPECT <= height / bay_width <= MAX_ASPECT:
+        raise ParameterError(f"--height / --bay-width = {height / bay_width:g}: expected a ratio in "
+                             f"[{1 / MAX_ASPECT:g}, {MAX_ASPECT:g}] (a flatter or taller truss is degenerate)")
+    if not 1 <= elements_per_beam <= MAX_ELEMENTS_PER_BEAM:
+        raise ParameterError(f"--elements-per-beam = {elements_per_beam}: expected an integer in "
+                             f"[1, {MAX_ELEMENTS_PER_BEAM}]")
+    try:
+        check_truss_size(bays, elements_per_beam, "cosim modal")
+    except ParameterError as exc:
+        raise ParameterError(f"--bays {bays} --elements-per-beam {elements_per_beam}: {exc}") from None
     n_free = 6 * (2 * bays + 4 * bays * (elements_per_beam - 1)) - 12
     if not 1 <= modes <= n_free:
         raise ParameterError(
@@ -79,8 +101,9 @@ def analyse(bays: int = 16, bay_width: float = 2.0, height: float = 2.0, modes: 
     from .reproduce.modal import PAPER_HZ, PAPER_LABELS
 
     _check(bays, bay_width, height, modes, elements_per_beam)
-    mm = modal_model(n_bays=bays, bay_width=bay_width, height=height, n_modes=modes,
-                     elements_per_beam=elements_per_beam)
+    with _numerics(bays, bay_width, height):
+        mm = modal_model(n_bays=bays, bay_width=bay_width, height=height, n_modes=modes,
+                         elements_per_beam=elements_per_beam)
     out = {
         "n_bays": bays, "bay_width_m": bay_width, "height_m": height,
         "elements_per_beam": elements_per_beam, "n_modes": modes,
@@ -122,7 +145,8 @@ def analyse_spacecraft(bays: int = 16, bay_width: float = 2.0, height: float = 2
         One line naming the option and what was expected.
     """
     _check(bays, bay_width, height, modes, elements_per_beam)
-    full, mm = _spacecraft_models(bays, bay_width, height, modes, elements_per_beam)
+    with _numerics(bays, bay_width, height):
+        full, mm = _spacecraft_models(bays, bay_width, height, modes, elements_per_beam)
     from components.structure.reduction import free_flying_frequencies
 
     m, _, J = full[1].mass_properties()
@@ -133,6 +157,20 @@ def analyse_spacecraft(bays: int = 16, bay_width: float = 2.0, height: float = 2
         "mass_kg": float(m),
         "inertia_kg_m2": [[float(v) for v in row] for row in J],
     }
+
+
+@contextlib.contextmanager
+def _numerics(bays: int, bay_width: float, height: float):
+    """Turn a numerical failure of the FE solvers into one ParameterError line."""
+    import numpy as np
+
+    try:
+        yield
+    except (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        if isinstance(exc, ParameterError):
+            raise
+        raise ParameterError(f"modal analysis of {bays} bays, bay width {bay_width:g} m, height {height:g} m "
+                             f"failed ({type(exc).__name__}: {exc}): a degenerate geometry for the solver") from None
 
 
 def _spacecraft_models(bays, bay_width, height, modes, elements_per_beam):

@@ -48,6 +48,7 @@ from ..base import Choice, Component, Port, Predicate, Range, input_port, output
 from ..errors import ParameterError
 from ..spacecraft import HUB, STEEL, T_INITIAL, T_STRESS_FREE, TRUSS, TUBE
 from .coupling import ModalModel, modal_model
+from .geometry import check_truss_size
 from .reduction import CoupledModes, coupled_modes
 
 __all__ = ["StructureModal", "discrete_modal_step"]
@@ -105,15 +106,16 @@ class StructureModal(Component):
     default_experiment = (0.0, 100.0, 0.1)
     structural_defaults = {"n_bays": TRUSS.n_bays, "n_modes": 3, "elements_per_beam": TRUSS.elements_per_beam}
 
-    def __init__(self, instance_name: str | None = None, **params) -> None:
-        super().__init__(instance_name, **params)
+    def check_structural(self) -> None:
+        """Sizes within :func:`~components.structure.geometry.check_truss_size`, ``1 <= n_modes <= n_free``."""
         n = self.structural["n_bays"]
         e = self.structural["elements_per_beam"]
+        check_truss_size(n, e, self.instance_name)
         n_free = 6 * (2 * n + 4 * n * (e - 1)) - 12
-        if self.structural["n_modes"] > n_free:
+        if not 1 <= self.structural["n_modes"] <= n_free:
             raise ParameterError(
-                f"{self.instance_name}.n_modes = {self.structural['n_modes']}: expected at most "
-                f"{n_free} (the number of free DOFs of the clamped truss)"
+                f"{self.instance_name}.n_modes = {self.structural['n_modes']}: expected an integer in "
+                f"[1, {n_free}] (the number of free DOFs of the clamped truss)"
             )
 
     def declare_ports(self) -> Iterable[Port]:
@@ -206,14 +208,24 @@ class StructureModal(Component):
                 f"{self.instance_name}.r_inner = {self['r_inner']!r}: expected less than "
                 f"r_outer = {self['r_outer']!r} (m)"
             )
-        self._mm = modal_model(
-            n_bays=int(self["n_bays"]), bay_width=self["bay_width"], height=self["height"],
-            r_outer=self["r_outer"], r_inner=self["r_inner"], E=self["E"], nu=self["nu"],
-            rho=self["rho"], n_modes=int(self["n_modes"]),
-            elements_per_beam=int(self["elements_per_beam"]), hub_mass=self["hub_mass"],
-            hub_inertia=tuple(self["hub_inertia"]), boom_length=self["boom_length"],
-        )
-        self._cm = coupled_modes(self._mm, bool(self["recoil"]), bool(self["static_correction"]))
+        try:
+            self._mm = modal_model(
+                n_bays=int(self["n_bays"]), bay_width=self["bay_width"], height=self["height"],
+                r_outer=self["r_outer"], r_inner=self["r_inner"], E=self["E"], nu=self["nu"],
+                rho=self["rho"], n_modes=int(self["n_modes"]),
+                elements_per_beam=int(self["elements_per_beam"]), hub_mass=self["hub_mass"],
+                hub_inertia=tuple(self["hub_inertia"]), boom_length=self["boom_length"],
+            )
+            self._cm = coupled_modes(self._mm, bool(self["recoil"]), bool(self["static_correction"]))
+        except ParameterError:
+            raise
+        except (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            # a singular stiffness ("Factor is exactly singular"), NaN modes...: degenerate data
+            raise ParameterError(
+                f"{self.instance_name}: modal analysis failed for bay_width = {self['bay_width']:g} m, "
+                f"height = {self['height']:g} m, r_outer = {self['r_outer']:g} m, r_inner = {self['r_inner']:g} m, "
+                f"E = {self['E']:g} Pa, rho = {self['rho']:g} kg/m3 ({type(exc).__name__}: "
+                f"{' '.join(str(exc).split())[:120]}): degenerate geometry or section") from None
         self._disc: dict[float, np.ndarray] = {}
         self._zeta = float(self["zeta"])
 

@@ -31,7 +31,38 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["HoopTruss", "hoop_truss", "BEAM_CLASSES"]
+__all__ = ["HoopTruss", "hoop_truss", "BEAM_CLASSES", "MAX_BAYS", "MAX_ELEMENTS_PER_BEAM", "MAX_BAYS2_ELEMENTS",
+           "check_truss_size"]
+
+#: Largest number of bays accepted (the paper: 16). Per bay an FMU of the structure has
+#: 12 input and 12 output scalar variables, the thermal one 16 outputs.
+MAX_BAYS = 256
+#: Largest number of frame elements per beam (the paper: 1).
+MAX_ELEMENTS_PER_BEAM = 32
+#: Largest ``n_bays**2 * elements_per_beam``. The structure's static correction keeps
+#: dense maps of ``n_dof x 3 n_beams`` float64 values (reduction.residual_flexibility_maps),
+#: ``n_dof = 24 N e - 12 N`` and ``n_beams = 4 N``: about ``2.3 kB * N**2 e``; this bound keeps
+#: them under 0.3 GB (the paper's truss: 256, 0.6 MB).
+MAX_BAYS2_ELEMENTS = 2**17
+
+
+def check_truss_size(n_bays: int, elements_per_beam: int = 1, owner: str = "hoop_truss") -> None:
+    """Raise :class:`ParameterError` unless the truss size is within the documented bounds.
+
+    ``3 <= n_bays <= MAX_BAYS``, ``1 <= elements_per_beam <= MAX_ELEMENTS_PER_BEAM`` and
+    ``n_bays**2 * elements_per_beam <= MAX_BAYS2_ELEMENTS`` (memory of the FE model).
+    """
+    if not 3 <= n_bays <= MAX_BAYS:
+        raise ParameterError(f"{owner}.n_bays = {n_bays}: expected an integer in [3, {MAX_BAYS}]")
+    if not 1 <= elements_per_beam <= MAX_ELEMENTS_PER_BEAM:
+        raise ParameterError(f"{owner}.elements_per_beam = {elements_per_beam}: expected an integer in "
+                             f"[1, {MAX_ELEMENTS_PER_BEAM}]")
+    if n_bays * n_bays * elements_per_beam > MAX_BAYS2_ELEMENTS:
+        gb = 2304 * n_bays**2 * elements_per_beam / 1e9
+        raise ParameterError(
+            f"{owner}: n_bays = {n_bays} with elements_per_beam = {elements_per_beam} is too large a model "
+            f"(n_bays^2 * elements_per_beam = {n_bays**2 * elements_per_beam} > {MAX_BAYS2_ELEMENTS}; its static "
+            f"correction alone would take about {gb:.1f} GB)")
 
 #: Beam class names, in the order of :attr:`HoopTruss.beam_class` codes.
 BEAM_CLASSES = ("horizontal", "vertical", "diagonal_rising", "diagonal_falling")
@@ -121,8 +152,9 @@ def hoop_truss(n_bays: int = 16, bay_width: float = 2.0, height: float = 2.0,
     -------
     HoopTruss
     """
-    if not isinstance(n_bays, (int, np.integer)) or n_bays < 3:
+    if not isinstance(n_bays, (int, np.integer)) or isinstance(n_bays, (bool, np.bool_)) or n_bays < 3:
         raise ParameterError(f"hoop_truss.n_bays = {n_bays!r}: expected an integer >= 3")
+    check_truss_size(int(n_bays))
     if not (np.isfinite(bay_width) and bay_width > 0):
         raise ParameterError(f"hoop_truss.bay_width = {bay_width!r}: expected a number > 0 (m)")
     if not (np.isfinite(height) and height > 0):

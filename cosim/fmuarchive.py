@@ -1,0 +1,280 @@
+"""Safe handling of FMU archives: extraction limits and model-description checks.
+
+An FMU is a zip archive from anywhere; :class:`cosim.slaves.FMUSlave` opens it
+only through these functions:
+
+* :func:`safe_extract` unpacks it into a fresh temporary folder, refusing
+  entries that could land outside it (absolute paths, drive letters,
+  backslashes, ``..``, NUL characters, symbolic links) and archives that would
+  unpack to more than :func:`extract_limits` allow (a zip bomb). On any failure
+  the folder is removed and a one-line :class:`~cosim.errors.FMUError` says why.
+* :func:`validate_variables` checks the ``<ModelVariables>`` the way FMI 2.0
+  defines them (unique non-empty names; value references that fit the
+  ``xs:unsignedInt`` of the schema and are unique per base type except for
+  aliases; known types; start values that parse as their type).
+
+Limits (environment variables, read at each extraction):
+
+``COSIM_FMU_MAX_EXTRACT``
+    Largest total unpacked size, bytes (suffixes ``K``, ``M``, ``G`` allowed);
+    default ``2G`` (2 GiB).
+``COSIM_FMU_MAX_RATIO``
+    Largest ratio of unpacked size to archive size for archives unpacking to
+    more than 1 MiB; default 200 (our FMUs: about 4; a zip bomb: thousands).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+import stat
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any, Iterable
+
+from .errors import FMUError
+
+__all__ = ["DEFAULT_MAX_EXTRACT", "DEFAULT_MAX_RATIO", "MAX_MODEL_DESCRIPTION", "C_IDENTIFIER",
+           "extract_limits", "safe_extract", "unsafe_entry", "validate_variables", "scan_model_description",
+           "one_line"]
+
+DEFAULT_MAX_EXTRACT = 2 * 1024**3
+DEFAULT_MAX_RATIO = 200.0
+#: Ratios are checked only above this unpacked size (small text files compress very well).
+_RATIO_FLOOR = 1024**2
+#: Largest modelDescription.xml read (bytes): 64 MiB holds about 200 000 variables.
+MAX_MODEL_DESCRIPTION = 64 * 1024**2
+#: FMI 2.0: the modelIdentifier is a C identifier (it names the shared library and prefixes functions).
+C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_UINT32 = 2**32
+_INT32 = 2**31
+_BASE_TYPE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
+              "String": "String"}
+_CHUNK = 1 << 20
+
+
+def one_line(exc: BaseException | str) -> str:
+    """An exception's message on one line (newlines folded, at most 300 characters)."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 300 else text[:297] + "..."
+
+
+def _size(text: str, var: str) -> int:
+    m = re.fullmatch(r"\s*([0-9]+(?:\.[0-9]*)?)\s*([kKmMgGtT]?)i?[bB]?\s*", text)
+    if m is None:
+        raise FMUError(f"{var}={text!r}: expected a size in bytes, e.g. 2G, 500M or 1048576")
+    scale = {"": 1, "k": 1024, "m": 1024**2, "g": 1024**3, "t": 1024**4}[m.group(2).lower()]
+    return int(float(m.group(1)) * scale)
+
+
+def extract_limits() -> tuple[int, float]:
+    """``(max total bytes, max ratio)`` from ``COSIM_FMU_MAX_EXTRACT`` / ``COSIM_FMU_MAX_RATIO``."""
+    total = os.environ.get("COSIM_FMU_MAX_EXTRACT", "").strip()
+    ratio = os.environ.get("COSIM_FMU_MAX_RATIO", "").strip()
+    max_total = _size(total, "COSIM_FMU_MAX_EXTRACT") if total else DEFAULT_MAX_EXTRACT
+    try:
+        max_ratio = float(ratio) if ratio else DEFAULT_MAX_RATIO
+    except ValueError:
+        max_ratio = float("nan")
+    if not (max_ratio >= 1 and math.isfinite(max_ratio)):
+        raise FMUError(f"COSIM_FMU_MAX_RATIO={ratio!r}: expected a number >= 1")
+    return max_total, max_ratio
+
+
+def unsafe_entry(info: zipfile.ZipInfo) -> str | None:
+    """Why an archive entry may not be extracted, or None if it is safe."""
+    name = info.filename
+    mode = info.external_attr >> 16
+    if "\x00" in name:
+        return "contains a NUL character"
+    if "\\" in name:
+        return "contains a backslash"
+    if name.startswith("/"):
+        return "is an absolute path"
+    if re.match(r"[A-Za-z]:", name):
+        return "starts with a drive letter"
+    if any(part == ".." for part in name.split("/")):
+        return "contains '..'"
+    if stat.S_ISLNK(mode):
+        return "is a symbolic link"
+    if mode and not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)) and stat.S_IFMT(mode):
+        return "is not a regular file or folder"
+    return None
+
+
+def safe_extract(path: str | Path, who: str) -> str:
+    """Extract an FMU into a new temporary folder and return the folder's path.
+
+    Parameters
+    ----------
+    path : path
+        The ``.fmu`` archive.
+    who : str
+        Names the slave in error messages (``"slave 'x'"``).
+
+    Raises
+    ------
+    FMUError
+        One line naming the FMU and the entry or limit; the folder is removed.
+    """
+    path = Path(path)
+    max_total, max_ratio = extract_limits()
+    try:
+        archive_size = path.stat().st_size
+        z = zipfile.ZipFile(path)
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise FMUError(f"{who}: cannot open {path}: {one_line(exc)}") from None
+    with z:
+        infos = z.infolist()
+        for info in infos:
+            why = unsafe_entry(info)
+            if why:
+                raise FMUError(f"{who}: {path.name}: archive entry {info.filename!r} {why}; refusing to extract")
+        total = sum(i.file_size for i in infos)
+        if total > max_total:
+            raise FMUError(f"{who}: {path.name} unpacks to {total} bytes, more than the limit of {max_total} "
+                           "(COSIM_FMU_MAX_EXTRACT)")
+        if total > _RATIO_FLOOR and total > max_ratio * max(archive_size, 1):
+            raise FMUError(f"{who}: {path.name} unpacks to {total} bytes from {archive_size} "
+                           f"(ratio {total / max(archive_size, 1):.0f} > {max_ratio:g}, COSIM_FMU_MAX_RATIO): "
+                           "a zip bomb?")
+        try:
+            folder = tempfile.mkdtemp(prefix="cosim_fmu_")
+        except OSError as exc:
+            raise FMUError(f"{who}: cannot create a temporary folder to extract {path.name} into: "
+                           f"{one_line(exc)}") from None
+        try:
+            root = Path(folder).resolve()
+            written = 0
+            for info in infos:
+                target = (root / info.filename).resolve()
+                if root != target and root not in target.parents:  # belt and braces after unsafe_entry
+                    raise FMUError(f"{who}: {path.name}: archive entry {info.filename!r} leaves the folder")
+                if info.is_dir():
+                    target.mkdir(parents=True, exist_ok=True)
+                    continue
+                target.parent.mkdir(parents=True, exist_ok=True)
+                with z.open(info) as src, open(target, "wb") as dst:
+                    while True:
+                        chunk = src.read(_CHUNK)
+                        if not chunk:
+                            break
+                        written += len(chunk)
+                        if written > max_total:  # sizes in the archive's headers lied
+                            raise FMUError(f"{who}: {path.name} unpacks to more than the limit of {max_total} "
+                                           "bytes (COSIM_FMU_MAX_EXTRACT)")
+                        dst.write(chunk)
+                mode = info.external_attr >> 16
+                if mode & 0o111:
+                    os.chmod(target, 0o755)
+        except FMUError:
+            shutil.rmtree(folder, ignore_errors=True)
+            raise
+        except (OSError, zipfile.BadZipFile, EOFError, RuntimeError, ValueError) as exc:
+            shutil.rmtree(folder, ignore_errors=True)
+            raise FMUError(f"{who}: cannot extract {path.name} into {folder}: {one_line(exc)}") from None
+    return folder
+
+
+# ----------------------------------------------------------------------------- model description
+def _start_problem(typ: str, start: str) -> str | None:
+    text = start.strip()
+    if typ == "Real":
+        try:
+            float(text)
+        except ValueError:
+            return "is not a Real"
+    elif typ in ("Integer", "Enumeration"):
+        if not re.fullmatch(r"[+-]?[0-9]+", text):
+            return f"is not an {typ}"
+        if not -_INT32 <= int(text) < _INT32:
+            return f"is outside the 32-bit range of an {typ}"
+    elif typ == "Boolean":
+        if text not in ("true", "false", "1", "0"):
+            return "is not a Boolean (true, false, 1 or 0)"
+    return None
+
+
+def scan_model_description(xml: bytes) -> list[str]:
+    """Problems of the raw ``<ScalarVariable>`` elements that fmpy's reader would hide.
+
+    fmpy 0.3 skips a variable without a ``name``, gives a variable with an
+    unknown type element the *previous* variable's type, and fails on a
+    non-numeric ``valueReference`` without naming the variable; this pass sees
+    the XML as written. Problems name the variable (or its position).
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as exc:
+        return [f"not well-formed XML: {one_line(exc)}"]
+    problems: list[str] = []
+    mv = root.find("ModelVariables")
+    for pos, sv in enumerate(mv.findall("ScalarVariable") if mv is not None else [], start=1):
+        name = sv.get("name")
+        label = f"variable {name!r}" if name else f"variable #{pos}"
+        if name is None:
+            problems.append(f"variable #{pos} has no name attribute")
+        vr = sv.get("valueReference")
+        if vr is None:
+            problems.append(f"{label} has no valueReference")
+        elif not re.fullmatch(r"\s*[+-]?[0-9]+\s*", vr) or not 0 <= int(vr) < _UINT32:
+            problems.append(f"{label}: valueReference {vr!r} is not an integer in 0..{_UINT32 - 1} "
+                            "(xs:unsignedInt)")
+        kinds = [c.tag for c in sv if c.tag != "Annotations"]
+        if len(kinds) != 1 or kinds[0] not in _BASE_TYPE:
+            got = ", ".join(repr(k) for k in kinds) or "none"
+            problems.append(f"{label} has the type element(s) {got}; FMI 2.0 expects exactly one of "
+                            "Real, Integer, Boolean, String, Enumeration")
+    return problems
+
+
+def validate_variables(variables: Iterable[Any]) -> list[str]:
+    """Problems of an FMI 2.0 ``<ModelVariables>`` list (fmpy ``ModelVariable`` objects).
+
+    FMI 2.0 (section 2.2.7): every variable has a unique, non-empty ``name``;
+    ``valueReference`` is an ``xs:unsignedInt`` (0 .. 2^32 - 1) that is unique per
+    base type (Real; Integer and Enumeration; Boolean; String) *except* for alias
+    variables, which share a value reference because they have identical values
+    (so they must not declare different start values). The type element is one of
+    Real, Integer, Boolean, String, Enumeration, and a start value must parse as it.
+    """
+    problems: list[str] = []
+    names: dict[str, int] = {}
+    by_ref: dict[tuple[str, int], Any] = {}
+    for pos, v in enumerate(variables, start=1):
+        name = v.name
+        label = f"variable {name!r}" if name else f"variable #{pos}"
+        if not isinstance(name, str) or not name.strip():
+            problems.append(f"variable #{pos} has an empty name")
+        elif any(ord(c) < 32 for c in name):
+            problems.append(f"{label} has control characters in its name")
+        elif name in names:
+            problems.append(f"{label} is declared twice (#{names[name]} and #{pos}); names must be unique")
+        else:
+            names[name] = pos
+        typ = v.type
+        if typ not in _BASE_TYPE:
+            problems.append(f"{label} has the unknown type {typ!r}; FMI 2.0 types are "
+                            "Real, Integer, Boolean, String, Enumeration")
+            continue
+        vr = v.valueReference
+        if not isinstance(vr, int) or not 0 <= vr < _UINT32:
+            problems.append(f"{label}: valueReference {vr} is outside 0..{_UINT32 - 1} (xs:unsignedInt)")
+            continue
+        if v.start is not None:
+            why = _start_problem(typ, str(v.start))
+            if why:
+                problems.append(f"{label}: start value {v.start!r} {why}")
+        key = (_BASE_TYPE[typ], vr)
+        other = by_ref.get(key)
+        if other is None:
+            by_ref[key] = v
+        elif other.start is not None and v.start is not None and str(other.start).strip() != str(v.start).strip():
+            problems.append(f"{label} and {other.name!r} share the {_BASE_TYPE[typ]} valueReference {vr} "
+                            f"(aliases) but declare different start values {other.start!r} and {v.start!r}")
+    return problems
