@@ -350,7 +350,7 @@ class Thermal(Component):
         return [
             parameter("n_bays", TRUSS.n_bays, "", "number of bays of the hoop truss (n_beams = 4 n_bays)",
                       type="Integer", structural=True,
-                      check=Predicate(_n_bays_ok, f"an integer in [3, {MAX_BAYS}]")),
+                      check=Predicate(_n_bays_ok, f"an integer >= 3 and <= {MAX_BAYS}")),
             parameter("mode", "paper", "", "lighting: 'paper' (four beam classes from beta0) or "
                       "'geometric' (every beam from the sun_dir input)", type="String",
                       check=Choice(("paper", "geometric"))),

@@ -56,7 +56,7 @@ def _check(bays: int, bay_width: float, height: float, modes: int, elements_per_
     from components.structure.geometry import MAX_BAYS, MAX_ELEMENTS_PER_BEAM, check_truss_size
 
     if bays is None or not 3 <= bays <= MAX_BAYS:
-        raise ParameterError(f"--bays = {bays}: expected an integer in [3, {MAX_BAYS}]")
+        raise ParameterError(f"--bays = {bays}: expected an integer >= 3 and <= {MAX_BAYS}")
     for name, v in (("--bay-width", bay_width), ("--height", height)):
         if not (math.isfinite(v) and v > 0):
             raise ParameterError(f"{name} = {v}: expected a length > 0 (m)")

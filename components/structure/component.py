@@ -112,10 +112,11 @@ class StructureModal(Component):
         e = self.structural["elements_per_beam"]
         check_truss_size(n, e, self.instance_name)
         n_free = 6 * (2 * n + 4 * n * (e - 1)) - 12
-        if not 1 <= self.structural["n_modes"] <= n_free:
+        nm = self.structural["n_modes"]
+        if not 1 <= nm <= n_free:
             raise ParameterError(
-                f"{self.instance_name}.n_modes = {self.structural['n_modes']}: expected an integer in "
-                f"[1, {n_free}] (the number of free DOFs of the clamped truss)"
+                f"{self.instance_name}.n_modes = {nm}: expected at most {n_free} (the number of free DOFs of "
+                f"the clamped truss) and at least 1"
             )
 
     def declare_ports(self) -> Iterable[Port]:

@@ -53,10 +53,10 @@ def check_truss_size(n_bays: int, elements_per_beam: int = 1, owner: str = "hoop
     ``n_bays**2 * elements_per_beam <= MAX_BAYS2_ELEMENTS`` (memory of the FE model).
     """
     if not 3 <= n_bays <= MAX_BAYS:
-        raise ParameterError(f"{owner}.n_bays = {n_bays}: expected an integer in [3, {MAX_BAYS}]")
+        raise ParameterError(f"{owner}.n_bays = {n_bays}: expected an integer >= 3 and <= {MAX_BAYS}")
     if not 1 <= elements_per_beam <= MAX_ELEMENTS_PER_BEAM:
-        raise ParameterError(f"{owner}.elements_per_beam = {elements_per_beam}: expected an integer in "
-                             f"[1, {MAX_ELEMENTS_PER_BEAM}]")
+        raise ParameterError(f"{owner}.elements_per_beam = {elements_per_beam}: expected an integer >= 1 "
+                             f"and <= {MAX_ELEMENTS_PER_BEAM}")
     if n_bays * n_bays * elements_per_beam > MAX_BAYS2_ELEMENTS:
         gb = 2304 * n_bays**2 * elements_per_beam / 1e9
         raise ParameterError(
