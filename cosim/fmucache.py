@@ -26,8 +26,8 @@ from components.errors import ComponentError
 __all__ = ["fmu_for", "cache_dir", "structural_key", "verify_entry"]
 
 _LOCK = threading.Lock()
-#: Files already verified in this process (path -> (size, mtime_ns)): hash each entry once.
-_VERIFIED: dict[str, tuple[int, int]] = {}
+#: Entries verified in this process (path -> sizes and times of archive and record): hash each once.
+_VERIFIED: dict[str, tuple[int, int, int]] = {}
 
 
 def cache_dir() -> Path:
@@ -74,9 +74,11 @@ def verify_entry(path: Path) -> str | None:
     """
     try:
         st = path.stat()
-        if _VERIFIED.get(str(path)) == (st.st_size, st.st_mtime_ns):
+        record = path.with_name(path.name + ".sha256")
+        stamp = (st.st_size, st.st_mtime_ns, record.stat().st_mtime_ns)
+        if _VERIFIED.get(str(path)) == stamp:
             return None
-        recorded = path.with_name(path.name + ".sha256").read_text().split()
+        recorded = record.read_text().split()
         if not recorded or recorded[0] != _digest(path):
             return "its SHA-256 differs from the one recorded when it was built (truncated or damaged)"
         with zipfile.ZipFile(path) as z:
@@ -89,7 +91,7 @@ def verify_entry(path: Path) -> str | None:
         return "its recorded SHA-256 is missing"
     except (OSError, zipfile.BadZipFile, UnicodeDecodeError, EOFError) as exc:
         return f"it cannot be read ({type(exc).__name__}: {exc})"
-    _VERIFIED[str(path)] = (st.st_size, st.st_mtime_ns)
+    _VERIFIED[str(path)] = stamp
     return None
 
 

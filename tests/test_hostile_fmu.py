@@ -599,19 +599,22 @@ def test_broken_cache_entry_is_rebuilt_with_a_notice(cache, capsys, damage):
     assert verify_entry(p) is None and zipfile.ZipFile(p).testzip() is None
 
 
-def test_build_after_loading_a_pythonfmu_fmu_has_binaries(tmp_path):
+def test_build_after_loading_a_pythonfmu_fmu_has_binaries(tmp_path, monkeypatch):
     """The FMU's private pythonfmu copy (no binaries) is on sys.path and imported first:
     a later build still uses the installed pythonfmu. In a child process (fmpy loads the FMU)."""
+    from cosim.fmucache import fmu_for
+
+    monkeypatch.setenv("COSIM_FMU_CACHE", str(tmp_path / "a"))
+    first = fmu_for("CoupledMass")  # built here; the child only loads it
     code = f"""
 import os, sys
-os.environ["COSIM_FMU_CACHE"] = {str(tmp_path / 'a')!r}
+first = {str(first)!r}
 from cosim.fmucache import fmu_for
-first = fmu_for("CoupledMass")
 assert "pythonfmu" not in sys.modules
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
-md = read_model_description(str(first))
-f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(first)), modelIdentifier="CoupledMass", instanceName="i")
+md = read_model_description(first)
+f = FMU2Slave(guid=md.guid, unzipDirectory=extract(first), modelIdentifier="CoupledMass", instanceName="i")
 f.instantiate()
 import pythonfmu
 assert "resources" in pythonfmu.__file__, pythonfmu.__file__  # the FMU's private copy came first
