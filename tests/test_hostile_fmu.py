@@ -750,3 +750,40 @@ def test_structure_component_degenerate_geometry(kw):
 
 def test_errors_are_cosim_errors():
     assert issubclass(FMUError, CosimError) and issubclass(statecodec.StateFormatError, ValueError)
+
+
+# ============================================================================ through the CLI
+def _cli(args: list[str], cwd: Path, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim", *args], env=dict(os.environ, PYTHONPATH=str(ROOT), **env),
+                          capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd)
+
+
+@pytest.mark.parametrize("case", ["identifier", "entry", "description"])
+def test_hostile_fmus_in_a_system_exit_2_with_one_line(tmp_path, lag_binary, case):
+    if case == "identifier":
+        fmu = _fmu_with(tmp_path, "Evil.fmu", BASE_MD.replace('modelIdentifier="lag"', 'modelIdentifier="../lag"'),
+                        binary=lag_binary)
+        match = "modelIdentifier '../lag' is not a C identifier"
+    elif case == "entry":
+        fmu = _fmu_with(tmp_path, "Evil.fmu", infos=[(zipfile.ZipInfo("../escaped.txt"), b"x")], binary=lag_binary)
+        match = "archive entry '../escaped.txt' contains '..'"
+    else:
+        fmu = _fmu_with(tmp_path, "Evil.fmu", BASE_MD.replace('name="u" valueReference="1"',
+                                                              'name="u" valueReference="4294967296"'), binary=lag_binary)
+        match = "valueReference '4294967296' is not an integer"
+    toml = tmp_path / "s.toml"
+    toml.write_text(f'[system]\nstop_time = 0.1\nmacro_step = 0.05\n[components.e]\nfmu = "{fmu}"\n')
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    r = _cli(["run", str(toml), "--quiet", "--csv", str(tmp_path / "out.csv")], tmp_path, TMPDIR=str(tmp))
+    assert r.returncode == 2, r.stderr[-1500:]
+    assert len(r.stderr.strip().splitlines()) == 1 and match in r.stderr and "Evil.fmu" in r.stderr, r.stderr
+    assert list(tmp.iterdir()) == [] and not (tmp_path / "escaped.txt").exists()
+
+
+def test_empty_cache_variable_through_the_cli(tmp_path):
+    r = _cli(["run", str(ROOT / "examples" / "oscillator.toml"), "--master", "fmu", "--quiet",
+              "--stop-time", "0.01"], tmp_path, COSIM_FMU_CACHE="")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr[-1500:]
+    assert "COSIM_FMU_CACHE is set but empty" in r.stderr
+    assert list(tmp_path.iterdir()) == []  # nothing built into the current folder
