@@ -11,6 +11,7 @@ import rebuilds nothing.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import hashlib
 import json
@@ -194,14 +195,36 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
     folder = cache_dir() / code_hash(cls)
     path = folder / f"{model}_{tag}.fmu"
     with _LOCK:
-        if path.exists():
-            why = verify_entry(path)
-            if why is None:
-                return path
-            print(f"cosim: cached FMU {path} is unusable: {why}; rebuilding it", file=sys.stderr)
+        if path.exists() and verify_entry(path) is None:
+            return path
         _usable_folder(folder)
-        _build(cls, folder, path, model, canonical)
-        why = verify_entry(path)
-        if why is not None:
-            raise ComponentError(f"FMU cache: the FMU just built at {path} is unusable: {why}")
+        with _folder_lock(folder):  # one builder per entry across processes (study workers)
+            if path.exists():
+                why = verify_entry(path)  # again: another process may have just rebuilt it
+                if why is None:
+                    return path
+                print(f"cosim: cached FMU {path} is unusable: {why}; rebuilding it", file=sys.stderr)
+            _build(cls, folder, path, model, canonical)
+            why = verify_entry(path)
+            if why is not None:
+                raise ComponentError(f"FMU cache: the FMU just built at {path} is unusable: {why}")
     return path
+
+
+@contextlib.contextmanager
+def _folder_lock(folder: Path):
+    """An exclusive lock on ``folder/.lock`` (POSIX ``flock``; no lock where it is unavailable)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows: one process per cache, or rebuild on mismatch
+        yield
+        return
+    try:
+        fd = os.open(folder / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise ComponentError(f"FMU cache {cache_dir()}: cannot lock {folder}: {exc.strerror or exc}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)

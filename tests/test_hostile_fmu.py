@@ -553,7 +553,7 @@ def test_full_cache_disk_is_one_line_and_leaves_no_partial_entry(cache, monkeypa
     monkeypatch.setattr(fmus.adapter, "build_fmu", full)
     with pytest.raises(ComponentError, match=r"FMU cache .*: cannot write CoupledMass_\w+\.fmu: the disk is full"):
         fmu_for("CoupledMass")
-    assert [p.name for p in cache.rglob("*") if p.is_file()] == []
+    assert [p.name for p in cache.rglob("*") if p.is_file() and p.name != ".lock"] == []
 
 
 def test_built_fmu_without_binaries_is_not_cached(cache, monkeypatch):
@@ -581,7 +581,7 @@ def test_broken_cache_entry_is_rebuilt_with_a_notice(cache, capsys, damage):
     p = fmu_for("CoupledMass")
     digest = p.with_name(p.name + ".sha256")
     assert digest.read_text().split()[0] == hashlib.sha256(p.read_bytes()).hexdigest()
-    assert [q.name for q in p.parent.iterdir() if q.name.startswith(".")] == []  # no temporary left
+    assert [q.name for q in p.parent.iterdir() if q.name.startswith(".") and q.name != ".lock"] == []  # no temporary
     good = p.read_bytes()
     if damage == "truncate":
         p.write_bytes(good[:len(good) // 2])
@@ -702,20 +702,23 @@ def test_parameter_elements_are_one_based_and_checked(key, match):
     assert c.get("hub_inertia")[8] == before[8] * 2 and np.array_equal(c.get("hub_inertia")[:8], before[:8])
 
 
-@pytest.mark.parametrize("params, match", [
-    ('n_bays = "16"', r"n_bays = the text '16': expected an integer"),
-    ("n_bays = 16.0", r"n_bays = 16.0 \(float\): expected an integer"),
-    ('"hub_inertia[0]" = 1.0', r"hub_inertia\[0\]: element \[0\] out of range"),
-    ('"hub_mass[1]" = 1.0', r"hub_mass\[1\]: hub_mass is a scalar"),
-    ("n_bays = 100000", r"n_bays = 100000: expected an integer >= 3 and <= 256"),
+@pytest.mark.parametrize("master, params, match", [
+    ("inprocess", 'n_bays = "16"', r"n_bays = the text '16': expected an integer"),
+    ("fmu", "n_bays = 16.0", r"n_bays = 16.0 \(float\): expected an integer"),
+    ("inprocess", '"hub_inertia[0]" = 1.0', r"hub_inertia\[0\]: element \[0\] out of range"),
+    ("fmu", '"hub_inertia[0]" = 1.0', r"no variable 'hub_inertia\[0\]' \(elements of hub_inertia are \[1\]..\[9\]"),
+    ("inprocess", '"hub_mass[1]" = 1.0', r"hub_mass\[1\]: hub_mass is a scalar"),
+    ("fmu", '"hub_mass[1]" = 1.0', r"no variable 'hub_mass\[1\]' \(hub_mass is a scalar"),
+    ("fmu", "n_bays = 100000", r"n_bays = 100000: expected an integer >= 3 and <= 256"),
 ])
-def test_structural_and_element_parameters_through_the_cli(tmp_path, params, match):
+def test_structural_and_element_parameters_through_the_cli(tmp_path, master, params, match):
     import re
 
     p = tmp_path / "s.toml"
+    extra = "" if "n_bays" in params else "n_bays = 3, n_modes = 2, "
     p.write_text(f'[system]\nstop_time = 0.1\nmacro_step = 0.05\n[components.s]\nmodel = "Structure"\n'
-                 f'parameters = {{ {params} }}\n')
-    r = subprocess.run([sys.executable, "-m", "cosim", "run", str(p), "--master", "inprocess", "--quiet"],
+                 f'parameters = {{ {extra}{params} }}\n')
+    r = subprocess.run([sys.executable, "-m", "cosim", "run", str(p), "--master", master, "--quiet"],
                        env=dict(os.environ, PYTHONPATH=str(ROOT)), capture_output=True, text=True,
                        timeout=TIMEOUT, cwd=tmp_path)
     assert r.returncode == 2, r.stderr[-1500:]
@@ -787,3 +790,21 @@ def test_empty_cache_variable_through_the_cli(tmp_path):
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr[-1500:]
     assert "COSIM_FMU_CACHE is set but empty" in r.stderr
     assert list(tmp_path.iterdir()) == []  # nothing built into the current folder
+
+
+def test_concurrent_builders_leave_one_verified_entry(tmp_path):
+    """Three processes ask for the same missing entry at once: one builds, all get an intact FMU."""
+    code = "from cosim.fmucache import fmu_for, verify_entry; p = fmu_for('CoupledMass'); " \
+           "assert verify_entry(p) is None; print(p)"
+    env = dict(os.environ, PYTHONPATH=str(ROOT), COSIM_FMU_CACHE=str(tmp_path / "c"))
+    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(3)]
+    outs = []
+    for pr in procs:
+        out, err = pr.communicate(timeout=TIMEOUT)
+        assert pr.returncode == 0, err[-1500:]
+        assert "unusable" not in err
+        outs.append(out.strip())
+    assert len(set(outs)) == 1
+    entry = Path(outs[0])
+    assert sorted(q.name for q in entry.parent.iterdir()) == [".lock", entry.name, entry.name + ".sha256"]
