@@ -382,10 +382,9 @@ def _import_builder_first() -> None:
 # ------------------------------------------------------------------------------ FMU
 def _restore_cwd(cwd: str) -> None:
     try:
-        if os.getcwd() != cwd:
-            os.chdir(cwd)
-    except OSError:
         os.chdir(cwd)
+    except OSError:  # the folder is gone: nothing to go back to
+        pass
 
 
 def _number_or_none(x: Any) -> float | None:

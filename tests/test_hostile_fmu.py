@@ -808,3 +808,16 @@ def test_concurrent_builders_leave_one_verified_entry(tmp_path):
     assert len(set(outs)) == 1
     entry = Path(outs[0])
     assert sorted(q.name for q in entry.parent.iterdir()) == [".lock", entry.name, entry.name + ".sha256"]
+
+
+def test_entity_expansion_bomb_in_the_model_description(tmp_path):
+    """A 'billion laughs' modelDescription.xml: refused by the XML parser's amplification limit."""
+    from cosim.slaves import FMUSlave
+
+    ents = '<!DOCTYPE m [<!ENTITY l0 "lollollollollollollollollollol">' + "".join(
+        f'<!ENTITY l{i} "{("&l%d;" % (i - 1)) * 10}">' for i in range(1, 10)) + "]>"
+    md = BASE_MD.replace('encoding="UTF-8"?>', 'encoding="UTF-8"?>' + ents, 1).replace(
+        'description="First-order lag written in C (test FMU)"', 'description="&l9;"')
+    with pytest.raises(FMUError, match=r"slave 's': Lol.fmu: invalid modelDescription.xml: not well-formed XML") as e:
+        FMUSlave("s", _fmu_with(tmp_path, "Lol.fmu", md))
+    assert one_line(e.value)
