@@ -1,6 +1,6 @@
 """The ``cosim`` command line (also ``python -m cosim``).
 
-Generic sub-commands: ``build``, ``run``, ``ports``, ``inspect``, ``plot``, ``sweep``; installed
+Generic sub-commands: ``build``, ``run``, ``export-ssp``, ``ports``, ``inspect``, ``plot``, ``sweep``; installed
 applications add theirs through :mod:`cosim.registry` (the spacecraft
 application adds ``modal`` and ``reproduce``). A user
 mistake gets one line on stderr (``cosim: error: ...``) and exit status 2 (bad
@@ -44,8 +44,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .observers import CSVWriter, ProgressBar
     from .system import System
 
-    system = System.from_toml(args.system)
-    system_text = Path(args.system).read_text()
+    if Path(args.system).suffix.lower() == ".ssp":  # an SSP 1.0 archive (cosim.ssp)
+        from .ssp import read_ssp, ssd_text
+
+        system, system_text = read_ssp(args.system), ssd_text(args.system)
+    else:
+        system = System.from_toml(args.system)
+        system_text = Path(args.system).read_text()
     overrides = _parse_sets(args.set or [], system)
     for comp, key, value in overrides:
         system.components[comp].parameters[key] = value
@@ -140,6 +145,18 @@ def _parse_sets(items: Sequence[str], system) -> list[tuple[str, str, object]]:
             raise CosimError(f"--set {item!r}: value must be a number, boolean, string or array, not a table")
         out.append((comp, key.strip(), value))
     return out
+
+
+def _cmd_export_ssp(args: argparse.Namespace) -> int:
+    from .ssp import write_ssp
+    from .system import System
+
+    system = System.from_toml(args.system)
+    out = Path(args.out) if args.out else Path(f"{system.name}.ssp")
+    n = write_ssp(system, out, fmu_dir=args.fmu_dir)
+    print(f"wrote {out} ({n['components']} components, {n['fmus']} FMUs, {n['connections']} connections, "
+          f"{n['parameters']} parameters)")
+    return 0
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -302,7 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=_cmd_build)
 
     r = sub.add_parser("run", help="run a system file")
-    r.add_argument("system", help="system TOML file")
+    r.add_argument("system", help="system TOML file or SSP archive (.ssp)")
     r.add_argument("--master", choices=["fmu", "inprocess"], default="fmu",
                    help="fmu: every registered model runs as an FMI 2.0 FMU (built into a cache on first "
                         "use); inprocess: the components are called directly, the reference master "
@@ -325,6 +342,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--fmu-dir", help="use prebuilt FMUs from this folder (default: build into the cache)")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     r.set_defaults(func=_cmd_run)
+
+    x = sub.add_parser("export-ssp", help="write a system file as an SSP 1.0 archive with its FMUs")
+    x.add_argument("system", help="system TOML file")
+    x.add_argument("-o", "--out", help="the .ssp file (default: NAME.ssp, NAME the system's name)")
+    x.add_argument("--fmu-dir", help="use prebuilt FMUs from this folder (default: build into the cache)")
+    x.set_defaults(func=_cmd_export_ssp)
 
     po = sub.add_parser("ports", help="print the port table of the components (markdown)")
     po.add_argument("--model", action="append", help="only this model (repeatable)")
