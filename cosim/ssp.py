@@ -284,13 +284,15 @@ class _Element:
     children: dict[str, "_Element"] = field(default_factory=dict)
     flat: str = ""
     fmu: Path | None = None
+    source: str = ""  # the FMU's name in the archive
     variables: dict[str, Any] = field(default_factory=dict)
     enum_items: dict[str, dict[str, int]] = field(default_factory=dict)
     annotation: Any = None
 
     @property
     def label(self) -> str:
-        return ("system " if self.is_system else "component ") + (".".join(self.path) or "(top)")
+        name = ".".join(self.path) or self.node.get("name")
+        return ("system " if self.is_system else "component ") + name
 
 
 _TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
@@ -394,6 +396,7 @@ class _Reader:
             fmus = [n for n in self.entries if n.lower().endswith(".fmu")]
             self.fail(f"{where}: source {src!r} is not in the archive; its FMUs are: {', '.join(fmus) or '(none)'}")
         el.fmu = _extract_fmu(self.zf, self.entries[arc], self.label)
+        el.source = arc
         try:
             md = read_model_description(str(el.fmu), validate=False)
         except Exception as exc:
@@ -454,10 +457,10 @@ class _Reader:
                 arc = self.resolve_uri(src, f"{where}: ParameterBinding source")
                 if arc not in self.entries:
                     self.fail(f"{where}: ParameterBinding source {src!r} is not in the archive")
-                what = f"{self.label}: {arc}"
-                pset = _parse_xml(_read(self.zf, self.entries[arc], self.label), what)
+                what = arc
+                pset = _parse_xml(_read(self.zf, self.entries[arc], self.label), f"{self.label}: {arc}")
             else:
-                what = f"{self.label}: {SSD_NAME} (inline ParameterValues, line {b.sourceline})"
+                what = f"{SSD_NAME} (inline ParameterValues)"
                 pv = b.find(_q("ssd", "ParameterValues"))
                 sets = [] if pv is None else list(pv)
                 if len(sets) != 1:
@@ -466,7 +469,7 @@ class _Reader:
             problems = validate(pset, what)
             if problems:
                 more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-                raise SSPError(problems[0] + more + " [SSP 1.0 schema]")
+                self.fail(problems[0] + more + " [SSP 1.0 schema]")
             params = []
             for p in pset.findall(f"{_q('ssv', 'Parameters')}/{_q('ssv', 'Parameter')}"):
                 t, te = _type_of(p, "ssv")
@@ -607,7 +610,7 @@ class _Reader:
         ``(system path, connector)``."""
         if not e.is_system:
             if name not in e.variables:
-                self.fail(f"{where}: {e.label} ({e.fmu.name}) has no variable {name!r}")
+                self.fail(f"{where}: {e.label} ({posixpath.basename(e.source)}) has no variable {name!r}")
             return e, name
         # hierarchical name: the longest child name followed by a dot
         for child in sorted(e.children, key=len, reverse=True):
@@ -815,6 +818,25 @@ def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None) -
             m.slave.terminate()
 
 
+def _units(parent: Any, used: set[str], defs: dict[str, Any], S: Any) -> None:
+    """``ssc:Unit`` elements for the used units the FMUs define (``parent``: a Units element,
+    removed again when none)."""
+    for u in sorted(x for x in used if x in defs):
+        un = S(parent, _q("ssc", "Unit"), name=u)
+        bu = S(un, _q("ssc", "BaseUnit"))
+        b = defs[u].baseUnit
+        for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad"):
+            val = getattr(b, k, 0) if b is not None else 0
+            if val:
+                bu.set(k, str(int(val)))
+        if b is not None and getattr(b, "factor", 1.0) not in (None, 1.0):
+            bu.set("factor", _xml_double(float(b.factor)))
+        if b is not None and getattr(b, "offset", 0.0) not in (None, 0.0):
+            bu.set("offset", _xml_double(float(b.offset)))
+    if not len(parent):
+        parent.getparent().remove(parent)
+
+
 def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
     from fmpy import read_model_description
 
@@ -852,6 +874,7 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
     pset.set("name", f"{system.name} parameters")
     plist = S(pset, _q("ssv", "Parameters"))
     n_params = 0
+    ssv_units: set[str] = set()
     for name, m in ex.members.items():
         s = m.slave
         for key, val in m.parameters.items():
@@ -863,6 +886,7 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
                     e = S(p, _q("ssv", "Real"), value=_xml_double(x))
                     if v.unit:
                         e.set("unit", v.unit)
+                        ssv_units.add(v.unit)
                 elif v.type in ("Integer", "Enumeration"):
                     if not -2**31 <= int(x) < 2**31:
                         raise SSPError(f"{name}: parameter {scalar} = {x!r} does not fit an SSP Integer (xs:int)")
@@ -872,6 +896,7 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
                 else:
                     S(p, _q("ssv", "String"), value=str(x))
                 n_params += 1
+    _units(S(pset, _q("ssv", "Units")), ssv_units, unit_defs, S)
     if n_params:
         pb = S(S(top, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"))
         pb.set("source", "resources/parameters.ssv")
@@ -927,22 +952,7 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
         for r in rec:
             S(st, f"{{{COSIM_NS}}}Record", name=r)
 
-    units = [u for u in sorted(used_units) if u in unit_defs]
-    if units:
-        ue = S(root, _q("ssd", "Units"))
-        for u in units:
-            ud = unit_defs[u]
-            un = S(ue, _q("ssc", "Unit"), name=u)
-            bu = S(un, _q("ssc", "BaseUnit"))
-            b = ud.baseUnit
-            for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad"):
-                val = getattr(b, k, 0) if b is not None else 0
-                if val:
-                    bu.set(k, str(int(val)))
-            if b is not None and getattr(b, "factor", 1.0) not in (None, 1.0):
-                bu.set("factor", _xml_double(float(b.factor)))
-            if b is not None and getattr(b, "offset", 0.0) not in (None, 0.0):
-                bu.set("offset", _xml_double(float(b.offset)))
+    _units(S(root, _q("ssd", "Units")), used_units, unit_defs, S)
     S(root, _q("ssd", "DefaultExperiment"), startTime=_xml_double(system.start_time),
       stopTime=_xml_double(system.stop_time))
 
