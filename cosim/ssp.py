@@ -39,6 +39,7 @@ import math
 import os
 import posixpath
 import re
+import threading
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,7 +51,7 @@ from components.base import split_element
 from .errors import ConfigurationError
 
 __all__ = ["SSPError", "read_ssp", "ssd_text", "write_ssp", "validate", "schema_dir", "ANNOTATION_TYPE",
-           "COSIM_NS", "NS", "MAX_ENTRIES", "MAX_TOTAL_BYTES", "MAX_RATIO"]
+           "COSIM_NS", "NS", "MAX_ENTRIES", "MAX_TOTAL_BYTES", "MAX_RATIO", "MAX_XML_BYTES"]
 
 #: XML namespaces of SSP 1.0.
 NS = {
@@ -64,10 +65,12 @@ NS = {
 COSIM_NS = "urn:hooptruss-cosim:ssp:1"
 ANNOTATION_TYPE = "org.hooptruss-cosim"
 
-#: Bounds on an archive: entries, total uncompressed bytes, compression ratio of an entry over 1 MiB.
+#: Bounds on an archive: entries, total uncompressed bytes, compression ratio of an entry over
+#: 1 MiB, size of one SSD or SSV file.
 MAX_ENTRIES = 10_000
 MAX_TOTAL_BYTES = 2 << 30
 MAX_RATIO = 200
+MAX_XML_BYTES = 64 << 20
 _RATIO_FLOOR = 1 << 20
 
 SSD_NAME = "SystemStructure.ssd"
@@ -188,6 +191,10 @@ def _stream(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str, sink: Any) -
 
 
 def _read(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str) -> bytes:
+    """An SSD or SSV entry's bytes (at most :data:`MAX_XML_BYTES`)."""
+    if info.file_size > MAX_XML_BYTES:
+        raise SSPError(f"{label}: entry {info.filename!r} has {info.file_size} bytes, more than the "
+                       f"{MAX_XML_BYTES} allowed for an SSD or SSV file")
     buf = io.BytesIO()
     _stream(zf, info, label, buf.write)
     return buf.getvalue()
@@ -200,7 +207,7 @@ def _extract_fmu(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str) -> Path
     folder = cache_dir() / "ssp"
     folder.mkdir(parents=True, exist_ok=True)
     base = re.sub(r"[^\w.+-]", "_", posixpath.basename(info.filename)) or "component.fmu"
-    tmp = folder / f".{base}.{os.getpid()}.part"
+    tmp = folder / f".{base}.{os.getpid()}.{threading.get_ident()}.part"
     sha = hashlib.sha256()
     try:
         with open(tmp, "wb") as f:
@@ -328,6 +335,7 @@ class _Reader:
     def __init__(self, path: Path) -> None:
         self.path = path
         self.label = path.name
+        self.extracted: dict[str, Path] = {}
 
     def fail(self, msg: str) -> None:
         raise SSPError(f"{self.label}: {msg}")
@@ -395,7 +403,9 @@ class _Reader:
         if arc not in self.entries:
             fmus = [n for n in self.entries if n.lower().endswith(".fmu")]
             self.fail(f"{where}: source {src!r} is not in the archive; its FMUs are: {', '.join(fmus) or '(none)'}")
-        el.fmu = _extract_fmu(self.zf, self.entries[arc], self.label)
+        if arc not in self.extracted:  # several components may share one FMU
+            self.extracted[arc] = _extract_fmu(self.zf, self.entries[arc], self.label)
+        el.fmu = self.extracted[arc]
         el.source = arc
         try:
             md = read_model_description(str(el.fmu), validate=False)
@@ -963,9 +973,11 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
     ssd = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
     ssv = etree.tostring(pset, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
-    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.is_dir():
+        raise SSPError(f"export-ssp: {out} is a directory; give the .ssp file to write")
     tmp = out.with_name(f".{out.name}.{os.getpid()}.part")
     try:
+        out.parent.mkdir(parents=True, exist_ok=True)
         with zipfile.ZipFile(tmp, "w") as z:
             def put(arc: str, data: bytes, compress: int) -> None:
                 info = zipfile.ZipInfo(arc, date_time=_FIXED_DATE)
@@ -978,6 +990,8 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
             for arc, p in paths.items():
                 put(arc, p.read_bytes(), zipfile.ZIP_STORED)  # an FMU is a zip already
         os.replace(tmp, out)
+    except OSError as exc:
+        raise SSPError(f"export-ssp: cannot write {out}: {exc.strerror or exc}") from None
     finally:
         if tmp.exists():
             tmp.unlink()

@@ -68,6 +68,24 @@ def test_export_is_reproducible(tmp_path):
     assert a.read_bytes() == b.read_bytes()
 
 
+def test_cli_export_then_run(tmp_path, capsys):
+    """The documented commands: `cosim export-ssp` then `cosim run x.ssp` give the CSV of the TOML run."""
+    from cosim.cli import main
+
+    a, b, ssp = tmp_path / "a.csv", tmp_path / "b.csv", tmp_path / "sub" / "osc.ssp"
+    assert main(["export-ssp", str(OSC), "-o", str(ssp)]) == 0
+    assert f"wrote {ssp} (2 components, 1 FMUs, 2 connections, 12 parameters)" in capsys.readouterr().out
+    assert main(["run", str(ssp), "--quiet", "--stop-time", "1", "--csv", str(a)]) == 0
+    assert main(["run", str(OSC), "--quiet", "--stop-time", "1", "--csv", str(b)]) == 0
+    assert a.read_bytes() == b.read_bytes()
+    # a folder as the output: one line, exit 2, nothing written
+    capsys.readouterr()
+    assert main(["export-ssp", str(OSC), "-o", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is a directory" in err[0]
+    assert not list(tmp_path.glob(".*.part"))
+
+
 @pytest.fixture(scope="module")
 def paper_ssp(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("paper_ssp") / "paper.ssp"
