@@ -231,7 +231,7 @@ def _parse_xml(data: bytes, what: str) -> Any:
     from lxml import etree
 
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False,
-                             remove_comments=True)
+                             remove_comments=True, remove_pis=True)
     try:
         root = etree.fromstring(data, parser)
     except etree.XMLSyntaxError as exc:
@@ -324,6 +324,23 @@ def _annotation(node: Any) -> Any:
     return None
 
 
+_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+def _base_unit(b: Any) -> tuple:
+    """Exponents, factor and offset of an ``ssc:BaseUnit`` element or an fmpy ``BaseUnit``."""
+    if b is None:
+        return (0,) * len(_BASE) + (1.0, 0.0)
+    get = b.get if hasattr(b, "get") else (lambda k, d=None: getattr(b, k, d))
+    return tuple(int(get(k, 0) or 0) for k in _BASE) + (float(get("factor", 1.0) or 1.0),
+                                                         float(get("offset", 0.0) or 0.0))
+
+
+def _unit_text(u: tuple) -> str:
+    dims = " ".join(f"{k}^{e}" for k, e in zip(_BASE, u) if e) or "1"
+    return dims + (f" x {u[-2]:g}" if u[-2] != 1.0 else "") + (f" + {u[-1]:g}" if u[-1] != 0.0 else "")
+
+
 def _ident(name: str) -> str:
     s = re.sub(r"\W", "_", name)
     return s if s and not s[0].isdigit() else f"_{s}"
@@ -336,6 +353,7 @@ class _Reader:
         self.path = path
         self.label = path.name
         self.extracted: dict[str, Path] = {}
+        self.units: dict[str, tuple[int, tuple]] = {}
 
     def fail(self, msg: str) -> None:
         raise SSPError(f"{self.label}: {msg}")
@@ -412,6 +430,14 @@ class _Reader:
         except Exception as exc:
             self.fail(f"{where}: {arc} is not a readable FMU: {exc}")
         el.variables = {v.name: v for v in md.modelVariables}
+        for u in md.unitDefinitions or []:
+            if u.name in self.units:
+                line, ours = self.units[u.name]
+                theirs = _base_unit(u.baseUnit)
+                if ours != theirs:
+                    self.fail(f"{SSD_NAME} line {line}: unit {u.name!r} is {_unit_text(ours)} here but "
+                              f"{_unit_text(theirs)} in {posixpath.basename(arc)} of {el.label} "
+                              "(unit conversions are not supported)")
         for t in md.typeDefinitions or []:
             if getattr(t, "items", None):
                 el.enum_items[t.name] = {it.name: int(it.value) for it in t.items}
@@ -532,6 +558,8 @@ class _Reader:
                 self.fail(f"{SSD_NAME}: components {'.'.join(flat[c.flat].path)!r} and {'.'.join(c.path)!r} "
                           f"both become {c.flat!r}; rename one")
             flat[c.flat] = c
+        self.units = {u.get("name"): (u.sourceline, _base_unit(u.find(_q("ssc", "BaseUnit"))))
+                      for u in root.findall(f"{_q('ssd', 'Units')}/{_q('ssc', 'Unit')}")}
         for c in comps:
             self.load_component(c)
 
@@ -550,7 +578,7 @@ class _Reader:
         system = System(name=name, **kw)
         system.base_dir = self.path.parent.resolve()
 
-        # parameter values: deeper bindings first, so higher levels take precedence (SSP 1.0, 5.3.4)
+        # parameter values: deeper bindings first, so higher levels take precedence (SSP 1.0, ParameterBinding)
         values: dict[tuple[str, str], Any] = {}
         sysvals: dict[tuple[tuple[str, ...], str], Any] = {}
         levels: list[_Element] = []

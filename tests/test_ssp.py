@@ -60,6 +60,35 @@ def test_export_import_same_run_bit_for_bit(toml, stop, algorithm, tmp_path):
     assert got.values.shape[0] == round(stop / s.macro_step / s.record_every) + 1
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_round_trip_every_type_third_party_fmu(types_fmu, tmp_path, algorithm):
+    """A C FMU of ours given as a file: Integer, Boolean and String parameter values and input
+    start values through the SSV, String and Enumeration-to-Integer connections, an explicit
+    conversion (annotation), a recording list: the same run, text columns included."""
+    def system() -> System:
+        s = System(stop_time=0.5, macro_step=0.1, algorithm=algorithm, record=["a.count", "b.y", "b.s_out"])
+        s.add("a", fmu=types_fmu, parameters={"n": 4, "label": "hello world", "k": 3.0, "b_in": False})
+        s.add("b", fmu=types_fmu, parameters={"b_in": True, "x": 0.5}, step_multiple=2)
+        s.connect("a.s_out", "b.s_in")
+        s.connect("a.colour", "b.i_in")
+        s.connect("a.count", "b.u", convert="real")
+        return s
+    with system().build("fmu") as ex:
+        ref = ex.run()
+    out = tmp_path / "types.ssp"
+    write_ssp(system(), out)
+    back = read_ssp(out)
+    assert back.components["a"].parameters == {"n": 4, "label": "hello world", "k": 3.0, "b_in": False}
+    assert back.components["b"].step_multiple == 2
+    assert ("a.count", "b.u", "real") in [(c.source, c.target, c.convert) for c in back.connections]
+    with back.build("fmu") as ex:
+        got = ex.run()
+    assert got.columns == ref.columns == ["a.count", "b.y"]
+    np.testing.assert_array_equal(got.values, ref.values)
+    assert got.text == ref.text and got.text_column("b.s_out")[-1].startswith("hello world:")
+    assert not np.all(ref.column("b.y") == 0)  # the conversion moved the count
+
+
 def test_export_is_reproducible(tmp_path):
     """Two exports of the same system are the same bytes (fixed dates, no time stamps)."""
     a, b = tmp_path / "a.ssp", tmp_path / "b.ssp"
@@ -377,6 +406,9 @@ def _hostile_cases(tmp: Path, c_fmu: Path) -> dict[str, tuple[Path, str]]:
             '<ssd:Connector name="y" kind="output"><ssc:Real unit="K"/>',
             '<ssd:Connector name="y" kind="output"><ssc:Real unit="degC"/>', 1), c_fmu),
             "unit conversions are not supported"),
+        "unit_definition": (_archive(tmp / "unit_definition.ssp", good.replace(
+            "</ssd:System>", '</ssd:System><ssd:Units><ssc:Unit name="K"><ssc:BaseUnit K="1" offset="273.15"/>'
+            "</ssc:Unit></ssd:Units>"), c_fmu), "unit 'K' is K^1 + 273.15 here but K^1 in Lag FMU.fmu"),
         "unknown_parameter": (_archive(tmp / "unknown_parameter.ssp", good.replace(
             _params({"y0": 0.1}), _params({"y_zero": 0.1})), c_fmu),
             "parameter 'y_zero': component Lag 1 (Lag FMU.fmu) has no variable 'y_zero'"),
@@ -444,7 +476,7 @@ def hostile(tmp_path_factory, c_fmu):
                                   "entities", "schema", "missing_fmu", "escaping_source", "remote_source",
                                   "unknown_connector", "connection_to_nothing", "bad_type", "unit_conversion",
                                   "unparsable_value", "unknown_parameter", "transformation", "parameter_mapping",
-                                  "signal_dictionary", "model_exchange", "corrupt_fmu"])
+                                  "signal_dictionary", "model_exchange", "corrupt_fmu", "unit_definition"])
 def test_hostile_archive_one_line_error(hostile, case):
     cases, results, _ = hostile
     path, expected = cases[case]
