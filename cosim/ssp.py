@@ -50,7 +50,8 @@ from components.base import split_element
 
 from .errors import ConfigurationError
 
-__all__ = ["SSPError", "read_ssp", "ssd_text", "write_ssp", "validate", "schema_dir", "ANNOTATION_TYPE",
+__all__ = ["SSPError", "read_ssp", "ssd_text", "write_ssp", "validate", "schema_dir", "identifier",
+           "archive_path", "format_double", "ANNOTATION_TYPE",
            "COSIM_NS", "NS", "MAX_ENTRIES", "MAX_TOTAL_BYTES", "MAX_RATIO", "MAX_XML_BYTES"]
 
 #: XML namespaces of SSP 1.0.
@@ -341,9 +342,31 @@ def _unit_text(u: tuple) -> str:
     return dims + (f" x {u[-2]:g}" if u[-2] != 1.0 else "") + (f" + {u[-1]:g}" if u[-1] != 0.0 else "")
 
 
-def _ident(name: str) -> str:
-    s = re.sub(r"\W", "_", name)
-    return s if s and not s[0].isdigit() else f"_{s}"
+def identifier(name: str) -> str:
+    """``name`` as a component name of a :class:`~cosim.system.System` (a Python identifier):
+    characters that cannot be in one become ``_``, and ``_`` goes first where needed
+    (``"Lag 1"`` -> ``"Lag_1"``, ``"2nd"`` -> ``"_2nd"``); identifiers stay as they are."""
+    s = "".join(c if ("a" + c).isidentifier() else "_" for c in name)
+    return s if s.isidentifier() else f"_{s}"
+
+
+def archive_path(uri: str) -> str:
+    """The archive entry a relative URI of an SSD names (RFC 3986 reference, percent-escapes
+    decoded, normalised), or ``ValueError`` saying why it names none."""
+    if not uri:
+        raise ValueError("empty URI")
+    parts = urlsplit(uri)
+    if parts.scheme or parts.netloc:
+        raise ValueError(f"{uri!r} is not a relative reference inside the archive; refused")
+    if parts.fragment or parts.query:
+        raise ValueError(f"{uri!r}: fragments (#...) and queries are not supported")
+    rel = unquote(parts.path)
+    norm = posixpath.normpath(rel) if rel else "."
+    if "\\" in rel or "\x00" in rel:
+        raise ValueError(f"{uri!r}: backslashes and NUL are not allowed in a URI path")
+    if rel.startswith("/") or norm == "." or norm == ".." or norm.startswith("../"):
+        raise ValueError(f"{uri!r} leaves the archive; refused")
+    return norm
 
 
 class _Reader:
@@ -463,18 +486,11 @@ class _Reader:
         el.annotation = _annotation(node)
 
     def resolve_uri(self, uri: str | None, where: str) -> str:
-        if not uri:
-            self.fail(f"{where}: empty URI")
-        parts = urlsplit(uri)
-        if parts.scheme or parts.netloc:
-            self.fail(f"{where}: {uri!r} is not a relative reference inside the archive; refused")
-        if parts.fragment:
-            self.fail(f"{where}: {uri!r}: fragments (#...) are not supported")
-        rel = unquote(parts.path)
-        norm = posixpath.normpath(rel)
-        if rel.startswith("/") or norm.startswith("..") or norm == ".":
-            self.fail(f"{where}: {uri!r} leaves the archive; refused")
-        return norm
+        try:
+            return archive_path(uri or "")
+        except ValueError as exc:
+            self.fail(f"{where}: {exc}")
+            raise  # pragma: no cover
 
     # -------------------------------------------------------------- parameters
     def parameter_sets(self, el: _Element) -> list[tuple[str, list[tuple[str, str, Any, str | None, int]], str]]:
@@ -553,7 +569,7 @@ class _Reader:
             self.fail(f"{SSD_NAME}: the system has no components")
         flat: dict[str, _Element] = {}
         for c in comps:
-            c.flat = "_".join(_ident(p) for p in c.path)
+            c.flat = "_".join(identifier(p) for p in c.path)
             if c.flat in flat:
                 self.fail(f"{SSD_NAME}: components {'.'.join(flat[c.flat].path)!r} and {'.'.join(c.path)!r} "
                           f"both become {c.flat!r}; rename one")
@@ -782,7 +798,9 @@ def read_ssp(path: str | Path) -> Any:
 
 
 # ============================================================================ export
-def _xml_double(x: float) -> str:
+def format_double(x: float) -> str:
+    """``x`` as an ``xs:double`` that reads back as the same float, bit for bit (``repr``;
+    ``INF``, ``-INF``, ``NaN`` as XML Schema spells them)."""
     if math.isnan(x):
         return "NaN"
     if math.isinf(x):
@@ -868,9 +886,9 @@ def _units(parent: Any, used: set[str], defs: dict[str, Any], S: Any) -> None:
             if val:
                 bu.set(k, str(int(val)))
         if b is not None and getattr(b, "factor", 1.0) not in (None, 1.0):
-            bu.set("factor", _xml_double(float(b.factor)))
+            bu.set("factor", format_double(float(b.factor)))
         if b is not None and getattr(b, "offset", 0.0) not in (None, 0.0):
-            bu.set("offset", _xml_double(float(b.offset)))
+            bu.set("offset", format_double(float(b.offset)))
     if not len(parent):
         parent.getparent().remove(parent)
 
@@ -921,7 +939,7 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
                 p = S(plist, _q("ssv", "Parameter"), name=f"{name}.{scalar}")
                 x = _exportable(name, scalar, v.type, x)
                 if v.type == "Real":
-                    e = S(p, _q("ssv", "Real"), value=_xml_double(x))
+                    e = S(p, _q("ssv", "Real"), value=format_double(x))
                     if v.unit:
                         e.set("unit", v.unit)
                         ssv_units.add(v.unit)
@@ -979,7 +997,7 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
     # what SSP 1.0 cannot say: the master's settings
     ann = S(S(top, _q("ssd", "Annotations")), _q("ssc", "Annotation"), type=ANNOTATION_TYPE)
     st = S(ann, f"{{{COSIM_NS}}}System", nsmap={"cosim": COSIM_NS})
-    st.set("macroStep", _xml_double(system.macro_step))
+    st.set("macroStep", format_double(system.macro_step))
     st.set("algorithm", system.algorithm)
     st.set("recordEvery", str(system.record_every))
     rec = system.record
@@ -991,8 +1009,8 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
             S(st, f"{{{COSIM_NS}}}Record", name=r)
 
     _units(S(root, _q("ssd", "Units")), used_units, unit_defs, S)
-    S(root, _q("ssd", "DefaultExperiment"), startTime=_xml_double(system.start_time),
-      stopTime=_xml_double(system.stop_time))
+    S(root, _q("ssd", "DefaultExperiment"), startTime=format_double(system.start_time),
+      stopTime=format_double(system.stop_time))
 
     for tree, what in ((root, SSD_NAME), (pset, "resources/parameters.ssv")):
         problems = validate(tree, what)

@@ -4,9 +4,12 @@ archives (all in one bounded subprocess)."""
 
 from __future__ import annotations
 
-import io
 import json
 import math
+import os
+import posixpath
+import re
+import struct
 import subprocess
 import sys
 import textwrap
@@ -17,12 +20,59 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from cosim.ssp import NS, SSPError, read_ssp, validate, write_ssp
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cosim.ssp import NS, SSPError, archive_path, format_double, identifier, read_ssp, validate, write_ssp
 from cosim.system import System
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "examples" / "paper" / "paper.toml"
 OSC = ROOT / "examples" / "oscillator.toml"
+
+
+_CI = os.environ.get("CI") == "true" and not os.environ.get("HYPOTHESIS_RANDOM")
+FAST = settings(max_examples=200, deadline=None, database=None, derandomize=_CI)
+#: the lexical space of xs:double (XML Schema 1.0, 3.2.5)
+XS_DOUBLE = re.compile(r"(\+|-)?([0-9]+(\.[0-9]*)?|\.[0-9]+)([Ee](\+|-)?[0-9]+)?|(\+|-)?INF|NaN")
+
+
+# ------------------------------------------------------------------ pure helpers (properties)
+@FAST
+@given(st.floats(allow_nan=True, allow_infinity=True))
+def test_format_double_reads_back_bit_for_bit(x):
+    text = format_double(x)
+    assert XS_DOUBLE.fullmatch(text), text
+    assert struct.pack("<d", float(text)) == struct.pack("<d", x) or (math.isnan(x) and math.isnan(float(text)))
+
+
+@FAST
+@given(st.text(max_size=20))
+def test_identifier_is_always_an_identifier(name):
+    out = identifier(name)
+    assert out.isidentifier()
+    if name.isidentifier():
+        assert out == name  # our own names survive a round trip unchanged
+
+
+@FAST
+@given(st.text(alphabet=st.sampled_from(list("ab./%2e5cC:#?\\ ")), max_size=24))
+def test_archive_path_never_leaves_the_archive(uri):
+    try:
+        p = archive_path(uri)
+    except ValueError:
+        return
+    assert p == posixpath.normpath(p) and not p.startswith("/") and p != "."
+    assert ".." not in p.split("/") and "\\" not in p
+
+
+def test_archive_path_examples():
+    assert archive_path("resources/Lag%20FMU.fmu") == "resources/Lag FMU.fmu"
+    assert archive_path("./resources/../resources/a.fmu") == "resources/a.fmu"
+    for bad in ("", "../a.fmu", "resources/%2e%2e/%2e%2e/a.fmu", "/etc/passwd", "file:///etc/passwd",
+                "http://example.org/a.fmu", "a.ssp#b.ssd", "resources\\a.fmu"):
+        with pytest.raises(ValueError):
+            archive_path(bad)
 
 
 def _run(system: System):
@@ -465,7 +515,7 @@ def hostile(tmp_path_factory, c_fmu):
     tmp = tmp_path_factory.mktemp("hostile")
     cache = tmp / "cache"
     cases = _hostile_cases(tmp, c_fmu)
-    env = {**__import__("os").environ, "COSIM_FMU_CACHE": str(cache), "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "COSIM_FMU_CACHE": str(cache), "PYTHONPATH": str(ROOT)}
     p = subprocess.run([sys.executable, "-c", _BATCH, json.dumps({k: str(v[0]) for k, v in cases.items()})],
                        capture_output=True, text=True, timeout=300, env=env, cwd=tmp)
     assert p.returncode == 0, p.stderr[-3000:]
