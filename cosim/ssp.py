@@ -18,12 +18,15 @@ connections, parameter bindings, units, default experiment), the component FMUs
   conversions, model-exchange or non-FMU components) is refused with one line naming
   the element.
 * :func:`write_ssp` writes a system as an archive: its FMUs (ours built into the
-  cache as for ``--master fmu``) under ``resources/``, every parameter value in
-  ``resources/parameters.ssv`` bound at the system level (``component.variable``
+  cache as for ``--master fmu``) under ``resources/``, every parameter value the
+  master would set in ``resources/<component>.ssv`` bound on its component (FMI scalar
   names), start and stop time as the ``DefaultExperiment``; what SSP 1.0 cannot say
   (macro step, algorithm, stepping order, recording, per-component step multiples,
   explicit conversions) goes into annotations of type :data:`ANNOTATION_TYPE`, which
-  :func:`read_ssp` reads back: export then import gives the same run, bit for bit.
+  :func:`read_ssp` reads back: export then import gives the same run, bit for bit. The
+  base step and the step multiples are also written as the Open Simulation Platform's
+  annotations (:data:`OSP_TYPE`), where libcosim reads them; :func:`read_ssp` falls back
+  to those when ours are absent.
 
 FMUs taken out of an archive are stored by content hash under
 ``$COSIM_FMU_CACHE/ssp/`` (written to a temporary name, then renamed: a failure
@@ -52,7 +55,7 @@ from .errors import ConfigurationError
 
 __all__ = ["SSPError", "read_ssp", "ssd_text", "write_ssp", "validate", "schema_dir", "identifier",
            "archive_path", "format_double", "ANNOTATION_TYPE",
-           "COSIM_NS", "NS", "MAX_ENTRIES", "MAX_TOTAL_BYTES", "MAX_RATIO", "MAX_XML_BYTES"]
+           "COSIM_NS", "OSP_NS", "OSP_TYPE", "NS", "MAX_ENTRIES", "MAX_TOTAL_BYTES", "MAX_RATIO", "MAX_XML_BYTES"]
 
 #: XML namespaces of SSP 1.0.
 NS = {
@@ -65,6 +68,9 @@ NS = {
 #: Namespace and ``Annotation type`` of what this master stores beyond SSP 1.0.
 COSIM_NS = "urn:hooptruss-cosim:ssp:1"
 ANNOTATION_TYPE = "org.hooptruss-cosim"
+#: The Open Simulation Platform's annotations (libcosim): base step and per-component step hints.
+OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+OSP_TYPE = "com.opensimulationplatform"
 
 #: Bounds on an archive: entries, total uncompressed bytes, compression ratio of an entry over
 #: 1 MiB, size of one SSD or SSV file.
@@ -590,6 +596,16 @@ class _Reader:
                     kw[k] = float(de.get(a))
         if settings is not None:
             kw.update(self.settings(settings))
+        if "macro_step" not in kw:  # an SSP written for libcosim / OSP tools
+            fs = root.find(f"{_q('ssd', 'DefaultExperiment')}/{_q('ssd', 'Annotations')}/"
+                           f"{_q('ssc', 'Annotation')}[@type='{OSP_TYPE}']/{{{OSP_NS}}}Algorithm/"
+                           f"{{{OSP_NS}}}FixedStepAlgorithm")
+            if fs is not None:
+                try:
+                    kw["macro_step"] = float(fs.get("baseStepSize"))
+                except (TypeError, ValueError):
+                    self.fail(f"{SSD_NAME} line {fs.sourceline}: osp:FixedStepAlgorithm baseStepSize "
+                              f"{fs.get('baseStepSize')!r} is not a number")
         name = re.sub(r"[^\w.-]", "_", root.get("name") or "system")
         system = System(name=name, **kw)
         system.base_dir = self.path.parent.resolve()
@@ -625,6 +641,17 @@ class _Reader:
                 except ValueError:
                     self.fail(f"{SSD_NAME} line {a.sourceline}: stepMultiple {a.get('stepMultiple')!r} "
                               "is not an integer")
+            hint = c.node.find(f"{_q('ssd', 'Annotations')}/{_q('ssc', 'Annotation')}[@type='{OSP_TYPE}']/"
+                               f"{{{OSP_NS}}}StepSizeHint")
+            if (a is None or a.get("stepMultiple") is None) and hint is not None:
+                try:
+                    ratio = float(hint.get("value")) / system.macro_step
+                except (TypeError, ValueError, ZeroDivisionError):
+                    ratio = float("nan")
+                if not (ratio >= 1 and abs(ratio - round(ratio)) <= 1e-9 * ratio):
+                    self.fail(f"{SSD_NAME} line {hint.sourceline}: osp:StepSizeHint {hint.get('value')!r} of "
+                              f"{c.label} is not a whole multiple of the macro step {system.macro_step!r} s")
+                step_multiple = int(round(ratio))
             specs[c.flat] = step_multiple
         # connections (flattened through system connectors), then parameter propagation
         links, fed = self.connections(top, flat, sysvals)
@@ -924,19 +951,21 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
                 unit_defs.setdefault(u.name, u)
         sources[name] = files[sha]
 
-    # parameters: every value set on the FMUs, as scalars, bound at the system level
-    pset = E(_q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]})
-    pset.set("version", "1.0")
-    pset.set("name", f"{system.name} parameters")
-    plist = S(pset, _q("ssv", "Parameters"))
+    # parameters: every value set on the FMUs, as scalars, one SSV per component bound on it
+    # (bare variable names: what libcosim, which reads component bindings only, expects too)
+    ssvs: dict[str, Any] = {}  # component -> ParameterSet
     n_params = 0
-    ssv_units: set[str] = set()
     for name, m in ex.members.items():
         s = m.slave
+        pset = E(_q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]})
+        pset.set("version", "1.0")
+        pset.set("name", name)
+        plist = S(pset, _q("ssv", "Parameters"))
+        ssv_units: set[str] = set()
         for key, val in m.parameters.items():
             for scalar, x in _param_scalars(s, key, val):
                 v = s.variables[scalar]
-                p = S(plist, _q("ssv", "Parameter"), name=f"{name}.{scalar}")
+                p = S(plist, _q("ssv", "Parameter"), name=scalar)
                 x = _exportable(name, scalar, v.type, x)
                 if v.type == "Real":
                     e = S(p, _q("ssv", "Real"), value=format_double(x))
@@ -952,10 +981,9 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
                 else:
                     S(p, _q("ssv", "String"), value=str(x))
                 n_params += 1
-    _units(S(pset, _q("ssv", "Units")), ssv_units, unit_defs, S)
-    if n_params:
-        pb = S(S(top, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"))
-        pb.set("source", "resources/parameters.ssv")
+        if len(plist):
+            _units(S(pset, _q("ssv", "Units")), ssv_units, unit_defs, S)
+            ssvs[name] = pset
 
     # components with their input/output connectors
     elements = S(top, _q("ssd", "Elements"))
@@ -974,7 +1002,14 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
                     if v.type == "Real" and v.unit:
                         te.set("unit", v.unit)
                         used_units.add(v.unit)
-        ann = S(S(c, _q("ssd", "Annotations")), _q("ssc", "Annotation"), type=ANNOTATION_TYPE)
+        if name in ssvs:
+            S(S(c, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"), source=f"resources/{name}.ssv")
+        anns = S(c, _q("ssd", "Annotations"))
+        ann = S(anns, _q("ssc", "Annotation"), type=ANNOTATION_TYPE)
+        # libcosim's per-simulator step: a step size hint in seconds (m base steps)
+        osp = S(anns, _q("ssc", "Annotation"), type=OSP_TYPE)
+        S(osp, f"{{{OSP_NS}}}StepSizeHint", nsmap={"osp": OSP_NS},
+          value=format_double(m.step_multiple * system.macro_step))
         comp = S(ann, f"{{{COSIM_NS}}}Component", nsmap={"cosim": COSIM_NS})
         comp.set("stepMultiple", str(m.step_multiple))
         spec = system.components[name]
@@ -1009,15 +1044,19 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
             S(st, f"{{{COSIM_NS}}}Record", name=r)
 
     _units(S(root, _q("ssd", "Units")), used_units, unit_defs, S)
-    S(root, _q("ssd", "DefaultExperiment"), startTime=format_double(system.start_time),
-      stopTime=format_double(system.stop_time))
+    de = S(root, _q("ssd", "DefaultExperiment"), startTime=format_double(system.start_time),
+           stopTime=format_double(system.stop_time))
+    # the base step where libcosim (and OSP tools) look for it
+    osp = S(S(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"), type=OSP_TYPE)
+    S(S(osp, f"{{{OSP_NS}}}Algorithm", nsmap={"osp": OSP_NS}), f"{{{OSP_NS}}}FixedStepAlgorithm",
+      baseStepSize=format_double(system.macro_step))
 
-    for tree, what in ((root, SSD_NAME), (pset, "resources/parameters.ssv")):
+    files_out = {f"resources/{n}.ssv": t for n, t in ssvs.items()}
+    for tree, what in [(root, SSD_NAME)] + [(t, a) for a, t in files_out.items()]:
         problems = validate(tree, what)
         if problems:  # a bug of ours: never write an invalid archive
             raise SSPError(f"export of {system.name}: {problems[0]}")
     ssd = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
-    ssv = etree.tostring(pset, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
     if out.is_dir():
         raise SSPError(f"export-ssp: {out} is a directory; give the .ssp file to write")
@@ -1031,8 +1070,9 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
                 info.external_attr = 0o644 << 16
                 z.writestr(info, data)
             put(SSD_NAME, ssd, zipfile.ZIP_DEFLATED)
-            if n_params:
-                put("resources/parameters.ssv", ssv, zipfile.ZIP_DEFLATED)
+            for arc, tree in files_out.items():
+                put(arc, etree.tostring(tree, xml_declaration=True, encoding="UTF-8", pretty_print=True),
+                    zipfile.ZIP_DEFLATED)
             for arc, p in paths.items():
                 put(arc, p.read_bytes(), zipfile.ZIP_STORED)  # an FMU is a zip already
         os.replace(tmp, out)

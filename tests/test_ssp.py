@@ -178,16 +178,20 @@ def _xml(archive: Path, name: str):
 
 
 def test_exported_files_valid_against_ssp_schemas(paper_ssp):
+    with zipfile.ZipFile(paper_ssp) as z:
+        ssvs = sorted(n for n in z.namelist() if n.endswith(".ssv"))
+    assert ssvs == ["resources/controller.ssv", "resources/thermal.ssv"]  # the members with values
     ssd = _xml(paper_ssp, "SystemStructure.ssd")
-    ssv = _xml(paper_ssp, "resources/parameters.ssv")
-    assert validate(ssd, "ssd") == [] and validate(ssv, "ssv") == []
+    assert validate(ssd, "ssd") == []
+    for n in ssvs:
+        assert validate(_xml(paper_ssp, n), n) == []
     # the validator is not blind: a Connection without its required endConnector, a Real value
     # that is no number
     bad = _xml(paper_ssp, "SystemStructure.ssd")
     conn = bad.find(f".//{{{NS['ssd']}}}Connection")
     del conn.attrib["endConnector"]
     assert any("endConnector" in p for p in validate(bad, "ssd"))
-    bad = _xml(paper_ssp, "resources/parameters.ssv")
+    bad = _xml(paper_ssp, "resources/thermal.ssv")
     bad.find(f".//{{{NS['ssv']}}}Real").set("value", "abc")
     assert any("abc" in p for p in validate(bad, "ssv"))
 
@@ -199,26 +203,58 @@ def test_fmpy_reads_exported_paper_system(paper_ssp):
 
     toml = System.from_toml(PAPER)
     ssd = read_ssd(str(paper_ssp), validate=True)
-    comps = {c.name: c.source for c in ssd.system.elements}
+    comps = {c.name: c for c in ssd.system.elements}
     assert set(comps) == set(toml.components)
-    assert comps["thermal"] == "resources/Thermal.fmu"
+    assert comps["thermal"].source == "resources/Thermal.fmu"
     with zipfile.ZipFile(paper_ssp) as z:
         names = set(z.namelist())
-    assert set(comps.values()) <= names
+    assert {c.source for c in comps.values()} <= names
     # every connection of the TOML file, element by element, and nothing else
     with System.from_toml(PAPER).build(master="fmu") as ex:
         want = {(lk.source, a, lk.target, b) for lk in ex.links
                 for a, b in zip(lk.source_scalars, lk.target_scalars)}
     got = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
     assert got == want and ("thermal", "T_mean[64]", "structure", "T_mean[64]") in got
-    (binding,) = ssd.system.parameterBindings
-    values = {p.name: (p.type, p.value) for p in binding.parameterValues[0].parameters}
+    # the parameter values, bound on their components
+    values = {}
+    for name, c in comps.items():
+        for b in c.parameterBindings:
+            assert b.source == f"resources/{name}.ssv"
+            values.update({f"{name}.{p.name}": (p.type, p.value) for p in b.parameterValues[0].parameters})
     assert values["thermal.mode"] == ("String", "paper")
     assert values["thermal.beta0_deg"] == ("Real", "60.0")
     assert values["thermal.T0"] == ("Real", "330.0")
     assert values["controller.sample_time"] == ("Real", "0.001")
     flat = {f"{c}.{k}" for c, spec in toml.components.items() for k in spec.parameters}
     assert set(values) == flat
+    assert not ssd.system.parameterBindings
+
+
+def test_osp_annotations_for_libcosim(paper_ssp, tmp_path):
+    """The base step and the step multiples also where libcosim reads them (osp:FixedStepAlgorithm,
+    osp:StepSizeHint); without our annotations the import takes them from there."""
+    osp = "{http://opensimulationplatform.com/SSP/OSPAnnotations}"
+    ssd = _xml(paper_ssp, "SystemStructure.ssd")
+    fs = ssd.find(f".//{osp}FixedStepAlgorithm")
+    assert float(fs.get("baseStepSize")) == 1e-3
+    hints = {c.get("name"): float(c.find(f".//{osp}StepSizeHint").get("value"))
+             for c in ssd.iter(f"{{{NS['ssd']}}}Component")}
+    assert hints == {"thermal": 1e-2, "structure": 1e-3, "attitude": 1e-3, "controller": 1e-3}
+    # strip ours: what an OSP tool would have written
+    for a in list(ssd.iter(f"{{{NS['ssc']}}}Annotation")):
+        if a.get("type") == "org.hooptruss-cosim":
+            a.getparent().remove(a)
+    for anns in list(ssd.iter(f"{{{NS['ssd']}}}Annotations")):
+        if not len(anns):
+            anns.getparent().remove(anns)
+    out = tmp_path / "osp.ssp"
+    with zipfile.ZipFile(paper_ssp) as zin, zipfile.ZipFile(out, "w") as zout:
+        for n in zin.namelist():
+            zout.writestr(n, etree.tostring(ssd) if n == "SystemStructure.ssd" else zin.read(n))
+    s = read_ssp(out)
+    assert s.macro_step == 1e-3 and s.algorithm == "jacobi" and s.order is None
+    assert {n: c.step_multiple for n, c in s.components.items()} == \
+        {"thermal": 10, "structure": 1, "attitude": 1, "controller": 1}
 
 
 def test_export_refuses_in_process_only_models(tmp_path):
