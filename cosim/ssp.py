@@ -925,7 +925,9 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
 
     E = etree.Element
     S = etree.SubElement
-    nsmap = {"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"]}
+    # every namespace declared on the root: libcosim's parser (Boost property tree) sees an
+    # xmlns attribute on osp:Algorithm as one more child and stops there
+    nsmap = {"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"], "osp": OSP_NS, "cosim": COSIM_NS}
     root = E(_q("ssd", "SystemStructureDescription"), nsmap=nsmap)
     root.set("version", "1.0")
     root.set("name", system.name)
@@ -1008,9 +1010,9 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
         ann = S(anns, _q("ssc", "Annotation"), type=ANNOTATION_TYPE)
         # libcosim's per-simulator step: a step size hint in seconds (m base steps)
         osp = S(anns, _q("ssc", "Annotation"), type=OSP_TYPE)
-        S(osp, f"{{{OSP_NS}}}StepSizeHint", nsmap={"osp": OSP_NS},
+        S(osp, f"{{{OSP_NS}}}StepSizeHint",
           value=format_double(m.step_multiple * system.macro_step))
-        comp = S(ann, f"{{{COSIM_NS}}}Component", nsmap={"cosim": COSIM_NS})
+        comp = S(ann, f"{{{COSIM_NS}}}Component")
         comp.set("stepMultiple", str(m.step_multiple))
         spec = system.components[name]
         if spec.model is not None:
@@ -1026,12 +1028,12 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
                       endElement=link.target, endConnector=b)
                 if link.convert is not None:
                     ann = S(S(c, _q("ssd", "Annotations")), _q("ssc", "Annotation"), type=ANNOTATION_TYPE)
-                    S(ann, f"{{{COSIM_NS}}}Connection", nsmap={"cosim": COSIM_NS}, convert=link.convert)
+                    S(ann, f"{{{COSIM_NS}}}Connection", convert=link.convert)
                 n_conn += 1
 
     # what SSP 1.0 cannot say: the master's settings
     ann = S(S(top, _q("ssd", "Annotations")), _q("ssc", "Annotation"), type=ANNOTATION_TYPE)
-    st = S(ann, f"{{{COSIM_NS}}}System", nsmap={"cosim": COSIM_NS})
+    st = S(ann, f"{{{COSIM_NS}}}System")
     st.set("macroStep", format_double(system.macro_step))
     st.set("algorithm", system.algorithm)
     st.set("recordEvery", str(system.record_every))
@@ -1048,7 +1050,7 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
            stopTime=format_double(system.stop_time))
     # the base step where libcosim (and OSP tools) look for it
     osp = S(S(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"), type=OSP_TYPE)
-    S(S(osp, f"{{{OSP_NS}}}Algorithm", nsmap={"osp": OSP_NS}), f"{{{OSP_NS}}}FixedStepAlgorithm",
+    S(S(osp, f"{{{OSP_NS}}}Algorithm"), f"{{{OSP_NS}}}FixedStepAlgorithm",
       baseStepSize=format_double(system.macro_step))
 
     files_out = {f"resources/{n}.ssv": t for n, t in ssvs.items()}
