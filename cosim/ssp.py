@@ -454,6 +454,7 @@ class _Reader:
             self.extracted[arc] = _extract_fmu(self.zf, self.entries[arc], self.label)
         el.fmu = self.extracted[arc]
         el.source = arc
+        self.check_fmu(el.fmu, arc, where)
         try:
             md = read_model_description(str(el.fmu), validate=False)
         except Exception as exc:
@@ -490,6 +491,20 @@ class _Reader:
                 self.fail(f"{cw}: unit {c.unit!r} but the FMU variable's unit is {unit!r} "
                           "(unit conversions are not supported)")
         el.annotation = _annotation(node)
+
+    def check_fmu(self, fmu: Path, arc: str, where: str) -> None:
+        """The FMU inside is a zip like the archive: the same entry checks, and its model
+        description parsed without DTDs before fmpy reads it."""
+        try:
+            inner = zipfile.ZipFile(fmu)
+        except (zipfile.BadZipFile, OSError) as exc:
+            self.fail(f"{where}: {arc} is not a readable FMU: {exc}")
+        with inner:
+            entries = _check_entries(inner, f"{self.label}: {arc}")
+            if "modelDescription.xml" not in entries:
+                self.fail(f"{where}: {arc} is not a readable FMU: no modelDescription.xml")
+            _parse_xml(_read(inner, entries["modelDescription.xml"], f"{self.label}: {arc}"),
+                       f"{self.label}: {arc}: modelDescription.xml")
 
     def resolve_uri(self, uri: str | None, where: str) -> str:
         try:

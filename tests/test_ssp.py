@@ -4,6 +4,7 @@ archives (all in one bounded subprocess)."""
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -439,6 +440,17 @@ def _symlink_info(name: str) -> zipfile.ZipInfo:
     return info
 
 
+def _fmu_with(fmu: bytes, name: str, data: bytes) -> bytes:
+    """A copy of an FMU (zip bytes) with ``name`` replaced by or added as ``data``."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(fmu)) as zin, zipfile.ZipFile(buf, "w") as zout:
+        for info in zin.infolist():
+            if info.filename != name:
+                zout.writestr(info, zin.read(info))
+        zout.writestr(name, data)
+    return buf.getvalue()
+
+
 def _hostile_cases(tmp: Path, c_fmu: Path) -> dict[str, tuple[Path, str]]:
     """name -> (archive, what the one-line error must say)."""
     good = _flat_ssd()
@@ -516,6 +528,11 @@ def _hostile_cases(tmp: Path, c_fmu: Path) -> dict[str, tuple[Path, str]]:
             "implementation 'ModelExchange' is not supported"),
         "corrupt_fmu": (_archive(tmp / "corrupt_fmu.ssp", good, None, {"resources/Lag FMU.fmu": lag[:2000]}),
                         "resources/Lag FMU.fmu is not a readable FMU"),
+        "fmu_dotdot": (_archive(tmp / "fmu_dotdot.ssp", good, None, {"resources/Lag FMU.fmu": _fmu_with(
+            lag, "../../escape.txt", b"x")}), "fmu_dotdot.ssp: resources/Lag FMU.fmu: entry '../../escape.txt' leaves"),
+        "fmu_entities": (_archive(tmp / "fmu_entities.ssp", good, None, {"resources/Lag FMU.fmu": _fmu_with(
+            lag, "modelDescription.xml", billion.encode())}),
+            "resources/Lag FMU.fmu: modelDescription.xml: has a DOCTYPE declaration"),
     }
     (tmp / "not_zip.ssp").write_text("hello")
     # a Real that is no number, in the SSV a binding points at
@@ -562,7 +579,8 @@ def hostile(tmp_path_factory, c_fmu):
                                   "entities", "schema", "missing_fmu", "escaping_source", "remote_source",
                                   "unknown_connector", "connection_to_nothing", "bad_type", "unit_conversion",
                                   "unparsable_value", "unknown_parameter", "transformation", "parameter_mapping",
-                                  "signal_dictionary", "model_exchange", "corrupt_fmu", "unit_definition"])
+                                  "signal_dictionary", "model_exchange", "corrupt_fmu", "unit_definition",
+                                  "fmu_dotdot", "fmu_entities"])
 def test_hostile_archive_one_line_error(hostile, case):
     cases, results, _ = hostile
     path, expected = cases[case]
