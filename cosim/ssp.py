@@ -208,15 +208,16 @@ def _read(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str) -> bytes:
 
 
 def _extract_fmu(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str) -> Path:
-    """The FMU entry as a file in the content-addressed SSP cache."""
+    """The FMU entry as a file in the content-addressed SSP cache (written to a temporary name,
+    then renamed; nothing is left behind on failure)."""
     from .fmucache import cache_dir
 
     folder = cache_dir() / "ssp"
-    folder.mkdir(parents=True, exist_ok=True)
     base = re.sub(r"[^\w.+-]", "_", posixpath.basename(info.filename)) or "component.fmu"
     tmp = folder / f".{base}.{os.getpid()}.{threading.get_ident()}.part"
     sha = hashlib.sha256()
     try:
+        folder.mkdir(parents=True, exist_ok=True)
         with open(tmp, "wb") as f:
             def sink(chunk: bytes) -> None:
                 sha.update(chunk)
@@ -224,11 +225,11 @@ def _extract_fmu(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str) -> Path
             _stream(zf, info, label, sink)
         final = folder / sha.hexdigest()[:16] / base
         final.parent.mkdir(exist_ok=True)
-        if final.exists():
-            tmp.unlink()
-        else:
+        if not final.exists():
             os.replace(tmp, final)
         return final
+    except OSError as exc:
+        raise SSPError(f"{label}: cannot extract {info.filename!r} into {folder}: {exc.strerror or exc}") from None
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -903,7 +904,10 @@ def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None) -
     out = Path(out)
     ex = system.build(master="fmu", fmu_dir=fmu_dir)  # every check of the system, FMUs built
     try:
-        inproc = [n for n, m in ex.members.items() if not isinstance(m.slave, FMUSlave)]
+        # any slave of an FMU file (FMUSlave, or another kind with a path and variables)
+        inproc = [n for n, m in ex.members.items()
+                  if not (isinstance(m.slave, FMUSlave) or getattr(m.slave, "path", None) is not None
+                          and Path(m.slave.path).is_file() and hasattr(m.slave, "variables"))]
         if inproc:
             raise SSPError(f"{system.name}: component(s) {inproc} run in process only (no FMU); "
                            "an SSP archive holds FMUs")
