@@ -46,7 +46,7 @@ import threading
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 from urllib.parse import unquote, urlsplit
 
 from components.base import split_element
@@ -207,9 +207,11 @@ def _read(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str) -> bytes:
     return buf.getvalue()
 
 
-def _extract_fmu(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str) -> Path:
-    """The FMU entry as a file in the content-addressed SSP cache (written to a temporary name,
-    then renamed; nothing is left behind on failure)."""
+def _extract_fmu(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str,
+                 check: Callable[[Path], Any]) -> tuple[Path, Any]:
+    """The FMU entry as a file in the content-addressed SSP cache, and what ``check`` (run on
+    the extracted file before it takes its place) returns. Written to a temporary name, then
+    renamed: nothing is left behind on failure, nor when ``check`` refuses the FMU."""
     from .fmucache import cache_dir
 
     folder = cache_dir() / "ssp"
@@ -223,11 +225,12 @@ def _extract_fmu(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str) -> Path
                 sha.update(chunk)
                 f.write(chunk)
             _stream(zf, info, label, sink)
+        result = check(tmp)
         final = folder / sha.hexdigest()[:16] / base
         final.parent.mkdir(exist_ok=True)
         if not final.exists():
             os.replace(tmp, final)
-        return final
+        return final, result
     except OSError as exc:
         raise SSPError(f"{label}: cannot extract {info.filename!r} into {folder}: {exc.strerror or exc}") from None
     finally:
@@ -382,7 +385,7 @@ class _Reader:
     def __init__(self, path: Path) -> None:
         self.path = path
         self.label = path.name
-        self.extracted: dict[str, Path] = {}
+        self.extracted: dict[str, tuple[Path, Any]] = {}
         self.units: dict[str, tuple[int, tuple]] = {}
 
     def fail(self, msg: str) -> None:
@@ -451,15 +454,18 @@ class _Reader:
         if arc not in self.entries:
             fmus = [n for n in self.entries if n.lower().endswith(".fmu")]
             self.fail(f"{where}: source {src!r} is not in the archive; its FMUs are: {', '.join(fmus) or '(none)'}")
+
+        def check(path: Path) -> Any:
+            self.check_fmu(path, arc, where)
+            try:
+                return read_model_description(str(path), validate=False)
+            except Exception as exc:
+                self.fail(f"{where}: {arc} is not a readable FMU: {exc}")
+
         if arc not in self.extracted:  # several components may share one FMU
-            self.extracted[arc] = _extract_fmu(self.zf, self.entries[arc], self.label)
-        el.fmu = self.extracted[arc]
+            self.extracted[arc] = _extract_fmu(self.zf, self.entries[arc], self.label, check)
+        el.fmu, md = self.extracted[arc]
         el.source = arc
-        self.check_fmu(el.fmu, arc, where)
-        try:
-            md = read_model_description(str(el.fmu), validate=False)
-        except Exception as exc:
-            self.fail(f"{where}: {arc} is not a readable FMU: {exc}")
         el.variables = {v.name: v for v in md.modelVariables}
         for u in md.unitDefinitions or []:
             if u.name in self.units:

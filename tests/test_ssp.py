@@ -594,8 +594,10 @@ def test_hostile_archive_one_line_error(hostile, case):
     assert not Path(str(path) + ".csv").exists()  # refused before anything ran
 
 
-def test_hostile_archives_leave_no_files(hostile):
-    """No partial extraction is left behind, and nothing was written outside the cache."""
+def test_hostile_archives_leave_no_files(hostile, c_fmu):
+    """No partial extraction is left behind, no refused FMU enters the cache (the only FMU there
+    is the sound one, extracted by the cases refused later), nothing was written outside it."""
     cases, _, cache = hostile
     assert not list(cache.rglob("*.part"))
+    assert [p.read_bytes() == c_fmu.read_bytes() for p in cache.rglob("*.fmu")] == [True]
     assert not (cache.parent.parent / "evil.txt").exists() and not Path("/etc/evil").exists()
