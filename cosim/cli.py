@@ -1,7 +1,7 @@
 """The ``cosim`` command line (also ``python -m cosim``).
 
-Generic sub-commands: ``build``, ``run``, ``export-ssp``, ``ports``, ``inspect``, ``plot``, ``sweep``; installed
-applications add theirs through :mod:`cosim.registry` (the spacecraft
+Generic sub-commands: ``build``, ``run``, ``export-ssp``, ``ports``, ``inspect``, ``plot``,
+``sweep``; installed applications add theirs through :mod:`cosim.registry` (the spacecraft
 application adds ``modal`` and ``reproduce``). A user
 mistake gets one line on stderr (``cosim: error: ...``) and exit status 2 (bad
 input) or 1 (the run failed); never a traceback. Ctrl-C exits with 130 after
