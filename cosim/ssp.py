@@ -55,7 +55,7 @@ from .errors import ConfigurationError
 
 __all__ = ["SSPError", "read_ssp", "ssd_text", "write_ssp", "validate", "schema_dir", "identifier",
            "archive_path", "format_double", "ANNOTATION_TYPE",
-           "COSIM_NS", "OSP_NS", "OSP_TYPE", "NS", "MAX_ENTRIES", "MAX_TOTAL_BYTES", "MAX_RATIO", "MAX_XML_BYTES"]
+           "COSIM_NS", "OSP_NS", "OSP_TYPE", "OMS_TYPE", "NS", "MAX_ENTRIES", "MAX_TOTAL_BYTES", "MAX_RATIO", "MAX_XML_BYTES"]
 
 #: XML namespaces of SSP 1.0.
 NS = {
@@ -68,6 +68,8 @@ NS = {
 #: Namespace and ``Annotation type`` of what this master stores beyond SSP 1.0.
 COSIM_NS = "urn:hooptruss-cosim:ssp:1"
 ANNOTATION_TYPE = "org.hooptruss-cosim"
+#: OMSimulator's annotation type (its FixedStepMaster step size is read on import).
+OMS_TYPE = "org.openmodelica"
 #: The Open Simulation Platform's annotations (libcosim): base step and per-component step hints.
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 OSP_TYPE = "com.opensimulationplatform"
@@ -628,6 +630,8 @@ class _Reader:
                 except (TypeError, ValueError):
                     self.fail(f"{SSD_NAME} line {fs.sourceline}: osp:FixedStepAlgorithm baseStepSize "
                               f"{fs.get('baseStepSize')!r} is not a number")
+        if "macro_step" not in kw:  # an SSP written by OMSimulator
+            kw.update(self.oms_step(top_node))
         name = re.sub(r"[^\w.-]", "_", root.get("name") or "system")
         system = System(name=name, **kw)
         system.base_dir = self.path.parent.resolve()
@@ -685,6 +689,25 @@ class _Reader:
         for src, dst, convert in _merge_vectors(links, flat):
             system.connect(src, dst, convert)
         return system
+
+    def oms_step(self, top_node: Any) -> dict[str, Any]:
+        """The macro step of OMSimulator's ``org.openmodelica`` annotation (``FixedStepMaster
+        stepSize``, on the top system or on the nested one that holds the FMUs), if any."""
+        steps: dict[float, int] = {}
+        for a in top_node.iter(_q("ssc", "Annotation")):
+            if a.get("type") != OMS_TYPE:
+                continue
+            for e in a.iter():
+                if isinstance(e.tag, str) and _local(e.tag) == "FixedStepMaster" and e.get("stepSize"):
+                    try:
+                        steps.setdefault(float(e.get("stepSize")), e.sourceline)
+                    except ValueError:
+                        self.fail(f"{SSD_NAME} line {e.sourceline}: FixedStepMaster stepSize "
+                                  f"{e.get('stepSize')!r} is not a number")
+        if len(steps) > 1:
+            self.fail(f"{SSD_NAME} line {max(steps.values())}: {OMS_TYPE} annotations give different step "
+                      f"sizes {sorted(steps)} to nested systems; one macro step is supported")
+        return {"macro_step": next(iter(steps))} if steps else {}
 
     def settings(self, a: Any) -> dict[str, Any]:
         kw: dict[str, Any] = {}
@@ -749,7 +772,8 @@ class _Reader:
                 ends = []
                 for side in ("start", "end"):
                     en, cn = c.get(f"{side}Element"), c.get(f"{side}Connector")
-                    target = sysel if en is None else sysel.children.get(en)
+                    # no element, or an empty one (OMSimulator writes endElement=""): the system itself
+                    target = sysel if not en else sysel.children.get(en)
                     if target is None:
                         self.fail(f"{where}: {side}Element {en!r} is not an element of {sysel.label}; elements are: "
                                   f"{', '.join(sysel.children) or '(none)'}")

@@ -405,6 +405,22 @@ def test_hand_written_ssp(c_fmu, tmp_path, algorithm):
     assert "macro step" in s.times_note  # no step size in the archive: the default, said so
 
 
+def test_omsimulator_style_step_and_empty_end_element(c_fmu, tmp_path):
+    """OMSimulator keeps the step size in an org.openmodelica annotation of the system and writes
+    ``endElement=""`` for a connection to a system connector."""
+    oms = ('<ssd:Annotations><ssc:Annotation type="org.openmodelica">'
+           '<oms:Annotations xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd">'
+           '<oms:SimulationInformation><oms:FixedStepMaster description="oms-ma" stepSize="0.010000"/>'
+           "</oms:SimulationInformation></oms:Annotations></ssc:Annotation></ssd:Annotations>")
+    ssd = _flat_ssd().replace("</ssd:Connections></ssd:System>", "</ssd:Connections>" + oms + "</ssd:System>")
+    ssd = ssd.replace('startConnector="y" endConnector="y_out"', 'startConnector="y" endElement="" endConnector="y_out"')
+    s = read_ssp(_archive(tmp_path / "oms.ssp", ssd, c_fmu))
+    assert s.macro_step == 0.01
+    got = _run(s)
+    assert got.values.shape[0] == 101 and s.times_note == ""  # every time given: nothing to say
+    np.testing.assert_allclose(got.column("Lag_1.y"), 1.0 + (0.1 - 1.0) * np.exp(-2.0 * got.time), rtol=0, atol=1e-12)
+
+
 def test_nested_system_flattens_to_the_same_run(c_fmu, tmp_path):
     s = read_ssp(_archive(tmp_path / "nested.ssp", _nested_ssd(), c_fmu))
     assert list(s.components) == ["Lag_1", "Sub_Lag_2"]
