@@ -399,6 +399,9 @@ class _Reader:
             self.zf = zf
             data = _read(zf, self.entries[SSD_NAME], self.label)
             root = _parse_xml(data, f"{self.label}: {SSD_NAME}")
+            version = root.get("version")
+            if version is not None and not re.fullmatch(r"1[.][0-9]+(-.*)?", version):
+                self.fail(f"{SSD_NAME}: version {version!r}; this master reads SSP 1.0 (version 1.x)")
             problems = validate(root, f"{self.label}: {SSD_NAME}")
             if problems:
                 more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""

@@ -496,6 +496,9 @@ def _hostile_cases(tmp: Path, c_fmu: Path) -> dict[str, tuple[Path, str]]:
                      "DOCTYPE declaration"),
         "schema": (_archive(tmp / "schema.ssp", good.replace('startTime="0"', 'startTime="soon"'), c_fmu),
                    "SystemStructure.ssd line"),
+        "version": (_archive(tmp / "version.ssp", good.replace('version="1.0" name="Lag chain"',
+                                                                 'version="2.0" name="Lag chain"'), c_fmu),
+                    "SystemStructure.ssd: version '2.0'; this master reads SSP 1.0"),
         "missing_fmu": (_archive(tmp / "missing_fmu.ssp", good, None),
                         "component Lag 1: source 'resources/Lag%20FMU.fmu' is not in the archive"),
         "escaping_source": (_archive(tmp / "escaping_source.ssp",
@@ -596,7 +599,7 @@ def hostile(tmp_path_factory, c_fmu):
                                   "unknown_connector", "connection_to_nothing", "bad_type", "unit_conversion",
                                   "unparsable_value", "unknown_parameter", "transformation", "parameter_mapping",
                                   "signal_dictionary", "model_exchange", "corrupt_fmu", "unit_definition",
-                                  "fmu_dotdot", "fmu_entities"])
+                                  "fmu_dotdot", "fmu_entities", "version"])
 def test_hostile_archive_one_line_error(hostile, case):
     cases, results, _ = hostile
     path, expected = cases[case]
