@@ -230,8 +230,8 @@ def _extract_fmu(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str,
         result = check(tmp)
         final = folder / sha.hexdigest()[:16] / base
         final.parent.mkdir(exist_ok=True)
-        if not final.exists():
-            os.replace(tmp, final)
+        if not final.exists() or hashlib.sha256(final.read_bytes()).hexdigest() != sha.hexdigest():
+            os.replace(tmp, final)  # new, or a damaged copy replaced
         return final, result
     except OSError as exc:
         raise SSPError(f"{label}: cannot extract {info.filename!r} into {folder}: {exc.strerror or exc}") from None

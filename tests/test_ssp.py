@@ -430,6 +430,17 @@ def test_nested_system_flattens_to_the_same_run(c_fmu, tmp_path):
     np.testing.assert_array_equal(got.values, ref.values)
 
 
+def test_damaged_extracted_fmu_is_replaced(c_fmu, tmp_path):
+    """The extracted FMU is content-addressed; a damaged copy in the cache is written again."""
+    from cosim.fmucache import cache_dir
+
+    arc = _archive(tmp_path / "chain.ssp", _flat_ssd(), c_fmu)
+    fmu = read_ssp(arc).components["Lag_1"].fmu
+    assert fmu.is_relative_to(cache_dir() / "ssp") and fmu.read_bytes() == c_fmu.read_bytes()
+    fmu.write_bytes(b"damaged")
+    assert read_ssp(arc).components["Lag_1"].fmu == fmu and fmu.read_bytes() == c_fmu.read_bytes()
+
+
 def test_higher_level_binding_wins(c_fmu, tmp_path):
     """SSP 1.0: a binding at a higher level of the hierarchy takes precedence over a lower one."""
     ssd = _flat_ssd().replace(_params({"y0": 0.1}), _params({"y0": 0.1, "k": 7.0}))
