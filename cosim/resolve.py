@@ -10,7 +10,7 @@ is not its kind. :class:`cosim.system.System` asks its resolvers in turn
 how models are found.
 
 * :class:`ComponentResolver`: a component object, run in process.
-* :class:`FMUFileResolver`: any FMI 2.0 co-simulation FMU file, through fmpy.
+* :class:`FMUFileResolver`: any FMI 2.0 or 3.0 co-simulation FMU file, through fmpy.
 * :class:`ModelResolver`: a model name of :data:`cosim.registry.registry`, run
   in process (``master="inprocess"``) or as an FMU built on demand into the
   content-addressed cache (``master="fmu"``, :mod:`cosim.fmucache`).
@@ -28,6 +28,7 @@ from typing import Any, Protocol, Sequence
 from components.errors import ComponentError
 
 from .execution import Member
+from .fmi3 import open_fmu
 from .registry import Registry, registry as _default_registry
 from .slaves import FMUSlave, InProcessSlave
 
@@ -62,10 +63,10 @@ class FMUFileResolver:
     """An FMU file: every parameter is set through FMI."""
 
     def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
-        """An :class:`FMUSlave` of ``spec.fmu``."""
+        """An :class:`FMUSlave` (FMI 2.0) or :class:`cosim.fmi3.FMU3Slave` (FMI 3.0) of ``spec.fmu``."""
         if spec.fmu is None:
             return None
-        return Member(FMUSlave(spec.name, spec.fmu), spec.step_multiple, dict(spec.parameters))
+        return Member(open_fmu(spec.name, spec.fmu), spec.step_multiple, dict(spec.parameters))
 
 
 class ModelResolver:

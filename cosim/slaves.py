@@ -35,6 +35,15 @@ _LOADED: list[Any] = []  # FMU libraries stay loaded until the interpreter exits
 _STATE = {"loaded": False}
 
 
+def mark_fmu_loaded(folder: str) -> None:
+    """Note that an FMU was extracted to ``folder`` (removed at exit) and its binary is being loaded.
+
+    For slaves of other FMI versions (:mod:`cosim.fmi3`): :func:`exit_without_teardown` then applies.
+    """
+    _EXTRACTED.append(folder)
+    _STATE["loaded"] = True
+
+
 def fmus_loaded() -> bool:
     """Whether this process has loaded any FMU binary (see :func:`exit_without_teardown`)."""
     return _STATE["loaded"]

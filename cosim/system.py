@@ -390,7 +390,7 @@ class System:
                 else:
                     p.append(f"{name}: no parameter {k!r}; parameters are: {', '.join(params) or '(none)'}"
                              + (f" (inputs and variables with initial exact/approx take start values too)"
-                                if isinstance(s, FMUSlave) else ""))
+                                if s.kind == "fmu" else ""))
                     continue
                 for sc, x in zip(scalars, values):
                     v = s.variables.get(sc)
@@ -401,7 +401,7 @@ class System:
                                  f"{v.variability or '-'}, initial {v.initial or '-'}); FMI 2.0 sets parameters, "
                                  "inputs and variables with initial exact or approx")
                         break
-                    if isinstance(s, FMUSlave) and v.type in ("Real", "Integer", "Enumeration") \
+                    if s.kind == "fmu" and v.type in ("Real", "Integer", "Enumeration") \
                             and _number(x) and (v.min is not None and x < v.min or v.max is not None and x > v.max):
                         p.append(f"{name} ({s.path.name}): start value {sc} = {x!r} is outside its range "
                                  f"{v.range_text()}")

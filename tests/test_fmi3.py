@@ -1,0 +1,287 @@
+"""FMI 3.0 co-simulation import (cosim.fmi3) with an FMU of our own (tests/data/fmi3, C, compiled
+here with gcc against fmpy's FMI 3 headers): every FMI 3 type, direct feedthrough, arrays, a
+termination request, start values with min/max, FMU state; and the same run in fmpy."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.errors import ConfigurationError, FMUError
+from cosim.fmi3 import FMU3Slave, element_names, fmi_version, open_fmu
+from cosim.slaves import FMUSlave
+from cosim.system import System
+
+from .fmi3_fixtures import compile_alltypes, have_gcc, pack, variant
+
+pytestmark = pytest.mark.skipif(not have_gcc(), reason="gcc is needed to compile the test FMI 3 FMU")
+
+ROOT = Path(__file__).resolve().parent.parent
+INTS = ["i8", "u8", "i16", "u16", "i32", "u32", "i64", "u64"]
+
+
+@pytest.fixture(scope="module")
+def lib(tmp_path_factory) -> Path:
+    return compile_alltypes(tmp_path_factory.mktemp("alltypes3"))
+
+
+@pytest.fixture(scope="module")
+def fmu(lib, tmp_path_factory) -> Path:
+    return pack(lib, tmp_path_factory.mktemp("fmu") / "AllTypes3.fmu")
+
+
+def test_element_names_follow_the_structured_convention_in_row_major_order():
+    assert element_names("x", ()) == ["x"]
+    assert element_names("u", (3,)) == ["u[1]", "u[2]", "u[3]"]
+    assert element_names("A", (2, 3)) == ["A[1,1]", "A[1,2]", "A[1,3]", "A[2,1]", "A[2,2]", "A[2,3]"]
+    # numpy's C order is FMI 3's serialisation order
+    a = np.arange(24).reshape(2, 3, 4)
+    names = element_names("a", a.shape)
+    assert names[int(a[1, 2, 3])] == "a[2,3,4]"
+
+
+def test_the_fmu_is_valid_for_fmpy(fmu):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmu)) == []
+    assert fmi_version(fmu) == "3.0"
+
+
+def test_variables_types_and_ports(fmu):
+    s = open_fmu("a", fmu)
+    assert isinstance(s, FMU3Slave)
+    for t in INTS:
+        assert s.variables[f"{t}_in"].type == "Integer"
+        assert s.fmi_types[f"{t}_in"] == {"i": "Int", "u": "UInt"}[t[0]] + t[1:]
+    assert s.fmi_types["f32_out"] == "Float32" and s.variables["f32_out"].type == "Real"
+    assert s.variables["e_in"].type == "Enumeration" and (s.variables["e_in"].min, s.variables["e_in"].max) == (1, 3)
+    assert s.ports["s_out"].type == "String"
+    assert s.ports["u"].scalars == ["u[1]", "u[2]", "u[3]"] and s.ports["u"].size == 3
+    assert s.ports["y"].unit == "m"
+    assert s.ports["A"].scalars == element_names("A", (2, 3))
+    assert [s.variables[n].start for n in s.ports["A"].scalars] == [1.0, 2, 3, 4, 5, 6]
+    assert "bin_in" in s.variables and "bin_in" not in s.ports and "bin_out" not in s.ports
+    assert s.ports["n"].causality == "parameter" and s.variables["n"].causality == "structuralParameter"
+    # feedthrough from the model structure
+    assert not s.no_feedthrough(["f64_out"]) and not s.no_feedthrough(["y[2]"])
+    assert s.no_feedthrough(["x", "counter", "Asum"])
+    # an FMI 2 file still gets the FMI 2 slave
+    fmi2 = next((ROOT / "tests" / "data").rglob("*.fmu"), None)
+    if fmi2 is not None and fmi_version(fmi2) == "2.0":
+        assert isinstance(open_fmu("b", fmi2), FMUSlave)
+
+
+START = {"f32_in": 0.75, "f64_in": 1.5, "i8_in": -100, "u8_in": 200, "i16_in": -30000, "u16_in": 60000,
+         "i32_in": -7, "u32_in": 4_000_000_000, "i64_in": -2**40, "u64_in": 2**40, "b_in": True,
+         "e_in": 3, "s_in": "hello", "u": [1.0, -2.0, 0.5], "k": 3.0, "A": [[1, 2, 3], [4, 5, 7]]}
+
+
+def _system(fmu, algorithm="jacobi", **extra) -> System:
+    s = System(macro_step=0.1, stop_time=1.0, algorithm=algorithm, name="chain")
+    s.add("src", fmu=fmu, parameters=dict(START, **extra))
+    s.add("dst", fmu=fmu, parameters={"k": 2.0})
+    for t in INTS + ["f64", "b", "e", "s"]:
+        s.connect(f"src.{t}_out", f"dst.{t}_in")
+    s.connect("src.y", "dst.u")  # a whole array
+    return s
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_every_type_through_two_fmus_with_direct_feedthrough(fmu, algorithm):
+    ex = _system(fmu, algorithm).build(master="fmu")
+    with ex:
+        r = ex.run()
+    assert r.time[-1] == pytest.approx(1.0) and len(r.time) == 11
+    # dst's inputs come from src's direct-feedthrough outputs (= src's inputs), at every row
+    for t in INTS + ["e"]:
+        assert np.all(r.column(f"dst.{t}_out") == START[f"{t}_in"]), t
+    # b_out = not b_in: src gives False, dst negates it back
+    assert np.all(r.column("src.b_out") == 0.0) and np.all(r.column("dst.b_out") == 1.0)
+    assert np.all(r.column("src.f32_out") == 1.5)  # 2 * 0.75 in float32, exact
+    # f64: src.f64_out = 3 * 1.5, dst.f64_out = 2 * 4.5; y = k u through both FMUs
+    assert np.all(r.column("dst.f64_out") == 9.0)
+    for i, ui in enumerate(START["u"], 1):
+        assert np.all(r.column(f"dst.y[{i}]") == 2.0 * 3.0 * ui)
+    # Asum from the nested-list matrix parameter
+    assert np.all(r.column("src.Asum") == 22.0) and np.all(r.column("dst.Asum") == 21.0)
+    # the state integrates its (connected) input: x(t) = 4.5 t for dst (held input, Euler is exact)
+    assert np.allclose(r.column("dst.x"), 4.5 * r.time, rtol=0, atol=1e-12)
+    assert np.all(r.column("dst.counter") == np.arange(11))
+    assert r.text_column("dst.s_out") == ["hello!!"] * 11
+    assert "dst.bin_out" not in r.columns
+
+
+def test_uint64_beyond_float_precision_is_read_exactly_up_to_2_53(fmu):
+    ex = _system(fmu, u64_in=2**53).build(master="fmu")
+    with ex:
+        r = ex.run()
+    assert r.column("dst.u64_out")[-1] == float(2**53)
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_same_result_as_fmpy_on_the_same_grid(fmu, algorithm):
+    from fmpy import simulate_fmu
+
+    starts = {"f64_in": 1.25, "i16_in": -3, "u": [1, 2, 4], "k": 0.5, "b_in": True}
+    s = System(algorithm=algorithm, name="one")  # times from the DefaultExperiment: 0..2, step 0.1
+    s.add("m", fmu=fmu, parameters=starts)
+    ex = s.build(master="fmu")
+    with ex:
+        r = ex.run()
+    ref = simulate_fmu(str(fmu), start_values={k: (np.array(v, float) if isinstance(v, list) else v)
+                                               for k, v in starts.items()},
+                       output_interval=0.1, stop_time=2.0)
+    assert len(ref) == len(r.time) == 21
+    assert np.max(np.abs(ref["time"] - r.time)) <= 1e-12
+    compared = 0
+    for name in ref.dtype.names[1:]:
+        shape = ref.dtype[name].shape
+        col = ref[name].reshape(len(ref), -1)
+        for k, elem in enumerate(element_names(name, shape)):
+            np.testing.assert_allclose(r.column(f"m.{elem}"), col[:, k].astype(float), rtol=0, atol=1e-9)
+            compared += 1
+    assert compared == 18  # every numeric output, array elements one by one
+
+
+def test_termination_request_ends_the_run_normally_keeping_the_row(fmu):
+    s = System(macro_step=0.1, stop_time=2.0, name="stops")
+    s.add("m", fmu=fmu, parameters={"stop_after": 0.5, "f64_in": 1.0})
+    ex = s.build(master="fmu")
+    with ex:
+        r = ex.run()
+    assert r.error is None and r.terminated is not None
+    assert r.terminated.slave == "m" and r.terminated.time == pytest.approx(0.5)
+    assert "requested termination at t=0.5 s" in str(r.terminated)
+    assert r.time[-1] == pytest.approx(0.5) and r.column("m.x")[-1] == pytest.approx(0.5)
+    assert r.column("m.counter")[-1] == 5
+
+
+def test_cli_runs_the_fmu_with_default_settings_and_reports_the_termination(fmu, tmp_path):
+    toml = tmp_path / "s.toml"
+    toml.write_text(f'[components.m]\nfmu = "{fmu}"\nparameters = {{ stop_after = 1.2 }}\n')
+    p = subprocess.run([sys.executable, "-m", "cosim", "run", str(toml), "--csv", str(tmp_path / "o.csv")],
+                       capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "requested termination at t=1.2 s" in p.stderr and "DefaultExperiment" in p.stderr
+    head = (tmp_path / "o.csv").read_text().splitlines()
+    assert head[0].split(",")[:4] == ["time", "m.f32_out", "m.f64_out", "m.i8_out"]
+    assert "m.y[3]" in head[0] and "m.s_out" in head[0]
+    assert head[-1].startswith("1.2")
+
+
+@pytest.mark.parametrize("params,expected", [
+    ({"k": 20.0}, r"m \(AllTypes3\.fmu\): start value k = 20\.0 is outside its range \[0, 10\]"),
+    ({"i32_in": 1000}, r"start value i32_in = 1000 is outside its range \[-100, 100\]"),
+    ({"kk": 1.0}, r"m: no parameter 'kk'; parameters are: k, n, stop_after"),
+    ({"x": 1.0}, r"m: x cannot take a start value \(output"),
+])
+def test_bad_start_values_are_one_line_errors_naming_the_variable(fmu, params, expected):
+    s = System(name="bad")
+    s.add("m", fmu=fmu, parameters=params)
+    with pytest.raises(ConfigurationError, match=expected) as e:
+        s.build(master="fmu")
+    assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("params,expected", [
+    ({"i8_in": 300}, r"slave 'm': parameter i8_in = 300 does not fit Int8 \[-128, 127\]"),
+    ({"u8_in": -1}, r"parameter u8_in = -1 does not fit UInt8"),
+    ({"n": 4}, r"slave 'm': n is a structural parameter \(it fixes array sizes\); changing it from 3 is not supported"),
+    ({"u": [1.0, 2.0]}, r"slave 'm': parameter u = \[1\.0, 2\.0\]: expected 3 values \(shape \(3,\)\)"),
+    ({"b_in": 2}, r"parameter b_in = 2: expected a Boolean"),
+    ({"s_in": 5}, r"parameter s_in = 5: expected a String"),
+    ({"i16_in": 1.5}, r"parameter i16_in = 1\.5: expected an Int16"),
+    ({"bin_in": "zz"}, r"parameter bin_in = 'zz': expected bytes or a hex string"),
+])
+def test_values_the_fmi3_type_cannot_hold_are_one_line_errors(fmu, params, expected):
+    s = System(name="bad")
+    s.add("m", fmu=fmu, parameters=params)
+    ex = s.build(master="fmu")
+    with pytest.raises(ConfigurationError, match=expected) as e:
+        ex.initialize()
+    assert "\n" not in str(e.value)
+
+
+def test_binary_and_structural_start_values_that_fit_are_set(fmu):
+    s = System(macro_step=0.1, stop_time=0.2, name="ok")
+    s.add("m", fmu=fmu, parameters={"bin_in": "0a0b0c", "n": 3, "A[2,3]": 10.0})
+    ex = s.build(master="fmu")
+    with ex:
+        r = ex.run()
+        m = ex.slaves["m"]
+        assert m._fmu.getBinary([17]) == [b"\x0a\x0b\x0c"]
+    assert r.column("m.Asum")[-1] == 1 + 2 + 3 + 4 + 5 + 10
+
+
+def test_element_connections_and_unit_checks(fmu):
+    s = System(macro_step=0.1, stop_time=0.3, name="elem")
+    s.add("src", fmu=fmu, parameters={"u": [1.0, 2.0, 3.0], "k": 1.0})
+    s.add("dst", fmu=fmu)
+    s.connect("src.y[2]", "dst.f64_in")  # m to m
+    s.connect("src.y[3]", "dst.u[1]")  # one element of an array input: the others keep their values
+    ex = s.build(master="fmu")
+    with ex:
+        r = ex.run()
+    assert np.all(r.column("dst.f64_out") == 2.0 * 2.0)
+    assert [r.column(f"dst.y[{i}]")[-1] for i in (1, 2, 3)] == [6.0, 4.0, 6.0]
+    bad = System(name="units")
+    bad.add("src", fmu=fmu)
+    bad.add("dst", fmu=fmu)
+    bad.connect("src.x", "dst.f64_in")  # m.s to m
+    bad.connect("src.s_out", "dst.f64_in")
+    with pytest.raises(ConfigurationError, match=r"src.x -> dst.f64_in: unit mismatch, m.s to m.*"
+                                                 r"src.s_out -> dst.f64_in: type mismatch, String to Real"):
+        bad.build(master="fmu")
+
+
+def test_fmu_state_round_trip_reruns_identically(fmu):
+    s = System(macro_step=0.1, stop_time=1.0, name="state")
+    s.add("m", fmu=fmu, parameters={"f64_in": 2.0})
+    ex = s.build(master="fmu")
+    with ex:
+        ex.initialize()
+        ex.run(until_step=4)
+        snap = ex.save_state()
+        first = ex.run().values
+        ex.restore_state(snap)
+        again = ex.run().values
+    assert ex.slaves["m"].can_get_set_state
+    np.testing.assert_array_equal(first[-1], again[-1])
+    assert again[-1][list(ex.columns).index("m.counter")] == 10
+
+
+@pytest.mark.parametrize("edit,expected", [
+    ({r'<Float64 name="Asum"[^>]*/>': '<Float64 name="Asum" valueReference="37" causality="output"/>'
+      '<Clock name="tick" valueReference="38" causality="input" intervalVariability="constant" '
+      'intervalDecimal="0.1"/>'},
+     r"slave 'm': AllTypes3\.fmu declares Clock variable 'tick'; FMI 3 clocks .* are not supported"),
+    ({r"<CoSimulation [^>]*/>": '<ModelExchange modelIdentifier="AllTypes3"/>'},
+     r"slave 'm': AllTypes3\.fmu has no co-simulation interface \(model exchange only\)"),
+])
+def test_unsupported_fmus_are_refused_with_one_line(lib, tmp_path, edit, expected):
+    bad = pack(lib, tmp_path / "AllTypes3.fmu", variant(edit))
+    with pytest.raises(FMUError, match=expected) as e:
+        FMU3Slave("m", bad)
+    assert "\n" not in str(e.value)
+    toml = tmp_path / "s.toml"
+    toml.write_text(f'[components.m]\nfmu = "{bad}"\n')
+    p = subprocess.run([sys.executable, "-m", "cosim", "run", str(toml), "--quiet"], capture_output=True,
+                       text=True, timeout=120, cwd=tmp_path)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+
+
+def test_a_failing_step_names_the_fmu_and_time(lib, tmp_path):
+    # a step size <= 0 is refused by the FMU; the error carries the FMU's own message
+    s = FMU3Slave("m", pack(lib, tmp_path / "AllTypes3.fmu"))
+    s.setup(0.0, 1.0)
+    s.set_parameters({})
+    s.initialize()
+    from cosim.errors import SlaveStepError
+
+    with pytest.raises(SlaveStepError, match=r"slave 'm': step at t=0 s failed: step size must be > 0"):
+        s.do_step(0.0, 0.0)
+    s.terminate()
