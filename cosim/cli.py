@@ -213,16 +213,19 @@ def _version() -> str:
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
-    from .portdoc import fmu_markdown, ports_markdown
+    from .describe import describe_fmu, describe_system
+    from .portdoc import ports_markdown
     from .registry import registry
 
     what = args.what
-    if what.endswith(".fmu") or Path(what).is_file():
-        print(fmu_markdown(Path(what)))
+    if what.endswith(".toml"):
+        print(describe_system(what, fmu_dir=args.fmu_dir))
+    elif what.endswith(".fmu") or Path(what).is_file():
+        print(describe_fmu(what))
     elif registry.has_model(what):
         print(ports_markdown([what]))
     else:
-        raise CosimError(f"inspect {what!r}: not an FMU file nor a model; models are: "
+        raise CosimError(f"inspect {what!r}: not an FMU file, a system file (.toml) nor a model; models are: "
                          f"{', '.join(registry.model_names())}")
     return 0
 
@@ -338,8 +341,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", help="PNG file to write (default: the CSV's name with .png)")
     pl.set_defaults(func=_cmd_plot)
 
-    ins = sub.add_parser("inspect", help="print the ports of an FMU file or a registered model")
-    ins.add_argument("what", help="an .fmu file or a model name")
+    ins = sub.add_parser("inspect", help="describe an FMU file (FMI 2.0/3.0), a system file or a registered model")
+    ins.add_argument("what", help="an .fmu file, a system .toml file or a model name")
+    ins.add_argument("--fmu-dir", help="for a system: prebuilt FMUs from this folder, as for cosim run")
     ins.set_defaults(func=_cmd_inspect)
 
     for cmd in commands:
