@@ -35,7 +35,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
         raise CosimError(f"model(s) {inproc} run in process only (no FMU); models with FMUs are: {', '.join(names)}")
     for m in models:
         entry = registry.model(m)
-        p = build_fmu(entry.load(), args.out, model_name=entry.name)
+        p = build_fmu(entry.load(), args.out, model_name=entry.name, fmi=args.fmi)
         print(f"wrote {p}")
     return 0
 
@@ -302,6 +302,9 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="write one FMU per registered model")
     b.add_argument("--out", default="fmus", help="folder for the .fmu files (default: ./fmus)")
     b.add_argument("--model", action="append", help="build only this model (repeatable)")
+    b.add_argument("--fmi", type=int, choices=[2, 3], default=2,
+                   help="FMI version: 2 (pythonfmu; vector ports as x[1]..x[n] scalars) or 3 (pythonfmu3; "
+                        "vector ports as FMI 3 arrays) (default: 2)")
     b.set_defaults(func=_cmd_build)
 
     r = sub.add_parser("run", help="run a system file")

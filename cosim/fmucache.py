@@ -31,7 +31,7 @@ def cache_dir() -> Path:
 
 
 def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Path | None = None,
-            cls: type | None = None) -> Path:
+            cls: type | None = None, fmi: int = 2) -> Path:
     """Path of an up-to-date FMU of ``model`` with these structural parameters.
 
     Parameters
@@ -45,6 +45,8 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
         parameters only) to use instead of the cache.
     cls : type, optional
         The component class (default: the registry's for ``model``).
+    fmi : {2, 3}
+        FMI version of the FMU (3: built with pythonfmu3; cached under its own key).
     """
     from fmus.adapter import build_fmu, code_hash
 
@@ -71,11 +73,11 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
         return candidate
     key = json.dumps({k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in sorted(structural.items())})
     tag = hashlib.sha256(key.encode()).hexdigest()[:8]
-    folder = cache_dir() / code_hash(cls)
-    path = folder / f"{model}_{tag}.fmu"
+    folder = cache_dir() / code_hash(cls, fmi=fmi)
+    path = folder / (f"{model}_{tag}.fmu" if fmi == 2 else f"{model}_{tag}_fmi{fmi}.fmu")
     with _LOCK:
         if not path.exists():
             tmp = build_fmu(cls, folder, structural, fmu_name=f".{model}_{tag}.{os.getpid()}.fmu",
-                            model_name=model)
+                            model_name=model, fmi=fmi)
             os.replace(tmp, path)
     return path

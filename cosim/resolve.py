@@ -30,7 +30,7 @@ from components.errors import ComponentError
 from .execution import Member
 from .fmi3 import open_fmu
 from .registry import Registry, registry as _default_registry
-from .slaves import FMUSlave, InProcessSlave
+from .slaves import InProcessSlave
 
 __all__ = ["Resolver", "ComponentResolver", "FMUFileResolver", "ModelResolver", "DEFAULT_RESOLVERS",
            "resolve_member"]
@@ -63,7 +63,7 @@ class FMUFileResolver:
     """An FMU file: every parameter is set through FMI."""
 
     def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
-        """An :class:`FMUSlave` (FMI 2.0) or :class:`cosim.fmi3.FMU3Slave` (FMI 3.0) of ``spec.fmu``."""
+        """A :class:`cosim.slaves.FMUSlave` (FMI 2.0) or :class:`cosim.fmi3.FMU3Slave` (FMI 3.0) of ``spec.fmu``."""
         if spec.fmu is None:
             return None
         return Member(open_fmu(spec.name, spec.fmu), spec.step_multiple, dict(spec.parameters))
@@ -101,7 +101,7 @@ class ModelResolver:
                           spec.step_multiple, rest)
         from .fmucache import fmu_for
 
-        return Member(FMUSlave(spec.name, fmu_for(entry.name, structural, fmu_dir, cls=cls)),
+        return Member(open_fmu(spec.name, fmu_for(entry.name, structural, fmu_dir, cls=cls)),
                       spec.step_multiple, rest)
 
 

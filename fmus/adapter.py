@@ -31,6 +31,7 @@ import hashlib
 import importlib
 import json
 import re
+import shutil
 import sys
 import tempfile
 import uuid
@@ -41,7 +42,7 @@ from components.base import Component
 from components.errors import ComponentError
 from components.units import parse_unit
 
-__all__ = ["build_fmu", "code_files", "code_hash", "resolve_class", "PROTOCOL"]
+__all__ = ["build_fmu", "code_files", "code_hash", "resolve_class", "PROTOCOL", "TEMPLATES"]
 
 _HERE = Path(__file__).resolve().parent
 #: The package of the component protocol (ports, units, errors) every component builds on.
@@ -180,14 +181,21 @@ def code_files(target: type | str) -> dict[str, tuple[Path, list[Path]]]:
     return out
 
 
-def code_hash(target: type | str, extra: str = "") -> str:
-    """Short content hash of what an FMU of this component carries (code, template, adapter)."""
+#: The slave template and the pythonfmu builder module for each FMI version ``build_fmu`` writes.
+TEMPLATES = {2: ("slave_template.py", "pythonfmu.builder"), 3: ("slave_template3.py", "pythonfmu3.builder")}
+
+
+def code_hash(target: type | str, extra: str = "", fmi: int = 2) -> str:
+    """Short content hash of what an FMU of this component carries (code, template, adapter).
+
+    ``fmi=2`` gives the hash FMI 2.0 FMUs always had; ``fmi=3`` hashes the FMI 3.0 template instead.
+    """
     h = hashlib.sha256()
     for top, (root, files) in code_files(target).items():
         for p in files:
             h.update(f"{top}/{p.relative_to(root)}".encode())
             h.update(p.read_bytes())
-    h.update((_HERE / "slave_template.py").read_bytes())
+    h.update((_HERE / TEMPLATES[_fmi_version(fmi)][0]).read_bytes())
     h.update(Path(__file__).read_bytes())
     h.update(extra.encode())
     return h.hexdigest()[:12]
@@ -214,8 +222,15 @@ def _unit_definitions(cls: type, structural: Mapping[str, Any]) -> dict[str, dic
     return out
 
 
+def _fmi_version(fmi: Any) -> int:
+    if fmi not in TEMPLATES and str(fmi) not in {str(k) for k in TEMPLATES}:
+        raise ComponentError(f"FMI version {fmi!r} cannot be exported; versions are: "
+                             f"{', '.join(map(str, TEMPLATES))}")
+    return int(fmi)
+
+
 def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mapping[str, Any] | None = None,
-              fmu_name: str | None = None, model_name: str | None = None) -> Path:
+              fmu_name: str | None = None, model_name: str | None = None, fmi: int = 2) -> Path:
     """Build the FMU of one component class.
 
     Parameters
@@ -230,13 +245,23 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
         File name (default ``<model_name>.fmu``).
     model_name : str, optional
         The FMU's model name and identifier (default: the class's ``model_name``).
+    fmi : {2, 3}
+        FMI version: 2.0 with pythonfmu (vector ports as ``x[1]`` .. ``x[n]`` scalars) or 3.0
+        with pythonfmu3 (vector ports as FMI 3 arrays ``x`` of shape ``(n,)``; String vector
+        ports are refused).
 
     Returns
     -------
     pathlib.Path
         The written FMU.
     """
-    from pythonfmu.builder import FmuBuilder
+    fmi = _fmi_version(fmi)
+    template_file, builder = TEMPLATES[fmi]
+    try:
+        FmuBuilder = importlib.import_module(builder).FmuBuilder
+    except ImportError:
+        raise ComponentError(f"FMI {fmi} export needs the package {builder.split('.')[0]} "
+                             f"(pip install {builder.split('.')[0]})") from None
 
     cls = resolve_class(target)
     model = model_name or cls.model_name
@@ -250,6 +275,11 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
             f"{', '.join(cls.structural_defaults) or '(none)'}"
         )
     probe = cls(**structural)  # fail early, with the component's own message
+    if fmi == 3:
+        strings = [p.name for p in probe.ports.values() if p.type == "String" and p.size is not None]
+        if strings:
+            raise ComponentError(f"{model}: String vector port(s) {strings} cannot be exported to FMI 3 "
+                                 "(pythonfmu3 has no String arrays); export with FMI 2")
     structural_json = json.dumps({k: _jsonable(v) for k, v in probe.structural.items()}, sort_keys=True)
     packages = code_files(cls)
     top = next(iter(packages))
@@ -259,7 +289,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     script_module = f"cosim_{model}_{build_id}"
     rel_module = cls.__module__[len(top) + 1:]
 
-    template = (_HERE / "slave_template.py").read_text()
+    template = (_HERE / template_file).read_text()
     version = _version()
     units_json = json.dumps(_unit_definitions(cls, probe.structural), sort_keys=True)
     script = (template.replace("SlaveTemplate", model)
@@ -282,11 +312,15 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
                     text = _rewrite_protocol_imports(text, private[PROTOCOL])
                 target_path.write_text(text)
         try:
-            FmuBuilder.build_FMU(
-                script_path, dest=dest, project_files=[tmp / private[t] for t in packages],
-                canGetAndSetFMUstate=True, canSerializeFMUstate=True,
-                canHandleVariableCommunicationStepSize=True,
+            state = ({"canGetAndSetFMUstate": True, "canSerializeFMUstate": True} if fmi == 2 else
+                     {"canGetAndSetFMUState": True, "canSerializeFMUState": True})
+            built = FmuBuilder.build_FMU(
+                script_path, dest=tmp / "out" if fmi == 3 else dest,
+                project_files=[tmp / private[t] for t in packages],
+                canHandleVariableCommunicationStepSize=True, **state,
             )
+            if fmi == 3:  # pythonfmu3 writes <model>.fmu into a folder
+                shutil.move(str(built), str(dest))
         finally:
             # the builder imported our script and private package: forget them
             for name in list(sys.modules):

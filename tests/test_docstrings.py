@@ -7,7 +7,7 @@ import inspect
 import pkgutil
 
 
-SKIP = ("fmus.slave_template", "cosim.__main__")
+SKIP = ("fmus.slave_template", "fmus.slave_template3", "cosim.__main__")
 
 
 def _public_objects():

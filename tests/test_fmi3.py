@@ -285,3 +285,208 @@ def test_a_failing_step_names_the_fmu_and_time(lib, tmp_path):
     with pytest.raises(SlaveStepError, match=r"slave 'm': step at t=0 s failed: step size must be > 0"):
         s.do_step(0.0, 0.0)
     s.terminate()
+
+
+# ====================================================================== FMI 3.0 export (pythonfmu3)
+MIXED = '''
+"""A component with every port type and vector ports (FMI 3 export tests)."""
+import numpy as np
+
+from components.base import Component, input_port, output_port, parameter
+
+
+class Mixed(Component):
+    """Vector and scalar ports of every type."""
+
+    model_name = "Mixed"
+    model_description = "every port type, vectors (cosim FMI 3 export tests)"
+
+    def declare_ports(self):
+        return [parameter("gain", [1.0, 2.0, 3.0], "1/s", "rates", size=3),
+                parameter("label", "tag", "", "a label", type="String"),
+                parameter("every", 2, "", "count every n-th step", type="Integer"),
+                input_port("u", "m", "input vector", size=3),
+                input_port("flag", "", "a switch", type="Boolean", start=False),
+                input_port("n_in", "", "an integer", type="Integer", start=0),
+                output_port("x", "m.s", "integrals", size=3),
+                output_port("y", "m", "u scaled", size=3),
+                output_port("counts", "", "counts", type="Integer", size=2, start=0),
+                output_port("on", "", "flag echoed", type="Boolean", start=False),
+                output_port("text", "", "label and step", type="String", start="")]
+
+    def on_initialize(self, t0):
+        self.state = {"x": np.zeros(3), "k": 0}
+        self._outputs()
+
+    def _outputs(self):
+        self["x"] = self.state["x"].copy()
+        self["y"] = self["gain"] * self["u"]
+        self["counts"] = np.array([self.state["k"], self.state["k"] // self["every"]])
+        self["on"] = bool(self["flag"])
+        self["text"] = f"{self['label']}:{self.state['k'] + self['n_in']}"
+
+    def on_step(self, t, h):
+        # x' = gain * u with u held: exact over the step
+        self.state["x"] = self.state["x"] + h * self["gain"] * self["u"]
+        self.state["k"] += 1
+        self._outputs()
+'''
+
+needs_pythonfmu3 = pytest.mark.skipif(
+    __import__("importlib").util.find_spec("pythonfmu3") is None, reason="FMI 3 export needs pythonfmu3")
+
+
+@pytest.fixture(scope="module")
+def mixed_cls(tmp_path_factory):
+    import importlib
+
+    site = tmp_path_factory.mktemp("site")
+    pkg = site / "fmi3userpkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text('"""Test package."""\n')
+    (pkg / "mixed.py").write_text(MIXED)
+    sys.path.insert(0, str(site))
+    try:
+        yield importlib.import_module("fmi3userpkg.mixed").Mixed
+    finally:
+        sys.path.remove(str(site))
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, mixed_cls):
+    if __import__("importlib").util.find_spec("pythonfmu3") is None:
+        pytest.skip("FMI 3 export needs pythonfmu3")
+    from components.oscillator import CoupledMass
+    from fmus.adapter import build_fmu
+
+    out = tmp_path_factory.mktemp("fmi3fmus")
+    return {"CoupledMass": build_fmu(CoupledMass, out, fmi=3), "Mixed": build_fmu(mixed_cls, out, fmi=3),
+            "CoupledMass2": build_fmu(CoupledMass, out, fmi=2, fmu_name="CoupledMass_fmi2.fmu")}
+
+
+@needs_pythonfmu3
+def test_exported_fmi3_fmus_validate_with_arrays_units_and_state(exported):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    for f in ("CoupledMass", "Mixed"):
+        assert validate_fmu(str(exported[f])) == [], f
+    md = read_model_description(str(exported["Mixed"]))
+    assert md.fmiVersion == "3.0" and md.generationTool.startswith("hooptruss-cosim")
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    v = {x.name: x for x in md.modelVariables}
+    assert v["time"].causality == "independent"
+    assert (v["u"].type, v["u"].shape, v["u"].unit) == ("Float64", (3,), "m")
+    assert (v["counts"].type, v["counts"].shape) == ("Int32", (2,))
+    assert v["gain"].start.split() == ["1", "2", "3"] and v["gain"].unit == "1/s"
+    assert v["x"].unit == "m.s" and v["x"].description == "integrals"
+    assert {u.name for u in md.unitDefinitions} >= {"m", "m.s", "1/s"}
+    assert all(o.dependencies == [] for o in md.outputs)
+    # our FMI 3 import sees the same scalar names and ports as the FMI 2 FMU of the same component
+    s3 = open_fmu("a", exported["CoupledMass"])
+    s2 = open_fmu("a", exported["CoupledMass2"])
+    assert isinstance(s3, FMU3Slave) and isinstance(s2, FMUSlave)
+    assert {n: (p.causality, p.type, p.unit, p.scalars) for n, p in s3.ports.items()} == \
+        {n: (p.causality, p.type, p.unit, p.scalars) for n, p in s2.ports.items()}
+    mixed = open_fmu("m", exported["Mixed"])
+    assert mixed.ports["y"].scalars == ["y[1]", "y[2]", "y[3]"] and mixed.ports["counts"].type == "Integer"
+
+
+def _oscillator(members: dict, algorithm: str) -> System:
+    s = System(macro_step=0.01, stop_time=3.0, algorithm=algorithm, name="osc")
+    for name, spec in members.items():
+        s.add(name, **spec)
+    s.connect("mass1.x", "mass2.x_other")
+    s.connect("mass2.x", "mass1.x_other")
+    return s
+
+
+@needs_pythonfmu3
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_exported_fmi3_fmus_in_our_master_equal_the_in_process_run_bit_for_bit(exported, algorithm):
+    p1 = {"m": 1.0, "k": 10.0, "c": 0.1, "kc": 5.0, "x0": 0.1}
+    p2 = {"m": 2.0, "k": 20.0, "c": 0.2, "kc": 5.0}
+    fmu = exported["CoupledMass"]
+    runs = {}
+    for label, members in (("fmi3", {"mass1": {"fmu": fmu, "parameters": p1}, "mass2": {"fmu": fmu, "parameters": p2}}),
+                           ("inprocess", {"mass1": {"model": "CoupledMass", "parameters": p1},
+                                          "mass2": {"model": "CoupledMass", "parameters": p2}})):
+        with _oscillator(members, algorithm).build(master="inprocess") as ex:
+            runs[label] = ex.run()
+    assert runs["fmi3"].columns == runs["inprocess"].columns
+    np.testing.assert_array_equal(runs["fmi3"].values, runs["inprocess"].values)
+    assert np.ptp(runs["fmi3"].column("mass2.x")) > 0.01  # the coupling moved mass 2
+
+
+@needs_pythonfmu3
+def test_every_port_type_and_vectors_through_fmi3_equal_in_process(exported, mixed_cls):
+    params = {"gain": [0.5, -1.0, 2.0], "label": "run", "every": 3, "u": [1.0, 2.0, 4.0], "flag": True, "n_in": 7}
+    runs = {}
+    for label, spec in (("fmi3", {"fmu": exported["Mixed"]}), ("inprocess", {"component": mixed_cls()})):
+        s = System(macro_step=0.1, stop_time=1.0, name="mixed")
+        s.add("m", parameters=params, **spec)
+        with s.build(master="inprocess") as ex:
+            runs[label] = ex.run()
+    a, b = runs["fmi3"], runs["inprocess"]
+    assert a.columns == b.columns and "m.counts[2]" in a.columns
+    np.testing.assert_array_equal(a.values, b.values)
+    assert a.text_column("m.text") == b.text_column("m.text") and a.text_column("m.text")[-1] == "run:17"
+    np.testing.assert_allclose(a.column("m.x[3]"), 8.0 * a.time, rtol=0, atol=1e-12)
+
+
+@needs_pythonfmu3
+def test_exported_fmi3_fmu_in_fmpy_equals_the_in_process_run(exported, tmp_path):
+    from .conftest import simulate_in_subprocess
+
+    starts = {"x0": 0.2, "k": 3.0, "kc": 1.0, "m": 1.0}
+    ref = simulate_in_subprocess(exported["CoupledMass"], tmp_path, stop_time=2.0, output_interval=0.01,
+                                 start_values=starts)
+    s = System(macro_step=0.01, stop_time=2.0, name="alone")
+    s.add("m", model="CoupledMass", parameters=starts)
+    with s.build(master="inprocess") as ex:
+        r = ex.run()
+    assert len(ref) == len(r.time)
+    for name in ("x", "v", "F_coupling"):
+        np.testing.assert_allclose(ref[name], r.column(f"m.{name}"), rtol=0, atol=1e-15, err_msg=name)
+    np.testing.assert_allclose(ref["x"], 0.2 * np.cos(2.0 * ref["time"]), atol=1e-12)
+
+
+@needs_pythonfmu3
+def test_fmi3_fmu_state_save_restore_reruns_identically(exported):
+    s = System(macro_step=0.1, stop_time=1.0, name="state")
+    s.add("m", fmu=exported["Mixed"], parameters={"u": [1.0, 1.0, 1.0]})
+    with s.build(master="fmu") as ex:
+        ex.initialize()
+        ex.run(until_step=3)
+        snap = ex.save_state()
+        first = ex.run()
+        ex.restore_state(snap)
+        again = ex.run()
+    np.testing.assert_array_equal(first.values[-1], again.values[-1])
+    assert first.text[-1] == again.text[-1]
+
+
+@needs_pythonfmu3
+def test_cosim_build_fmi3_and_run_with_fmu_dir(tmp_path):
+    from cosim.cli import main as cosim_main
+
+    assert cosim_main(["build", "--fmi", "3", "--out", str(tmp_path), "--model", "CoupledMass"]) == 0
+    assert fmi_version(tmp_path / "CoupledMass.fmu") == "3.0"
+    p = subprocess.run([sys.executable, "-m", "cosim", "run", str(ROOT / "examples" / "oscillator.toml"),
+                        "--fmu-dir", str(tmp_path), "--stop-time", "0.5", "--csv", str(tmp_path / "o.csv"),
+                        "--quiet"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    q = subprocess.run([sys.executable, "-m", "cosim", "run", str(ROOT / "examples" / "oscillator.toml"),
+                        "--master", "inprocess", "--stop-time", "0.5", "--csv", str(tmp_path / "i.csv"),
+                        "--quiet"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert q.returncode == 0, q.stderr
+    assert (tmp_path / "o.csv").read_text() == (tmp_path / "i.csv").read_text()
+
+
+def test_build_refuses_an_unknown_fmi_version_and_string_vectors(tmp_path):
+    from components.errors import ComponentError
+    from components.oscillator import CoupledMass
+    from fmus.adapter import build_fmu
+
+    with pytest.raises(ComponentError, match=r"FMI version 4 cannot be exported; versions are: 2, 3"):
+        build_fmu(CoupledMass, tmp_path, fmi=4)
