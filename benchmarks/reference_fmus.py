@@ -1,7 +1,10 @@
 """Every FMI 2.0 and 3.0 CS FMU in a folder (e.g. the Modelica Reference FMUs built from source) through
 ``cosim run`` with default settings, against ``fmpy.simulate_fmu`` on the same grid.
 
-    python benchmarks/reference_fmus.py DIR [DIR ...] [--tol 1e-9]
+    python benchmarks/reference_fmus.py DIR [DIR ...] [--tol 1e-9] [--skip NAME ...]
+
+(``--skip Roberts``: the Reference FMU Roberts is a stiff test with stopTime 1e8 s and no step
+size, i.e. 1e11 steps at the master's default macro step; it is not one of the acceptance FMUs.)
 
 FMI 3 array outputs (fmpy: one column of shape ``(n,)`` or ``(n, m)``) are compared element by
 element with our ``m.y[1]`` .. (``m.A[1,1]`` ..) columns, in row-major order. FMUs without a
@@ -35,6 +38,7 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("folder", nargs="+")
     ap.add_argument("--tol", type=float, default=1e-9)
+    ap.add_argument("--skip", action="append", default=[], help="skip the FMU of this name (repeatable)")
     args = ap.parse_args()
     from fmpy import read_model_description, simulate_fmu
 
@@ -44,6 +48,8 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|---|")
     bad = 0
     for fmu in sorted(f for folder in args.folder for f in Path(folder).glob("*.fmu")):
+        if fmu.stem in args.skip:
+            continue
         md = read_model_description(str(fmu))
         if md.fmiVersion not in ("2.0", "3.0"):
             continue
@@ -95,7 +101,7 @@ def main() -> int:
                 ok = len(t) == len(ref) and worst <= args.tol and strings
                 bad += not ok
                 print(f"| {fmu.stem} | {md.fmiVersion} | {alg} | {len(t)} (fmpy {len(ref)}) | {t[-1]:g} | {outs} | {worst:.3g} | "
-                      f"{'yes' if strings else 'NO'} | {'yes' if ok else 'NO'} |")
+                      f"{'yes' if strings else 'NO'} | {'yes' if ok else 'NO'} |", flush=True)
     return 1 if bad else 0
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from components.base import Component, output_port, parameter
 from cosim.errors import ConfigurationError, FMUError
 from cosim.fmi3 import FMU3Slave, element_names, fmi_version, open_fmu
 from cosim.slaves import FMUSlave
@@ -490,3 +491,19 @@ def test_build_refuses_an_unknown_fmi_version_and_string_vectors(tmp_path):
 
     with pytest.raises(ComponentError, match=r"FMI version 4 cannot be exported; versions are: 2, 3"):
         build_fmu(CoupledMass, tmp_path, fmi=4)
+    if __import__("importlib").util.find_spec("pythonfmu3") is None:
+        return
+    with pytest.raises(ComponentError, match=r"Words: String vector port\(s\) \['names'\] cannot be exported "
+                                             r"to FMI 3 \(pythonfmu3 has no String arrays\); export with FMI 2"):
+        build_fmu(Words, tmp_path, fmi=3)
+    assert not list(tmp_path.iterdir())
+
+
+class Words(Component):
+    """A String vector port (FMI 3 export refuses it)."""
+
+    model_name = "Words"
+
+    def declare_ports(self):
+        return [parameter("names", ["a", "b"], "", "names", type="String", size=2),
+                output_port("n", "", "count", type="Integer", start=0)]
