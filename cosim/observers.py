@@ -110,8 +110,10 @@ def _csv_text(x: str) -> str:
 class ProgressBar(Observer):
     """A one-line progress bar on a terminal (nothing when not a terminal)."""
 
-    def __init__(self, stream: TextIO = sys.stderr, force: bool = False, width: int = 30) -> None:
-        self.stream = stream
+    def __init__(self, stream: TextIO | None = None, force: bool = False, width: int = 30) -> None:
+        # sys.stderr when the bar is made, not when this module was imported (pytest's capture
+        # replaces and closes it between tests)
+        self.stream = sys.stderr if stream is None else stream
         self.enabled = force or (hasattr(stream, "isatty") and stream.isatty())
         self.width = width
         self._last = 0.0
