@@ -162,6 +162,7 @@ class FMU3Slave(Slave):
         #: FMI 3 variable by name (arrays included), and by scalar name: (variable, flat index)
         self._vars: dict[str, _Array] = {}
         self._where: dict[str, tuple[_Array, int]] = {}
+        self._vars_by_vr: dict[int, str] = {}
         #: structural parameters: value reference -> name (their values fix the array sizes)
         self._structural = {v.valueReference: v.name for v in md.modelVariables
                             if v.causality == "structuralParameter"}
@@ -201,6 +202,7 @@ class FMU3Slave(Slave):
                            f"{len(start)} start values, expected {size}")
         arr = _Array(v.name, v.valueReference, ftype, size, scalars, list(start) if start is not None else None)
         self._vars[v.name] = arr
+        self._vars_by_vr[v.valueReference] = v.name
         desc = v.description or ""
         for i, sc in enumerate(scalars):
             self.variables[sc] = VarInfo(sc, v.causality, kind, unit, None if start is None else start[i],
@@ -359,18 +361,25 @@ class FMU3Slave(Slave):
         self.enter_initialization()
         self._call("fmi3ExitInitializationMode", self._fmu.exitInitializationMode)
 
-    def do_step(self, t: float, h: float) -> None:
+    def _step_outputs(self) -> tuple:
+        """The out-arguments of fmi3DoStep, made once (a step costs no allocation)."""
         from ctypes import byref
 
         from fmpy.fmi3 import fmi3Boolean, fmi3Float64
 
-        event, term, early, last = fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64(t + h)
+        flags = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+        self._step_out = (flags, fmi3Boolean(True), tuple(byref(x) for x in flags))
+        return self._step_out
+
+    def do_step(self, t: float, h: float) -> None:
+        (event, term, early, last), no_set_prior, refs = getattr(self, "_step_out", None) or self._step_outputs()
+        term.value = early.value = False
+        last.value = t + h
         self._log.clear()
         self._errors = 0
         status = 0
         try:
-            self._fmu.fmi3DoStep(self._fmu.component, t, h, fmi3Boolean(True),
-                                 byref(event), byref(term), byref(early), byref(last))
+            self._fmu.fmi3DoStep(self._fmu.component, t, h, no_set_prior, *refs)
         except Exception as exc:
             status = getattr(exc, "status", 3)
             if not (status == 2 and term.value and not self._errors):
@@ -423,6 +432,41 @@ class FMU3Slave(Slave):
             plan.append((ftype, list(arrs), [a.size for a in arrs.values()], np.array(pos), at, offset))
         return plan
 
+    def _buffers(self, ftype: str, vrs: list[int], total: int) -> tuple[Any, Any, np.ndarray, Callable, Callable]:
+        """Cached ctypes arrays for one type's value references and values (a numpy view on the
+        values), and the raw fmi3Get/fmi3Set functions' names' callers (status checked by fmpy)."""
+        from ctypes import c_size_t
+
+        import fmpy.fmi3 as f3
+
+        ctype = f3.fmi3Int64 if ftype == "Enumeration" else getattr(f3, f"fmi3{ftype}")
+        name = "Int64" if ftype == "Enumeration" else ftype
+        vr_arr = (f3.fmi3ValueReference * len(vrs))(*vrs)
+        buf = (ctype * total)()
+        view = np.ctypeslib.as_array(buf)
+        nvr, nval = c_size_t(len(vrs)), c_size_t(total)
+
+        names = ", ".join(self._vars_by_vr[vr] for vr in vrs)
+
+        def get() -> None:
+            fmu = self._fmu
+            k = len(self._log)
+            try:
+                getattr(fmu, f"fmi3Get{name}")(fmu.component, vr_arr, nvr, buf, nval)
+            except Exception as exc:
+                why = "; ".join(self._log[k:])[-400:]
+                raise FMUError(f"slave {self.name!r}: fmi3Get{name} of {names} failed: {why or exc}") from None
+
+        def put() -> None:
+            fmu = self._fmu
+            k = len(self._log)
+            try:
+                getattr(fmu, f"fmi3Set{name}")(fmu.component, vr_arr, nvr, buf, nval)
+            except Exception as exc:
+                why = "; ".join(self._log[k:])[-400:]
+                raise FMUError(f"slave {self.name!r}: fmi3Set{name} of {names} failed: {why or exc}") from None
+        return vr_arr, buf, view, get, put
+
     def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
         if not scalars:
             return lambda: np.zeros(0)
@@ -430,44 +474,48 @@ class FMU3Slave(Slave):
             k = self.variables[s].type
             if k in ("String", "Binary"):
                 raise PortError(f"slave {self.name!r}: {k} variable {s} cannot be recorded or connected numerically")
-        plan = [(self._getter_name(ft), vrs, pos, at, total) for ft, vrs, _, pos, at, total in self._plan(scalars)]
+        plan = []
+        for ft, vrs, _, pos, at, total in self._plan(scalars):
+            _, _, view, get, _ = self._buffers(ft, vrs, total)
+            plan.append((get, view, pos, at))
         n = len(scalars)
+        if len(plan) == 1 and np.array_equal(plan[0][2], np.arange(n)):
+            get, view, _, at = plan[0]
+
+            def read_one() -> np.ndarray:
+                get()
+                return view[at].astype(float)
+            return read_one
 
         def read() -> np.ndarray:
             out = np.empty(n)
-            fmu = self._fmu
-            for getter, vrs, pos, at, total in plan:
-                vals = getattr(fmu, getter)(vrs, total)
-                out[pos] = np.asarray(vals, dtype=float)[at]
+            for get, view, pos, at in plan:
+                get()
+                out[pos] = view[at]
             return out
         return read
-
-    @staticmethod
-    def _getter_name(ftype: str) -> str:
-        return "getInt64" if ftype == "Enumeration" else f"get{ftype}"
 
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
         for s in scalars:
             k = self.variables[s].type
             if k in ("String", "Binary"):
                 raise PortError(f"slave {self.name!r}: cannot connect {k} input {s} numerically")
-        plan = self._plan(scalars)
-        conv = {"Real": float, "Integer": lambda x: int(round(x)), "Enumeration": lambda x: int(round(x)),
-                "Boolean": bool}
         steps = []
-        for ftype, vrs, sizes, pos, at, total in plan:
+        for ftype, vrs, _, pos, at, total in self._plan(scalars):
+            _, _, view, get, put = self._buffers(ftype, vrs, total)
             whole = sorted(at.tolist()) == list(range(total))
-            steps.append((f"set{'Int64' if ftype == 'Enumeration' else ftype}", self._getter_name(ftype),
-                          vrs, pos, at, total, whole, conv[FMI3_KIND[ftype]]))
+            kind = FMI3_KIND[ftype]
+            conv = (lambda x: x) if kind == "Real" else (lambda x: np.asarray(x) != 0) if kind == "Boolean" \
+                else np.rint
+            steps.append((get, put, view, pos, at, whole, conv))
 
         def write(a: np.ndarray) -> None:
-            fmu = self._fmu
-            for setter, getter, vrs, pos, at, total, whole, f in steps:
-                # a part of an array: read the rest first (FMI 3 sets whole arrays)
-                vals = [0] * total if whole else list(getattr(fmu, getter)(vrs, total))
-                for p, i in zip(pos, at):
-                    vals[i] = f(a[p])
-                getattr(fmu, setter)(vrs, vals)
+            a = np.asarray(a, dtype=float)
+            for get, put, view, pos, at, whole, conv in steps:
+                if not whole:  # a part of an array: read the rest first (FMI 3 sets whole arrays)
+                    get()
+                view[at] = conv(a[pos])
+                put()
         return write
 
     def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:

@@ -507,3 +507,19 @@ class Words(Component):
     def declare_ports(self):
         return [parameter("names", ["a", "b"], "", "names", type="String", size=2),
                 output_port("n", "", "count", type="Integer", start=0)]
+
+
+def test_a_failing_get_or_set_is_a_one_line_error_naming_the_variables(fmu):
+    s = FMU3Slave("m", fmu)
+    s.setup(0.0, 1.0)
+    s.set_parameters({})
+    s.initialize()
+    # value reference 99 is unknown to the FMU: its own message comes back, with our names
+    s._vars_by_vr[99] = "ghost"
+    s._where["ghost"] = (type(s._where["x"][0])("ghost", 99, "Float64", 1, ["ghost"], None), 0)
+    s.variables["ghost"] = s.variables["x"]
+    with pytest.raises(FMUError, match=r"slave 'm': fmi3GetFloat64 of ghost failed: unknown value reference 99"):
+        s.reader(["ghost"])()
+    with pytest.raises(FMUError, match=r"slave 'm': fmi3SetFloat64 of ghost failed: value reference 99 is not settable"):
+        s.writer(["ghost"])(np.array([1.0]))
+    s.terminate()
