@@ -35,7 +35,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
         raise CosimError(f"model(s) {inproc} run in process only (no FMU); models with FMUs are: {', '.join(names)}")
     for m in models:
         entry = registry.model(m)
-        p = build_fmu(entry.load(), args.out, model_name=entry.name)
+        p = build_fmu(entry.load(), args.out, model_name=entry.name, fmi=args.fmi)
         print(f"wrote {p}")
     return 0
 
@@ -230,16 +230,19 @@ def _version() -> str:
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
-    from .portdoc import fmu_markdown, ports_markdown
+    from .describe import describe_fmu, describe_system
+    from .portdoc import ports_markdown
     from .registry import registry
 
     what = args.what
-    if what.endswith(".fmu") or Path(what).is_file():
-        print(fmu_markdown(Path(what)))
+    if what.endswith(".toml"):
+        print(describe_system(what, fmu_dir=args.fmu_dir))
+    elif what.endswith(".fmu") or Path(what).is_file():
+        print(describe_fmu(what))
     elif registry.has_model(what):
         print(ports_markdown([what]))
     else:
-        raise CosimError(f"inspect {what!r}: not an FMU file nor a model; models are: "
+        raise CosimError(f"inspect {what!r}: not an FMU file, a system file (.toml) nor a model; models are: "
                          f"{', '.join(registry.model_names())}")
     return 0
 
@@ -316,6 +319,9 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="write one FMU per registered model")
     b.add_argument("--out", default="fmus", help="folder for the .fmu files (default: ./fmus)")
     b.add_argument("--model", action="append", help="build only this model (repeatable)")
+    b.add_argument("--fmi", type=int, choices=[2, 3], default=2,
+                   help="FMI version: 2 (pythonfmu; vector ports as x[1]..x[n] scalars) or 3 (pythonfmu3; "
+                        "vector ports as FMI 3 arrays) (default: 2)")
     b.set_defaults(func=_cmd_build)
 
     r = sub.add_parser("run", help="run a system file")
@@ -361,8 +367,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", help="PNG file to write (default: the CSV's name with .png)")
     pl.set_defaults(func=_cmd_plot)
 
-    ins = sub.add_parser("inspect", help="print the ports of an FMU file or a registered model")
-    ins.add_argument("what", help="an .fmu file or a model name")
+    ins = sub.add_parser("inspect", help="describe an FMU file (FMI 2.0/3.0), a system file or a registered model")
+    ins.add_argument("what", help="an .fmu file, a system .toml file or a model name")
+    ins.add_argument("--fmu-dir", help="for a system: prebuilt FMUs from this folder, as for cosim run")
     ins.set_defaults(func=_cmd_inspect)
 
     for cmd in commands:

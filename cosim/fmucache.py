@@ -126,14 +126,15 @@ def _write_atomically(path: Path, data: bytes) -> None:
             tmp.unlink()
 
 
-def _build(cls: type, folder: Path, path: Path, model: str, structural: Mapping[str, Any]) -> None:
+def _build(cls: type, folder: Path, path: Path, model: str, structural: Mapping[str, Any],
+           fmi: int = 2) -> None:
     """Build into a temporary name beside ``path``, record its SHA-256, then rename into place."""
     from fmus.adapter import build_fmu
 
     tmp_name = f".{path.stem}.{os.getpid()}.{threading.get_ident()}.fmu"
     tmp = folder / tmp_name
     try:
-        build_fmu(cls, folder, structural, fmu_name=tmp_name, model_name=model)
+        build_fmu(cls, folder, structural, fmu_name=tmp_name, model_name=model, fmi=fmi)
         _write_atomically(path.with_name(path.name + ".sha256"), f"{_digest(tmp)}  {path.name}\n".encode())
         os.replace(tmp, path)
     except OSError as exc:
@@ -145,7 +146,7 @@ def _build(cls: type, folder: Path, path: Path, model: str, structural: Mapping[
 
 
 def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Path | None = None,
-            cls: type | None = None) -> Path:
+            cls: type | None = None, fmi: int = 2) -> Path:
     """Path of an up-to-date FMU of ``model`` with these structural parameters.
 
     Parameters
@@ -159,6 +160,8 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
         parameters only) to use instead of the cache.
     cls : type, optional
         The component class (default: the registry's for ``model``).
+    fmi : {2, 3}
+        FMI version of the FMU (3: built with pythonfmu3; cached under its own key).
 
     Raises
     ------
@@ -192,8 +195,8 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
     canonical = structural_key(cls, structural)
     key = json.dumps(canonical, sort_keys=True)
     tag = hashlib.sha256(key.encode()).hexdigest()[:8]
-    folder = cache_dir() / code_hash(cls)
-    path = folder / f"{model}_{tag}.fmu"
+    folder = cache_dir() / code_hash(cls, fmi=fmi)
+    path = folder / (f"{model}_{tag}.fmu" if fmi == 2 else f"{model}_{tag}_fmi{fmi}.fmu")
     with _LOCK:
         if path.exists() and verify_entry(path) is None:
             return path
@@ -204,7 +207,7 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
                 if why is None:
                     return path
                 print(f"cosim: cached FMU {path} is unusable: {why}; rebuilding it", file=sys.stderr)
-            _build(cls, folder, path, model, canonical)
+            _build(cls, folder, path, model, canonical, fmi)
             why = verify_entry(path)
             if why is not None:
                 raise ComponentError(f"FMU cache: the FMU just built at {path} is unusable: {why}")
