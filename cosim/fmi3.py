@@ -31,6 +31,7 @@ How FMI 3 maps onto the master's scalar view
 
 from __future__ import annotations
 
+import os
 import re
 import zipfile
 from pathlib import Path
@@ -41,6 +42,7 @@ import numpy as np
 from components.errors import ComponentError, PortError
 
 from .errors import FMUError, SlaveStepError, TerminationRequested
+from .fmuarchive import C_IDENTIFIER, MAX_MODEL_DESCRIPTION, one_line, safe_extract
 from .slaves import FMUSlave, PortInfo, Slave, VarInfo, mark_fmu_loaded
 
 __all__ = ["FMU3Slave", "open_fmu", "fmi_version", "FMI3_KIND", "element_names"]
@@ -136,12 +138,24 @@ class FMU3Slave(Slave):
         self.path = Path(path)
         if not self.path.exists():
             raise FMUError(f"slave {name!r}: FMU file not found: {self.path}")
+        if not self.path.is_file():
+            raise FMUError(f"slave {name!r}: {self.path} is not a file (expected an .fmu archive)")
         if not zipfile.is_zipfile(self.path):
             raise FMUError(f"slave {name!r}: {self.path} is not an FMU (not a zip archive)")
         try:
+            with zipfile.ZipFile(self.path) as z:
+                size = z.getinfo("modelDescription.xml").file_size
+            if size > MAX_MODEL_DESCRIPTION:
+                raise FMUError(f"slave {name!r}: {self.path}: modelDescription.xml is {size} bytes, more "
+                               f"than the {MAX_MODEL_DESCRIPTION} this master reads")
             md = read_model_description(str(self.path), validate=False)
+        except FMUError:
+            raise
+        except KeyError:
+            raise FMUError(f"slave {name!r}: {self.path} has no modelDescription.xml") from None
         except Exception as exc:
-            raise FMUError(f"slave {name!r}: cannot read modelDescription.xml of {self.path}: {exc}") from None
+            raise FMUError(f"slave {name!r}: cannot read modelDescription.xml of {self.path}: "
+                           f"{one_line(exc)}") from None
         if not str(md.fmiVersion).startswith("3."):
             raise FMUError(f"slave {name!r}: {self.path} is FMI {md.fmiVersion}, not FMI 3")
         if md.coSimulation is None:
@@ -149,6 +163,25 @@ class FMU3Slave(Slave):
                                     ("scheduled execution", md.scheduledExecution)) if v is not None]
             raise FMUError(f"slave {name!r}: {self.path.name} has no co-simulation interface "
                            f"({' and '.join(kinds) or 'none'} only); only FMI 3 co-simulation is supported")
+        ident = md.coSimulation.modelIdentifier
+        if not isinstance(ident, str) or not C_IDENTIFIER.fullmatch(ident):
+            # the modelIdentifier names the shared library: "../x", "/abs", "a\\b" could load one
+            # from outside the archive
+            raise FMUError(f"slave {name!r}: {self.path}: modelIdentifier {ident!r} is not a C identifier; "
+                           "refusing to load a library by that name")
+        seen: set[str] = set()
+        for v in md.modelVariables:
+            if not isinstance(v.name, str) or not v.name.strip():
+                raise FMUError(f"slave {name!r}: {self.path.name}: invalid modelDescription.xml: a variable "
+                               "has an empty name")
+            if v.name in seen:
+                raise FMUError(f"slave {name!r}: {self.path.name}: invalid modelDescription.xml: variable "
+                               f"{v.name!r} is declared twice; names must be unique")
+            seen.add(v.name)
+            vr = v.valueReference
+            if not isinstance(vr, int) or not 0 <= vr < 2**32:
+                raise FMUError(f"slave {name!r}: {self.path.name}: invalid modelDescription.xml: variable "
+                               f"{v.name!r}: valueReference {vr} is outside 0..{2**32 - 1}")
         clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
         if clocks:
             raise FMUError(f"slave {name!r}: {self.path.name} declares Clock variable {clocks[0]!r}"
@@ -247,17 +280,21 @@ class FMU3Slave(Slave):
 
     # -- life cycle ---------------------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
-        from fmpy import extract
         from fmpy.fmi3 import FMU3Slave as _Lib
 
-        self._unzip = extract(str(self.path))
+        self._unzip = safe_extract(self.path, f"slave {self.name!r}")  # size, ratio and entry checks
         mark_fmu_loaded(self._unzip)
         self._t0, self._stop = float(start_time), float(stop_time)
+        cwd = os.getcwd()
         try:
             self._fmu = _Lib(guid=self.md.instantiationToken, unzipDirectory=self._unzip,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
         except Exception as exc:
-            raise FMUError(f"slave {self.name!r}: cannot load the binary of {self.path} for this platform: {exc}") from None
+            raise FMUError(f"slave {self.name!r}: cannot load the binary of {self.path} for this platform: "
+                           f"{one_line(exc)}") from None
+        finally:
+            if os.getcwd() != cwd:  # fmpy changes into the library's folder and may stay there on failure
+                os.chdir(cwd)
         self._call("fmi3InstantiateCoSimulation", lambda: self._fmu.instantiate(
             visible=False, loggingOn=True, eventModeUsed=False, earlyReturnAllowed=False,
             logMessage=self._logger))

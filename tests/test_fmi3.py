@@ -4,6 +4,7 @@ termination request, start values with min/max, FMU state; and the same run in f
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -569,3 +570,19 @@ def test_fmi3_serialised_state_is_the_safe_layout_and_a_pickle_is_refused(export
             pass
         fmu.freeInstance()
         _shutil.rmtree(where, ignore_errors=True)
+
+
+def test_fmi3_import_refuses_an_unsafe_model_identifier(tmp_path, fmu):
+    """The FMI 3 slave gets the archive checks of the FMI 2 one (tests/test_hostile_fmu.py)."""
+    import zipfile as _zip
+
+    bad = tmp_path / "bad.fmu"
+    with _zip.ZipFile(fmu) as src, _zip.ZipFile(bad, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "modelDescription.xml":
+                data = re.sub(rb'modelIdentifier="[^"]*"', b'modelIdentifier="../../evil"', data)
+            dst.writestr(info, data)
+    with pytest.raises(FMUError, match=r"modelIdentifier '\.\./\.\./evil' is not a C identifier") as exc:
+        open_fmu("x", bad)
+    assert "\n" not in str(exc.value)
