@@ -61,7 +61,7 @@ import numpy as np
 
 from .base import Choice, Component, Predicate, Range, input_port, output_port, parameter
 from .errors import ParameterError, StepError
-from .kinematics import quat_derivative, quat_from_rotation_vector, quat_multiply, quat_to_dcm, quat_to_euler
+from .kinematics import quat_from_rotation_vector, quat_multiply, quat_to_euler
 from .spacecraft import HUB, STEEL, TRUSS, TUBE
 
 __all__ = [
@@ -74,6 +74,7 @@ __all__ = [
     "angular_acceleration",
     "body_momentum",
     "rk4_attitude_step",
+    "held_acceleration",
     "DEFAULT_SUN_INERTIAL",
     "TRUSS_DEFAULTS",
 ]
@@ -276,9 +277,76 @@ def effective_inertia(J: np.ndarray, delta: np.ndarray) -> np.ndarray:
     return je
 
 
+# Plain Python floats on the hot path (issue 12): numpy's per-call overhead on 3-vectors
+# (about 1 us per operation, 15 us for np.cross) was most of the attitude's step. The
+# formulas and their order are those of the numpy version; the sums of the 3x3 products
+# round differently from numpy's ``@`` (which uses fused multiply-adds) in the last bit.
+def _floats(x: Any) -> list:
+    if type(x) is np.ndarray:
+        if x.dtype == float and x.ndim == 1:
+            return x.tolist()
+        return x.astype(float).ravel().tolist()
+    return [float(v) for v in np.ravel(x)]
+
+
+def _modal_momentum(delta: Any, eta_dot: Any) -> tuple[float, float, float]:
+    # delta^T eta' (N m s), plain floats, summed over the modes in order
+    c0 = c1 = c2 = 0.0
+    for (d0, d1, d2), e in zip(np.asarray(delta, dtype=float).reshape(-1, 3).tolist(), _floats(eta_dot)):
+        c0 += d0 * e
+        c1 += d1 * e
+        c2 += d2 * e
+    return c0, c1, c2
+
+
 def body_momentum(w: np.ndarray, eta_dot: np.ndarray, J: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """Total angular momentum in body axes, ``h = J w + delta^T eta'`` (N m s)."""
-    return J @ w + delta.T @ eta_dot
+    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = np.asarray(J, dtype=float).reshape(3, 3).tolist()
+    w0, w1, w2 = _floats(w)
+    c0, c1, c2 = _modal_momentum(delta, eta_dot)
+    return np.array([j00 * w0 + j01 * w1 + j02 * w2 + c0, j10 * w0 + j11 * w1 + j12 * w2 + c1,
+                     j20 * w0 + j21 * w1 + j22 * w2 + c2])
+
+
+def held_acceleration(Tc: Any, D: Any, eta_dot: Any, J: Any, delta: Any,
+                      J_eff_inv: Any) -> Callable[[Sequence[float]], tuple[float, float, float]]:
+    """The right-hand side ``w -> w'`` of eq. (24) with the inputs held, in plain floats.
+
+    Parameters
+    ----------
+    Tc, D : array (3,)
+        Control and flexible torques (N m), held.
+    eta_dot : array (n_modes,)
+        Modal rates, held (zeros for the paper's gyroscopic term ``w x (J w)``).
+    J, delta, J_eff_inv : arrays (3, 3), (n_modes, 3), (3, 3)
+        Rigid inertia, coupling and ``(J - delta^T delta)^-1``.
+
+    Returns
+    -------
+    callable
+        ``f(w)`` for a sequence of 3 floats, returning a tuple of 3 floats:
+        ``(J - delta^T delta)^-1 (Tc + D - w x (J w + delta^T eta'))``. What
+        :func:`rk4_attitude_step` integrates.
+    """
+    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = np.asarray(J, dtype=float).reshape(3, 3).tolist()
+    (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = \
+        np.asarray(J_eff_inv, dtype=float).reshape(3, 3).tolist()
+    c0, c1, c2 = _modal_momentum(delta, eta_dot)
+    a0, a1, a2 = _floats(Tc)
+    b0, b1, b2 = _floats(D)
+    t0, t1, t2 = a0 + b0, a1 + b1, a2 + b2
+
+    def wdot(w: Sequence[float]) -> tuple[float, float, float]:
+        w0, w1, w2 = w
+        h0 = j00 * w0 + j01 * w1 + j02 * w2 + c0           # h = J w + delta^T eta'
+        h1 = j10 * w0 + j11 * w1 + j12 * w2 + c1
+        h2 = j20 * w0 + j21 * w1 + j22 * w2 + c2
+        r0 = t0 - (w1 * h2 - w2 * h1)                      # Tc + D - w x h
+        r1 = t1 - (w2 * h0 - w0 * h2)
+        r2 = t2 - (w0 * h1 - w1 * h0)
+        return (i00 * r0 + i01 * r1 + i02 * r2, i10 * r0 + i11 * r1 + i12 * r2,
+                i20 * r0 + i21 * r1 + i22 * r2)
+    return wdot
 
 
 def angular_acceleration(w: np.ndarray, Tc: np.ndarray, D: np.ndarray, eta_dot: np.ndarray,
@@ -287,13 +355,7 @@ def angular_acceleration(w: np.ndarray, Tc: np.ndarray, D: np.ndarray, eta_dot: 
 
     ``w' = (J - delta^T delta)^-1 (-w x (J w + delta^T eta') + Tc + D)``.
     """
-    h = J @ w + delta.T @ eta_dot
-    return J_eff_inv @ (Tc + D - _cross(w, h))
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    # np.cross costs ~15 us on 3-vectors; this is the hot path of every integrator here
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    return np.array(held_acceleration(Tc, D, eta_dot, J, delta, J_eff_inv)(_floats(w)))
 
 
 def rk4_attitude_step(q: np.ndarray, w: np.ndarray, h: float, n_sub: int,
@@ -302,28 +364,63 @@ def rk4_attitude_step(q: np.ndarray, w: np.ndarray, h: float, n_sub: int,
 
     Parameters
     ----------
-    q, w : ndarray
+    q, w : array-like
         Quaternion (4,) and body rate (3,).
     h : float
         Step (s).
     n_sub : int
         Number of equal sub-steps.
     wdot : callable
-        ``w -> w'`` with the inputs held (see :func:`angular_acceleration`).
+        ``w -> w'`` with the inputs held, called with a sequence of 3 floats and
+        returning 3 numbers (:func:`held_acceleration`; a function of an ndarray
+        such as :func:`angular_acceleration` works too).
+
+    Returns
+    -------
+    q, w : ndarray (4,), (3,)
     """
+    # plain floats: q' = 1/2 q (x) [0, w] inline (components.kinematics.quat_derivative)
     dt = h / n_sub
+    hd, d6 = 0.5 * dt, dt / 6.0
+    q0, q1, q2, q3 = _floats(q)
+    w0, w1, w2 = _floats(w)
     for _ in range(n_sub):
-        k1q, k1w = quat_derivative(q, w), wdot(w)
-        w2 = w + 0.5 * dt * k1w
-        k2q, k2w = quat_derivative(q + 0.5 * dt * k1q, w2), wdot(w2)
-        w3 = w + 0.5 * dt * k2w
-        k3q, k3w = quat_derivative(q + 0.5 * dt * k2q, w3), wdot(w3)
-        w4 = w + dt * k3w
-        k4q, k4w = quat_derivative(q + dt * k3q, w4), wdot(w4)
-        q = q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
-        w = w + dt / 6.0 * (k1w + 2 * k2w + 2 * k3w + k4w)
-        q = q / np.linalg.norm(q)
-    return q, w
+        a0, a1, a2 = wdot((w0, w1, w2))
+        k10 = 0.5 * (-q1 * w0 - q2 * w1 - q3 * w2)
+        k11 = 0.5 * (q0 * w0 + q2 * w2 - q3 * w1)
+        k12 = 0.5 * (q0 * w1 + q3 * w0 - q1 * w2)
+        k13 = 0.5 * (q0 * w2 + q1 * w1 - q2 * w0)
+        u0, u1, u2 = w0 + hd * a0, w1 + hd * a1, w2 + hd * a2
+        p0, p1, p2, p3 = q0 + hd * k10, q1 + hd * k11, q2 + hd * k12, q3 + hd * k13
+        b0, b1, b2 = wdot((u0, u1, u2))
+        k20 = 0.5 * (-p1 * u0 - p2 * u1 - p3 * u2)
+        k21 = 0.5 * (p0 * u0 + p2 * u2 - p3 * u1)
+        k22 = 0.5 * (p0 * u1 + p3 * u0 - p1 * u2)
+        k23 = 0.5 * (p0 * u2 + p1 * u1 - p2 * u0)
+        u0, u1, u2 = w0 + hd * b0, w1 + hd * b1, w2 + hd * b2
+        p0, p1, p2, p3 = q0 + hd * k20, q1 + hd * k21, q2 + hd * k22, q3 + hd * k23
+        c0, c1, c2 = wdot((u0, u1, u2))
+        k30 = 0.5 * (-p1 * u0 - p2 * u1 - p3 * u2)
+        k31 = 0.5 * (p0 * u0 + p2 * u2 - p3 * u1)
+        k32 = 0.5 * (p0 * u1 + p3 * u0 - p1 * u2)
+        k33 = 0.5 * (p0 * u2 + p1 * u1 - p2 * u0)
+        u0, u1, u2 = w0 + dt * c0, w1 + dt * c1, w2 + dt * c2
+        p0, p1, p2, p3 = q0 + dt * k30, q1 + dt * k31, q2 + dt * k32, q3 + dt * k33
+        e0, e1, e2 = wdot((u0, u1, u2))
+        k40 = 0.5 * (-p1 * u0 - p2 * u1 - p3 * u2)
+        k41 = 0.5 * (p0 * u0 + p2 * u2 - p3 * u1)
+        k42 = 0.5 * (p0 * u1 + p3 * u0 - p1 * u2)
+        k43 = 0.5 * (p0 * u2 + p1 * u1 - p2 * u0)
+        q0 += d6 * (k10 + 2 * k20 + 2 * k30 + k40)
+        q1 += d6 * (k11 + 2 * k21 + 2 * k31 + k41)
+        q2 += d6 * (k12 + 2 * k22 + 2 * k32 + k42)
+        q3 += d6 * (k13 + 2 * k23 + 2 * k33 + k43)
+        w0 += d6 * (a0 + 2 * b0 + 2 * c0 + e0)
+        w1 += d6 * (a1 + 2 * b1 + 2 * c1 + e1)
+        w2 += d6 * (a2 + 2 * b2 + 2 * c2 + e2)
+        n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        q0, q1, q2, q3 = q0 / n, q1 / n, q2 / n, q3 / n
+    return np.array([q0, q1, q2, q3]), np.array([w0, w1, w2])
 
 
 def _nonzero_finite(v: Any) -> bool:
@@ -445,48 +542,72 @@ class Attitude(Component):
 
     def on_step(self, t: float, h: float) -> None:
         st = self.state
-        Tc = np.asarray(self["Tc"], dtype=float)
-        D = np.asarray(self["D"], dtype=float)
+        Tc = self["Tc"]
+        D = self["D"]
         ed = self._gyro_eta_dot()
-        J, delta, Jinv = st["J"], st["delta"], st["J_eff_inv"]
+        wdot = held_acceleration(Tc, D, ed, st["J"], st["delta"], st["J_eff_inv"])
         n_sub = max(1, math.ceil(h / self["max_substep"] - 1e-9))
-        q, w = rk4_attitude_step(st["q"], st["w"], h, n_sub,
-                                 lambda w_: angular_acceleration(w_, Tc, D, ed, J, delta, Jinv))
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))):
+        q, w = rk4_attitude_step(st["q"], st["w"], h, n_sub, wdot)
+        if not math.isfinite(math.fsum(q.tolist()) + math.fsum(w.tolist())):
             raise StepError(f"{self.instance_name}: non-finite attitude state at t = {t + h:.9g} s")
         st["q"], st["w"] = q, w
-        self._outputs()
+        self._outputs(wdot)
 
     # ---------------------------------------------------------------- outputs
     def _gyro_eta_dot(self) -> np.ndarray:
         # 'paper_as_written' keeps the paper's gyroscopic term w x (J w): no modal momentum in it
         if self["torque_model"] == "paper_as_written":
             return np.zeros_like(self["eta_dot"], dtype=float)
-        return np.asarray(self["eta_dot"], dtype=float)
+        return self["eta_dot"]
 
-    def _rates(self) -> None:
+    def _rates(self, wdot: Callable[[Sequence[float]], tuple] | None = None) -> None:
+        # w_dot: eq. (24) at the new state with the held inputs (``wdot``: the step's right-hand
+        # side, built from the same inputs); H = R(q) (J w + delta^T eta_dot), plain floats
         st = self.state
-        Tc, D, ed = self["Tc"], self["D"], self["eta_dot"]
-        self["w_dot"] = angular_acceleration(st["w"], Tc, D, self._gyro_eta_dot(), st["J"], st["delta"],
-                                             st["J_eff_inv"])
-        R = quat_to_dcm(st["q"])
-        self["H"] = R @ body_momentum(st["w"], ed, st["J"], st["delta"])
+        if wdot is None:
+            wdot = held_acceleration(self["Tc"], self["D"], self._gyro_eta_dot(), st["J"], st["delta"],
+                                     st["J_eff_inv"])
+        w = st["w"].tolist()
+        self.put("w_dot", np.array(wdot(w)))
+        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = st["J"].tolist()
+        c0, c1, c2 = _modal_momentum(st["delta"], self["eta_dot"])
+        w0, w1, w2 = w
+        hb = (j00 * w0 + j01 * w1 + j02 * w2 + c0, j10 * w0 + j11 * w1 + j12 * w2 + c1,
+              j20 * w0 + j21 * w1 + j22 * w2 + c2)
+        self.put("H", np.array(_rotate(st["q"].tolist(), hb, False)))
 
     def hub_quaternion(self) -> np.ndarray:
         """Attitude of the hub: the integrated ``q`` turned by the structure's ``theta_res`` (body axes)."""
-        th = np.asarray(self["theta_res"], dtype=float)
+        th = self["theta_res"]
         q = self.state["q"]
-        if not th.any() or self["coupling"] != "flexible":  # a rigid antenna does not deform
+        if not any(th.tolist()) or self["coupling"] != "flexible":  # a rigid antenna does not deform
             return q
         return quat_multiply(q, quat_from_rotation_vector(th))
 
-    def _outputs(self) -> None:
+    def _outputs(self, wdot: Callable[[Sequence[float]], tuple] | None = None) -> None:
         st = self.state
         q = self.hub_quaternion()
         euler, lock = quat_to_euler(q)
-        self["euler"] = euler
-        self["gimbal_lock"] = lock
-        self["w"] = st["w"]
-        self["q"] = q
-        self["sun_dir"] = quat_to_dcm(q).T @ st["sun"]
-        self._rates()
+        self.put("euler", euler)
+        self.put("gimbal_lock", lock)
+        self.put("w", st["w"].copy())
+        self.put("q", q.copy())
+        self.put("sun_dir", np.array(_rotate(q.tolist(), st["sun"].tolist(), True)))
+        self._rates(wdot)
+
+
+def _rotate(q: Sequence[float], v: Sequence[float], inverse: bool) -> tuple[float, float, float]:
+    # R(q) v, or R(q)^T v with ``inverse``: the matrix of components.kinematics.quat_to_dcm
+    # (from q / |q|) applied in plain floats
+    q0, q1, q2, q3 = q
+    n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    q0, q1, q2, q3 = q0 / n, q1 / n, q2 / n, q3 / n
+    r00, r01, r02 = 1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)
+    r10, r11, r12 = 2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)
+    r20, r21, r22 = 2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)
+    v0, v1, v2 = v
+    if inverse:
+        return (r00 * v0 + r10 * v1 + r20 * v2, r01 * v0 + r11 * v1 + r21 * v2,
+                r02 * v0 + r12 * v1 + r22 * v2)
+    return (r00 * v0 + r01 * v1 + r02 * v2, r10 * v0 + r11 * v1 + r12 * v2,
+            r20 * v0 + r21 * v1 + r22 * v2)

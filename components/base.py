@@ -80,6 +80,7 @@ def same_step(a: float, b: float, rtol: float = STEP_RTOL) -> bool:
 
 
 TYPES = ("Real", "Integer", "Boolean", "String")
+_FLOAT = np.dtype(float)
 _PY_TYPES: dict[str, type] = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
@@ -416,8 +417,30 @@ class Component:
             raise
 
     def __setitem__(self, name: str, value: Any) -> None:
-        # internal write (outputs from on_step / on_initialize): coerce, no causality check
-        self._values[name] = self._ports[name].coerce(value, self.instance_name) if name in self._ports else value
+        # internal write (outputs from on_step / on_initialize), no causality check. A float64
+        # array of the port's shape or a float for a scalar Real is already in storage form: a
+        # copy, not a coercion (Port.coerce costs a few microseconds per call)
+        p = self._ports.get(name)
+        if p is None:
+            self._values[name] = value
+        elif type(value) is np.ndarray and p.type == "Real" and value.dtype == _FLOAT \
+                and value.shape == (p.size,):
+            self._values[name] = value.copy()
+        elif type(value) is float and p.type == "Real" and p.size is None:
+            self._values[name] = value
+        else:
+            self._values[name] = p.coerce(value, self.instance_name)
+
+    def put(self, name: str, value: Any) -> None:
+        """Store an output computed by this component, already in storage form: no coercion, no copy.
+
+        For the hot path of ``on_step``: ``value`` must be what :meth:`Port.coerce` would
+        return (a fresh float64 array of the port's shape for a vector Real port, a
+        ``float``/``int``/``bool``/``str`` for a scalar) and must not be modified afterwards
+        (it is stored as it is). Values from outside go through :meth:`set`; ``self[name] =
+        value`` coerces (and copies) anything else.
+        """
+        self._values[name] = value
 
     def get(self, name: str) -> Any:
         """Value of a port (a copy for vectors)."""

@@ -53,6 +53,7 @@ integration, an addition of ours, off by default: the Boolean parameter
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -160,6 +161,33 @@ def _switch(s: np.ndarray, how: str, phi: float) -> np.ndarray:
     return np.clip(s / phi, -1.0, 1.0)
 
 
+# Plain Python floats in smc_sample (issue 12): numpy's per-call overhead on 3-vectors was
+# most of the controller's step. Element-wise operations are those of the numpy version in
+# the same order (bit for bit); the 3x3 products are plain sums, which round differently
+# from numpy's ``@`` (fused multiply-adds) in the last bit.
+def _floats(x: Any) -> list:
+    if type(x) is np.ndarray and x.dtype == float and x.ndim == 1:
+        return x.tolist()
+    return np.asarray(x, dtype=float).ravel().tolist()
+
+
+def _wrap1(a: float) -> float:
+    # wrap_angle of one float: the identity on (-pi, pi], numpy's formula elsewhere
+    if -math.pi < a <= math.pi:
+        return a
+    return float(wrap_angle(a))
+
+
+def _clip1(x: float, lo: float, hi: float) -> float:
+    # np.clip of one float (a NaN stays NaN)
+    return hi if x > hi else (lo if x < lo else x)
+
+
+def _sign1(x: float) -> float:
+    # np.sign of one float (a NaN stays NaN)
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x * 0.0)
+
+
 def smc_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, st: SMCState, dt: float,
                g: SMCGains) -> tuple[dict[str, np.ndarray], SMCState]:
     """One sample of the double-loop integral sliding-mode law.
@@ -181,37 +209,61 @@ def smc_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, st: SMCS
         (rad/s2), ``s_w``, ``s_n``.
     new_state : SMCState
     """
-    euler = np.asarray(euler, dtype=float)
-    w = np.asarray(w, dtype=float)
+    e0, e1, e2 = _floats(euler)
+    w0, w1, w2 = _floats(w)
     dt = dt if st.started else 0.0
-    th_e = wrap_angle(np.asarray(euler_cmd, dtype=float) - euler)          # eq. (28)
-    I1 = st.I1 + dt * th_e
-    s_w = th_e + g.K1 * I1
-    E = euler_rate_inverse(euler)
-    v = g.K1 * th_e + g.rho1 * s_w                                          # theta_c' = 0
-    w_c = E @ v                                                             # eq. (31)
-    w_e = w_c - w
-    I2 = st.I2 + dt * w_e
-    s_n = w_e + g.K2 * I2                                                   # eq. (34)
-    use_analytic = g.derivative == "analytic" and abs(np.cos(euler[1])) >= GIMBAL_LOCK_COS
+    th_e = [_wrap1(c - e) for c, e in zip(_floats(euler_cmd), (e0, e1, e2))]   # eq. (28)
+    K1, K2, kk = g.K1.tolist(), g.K2.tolist(), g.k.tolist()
+    rho1, rho2 = g.rho1, g.rho2
+    I1 = [i + dt * x for i, x in zip(st.I1.tolist(), th_e)]
+    s_w = [x + k * i for x, k, i in zip(th_e, K1, I1)]
+    sf, cf, sth, cth = math.sin(e0), math.cos(e0), math.sin(e1), math.cos(e1)
+    # E = euler_rate_inverse(euler) = [[1, 0, -st], [0, cf, sf ct], [0, -sf, cf ct]]
+    E = ((1.0, 0.0, -sth), (0.0, cf, sf * cth), (0.0, -sf, cf * cth))
+    v = [k * x + rho1 * s for k, x, s in zip(K1, th_e, s_w)]                    # theta_c' = 0
+    w_c = [a * v[0] + b * v[1] + c * v[2] for a, b, c in E]                     # eq. (31)
+    w_e = [c - x for c, x in zip(w_c, (w0, w1, w2))]
+    I2 = [i + dt * x for i, x in zip(st.I2.tolist(), w_e)]
+    s_n = [x + k * i for x, k, i in zip(w_e, K2, I2)]                          # eq. (34)
+    use_analytic = g.derivative == "analytic" and abs(cth) >= GIMBAL_LOCK_COS
     if use_analytic:
-        th_dot = euler_rate_matrix(euler) @ w                               # eq. (27)
-        v_dot = -(g.K1 + g.rho1) * th_dot + g.rho1 * g.K1 * th_e
-        w_c_dot = euler_rate_inverse_dot(euler, th_dot) @ v + E @ v_dot
+        # theta' = R(theta) w, eq. (27): R = [[1, sf tt, cf tt], [0, cf, -sf], [0, sf/ct, cf/ct]]
+        tt = math.tan(e1)
+        R = ((1.0, sf * tt, cf * tt), (0.0, cf, -sf), (0.0, sf / cth, cf / cth))
+        th_dot = [a * w0 + b * w1 + c * w2 for a, b, c in R]
+        dphi, dth = th_dot[0], th_dot[1]
+        v_dot = [-(k + rho1) * d + rho1 * k * x for k, d, x in zip(K1, th_dot, th_e)]
+        # E' along theta' (euler_rate_inverse_dot)
+        Ed = ((0.0, 0.0, -cth * dth), (0.0, -sf * dphi, cf * cth * dphi - sf * sth * dth),
+              (0.0, -cf * dphi, -sf * cth * dphi - cf * sth * dth))
+        w_c_dot = [(a * v[0] + b * v[1] + c * v[2]) + (x * v_dot[0] + y * v_dot[1] + z * v_dot[2])
+                   for (a, b, c), (x, y, z) in zip(Ed, E)]
+    elif st.started and dt > 0:
+        w_c_dot = [(c - p) / dt for c, p in zip(w_c, st.w_c_prev.tolist())]
     else:
-        w_c_dot = (w_c - st.w_c_prev) / dt if (st.started and dt > 0) else np.zeros(3)
-    Jw = g.J @ w
-    Tc = np.cross(w, Jw) + g.J @ (w_c_dot + g.K2 * w_e) \
-        + g.rho2 * _switch(s_n, g.switching, g.phi) + g.k * s_n            # eq. (36)
-    Tc_sat = np.clip(Tc, -g.torque_limit, g.torque_limit)
+        w_c_dot = [0.0, 0.0, 0.0]
+    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = g.J.tolist()
+    Jw0, Jw1, Jw2 = j00 * w0 + j01 * w1 + j02 * w2, j10 * w0 + j11 * w1 + j12 * w2, j20 * w0 + j21 * w1 + j22 * w2
+    u0, u1, u2 = (d + k * x for d, k, x in zip(w_c_dot, K2, w_e))
+    Ju = (j00 * u0 + j01 * u1 + j02 * u2, j10 * u0 + j11 * u1 + j12 * u2, j20 * u0 + j21 * u1 + j22 * u2)
+    gyro = (w1 * Jw2 - w2 * Jw1, w2 * Jw0 - w0 * Jw2, w0 * Jw1 - w1 * Jw0)      # w x (J w)
+    if g.switching == "sign":
+        sw = [_sign1(x) for x in s_n]
+    else:
+        sw = [_clip1(x / g.phi, -1.0, 1.0) for x in s_n]
+    Tc = [a + b + rho2 * c + k * x for a, b, c, k, x in zip(gyro, Ju, sw, kk, s_n)]  # eq. (36)
+    lim = g.torque_limit
+    Tc_sat = [_clip1(x, -lim, lim) for x in Tc]
     if g.anti_windup:
         # conditional integration (not in the paper): on saturated axes keep the
         # integrals of the previous sample, so a long saturation cannot wind them up
-        sat_axes = np.abs(Tc) > g.torque_limit
-        I1 = np.where(sat_axes, st.I1, I1)
-        I2 = np.where(sat_axes, st.I2, I2)
-    out = {"Tc": Tc_sat, "Tc_unsat": Tc, "w_cmd": w_c, "w_cmd_dot": w_c_dot, "s_w": s_w, "s_n": s_n}
-    return out, SMCState(I1, I2, w_c, True)
+        sat_axes = [abs(x) > lim for x in Tc]
+        I1 = [p if sat else x for p, x, sat in zip(st.I1.tolist(), I1, sat_axes)]
+        I2 = [p if sat else x for p, x, sat in zip(st.I2.tolist(), I2, sat_axes)]
+    a = np.array
+    out = {"Tc": a(Tc_sat), "Tc_unsat": a(Tc), "w_cmd": a(w_c), "w_cmd_dot": a(w_c_dot), "s_w": a(s_w),
+           "s_n": a(s_n)}
+    return out, SMCState(a(I1), a(I2), a(w_c), True)
 
 
 class _Sampler:
@@ -318,7 +370,7 @@ class SlidingModeController(Component):
         st["t_last"] = t
         st["next_k"] = max(st["next_k"] + 1, _Sampler.next_index(t, ts))
         for name in ("Tc", "w_cmd", "s_w", "s_n"):
-            self[name] = out[name]
+            self.put(name, out[name])  # fresh float arrays of the right shape
 
     def set_state(self, snapshot) -> None:
         super().set_state(snapshot)

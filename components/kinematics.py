@@ -51,17 +51,31 @@ __all__ = [
 #: Pitch is reported as singular (gimbal lock) when ``cos(pitch)`` is below this.
 GIMBAL_LOCK_COS = 1e-6
 
+# Plain Python floats inside every function here: numpy's per-call overhead on 3- and
+# 4-vectors is 10-50 times the arithmetic (issue 12). The formulas and their order are
+# unchanged; only ``math.atan2``/``math.hypot``/``math.tan`` and the plain-float norm may
+# round differently from numpy's in the last bit.
+
+
+def _floats(x) -> list:
+    """The elements of a short vector as Python floats (fast for ndarrays)."""
+    if type(x) is np.ndarray:
+        if x.dtype == float and x.ndim == 1:
+            return x.tolist()
+        return x.astype(float).ravel().tolist()
+    return [float(v) for v in x]
+
 
 def skew(v: np.ndarray) -> np.ndarray:
     """Cross-product matrix ``[v]x`` with ``[v]x u = v x u``."""
-    x, y, z = v
+    x, y, z = _floats(v)
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a (x) b`` of scalar-first quaternions."""
-    a0, a1, a2, a3 = a
-    b0, b1, b2, b3 = b
+    a0, a1, a2, a3 = _floats(a)
+    b0, b1, b2, b3 = _floats(b)
     return np.array([
         a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
         a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
@@ -81,24 +95,31 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
 
 def quat_derivative(q: np.ndarray, w: np.ndarray) -> np.ndarray:
     """``q' = 1/2 q (x) [0, w]`` for body rate ``w`` (rad/s)."""
-    q0, q1, q2, q3 = q
-    p, r_, s = w
-    return 0.5 * np.array([
-        -q1 * p - q2 * r_ - q3 * s,
-        q0 * p + q2 * s - q3 * r_,
-        q0 * r_ + q3 * p - q1 * s,
-        q0 * s + q1 * r_ - q2 * p,
+    q0, q1, q2, q3 = _floats(q)
+    p, r_, s = _floats(w)
+    return np.array([
+        0.5 * (-q1 * p - q2 * r_ - q3 * s),
+        0.5 * (q0 * p + q2 * s - q3 * r_),
+        0.5 * (q0 * r_ + q3 * p - q1 * s),
+        0.5 * (q0 * s + q1 * r_ - q2 * p),
     ])
 
 
 def quat_to_dcm(q: np.ndarray) -> np.ndarray:
     """Rotation matrix ``R(q)`` taking body components to inertial components."""
-    q0, q1, q2, q3 = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    q0, q1, q2, q3 = _unit(q)
     return np.array([
         [1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
         [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)],
         [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)],
     ])
+
+
+def _unit(q) -> tuple[float, float, float, float]:
+    # q / |q| in plain floats
+    q0, q1, q2, q3 = _floats(q)
+    n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    return q0 / n, q1 / n, q2 / n, q3 / n
 
 
 def quat_from_axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -110,11 +131,13 @@ def quat_from_axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
 
 def quat_from_rotation_vector(theta: np.ndarray) -> np.ndarray:
     """Unit quaternion of the rotation by ``|theta|`` about ``theta`` (exact, also for tiny angles)."""
-    theta = np.asarray(theta, dtype=float)
-    a = float(np.linalg.norm(theta))
+    t0, t1, t2 = _floats(theta)
+    a = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
     if a < 1e-6:  # series: the relative error of both terms is below 1e-26
-        return np.array([1.0 - a * a / 8.0, *(0.5 * (1.0 - a * a / 24.0) * theta)])
-    return np.array([math.cos(0.5 * a), *(math.sin(0.5 * a) / a * theta)])
+        c, k = 1.0 - a * a / 8.0, 0.5 * (1.0 - a * a / 24.0)
+    else:
+        c, k = math.cos(0.5 * a), math.sin(0.5 * a) / a
+    return np.array([c, k * t0, k * t1, k * t2])
 
 
 def quat_from_euler(euler: np.ndarray) -> np.ndarray:
@@ -148,19 +171,20 @@ def quat_to_euler(q: np.ndarray) -> tuple[np.ndarray, bool]:
         True when ``cos(pitch) < GIMBAL_LOCK_COS``; roll is then set to 0 and
         yaw carries the rotation about the vertical.
     """
-    q0, q1, q2, q3 = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    q0, q1, q2, q3 = _unit(q)
     s = 2.0 * (q0 * q2 - q1 * q3)  # sin(pitch)
     s = min(1.0, max(-1.0, s))
-    c = np.hypot(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))  # |cos(pitch)|
-    pitch = np.arctan2(s, c)
+    c = math.hypot(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))  # |cos(pitch)|
+    pitch = math.atan2(s, c)
+    pi = math.pi
     if c < GIMBAL_LOCK_COS:
         # R = Rz(psi) Ry(+-pi/2) Rx(phi) depends on psi -+ phi only; report phi = 0
-        yaw = np.arctan2(-2.0 * (q1 * q2 - q0 * q3), 1.0 - 2.0 * (q1 * q1 + q3 * q3))
-        return np.array([0.0, np.copysign(0.5 * np.pi, s), np.pi if yaw == -np.pi else yaw]), True
-    roll = np.arctan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
-    yaw = np.arctan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
-    # arctan2(-0.0, x < 0) is -pi: report the documented (-pi, pi]
-    return np.array([np.pi if roll == -np.pi else roll, pitch, np.pi if yaw == -np.pi else yaw]), False
+        yaw = math.atan2(-2.0 * (q1 * q2 - q0 * q3), 1.0 - 2.0 * (q1 * q1 + q3 * q3))
+        return np.array([0.0, math.copysign(0.5 * pi, s), pi if yaw == -pi else yaw]), True
+    roll = math.atan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+    yaw = math.atan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    # atan2(-0.0, x < 0) is -pi: report the documented (-pi, pi]
+    return np.array([pi if roll == -pi else roll, pitch, pi if yaw == -pi else yaw]), False
 
 
 def euler_rate_matrix(euler: np.ndarray) -> np.ndarray:
@@ -171,26 +195,26 @@ def euler_rate_matrix(euler: np.ndarray) -> np.ndarray:
     ValueError
         At the singular pitch (``cos(pitch) < GIMBAL_LOCK_COS``).
     """
-    phi, theta, _ = euler
-    ct = np.cos(theta)
+    phi, theta, _ = _floats(euler)
+    ct = math.cos(theta)
     if abs(ct) < GIMBAL_LOCK_COS:
-        raise ValueError(f"Euler rate matrix is singular at pitch = {np.degrees(theta):.6g} deg")
-    sf, cf, tt = np.sin(phi), np.cos(phi), np.tan(theta)
+        raise ValueError(f"Euler rate matrix is singular at pitch = {math.degrees(theta):.6g} deg")
+    sf, cf, tt = math.sin(phi), math.cos(phi), math.tan(theta)
     return np.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
 
 
 def euler_rate_inverse(euler: np.ndarray) -> np.ndarray:
     """``E(theta) = R(theta)^-1``: ``w = E theta'`` (finite at every attitude)."""
-    phi, theta, _ = euler
-    sf, cf, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+    phi, theta, _ = _floats(euler)
+    sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
     return np.array([[1.0, 0.0, -st], [0.0, cf, sf * ct], [0.0, -sf, cf * ct]])
 
 
 def euler_rate_inverse_dot(euler: np.ndarray, euler_dot: np.ndarray) -> np.ndarray:
     """Time derivative of :func:`euler_rate_inverse` along ``theta'``."""
-    phi, theta, _ = euler
-    dphi, dtheta, _ = euler_dot
-    sf, cf, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+    phi, theta, _ = _floats(euler)
+    dphi, dtheta, _ = _floats(euler_dot)
+    sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
     return np.array([
         [0.0, 0.0, -ct * dtheta],
         [0.0, -sf * dphi, cf * ct * dphi - sf * st * dtheta],

@@ -492,7 +492,7 @@ class Thermal(Component):
             except StepError:
                 gabs = np.zeros(x.shape[1])
         f = flux_factor_scalar(t, self["t_eclipse_exit"], self["penumbra_s"])
-        self["S_normal"] = (self["S0"] * f) * gabs
+        self.put("S_normal", (self["S0"] * f) * gabs)  # a fresh float array
 
 
 def lighting_forcing(g: np.ndarray, aS: float) -> tuple[np.ndarray, np.ndarray]:
@@ -514,25 +514,64 @@ def flux_factor_scalar(t: float, t_exit: float, pen: float) -> float:
 
 def tube_rhs(x: np.ndarray, f: float, A: np.ndarray, b: float, kc: float) -> np.ndarray:
     """Right-hand side of the reduced eq. (18) for all beams; ``x`` rows Tbar, T_y, T_z."""
-    tb = x[0]
-    t3 = tb * tb * tb
-    d = f * A
-    d[0] -= b * t3 * tb
-    d[1:] -= (kc + 4.0 * b * t3) * x[1:]
+    d = np.multiply(f, A)
+    _rhs_into(d, x, b, kc, np.empty(x.shape[1]))
     return d
+
+
+# The steps below are fused: the same floating-point operations as tube_rhs / Heun / RK4
+# written with temporaries, in the same order, but into preallocated buffers (in-place
+# ufuncs), so bit for bit what the plain expressions give, with half the allocations.
+def _rhs_into(d: np.ndarray, x: np.ndarray, b: float, kc: float, t3: np.ndarray) -> None:
+    # d holds f A on entry: d[0] -= b Tbar^3 Tbar; d[1:] -= (kc + 4 b Tbar^3) x[1:]
+    tb = x[0]
+    np.multiply(tb, tb, out=t3)
+    t3 *= tb                                   # Tbar^3
+    g = np.multiply(b, t3)
+    g *= tb
+    d[0] -= g
+    np.multiply(4.0 * b, t3, out=g)
+    g += kc
+    d[1:] -= g * x[1:]
 
 
 def _heun(x: np.ndarray, dt: float, f0: float, f1: float, A: np.ndarray, b: float,
           kc: float) -> np.ndarray:
-    k1 = tube_rhs(x, f0, A, b, kc)
-    k2 = tube_rhs(x + dt * k1, f1, A, b, kc)
-    return x + (0.5 * dt) * (k1 + k2)
+    t3 = np.empty(x.shape[1])
+    k1 = np.multiply(f0, A)
+    _rhs_into(k1, x, b, kc, t3)
+    y = np.multiply(dt, k1)
+    y += x                                     # x + dt k1
+    k2 = np.multiply(f1, A)
+    _rhs_into(k2, y, b, kc, t3)
+    k2 += k1                                   # k1 + k2 (addition commutes exactly)
+    k2 *= 0.5 * dt
+    k2 += x
+    return k2
 
 
 def _rk4(x: np.ndarray, dt: float, f0: float, fm: float, f1: float, A: np.ndarray, b: float,
          kc: float) -> np.ndarray:
-    k1 = tube_rhs(x, f0, A, b, kc)
-    k2 = tube_rhs(x + (0.5 * dt) * k1, fm, A, b, kc)
-    k3 = tube_rhs(x + (0.5 * dt) * k2, fm, A, b, kc)
-    k4 = tube_rhs(x + dt * k3, f1, A, b, kc)
-    return x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    t3 = np.empty(x.shape[1])
+    hd = 0.5 * dt
+    k1 = np.multiply(f0, A)
+    _rhs_into(k1, x, b, kc, t3)
+    y = np.multiply(hd, k1)
+    y += x
+    k2 = np.multiply(fm, A)
+    _rhs_into(k2, y, b, kc, t3)
+    np.multiply(hd, k2, out=y)
+    y += x
+    k3 = np.multiply(fm, A)
+    _rhs_into(k3, y, b, kc, t3)
+    np.multiply(dt, k3, out=y)
+    y += x
+    k4 = np.multiply(f1, A)
+    _rhs_into(k4, y, b, kc, t3)
+    k2 += k3
+    k2 *= 2.0
+    k2 += k1                                   # k1 + 2 (k2 + k3)
+    k2 += k4
+    k2 *= dt / 6.0
+    k2 += x
+    return k2

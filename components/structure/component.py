@@ -216,6 +216,9 @@ class StructureModal(Component):
         self._cm = coupled_modes(self._mm, bool(self["recoil"]), bool(self["static_correction"]))
         self._disc: dict[float, np.ndarray] = {}
         self._zeta = float(self["zeta"])
+        self._fused: dict[tuple, np.ndarray] = {}   # (step size, flags) -> the fused step matrix
+        self._tkey: bytes | None = None             # the temperature inputs of _tterms
+        self._tterms: dict[str, np.ndarray] = {}
 
     def _transition(self, h: float) -> np.ndarray:
         f = self._disc.get(h)
@@ -230,8 +233,26 @@ class StructureModal(Component):
 
     def modal_thermal_force(self) -> np.ndarray:
         """``Phi^T P`` for the current temperature inputs (eq. 19-21)."""
-        return self._cm.modal_thermal_force(self["T_mean"], self["T_y"], self["T_z"],
-                                            self["T_ref"], self["alpha_T"])
+        return self._temperature_terms()["q"].copy()
+
+    def _temperature_terms(self) -> dict[str, np.ndarray]:
+        # everything linear in the temperatures alone: the modal thermal force, the static
+        # correction's nodal displacements and hub offsets. The temperatures change at the
+        # thermal component's rate (every 10 macro steps in the paper's run): computed when
+        # they change, with the formulas of CoupledModes, so the same numbers.
+        tm, ty, tz = self["T_mean"], self["T_y"], self["T_z"]
+        key = b"".join((tm.tobytes(), ty.tobytes(), tz.tobytes(),
+                        np.array([self["T_ref"], self["alpha_T"]]).tobytes()))
+        if key != self._tkey:
+            cm = self._cm
+            args = (tm, ty, tz, self["T_ref"], self["alpha_T"])
+            zero = np.zeros(cm.n_modes)
+            u, r = cm.node_displacements(zero, *args)  # Phi 0 + R P: the residual alone
+            theta, x_res = cm.residual_offsets(*args)
+            self._tterms = {"q": cm.modal_thermal_force(*args), "u": u.ravel(), "r": r.ravel(),
+                            "theta": theta, "x_res": x_res}
+            self._tkey = key
+        return self._tterms
 
     def modal_load(self) -> np.ndarray:
         """All external modal loads ``Phi^T P``: thermal and (optionally) centrifugal."""
@@ -240,14 +261,75 @@ class StructureModal(Component):
             q = q + self._cm.modal_centrifugal_force(self["w"])
         return q
 
-    def on_step(self, t: float, h: float) -> None:
-        f = self.modal_load() - self._cm.delta @ self["w_dot"]  # eq. (23), inputs held
+    def _step_matrix(self, h: float) -> np.ndarray:
+        """The fused step: one matrix from ``[eta, eta', w w^T, w', Phi^T P_thermal]`` to the outputs.
+
+        Rows: the new ``eta``, ``eta'`` (the ZOH transition of :func:`discrete_modal_step`
+        applied to the modal force of eq. 23, ``f = Phi^T P - delta w'``), then ``D``
+        (eq. 24 at the new state), ``u_nodes``, ``rot_nodes`` (``Phi eta``) and ``x_hub``
+        (``-P_t^T eta / m``), all linear in that vector; the terms that depend on the
+        temperatures alone are added from :meth:`_temperature_terms`.
+        """
+        # keyed on what it depends on besides the modes (a snapshot may restore other values)
+        flags = (bool(self["centrifugal"]), self["torque_model"])
+        M = self._fused.get((h, flags))
+        if M is None:  # a step equal to a cached one but for its last digits (t(n+1) - t(n))
+            M = next((v for (k, f), v in self._fused.items() if f == flags and same_step(k, h)), None)
+        if M is not None:
+            return M
         F = self._transition(h)
-        eta, eta_dot = self.state["eta"], self.state["eta_dot"]
-        new_eta = F[:, 0, 0] * eta + F[:, 0, 1] * eta_dot + F[:, 0, 2] * f
-        new_dot = F[:, 1, 0] * eta + F[:, 1, 1] * eta_dot + F[:, 1, 2] * f
+        cm = self._cm
+        n = cm.n_modes
+        delta = np.asarray(cm.delta)
+        Cc = np.asarray(cm.Q_centrifugal).reshape(n, 9) if self["centrifugal"] else np.zeros((n, 9))
+        nx = 3 * n + 12
+        eye = np.eye(n)
+        L = np.hstack([np.zeros((n, 2 * n)), Cc, np.zeros((n, 3)), eye])   # Phi^T P = Cc (w w^T) + q_T
+        f = L - np.hstack([np.zeros((n, 2 * n + 9)), delta, np.zeros((n, n))])  # eq. (23): - delta w'
+        Z = []
+        for r in (0, 1):
+            Z.append(np.hstack([np.diag(F[:, r, 0]), np.diag(F[:, r, 1]), np.zeros((n, nx - 2 * n))])
+                     + F[:, r, 2][:, None] * f)
+        Ze, Zd = Z
+        w = np.asarray(cm.omega)
+        if self["torque_model"] == "physical":
+            D = -delta.T @ (L - (w * w)[:, None] * Ze - (2.0 * self._zeta * w)[:, None] * Zd)
+        else:  # -delta^T Phi^T P_thermal: the temperature terms only
+            D = -delta.T @ np.hstack([np.zeros((n, 3 * n + 12 - n)), eye])
+        Phi = np.asarray(cm.Phi)
+        dofs = np.asarray(cm.node_dofs)
+        U = Phi[dofs[:, :3].ravel()] @ Ze
+        R = Phi[dofs[:, 3:].ravel()] @ Ze
+        X = -(np.asarray(cm.P_t).T / cm.mass) @ Ze
+        M = np.ascontiguousarray(np.vstack([Ze, Zd, D, U, R, X]))
+        if len(self._fused) > 16:  # variable macro steps: keep the cache bounded
+            self._fused.clear()
+        self._fused[(h, flags)] = M
+        return M
+
+    def on_step(self, t: float, h: float) -> None:
+        # eq. (23) with the inputs held, solved exactly (ZOH), and every output, as one
+        # matrix-vector product (_step_matrix); same model as discrete_modal_step applied to
+        # Phi^T P - delta w' then eq. (24) and Phi eta, the sums regrouped (1e-14 relative)
+        M = self._step_matrix(h)
+        tt = self._temperature_terms()
+        w0, w1, w2 = self["w"].tolist()
+        x = np.array([*self.state["eta"].tolist(), *self.state["eta_dot"].tolist(),
+                      w0 * w0, w0 * w1, w0 * w2, w1 * w0, w1 * w1, w1 * w2, w2 * w0, w2 * w1, w2 * w2,
+                      *self["w_dot"].tolist(), *tt["q"].tolist()])
+        y = M @ x
+        n = self._cm.n_modes
+        nn3 = tt["u"].shape[0]
+        i = 2 * n + 3
+        new_eta, new_dot = y[:n], y[n:2 * n]
         self.state = {"eta": new_eta, "eta_dot": new_dot}
-        self._outputs()
+        self.put("eta", new_eta.copy())
+        self.put("eta_dot", new_dot.copy())
+        self.put("D", y[2 * n:i])
+        self.put("u_nodes", y[i:i + nn3] + tt["u"])
+        self.put("rot_nodes", y[i + nn3:i + 2 * nn3] + tt["r"])
+        self.put("theta_res", tt["theta"].copy())
+        self.put("x_hub", y[i + 2 * nn3:] + tt["x_res"])
 
     def modal_energy(self) -> float:
         """Elastic plus kinetic energy of the kept modes ``(eta'^2 + w^2 eta^2) / 2`` (J)."""
@@ -255,9 +337,12 @@ class StructureModal(Component):
         return float(0.5 * np.sum(eta_dot**2 + (self._cm.omega * eta) ** 2))
 
     def _outputs(self) -> None:
+        # outputs of the current state without a step (initialisation, a parameter change);
+        # on_step computes the same quantities fused
         cm = self._cm
         eta, eta_dot = self.state["eta"], self.state["eta_dot"]
         w = cm.omega
+        tt = self._temperature_terms()
         q = self.modal_load()
         if self["torque_model"] == "physical":
             # eq. (24): D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')
@@ -265,16 +350,14 @@ class StructureModal(Component):
         else:
             # the paper's equations read literally: the modal force on the hub as an external
             # torque, without the restoring term (unphysical: dH/dt = D, docs/attitude.md)
-            self["D"] = -cm.delta.T @ self.modal_thermal_force()
+            self["D"] = -cm.delta.T @ tt["q"]
         self["eta"] = eta
         self["eta_dot"] = eta_dot
-        args = (self["T_mean"], self["T_y"], self["T_z"], self["T_ref"], self["alpha_T"])
-        u, r = cm.node_displacements(eta, *args)
-        self["u_nodes"] = u.ravel()
-        self["rot_nodes"] = r.ravel()
-        theta, x_res = cm.residual_offsets(*args)
-        self["theta_res"] = theta
-        self["x_hub"] = cm.hub_translation(eta, x_res)
+        d = cm.Phi @ eta
+        self["u_nodes"] = d[cm.node_dofs[:, :3]].ravel() + tt["u"]
+        self["rot_nodes"] = d[cm.node_dofs[:, 3:]].ravel() + tt["r"]
+        self["theta_res"] = tt["theta"]
+        self["x_hub"] = cm.hub_translation(eta, tt["x_res"])
 
 
 def _spd9(v) -> bool:
