@@ -289,10 +289,17 @@ def _floats(x: Any) -> list:
     return [float(v) for v in np.ravel(x)]
 
 
+def _rows(a: Any, n: int | None = 3) -> list:
+    # a matrix as nested lists of floats (given as such: as it is)
+    if type(a) is list:
+        return a
+    return np.asarray(a, dtype=float).reshape(-1 if n is None else n, 3).tolist()
+
+
 def _modal_momentum(delta: Any, eta_dot: Any) -> tuple[float, float, float]:
     # delta^T eta' (N m s), plain floats, summed over the modes in order
     c0 = c1 = c2 = 0.0
-    for (d0, d1, d2), e in zip(np.asarray(delta, dtype=float).reshape(-1, 3).tolist(), _floats(eta_dot)):
+    for (d0, d1, d2), e in zip(_rows(delta, None), _floats(eta_dot)):
         c0 += d0 * e
         c1 += d1 * e
         c2 += d2 * e
@@ -319,7 +326,8 @@ def held_acceleration(Tc: Any, D: Any, eta_dot: Any, J: Any, delta: Any,
     eta_dot : array (n_modes,)
         Modal rates, held (zeros for the paper's gyroscopic term ``w x (J w)``).
     J, delta, J_eff_inv : arrays (3, 3), (n_modes, 3), (3, 3)
-        Rigid inertia, coupling and ``(J - delta^T delta)^-1``.
+        Rigid inertia, coupling and ``(J - delta^T delta)^-1`` (arrays, or nested lists
+        of floats, row by row).
 
     Returns
     -------
@@ -328,9 +336,8 @@ def held_acceleration(Tc: Any, D: Any, eta_dot: Any, J: Any, delta: Any,
         ``(J - delta^T delta)^-1 (Tc + D - w x (J w + delta^T eta'))``. What
         :func:`rk4_attitude_step` integrates.
     """
-    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = np.asarray(J, dtype=float).reshape(3, 3).tolist()
-    (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = \
-        np.asarray(J_eff_inv, dtype=float).reshape(3, 3).tolist()
+    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = _rows(J)
+    (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = _rows(J_eff_inv)
     c0, c1, c2 = _modal_momentum(delta, eta_dot)
     a0, a1, a2 = _floats(Tc)
     b0, b1, b2 = _floats(D)
@@ -545,7 +552,8 @@ class Attitude(Component):
         Tc = self["Tc"]
         D = self["D"]
         ed = self._gyro_eta_dot()
-        wdot = held_acceleration(Tc, D, ed, st["J"], st["delta"], st["J_eff_inv"])
+        J, delta, Jinv = self._coefficients()
+        wdot = held_acceleration(Tc, D, ed, J, delta, Jinv)
         n_sub = max(1, math.ceil(h / self["max_substep"] - 1e-9))
         q, w = rk4_attitude_step(st["q"], st["w"], h, n_sub, wdot)
         if not math.isfinite(math.fsum(q.tolist()) + math.fsum(w.tolist())):
@@ -560,17 +568,28 @@ class Attitude(Component):
             return np.zeros_like(self["eta_dot"], dtype=float)
         return self["eta_dot"]
 
+    def _coefficients(self) -> tuple[list, list, list]:
+        # J, delta, J_eff_inv of the state as nested lists of floats, converted once (again
+        # when set_state or initialize puts other arrays in the state: the cache holds them)
+        st = self.state
+        c = getattr(self, "_coef", None)
+        if c is None or c[0] is not st["J"] or c[1] is not st["delta"] or c[2] is not st["J_eff_inv"]:
+            c = (st["J"], st["delta"], st["J_eff_inv"],
+                 (st["J"].tolist(), st["delta"].tolist(), st["J_eff_inv"].tolist()))
+            self._coef = c
+        return c[3]
+
     def _rates(self, wdot: Callable[[Sequence[float]], tuple] | None = None) -> None:
         # w_dot: eq. (24) at the new state with the held inputs (``wdot``: the step's right-hand
         # side, built from the same inputs); H = R(q) (J w + delta^T eta_dot), plain floats
         st = self.state
+        J, delta, Jinv = self._coefficients()
         if wdot is None:
-            wdot = held_acceleration(self["Tc"], self["D"], self._gyro_eta_dot(), st["J"], st["delta"],
-                                     st["J_eff_inv"])
+            wdot = held_acceleration(self["Tc"], self["D"], self._gyro_eta_dot(), J, delta, Jinv)
         w = st["w"].tolist()
         self.put("w_dot", np.array(wdot(w)))
-        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = st["J"].tolist()
-        c0, c1, c2 = _modal_momentum(st["delta"], self["eta_dot"])
+        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = J
+        c0, c1, c2 = _modal_momentum(delta, self["eta_dot"])
         w0, w1, w2 = w
         hb = (j00 * w0 + j01 * w1 + j02 * w2 + c0, j10 * w0 + j11 * w1 + j12 * w2 + c1,
               j20 * w0 + j21 * w1 + j22 * w2 + c2)
@@ -587,12 +606,13 @@ class Attitude(Component):
     def _outputs(self, wdot: Callable[[Sequence[float]], tuple] | None = None) -> None:
         st = self.state
         q = self.hub_quaternion()
-        euler, lock = quat_to_euler(q)
+        ql = q.tolist()
+        euler, lock = quat_to_euler(ql)
         self.put("euler", euler)
         self.put("gimbal_lock", lock)
         self.put("w", st["w"].copy())
-        self.put("q", q.copy())
-        self.put("sun_dir", np.array(_rotate(q.tolist(), st["sun"].tolist(), True)))
+        self.put("q", np.array(ql))
+        self.put("sun_dir", np.array(_rotate(ql, st["sun"].tolist(), True)))
         self._rates(wdot)
 
 

@@ -209,61 +209,79 @@ def smc_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, st: SMCS
         (rad/s2), ``s_w``, ``s_n``.
     new_state : SMCState
     """
+    # the three axes written out (a comprehension per vector costs more than its arithmetic)
     e0, e1, e2 = _floats(euler)
     w0, w1, w2 = _floats(w)
+    c0, c1, c2 = _floats(euler_cmd)
     dt = dt if st.started else 0.0
-    th_e = [_wrap1(c - e) for c, e in zip(_floats(euler_cmd), (e0, e1, e2))]   # eq. (28)
-    K1, K2, kk = g.K1.tolist(), g.K2.tolist(), g.k.tolist()
+    t0, t1, t2 = _wrap1(c0 - e0), _wrap1(c1 - e1), _wrap1(c2 - e2)            # eq. (28)
+    k10, k11, k12 = g.K1.tolist()
+    k20, k21, k22 = g.K2.tolist()
+    kk0, kk1, kk2 = g.k.tolist()
     rho1, rho2 = g.rho1, g.rho2
-    I1 = [i + dt * x for i, x in zip(st.I1.tolist(), th_e)]
-    s_w = [x + k * i for x, k, i in zip(th_e, K1, I1)]
+    p0, p1, p2 = st.I1.tolist()
+    I10, I11, I12 = p0 + dt * t0, p1 + dt * t1, p2 + dt * t2
+    sw0, sw1, sw2 = t0 + k10 * I10, t1 + k11 * I11, t2 + k12 * I12
     sf, cf, sth, cth = math.sin(e0), math.cos(e0), math.sin(e1), math.cos(e1)
     # E = euler_rate_inverse(euler) = [[1, 0, -st], [0, cf, sf ct], [0, -sf, cf ct]]
-    E = ((1.0, 0.0, -sth), (0.0, cf, sf * cth), (0.0, -sf, cf * cth))
-    v = [k * x + rho1 * s for k, x, s in zip(K1, th_e, s_w)]                    # theta_c' = 0
-    w_c = [a * v[0] + b * v[1] + c * v[2] for a, b, c in E]                     # eq. (31)
-    w_e = [c - x for c, x in zip(w_c, (w0, w1, w2))]
-    I2 = [i + dt * x for i, x in zip(st.I2.tolist(), w_e)]
-    s_n = [x + k * i for x, k, i in zip(w_e, K2, I2)]                          # eq. (34)
+    E12, E21, E22 = sf * cth, -sf, cf * cth
+    v0, v1, v2 = k10 * t0 + rho1 * sw0, k11 * t1 + rho1 * sw1, k12 * t2 + rho1 * sw2   # theta_c' = 0
+    wc0 = 1.0 * v0 + 0.0 * v1 + -sth * v2                                      # eq. (31)
+    wc1 = 0.0 * v0 + cf * v1 + E12 * v2
+    wc2 = 0.0 * v0 + E21 * v1 + E22 * v2
+    we0, we1, we2 = wc0 - w0, wc1 - w1, wc2 - w2
+    p0, p1, p2 = st.I2.tolist()
+    I20, I21, I22 = p0 + dt * we0, p1 + dt * we1, p2 + dt * we2
+    sn0, sn1, sn2 = we0 + k20 * I20, we1 + k21 * I21, we2 + k22 * I22         # eq. (34)
     use_analytic = g.derivative == "analytic" and abs(cth) >= GIMBAL_LOCK_COS
     if use_analytic:
         # theta' = R(theta) w, eq. (27): R = [[1, sf tt, cf tt], [0, cf, -sf], [0, sf/ct, cf/ct]]
         tt = math.tan(e1)
-        R = ((1.0, sf * tt, cf * tt), (0.0, cf, -sf), (0.0, sf / cth, cf / cth))
-        th_dot = [a * w0 + b * w1 + c * w2 for a, b, c in R]
-        dphi, dth = th_dot[0], th_dot[1]
-        v_dot = [-(k + rho1) * d + rho1 * k * x for k, d, x in zip(K1, th_dot, th_e)]
-        # E' along theta' (euler_rate_inverse_dot)
-        Ed = ((0.0, 0.0, -cth * dth), (0.0, -sf * dphi, cf * cth * dphi - sf * sth * dth),
-              (0.0, -cf * dphi, -sf * cth * dphi - cf * sth * dth))
-        w_c_dot = [(a * v[0] + b * v[1] + c * v[2]) + (x * v_dot[0] + y * v_dot[1] + z * v_dot[2])
-                   for (a, b, c), (x, y, z) in zip(Ed, E)]
+        d0 = 1.0 * w0 + sf * tt * w1 + cf * tt * w2
+        d1 = 0.0 * w0 + cf * w1 + -sf * w2
+        d2 = 0.0 * w0 + sf / cth * w1 + cf / cth * w2
+        vd0 = -(k10 + rho1) * d0 + rho1 * k10 * t0
+        vd1 = -(k11 + rho1) * d1 + rho1 * k11 * t1
+        vd2 = -(k12 + rho1) * d2 + rho1 * k12 * t2
+        # E' along theta' (euler_rate_inverse_dot), then w_c' = E' v + E v'
+        wd0 = (0.0 * v0 + 0.0 * v1 + -cth * d1 * v2) + (1.0 * vd0 + 0.0 * vd1 + -sth * vd2)
+        wd1 = ((0.0 * v0 + -sf * d0 * v1 + (cf * cth * d0 - sf * sth * d1) * v2)
+               + (0.0 * vd0 + cf * vd1 + E12 * vd2))
+        wd2 = ((0.0 * v0 + -cf * d0 * v1 + (-sf * cth * d0 - cf * sth * d1) * v2)
+               + (0.0 * vd0 + E21 * vd1 + E22 * vd2))
     elif st.started and dt > 0:
-        w_c_dot = [(c - p) / dt for c, p in zip(w_c, st.w_c_prev.tolist())]
+        p0, p1, p2 = st.w_c_prev.tolist()
+        wd0, wd1, wd2 = (wc0 - p0) / dt, (wc1 - p1) / dt, (wc2 - p2) / dt
     else:
-        w_c_dot = [0.0, 0.0, 0.0]
+        wd0 = wd1 = wd2 = 0.0
     (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = g.J.tolist()
     Jw0, Jw1, Jw2 = j00 * w0 + j01 * w1 + j02 * w2, j10 * w0 + j11 * w1 + j12 * w2, j20 * w0 + j21 * w1 + j22 * w2
-    u0, u1, u2 = (d + k * x for d, k, x in zip(w_c_dot, K2, w_e))
-    Ju = (j00 * u0 + j01 * u1 + j02 * u2, j10 * u0 + j11 * u1 + j12 * u2, j20 * u0 + j21 * u1 + j22 * u2)
-    gyro = (w1 * Jw2 - w2 * Jw1, w2 * Jw0 - w0 * Jw2, w0 * Jw1 - w1 * Jw0)      # w x (J w)
+    u0, u1, u2 = wd0 + k20 * we0, wd1 + k21 * we1, wd2 + k22 * we2
     if g.switching == "sign":
-        sw = [_sign1(x) for x in s_n]
+        s0, s1, s2 = _sign1(sn0), _sign1(sn1), _sign1(sn2)
     else:
-        sw = [_clip1(x / g.phi, -1.0, 1.0) for x in s_n]
-    Tc = [a + b + rho2 * c + k * x for a, b, c, k, x in zip(gyro, Ju, sw, kk, s_n)]  # eq. (36)
+        phi = g.phi
+        s0, s1, s2 = _clip1(sn0 / phi, -1.0, 1.0), _clip1(sn1 / phi, -1.0, 1.0), _clip1(sn2 / phi, -1.0, 1.0)
+    # eq. (36): w x (J w) + J (w_c' + K2 w_e) + rho2 sw(s_n) + k s_n
+    T0 = (w1 * Jw2 - w2 * Jw1) + (j00 * u0 + j01 * u1 + j02 * u2) + rho2 * s0 + kk0 * sn0
+    T1 = (w2 * Jw0 - w0 * Jw2) + (j10 * u0 + j11 * u1 + j12 * u2) + rho2 * s1 + kk1 * sn1
+    T2 = (w0 * Jw1 - w1 * Jw0) + (j20 * u0 + j21 * u1 + j22 * u2) + rho2 * s2 + kk2 * sn2
     lim = g.torque_limit
-    Tc_sat = [_clip1(x, -lim, lim) for x in Tc]
     if g.anti_windup:
         # conditional integration (not in the paper): on saturated axes keep the
         # integrals of the previous sample, so a long saturation cannot wind them up
-        sat_axes = [abs(x) > lim for x in Tc]
-        I1 = [p if sat else x for p, x, sat in zip(st.I1.tolist(), I1, sat_axes)]
-        I2 = [p if sat else x for p, x, sat in zip(st.I2.tolist(), I2, sat_axes)]
+        (q10, q11, q12), (q20, q21, q22) = st.I1.tolist(), st.I2.tolist()
+        if abs(T0) > lim:
+            I10, I20 = q10, q20
+        if abs(T1) > lim:
+            I11, I21 = q11, q21
+        if abs(T2) > lim:
+            I12, I22 = q12, q22
     a = np.array
-    out = {"Tc": a(Tc_sat), "Tc_unsat": a(Tc), "w_cmd": a(w_c), "w_cmd_dot": a(w_c_dot), "s_w": a(s_w),
-           "s_n": a(s_n)}
-    return out, SMCState(a(I1), a(I2), a(w_c), True)
+    out = {"Tc": a([_clip1(T0, -lim, lim), _clip1(T1, -lim, lim), _clip1(T2, -lim, lim)]),
+           "Tc_unsat": a([T0, T1, T2]), "w_cmd": a([wc0, wc1, wc2]), "w_cmd_dot": a([wd0, wd1, wd2]),
+           "s_w": a([sw0, sw1, sw2]), "s_n": a([sn0, sn1, sn2])}
+    return out, SMCState(a([I10, I11, I12]), a([I20, I21, I22]), a([wc0, wc1, wc2]), True)
 
 
 class _Sampler:

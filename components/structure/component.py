@@ -219,6 +219,7 @@ class StructureModal(Component):
         self._fused: dict[tuple, np.ndarray] = {}   # (step size, flags) -> the fused step matrix
         self._tkey: bytes | None = None             # the temperature inputs of _tterms
         self._tterms: dict[str, np.ndarray] = {}
+        self._tmap: np.ndarray | None = None        # _temperature_map()
 
     def _transition(self, h: float) -> np.ndarray:
         f = self._disc.get(h)
@@ -237,22 +238,47 @@ class StructureModal(Component):
 
     def _temperature_terms(self) -> dict[str, np.ndarray]:
         # everything linear in the temperatures alone: the modal thermal force, the static
-        # correction's nodal displacements and hub offsets. The temperatures change at the
-        # thermal component's rate (every 10 macro steps in the paper's run): computed when
-        # they change, with the formulas of CoupledModes, so the same numbers.
+        # correction's nodal displacements and hub offsets, as one matrix-vector product
+        # (_temperature_map). The temperatures change at the thermal component's rate (every
+        # 10 macro steps in the paper's run): computed when they change.
         tm, ty, tz = self["T_mean"], self["T_y"], self["T_z"]
         key = b"".join((tm.tobytes(), ty.tobytes(), tz.tobytes(),
                         np.array([self["T_ref"], self["alpha_T"]]).tobytes()))
         if key != self._tkey:
-            cm = self._cm
-            args = (tm, ty, tz, self["T_ref"], self["alpha_T"])
-            zero = np.zeros(cm.n_modes)
-            u, r = cm.node_displacements(zero, *args)  # Phi 0 + R P: the residual alone
-            theta, x_res = cm.residual_offsets(*args)
-            self._tterms = {"q": cm.modal_thermal_force(*args), "u": u.ravel(), "r": r.ravel(),
-                            "theta": theta, "x_res": x_res}
+            if self._tmap is None:
+                self._tmap = self._temperature_map()
+            y = self["alpha_T"] * (self._tmap @ np.concatenate((tm - self["T_ref"], ty, tz)))
+            n, nn3 = self._cm.n_modes, 3 * self._cm.node_dofs.shape[0]
+            i = n + 2 * nn3
+            self._tterms = {"q": y[:n], "u": y[n:n + nn3], "r": y[n + nn3:i], "theta": y[i:i + 3],
+                            "x_res": y[i + 3:]}
             self._tkey = key
         return self._tterms
+
+    def _temperature_map(self) -> np.ndarray:
+        """Rows ``[Phi^T P, R P at the nodes (u, rot), theta_res, x_res]`` per unit ``alpha_T``.
+
+        Columns ``[T_mean - T_ref, T_y, T_z]`` (3 n_beams): the maps of
+        :class:`~components.structure.reduction.CoupledModes` (``Q_*``, eq. 19-21) and of its
+        static correction (:class:`~components.structure.reduction.ResidualMaps`, nodal
+        displacements node-major x, y, z; ``theta_res = -J^-1 S_r``, ``x_res = -S_t / m``
+        with recoil) stacked into one matrix.
+        """
+        cm = self._cm
+        nn = cm.node_dofs.shape[0]
+        nbt = 3 * cm.Q_mean.shape[1]
+        rows = [np.hstack([cm.Q_mean, cm.Q_y, cm.Q_z])]
+        res = cm.residual
+        if res is None:
+            rows.append(np.zeros((6 * nn + 6, nbt)))
+        else:
+            nodes = np.hstack([res.node_mean, res.node_y, res.node_z])   # node-major ux uy uz rx ry rz
+            iu = (6 * np.arange(nn)[:, None] + np.arange(3)).ravel()
+            rows += [nodes[iu], nodes[iu + 3],
+                     -np.asarray(cm.J_inv) @ np.hstack([res.rot_mean, res.rot_y, res.rot_z])]
+            lin = np.hstack([res.lin_mean, res.lin_y, res.lin_z])
+            rows.append(-lin / cm.mass if cm.recoil else np.zeros_like(lin))
+        return np.ascontiguousarray(np.vstack(rows))
 
     def modal_load(self) -> np.ndarray:
         """All external modal loads ``Phi^T P``: thermal and (optionally) centrifugal."""

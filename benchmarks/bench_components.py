@@ -1,0 +1,159 @@
+"""Benchmark: bare step cost of the four paper components, today's against a base commit, in one run.
+
+    git -C /work/main worktree add /tmp/base12 464965c    # the commit before issue 12 (once)
+    python benchmarks/bench_components.py [--base /tmp/base12] [--rounds 7] [--steps 2000]
+
+Each component of the paper's system (examples/paper/paper.toml: thermal every
+10 ms in paper lighting, structure, attitude and sliding-mode controller every
+1 ms) is built alone, initialised, and stepped ``--steps`` times with seeded
+inputs of the paper run's magnitudes, set between steps as a master does
+(the temperatures change every 10 structure steps, as they do when the thermal
+runs at a tenth of the rate). Only ``step()`` is timed (the ``set`` calls are
+not), per step, in blocks of 100; a process's figure is the median block.
+Rounds alternate between the base tree and this one, each in a fresh process
+(``PYTHONPATH`` = the tree), and the figures are the medians over the rounds.
+Per macro step the thermal counts a tenth of its step.
+
+Prints the table and the ratios, writes ``benchmarks/results/bench_components.json``
+and the "Components: bare step cost" section of benchmarks/README.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from _util import machine, update_section  # noqa: E402
+
+RESULTS = HERE / "results" / "bench_components.json"
+#: component -> steps per macro step (the thermal runs every 10 macro steps)
+RATE = {"thermal": 0.1, "structure": 1.0, "attitude": 1.0, "controller": 1.0}
+
+
+def measure(steps: int, block: int = 100, seed: int = 12) -> dict[str, float]:
+    """Median per-step cost (s) of ``step()`` for each component, in this process's tree."""
+    import numpy as np
+
+    from components.attitude import Attitude
+    from components.controller import SlidingModeController
+    from components.structure.component import StructureModal
+    from components.thermal import Thermal
+
+    rng = np.random.default_rng(seed)
+    nb = 64
+
+    def structure_inputs(k: int) -> dict:
+        d = {"w": 1e-3 * rng.standard_normal(3), "w_dot": 1e-4 * rng.standard_normal(3)}
+        if k % 10 == 0:
+            d.update(T_mean=330.0 + 30.0 * rng.random(nb), T_y=rng.random(nb), T_z=rng.random(nb))
+        return d
+
+    cases = {
+        "thermal": (lambda: Thermal(mode="paper", beta0_deg=60.0, T0=330.0, t_eclipse_exit=0.0), 1e-2,
+                    lambda k: {"sun_dir": rng.standard_normal(3)}),
+        "structure": (lambda: StructureModal(), 1e-3, structure_inputs),
+        "attitude": (lambda: Attitude(), 1e-3,
+                     lambda k: {"Tc": 0.03 * rng.standard_normal(3), "D": 1e-4 * rng.standard_normal(3),
+                                "eta_dot": 1e-4 * rng.standard_normal(3),
+                                "theta_res": 1e-7 * rng.standard_normal(3)}),
+        "controller": (lambda: SlidingModeController(sample_time=1e-3), 1e-3,
+                       lambda k: {"euler": 0.01 * rng.standard_normal(3), "w": 1e-3 * rng.standard_normal(3),
+                                  "euler_cmd": np.array([0.02, -0.01, 0.03])}),
+    }
+    out = {}
+    clock = time.perf_counter
+    for name, (make, h, inputs) in cases.items():
+        c = make()
+        c.initialize(0.0)
+        blocks, acc = [], 0.0
+        for k in range(steps):
+            for port, v in inputs(k).items():
+                c.set(port, v)
+            t0 = clock()
+            c.step(k * h, h)
+            acc += clock() - t0
+            if (k + 1) % block == 0:
+                blocks.append(acc / block)
+                acc = 0.0
+        out[name] = statistics.median(blocks)
+    return out
+
+
+def run_tree(tree: Path, steps: int) -> dict[str, float]:
+    """:func:`measure` in a fresh process importing the components of ``tree``."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    p = subprocess.run([sys.executable, "-c",
+                        "import json, sys; sys.path.insert(0, sys.argv[1]); import bench_components as b; "
+                        "print(json.dumps(b.measure(int(sys.argv[2]))))", str(HERE), str(steps)],
+                       capture_output=True, text=True, env=env, cwd=tree, timeout=900)
+    if p.returncode != 0:
+        raise SystemExit(f"bench_components: the run in {tree} failed: "
+                         f"{(p.stderr.strip().splitlines() or ['?'])[-1]}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", type=Path, default=Path("/tmp/base12"),
+                    help="work tree of the base commit (default /tmp/base12, 464965c)")
+    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--steps", type=int, default=2000)
+    args = ap.parse_args()
+    if not (args.base / "components" / "base.py").is_file():
+        print(f"bench_components: no base tree at {args.base}; create it with "
+              f"`git worktree add {args.base} 464965c`", file=sys.stderr)
+        raise SystemExit(2)
+    base_commit = subprocess.run(["git", "-C", str(args.base), "rev-parse", "--short", "HEAD"],
+                                 capture_output=True, text=True).stdout.strip() or "?"
+    this_commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                                 capture_output=True, text=True).stdout.strip() or "?"
+    runs: dict[str, list[dict[str, float]]] = {"base": [], "this": []}
+    for _ in range(args.rounds):  # interleaved: the machine's load hits both alike
+        runs["base"].append(run_tree(args.base, args.steps))
+        runs["this"].append(run_tree(ROOT, args.steps))
+    med = {k: {c: statistics.median(r[c] for r in v) for c in RATE} for k, v in runs.items()}
+    per_macro = {k: {c: med[k][c] * RATE[c] for c in RATE} for k in med}
+    total = {k: sum(per_macro[k].values()) for k in per_macro}
+    rows = ["| component | base per step (us) | this per step (us) | base per macro step (us) | "
+            "this per macro step (us) | base / this |", "|---|---|---|---|---|---|"]
+    for c in RATE:
+        rows.append(f"| {c}{' (every 10 ms)' if RATE[c] < 1 else ''} | {med['base'][c] * 1e6:.1f} | "
+                    f"{med['this'][c] * 1e6:.1f} | {per_macro['base'][c] * 1e6:.1f} | "
+                    f"{per_macro['this'][c] * 1e6:.1f} | {med['base'][c] / med['this'][c]:.1f}x |")
+    rows.append(f"| **all four** | | | {total['base'] * 1e6:.1f} | {total['this'] * 1e6:.1f} | "
+                f"**{total['base'] / total['this']:.1f}x** |")
+    body = "\n".join([
+        f"The four paper components alone (no master), paper parameters, seeded inputs set between steps; "
+        f"only `step()` timed; medians of {args.rounds} interleaved rounds of fresh processes, "
+        f"{args.steps} steps each (median of blocks of 100). Base {base_commit} (before issue 12), "
+        f"this {this_commit}.",
+        f"Measured on {machine()} with `python benchmarks/bench_components.py --rounds {args.rounds} "
+        f"--steps {args.steps}` (base tree: `git worktree add /tmp/base12 464965c`).",
+        "",
+        *rows,
+        "",
+        f"- bare step cost of the four per macro step: this / base = **{total['this'] / total['base']:.3f}** "
+        f"(target at most 0.2)",
+    ])
+    print(body)
+    RESULTS.parent.mkdir(exist_ok=True)
+    RESULTS.write_text(json.dumps({
+        "machine": machine(), "base": base_commit, "this": this_commit, "rounds": args.rounds,
+        "steps": args.steps, "per_step_s": med, "per_macro_step_s": per_macro, "total_per_macro_step_s": total,
+        "ratio_this_over_base": total["this"] / total["base"], "runs": runs,
+    }, indent=1) + "\n")
+    update_section("Components: bare step cost", body)
+
+
+if __name__ == "__main__":
+    main()
