@@ -3,6 +3,17 @@
     python benchmarks/bench_modal.py            # the target case and a size sweep
     python benchmarks/bench_modal.py --case 100 8 20
     python benchmarks/bench_modal.py --write-readme   # also rewrite the table in README.md
+    python benchmarks/bench_modal.py --threads        # BLAS threads: 1 (default) against no limit
+
+``--threads`` (issue 12) runs the cases of ``THREAD_CASES`` in fresh processes
+with ``COSIM_BLAS_THREADS=1`` (the default limit inside the structural solves,
+:mod:`components.blas_threads`) and ``COSIM_BLAS_THREADS=0`` (no limit:
+OpenBLAS's own thread count), interleaved, and prints the medians and their
+ratio; it needs ``threadpoolctl`` importable (else the limit is a no-op and the
+comparison meaningless: exit 2). ``--busy N`` keeps N extra processes
+spinning meanwhile (a loaded machine). Writes
+``benchmarks/results/bench_modal_threads.json`` and, with ``--write-readme``,
+the "Modal analysis: BLAS threads" section of README.md.
 
 Target (issue 3): 100 bays, every beam split into 8 elements (3000 nodes, 18 000
 DOFs), the 20 lowest modes, under 3 s and 1 GiB. Each case runs in a fresh
@@ -31,6 +42,7 @@ SWEEP = [(16, 1, 6), (16, 8, 20), (50, 8, 20), (100, 4, 20), (100, 8, 20), (200,
 TARGET = (100, 8, 20)
 TARGET_S = 3.0
 TARGET_BYTES = 1 << 30
+THREAD_CASES = [(16, 1, 6), (50, 8, 20), (100, 8, 20)]
 
 
 def run_case(n_bays: int, epb: int, n_modes: int) -> dict:
@@ -70,6 +82,69 @@ def run_case(n_bays: int, epb: int, n_modes: int) -> dict:
         "maxrss_MiB": maxrss_kib / 1024.0,
         "f1_hz": float(res.frequencies_hz[0]), "f_last_hz": float(res.frequencies_hz[-1]),
     }
+
+
+def run_once(case: tuple[int, int, int], env: dict | None = None) -> dict:
+    """One fresh-process run of a case (``env``: extra environment variables)."""
+    out = subprocess.run([sys.executable, __file__, "--case", *map(str, case), "--raw"],
+                         capture_output=True, text=True, check=True, cwd=HERE.parent,
+                         env={**os.environ, **(env or {})}, timeout=600)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def thread_comparison(rounds: int, busy: int, write: bool) -> int:
+    """Modal analysis with the BLAS thread limit (1) against no limit, interleaved (``--threads``)."""
+    import statistics
+
+    try:
+        import threadpoolctl  # noqa: F401
+    except ImportError:
+        print("bench_modal --threads: threadpoolctl is not importable, so COSIM_BLAS_THREADS has no "
+              "effect; install it (pip install threadpoolctl) and rerun", file=sys.stderr)
+        return 2
+    spin = [subprocess.Popen([sys.executable, "-c", "import time\nt = time.time() + 900\nwhile time.time() < t: pass"])
+            for _ in range(busy)]
+    try:
+        runs = {c: {"1": [], "0": []} for c in THREAD_CASES}
+        for _ in range(rounds):
+            for c in THREAD_CASES:
+                for lim in ("1", "0"):
+                    runs[c][lim].append(run_once(c, {"COSIM_BLAS_THREADS": lim}))
+    finally:
+        for p in spin:
+            p.kill()
+            p.wait()
+    lines = ["| bays | el./beam | modes | DOFs | modes, 1 thread (s) | modes, no limit (s) | ratio | "
+             "modal_model, 1 thread (s) | modal_model, no limit (s) | ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    out = []
+    for c in THREAD_CASES:
+        med = {lim: {k: statistics.median(r[k] for r in runs[c][lim]) for k in ("t_modes_s", "t_modal_model_s")}
+               for lim in ("1", "0")}
+        r0 = runs[c]["1"][0]
+        lines.append(f"| {c[0]} | {c[1]} | {c[2]} | {r0['n_dof']} | {med['1']['t_modes_s']:.3f} | "
+                     f"{med['0']['t_modes_s']:.3f} | {med['0']['t_modes_s'] / med['1']['t_modes_s']:.2f}x | "
+                     f"{med['1']['t_modal_model_s']:.3f} | {med['0']['t_modal_model_s']:.3f} | "
+                     f"{med['0']['t_modal_model_s'] / med['1']['t_modal_model_s']:.2f}x |")
+        out.append({"case": c, "median": med, "runs": runs[c]})
+    body = "\n".join([
+        f"`python benchmarks/bench_modal.py --threads --rounds {rounds} --busy {busy}`: the modal analysis "
+        f"(sparse, as above) and `modal_model` with `COSIM_BLAS_THREADS=1` (the default limit, through "
+        f"threadpoolctl) against `COSIM_BLAS_THREADS=0` (OpenBLAS's own thread count), medians of {rounds} "
+        f"interleaved fresh processes, {busy} extra busy process(es) running. Ratio = no limit / 1 thread.",
+        f"Machine: {machine()}, {__import__('datetime').date.today().isoformat()}.",
+        "",
+        *lines,
+    ])
+    print(body)
+    res = HERE / "results" / "bench_modal_threads.json"
+    res.parent.mkdir(exist_ok=True)
+    res.write_text(json.dumps({"machine": machine(), "rounds": rounds, "busy": busy, "cases": out}, indent=1) + "\n")
+    if write:
+        from _util import update_section
+
+        update_section("Modal analysis: BLAS threads", body)
+    return 0
 
 
 def run_subprocess(case: tuple[int, int, int], repeat: int = 1) -> dict:
@@ -154,7 +229,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--raw", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--repeat", type=int, default=3, help="fresh-process runs per case (best time, worst memory)")
     p.add_argument("--write-readme", action="store_true", help="rewrite the section in benchmarks/README.md")
+    p.add_argument("--threads", action="store_true", help="BLAS thread limit 1 against no limit (issue 12)")
+    p.add_argument("--rounds", type=int, default=5, help="--threads: interleaved rounds")
+    p.add_argument("--busy", type=int, default=0, help="--threads: extra spinning processes meanwhile")
     a = p.parse_args(argv)
+    if a.threads:
+        sys.path.insert(0, str(HERE))
+        return thread_comparison(a.rounds, a.busy, a.write_readme)
     if a.case and a.raw:
         print(json.dumps(run_case(*a.case)))
         return 0

@@ -31,6 +31,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..blas_threads import blas_threads
 from ..errors import ParameterError
 from ..spacecraft import HUB, STEEL, TRUSS, TUBE, SpacecraftConfig
 from .beam import Material, tube_section
@@ -232,6 +233,7 @@ class ModalModel:
 
 
 @lru_cache(maxsize=32)
+@blas_threads()  # BLAS threads limited inside (COSIM_BLAS_THREADS, components.blas_threads)
 def _modal_model_cached(n_bays: int, bay_width: float, height: float, r_outer: float,
                         r_inner: float, E: float, nu: float, rho: float, n_modes: int,
                         elements_per_beam: int, hub_mass: float, hub_inertia: tuple | None,

@@ -27,6 +27,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ..blas_threads import blas_threads
 from ..errors import ParameterError
 from .beam import Material, TubeSection, global_matrices, tube_section
 from .geometry import HoopTruss, beam_frame
@@ -251,6 +252,7 @@ class ModalResult:
         return self.omega / (2.0 * np.pi)
 
 
+@blas_threads()  # BLAS threads limited inside (COSIM_BLAS_THREADS, components.blas_threads)
 def modal_analysis(model: FEModel, n_modes: int = 6, constrained: bool = True,
                    method: str = "auto", sigma: float | None = None) -> ModalResult:
     """Lowest ``n_modes`` modes of ``K phi = w^2 M phi`` (eq. 15 without P).

@@ -106,6 +106,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ..blas_threads import blas_threads
 from ..errors import ParameterError
 from .coupling import ModalModel, rigid_body_modes
 from .fem import FEModel
@@ -134,6 +135,7 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- static correction
+@blas_threads()
 def residual_flexibility(fe: FEModel, Phi: np.ndarray, omega: np.ndarray,
                          loads: np.ndarray | sp.spmatrix) -> np.ndarray:
     """Residual static response ``R F = (K_c^-1 - Phi Lambda^-1 Phi^T) F`` of the truncated modes.
@@ -637,6 +639,7 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 
 @lru_cache(maxsize=32)
+@blas_threads()  # BLAS threads limited inside (COSIM_BLAS_THREADS, components.blas_threads)
 def coupled_modes(mm: ModalModel, recoil: bool = True, static_correction: bool = True) -> CoupledModes:
     """The :class:`CoupledModes` of a modal model (cached per model object and flags).
 
