@@ -8,8 +8,9 @@ Each component of the paper's system (examples/paper/paper.toml: thermal every
 1 ms) is built alone, initialised, and stepped ``--steps`` times with seeded
 inputs of the paper run's magnitudes, set between steps as a master does
 (the temperatures change every 10 structure steps, as they do when the thermal
-runs at a tenth of the rate). Only ``step()`` is timed (the ``set`` calls are
-not), per step, in blocks of 100; a process's figure is the median block.
+runs at a tenth of the rate). After 20 untimed steps (one-off work), only
+``step()`` is timed (the ``set`` calls are not), per step, in blocks of 100; a
+process's figure is the median block.
 Rounds alternate between the base tree and this one, each in a fresh process
 (``PYTHONPATH`` = the tree), and the figures are the medians over the rounds.
 Per macro step the thermal counts a tenth of its step.
@@ -40,8 +41,11 @@ RESULTS = HERE / "results" / "bench_components.json"
 RATE = {"thermal": 0.1, "structure": 1.0, "attitude": 1.0, "controller": 1.0}
 
 
-def measure(steps: int, block: int = 100, seed: int = 12) -> dict[str, float]:
-    """Median per-step cost (s) of ``step()`` for each component, in this process's tree."""
+def measure(steps: int, block: int = 100, seed: int = 12, warmup: int = 20) -> dict[str, float]:
+    """Median per-step cost (s) of ``step()`` for each component, in this process's tree.
+
+    ``warmup`` steps first, untimed (the one-off work: ZOH matrices, caches).
+    """
     import numpy as np
 
     from components.attitude import Attitude
@@ -75,26 +79,47 @@ def measure(steps: int, block: int = 100, seed: int = 12) -> dict[str, float]:
     for name, (make, h, inputs) in cases.items():
         c = make()
         c.initialize(0.0)
+        for k in range(warmup):  # one-off work (ZOH matrices, caches) is not the step cost
+            for port, v in inputs(k).items():
+                c.set(port, v)
+            c.step(k * h, h)
         blocks, acc = [], 0.0
-        for k in range(steps):
+        for k in range(warmup, warmup + steps):
             for port, v in inputs(k).items():
                 c.set(port, v)
             t0 = clock()
             c.step(k * h, h)
             acc += clock() - t0
-            if (k + 1) % block == 0:
+            if (k + 1 - warmup) % block == 0:
                 blocks.append(acc / block)
                 acc = 0.0
         out[name] = statistics.median(blocks)
     return out
 
 
-def run_tree(tree: Path, steps: int) -> dict[str, float]:
-    """:func:`measure` in a fresh process importing the components of ``tree``."""
+def paper_run(stop_time: float) -> float:
+    """Wall time (s) of the paper's controlled run in process (examples/paper/paper.toml), run() alone."""
+    from cosim.system import System
+
+    s = System.from_toml(Path.cwd() / "examples" / "paper" / "paper.toml")
+    s.stop_time = stop_time
+    ex = s.build("inprocess")
+    ex.initialize()
+    t0 = time.perf_counter()
+    ex.run()
+    wall = time.perf_counter() - t0
+    ex.terminate()
+    return wall
+
+
+def run_tree(tree: Path, steps: int, paper_stop: float = 0.0) -> dict[str, float]:
+    """:func:`measure` (and :func:`paper_run`) in a fresh process importing the code of ``tree``."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     p = subprocess.run([sys.executable, "-c",
                         "import json, sys; sys.path.insert(0, sys.argv[1]); import bench_components as b; "
-                        "print(json.dumps(b.measure(int(sys.argv[2]))))", str(HERE), str(steps)],
+                        "r = b.measure(int(sys.argv[2])); s = float(sys.argv[3]); "
+                        "r.update({'paper_run_s': b.paper_run(s)} if s > 0 else {}); print(json.dumps(r))",
+                        str(HERE), str(steps), str(paper_stop)],
                        capture_output=True, text=True, env=env, cwd=tree, timeout=900)
     if p.returncode != 0:
         raise SystemExit(f"bench_components: the run in {tree} failed: "
@@ -108,6 +133,8 @@ def main() -> None:
                     help="work tree of the base commit (default /tmp/base12, 464965c)")
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--paper-stop", type=float, default=2.0,
+                    help="also time the paper's controlled run in process up to this time (s); 0: skip")
     args = ap.parse_args()
     if not (args.base / "components" / "base.py").is_file():
         print(f"bench_components: no base tree at {args.base}; create it with "
@@ -119,8 +146,8 @@ def main() -> None:
                                  capture_output=True, text=True).stdout.strip() or "?"
     runs: dict[str, list[dict[str, float]]] = {"base": [], "this": []}
     for _ in range(args.rounds):  # interleaved: the machine's load hits both alike
-        runs["base"].append(run_tree(args.base, args.steps))
-        runs["this"].append(run_tree(ROOT, args.steps))
+        runs["base"].append(run_tree(args.base, args.steps, args.paper_stop))
+        runs["this"].append(run_tree(ROOT, args.steps, args.paper_stop))
     med = {k: {c: statistics.median(r[c] for r in v) for c in RATE} for k, v in runs.items()}
     per_macro = {k: {c: med[k][c] * RATE[c] for c in RATE} for k in med}
     total = {k: sum(per_macro[k].values()) for k in per_macro}
@@ -132,18 +159,34 @@ def main() -> None:
                     f"{per_macro['this'][c] * 1e6:.1f} | {med['base'][c] / med['this'][c]:.1f}x |")
     rows.append(f"| **all four** | | | {total['base'] * 1e6:.1f} | {total['this'] * 1e6:.1f} | "
                 f"**{total['base'] / total['this']:.1f}x** |")
+    paper = []
+    if args.paper_stop > 0:
+        n = int(round(args.paper_stop / 1e-3))
+        pr = {k: statistics.median(r["paper_run_s"] for r in v) for k, v in runs.items()}
+        paper = [f"- the paper's controlled run in process (examples/paper/paper.toml, {args.paper_stop:g} s, "
+                 f"{n} macro steps, `run()` alone; same rounds): base {pr['base'] / n * 1e6:.0f} us, this "
+                 f"{pr['this'] / n * 1e6:.0f} us per macro step, this / base = {pr['this'] / pr['base']:.3f}; "
+                 f"in-process master / bare components: base {pr['base'] / n / total['base']:.2f}, "
+                 f"this {pr['this'] / n / total['this']:.2f}"]
     body = "\n".join([
         f"The four paper components alone (no master), paper parameters, seeded inputs set between steps; "
-        f"only `step()` timed; medians of {args.rounds} interleaved rounds of fresh processes, "
+        f"after 20 untimed steps only `step()` timed; medians of {args.rounds} interleaved rounds of fresh processes, "
         f"{args.steps} steps each (median of blocks of 100). Base {base_commit} (before issue 12), "
         f"this {this_commit}.",
         f"Measured on {machine()} with `python benchmarks/bench_components.py --rounds {args.rounds} "
-        f"--steps {args.steps}` (base tree: `git worktree add /tmp/base12 464965c`).",
+        f"--steps {args.steps} --paper-stop {args.paper_stop:g}` (base tree: "
+        f"`git worktree add /tmp/base12 464965c`).",
         "",
         *rows,
         "",
         f"- bare step cost of the four per macro step: this / base = **{total['this'] / total['base']:.3f}** "
         f"(target at most 0.2)",
+        *paper,
+        "",
+        "History: before issue 12 (464965c) the issue's author measured about 300 us per macro step of the "
+        "four components' own work in the paper's 10 s run (thermal 24 us per 10 ms step, structure 52, "
+        "attitude 88, controller 61, quiet machine); the table above measures that commit and this one "
+        "in the same run.",
     ])
     print(body)
     RESULTS.parent.mkdir(exist_ok=True)
