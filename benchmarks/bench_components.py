@@ -9,8 +9,9 @@ Each component of the paper's system (examples/paper/paper.toml: thermal every
 inputs of the paper run's magnitudes, set between steps as a master does
 (the temperatures change every 10 structure steps, as they do when the thermal
 runs at a tenth of the rate). After 20 untimed steps (one-off work), only
-``step()`` is timed (the ``set`` calls are not), per step, in blocks of 100; a
-process's figure is the median block.
+``step()`` is timed (the ``set`` calls are not), each step alone; a process's
+figure is the median step (robust to the process being descheduled on a shared
+machine; the median of 100-step block means, which is not, is in the JSON).
 Rounds alternate between the base tree and this one, each in a fresh process
 (``PYTHONPATH`` = the tree), and the figures are the medians over the rounds.
 Per macro step the thermal counts a tenth of its step.
@@ -44,7 +45,10 @@ RATE = {"thermal": 0.1, "structure": 1.0, "attitude": 1.0, "controller": 1.0}
 def measure(steps: int, block: int = 100, seed: int = 12, warmup: int = 20) -> dict[str, float]:
     """Median per-step cost (s) of ``step()`` for each component, in this process's tree.
 
-    ``warmup`` steps first, untimed (the one-off work: ZOH matrices, caches).
+    ``warmup`` steps first, untimed (the one-off work: ZOH matrices, caches). The
+    median over single steps is the cost; ``<name>_block_mean``, the median of the
+    means of blocks of ``block`` steps, also counts the time the process spent
+    descheduled (several times the cost on a machine loaded beyond its cores).
     """
     import numpy as np
 
@@ -83,17 +87,17 @@ def measure(steps: int, block: int = 100, seed: int = 12, warmup: int = 20) -> d
             for port, v in inputs(k).items():
                 c.set(port, v)
             c.step(k * h, h)
-        blocks, acc = [], 0.0
+        times = []
         for k in range(warmup, warmup + steps):
             for port, v in inputs(k).items():
                 c.set(port, v)
             t0 = clock()
             c.step(k * h, h)
-            acc += clock() - t0
-            if (k + 1 - warmup) % block == 0:
-                blocks.append(acc / block)
-                acc = 0.0
-        out[name] = statistics.median(blocks)
+            times.append(clock() - t0)
+        out[name] = statistics.median(times)
+        # block means include the time the process was descheduled (a loaded machine)
+        out[name + "_block_mean"] = statistics.median(
+            statistics.fmean(times[i:i + block]) for i in range(0, steps - block + 1, block))
     return out
 
 
@@ -170,8 +174,9 @@ def main() -> None:
                  f"this {pr['this'] / n / total['this']:.2f}"]
     body = "\n".join([
         f"The four paper components alone (no master), paper parameters, seeded inputs set between steps; "
-        f"after 20 untimed steps only `step()` timed; medians of {args.rounds} interleaved rounds of fresh processes, "
-        f"{args.steps} steps each (median of blocks of 100). Base {base_commit} (before issue 12), "
+        f"after 20 untimed steps only `step()` timed, each step alone; medians over the steps of a process, "
+        f"then over {args.rounds} interleaved rounds of fresh processes of {args.steps} steps. "
+        f"Base {base_commit} (before issue 12), "
         f"this {this_commit}.",
         f"Measured on {machine()} with `python benchmarks/bench_components.py --rounds {args.rounds} "
         f"--steps {args.steps} --paper-stop {args.paper_stop:g}` (base tree: "
