@@ -155,6 +155,8 @@ def main() -> None:
     med = {k: {c: statistics.median(r[c] for r in v) for c in RATE} for k, v in runs.items()}
     per_macro = {k: {c: med[k][c] * RATE[c] for c in RATE} for k in med}
     total = {k: sum(per_macro[k].values()) for k in per_macro}
+    wall = {k: sum(statistics.median(r[c + "_block_mean"] for r in v) * RATE[c] for c in RATE)
+            for k, v in runs.items()}
     rows = ["| component | base per step (us) | this per step (us) | base per macro step (us) | "
             "this per macro step (us) | base / this |", "|---|---|---|---|---|---|"]
     for c in RATE:
@@ -170,8 +172,8 @@ def main() -> None:
         paper = [f"- the paper's controlled run in process (examples/paper/paper.toml, {args.paper_stop:g} s, "
                  f"{n} macro steps, `run()` alone; same rounds): base {pr['base'] / n * 1e6:.0f} us, this "
                  f"{pr['this'] / n * 1e6:.0f} us per macro step, this / base = {pr['this'] / pr['base']:.3f}; "
-                 f"in-process master / bare components: base {pr['base'] / n / total['base']:.2f}, "
-                 f"this {pr['this'] / n / total['this']:.2f}"]
+                 f"in-process run / bare components, both as wall time (block means, counting the time "
+                 f"descheduled): base {pr['base'] / n / wall['base']:.2f}, this {pr['this'] / n / wall['this']:.2f}"]
     body = "\n".join([
         f"The four paper components alone (no master), paper parameters, seeded inputs set between steps; "
         f"after 20 untimed steps only `step()` timed, each step alone; medians over the steps of a process, "
@@ -198,7 +200,8 @@ def main() -> None:
     RESULTS.write_text(json.dumps({
         "machine": machine(), "base": base_commit, "this": this_commit, "rounds": args.rounds,
         "steps": args.steps, "per_step_s": med, "per_macro_step_s": per_macro, "total_per_macro_step_s": total,
-        "ratio_this_over_base": total["this"] / total["base"], "runs": runs,
+        "ratio_this_over_base": total["this"] / total["base"], "block_mean_total_per_macro_step_s": wall,
+        "runs": runs,
     }, indent=1) + "\n")
     update_section("Components: bare step cost", body)
 
