@@ -155,12 +155,6 @@ class SMCState:
         return SMCState(self.I1.copy(), self.I2.copy(), self.w_c_prev.copy(), self.started)
 
 
-def _switch(s: np.ndarray, how: str, phi: float) -> np.ndarray:
-    if how == "sign":
-        return np.sign(s)
-    return np.clip(s / phi, -1.0, 1.0)
-
-
 # Plain Python floats in smc_sample (issue 12): numpy's per-call overhead on 3-vectors was
 # most of the controller's step. Element-wise operations are those of the numpy version in
 # the same order (bit for bit); the 3x3 products are plain sums, which round differently
@@ -185,7 +179,7 @@ def _clip1(x: float, lo: float, hi: float) -> float:
 
 def _sign1(x: float) -> float:
     # np.sign of one float (a NaN stays NaN)
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x * 0.0)
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else (0.0 if x == 0.0 else x))
 
 
 def smc_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, st: SMCState, dt: float,
