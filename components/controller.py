@@ -53,6 +53,7 @@ integration, an addition of ours, off by default: the Boolean parameter
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -154,10 +155,31 @@ class SMCState:
         return SMCState(self.I1.copy(), self.I2.copy(), self.w_c_prev.copy(), self.started)
 
 
-def _switch(s: np.ndarray, how: str, phi: float) -> np.ndarray:
-    if how == "sign":
-        return np.sign(s)
-    return np.clip(s / phi, -1.0, 1.0)
+# Plain Python floats in smc_sample (issue 12): numpy's per-call overhead on 3-vectors was
+# most of the controller's step. Element-wise operations are those of the numpy version in
+# the same order (bit for bit); the 3x3 products are plain sums, which round differently
+# from numpy's ``@`` (fused multiply-adds) in the last bit.
+def _floats(x: Any) -> list:
+    if type(x) is np.ndarray and x.dtype == float and x.ndim == 1:
+        return x.tolist()
+    return np.asarray(x, dtype=float).ravel().tolist()
+
+
+def _wrap1(a: float) -> float:
+    # wrap_angle of one float: the identity on (-pi, pi], numpy's formula elsewhere
+    if -math.pi < a <= math.pi:
+        return a
+    return float(wrap_angle(a))
+
+
+def _clip1(x: float, lo: float, hi: float) -> float:
+    # np.clip of one float (a NaN stays NaN)
+    return hi if x > hi else (lo if x < lo else x)
+
+
+def _sign1(x: float) -> float:
+    # np.sign of one float (a NaN stays NaN)
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else (0.0 if x == 0.0 else x))
 
 
 def smc_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, st: SMCState, dt: float,
@@ -181,37 +203,79 @@ def smc_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, st: SMCS
         (rad/s2), ``s_w``, ``s_n``.
     new_state : SMCState
     """
-    euler = np.asarray(euler, dtype=float)
-    w = np.asarray(w, dtype=float)
+    # the three axes written out (a comprehension per vector costs more than its arithmetic)
+    e0, e1, e2 = _floats(euler)
+    w0, w1, w2 = _floats(w)
+    c0, c1, c2 = _floats(euler_cmd)
     dt = dt if st.started else 0.0
-    th_e = wrap_angle(np.asarray(euler_cmd, dtype=float) - euler)          # eq. (28)
-    I1 = st.I1 + dt * th_e
-    s_w = th_e + g.K1 * I1
-    E = euler_rate_inverse(euler)
-    v = g.K1 * th_e + g.rho1 * s_w                                          # theta_c' = 0
-    w_c = E @ v                                                             # eq. (31)
-    w_e = w_c - w
-    I2 = st.I2 + dt * w_e
-    s_n = w_e + g.K2 * I2                                                   # eq. (34)
-    use_analytic = g.derivative == "analytic" and abs(np.cos(euler[1])) >= GIMBAL_LOCK_COS
+    t0, t1, t2 = _wrap1(c0 - e0), _wrap1(c1 - e1), _wrap1(c2 - e2)            # eq. (28)
+    k10, k11, k12 = g.K1.tolist()
+    k20, k21, k22 = g.K2.tolist()
+    kk0, kk1, kk2 = g.k.tolist()
+    rho1, rho2 = g.rho1, g.rho2
+    p0, p1, p2 = st.I1.tolist()
+    I10, I11, I12 = p0 + dt * t0, p1 + dt * t1, p2 + dt * t2
+    sw0, sw1, sw2 = t0 + k10 * I10, t1 + k11 * I11, t2 + k12 * I12
+    sf, cf, sth, cth = math.sin(e0), math.cos(e0), math.sin(e1), math.cos(e1)
+    # E = euler_rate_inverse(euler) = [[1, 0, -st], [0, cf, sf ct], [0, -sf, cf ct]]
+    E12, E21, E22 = sf * cth, -sf, cf * cth
+    v0, v1, v2 = k10 * t0 + rho1 * sw0, k11 * t1 + rho1 * sw1, k12 * t2 + rho1 * sw2   # theta_c' = 0
+    wc0 = 1.0 * v0 + 0.0 * v1 + -sth * v2                                      # eq. (31)
+    wc1 = 0.0 * v0 + cf * v1 + E12 * v2
+    wc2 = 0.0 * v0 + E21 * v1 + E22 * v2
+    we0, we1, we2 = wc0 - w0, wc1 - w1, wc2 - w2
+    p0, p1, p2 = st.I2.tolist()
+    I20, I21, I22 = p0 + dt * we0, p1 + dt * we1, p2 + dt * we2
+    sn0, sn1, sn2 = we0 + k20 * I20, we1 + k21 * I21, we2 + k22 * I22         # eq. (34)
+    use_analytic = g.derivative == "analytic" and abs(cth) >= GIMBAL_LOCK_COS
     if use_analytic:
-        th_dot = euler_rate_matrix(euler) @ w                               # eq. (27)
-        v_dot = -(g.K1 + g.rho1) * th_dot + g.rho1 * g.K1 * th_e
-        w_c_dot = euler_rate_inverse_dot(euler, th_dot) @ v + E @ v_dot
+        # theta' = R(theta) w, eq. (27): R = [[1, sf tt, cf tt], [0, cf, -sf], [0, sf/ct, cf/ct]]
+        tt = math.tan(e1)
+        d0 = 1.0 * w0 + sf * tt * w1 + cf * tt * w2
+        d1 = 0.0 * w0 + cf * w1 + -sf * w2
+        d2 = 0.0 * w0 + sf / cth * w1 + cf / cth * w2
+        vd0 = -(k10 + rho1) * d0 + rho1 * k10 * t0
+        vd1 = -(k11 + rho1) * d1 + rho1 * k11 * t1
+        vd2 = -(k12 + rho1) * d2 + rho1 * k12 * t2
+        # E' along theta' (euler_rate_inverse_dot), then w_c' = E' v + E v'
+        wd0 = (0.0 * v0 + 0.0 * v1 + -cth * d1 * v2) + (1.0 * vd0 + 0.0 * vd1 + -sth * vd2)
+        wd1 = ((0.0 * v0 + -sf * d0 * v1 + (cf * cth * d0 - sf * sth * d1) * v2)
+               + (0.0 * vd0 + cf * vd1 + E12 * vd2))
+        wd2 = ((0.0 * v0 + -cf * d0 * v1 + (-sf * cth * d0 - cf * sth * d1) * v2)
+               + (0.0 * vd0 + E21 * vd1 + E22 * vd2))
+    elif st.started and dt > 0:
+        p0, p1, p2 = st.w_c_prev.tolist()
+        wd0, wd1, wd2 = (wc0 - p0) / dt, (wc1 - p1) / dt, (wc2 - p2) / dt
     else:
-        w_c_dot = (w_c - st.w_c_prev) / dt if (st.started and dt > 0) else np.zeros(3)
-    Jw = g.J @ w
-    Tc = np.cross(w, Jw) + g.J @ (w_c_dot + g.K2 * w_e) \
-        + g.rho2 * _switch(s_n, g.switching, g.phi) + g.k * s_n            # eq. (36)
-    Tc_sat = np.clip(Tc, -g.torque_limit, g.torque_limit)
+        wd0 = wd1 = wd2 = 0.0
+    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = g.J.tolist()
+    Jw0, Jw1, Jw2 = j00 * w0 + j01 * w1 + j02 * w2, j10 * w0 + j11 * w1 + j12 * w2, j20 * w0 + j21 * w1 + j22 * w2
+    u0, u1, u2 = wd0 + k20 * we0, wd1 + k21 * we1, wd2 + k22 * we2
+    if g.switching == "sign":
+        s0, s1, s2 = _sign1(sn0), _sign1(sn1), _sign1(sn2)
+    else:
+        phi = g.phi
+        s0, s1, s2 = _clip1(sn0 / phi, -1.0, 1.0), _clip1(sn1 / phi, -1.0, 1.0), _clip1(sn2 / phi, -1.0, 1.0)
+    # eq. (36): w x (J w) + J (w_c' + K2 w_e) + rho2 sw(s_n) + k s_n
+    T0 = (w1 * Jw2 - w2 * Jw1) + (j00 * u0 + j01 * u1 + j02 * u2) + rho2 * s0 + kk0 * sn0
+    T1 = (w2 * Jw0 - w0 * Jw2) + (j10 * u0 + j11 * u1 + j12 * u2) + rho2 * s1 + kk1 * sn1
+    T2 = (w0 * Jw1 - w1 * Jw0) + (j20 * u0 + j21 * u1 + j22 * u2) + rho2 * s2 + kk2 * sn2
+    lim = g.torque_limit
     if g.anti_windup:
         # conditional integration (not in the paper): on saturated axes keep the
         # integrals of the previous sample, so a long saturation cannot wind them up
-        sat_axes = np.abs(Tc) > g.torque_limit
-        I1 = np.where(sat_axes, st.I1, I1)
-        I2 = np.where(sat_axes, st.I2, I2)
-    out = {"Tc": Tc_sat, "Tc_unsat": Tc, "w_cmd": w_c, "w_cmd_dot": w_c_dot, "s_w": s_w, "s_n": s_n}
-    return out, SMCState(I1, I2, w_c, True)
+        (q10, q11, q12), (q20, q21, q22) = st.I1.tolist(), st.I2.tolist()
+        if abs(T0) > lim:
+            I10, I20 = q10, q20
+        if abs(T1) > lim:
+            I11, I21 = q11, q21
+        if abs(T2) > lim:
+            I12, I22 = q12, q22
+    a = np.array
+    out = {"Tc": a([_clip1(T0, -lim, lim), _clip1(T1, -lim, lim), _clip1(T2, -lim, lim)]),
+           "Tc_unsat": a([T0, T1, T2]), "w_cmd": a([wc0, wc1, wc2]), "w_cmd_dot": a([wd0, wd1, wd2]),
+           "s_w": a([sw0, sw1, sw2]), "s_n": a([sn0, sn1, sn2])}
+    return out, SMCState(a([I10, I11, I12]), a([I20, I21, I22]), a([wc0, wc1, wc2]), True)
 
 
 class _Sampler:
@@ -318,7 +382,7 @@ class SlidingModeController(Component):
         st["t_last"] = t
         st["next_k"] = max(st["next_k"] + 1, _Sampler.next_index(t, ts))
         for name in ("Tc", "w_cmd", "s_w", "s_n"):
-            self[name] = out[name]
+            self.put(name, out[name])  # fresh float arrays of the right shape
 
     def set_state(self, snapshot) -> None:
         super().set_state(snapshot)

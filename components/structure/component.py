@@ -229,6 +229,10 @@ class StructureModal(Component):
                 f"{' '.join(str(exc).split())[:120]}): degenerate geometry or section") from None
         self._disc: dict[float, np.ndarray] = {}
         self._zeta = float(self["zeta"])
+        self._fused: dict[tuple, np.ndarray] = {}   # (step size, flags) -> the fused step matrix
+        self._tkey: bytes | None = None             # the temperature inputs of _tterms
+        self._tterms: dict[str, np.ndarray] = {}
+        self._tmap: np.ndarray | None = None        # _temperature_map()
 
     def _transition(self, h: float) -> np.ndarray:
         f = self._disc.get(h)
@@ -243,8 +247,51 @@ class StructureModal(Component):
 
     def modal_thermal_force(self) -> np.ndarray:
         """``Phi^T P`` for the current temperature inputs (eq. 19-21)."""
-        return self._cm.modal_thermal_force(self["T_mean"], self["T_y"], self["T_z"],
-                                            self["T_ref"], self["alpha_T"])
+        return self._temperature_terms()["q"].copy()
+
+    def _temperature_terms(self) -> dict[str, np.ndarray]:
+        # everything linear in the temperatures alone: the modal thermal force, the static
+        # correction's nodal displacements and hub offsets, as one matrix-vector product
+        # (_temperature_map). The temperatures change at the thermal component's rate (every
+        # 10 macro steps in the paper's run): computed when they change.
+        tm, ty, tz = self["T_mean"], self["T_y"], self["T_z"]
+        key = b"".join((tm.tobytes(), ty.tobytes(), tz.tobytes(),
+                        np.array([self["T_ref"], self["alpha_T"]]).tobytes()))
+        if key != self._tkey:
+            if self._tmap is None:
+                self._tmap = self._temperature_map()
+            y = self["alpha_T"] * (self._tmap @ np.concatenate((tm - self["T_ref"], ty, tz)))
+            n, nn3 = self._cm.n_modes, 3 * self._cm.node_dofs.shape[0]
+            i = n + 2 * nn3
+            self._tterms = {"q": y[:n], "u": y[n:n + nn3], "r": y[n + nn3:i], "theta": y[i:i + 3],
+                            "x_res": y[i + 3:]}
+            self._tkey = key
+        return self._tterms
+
+    def _temperature_map(self) -> np.ndarray:
+        """Rows ``[Phi^T P, R P at the nodes (u, rot), theta_res, x_res]`` per unit ``alpha_T``.
+
+        Columns ``[T_mean - T_ref, T_y, T_z]`` (3 n_beams): the maps of
+        :class:`~components.structure.reduction.CoupledModes` (``Q_*``, eq. 19-21) and of its
+        static correction (:class:`~components.structure.reduction.ResidualMaps`, nodal
+        displacements node-major x, y, z; ``theta_res = -J^-1 S_r``, ``x_res = -S_t / m``
+        with recoil) stacked into one matrix.
+        """
+        cm = self._cm
+        nn = cm.node_dofs.shape[0]
+        nbt = 3 * cm.Q_mean.shape[1]
+        rows = [np.hstack([cm.Q_mean, cm.Q_y, cm.Q_z])]
+        res = cm.residual
+        if res is None:
+            rows.append(np.zeros((6 * nn + 6, nbt)))
+        else:
+            nodes = np.hstack([res.node_mean, res.node_y, res.node_z])   # node-major ux uy uz rx ry rz
+            iu = (6 * np.arange(nn)[:, None] + np.arange(3)).ravel()
+            rows += [nodes[iu], nodes[iu + 3],
+                     -np.asarray(cm.J_inv) @ np.hstack([res.rot_mean, res.rot_y, res.rot_z])]
+            lin = np.hstack([res.lin_mean, res.lin_y, res.lin_z])
+            rows.append(-lin / cm.mass if cm.recoil else np.zeros_like(lin))
+        return np.ascontiguousarray(np.vstack(rows))
 
     def modal_load(self) -> np.ndarray:
         """All external modal loads ``Phi^T P``: thermal and (optionally) centrifugal."""
@@ -253,14 +300,75 @@ class StructureModal(Component):
             q = q + self._cm.modal_centrifugal_force(self["w"])
         return q
 
-    def on_step(self, t: float, h: float) -> None:
-        f = self.modal_load() - self._cm.delta @ self["w_dot"]  # eq. (23), inputs held
+    def _step_matrix(self, h: float) -> np.ndarray:
+        """The fused step: one matrix from ``[eta, eta', w w^T, w', Phi^T P_thermal]`` to the outputs.
+
+        Rows: the new ``eta``, ``eta'`` (the ZOH transition of :func:`discrete_modal_step`
+        applied to the modal force of eq. 23, ``f = Phi^T P - delta w'``), then ``D``
+        (eq. 24 at the new state), ``u_nodes``, ``rot_nodes`` (``Phi eta``) and ``x_hub``
+        (``-P_t^T eta / m``), all linear in that vector; the terms that depend on the
+        temperatures alone are added from :meth:`_temperature_terms`.
+        """
+        # keyed on what it depends on besides the modes (a snapshot may restore other values)
+        flags = (bool(self["centrifugal"]), self["torque_model"])
+        M = self._fused.get((h, flags))
+        if M is None:  # a step equal to a cached one but for its last digits (t(n+1) - t(n))
+            M = next((v for (k, f), v in self._fused.items() if f == flags and same_step(k, h)), None)
+        if M is not None:
+            return M
         F = self._transition(h)
-        eta, eta_dot = self.state["eta"], self.state["eta_dot"]
-        new_eta = F[:, 0, 0] * eta + F[:, 0, 1] * eta_dot + F[:, 0, 2] * f
-        new_dot = F[:, 1, 0] * eta + F[:, 1, 1] * eta_dot + F[:, 1, 2] * f
+        cm = self._cm
+        n = cm.n_modes
+        delta = np.asarray(cm.delta)
+        Cc = np.asarray(cm.Q_centrifugal).reshape(n, 9) if self["centrifugal"] else np.zeros((n, 9))
+        nx = 3 * n + 12
+        eye = np.eye(n)
+        L = np.hstack([np.zeros((n, 2 * n)), Cc, np.zeros((n, 3)), eye])   # Phi^T P = Cc (w w^T) + q_T
+        f = L - np.hstack([np.zeros((n, 2 * n + 9)), delta, np.zeros((n, n))])  # eq. (23): - delta w'
+        Z = []
+        for r in (0, 1):
+            Z.append(np.hstack([np.diag(F[:, r, 0]), np.diag(F[:, r, 1]), np.zeros((n, nx - 2 * n))])
+                     + F[:, r, 2][:, None] * f)
+        Ze, Zd = Z
+        w = np.asarray(cm.omega)
+        if self["torque_model"] == "physical":
+            D = -delta.T @ (L - (w * w)[:, None] * Ze - (2.0 * self._zeta * w)[:, None] * Zd)
+        else:  # -delta^T Phi^T P_thermal: the temperature terms only
+            D = -delta.T @ np.hstack([np.zeros((n, 3 * n + 12 - n)), eye])
+        Phi = np.asarray(cm.Phi)
+        dofs = np.asarray(cm.node_dofs)
+        U = Phi[dofs[:, :3].ravel()] @ Ze
+        R = Phi[dofs[:, 3:].ravel()] @ Ze
+        X = -(np.asarray(cm.P_t).T / cm.mass) @ Ze
+        M = np.ascontiguousarray(np.vstack([Ze, Zd, D, U, R, X]))
+        if len(self._fused) > 16:  # variable macro steps: keep the cache bounded
+            self._fused.clear()
+        self._fused[(h, flags)] = M
+        return M
+
+    def on_step(self, t: float, h: float) -> None:
+        # eq. (23) with the inputs held, solved exactly (ZOH), and every output, as one
+        # matrix-vector product (_step_matrix); same model as discrete_modal_step applied to
+        # Phi^T P - delta w' then eq. (24) and Phi eta, the sums regrouped (1e-14 relative)
+        M = self._step_matrix(h)
+        tt = self._temperature_terms()
+        w0, w1, w2 = self["w"].tolist()
+        x = np.array([*self.state["eta"].tolist(), *self.state["eta_dot"].tolist(),
+                      w0 * w0, w0 * w1, w0 * w2, w1 * w0, w1 * w1, w1 * w2, w2 * w0, w2 * w1, w2 * w2,
+                      *self["w_dot"].tolist(), *tt["q"].tolist()])
+        y = M @ x
+        n = self._cm.n_modes
+        nn3 = tt["u"].shape[0]
+        i = 2 * n + 3
+        new_eta, new_dot = y[:n], y[n:2 * n]
         self.state = {"eta": new_eta, "eta_dot": new_dot}
-        self._outputs()
+        self.put("eta", new_eta.copy())
+        self.put("eta_dot", new_dot.copy())
+        self.put("D", y[2 * n:i])
+        self.put("u_nodes", y[i:i + nn3] + tt["u"])
+        self.put("rot_nodes", y[i + nn3:i + 2 * nn3] + tt["r"])
+        self.put("theta_res", tt["theta"].copy())
+        self.put("x_hub", y[i + 2 * nn3:] + tt["x_res"])
 
     def modal_energy(self) -> float:
         """Elastic plus kinetic energy of the kept modes ``(eta'^2 + w^2 eta^2) / 2`` (J)."""
@@ -268,9 +376,12 @@ class StructureModal(Component):
         return float(0.5 * np.sum(eta_dot**2 + (self._cm.omega * eta) ** 2))
 
     def _outputs(self) -> None:
+        # outputs of the current state without a step (initialisation, a parameter change);
+        # on_step computes the same quantities fused
         cm = self._cm
         eta, eta_dot = self.state["eta"], self.state["eta_dot"]
         w = cm.omega
+        tt = self._temperature_terms()
         q = self.modal_load()
         if self["torque_model"] == "physical":
             # eq. (24): D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')
@@ -278,16 +389,14 @@ class StructureModal(Component):
         else:
             # the paper's equations read literally: the modal force on the hub as an external
             # torque, without the restoring term (unphysical: dH/dt = D, docs/attitude.md)
-            self["D"] = -cm.delta.T @ self.modal_thermal_force()
+            self["D"] = -cm.delta.T @ tt["q"]
         self["eta"] = eta
         self["eta_dot"] = eta_dot
-        args = (self["T_mean"], self["T_y"], self["T_z"], self["T_ref"], self["alpha_T"])
-        u, r = cm.node_displacements(eta, *args)
-        self["u_nodes"] = u.ravel()
-        self["rot_nodes"] = r.ravel()
-        theta, x_res = cm.residual_offsets(*args)
-        self["theta_res"] = theta
-        self["x_hub"] = cm.hub_translation(eta, x_res)
+        d = cm.Phi @ eta
+        self["u_nodes"] = d[cm.node_dofs[:, :3]].ravel() + tt["u"]
+        self["rot_nodes"] = d[cm.node_dofs[:, 3:]].ravel() + tt["r"]
+        self["theta_res"] = tt["theta"]
+        self["x_hub"] = cm.hub_translation(eta, tt["x_res"])
 
 
 def _spd9(v) -> bool:
