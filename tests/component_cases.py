@@ -12,7 +12,13 @@ against both.
 Regenerate (only when a physics change is intended, and say so in the commit)::
 
     git -C /work/main worktree add /tmp/base12 464965c     # or the commit to compare with
-    PYTHONPATH=/tmp/base12 python tests/component_cases.py tests/data/component_reference.npz
+    OPENBLAS_NUM_THREADS=1 PYTHONPATH=/tmp/base12 python tests/component_cases.py tests/data/component_reference.npz
+
+One BLAS thread: the modal eigensolve's last bits depend on the number of BLAS
+threads, and the structure and attitude outputs (and, through the sliding-mode
+switching, the whole paper run) carry them. Today's code runs the solve on one
+thread by default (``components.blas_threads``, needs threadpoolctl, in the
+``test`` extra), so the reference is made the same way.
 
 Run as a script, ``sys.path[0]`` is ``tests/``, so ``components`` comes from
 ``PYTHONPATH``: the tree under test. The script only uses the public API that

@@ -33,6 +33,9 @@ RTOL = {"thermal": 0.0, "smc": 1e-14, "pd": 0.0, "attitude": 1e-14, "structure":
 
 @pytest.fixture(scope="module")
 def reference():
+    # the reference was made with a one-thread BLAS (tests/component_cases.py), today's default
+    # with threadpoolctl; without it the solve runs on every thread and its last bits differ
+    pytest.importorskip("threadpoolctl", reason="the modal solve's BLAS threads cannot be limited")
     with np.load(REFERENCE) as d:
         return {k: d[k] for k in d.files}
 
