@@ -45,6 +45,29 @@ class Algorithm(ABC):
     def __init__(self, order: Sequence[str] | None = None) -> None:
         self.order = list(order) if order else None
 
+    def order_problems(self, names: Sequence[str]) -> list[str]:
+        """What is wrong with :attr:`order` for slaves ``names`` (empty when it is fine or not given).
+
+        An order must name every slave exactly once: a slave listed twice would
+        step twice per macro step (its time running ahead of the master's).
+        """
+        if self.order is None:
+            return []
+        p = []
+        if not all(isinstance(o, str) for o in self.order):
+            return [f"order must be a list of component names, got {self.order!r}"]
+        twice = sorted({o for o in self.order if self.order.count(o) > 1})
+        unknown = [o for o in self.order if o not in names]
+        missing = [n for n in names if n not in self.order]
+        if twice:
+            p.append(f"order lists {twice} more than once; each component steps once per macro step, "
+                     "so list each exactly once")
+        if unknown:
+            p.append(f"order names unknown component(s) {unknown}; components are: {', '.join(names)}")
+        if missing:
+            p.append(f"order must list every component; missing {missing}")
+        return p
+
     def initialize(self, ex: "Execution") -> None:
         """Called once after the slaves are initialised: fix the order, move all values."""
         if self.order is None:

@@ -9,7 +9,7 @@ from components.errors import ComponentError, CosimError, ParameterError, PortEr
 __all__ = [
     "CosimError", "ComponentError", "ParameterError", "PortError", "StepError",
     "ConfigurationError", "FMUError", "SlaveStepError", "NonFiniteError", "Interrupted",
-    "TerminationRequested",
+    "TerminationRequested", "ExecutionClosed", "OutputError", "ArgumentTypeError",
 ]
 
 
@@ -54,3 +54,15 @@ class TerminationRequested(CosimError):
         super().__init__(message)
         self.slave = slave
         self.time = time
+
+
+class ExecutionClosed(CosimError, RuntimeError):
+    """The execution was terminated (its slaves freed): it cannot run, save or restore any more."""
+
+
+class OutputError(CosimError, OSError):
+    """An output file (CSV, recording) cannot be written: names the file and what was saved."""
+
+
+class ArgumentTypeError(CosimError, TypeError):
+    """An argument of the Python API has the wrong type; the message names the argument."""

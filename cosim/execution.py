@@ -17,8 +17,10 @@ object. It does not know :class:`~cosim.system.System`, which builds it
 from __future__ import annotations
 
 import math
+import numbers
 import signal
 import threading
+import uuid
 import time as _time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
@@ -28,11 +30,61 @@ import numpy as np
 from components.errors import CosimError
 
 from .algorithms import Algorithm, graph_order
-from .errors import ConfigurationError, Interrupted, NonFiniteError, TerminationRequested
+from .errors import ConfigurationError, ExecutionClosed, Interrupted, NonFiniteError, TerminationRequested
 from .observers import Observer, Table
 from .slaves import Slave
 
-__all__ = ["Execution", "Member", "Link", "RunResult"]
+__all__ = ["Execution", "Member", "Link", "RunResult", "DEFAULT_MAX_STEPS", "step_count", "seconds"]
+
+#: The most base macro steps a run may have unless told otherwise (``max_steps`` in ``[system]``,
+#: ``--max-steps``, ``System(max_steps=...)``): 1e8 steps is about a day of the paper system.
+DEFAULT_MAX_STEPS = 100_000_000
+
+
+def seconds(x: Any) -> float | None:
+    """``x`` as a float number of seconds, or None when it is not a real number.
+
+    Python and numpy numbers are accepted (not booleans); a numpy float of less
+    than double precision is taken at its shortest decimal, so ``np.float32(0.1)``
+    is 0.1 s and not 0.10000000149 s.
+    """
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+        return None
+    if isinstance(x, np.floating) and np.finfo(type(x)).bits < 64:
+        return float(str(x))
+    return float(x)
+
+
+def step_count(start_time: float, stop_time: float, macro_step: float,
+               max_steps: int = DEFAULT_MAX_STEPS) -> tuple[int, str | None]:
+    """``(number of base steps, None)`` for valid times, else ``(0, the problem)``.
+
+    The times must be finite, ``stop > start``, ``macro_step > 0``, the run a
+    whole number (at least one) of macro steps, no more than ``max_steps`` of
+    them, and the macro step large enough to move the time at ``start`` and
+    ``stop`` (double precision).
+    """
+    h, t0, t1 = (seconds(x) for x in (macro_step, start_time, stop_time))
+    if h is None or not math.isfinite(h) or h <= 0:
+        return 0, f"macro step must be a number > 0 s, got {macro_step!r}"
+    if t0 is None or t1 is None or not (math.isfinite(t0) and math.isfinite(t1)):
+        return 0, f"start and stop time must be finite numbers, got {start_time!r} and {stop_time!r}"
+    if t1 <= t0:
+        return 0, f"stop time {t1!r} s must be after start time {t0!r} s"
+    if isinstance(max_steps, (bool, np.bool_)) or not isinstance(max_steps, numbers.Integral) or max_steps < 1:
+        return 0, f"max_steps must be an integer >= 1, got {max_steps!r}"
+    n = (t1 - t0) / h
+    if not math.isfinite(n) or n > max_steps + 0.5:
+        return 0, (f"(stop time - start time) / macro step = {t1 - t0!r} s / {h!r} s = {n:.3g} steps, more than "
+                   f"max_steps = {int(max_steps)} (raise max_steps in [system], --max-steps, or take a longer step)")
+    if t0 + h == t0 or t1 + h == t1:
+        return 0, (f"macro step {h!r} s is too small to advance the time near {max(abs(t0), abs(t1))!r} s "
+                   "(double precision)")
+    if abs(n - round(n)) > 1e-6 * max(1.0, n):
+        return 0, f"stop time - start time = {t1 - t0!r} s is not a whole number of macro steps of {h!r} s"
+    if round(n) < 1:
+        return 0, f"macro step {h!r} s is longer than the run ({t1 - t0!r} s)"
+    return int(round(n)), None
 
 
 @dataclass
@@ -196,12 +248,22 @@ class Execution:
     name : str
         For messages.
     observers : sequence of Observer
+    max_steps : int
+        The most base steps the run may have (:data:`DEFAULT_MAX_STEPS`); more is
+        a :class:`~cosim.errors.ConfigurationError`.
+
+    Raises
+    ------
+    ConfigurationError
+        Times that are not finite numbers, not a whole number of steps or more
+        than ``max_steps`` steps; an algorithm order that does not list every
+        member exactly once.
     """
 
     def __init__(self, members: Mapping[str, Member], links: Sequence[Link], algorithm: Algorithm, *,
                  start_time: float = 0.0, stop_time: float = 1.0, macro_step: float = 1e-3,
                  record: str | Sequence[str] = "outputs", record_every: int = 1, name: str = "system",
-                 observers: Sequence[Observer] = ()) -> None:
+                 observers: Sequence[Observer] = (), max_steps: int = DEFAULT_MAX_STEPS) -> None:
         self.name = name
         self.members = dict(members)
         self.names = list(self.members)
@@ -210,17 +272,26 @@ class Execution:
         self.algorithm = algorithm
         self.observers = list(observers)
         self.record = record
+        n_steps, problem = step_count(start_time, stop_time, macro_step, max_steps)
+        problems = [problem] if problem else []
+        problems += algorithm.order_problems(self.names) if isinstance(algorithm, Algorithm) else \
+            [f"algorithm must be an Algorithm object, got {algorithm!r}"]
+        if problems:
+            raise ConfigurationError(problems, what=name)
         self.record_every = int(record_every)
-        self.h = float(macro_step)
-        self.t0 = float(start_time)
-        self.stop_time = float(stop_time)
-        self.n_steps = int(round((self.stop_time - self.t0) / self.h))
+        self.h = seconds(macro_step)
+        self.t0 = seconds(start_time)
+        self.stop_time = seconds(stop_time)
+        self.n_steps = n_steps
+        self.max_steps = int(max_steps)
         self.multiple = {n: int(m.step_multiple) for n, m in self.members.items()}
         self.calls = {n: 0 for n in self.members}
         self._compile()
         self.n = 0
         self.started = False
+        self.closed = False
         self.terminated: TerminationRequested | None = None
+        self._token = uuid.uuid4().hex  # marks this execution's snapshots
 
     # ------------------------------------------------------------ value movement
     def _reader(self, name: str, scalars: Sequence[str], text: bool = False) -> Callable[[], Any]:
@@ -397,6 +468,7 @@ class Execution:
         outputs of those already initialised, so initial outputs are computed
         from connected values wherever the graph allows (not from start values).
         """
+        self._check_open()
         if self.started:
             return
         problems = []
@@ -429,20 +501,61 @@ class Execution:
         self.algorithm.initialize(self)
         self.started = True
 
-    def run(self, until_step: int | None = None, raise_errors: bool = True) -> RunResult:
-        """Run to the stop time (or to base step ``until_step``) and return the results.
+    def _check_open(self) -> None:
+        if self.closed:
+            raise ExecutionClosed(f"execution {self.name!r} is terminated (its slaves are freed); "
+                                  "build the system again (System.build) for a new run")
+
+    def run(self, until_step: int | None = None, raise_errors: bool = True, table: bool = True) -> RunResult:
+        """Run from the current step to the stop time (or to base step ``until_step``).
 
         The results table is an observer (:class:`cosim.observers.Table`) like
         the CSV and Rerun ones. Observers are finished whatever happens, so
         results and recordings up to a failure or a Ctrl-C are saved; then the
         error is raised (unless ``raise_errors`` is false, when it is stored in
         the result).
+
+        A later call continues where the previous one stopped (its table starts
+        with the row of the step it starts from); once the stop time is reached,
+        running again is an error, not a one-row result.
+
+        Parameters
+        ----------
+        until_step : int, optional
+            Stop at this base step (default: the stop time).
+        raise_errors : bool
+            Raise a failure (default) or return it in :attr:`RunResult.error`.
+        table : bool
+            Keep every recorded row in memory and return them in the result
+            (default). ``False`` streams the rows to the observers only (CSV,
+            Rerun), so memory stays bounded however long the run; the result
+            then has no rows.
+
+        Raises
+        ------
+        ExecutionClosed
+            After :meth:`terminate`.
+        ConfigurationError
+            When the run is already at its stop time or ``until_step`` is not a
+            step after the current one.
         """
+        self._check_open()
+        if until_step is not None and (isinstance(until_step, (bool, np.bool_))
+                                       or not isinstance(until_step, numbers.Integral)):
+            raise ConfigurationError([f"until_step must be an integer base step, got {until_step!r}"],
+                                     what=self.name)
+        if self.n >= self.n_steps or self.terminated is not None:
+            end = self.terminated.time if self.terminated is not None else self.time_of(self.n)
+            raise ConfigurationError([f"the run already reached its end at t={end:.9g} s; build the system "
+                                      "again (System.build) for a fresh run"], what=self.name)
+        if until_step is not None and until_step <= self.n:
+            raise ConfigurationError([f"until_step={until_step} is not after the current step {self.n}"],
+                                     what=self.name)
         t_wall = _time.perf_counter()
         every = self.record_every
-        last = self.n_steps if until_step is None else min(until_step, self.n_steps)
-        table = Table()
-        observers = [table, *self.observers]
+        last = self.n_steps if until_step is None else min(int(until_step), self.n_steps)
+        keep = Table() if table else None
+        observers = [*([keep] if keep is not None else []), *self.observers]
         started: list[Observer] = []
         error: BaseException | None = None
         guard = _DeferredInterrupt()
@@ -481,9 +594,11 @@ class Execution:
                 except Exception as exc:  # an observer failing must not hide the run's error
                     if error is None:
                         error = exc
-        result = RunResult(self.columns, table.times(), table.values(len(self.columns)),
+        if keep is None:
+            keep = Table()
+        result = RunResult(self.columns, keep.times(), keep.values(len(self.columns)),
                            _time.perf_counter() - t_wall, self.n, error, dict(self.calls),
-                           self.terminated, list(self.text_columns), table.text())
+                           self.terminated, list(self.text_columns), keep.text())
         if error is not None and raise_errors:
             self.terminate()
             raise error
@@ -499,12 +614,33 @@ class Execution:
             ob.record(n, t, row)
 
     def save_state(self) -> dict[str, Any]:
-        """Snapshot of every slave, the published values and the master's step counter."""
-        return {"n": self.n, "slaves": {n: s.get_state() for n, s in self.slaves.items()},
+        """Snapshot of every slave, the published values and the master's step counter.
+
+        A snapshot belongs to this execution: its slaves' states cannot be given
+        to another one's (:meth:`restore_state` refuses them).
+        """
+        self._check_open()
+        return {"execution": self._token, "name": self.name, "n": self.n,
+                "slaves": {n: s.get_state() for n, s in self.slaves.items()},
                 "published": {n: [pub.value.copy() for pub in pubs] for n, pubs in self._published.items()}}
 
     def restore_state(self, snap: dict[str, Any]) -> None:
-        """Restore a snapshot from :meth:`save_state`."""
+        """Restore a snapshot from :meth:`save_state` of this execution.
+
+        Raises
+        ------
+        ConfigurationError
+            A snapshot of another execution (another system, or another build of
+            the same one) or not a snapshot at all.
+        """
+        self._check_open()
+        if not isinstance(snap, dict) or not {"execution", "n", "slaves", "published"} <= set(snap):
+            raise ConfigurationError([f"restore_state: expected a snapshot from save_state(), got "
+                                      f"{type(snap).__name__}"], what=self.name)
+        if snap["execution"] != self._token:
+            raise ConfigurationError([f"restore_state: the snapshot is of execution {snap.get('name')!r} "
+                                      f"(another build), not of this one; slave states only go back into "
+                                      "the slaves that saved them"], what=self.name)
         for n, st in snap["slaves"].items():
             self.slaves[n].set_state(st)
         for n, values in snap["published"].items():
@@ -516,7 +652,8 @@ class Execution:
             self.transfer_to(name)
 
     def terminate(self) -> None:
-        """Terminate and free every slave."""
+        """Terminate and free every slave (safe to call twice); the execution cannot run after it."""
+        self.closed = True
         for s in self.slaves.values():
             try:
                 s.terminate()

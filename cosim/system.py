@@ -23,26 +23,33 @@ as a :class:`~cosim.errors.ConfigurationError` before the first step.
 from __future__ import annotations
 
 import math
+import numbers
 import re
+import stat
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
+
+import numpy as np
 
 from components.base import split_element
 from components.errors import CosimError
 from components.units import parse_unit
 
 from .algorithms import Algorithm
-from .errors import ConfigurationError
-from .execution import Execution, Link, Member
+from .errors import ArgumentTypeError, ConfigurationError
+from .execution import DEFAULT_MAX_STEPS, Execution, Link, Member, seconds, step_count
 from .registry import registry
 from .resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
 from .slaves import FMUSlave, InProcessSlave, Slave
 
-__all__ = ["System", "ComponentSpec", "Connection", "MASTERS"]
+__all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "MAX_SYSTEM_FILE_BYTES", "algebraic_loops"]
 
 MASTERS = ("fmu", "inprocess")
+#: A system file larger than this is refused before it is read (a system file is a few kB).
+MAX_SYSTEM_FILE_BYTES = 16 * 2**20
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 
 
@@ -98,6 +105,14 @@ class System:
         connected signals, or the listed ports/elements.
     record_every : int
         Record every n-th base step.
+    name : str
+        Used in messages, recordings and the default CSV name.
+    max_steps : int
+        The most base macro steps a run may have (:data:`cosim.execution.DEFAULT_MAX_STEPS`);
+        a longer run is refused when the system is built.
+    allow_algebraic_loops : bool
+        Run a loop of direct-feedthrough connections anyway (default: refuse it
+        when the system is built; see :func:`algebraic_loops`).
     """
 
     #: The master's times when neither the system nor (single-FMU system) the FMU gives them.
@@ -107,8 +122,15 @@ class System:
                  macro_step: float | None = None,
                  algorithm: str | Algorithm = "jacobi", order: Sequence[str] | None = None,
                  record: str | Sequence[str] = "outputs", record_every: int = 1,
-                 name: str = "system") -> None:
+                 name: str = "system", max_steps: int = DEFAULT_MAX_STEPS,
+                 allow_algebraic_loops: bool = False) -> None:
         self.name = name
+        self.max_steps = max_steps
+        self.allow_algebraic_loops = allow_algebraic_loops
+        #: the text of the system file (set by :meth:`from_toml`)
+        self.source_text: str | None = None
+        #: the system file (set by :meth:`from_toml`)
+        self.source_path: Path | None = None
         #: times not given (None): from a single FMU's DefaultExperiment, else DEFAULT_TIMES
         self._times = {"start_time": start_time, "stop_time": stop_time, "macro_step": macro_step}
         #: where the times came from, set by :meth:`build` (a sentence, for the CLI)
@@ -176,7 +198,25 @@ class System:
 
         A component object (any :class:`components.base.Component`) always runs
         as an in-process slave, whichever master is chosen.
+
+        Raises
+        ------
+        ArgumentTypeError
+            (a ``TypeError``) when an argument has the wrong type; the message names it.
         """
+        _expect("System.add: name", name, str, "a component name string")
+        if model is not None:
+            _expect("System.add: model", model, str, "a model name string")
+        if fmu is not None:
+            _expect("System.add: fmu", fmu, (str, Path), "an FMU file path (str or Path)")
+        if parameters is not None:
+            _expect("System.add: parameters", parameters, Mapping, "a dict of parameter names to values")
+            bad = [k for k in parameters if not isinstance(k, str)]
+            if bad:
+                raise ArgumentTypeError(f"System.add({name!r}): parameter names must be strings, got {bad[0]!r}")
+        if isinstance(step_multiple, (bool, np.bool_)) or not isinstance(step_multiple, numbers.Integral):
+            raise ArgumentTypeError(f"System.add({name!r}): step_multiple must be an integer, got {step_multiple!r}")
+        step_multiple = int(step_multiple)
         if name in self.components:
             self._duplicates.append(name)
         self.components[name] = ComponentSpec(name, model, Path(fmu) if fmu is not None else None,
@@ -189,6 +229,10 @@ class System:
         ``convert`` (``"real"``, ``"integer"``, ``"boolean"``) converts a numeric source of
         another type explicitly (see :class:`Connection`).
         """
+        _expect("System.connect: source", source, str, "'component.output' (a string)")
+        _expect("System.connect: target", target, str, "'component.input' (a string)")
+        if convert is not None:
+            _expect("System.connect: convert", convert, str, f"one of {', '.join(map(repr, CONVERSIONS))}")
         self.connections.append(Connection(source, target, convert))
         return self
 
@@ -196,10 +240,9 @@ class System:
     def from_toml(cls, path: str | Path) -> "System":
         """Read a system file (see ``examples/oscillator.toml`` for the format)."""
         path = Path(path)
-        if not path.exists():
-            raise ConfigurationError([f"system file not found: {path}"])
+        text = read_system_file(path)
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ConfigurationError([f"{path}: not valid TOML: {exc}"]) from None
         problems = []
@@ -212,13 +255,15 @@ class System:
             problems.append(f"{path.name}: 'system' must be a table [system], got {type(s).__name__}")
             s = {}
         s = dict(s)
-        known_sys = {"name", "start_time", "stop_time", "macro_step", "algorithm", "order", "record", "record_every"}
+        known_sys = {"name", "start_time", "stop_time", "macro_step", "algorithm", "order", "record", "record_every",
+                     "max_steps", "allow_algebraic_loops"}
         for k in list(s):
             if k not in known_sys:
                 problems.append(f"[system]: unknown key {k!r}; keys are {sorted(known_sys)}")
                 s.pop(k)
         system = cls(**s)
         system.base_dir = path.parent.resolve()
+        system.source_text, system.source_path = text, path
         comps = data.get("components", {})
         if not isinstance(comps, dict):
             problems.append(f"{path.name}: 'components' must be tables [components.NAME]")
@@ -264,21 +309,15 @@ class System:
     # ------------------------------------------------------------------ checks
     def _check_settings(self) -> list[str]:
         p = []
-        h, t0, t1 = self.macro_step, self.start_time, self.stop_time
-        if not _number(h) or not math.isfinite(h) or h <= 0:
-            p.append(f"macro step must be a number > 0 s, got {h!r}")
-        if not all(_number(x) and math.isfinite(x) for x in (t0, t1)):
-            p.append(f"start and stop time must be finite numbers, got {t0!r} and {t1!r}")
-        elif t1 <= t0:
-            p.append(f"stop time {t1!r} s must be after start time {t0!r} s")
-        elif not p:
-            n = (t1 - t0) / h
-            if abs(n - round(n)) > 1e-6 * max(1.0, n):
-                p.append(f"stop time - start time = {t1 - t0!r} s is not a whole number of macro steps of {h!r} s")
+        _, problem = step_count(self.start_time, self.stop_time, self.macro_step, self.max_steps)
+        if problem:
+            p.append(problem)
+        if not isinstance(self.allow_algebraic_loops, bool):
+            p.append(f"allow_algebraic_loops must be true or false, got {self.allow_algebraic_loops!r}")
         if not isinstance(self.algorithm, Algorithm) and (not isinstance(self.algorithm, str)
                                                            or self.algorithm not in registry.algorithms):
             p.append(f"algorithm {self.algorithm!r} is unknown; algorithms are: {', '.join(registry.algorithms)}")
-        if not isinstance(self.record_every, int) or isinstance(self.record_every, bool) or self.record_every < 1:
+        if not _integer(self.record_every) or self.record_every < 1:
             p.append(f"record_every must be an integer >= 1, got {self.record_every!r}")
         rec = self.record
         if not (rec in ("outputs", "connected") or (isinstance(rec, (list, tuple))
@@ -294,7 +333,7 @@ class System:
         for spec in self.components.values():
             if not spec.name.isidentifier():
                 p.append(f"component name {spec.name!r} is not an identifier")
-            if not isinstance(spec.step_multiple, int) or isinstance(spec.step_multiple, bool) or spec.step_multiple < 1:
+            if not _integer(spec.step_multiple) or spec.step_multiple < 1:
                 p.append(f"{spec.name}: step_multiple must be an integer >= 1, got {spec.step_multiple!r}")
             if sum(x is not None for x in (spec.model, spec.fmu, spec.instance)) != 1:
                 p.append(f"{spec.name}: give exactly one of 'model' (one of "
@@ -302,12 +341,7 @@ class System:
             elif spec.model is not None and not isinstance(spec.model, str):
                 p.append(f"{spec.name}: 'model' must be a model name string, got {spec.model!r}")
         if self.order is not None:
-            unknown = [o for o in self.order if o not in self.components]
-            missing = [c for c in self.components if c not in self.order]
-            if unknown:
-                p.append(f"order names unknown component(s) {unknown}; components are: {', '.join(self.components)}")
-            if missing:
-                p.append(f"order must list every component; missing {missing}")
+            p += Algorithm.order_problems(_Order(self.order), list(self.components))
         return p
 
     def _algorithm(self) -> Algorithm:
@@ -361,10 +395,18 @@ class System:
         problems += p2
         if problems:
             give_up()
+        if not self.allow_algebraic_loops:
+            loops = algebraic_loops({n: m.slave for n, m in members.items()}, links)
+            if loops:
+                problems += [f"algebraic loop: {loop} (direct feedthrough), which neither jacobi nor "
+                             "gauss-seidel solves; break it with a slave without direct feedthrough or set "
+                             "allow_algebraic_loops = true (docs/cosim.md)" for loop in loops]
+                give_up()
         try:
-            return Execution(members, links, self._algorithm(), start_time=self.start_time,
-                             stop_time=self.stop_time, macro_step=self.macro_step, record=self.record,
-                             record_every=self.record_every, name=self.name, observers=list(observers))
+            return Execution(members, links, self._algorithm(), start_time=seconds(self.start_time),
+                             stop_time=seconds(self.stop_time), macro_step=seconds(self.macro_step),
+                             record=self.record, record_every=int(self.record_every), name=self.name,
+                             observers=list(observers), max_steps=int(self.max_steps))
         except CosimError:
             for m in members.values():
                 m.slave.terminate()
@@ -490,7 +532,170 @@ class System:
 
 
 def _number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
+    """A real number (Python or numpy), not a boolean."""
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
+def _integer(x: Any) -> bool:
+    """An integer (Python or numpy), not a boolean."""
+    return isinstance(x, numbers.Integral) and not isinstance(x, (bool, np.bool_))
+
+
+def _expect(arg: str, value: Any, types: Any, what: str) -> None:
+    if not isinstance(value, types):
+        raise ArgumentTypeError(f"{arg} must be {what}, got {type(value).__name__} {value!r}")
+
+
+class _Order:
+    """An order to check with :meth:`Algorithm.order_problems` (no algorithm object yet)."""
+
+    def __init__(self, order: list) -> None:
+        self.order = order
+
+
+def read_system_file(path: Path) -> str:
+    """The text of a system file; a :class:`ConfigurationError` naming it when it is not a readable,
+    regular, UTF-8 file of at most :data:`MAX_SYSTEM_FILE_BYTES` (a FIFO or device is never opened)."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise ConfigurationError([f"system file not found: {path}"]) from None
+    except OSError as exc:
+        raise ConfigurationError([f"system file {path}: {exc.strerror or exc}"]) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ConfigurationError([f"system file {path} is a directory; give a .toml file"])
+    if not stat.S_ISREG(st.st_mode):
+        raise ConfigurationError([f"system file {path} is not a regular file (a FIFO, device or socket); "
+                                  "give a .toml file"])
+    if st.st_size > MAX_SYSTEM_FILE_BYTES:
+        raise ConfigurationError([f"system file {path} is {st.st_size} bytes; a system file may have at most "
+                                  f"{MAX_SYSTEM_FILE_BYTES} bytes"])
+    try:
+        with open(path, "rb") as f:
+            data = f.read(MAX_SYSTEM_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ConfigurationError([f"system file {path}: cannot read it: {exc.strerror or exc}"]) from None
+    if len(data) > MAX_SYSTEM_FILE_BYTES:
+        raise ConfigurationError([f"system file {path} has more than {MAX_SYSTEM_FILE_BYTES} bytes"])
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigurationError([f"system file {path} is not UTF-8 text (byte {exc.start}: "
+                                  f"{data[exc.start:exc.start + 1]!r}); TOML files are UTF-8"]) from None
+
+
+def _direct_inputs(slave: Slave, scalar: str) -> frozenset[str] | None:
+    """The inputs output ``scalar`` depends on directly (FMI ModelStructure), None for all of them."""
+    if isinstance(slave, FMUSlave):
+        for u in slave.md.outputs:
+            if u.variable.name == scalar:
+                if u.dependencies is None:
+                    return None
+                return frozenset(v.name for v in u.dependencies if v.causality == "input")
+        return None  # not listed in <Outputs>: assume the worst
+    return frozenset() if slave.no_feedthrough([scalar]) else None
+
+
+def algebraic_loops(slaves: dict[str, Slave], links: Sequence[Link]) -> list[str]:
+    """Cycles of connections along which every value passes an output that depends directly on the input
+    before it: ``a.y -> b.u, b.y -> a.u`` when ``a.y`` depends on ``a.u`` and ``b.y`` on ``b.u``.
+
+    Link ``L`` (into slave ``B``) leads to link ``M`` (out of ``B``) when one of ``M``'s source outputs
+    depends directly on one of ``L``'s target inputs. A cycle of that graph is an algebraic loop: an
+    equation for the inputs at each communication point that a fixed-step master does not solve.
+    One loop is named per strongly connected group of links.
+
+    Returns
+    -------
+    list of str
+        Each loop as ``src -> dst, src -> dst`` text, empty when there is none.
+    """
+    def span(comp: str, scalars: Sequence[str]) -> str:
+        return f"{comp}.{scalars[0]}" + (f"..{scalars[-1]}" if len(scalars) > 1 else "")
+
+    deps: dict[tuple[str, str], frozenset[str] | None] = {}
+    nxt: list[list[int]] = []
+    for link in links:
+        succ = []
+        for j, m in enumerate(links):
+            if m.source != link.target:
+                continue
+            for sc in m.source_scalars:
+                key = (m.source, sc)
+                if key not in deps:
+                    deps[key] = _direct_inputs(slaves[m.source], sc)
+                d = deps[key]
+                if d is None or d & set(link.target_scalars):
+                    succ.append(j)
+                    break
+        nxt.append(succ)
+    # Tarjan's strongly connected components, iteratively
+    index: dict[int, int] = {}
+    low: dict[int, int] = {}
+    on: set[int] = set()
+    stack: list[int] = []
+    comps: list[list[int]] = []
+    counter = 0
+    for root in range(len(links)):
+        if root in index:
+            continue
+        work = [(root, 0)]
+        while work:
+            v, i = work.pop()
+            if i == 0:
+                index[v] = low[v] = counter
+                counter += 1
+                stack.append(v)
+                on.add(v)
+            if i < len(nxt[v]):
+                work.append((v, i + 1))
+                w = nxt[v][i]
+                if w not in index:
+                    work.append((w, 0))
+                elif w in on:
+                    low[v] = min(low[v], index[w])
+                continue
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                comps.append(comp)
+            if work:
+                u = work[-1][0]
+                low[u] = min(low[u], low[v])
+    loops = []
+    for comp in comps:
+        members = set(comp)
+        if len(comp) == 1 and comp[0] not in nxt[comp[0]]:
+            continue
+        # the shortest cycle through the group's first link (declaration order), breadth first
+        start = min(comp)
+        parent: dict[int, int] = {}
+        frontier, end = [start], None
+        while frontier and end is None:
+            nxt_frontier = []
+            for v in frontier:
+                for w in nxt[v]:
+                    if w == start:
+                        end = v
+                        break
+                    if w in members and w not in parent:
+                        parent[w] = v
+                        nxt_frontier.append(w)
+                if end is not None:
+                    break
+            frontier = nxt_frontier
+        path = [end]
+        while path[-1] != start:
+            path.append(parent[path[-1]])
+        path.reverse()
+        loops.append(", ".join(f"{span(links[k].source, links[k].source_scalars)} -> "
+                               f"{span(links[k].target, links[k].target_scalars)}" for k in path))
+    return loops
 
 
 def _units_agree(a: str, b: str) -> bool:
