@@ -11,6 +11,8 @@ the results computed so far are saved.
 from __future__ import annotations
 
 import argparse
+import errno
+import os
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -40,12 +42,101 @@ def _cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return os.path.abspath(a) == os.path.abspath(b) or a.resolve() == b.resolve()
+
+
+def _check_output(flag: str, path: str) -> Path:
+    """A CSV or recording path checked before anything runs: not empty, not a folder, under a folder,
+    in a writable place. One-line :class:`CosimError` naming the flag and the path otherwise."""
+    if not path.strip():
+        raise CosimError(f"{flag}: empty path; give a file name")
+    p = Path(path)
+    if p.is_dir():
+        raise CosimError(f"{flag} {path}: is a directory; give a file name")
+    if p.is_fifo() or p.is_socket():  # opening a FIFO without a reader would hang
+        raise CosimError(f"{flag} {path}: is a FIFO or socket; give a file name")
+    anc = p.absolute().parent
+    while not anc.exists():
+        anc = anc.parent
+    if not anc.is_dir():
+        raise CosimError(f"{flag} {path}: {anc} is a file, not a folder")
+    if not os.access(anc, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise CosimError(f"{flag} {path}: cannot write there (permission denied or read-only file system)")
+    return p
+
+
+def _check_viewer(address: str, timeout: float = 3.0) -> None:
+    """A ``--connect`` address is a Rerun gRPC URL of a viewer that accepts connections (bounded wait)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    schemes = {"rerun": 9876, "rerun+http": 9876, "rerun+https": 443}
+    try:
+        u = urlsplit(address)
+        port = u.port
+    except ValueError as exc:
+        raise CosimError(f"--connect {address!r}: not a URL ({exc}); e.g. rerun+http://127.0.0.1:9876/proxy") from None
+    if u.scheme not in schemes or not u.hostname:
+        raise CosimError(f"--connect {address!r}: expected rerun+http://HOST:PORT/proxy (schemes "
+                         f"{', '.join(s + '://' for s in schemes)})")
+    port = port or schemes[u.scheme]
+    try:
+        socket.create_connection((u.hostname, port), timeout=timeout).close()
+    except OSError as exc:
+        why = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise CosimError(f"--connect {address}: no Rerun viewer there ({u.hostname}:{port}: {why}); "
+                         "start one with `rerun` or write a file with --rrd") from None
+
+
+def _input_files(system, ex) -> list[tuple[str, Path]]:
+    """``(what, path)`` of every file the run reads: the system file, FMUs, path parameters (a table's CSV)."""
+    from .registry import registry
+    from .slaves import FMUSlave
+
+    out: list[tuple[str, Path]] = []
+    if system.source_path is not None:
+        out.append(("the system file", Path(system.source_path)))
+    for name, slave in ex.slaves.items():
+        if isinstance(slave, FMUSlave):
+            out.append((f"the FMU of {name}", Path(slave.path)))
+    for spec in system.components.values():
+        if spec.model is None or not registry.has_model(spec.model):
+            continue
+        try:
+            cls = registry.model(spec.model).load()
+        except CosimError:
+            continue
+        for k in getattr(cls, "path_parameters", ()):
+            v = spec.parameters.get(k)
+            if isinstance(v, str) and v:
+                q = Path(v)
+                out.append((f"{spec.name}.{k}", q if q.is_absolute() else Path(spec.base_dir or ".") / q))
+    return out
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from .observers import CSVWriter, ProgressBar
+    from .rerun_observer import rerun_enabled
     from .system import System
 
+    if args.rrd is not None and args.connect is not None:
+        raise CosimError("--rrd and --connect: give one of them (a recording file or a viewer)")
+    outputs = {}
+    for flag, value in (("--csv", args.csv), ("--rrd", args.rrd)):
+        if value is not None:
+            outputs[flag] = _check_output(flag, value)
+    if len(outputs) == 2 and _same_file(outputs["--csv"], outputs["--rrd"]):
+        raise CosimError(f"--csv and --rrd name the same file {args.csv}; give two files")
+    if args.max_steps is not None and args.max_steps < 1:
+        raise CosimError(f"--max-steps must be >= 1, got {args.max_steps}")
     system = System.from_toml(args.system)
-    system_text = Path(args.system).read_text()
+    system_text = system.source_text or ""
     overrides = _parse_sets(args.set or [], system)
     for comp, key, value in overrides:
         system.components[comp].parameters[key] = value
@@ -60,56 +151,106 @@ def _cmd_run(args: argparse.Namespace) -> int:
         system.stop_time = args.stop_time
     if args.algorithm is not None:
         system.algorithm = args.algorithm
-    observers: list = []
+    if args.max_steps is not None:
+        system.max_steps = args.max_steps
+    recording = args.rrd is not None or args.connect is not None
+    if recording and not rerun_enabled():
+        # RERUN=off wins: say so, and keep the results somewhere
+        print(f"cosim: RERUN={os.environ.get('RERUN')} in the environment: no recording "
+              + (f"written to {args.rrd}" if args.rrd is not None else f"sent to {args.connect}"), file=sys.stderr)
+        recording = False
+        args.rrd = args.connect = None
+    elif args.connect is not None:
+        _check_viewer(args.connect)
+    if recording:
+        # rerun's own log lines (a sink that failed, retried connections) would break the one-line
+        # promise: our error names the sink and what it holds. RUST_LOG set by the user wins.
+        os.environ.setdefault("RUST_LOG", "off")
     default_csv = None
-    if not (args.csv or args.rrd or args.connect):
+    if args.csv is None and not recording:
         # results always go somewhere: <system name>.csv in the current folder, said at the end
-        default_csv = args.csv = f"{system.name}.csv"
-    if args.csv:
-        observers.append(CSVWriter(args.csv))
-    extras = []
-    if args.rrd or args.connect:
+        name = f"{system.name}.csv" if isinstance(system.name, str) else ""
+        if not system.name or Path(name).name != name or name.startswith("."):
+            raise CosimError(f"the system name {system.name!r} cannot name the default CSV file; give --csv FILE")
+        default_csv = args.csv = name
+        outputs["--csv"] = _check_output("--csv (default)", name)
+    observers: list = []
+    files: list = []
+    if args.csv is not None:
+        files.append(CSVWriter(args.csv))
+    if recording:
+        from .registry import registry
         from .rerun_observer import RerunRecorder
 
-        from .registry import registry
-
         extras = registry.extras_for(system)
-        observers.append(RerunRecorder(path=args.rrd, address=args.connect, extras=extras,
-                                       recording_name=system.name, system_text=system_text,
-                                       system_label=str(args.system)))
+        files.append(RerunRecorder(path=args.rrd, address=args.connect, extras=extras,
+                                   recording_name=system.name, system_text=system_text,
+                                   system_label=str(args.system)))
+    observers += files
     if not args.quiet:
         observers.append(ProgressBar())
     ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers)
-    if system.times_note and not args.quiet:
-        print(f"cosim: {system.times_note}", file=sys.stderr)
-    ex.initialize()  # bad parameter values surface here: exit 2, before any output is written
     try:
-        result = ex.run(raise_errors=False)
+        reads = _input_files(system, ex)
+        if args.fmu_dir:
+            reads += [("an FMU of --fmu-dir", q) for q in Path(args.fmu_dir).glob("*.fmu")]
+        for flag, out in outputs.items():
+            for what, q in reads:
+                if _same_file(out, q):
+                    raise CosimError(f"{flag} {out}: is {what}, an input of this run; give another file")
+        if system.times_note and not args.quiet:
+            print(f"cosim: {system.times_note}", file=sys.stderr)
+        ex.initialize()  # bad parameter values surface here: exit 2, before any output is written
+        result = ex.run(raise_errors=False, table=False)
     finally:
         ex.terminate()
-    saved = [str(p) for p in (args.csv, args.rrd) if p]
+    return _report_run(args, system, ex, result, files, default_csv)
+
+
+def _report_run(args: argparse.Namespace, system, ex, result, files: list, default_csv: str | None) -> int:
+    """The run's last words: one line for a failure (naming what each output holds), a summary otherwise."""
+    from .errors import OutputError
+
+    good = [f.target for f in files if f.failed is None]
     if result.error is not None:
         t = ex.time_of(result.steps)
-        tail = f"; results up to t={t:.9g} s saved in {', '.join(saved)}" if saved else ""
+        tail = f"; results up to t={t:.9g} s saved in {', '.join(good)}" if good else ""
+        for f in files:  # a second output that failed too: what it holds
+            if f.failed is not None and not (isinstance(result.error, OutputError) and f.target in str(result.error)):
+                tail += f"; {f.target} failed too: {f.held()}"
         if isinstance(result.error, KeyboardInterrupt):
             print(f"cosim: interrupted at t={t:.9g} s{tail}", file=sys.stderr)
             return 130
         if isinstance(result.error, CosimError):
-            print(f"cosim: error: {result.error}{tail}", file=sys.stderr)
-            return 1
-        raise result.error
+            print(f"cosim: error: {_one_line(result.error)}{tail}", file=sys.stderr)
+            # an output in a place that cannot take it is the user's to fix; a full disk is a fault
+            user = isinstance(result.error, OutputError) and result.error.errno not in _FAULTS
+            return 2 if user else 1
+        if os.environ.get("COSIM_DEBUG"):
+            raise result.error
+        print(f"cosim: error: internal error at t={t:.9g} s: {type(result.error).__name__}: "
+              f"{_one_line(result.error)}{tail} (COSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
     if result.terminated is not None:
         print(f"cosim: {result.terminated}; the run ended there normally"
-              + (f", results up to then saved in {', '.join(saved)}" if saved else ""), file=sys.stderr)
+              + (f", results up to then saved in {', '.join(good)}" if good else ""), file=sys.stderr)
     if not args.quiet:
         calls = ", ".join(f"{k} {v}" for k, v in result.calls.items())
         t_end = result.terminated.time if result.terminated is not None else ex.time_of(result.steps)
         print(f"{system.name}: {result.steps} macro steps of {system.macro_step:g} s to t={t_end:g} s "
               f"({args.master} master, {system.algorithm}) in {result.wall_s:.2f} s; steps per slave: {calls}")
-        for p in saved:
+        for p in good:
             print(f"wrote {p}" + (" (the default; choose with --csv FILE or --rrd FILE)"
                                   if p == default_csv else ""))
     return 0
+
+
+#: errno values of a failed write that are faults of the machine, not of the path given (exit 1, not 2)
+_FAULTS = (None, errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG)
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or repr(exc)
 
 
 def _parse_sets(items: Sequence[str], system) -> list[tuple[str, str, object]]:
@@ -323,6 +464,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--rrd", help="write a Rerun recording here")
     r.add_argument("--connect", help="stream to a Rerun viewer at this gRPC address instead")
     r.add_argument("--fmu-dir", help="use prebuilt FMUs from this folder (default: build into the cache)")
+    r.add_argument("--max-steps", type=int, metavar="N",
+                   help="refuse runs of more than N base macro steps (default: max_steps in [system], else 1e8)")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     r.set_defaults(func=_cmd_run)
 
@@ -383,20 +526,41 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except CosimError as exc:
-        print(f"cosim: error: {exc}", file=sys.stderr)
+        print(f"cosim: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a path the user gave (a folder to write into, a file to read): one line
+        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"cosim: error:{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2 if isinstance(exc, (FileNotFoundError, IsADirectoryError, NotADirectoryError,
+                                     PermissionError, FileExistsError)) else 1
+    except Exception as exc:  # a fault of ours: one line, the traceback on request
+        if os.environ.get("COSIM_DEBUG"):
+            raise
+        print(f"cosim: error: internal error: {type(exc).__name__}: {_one_line(exc)} "
+              "(COSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
 
 
 def console_main() -> None:
     """The ``cosim`` console script and ``python -m cosim``: :func:`main`, then exit.
 
-    After FMUs were loaded the process leaves without interpreter teardown
-    (:func:`cosim.slaves.exit_without_teardown`); everything is saved by then.
+    After FMUs were loaded, or after a recording sink failed (see
+    :func:`cosim.rerun_observer.abandoned_sinks`), the process leaves without
+    interpreter teardown (:func:`cosim.slaves.exit_without_teardown`); everything
+    is saved by then.
     """
     code = main()
+    from .rerun_observer import abandoned_sinks
     from .slaves import exit_without_teardown
 
     exit_without_teardown(code)
+    if abandoned_sinks():  # a recording sink failed: rerun's exit hook could wait for it for ever
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:
+                pass
+        os._exit(code)
     sys.exit(code)
 
 

@@ -8,12 +8,16 @@ The Rerun recorder lives in :mod:`cosim.rerun_observer`.
 
 from __future__ import annotations
 
+import csv
+import os
 import sys
 import time
 from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
+
+from .errors import OutputError
 
 __all__ = ["Observer", "Table", "CSVWriter", "ProgressBar"]
 
@@ -32,25 +36,40 @@ class Observer:
 
 
 class Table(Observer):
-    """The results table in memory: every recorded row, as :class:`cosim.execution.RunResult` returns it."""
+    """The results table in memory: every recorded row, as :class:`cosim.execution.RunResult` returns it.
 
-    def __init__(self) -> None:
-        self._times: list[float] = []
-        self._rows: list[np.ndarray] = []
+    Rows are kept in numpy blocks of ``block`` rows (no Python object per row).
+    """
+
+    def __init__(self, block: int = 4096) -> None:
+        self.block = max(1, int(block))
+        self._blocks: list[np.ndarray] = []
+        self._k = 0
         self._text: list[tuple[str, ...]] = []
         self._ex: Any = None
 
     def start(self, ex: Any) -> None:
-        self._times.clear()
-        self._rows.clear()
+        self._blocks = []
+        self._k = self.block
+        self._width = 1 + len(ex.columns)
         self._text.clear()
         self._ex = ex if getattr(ex, "text_columns", None) else None
 
     def record(self, n: int, t: float, row: np.ndarray) -> None:
-        self._times.append(t)
-        self._rows.append(row)
+        if self._k == self.block:
+            self._blocks.append(np.empty((self.block, self._width)))
+            self._k = 0
+        b = self._blocks[-1]
+        b[self._k, 0] = t
+        b[self._k, 1:] = row
+        self._k += 1
         if self._ex is not None:
             self._text.append(tuple(self._ex.text_row))
+
+    def _all(self) -> np.ndarray | None:
+        if not self._blocks:
+            return None
+        return np.concatenate(self._blocks[:-1] + [self._blocks[-1][:self._k]])
 
     def text(self) -> list[tuple[str, ...]]:
         """Recorded String values, one tuple per row (``ex.text_columns``)."""
@@ -58,53 +77,141 @@ class Table(Observer):
 
     def times(self) -> np.ndarray:
         """Recorded times (s)."""
-        return np.array(self._times)
+        a = self._all()
+        return a[:, 0].copy() if a is not None else np.zeros(0)
 
     def values(self, n_columns: int) -> np.ndarray:
         """Recorded rows, shape ``(n_rows, n_columns)``."""
-        return np.array(self._rows) if self._rows else np.zeros((0, n_columns))
+        a = self._all()
+        return a[:, 1:] if a is not None else np.zeros((0, n_columns))
+
+
+def _reason(exc: BaseException) -> str:
+    return getattr(exc, "strerror", None) or str(exc)
 
 
 class CSVWriter(Observer):
     """Writes the results table as CSV: ``time`` then ``component.variable`` columns.
 
-    Rows are streamed to the file and flushed every ``flush_every`` rows, so a
-    run that fails or is interrupted leaves every row computed up to then.
+    Fields are quoted as RFC 4180 says (the :mod:`csv` module: a field with a
+    comma, a quote or a line break is quoted, quotes doubled), so any variable
+    name or String value reads back the same; lines end with LF. Numbers are
+    written in the shortest form that reads back to the same double.
+
+    Rows are collected in a numpy block of ``flush_every`` rows, which is
+    written with one ``writerows`` call and flushed: a run that fails, is
+    interrupted or killed leaves every block written up to then
+    (:attr:`saved_until` is the time of the last row on disk). A file that
+    cannot be written (unwritable place, disk full) raises
+    :class:`~cosim.errors.OutputError` naming it and what it holds; a regular
+    file is then cut back to its last whole block, so it stays a valid table
+    up to :attr:`saved_until`.
     """
 
     def __init__(self, path: str | Path, flush_every: int = 200) -> None:
         self.path = Path(path)
-        self.flush_every = flush_every
+        self.flush_every = max(1, int(flush_every))
         self._f: TextIO | None = None
         self._k = 0
+        #: time of the last row written to disk (None before the first block)
+        self.saved_until: float | None = None
+        #: the write error, once the file could not be written
+        self.failed: BaseException | None = None
+
+    @property
+    def target(self) -> str:
+        """The file, for messages."""
+        return str(self.path)
+
+    def held(self) -> str:
+        """What the file holds after a write error (for messages)."""
+        return (f"{self.path} is partial: rows up to t={self.saved_until:.9g} s" if self.saved_until is not None
+                else f"{self.path} holds no rows")
+
+    def _error(self, exc: BaseException, doing: str) -> OutputError:
+        self.failed = exc
+        out = OutputError(f"cannot {doing} the CSV file {self.path}: {_reason(exc)} ({self.held()})")
+        out.errno = getattr(exc, "errno", None)
+        return out
 
     def start(self, ex: Any) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(self.path, "w", newline="")
         self._text = list(getattr(ex, "text_columns", []))
         self._ex = ex
-        self._f.write(",".join(["time", *ex.columns, *self._text]) + "\n")
+        self._buf = np.empty((self.flush_every, 1 + len(ex.columns)))
+        self._tbuf: list[tuple[str, ...]] = []
+        self._k = 0
+        self.saved_until, self.failed = None, None
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._f = open(self.path, "w", newline="", encoding="utf-8")
+            self._w = csv.writer(self._f, lineterminator="\n")
+            self._good = 0
+            self._w.writerow(["time", *ex.columns, *self._text])
+            self._f.flush()
+            self._good = self._f.buffer.tell()
+        except (OSError, csv.Error) as exc:
+            self._close_quietly()
+            raise self._error(exc, "write") from None
 
     def record(self, n: int, t: float, row: np.ndarray) -> None:
-        assert self._f is not None
-        parts = [repr(float(t)), *map(repr, row.tolist())]
-        if self._text:  # String columns after the numbers, quoted as CSV wants
-            parts += [_csv_text(x) for x in self._ex.text_row]
-        self._f.write(",".join(parts) + "\n")
+        if self._f is None:
+            return
+        self._buf[self._k, 0] = t
+        self._buf[self._k, 1:] = row
+        if self._text:
+            self._tbuf.append(tuple(self._ex.text_row))
         self._k += 1
-        if self._k % self.flush_every == 0:
+        if self._k == self.flush_every:
+            self._write()
+
+    def _write(self) -> None:
+        if not self._k or self._f is None:
+            return
+        block = self._buf[:self._k]
+        rows = block.tolist()
+        if self._text:  # String columns after the numbers
+            rows = [r + list(tx) for r, tx in zip(rows, self._tbuf)]
+        try:
+            self._w.writerows(rows)
             self._f.flush()
+            self._good = self._f.buffer.tell()
+        except (OSError, csv.Error) as exc:
+            self._close_quietly()
+            raise self._error(exc, "write") from None
+        self.saved_until = float(block[-1, 0])
+        self._k = 0
+        self._tbuf = []
+
+    def _close_quietly(self) -> None:
+        """Drop the file after a write error, cut back to the last whole block."""
+        f, self._f = self._f, None
+        if f is None:
+            return
+        try:
+            regular = os.path.isfile(self.path)
+            if regular:
+                f.buffer.raw.truncate(self._good)  # bytes left in the buffers are dropped with it
+        except (OSError, AttributeError):
+            pass
+        try:
+            f.close()
+        except OSError:
+            pass
+        if regular:
+            try:
+                os.truncate(self.path, self._good)  # close() may have flushed a last partial row
+            except OSError:
+                pass
 
     def finish(self, ex: Any, error: BaseException | None) -> None:
-        if self._f is not None:
-            self._f.close()
-            self._f = None
-
-
-def _csv_text(x: str) -> str:
-    if any(ch in x for ch in ',"\n\r') or x != x.strip():
-        return '"' + x.replace('"', '""') + '"'
-    return x
+        if self._f is None:
+            return
+        self._write()
+        f, self._f = self._f, None
+        try:
+            f.close()
+        except OSError as exc:
+            raise self._error(exc, "close") from None
 
 
 class ProgressBar(Observer):

@@ -3,9 +3,13 @@
 One entity per port (``/<component>/<port>``), each vector element a series,
 on the ``sim_time`` timeline in integer nanoseconds. Rows are buffered and sent
 in batches with ``send_columns`` (per-row ``log`` calls of hundreds of scalars
-cost minutes), the stream is flushed after each batch, and :meth:`finish`
-always sends what is buffered and closes the sink, after an error or Ctrl-C
-too. ``RERUN=off`` in the environment disables recording.
+cost minutes). A batch is sent and flushed to the sink when it has ``batch`` rows
+or ``flush_seconds`` have passed since the last one, whichever comes first, so a
+process that dies (SIGKILL, power cut) loses at most the last batch; every flush
+waits at most ``flush_timeout`` seconds (a full disk or a viewer that went away
+is an :class:`~cosim.errors.OutputError`, never a hang). :meth:`finish` always
+sends what is buffered and closes the sink, after an error or Ctrl-C too.
+``RERUN=off`` in the environment disables recording.
 
 The recording describes itself: each port entity carries its unit (in the
 series names, ``T_mean[1] (K)``, and as a static ``unit`` property); static
@@ -29,6 +33,8 @@ default one.
 from __future__ import annotations
 
 import os
+import re
+import time
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -36,9 +42,25 @@ import numpy as np
 
 from components.base import split_element
 
+from .errors import OutputError
 from .observers import Observer
 
-__all__ = ["RerunRecorder", "rerun_enabled", "MAX_SERIES_IN_VIEW", "series_label", "whole_run_axis"]
+__all__ = ["RerunRecorder", "rerun_enabled", "MAX_SERIES_IN_VIEW", "series_label", "whole_run_axis",
+           "abandoned_sinks"]
+
+#: recording streams given up after a sink error (rerun may wait for them for ever at exit)
+_ABANDONED: list[Any] = []
+
+
+def abandoned_sinks() -> bool:
+    """Whether a recording sink failed in this process.
+
+    rerun-sdk 0.41 flushes every stream when the interpreter exits and can wait
+    for ever for a file writer that died (full disk): a process that sees True
+    here should leave with ``os._exit`` once its own files are closed (the
+    ``cosim`` command does).
+    """
+    return bool(_ABANDONED)
 
 #: Ports with more elements than this are logged but not shown in the default views.
 MAX_SERIES_IN_VIEW = 12
@@ -75,7 +97,12 @@ class RerunRecorder(Observer):
     application_id : str
         Rerun application id.
     batch : int
-        Rows per ``send_columns`` batch.
+        The most rows per ``send_columns`` batch.
+    flush_seconds : float
+        Send and flush a batch at least this often (wall-clock seconds), however few rows it has.
+    flush_timeout : float
+        The longest a flush may wait for the sink (s) before the run fails with an
+        :class:`~cosim.errors.OutputError`.
     extras : sequence
         Additional content providers (see module docstring).
     recording_name : str, optional
@@ -90,7 +117,8 @@ class RerunRecorder(Observer):
     def __init__(self, path: str | Path | None = None, address: str | None = None,
                  application_id: str = "hooptruss-cosim", batch: int = 2000,
                  extras: Sequence[Any] = (), recording_name: str | None = None,
-                 system_text: str | None = None, system_label: str | None = None) -> None:
+                 system_text: str | None = None, system_label: str | None = None,
+                 flush_seconds: float = 2.0, flush_timeout: float = 10.0) -> None:
         if (path is None) == (address is None):
             raise ValueError("RerunRecorder: give exactly one of path (.rrd) or address (viewer)")
         self.path = Path(path) if path is not None else None
@@ -106,6 +134,35 @@ class RerunRecorder(Observer):
         self._times: list[int] = []
         self._rows: list[np.ndarray] = []
         self._sent = 0  # parts (entities, then extras) of the current batch already sent
+        self.flush_seconds = float(flush_seconds)
+        self.flush_timeout = float(flush_timeout)
+        #: time (s) of the last row flushed to the sink (None before the first batch)
+        self.saved_until: float | None = None
+        #: the sink error, once the recording could not be written
+        self.failed: BaseException | None = None
+
+    @property
+    def target(self) -> str:
+        """The file or viewer address, for messages."""
+        return str(self.path) if self.path is not None else f"the viewer at {self.address}"
+
+    def held(self) -> str:
+        """What the recording holds after a sink error (for messages)."""
+        if self.path is not None:
+            return (f"{self.path} is partial: rows up to t={self.saved_until:.9g} s" if self.saved_until is not None
+                    else f"{self.path} holds no rows")
+        return (f"rows up to t={self.saved_until:.9g} s were sent" if self.saved_until is not None
+                else "no rows were sent")
+
+    def _error(self, exc: BaseException) -> OutputError:
+        self.failed = exc
+        out = OutputError(f"cannot write the recording to {self.target}: {_reason(exc)} ({self.held()})")
+        code = getattr(exc, "errno", None)
+        if code is None:  # rerun's RuntimeError says "(os error 28)"
+            m = re.search(r"os error (\d+)", str(exc))
+            code = int(m.group(1)) if m else None
+        out.errno = code
+        return out
 
     # -------------------------------------------------------------- observer
     def start(self, ex: Any) -> None:
@@ -114,12 +171,29 @@ class RerunRecorder(Observer):
         import rerun as rr
 
         self._rr = rr
+        self.saved_until, self.failed = None, None
+        self._last_send = time.monotonic()
         self.rec = rr.RecordingStream(self.application_id, send_properties=True)
-        if self.path is not None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.rec.save(str(self.path))
-        else:
-            self.rec.connect_grpc(self.address)
+        try:
+            if self.path is not None:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self.rec.save(str(self.path))
+            else:
+                self.rec.connect_grpc(self.address)
+            self._start(ex)
+            self.rec.flush(timeout_sec=self.flush_timeout)
+        except (OSError, RuntimeError) as exc:
+            self._drop()
+            raise self._error(exc) from None
+
+    def _drop(self) -> None:
+        """Forget a sink that failed (without waiting for it)."""
+        rec, self.rec = self.rec, None
+        if rec is not None:
+            _ABANDONED.append(rec)  # kept referenced: dropping it would flush (and may wait) now
+
+    def _start(self, ex: Any) -> None:
+        rr = self._rr
         if self.recording_name:
             self.rec.send_recording_name(self.recording_name)
         # group columns into entities: component/port
@@ -279,8 +353,12 @@ class RerunRecorder(Observer):
             return
         self._times.append(int(round(t * 1e9)))
         self._rows.append(row)
-        if len(self._rows) >= self.batch:
-            self._send()
+        if len(self._rows) >= self.batch or time.monotonic() - self._last_send >= self.flush_seconds:
+            try:
+                self._send()
+            except (OSError, RuntimeError) as exc:
+                self._drop()
+                raise self._error(exc) from None
 
     def _send(self) -> None:
         if not self._rows:
@@ -301,20 +379,30 @@ class RerunRecorder(Observer):
             else:
                 self.extras[k - len(self._entities)].rows(times, block)
             self._sent = k + 1
+        last = self._times[-1]
         self._times, self._rows, self._sent = [], [], 0
-        self.rec.flush()
+        self.rec.flush(timeout_sec=self.flush_timeout)
+        self.saved_until = last / 1e9
+        self._last_send = time.monotonic()
 
     def finish(self, ex: Any, error: BaseException | None) -> None:
         if self.rec is None:
             return
         try:
             self._send()
+            self.rec.flush(timeout_sec=self.flush_timeout)
+            self.rec.disconnect()
+            self.rec = None
+        except (OSError, RuntimeError) as exc:
+            self._drop()
+            raise self._error(exc) from None
         finally:
-            try:
-                self.rec.flush()
-            finally:
-                self.rec.disconnect()
-                self.rec = None
+            if self.rec is not None:  # an interrupt inside: close without waiting
+                self._drop()
+
+
+def _reason(exc: BaseException) -> str:
+    return getattr(exc, "strerror", None) or str(exc)
 
 
 def _span(scalars: Sequence[str]) -> str:
