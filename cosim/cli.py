@@ -15,7 +15,7 @@ import errno
 import os
 import sys
 from pathlib import Path
-from typing import Sequence
+from typing import NoReturn, Sequence
 
 from components.errors import CosimError
 
@@ -292,7 +292,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     if path.is_dir():
         raise CosimError(f"plot: {path} is a directory; give a results CSV (cosim run ... --csv FILE)")
     try:
-        header = path.open().readline().strip().split(",")
+        import csv
+
+        with path.open(newline="") as f:
+            header = next(csv.reader(f), [])
     except (OSError, UnicodeDecodeError) as exc:
         raise CosimError(f"plot: cannot read {path}: {exc}") from None
     if not header or header[0] != "time":
@@ -421,6 +424,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``cosim: error: ...``, exit 2), as every other user mistake."""
+
+    def error(self, message: str) -> "NoReturn":  # type: ignore[override]
+        self.exit(2, f"cosim: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``cosim``."""
     from .registry import registry
@@ -431,7 +441,7 @@ def build_parser() -> argparse.ArgumentParser:
     except CosimError as exc:  # a broken plugin: the generic commands still work
         print(f"cosim: warning: {exc}", file=sys.stderr)
         commands = []
-    p = argparse.ArgumentParser(prog="cosim", description=(
+    p = _Parser(prog="cosim", description=(
         "FMI co-simulation master: build FMUs of registered components, run systems of FMUs and "
         "components, inspect ports. Installed applications add their own commands."))
     p.add_argument("--version", action="version", version=f"cosim {_version()}")

@@ -95,7 +95,8 @@ class CSVWriter(Observer):
 
     Fields are quoted as RFC 4180 says (the :mod:`csv` module: a field with a
     comma, a quote or a line break is quoted, quotes doubled), so any variable
-    name or String value reads back the same; lines end with LF. Numbers are
+    name or String value reads back the same; lines end with CRLF, as RFC 4180
+    says (so a CR inside a field is quoted too). Numbers are
     written in the shortest form that reads back to the same double.
 
     Rows are collected in a numpy block of ``flush_every`` rows, which is
@@ -144,7 +145,7 @@ class CSVWriter(Observer):
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._f = open(self.path, "w", newline="", encoding="utf-8")
-            self._w = csv.writer(self._f, lineterminator="\n")
+            self._w = csv.writer(self._f, lineterminator="\r\n")  # RFC 4180: CRLF; CR and LF in fields get quoted
             self._good = 0
             self._w.writerow(["time", *ex.columns, *self._text])
             self._f.flush()
