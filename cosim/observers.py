@@ -100,7 +100,8 @@ class CSVWriter(Observer):
     written in the shortest form that reads back to the same double.
 
     Rows are collected in a numpy block of ``flush_every`` rows, which is
-    written with one ``writerows`` call and flushed: a run that fails, is
+    formatted in one call (one ``%`` of the whole block; ``csv.writer.writerows``
+    when there are String columns) and flushed: a run that fails, is
     interrupted or killed leaves every block written up to then
     (:attr:`saved_until` is the time of the last row on disk). A file that
     cannot be written (unwritable place, disk full) raises
@@ -139,6 +140,7 @@ class CSVWriter(Observer):
         self._text = list(getattr(ex, "text_columns", []))
         self._ex = ex
         self._buf = np.empty((self.flush_every, 1 + len(ex.columns)))
+        self._fmt = ",".join(["%r"] * (1 + len(ex.columns))) + "\r\n"
         self._tbuf: list[tuple[str, ...]] = []
         self._k = 0
         self.saved_until, self.failed = None, None
@@ -169,11 +171,11 @@ class CSVWriter(Observer):
         if not self._k or self._f is None:
             return
         block = self._buf[:self._k]
-        rows = block.tolist()
-        if self._text:  # String columns after the numbers
-            rows = [r + list(tx) for r, tx in zip(rows, self._tbuf)]
         try:
-            self._w.writerows(rows)
+            if self._text:  # String columns after the numbers: the csv module quotes them
+                self._w.writerows([r + list(tx) for r, tx in zip(block.tolist(), self._tbuf)])
+            else:  # numbers only: the whole block in one formatting call (%r: shortest round-trip repr)
+                self._f.write((self._fmt * self._k) % tuple(block.ravel().tolist()))
             self._f.flush()
             self._good = self._f.buffer.tell()
         except (OSError, csv.Error) as exc:
