@@ -211,7 +211,7 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
     """The run's last words: one line for a failure (naming what each output holds), a summary otherwise."""
     from .errors import OutputError
 
-    good = [f.target for f in files if f.failed is None]
+    good = [f.target for f in files if f.failed is None and f.path is not None]  # files (not a viewer)
     if result.error is not None:
         t = ex.time_of(result.steps)
         tail = f"; results up to t={t:.9g} s saved in {', '.join(good)}" if good else ""
@@ -242,6 +242,8 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
         for p in good:
             print(f"wrote {p}" + (" (the default; choose with --csv FILE or --rrd FILE)"
                                   if p == default_csv else ""))
+        if args.connect is not None:
+            print(f"sent the recording to the viewer at {args.connect}")
     return 0
 
 
