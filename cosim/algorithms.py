@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 if TYPE_CHECKING:  # pragma: no cover - annotations only
     from .execution import Execution
 
-__all__ = ["Algorithm", "Jacobi", "GaussSeidel", "graph_order", "ALGORITHMS"]
+__all__ = ["Algorithm", "Jacobi", "GaussSeidel", "graph_order", "order_problems", "ALGORITHMS"]
 
 
 class Algorithm(ABC):
@@ -46,27 +46,8 @@ class Algorithm(ABC):
         self.order = list(order) if order else None
 
     def order_problems(self, names: Sequence[str]) -> list[str]:
-        """What is wrong with :attr:`order` for slaves ``names`` (empty when it is fine or not given).
-
-        An order must name every slave exactly once: a slave listed twice would
-        step twice per macro step (its time running ahead of the master's).
-        """
-        if self.order is None:
-            return []
-        p = []
-        if not all(isinstance(o, str) for o in self.order):
-            return [f"order must be a list of component names, got {self.order!r}"]
-        twice = sorted({o for o in self.order if self.order.count(o) > 1})
-        unknown = [o for o in self.order if o not in names]
-        missing = [n for n in names if n not in self.order]
-        if twice:
-            p.append(f"order lists {twice} more than once; each component steps once per macro step, "
-                     "so list each exactly once")
-        if unknown:
-            p.append(f"order names unknown component(s) {unknown}; components are: {', '.join(names)}")
-        if missing:
-            p.append(f"order must list every component; missing {missing}")
-        return p
+        """What is wrong with :attr:`order` for slaves ``names`` (see :func:`order_problems`)."""
+        return order_problems(getattr(self, "order", None), names)
 
     def initialize(self, ex: "Execution") -> None:
         """Called once after the slaves are initialised: fix the order, move all values."""
@@ -117,6 +98,31 @@ class GaussSeidel(Algorithm):
                 ex.transfer_to(name)
                 ex.step_slave(name, n)
         ex.publish(n + 1)
+
+
+def order_problems(order: Sequence[str] | None, names: Sequence[str]) -> list[str]:
+    """What is wrong with a stepping order for slaves ``names`` (empty when it is fine or None).
+
+    An order must name every slave exactly once: a slave listed twice would
+    step twice per macro step (its time running ahead of the master's).
+    """
+    if order is None:
+        return []
+    order = list(order)
+    if not all(isinstance(o, str) for o in order):
+        return [f"order must be a list of component names, got {order!r}"]
+    p = []
+    twice = sorted({o for o in order if order.count(o) > 1})
+    unknown = [o for o in order if o not in names]
+    missing = [n for n in names if n not in order]
+    if twice:
+        p.append(f"order lists {twice} more than once; each component steps once per macro step, "
+                 "so list each exactly once")
+    if unknown:
+        p.append(f"order names unknown component(s) {unknown}; components are: {', '.join(names)}")
+    if missing:
+        p.append(f"order must list every component; missing {missing}")
+    return p
 
 
 #: The built-in algorithms by name (the registry starts with these).

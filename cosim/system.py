@@ -38,7 +38,7 @@ from components.base import split_element
 from components.errors import CosimError
 from components.units import parse_unit
 
-from .algorithms import Algorithm
+from .algorithms import Algorithm, order_problems
 from .errors import ArgumentTypeError, ConfigurationError
 from .execution import DEFAULT_MAX_STEPS, Execution, Link, Member, seconds, step_count
 from .registry import registry
@@ -341,7 +341,7 @@ class System:
             elif spec.model is not None and not isinstance(spec.model, str):
                 p.append(f"{spec.name}: 'model' must be a model name string, got {spec.model!r}")
         if self.order is not None:
-            p += Algorithm.order_problems(_Order(self.order), list(self.components))
+            p += order_problems(self.order, list(self.components))
         return p
 
     def _algorithm(self) -> Algorithm:
@@ -544,13 +544,6 @@ def _integer(x: Any) -> bool:
 def _expect(arg: str, value: Any, types: Any, what: str) -> None:
     if not isinstance(value, types):
         raise ArgumentTypeError(f"{arg} must be {what}, got {type(value).__name__} {value!r}")
-
-
-class _Order:
-    """An order to check with :meth:`Algorithm.order_problems` (no algorithm object yet)."""
-
-    def __init__(self, order: list) -> None:
-        self.order = order
 
 
 def read_system_file(path: Path) -> str:
