@@ -214,7 +214,12 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
     good = [f.target for f in files if f.failed is None and f.path is not None]  # files (not a viewer)
     if result.error is not None:
         t = ex.time_of(result.steps)
-        tail = f"; results up to t={t:.9g} s saved in {', '.join(good)}" if good else ""
+        ok = [f for f in files if f.failed is None and f.path is not None]
+        tail = ""
+        for until in dict.fromkeys(f.saved_until for f in ok):  # each file says up to when it holds rows
+            names = ", ".join(f.target for f in ok if f.saved_until == until)
+            tail += (f"; results up to t={until:.9g} s saved in {names}" if until is not None
+                     else f"; {names} hold{'s' if ',' not in names else ''} no rows (the run stopped before its first)")
         for f in files:  # a second output that failed too: what it holds
             if f.failed is not None and not (isinstance(result.error, OutputError) and f.target in str(result.error)):
                 tail += f"; {f.target} failed too: {f.held()}"

@@ -307,6 +307,43 @@ def test_output_paths(osc, tmp_path, case, message):
     assert not (tmp_path.parent / "escape.csv").exists()
 
 
+def test_viewer_that_accepts_but_never_answers_is_a_bounded_fault(osc, tmp_path):
+    """A TCP port that accepts and says nothing (not a Rerun viewer): rerun connects lazily, so the
+    failure comes at the first flush, which waits at most 10 s; one line, the CSV kept."""
+    import threading
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    srv.settimeout(0.5)
+    stop, conns = threading.Event(), []
+
+    def accept() -> None:
+        while not stop.is_set():
+            try:
+                conns.append(srv.accept()[0])
+            except OSError:
+                pass
+
+    th = threading.Thread(target=accept, daemon=True)
+    th.start()
+    try:
+        url = f"rerun+http://127.0.0.1:{srv.getsockname()[1]}/proxy"
+        code, _, err = cosim(["run", osc, "--master", "inprocess", "--quiet", "--stop-time", "0.1", "--csv", "a.csv",
+                              "--connect", url], tmp_path, timeout=90)
+    finally:
+        stop.set()
+        th.join(5)
+        for c in conns:
+            c.close()
+        srv.close()
+    assert code == 1
+    # the recorder fails as it starts, before the first row: the CSV says so and is a valid empty table
+    one_line(err, f"cannot write the recording to the viewer at {url}", "a.csv holds no rows")
+    head, rows = read_csv(tmp_path / "a.csv")
+    assert head[0] == "time" and len(rows) == 0
+
+
 @pytest.mark.parametrize("flag", ["--csv", "--rrd"])
 def test_full_device_is_a_fault_with_one_line(osc, tmp_path, flag):
     """/dev/full: every write fails with ENOSPC; one line saying nothing was saved there, exit 1."""
