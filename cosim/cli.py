@@ -94,14 +94,13 @@ def _check_viewer(address: str, timeout: float = 3.0) -> None:
                          "start one with `rerun` or write a file with --rrd") from None
 
 
-def _input_files(system, ex) -> list[tuple[str, Path]]:
-    """``(what, path)`` of every file the run reads: the system file, FMUs, path parameters (a table's CSV)."""
+def _input_files(system_path: str, system, ex) -> list[tuple[str, Path]]:
+    """``(what, path)`` of every file the run reads: the system file (TOML or any other format the
+    command reads), FMUs, path parameters (a table's CSV)."""
     from .registry import registry
     from .slaves import FMUSlave
 
-    out: list[tuple[str, Path]] = []
-    if system.source_path is not None:
-        out.append(("the system file", Path(system.source_path)))
+    out: list[tuple[str, Path]] = [("the system file", Path(system_path))]
     for name, slave in ex.slaves.items():
         if isinstance(slave, FMUSlave):
             out.append((f"the FMU of {name}", Path(slave.path)))
@@ -191,7 +190,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         observers.append(ProgressBar())
     ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers)
     try:
-        reads = _input_files(system, ex)
+        reads = _input_files(args.system, system, ex)
         if args.fmu_dir:
             reads += [("an FMU of --fmu-dir", q) for q in Path(args.fmu_dir).glob("*.fmu")]
         for flag, out in outputs.items():
