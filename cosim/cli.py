@@ -98,11 +98,10 @@ def _input_files(system_path: str, system, ex) -> list[tuple[str, Path]]:
     """``(what, path)`` of every file the run reads: the system file (TOML or any other format the
     command reads), FMUs, path parameters (a table's CSV)."""
     from .registry import registry
-    from .slaves import FMUSlave
 
     out: list[tuple[str, Path]] = [("the system file", Path(system_path))]
     for name, slave in ex.slaves.items():
-        if isinstance(slave, FMUSlave):
+        if getattr(slave, "kind", "") == "fmu" and getattr(slave, "path", None) is not None:  # FMI 2 or 3
             out.append((f"the FMU of {name}", Path(slave.path)))
     for spec in system.components.values():
         if spec.model is None or not registry.has_model(spec.model):
