@@ -65,8 +65,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not (args.csv or args.rrd or args.connect):
         # results always go somewhere: <system name>.csv in the current folder, said at the end
         default_csv = args.csv = f"{system.name}.csv"
+    csv_ob = rrd_ob = None
     if args.csv:
-        observers.append(CSVWriter(args.csv))
+        observers.append(csv_ob := CSVWriter(args.csv))
     extras = []
     if args.rrd or args.connect:
         from .rerun_observer import RerunRecorder
@@ -74,26 +75,35 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from .registry import registry
 
         extras = registry.extras_for(system)
-        observers.append(RerunRecorder(path=args.rrd, address=args.connect, extras=extras,
-                                       recording_name=system.name, system_text=system_text,
-                                       system_label=str(args.system)))
+        observers.append(rrd_ob := RerunRecorder(path=args.rrd, address=args.connect, extras=extras,
+                                                 recording_name=system.name, system_text=system_text,
+                                                 system_label=str(args.system)))
     if not args.quiet:
         observers.append(ProgressBar())
-    ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers)
+    ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers,
+                      isolate=True if args.isolate else None)
     if system.times_note and not args.quiet:
         print(f"cosim: {system.times_note}", file=sys.stderr)
-    ex.initialize()  # bad parameter values surface here: exit 2, before any output is written
+    from .signals import deferral, stopped_words
+
     try:
+        # a signal during start-up was only noted (cosim.signals): stop here, nothing written yet
+        deferral.check("before the run started; nothing was written")
+        ex.initialize()  # bad parameter values surface here: exit 2, before any output is written
         result = ex.run(raise_errors=False)
     finally:
         ex.terminate()
-    saved = [str(p) for p in (args.csv, args.rrd) if p]
+    started = ex.started_observers
+    saved = [str(p) for p, ob in ((args.csv, csv_ob), (args.rrd, rrd_ob)) if p and ob in started]
     if result.error is not None:
         t = ex.time_of(result.steps)
-        tail = f"; results up to t={t:.9g} s saved in {', '.join(saved)}" if saved else ""
+        tail = f"; results up to t={t:.9g} s saved in {', '.join(saved)}" if saved else "; nothing was written"
         if isinstance(result.error, KeyboardInterrupt):
-            print(f"cosim: interrupted at t={t:.9g} s{tail}", file=sys.stderr)
-            return 130
+            signum = getattr(result.error, "signum", 2)
+            deferral.take()
+            where = f"at t={t:.9g} s" if saved else "before the first step"
+            print(f"cosim: {stopped_words(signum)} {where}{tail}", file=sys.stderr)
+            return 128 + signum
         if isinstance(result.error, CosimError):
             print(f"cosim: error: {result.error}{tail}", file=sys.stderr)
             return 1
@@ -109,6 +119,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         for p in saved:
             print(f"wrote {p}" + (" (the default; choose with --csv FILE or --rrd FILE)"
                                   if p == default_csv else ""))
+    late = deferral.take()
+    if late is not None:  # arrived while the slaves were terminated: the results are complete
+        print(f"cosim: {stopped_words(late)} after the run had finished; results complete"
+              + (f" in {', '.join(saved)}" if saved else ""), file=sys.stderr)
+        return 128 + late
     return 0
 
 
@@ -323,6 +338,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--rrd", help="write a Rerun recording here")
     r.add_argument("--connect", help="stream to a Rerun viewer at this gRPC address instead")
     r.add_argument("--fmu-dir", help="use prebuilt FMUs from this folder (default: build into the cache)")
+    r.add_argument("--isolate", action="store_true",
+                   help="run each FMU in its own worker process: an FMU that crashes, aborts or exits "
+                        "ends the run with a message naming it, results up to then saved "
+                        "(also `isolate = true` in [system] or a component's table)")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     r.set_defaults(func=_cmd_run)
 
@@ -367,24 +386,40 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``cosim``; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
-    try:
-        return args.func(args)
-    except KeyboardInterrupt:
-        print("cosim: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # `cosim ports | head`: the reader left; not an error of ours
-        import os
+    from .signals import deferral, stopped_words
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
-    except CosimError as exc:
-        print(f"cosim: error: {exc}", file=sys.stderr)
-        return 2
+    # from the first line, SIGINT/SIGTERM/SIGHUP are only noted, never raised inside an import
+    # or an FMU (cosim.signals); `run` acts on them between steps, other commands get
+    # Python's default behaviour back once parsed
+    deferral.hold()
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if deferral.pending is None and getattr(args, "func", None) is not _cmd_run:
+            deferral.release()
+        if deferral.pending is not None:
+            signum = deferral.take()
+            print(f"cosim: {stopped_words(signum)} before the run started; nothing was written", file=sys.stderr)
+            return 128 + signum
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 2
+        try:
+            return args.func(args)
+        except KeyboardInterrupt as exc:
+            signum = getattr(exc, "signum", 2)
+            print(f"cosim: {exc}" if str(exc) else "cosim: interrupted", file=sys.stderr)
+            return 128 + signum
+        except BrokenPipeError:  # `cosim ports | head`: the reader left; not an error of ours
+            import os
+
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 0
+        except CosimError as exc:
+            print(f"cosim: error: {exc}", file=sys.stderr)
+            return 2
+    finally:
+        deferral.release(deliver=False)
 
 
 def console_main() -> None:

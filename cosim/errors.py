@@ -42,7 +42,14 @@ class NonFiniteError(SlaveStepError):
 
 
 class Interrupted(CosimError, KeyboardInterrupt):
-    """The run was interrupted (Ctrl-C); results up to then were saved."""
+    """The run was interrupted (Ctrl-C, SIGTERM, SIGHUP: ``signum``); results up to then were saved."""
+
+    def __init__(self, message: str = "interrupted", signum: int = 2) -> None:
+        super().__init__(message)
+        self.signum = int(signum)
+
+    def __reduce__(self):  # picklable with its signal (study rows, worker processes)
+        return (type(self), (str(self), self.signum))
 
 
 class TerminationRequested(CosimError):

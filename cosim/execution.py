@@ -17,8 +17,6 @@ object. It does not know :class:`~cosim.system.System`, which builds it
 from __future__ import annotations
 
 import math
-import signal
-import threading
 import time as _time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
@@ -30,6 +28,7 @@ from components.errors import CosimError
 from .algorithms import Algorithm, graph_order
 from .errors import ConfigurationError, Interrupted, NonFiniteError, TerminationRequested
 from .observers import Observer, Table
+from .signals import deferred, signal_name
 from .slaves import Slave
 
 __all__ = ["Execution", "Member", "Link", "RunResult"]
@@ -139,42 +138,6 @@ class RunResult:
                            + (" ..." if len(self.columns) > 20 else "")) from None
 
 
-class _DeferredInterrupt:
-    """Ctrl-C during a run takes effect between macro steps, not inside a step or an observer.
-
-    In the main thread with Python's default SIGINT handler, the first SIGINT
-    only sets :attr:`pending`, which the run loop checks after every step; so
-    no slave is interrupted mid-step and no observer mid-row (an interrupted
-    recorder used to write a batch twice). A second SIGINT raises at once, for
-    a step that never returns. Anywhere else nothing changes.
-    """
-
-    def __init__(self) -> None:
-        self.pending = False
-        self._old: Any = None
-
-    def __enter__(self) -> "_DeferredInterrupt":
-        if threading.current_thread() is threading.main_thread() \
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            self._old = signal.signal(signal.SIGINT, self._handle)
-        return self
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        if self.pending:
-            raise KeyboardInterrupt
-        self.pending = True
-
-    def check(self) -> None:
-        """Raise :class:`KeyboardInterrupt` if a Ctrl-C arrived since the last check."""
-        if self.pending:
-            raise KeyboardInterrupt
-
-    def __exit__(self, *exc: Any) -> None:
-        if self._old is not None:
-            signal.signal(signal.SIGINT, self._old)
-            self._old = None
-
-
 class Execution:
     """A built, checked system ready to run (usually made by :meth:`cosim.system.System.build`).
 
@@ -220,6 +183,8 @@ class Execution:
         self._compile()
         self.n = 0
         self.started = False
+        #: the observers the last :meth:`run` started (their files exist)
+        self.started_observers: list[Observer] = []
         self.terminated: TerminationRequested | None = None
 
     # ------------------------------------------------------------ value movement
@@ -399,6 +364,10 @@ class Execution:
         """
         if self.started:
             return
+        with deferred():  # a signal now must not raise inside an FMU's start-up (cosim.signals)
+            self._initialize()
+
+    def _initialize(self) -> None:
         problems = []
         ready = []
         for name, member in self.members.items():
@@ -444,17 +413,20 @@ class Execution:
         table = Table()
         observers = [table, *self.observers]
         started: list[Observer] = []
+        self.started_observers = started
         error: BaseException | None = None
-        guard = _DeferredInterrupt()
-        try:
-            with guard:
+        # SIGINT/SIGTERM/SIGHUP are only noted inside this block and acted on between macro
+        # steps (never inside a slave's code: cosim.signals); observers finish inside it too
+        with deferred() as sig:
+            try:
                 self.initialize()
+                sig.check()  # a signal during start-up: stop before any file is opened
                 for ob in observers:
                     ob.start(self)
                     started.append(ob)
                 self._record(observers, self.n)
                 while self.n < last and self.terminated is None:
-                    guard.check()
+                    sig.check()
                     n = self.n
                     try:
                         self.algorithm.step(self, n)
@@ -469,18 +441,23 @@ class Execution:
                     self.n = n + 1
                     if self.n % every == 0 or self.n == last:
                         self._record(observers, self.n)
-        except KeyboardInterrupt:
-            error = Interrupted(f"{self.name}: interrupted at t={self.time_of(self.n):.9g} s; "
-                                "results up to then were saved")
-        except BaseException as exc:
-            error = exc
-        finally:
-            for ob in started:
-                try:
-                    ob.finish(self, error)
-                except Exception as exc:  # an observer failing must not hide the run's error
-                    if error is None:
-                        error = exc
+            except KeyboardInterrupt as exc:
+                signum = getattr(exc, "signum", 2)
+                if signum == 2:
+                    sig.take()  # the error carries it; SIGTERM/SIGHUP stay pending for the caller
+                how = "interrupted" if signum == 2 else f"stopped by {signal_name(signum)}"
+                where = f"at t={self.time_of(self.n):.9g} s; results up to then were saved" if started \
+                    else "before the first step; nothing was written"
+                error = Interrupted(f"{self.name}: {how} {where}", signum=signum)
+            except BaseException as exc:
+                error = exc
+            finally:
+                for ob in started:
+                    try:
+                        ob.finish(self, error)
+                    except Exception as exc:  # an observer failing must not hide the run's error
+                        if error is None:
+                            error = exc
         result = RunResult(self.columns, table.times(), table.values(len(self.columns)),
                            _time.perf_counter() - t_wall, self.n, error, dict(self.calls),
                            self.terminated, list(self.text_columns), table.text())
@@ -516,12 +493,13 @@ class Execution:
             self.transfer_to(name)
 
     def terminate(self) -> None:
-        """Terminate and free every slave."""
-        for s in self.slaves.values():
-            try:
-                s.terminate()
-            except Exception:
-                pass
+        """Terminate and free every slave (a signal meanwhile is acted on afterwards)."""
+        with deferred():
+            for s in self.slaves.values():
+                try:
+                    s.terminate()
+                except Exception:
+                    pass
 
     def __enter__(self) -> "Execution":
         return self

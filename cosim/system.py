@@ -57,6 +57,7 @@ class ComponentSpec:
     step_multiple: int = 1
     instance: Any = None
     base_dir: Path | None = None  # relative paths among the parameters (a Table's file) start here
+    isolate: bool | None = None  # None: as the system says (cosim.isolation)
 
 
 #: Explicit type conversions a connection may ask for (``convert = "real"``), by target type.
@@ -98,6 +99,9 @@ class System:
         connected signals, or the listed ports/elements.
     record_every : int
         Record every n-th base step.
+    isolate : bool
+        Run every FMU slave in its own worker process (:mod:`cosim.isolation`); a
+        member's own ``isolate`` overrides it.
     """
 
     #: The master's times when neither the system nor (single-FMU system) the FMU gives them.
@@ -107,8 +111,9 @@ class System:
                  macro_step: float | None = None,
                  algorithm: str | Algorithm = "jacobi", order: Sequence[str] | None = None,
                  record: str | Sequence[str] = "outputs", record_every: int = 1,
-                 name: str = "system") -> None:
+                 name: str = "system", isolate: bool = False) -> None:
         self.name = name
+        self.isolate = isolate
         #: times not given (None): from a single FMU's DefaultExperiment, else DEFAULT_TIMES
         self._times = {"start_time": start_time, "stop_time": stop_time, "macro_step": macro_step}
         #: where the times came from, set by :meth:`build` (a sentence, for the CLI)
@@ -171,7 +176,7 @@ class System:
     # ------------------------------------------------------------------ building
     def add(self, name: str, model: str | None = None, fmu: str | Path | None = None,
             parameters: dict[str, Any] | None = None, step_multiple: int = 1,
-            component: Any = None) -> "System":
+            component: Any = None, isolate: bool | None = None) -> "System":
         """Add a member: a catalogued ``model``, an ``fmu`` file, or a ``component`` object.
 
         A component object (any :class:`components.base.Component`) always runs
@@ -180,7 +185,8 @@ class System:
         if name in self.components:
             self._duplicates.append(name)
         self.components[name] = ComponentSpec(name, model, Path(fmu) if fmu is not None else None,
-                                              dict(parameters or {}), step_multiple, component, self.base_dir)
+                                              dict(parameters or {}), step_multiple, component, self.base_dir,
+                                              isolate)
         return self
 
     def connect(self, source: str, target: str, convert: str | None = None) -> "System":
@@ -212,7 +218,8 @@ class System:
             problems.append(f"{path.name}: 'system' must be a table [system], got {type(s).__name__}")
             s = {}
         s = dict(s)
-        known_sys = {"name", "start_time", "stop_time", "macro_step", "algorithm", "order", "record", "record_every"}
+        known_sys = {"name", "start_time", "stop_time", "macro_step", "algorithm", "order", "record", "record_every",
+                     "isolate"}
         for k in list(s):
             if k not in known_sys:
                 problems.append(f"[system]: unknown key {k!r}; keys are {sorted(known_sys)}")
@@ -225,7 +232,7 @@ class System:
             comps = {}
         if not comps:
             problems.append(f"{path.name}: no [components.NAME] tables")
-        known_comp = {"model", "fmu", "parameters", "step_multiple"}
+        known_comp = {"model", "fmu", "parameters", "step_multiple", "isolate"}
         for name, spec in comps.items():
             if not isinstance(spec, dict):
                 problems.append(f"components.{name}: must be a table [components.{name}], got {type(spec).__name__}")
@@ -245,7 +252,8 @@ class System:
                 fmu = Path(fmu)
                 if not fmu.is_absolute():
                     fmu = system.base_dir / fmu
-            system.add(name, spec.get("model"), fmu, params, spec.get("step_multiple", 1))
+            system.add(name, spec.get("model"), fmu, params, spec.get("step_multiple", 1),
+                       isolate=spec.get("isolate"))
         conns = data.get("connections", [])
         if not isinstance(conns, list):
             problems.append(f"{path.name}: 'connections' must be an array of tables [[connections]]")
@@ -291,6 +299,10 @@ class System:
             self.order = None
         for d in self._duplicates:
             p.append(f"component name {d!r} is used twice")
+        if not isinstance(self.isolate, bool):
+            p.append(f"isolate must be true or false, got {self.isolate!r}")
+        p += [f"{s.name}: isolate must be true or false, got {s.isolate!r}" for s in self.components.values()
+              if s.isolate is not None and not isinstance(s.isolate, bool)]
         for spec in self.components.values():
             if not spec.name.isidentifier():
                 p.append(f"component name {spec.name!r} is not an identifier")
@@ -319,7 +331,8 @@ class System:
         return registry.algorithm(self.algorithm, order=self.order)
 
     def build(self, master: str = "inprocess", fmu_dir: str | Path | None = None,
-              observers: Sequence[Any] = (), resolvers: Sequence[Resolver] = DEFAULT_RESOLVERS) -> Execution:
+              observers: Sequence[Any] = (), resolvers: Sequence[Resolver] = DEFAULT_RESOLVERS,
+              isolate: bool | None = None) -> Execution:
         """Check everything, create the slaves and return a ready :class:`~cosim.execution.Execution`.
 
         Parameters
@@ -334,6 +347,9 @@ class System:
             Observers to attach (see :mod:`cosim.observers`).
         resolvers : sequence of Resolver
             How members become slaves (default :data:`cosim.resolve.DEFAULT_RESOLVERS`).
+        isolate : bool, optional
+            Run every FMU slave in its own worker process (:mod:`cosim.isolation`);
+            ``None``: as the system and its members say.
         """
         self._default_times()
         problems = self._check_settings()
@@ -354,6 +370,17 @@ class System:
                 m.slave.terminate()
             raise ConfigurationError(problems, what=self.name)
 
+        if problems:
+            give_up()
+        for spec in self.components.values():  # FMU slaves into worker processes, where asked
+            want = isolate if isolate is not None else spec.isolate if spec.isolate is not None else self.isolate
+            if want:
+                from .isolation import isolated
+
+                try:
+                    members[spec.name].slave = isolated(members[spec.name].slave)
+                except CosimError as exc:
+                    problems.append(str(exc))
         if problems:
             give_up()
         problems += self._check_parameters(members)

@@ -1,0 +1,488 @@
+"""FMU slaves in worker processes: an FMU that crashes cannot take the master down.
+
+pythonfmu FMUs run Python inside the host's interpreter, so a segfault, an
+``abort()``, an ``exit(7)`` or the pythonfmu teardown abort in one of them ends
+the master, and everything not yet flushed with it. An :class:`IsolatedSlave`
+is an :class:`~cosim.slaves.FMUSlave` whose FMU is loaded by the same class in
+a worker process of its own; the master keeps the model description (ports,
+variables, checks) and talks to the worker through two pipes.
+
+Protocol: length-prefixed pickled tuples (both ends are this module). The
+per-step traffic is *one request and one reply per slave and step*: the
+inputs set since the last request travel with the ``step`` request, and the
+reply carries every output any reader of the master asked for, which the
+readers then serve from memory. A read that must see inputs just set (an
+input, a local, or an output with direct feedthrough) sends a ``get`` with
+the pending inputs first, so values are exactly those of an in-process FMU.
+
+When the worker dies, the next request sees the pipe close; the master
+raises :class:`SlaveDied` (a :class:`~cosim.errors.SlaveStepError`) naming
+the slave, what it was doing, the time and the exit status or signal. The
+run then ends like any failed step: observers keep every row up to the last
+finished step and the CLI exits 1.
+
+Workers run in their own session (a Ctrl-C on the terminal reaches only the
+master, which ends the run between steps and then the workers), ignore
+SIGINT/SIGTERM/SIGHUP, and die with the master (``PR_SET_PDEATHSIG`` on Linux;
+elsewhere they leave at the end of their input). A worker leaves with
+``os._exit`` after ``fmi2Terminate``/``fmi2FreeInstance``, so pythonfmu's
+teardown never runs. While the master waits for a worker, a second signal
+(Ctrl-C twice) abandons it: the worker is killed and the run ends as
+interrupted, so a step that never returns cannot hold the master.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import select
+import signal
+import struct
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from components.errors import ComponentError, CosimError, PortError
+
+from .errors import FMUError, Interrupted, NonFiniteError, SlaveStepError, TerminationRequested
+from .signals import deferral, signal_name
+from .slaves import FMUSlave
+
+__all__ = ["IsolatedSlave", "SlaveDied", "isolated"]
+
+_HEAD = struct.Struct("<I")
+#: exceptions a worker may send back, rebuilt by name
+_ERRORS: dict[str, type] = {c.__name__: c for c in (FMUError, SlaveStepError, NonFiniteError, TerminationRequested,
+                                                     PortError, ComponentError, CosimError)}
+
+
+class SlaveDied(SlaveStepError):
+    """The worker process of an isolated slave died (``exitcode``: its status, negative for a signal)."""
+
+    def __init__(self, message: str, slave: str = "", time: float = float("nan"), exitcode: int | None = None) -> None:
+        super().__init__(message, slave=slave, time=time)
+        self.exitcode = exitcode
+
+
+# ------------------------------------------------------------------------------ framing
+def _send(fd: int, obj: Any) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    view = memoryview(_HEAD.pack(len(data)) + data)
+    while view:
+        n = os.write(fd, view)
+        view = view[n:]
+
+
+def _read_exact(fd: int, n: int) -> bytes:
+    chunks = []
+    while n:
+        b = os.read(fd, n)
+        if not b:
+            raise EOFError
+        chunks.append(b)
+        n -= len(b)
+    return b"".join(chunks)
+
+
+def _recv(fd: int) -> Any:
+    (n,) = _HEAD.unpack(_read_exact(fd, _HEAD.size))
+    return pickle.loads(_read_exact(fd, n))
+
+
+# ------------------------------------------------------------------------------ worker
+def _die_with_parent() -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except Exception:  # not Linux: the worker leaves at EOF
+        pass
+
+
+def _error_reply(exc: BaseException) -> tuple:
+    kind = type(exc).__name__ if type(exc).__name__ in _ERRORS else "FMUError"
+    msg = str(exc) if isinstance(exc, CosimError) else f"{type(exc).__name__}: {exc}"
+    return ("err", kind, msg, getattr(exc, "slave", ""), getattr(exc, "time", float("nan")))
+
+
+def _worker_main(rfd: int, wfd: int, parent: int) -> None:
+    """The worker: load the FMU with :class:`FMUSlave`, answer requests until ``terminate`` or EOF."""
+    _die_with_parent()
+    if os.getppid() != parent:  # the master died before prctl
+        os._exit(0)
+    slave: FMUSlave | None = None
+    read_all: Callable[[], np.ndarray] = lambda: np.zeros(0)  # noqa: E731
+    writers: list[Callable] = []
+    treaders: list[Callable] = []
+    twriters: list[Callable] = []
+
+    def apply(writes: Sequence[tuple[int, Any]]) -> None:
+        for i, values in writes:
+            writers[i](values)
+
+    while True:
+        try:
+            req = _recv(rfd)
+        except EOFError:
+            break
+        op = req[0]
+        try:
+            if op == "open":
+                _, name, path = req
+                slave = FMUSlave(name, path)
+                out: Any = None
+            elif op == "access":  # the master's readers and writers, by index
+                _, reads, writes, treads, twrites = req
+                read_all = slave.reader(reads)
+                writers = [slave.writer(s) for s in writes]
+                treaders = [slave.text_reader(s) for s in treads]
+                twriters = [slave.text_writer(s) for s in twrites]
+                out = None
+            elif op == "step":
+                _, writes, t, h = req
+                apply(writes)
+                slave.do_step(t, h)
+                out = read_all()
+            elif op == "get":
+                apply(req[1])
+                out = read_all()
+            elif op == "setup":
+                slave.setup(req[1], req[2])
+                out = None
+            elif op == "params":
+                slave.set_parameters(req[1])
+                out = None
+            elif op == "enter":
+                apply(req[1])
+                slave.enter_initialization()
+                out = None
+            elif op == "init":
+                apply(req[1])
+                slave.initialize()
+                out = read_all()
+            elif op == "tget":
+                out = treaders[req[1]]()
+            elif op == "tset":
+                twriters[req[1]](req[2])
+                out = None
+            elif op == "getstate":
+                apply(req[1])
+                out = slave.get_state()
+            elif op == "setstate":
+                slave.set_state(req[1])
+                out = read_all()
+            elif op == "terminate":
+                if slave is not None:
+                    slave.terminate()
+                _send(wfd, ("ok", None))
+                break
+            else:
+                raise FMUError(f"isolated worker: unknown request {op!r}")
+            reply: tuple = ("ok", out)
+        except Exception as exc:
+            reply = _error_reply(exc)
+        _send(wfd, reply)
+    from .slaves import exit_without_teardown
+
+    exit_without_teardown(0)  # never run pythonfmu's teardown (it can abort after the work is done)
+    os._exit(0)
+
+
+_WORKER_CODE = (
+    "import signal, sys\n"
+    "for s in ('SIGINT', 'SIGTERM', 'SIGHUP'):\n"
+    "    if hasattr(signal, s): signal.signal(getattr(signal, s), signal.SIG_IGN)\n"
+    "from cosim.isolation import _worker_main\n"
+    "_worker_main(int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]))\n"
+)
+
+
+# ------------------------------------------------------------------------------ master side
+class IsolatedSlave(FMUSlave):
+    """An FMU slave whose FMU runs in a worker process (see module docstring).
+
+    Parameters
+    ----------
+    name : str
+        Instance name in the system.
+    path : path
+        The ``.fmu`` file.
+    """
+
+    kind = "fmu"
+    #: seconds the master waits for a worker to terminate before killing it
+    terminate_timeout = 10.0
+
+    def __init__(self, name: str, path: str | Path) -> None:
+        super().__init__(name, path)
+        self._start_worker()
+
+    @classmethod
+    def from_slave(cls, slave: FMUSlave) -> "IsolatedSlave":
+        """The isolated twin of a (not yet set up) :class:`FMUSlave`, sharing its model description."""
+        twin = cls.__new__(cls)
+        twin.__dict__.update(slave.__dict__)
+        twin._start_worker()
+        return twin
+
+    def _start_worker(self) -> None:
+        import cosim
+
+        self._reads: list[str] = []
+        self._read_index: dict[str, int] = {}
+        self._writes: list[list[str]] = []
+        self._treads: list[list[str]] = []
+        self._twrites: list[list[str]] = []
+        self._pending: dict[int, Any] = {}
+        self._out = np.zeros(0)
+        self._fresh = False
+        self._sent_access: tuple[int, ...] = ()  # how many accessors of each kind the worker knows
+        self._t = float("nan")
+        self._doing = "start-up"
+        self._dead: SlaveDied | None = None
+        self._unanswered = 0  # requests sent without waiting (the "open" at start-up)
+        c2w_r, c2w_w = os.pipe()
+        w2c_r, w2c_w = os.pipe()
+        env = dict(os.environ)
+        root = str(Path(cosim.__file__).resolve().parent.parent)  # the worker imports this very cosim
+        env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", _WORKER_CODE, str(c2w_r), str(w2c_w), str(os.getpid())],
+                pass_fds=(c2w_r, w2c_w), stdin=subprocess.DEVNULL, env=env, start_new_session=True)
+        except OSError as exc:
+            for fd in (c2w_r, c2w_w, w2c_r, w2c_w):
+                os.close(fd)
+            raise FMUError(f"slave {self.name!r}: cannot start its worker process: {exc}") from None
+        os.close(c2w_r)
+        os.close(w2c_w)
+        self._wfd, self._rfd = c2w_w, w2c_r
+        self._request(("open", self.name, str(self.path)), "loading the FMU", wait=False)
+
+    # -- the wire ---------------------------------------------------------------------
+    def _request(self, msg: tuple, doing: str, wait: bool = True) -> Any:
+        if self._dead is not None:
+            raise self._dead
+        if self._wfd < 0:
+            raise FMUError(f"slave {self.name!r}: {doing}: the slave was terminated")
+        self._doing = doing
+        try:
+            _send(self._wfd, msg)
+        except (BrokenPipeError, OSError):
+            self._died()
+        if not wait:
+            self._unanswered += 1
+            return None
+        while self._unanswered:
+            self._unanswered -= 1
+            self._answer(self._receive())
+        return self._answer(self._receive())
+
+    def _receive(self) -> tuple:
+        while True:
+            ready, _, _ = select.select([self._rfd], [], [], 0.25)
+            if ready:
+                break
+            if self._proc.poll() is not None:
+                break  # read the EOF (or what it wrote last)
+            if deferral.pending is not None and deferral.count >= 2:
+                self._abandon()
+        try:
+            return _recv(self._rfd)
+        except (EOFError, OSError):
+            self._died()
+
+    def _answer(self, reply: tuple) -> Any:
+        if reply[0] == "ok":
+            return reply[1]
+        _, kind, msg, slave, t = reply
+        cls = _ERRORS.get(kind, FMUError)
+        if cls in (SlaveStepError, NonFiniteError, TerminationRequested):
+            raise cls(msg, slave=slave, time=t)
+        raise cls(msg)
+
+    def _died(self) -> None:
+        try:
+            code = self._proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            code = self._proc.wait()
+        how = f"killed by {signal_name(-code)}" if code < 0 else f"exit status {code}"
+        at = f" at t={self._t:.9g} s" if self._t == self._t else ""
+        self._close()
+        self._dead = SlaveDied(f"slave {self.name!r}: its worker process died while {self._doing}{at} ({how})",
+                               slave=self.name, time=self._t, exitcode=code)
+        raise self._dead
+
+    def _abandon(self) -> None:
+        """A second signal while waiting: kill the worker and end the run as interrupted."""
+        self._proc.kill()
+        self._proc.wait()
+        self._close()
+        s = deferral.pending or signal.SIGINT
+        self._dead = SlaveDied(f"slave {self.name!r}: its worker was abandoned while {self._doing}",
+                               slave=self.name, time=self._t, exitcode=-signal.SIGKILL)
+        raise Interrupted(f"slave {self.name!r} abandoned while {self._doing} after a repeated {signal_name(s)}",
+                          signum=s)
+
+    def _close(self) -> None:
+        for fd in (self._wfd, self._rfd):
+            if fd >= 0:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        self._wfd = self._rfd = -1
+
+    def _writes_out(self) -> list[tuple[int, Any]]:
+        w = list(self._pending.items())
+        self._pending.clear()
+        return w
+
+    def _access(self) -> None:
+        """Tell the worker about readers and writers made since the last time."""
+        known = (len(self._reads), len(self._writes), len(self._treads), len(self._twrites))
+        if self._sent_access != known:
+            self._request(("access", list(self._reads), self._writes, self._treads, self._twrites),
+                          "preparing its variables")
+            self._sent_access = known
+
+    # -- life cycle -------------------------------------------------------------------
+    def setup(self, start_time: float, stop_time: float) -> None:
+        self._t = float(start_time)
+        self._request(("setup", float(start_time), float(stop_time)), "instantiating the FMU")
+        self._in_init = False
+
+    def enter_initialization(self) -> None:
+        if not self._in_init:
+            self._access()
+            self._request(("enter", self._writes_out()), "entering initialisation")
+            self._in_init = True
+
+    def set_parameters(self, values: dict[str, Any]) -> None:
+        if values:
+            self._request(("params", dict(values)), "setting parameters")
+
+    def initialize(self) -> None:
+        self._access()
+        if not self._in_init:
+            self.enter_initialization()
+        self._set_out(self._request(("init", self._writes_out()), "initialising"))
+
+    def do_step(self, t: float, h: float) -> None:
+        self._t = t
+        self._fresh = False
+        self._set_out(self._request(("step", self._writes_out(), t, h), "stepping"))
+
+    def _set_out(self, out: Any) -> None:
+        self._out = np.asarray(out, dtype=float)
+        self._fresh = True
+
+    def _refresh(self) -> None:
+        self._access()
+        self._set_out(self._request(("get", self._writes_out()), "reading its variables"))
+
+    def terminate(self) -> None:
+        proc = getattr(self, "_proc", None)
+        if proc is None:
+            return
+        if self._wfd >= 0 and proc.poll() is None:
+            try:
+                self._doing = "terminating"
+                _send(self._wfd, ("terminate",))
+                ready, _, _ = select.select([self._rfd], [], [], self.terminate_timeout)
+            except OSError:
+                ready = []
+            if not ready:
+                proc.kill()
+        self._close()
+        try:
+            proc.wait(timeout=self.terminate_timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        self._proc = None
+
+    # -- values -------------------------------------------------------------------------
+    def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        if not scalars:
+            return lambda: np.zeros(0)
+        for s in scalars:
+            if self.variables[s].type not in ("Real", "Integer", "Boolean", "Enumeration"):
+                raise PortError(f"slave {self.name!r}: {self.variables[s].type} variables cannot be recorded "
+                                "or connected numerically")
+        for s in scalars:
+            if s not in self._read_index:
+                self._read_index[s] = len(self._reads)
+                self._reads.append(s)
+                self._fresh = False
+        idx = np.array([self._read_index[s] for s in scalars])
+        # outputs without direct feedthrough do not change when inputs are set: no round trip
+        cached = all(self.variables[s].causality == "output" for s in scalars) and self.no_feedthrough(scalars)
+
+        def read() -> np.ndarray:
+            if not self._fresh or (self._pending and not cached) or len(self._out) < len(self._reads):
+                self._refresh()
+            return self._out[idx]
+        return read
+
+    def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
+        _, typ = self._refs(scalars)
+        if typ not in ("Real", "Integer", "Enumeration", "Boolean"):
+            raise PortError(f"slave {self.name!r}: cannot connect {typ} inputs")
+        i = len(self._writes)
+        self._writes.append(list(scalars))
+        pending = self._pending
+
+        def write(a: np.ndarray) -> None:
+            pending[i] = np.array(a, dtype=float)
+        return write
+
+    def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
+        _, typ = self._refs(scalars)
+        if typ != "String":
+            raise PortError(f"slave {self.name!r}: {typ} variables are not text")
+        i = len(self._treads)
+        self._treads.append(list(scalars))
+
+        def read() -> list[str]:
+            self._access()
+            if self._pending:
+                self._refresh()
+            return self._request(("tget", i), "reading text")
+        return read
+
+    def text_writer(self, scalars: Sequence[str]) -> Callable[[Sequence[str]], None]:
+        _, typ = self._refs(scalars)
+        if typ != "String":
+            raise PortError(f"slave {self.name!r}: {typ} inputs are not text")
+        i = len(self._twrites)
+        self._twrites.append(list(scalars))
+
+        def write(a: Sequence[str]) -> None:
+            self._access()
+            self._fresh = False
+            self._request(("tset", i, [str(x) for x in a]), "setting text")
+        return write
+
+    # -- state --------------------------------------------------------------------------
+    def get_state(self) -> Any:
+        if not self.can_get_set_state:
+            raise ComponentError(f"slave {self.name!r}: the FMU cannot get/set its state (canGetAndSetFMUstate=false)")
+        self._access()
+        return self._request(("getstate", self._writes_out()), "saving its state")
+
+    def set_state(self, state: Any) -> None:
+        self._access()
+        self._pending.clear()
+        self._set_out(self._request(("setstate", state), "restoring its state"))
+
+
+def isolated(slave: Any) -> Any:
+    """``slave`` moved into a worker process if it is an FMU slave not yet isolated, else itself."""
+    if isinstance(slave, FMUSlave) and not isinstance(slave, IsolatedSlave):
+        return IsolatedSlave.from_slave(slave)
+    return slave
