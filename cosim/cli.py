@@ -391,6 +391,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     # from the first line, SIGINT/SIGTERM/SIGHUP are only noted, never raised inside an import
     # or an FMU (cosim.signals); `run` acts on them between steps, other commands get
     # Python's default behaviour back once parsed
+    held_before = deferral.held  # console_main (and python -m cosim) hold it until the process leaves
     deferral.hold()
     try:
         parser = build_parser()
@@ -419,7 +420,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"cosim: error: {exc}", file=sys.stderr)
             return 2
     finally:
-        deferral.release(deliver=False)
+        if not held_before or not deferral.held:
+            deferral.release(deliver=False)
 
 
 def console_main() -> None:
@@ -428,6 +430,9 @@ def console_main() -> None:
     After FMUs were loaded the process leaves without interpreter teardown
     (:func:`cosim.slaves.exit_without_teardown`); everything is saved by then.
     """
+    from .signals import deferral
+
+    deferral.hold()  # until the process leaves: a late signal must not raise in the clean-up
     code = main()
     from .slaves import exit_without_teardown
 

@@ -185,6 +185,7 @@ class Execution:
         self.started = False
         #: the observers the last :meth:`run` started (their files exist)
         self.started_observers: list[Observer] = []
+        self._recorded = -1  # the base step of the last recorded row
         self.terminated: TerminationRequested | None = None
 
     # ------------------------------------------------------------ value movement
@@ -417,6 +418,7 @@ class Execution:
         error: BaseException | None = None
         # SIGINT/SIGTERM/SIGHUP are only noted inside this block and acted on between macro
         # steps (never inside a slave's code: cosim.signals); observers finish inside it too
+        stepping = False
         with deferred() as sig:
             try:
                 self.initialize()
@@ -428,6 +430,7 @@ class Execution:
                 while self.n < last and self.terminated is None:
                     sig.check()
                     n = self.n
+                    stepping = True
                     try:
                         self.algorithm.step(self, n)
                     except TerminationRequested as req:
@@ -439,10 +442,17 @@ class Execution:
                         self._record(observers, self.n, t=req.time)
                         break
                     self.n = n + 1
+                    stepping = False
                     if self.n % every == 0 or self.n == last:
                         self._record(observers, self.n)
             except KeyboardInterrupt as exc:
                 signum = getattr(exc, "signum", 2)
+                if started and not stepping and self._recorded != self.n:
+                    # between steps every slave is at step n: keep that row too (record_every > 1)
+                    try:
+                        self._record(observers, self.n)
+                    except Exception:
+                        pass
                 if signum == 2:
                     sig.take()  # the error carries it; SIGTERM/SIGHUP stay pending for the caller
                 how = "interrupted" if signum == 2 else f"stopped by {signal_name(signum)}"
@@ -467,6 +477,7 @@ class Execution:
         return result
 
     def _record(self, observers: Sequence[Observer], n: int, t: float | None = None) -> None:
+        self._recorded = n
         t = self.time_of(n) if t is None else t
         row = self.read_row()
         if self._text_readers:

@@ -76,6 +76,11 @@ class Deferral:
         return bool(self._old)
 
     @property
+    def held(self) -> bool:
+        """Whether :meth:`hold` is in force."""
+        return self._held
+
+    @property
     def pending(self) -> int | None:
         """The first signal not yet acted on, or ``None``."""
         return self._unhandled[0] if self._unhandled else None

@@ -1,0 +1,253 @@
+"""Crash isolation: FMU slaves in worker processes (cosim.isolation).
+
+Proofs: an isolated run gives bit-identical results to the same FMUs loaded in
+process (Jacobi, Gauss-Seidel, multi-rate, state save/restore); an FMU that
+aborts, segfaults or calls ``exit(7)`` at a chosen time (a test-only component
+exported with :func:`fmus.adapter.build_fmu`) ends the run with a one-line
+message naming the slave, the time and the signal or status, exit 1, and the CSV
+and recording hold every row up to the last finished step; a step that never
+returns is abandoned by a second Ctrl-C. CLI runs are subprocesses bounded by a
+timeout.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.isolation import IsolatedSlave, SlaveDied
+from cosim.rrd import read_scalars
+from cosim.system import System
+
+ROOT = Path(__file__).resolve().parent.parent
+
+CRASHER = '''
+"""Integrates its input and crashes on purpose at t_crash (tests of cosim.isolation only)."""
+import ctypes
+import os
+import time
+
+from components.base import Component, Range, input_port, output_port, parameter
+
+MODES = {0: "none", 1: "abort", 2: "exit7", 3: "segfault", 4: "hang"}
+
+
+class Crasher(Component):
+    """y' = u; at t >= t_crash the step does what ``mode`` says."""
+
+    model_name = "Crasher"
+    model_description = "integrator that crashes on purpose (tests)"
+
+    def declare_ports(self):
+        return [parameter("mode", 0, "", "0 none, 1 abort, 2 exit(7), 3 segfault, 4 hang", type="Integer"),
+                parameter("t_crash", 0.5, "s", "time of the crash", check=Range()),
+                input_port("u", "m", "input"),
+                output_port("y", "m", "integral of u plus the time")]
+
+    def on_initialize(self, t0):
+        self.state = {"y": 0.0}
+        self["y"] = 0.0
+
+    def on_step(self, t, h):
+        if self["mode"] and t >= self["t_crash"] - 1e-12:
+            mode = MODES[self["mode"]]
+            if mode == "abort":
+                os.abort()
+            if mode == "exit7":
+                os._exit(7)
+            if mode == "segfault":
+                ctypes.string_at(0)
+            if mode == "hang":
+                time.sleep(600)
+        self.state["y"] += h * (self["u"] + 1.0)
+        self["y"] = self.state["y"]
+'''
+
+
+@pytest.fixture(scope="module")
+def crasher_fmu(tmp_path_factory) -> Path:
+    site = tmp_path_factory.mktemp("crashsite")
+    pkg = site / "crashpkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text('"""Test-only crashing components."""\n')
+    (pkg / "crasher.py").write_text(textwrap.dedent(CRASHER))
+    out = tmp_path_factory.mktemp("crashfmu")
+    # built in a fresh interpreter: this process must not import the FMU's modules
+    code = f"import sys; sys.path.insert(0, {str(site)!r}); from fmus.adapter import build_fmu; " \
+           f"print(build_fmu('crashpkg.crasher:Crasher', {str(out)!r}))"
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300, capture_output=True,
+                   env={**os.environ, "PYTHONPATH": str(ROOT)})
+    return out / "Crasher.fmu"
+
+
+def _system_file(tmp: Path, fmu: Path, mode: int, isolate: str = "[system]") -> Path:
+    text = f"""
+[system]
+name = "crash"
+stop_time = 1.0
+macro_step = 0.01
+{'isolate = true' if isolate == '[system]' else ''}
+
+[components.c]
+fmu = "{fmu}"
+parameters = {{ mode = {mode}, t_crash = 0.5 }}
+{'isolate = true' if isolate == 'component' else ''}
+
+[components.mass]
+model = "CoupledMass"
+
+[[connections]]
+from = "c.y"
+to = "mass.x_other"
+
+[[connections]]
+from = "mass.x"
+to = "c.u"
+"""
+    p = tmp / "crash.toml"
+    p.write_text(text)
+    return p
+
+
+def _cosim(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim", "run", *args, "--quiet"], capture_output=True,
+                          text=True, timeout=timeout, env={**os.environ, "PYTHONPATH": str(ROOT), "RERUN": "on"})
+
+
+def _csv_times(path: Path) -> np.ndarray:
+    return np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)[:, 0]
+
+
+# ------------------------------------------------------------------------------ same results
+def _oscillator(algorithm: str, multiple: int = 1) -> System:
+    s = System(stop_time=0.5, macro_step=1e-3, algorithm=algorithm)
+    s.add("mass1", model="CoupledMass", parameters={"x0": 0.1, "kc": 5.0})
+    s.add("mass2", model="CoupledMass", parameters={"m": 2.0, "kc": 5.0}, step_multiple=multiple)
+    s.connect("mass1.x", "mass2.x_other").connect("mass2.x", "mass1.x_other")
+    return s
+
+
+@pytest.mark.parametrize("algorithm,multiple", [("jacobi", 1), ("gauss-seidel", 1), ("gauss-seidel", 3)])
+def test_isolated_run_equals_the_in_process_fmu_run(algorithm, multiple):
+    """The same FMUs through the pipe protocol give bit-identical tables."""
+    with _oscillator(algorithm, multiple).build(master="fmu") as ex:
+        ref = ex.run()
+    with _oscillator(algorithm, multiple).build(master="fmu", isolate=True) as ex:
+        assert all(isinstance(s, IsolatedSlave) for s in ex.slaves.values())
+        got = ex.run()
+    assert got.columns == ref.columns
+    np.testing.assert_array_equal(got.time, ref.time)
+    np.testing.assert_array_equal(got.values, ref.values)
+    assert got.calls == ref.calls
+
+
+def test_isolated_state_save_and_restore_replays_exactly():
+    """get/set FMU state through the worker: a restored run repeats the same values."""
+    with _oscillator("gauss-seidel").build(master="fmu", isolate=True) as ex:
+        ex.initialize()
+        ex.run(until_step=100)
+        snap = ex.save_state()
+        first = ex.run(until_step=200)
+        ex.restore_state(snap)
+        again = ex.run(until_step=200)
+    np.testing.assert_array_equal(first.values[-1], again.values[-1])
+    assert again.steps == 200
+
+
+def test_isolate_per_component_and_from_the_system_file(tmp_path, crasher_fmu):
+    s = System.from_toml(_system_file(tmp_path, crasher_fmu, 0, isolate="component"))
+    with s.build(master="fmu") as ex:
+        assert isinstance(ex.slaves["c"], IsolatedSlave)
+        assert not isinstance(ex.slaves["mass"], IsolatedSlave)
+        r = ex.run()
+    # y' = u + 1 with u = mass.x: y(1) is 1 plus the integral of the mass's position
+    assert r.error is None and r.steps == 100
+    s = System.from_toml(_system_file(tmp_path, crasher_fmu, 0))
+    with s.build(master="fmu") as ex:
+        assert all(isinstance(x, IsolatedSlave) for x in ex.slaves.values())
+        r2 = ex.run()
+    np.testing.assert_array_equal(r.values, r2.values)
+
+
+def test_bad_isolate_value_is_a_one_line_error(tmp_path, crasher_fmu):
+    p = _system_file(tmp_path, crasher_fmu, 0, isolate="none")
+    p.write_text(p.read_text().replace('name = "crash"', 'name = "crash"\nisolate = "yes"'))
+    r = _cosim(str(p), "--csv", str(tmp_path / "x.csv"))
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "isolate must be true or false" in r.stderr
+
+
+# ------------------------------------------------------------------------------ crashes
+@pytest.mark.parametrize("mode,how", [(1, "killed by SIGABRT"), (2, "exit status 7"), (3, "killed by SIGSEGV")])
+def test_crashing_fmu_in_a_worker_leaves_the_master_standing(crasher_fmu, mode, how):
+    """In process (Python API): the run ends with SlaveDied naming slave, time and cause."""
+    s = System(stop_time=1.0, macro_step=0.01)
+    s.add("c", fmu=crasher_fmu, parameters={"mode": mode, "t_crash": 0.5}, isolate=True)
+    s.add("mass", model="CoupledMass")
+    s.connect("c.y", "mass.x_other")
+    with s.build(master="fmu") as ex:
+        r = ex.run(raise_errors=False)
+    assert isinstance(r.error, SlaveDied)
+    assert r.error.slave == "c" and r.error.time == pytest.approx(0.5)
+    assert how in str(r.error) and "t=0.5 s" in str(r.error)
+    # every row up to the last finished step (0.5 s), none after
+    np.testing.assert_allclose(r.time, np.arange(51) * 0.01, atol=1e-12)
+    np.testing.assert_allclose(r.column("c.y"), r.time, atol=1e-12)  # y' = 0 + 1
+
+
+@pytest.mark.parametrize("mode,how", [(1, "killed by SIGABRT"), (2, "exit status 7"), (3, "killed by SIGSEGV")])
+def test_cli_reports_the_dead_slave_and_keeps_csv_and_recording(tmp_path, crasher_fmu, mode, how):
+    p = _system_file(tmp_path, crasher_fmu, mode, isolate="none")
+    csv, rrd = tmp_path / "out.csv", tmp_path / "out.rrd"
+    r = _cosim(str(p), "--isolate", "--csv", str(csv), "--rrd", str(rrd))
+    assert r.returncode == 1, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert "slave 'c'" in lines[0] and how in lines[0] and "t=0.5 s" in lines[0]
+    assert f"saved in {csv}, {rrd}" in lines[0]
+    t = _csv_times(csv)
+    np.testing.assert_allclose(t, np.arange(51) * 0.01, atol=1e-12)
+    series = read_scalars(rrd)
+    rt, y = series["c/y"]
+    np.testing.assert_array_equal(rt, np.round(t * 1e9).astype(np.int64))
+    np.testing.assert_allclose(y[:, 0], np.loadtxt(csv, delimiter=",", skiprows=1)[:, 1 + 0], atol=0)
+
+
+def test_without_isolation_an_exiting_fmu_takes_the_master_with_it(tmp_path, crasher_fmu):
+    """Why the option exists: in process, exit(7) in the FMU is the master's exit status."""
+    p = _system_file(tmp_path, crasher_fmu, 2, isolate="none")
+    r = _cosim(str(p), "--csv", str(tmp_path / "x.csv"))
+    assert r.returncode == 7 and r.stderr == ""
+
+
+def test_second_ctrl_c_abandons_a_worker_that_never_returns(tmp_path, crasher_fmu):
+    p = _system_file(tmp_path, crasher_fmu, 4, isolate="none")
+    csv = tmp_path / "out.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(p), "--isolate", "--quiet", "--csv", str(csv)],
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        deadline = time.monotonic() + 120
+        while not csv.exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(3.0)  # 50 steps take far less: the worker now hangs in the step from 0.5 s
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.5)
+        assert proc.poll() is None  # the first Ctrl-C waits for the step
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "interrupted at t=0.5 s" in lines[0], err
+    np.testing.assert_allclose(_csv_times(csv), np.arange(51) * 0.01, atol=1e-12)
