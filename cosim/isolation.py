@@ -276,10 +276,11 @@ class IsolatedSlave(FMUSlave):
         if not wait:
             self._unanswered += 1
             return None
-        while self._unanswered:
-            self._unanswered -= 1
-            self._answer(self._receive())
-        return self._answer(self._receive())
+        replies = [self._receive() for _ in range(self._unanswered + 1)]  # none stays in the pipe
+        self._unanswered = 0
+        for reply in replies[:-1]:
+            self._answer(reply)  # the "open" sent at construction: its error comes first
+        return self._answer(replies[-1])
 
     def _receive(self) -> tuple:
         while True:

@@ -251,3 +251,26 @@ def test_second_ctrl_c_abandons_a_worker_that_never_returns(tmp_path, crasher_fm
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "interrupted at t=0.5 s" in lines[0], err
     np.testing.assert_allclose(_csv_times(csv), np.arange(51) * 0.01, atol=1e-12)
+
+
+def _types_pair(types_fmu, isolate: bool, **params):
+    s = System(stop_time=2.0, macro_step=0.1)
+    s.add("a", fmu=types_fmu, parameters=params, isolate=isolate)
+    s.add("b", fmu=types_fmu, parameters={"b_in": True, "k": 3.0}, isolate=isolate)
+    s.connect("a.s_out", "b.s_in")
+    with s.build("fmu") as ex:
+        return ex.run()
+
+
+@pytest.mark.parametrize("params", [{}, {"stop_at": 1.05}])
+def test_third_party_fmu_isolated_equals_in_process(types_fmu, params):
+    """A C FMU with every FMI type, Strings, direct feedthrough, an event and a termination request."""
+    ref = _types_pair(types_fmu, False, **params)
+    got = _types_pair(types_fmu, True, **params)
+    assert got.columns == ref.columns and got.text_columns == ref.text_columns
+    np.testing.assert_array_equal(got.time, ref.time)
+    np.testing.assert_array_equal(got.values, ref.values)
+    assert got.text == ref.text
+    assert (got.terminated is None) == (ref.terminated is None) == ("stop_at" not in params)
+    if ref.terminated is not None:
+        assert str(got.terminated) == str(ref.terminated) and got.terminated.time == ref.terminated.time
