@@ -243,7 +243,7 @@ class IsolatedSlave(FMUSlave):
         self._t = float("nan")
         self._doing = "start-up"
         self._dead: SlaveDied | None = None
-        self._unanswered = 0  # requests sent without waiting (the "open" at start-up)
+        self._outstanding: list[str] = []  # what each request not yet answered does, oldest first
         c2w_r, c2w_w = os.pipe()
         w2c_r, w2c_w = os.pipe()
         env = dict(os.environ)
@@ -264,22 +264,26 @@ class IsolatedSlave(FMUSlave):
 
     # -- the wire ---------------------------------------------------------------------
     def _request(self, msg: tuple, doing: str, wait: bool = True) -> Any:
+        """Send one request; with ``wait``, read every outstanding reply and return this one's value."""
         if self._dead is not None:
             raise self._dead
         if self._wfd < 0:
             raise FMUError(f"slave {self.name!r}: {doing}: the slave was terminated")
-        self._doing = doing
+        self._outstanding.append(doing)
         try:
             _send(self._wfd, msg)
         except (BrokenPipeError, OSError):
+            self._doing = self._outstanding[0]
             self._died()
         if not wait:
-            self._unanswered += 1
             return None
-        replies = [self._receive() for _ in range(self._unanswered + 1)]  # none stays in the pipe
-        self._unanswered = 0
+        replies = []
+        while self._outstanding:  # none stays in the pipe
+            self._doing = self._outstanding[0]
+            replies.append(self._receive())
+            self._outstanding.pop(0)
         for reply in replies[:-1]:
-            self._answer(reply)  # the "open" sent at construction: its error comes first
+            self._answer(reply)  # requests sent without waiting: their errors come first
         return self._answer(replies[-1])
 
     def _receive(self) -> tuple:
@@ -348,24 +352,26 @@ class IsolatedSlave(FMUSlave):
         known = (len(self._reads), len(self._writes), len(self._treads), len(self._twrites))
         if self._sent_access != known:
             self._request(("access", list(self._reads), self._writes, self._treads, self._twrites),
-                          "preparing its variables")
+                          "preparing its variables", wait=False)
             self._sent_access = known
 
     # -- life cycle -------------------------------------------------------------------
+    # set-up requests do not wait for their replies (the workers of a system instantiate their
+    # FMUs at the same time); an error among them is raised by the next request that waits
     def setup(self, start_time: float, stop_time: float) -> None:
         self._t = float(start_time)
-        self._request(("setup", float(start_time), float(stop_time)), "instantiating the FMU")
+        self._request(("setup", float(start_time), float(stop_time)), "instantiating the FMU", wait=False)
         self._in_init = False
 
     def enter_initialization(self) -> None:
         if not self._in_init:
             self._access()
-            self._request(("enter", self._writes_out()), "entering initialisation")
+            self._request(("enter", self._writes_out()), "entering initialisation", wait=False)
             self._in_init = True
 
     def set_parameters(self, values: dict[str, Any]) -> None:
         if values:
-            self._request(("params", dict(values)), "setting parameters")
+            self._request(("params", dict(values)), "setting parameters", wait=False)
 
     def initialize(self) -> None:
         self._access()

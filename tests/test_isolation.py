@@ -274,3 +274,14 @@ def test_third_party_fmu_isolated_equals_in_process(types_fmu, params):
     assert (got.terminated is None) == (ref.terminated is None) == ("stop_at" not in params)
     if ref.terminated is not None:
         assert str(got.terminated) == str(ref.terminated) and got.terminated.time == ref.terminated.time
+
+
+def test_a_set_up_error_reads_the_same_isolated(tmp_path):
+    """Set-up requests are pipelined; a bad parameter still gives the same one line, exit 2, no file."""
+    out = []
+    for extra in ((), ("--isolate",)):
+        csv = tmp_path / f"e{len(extra)}.csv"
+        r = _cosim(str(ROOT / "examples" / "oscillator.toml"), "--csv", str(csv), "--set", "mass1.m=-1", *extra)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and not csv.exists()
+        out.append(r.stderr)
+    assert out[0] == out[1] and "slave 'mass1': setting parameter m = -1 failed" in out[0]
