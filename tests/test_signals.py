@@ -34,23 +34,8 @@ _spec.loader.exec_module(storm)
 
 # The interpreter's own start-up (before the first line of cosim/__main__.py runs) keeps
 # Python's default SIGINT (the process dies by the signal, nothing written; 80-300 ms on a
-# busy machine): signal moments count from when cosim has caught SIGTERM (its first line).
-EARLIEST = 0.0
-
-
-def _wait_until_cosim_catches_signals(proc: subprocess.Popen, timeout: float = 60) -> None:
-    """Until the process's SigCgt mask has SIGTERM (Linux); elsewhere half a second."""
-    status = Path(f"/proc/{proc.pid}/status")
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and proc.poll() is None:
-        try:
-            caught = next(int(ln.split()[1], 16) for ln in status.read_text().splitlines() if ln.startswith("SigCgt"))
-        except (OSError, StopIteration):
-            time.sleep(0.5)
-            return
-        if caught >> (signal.SIGTERM - 1) & 1:
-            return
-        time.sleep(0.002)
+# busy machine): signal moments count from when cosim has caught SIGTERM (its first line),
+# read from /proc by tools/signal_storm.py's wait_until_caught.
 
 
 def _env() -> dict:
@@ -71,7 +56,7 @@ def _signalled_run(cmd: list[str], delay: float, signums: list[int], gap: float 
                    timeout: float = 120) -> tuple[int, str]:
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=_env())
     try:
-        _wait_until_cosim_catches_signals(proc)
+        storm.wait_until_caught(proc)
         time.sleep(delay)
         for k, s in enumerate(signums):
             if proc.poll() is not None:
@@ -96,7 +81,7 @@ def _storm(tmp: Path, system: Path, runs: int, seed: int, extra: tuple[str, ...]
         d.mkdir()
         csv = d / "out.csv"
         rrd_args = tuple(a.replace("RRD", str(d / "out.rrd")) for a in extra)
-        delay = rng.uniform(EARLIEST, 1.1 * wall)
+        delay = rng.uniform(0.0, 1.1 * wall)
         n = rng.choice(repeat)
         rc, err = _signalled_run(_cmd(system, csv, *rrd_args), delay, [signal.SIGINT] * n,
                                  gap=rng.uniform(0.02, 0.3))

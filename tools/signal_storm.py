@@ -1,5 +1,8 @@
 """Send signals to ``cosim run`` at random (seeded) moments and check that every run ends cleanly.
 
+Signal moments count from when cosim has caught SIGTERM (its first line, read from
+/proc/PID/status on Linux): before that the interpreter's own start-up keeps Python's default.
+
 Clean means: exit status 128 + signal number (130 SIGINT, 143 SIGTERM, 129 SIGHUP), or 0 if
 the run had finished before the signal; exactly one line on stderr, no traceback; a CSV
 whose every row is complete and whose last row is at the time the message names (or a
@@ -23,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["check_run", "main"]
+__all__ = ["check_run", "wait_until_caught", "main"]
 
 _T = re.compile(r"at t=([-+0-9.eE]+) s")
 
@@ -76,6 +79,21 @@ def _check_csv(csv: Path, t_last: float | None) -> str | None:
     return None
 
 
+def wait_until_caught(proc: subprocess.Popen, timeout: float = 60.0) -> None:
+    """Until ``proc`` catches SIGTERM (cosim's first line); elsewhere than Linux half a second."""
+    status = Path(f"/proc/{proc.pid}/status")
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            mask = next(int(ln.split()[1], 16) for ln in status.read_text().splitlines() if ln.startswith("SigCgt"))
+        except (OSError, StopIteration):
+            time.sleep(0.5)
+            return
+        if mask >> (signal.SIGTERM - 1) & 1:
+            return
+        time.sleep(0.002)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the storm; print one line per run and a summary; exit 1 if any run was not clean."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -111,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
             extra = ["--csv", str(csv)] + (["--rrd", str(Path(d) / "out.rrd")] if args.rrd else [])
             proc = subprocess.Popen(cmd + extra, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
             delay = rng.uniform(0.0, max_delay)
+            wait_until_caught(proc)
             time.sleep(delay)
             for k in range(args.repeat):
                 if proc.poll() is not None:
