@@ -136,13 +136,17 @@ class Deferral:
             signal.raise_signal(s)  # the previous (default) handler: the process ends by it
 
     def enter(self) -> None:
-        """Start a deferred block (nests)."""
+        """Start a deferred block (nests; nothing outside the main thread, where signals never land)."""
+        if threading.current_thread() is not threading.main_thread():
+            return
         if self._depth == 0 and not self._held:
             self._install()
         self._depth += 1
 
     def exit(self, deliver: bool = True) -> None:
         """End a deferred block; the outermost delivers a signal nobody took (see module docstring)."""
+        if threading.current_thread() is not threading.main_thread():
+            return
         self._depth -= 1
         if self._depth == 0 and not self._held:
             self._uninstall(deliver)

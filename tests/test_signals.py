@@ -187,3 +187,20 @@ def test_a_taken_signal_is_not_delivered_again():
         assert info.value.signum == signal.SIGINT and "interrupted between steps" in str(info.value)
         assert sig.take() == signal.SIGINT
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_deferred_blocks_in_other_threads_leave_the_main_threads_handlers_alone():
+    import threading
+
+    before = signal.getsignal(signal.SIGINT)
+    with deferred():
+        inside = signal.getsignal(signal.SIGINT)
+
+        def other():
+            with deferred():
+                pass
+        t = threading.Thread(target=other)
+        t.start()
+        t.join()
+        assert signal.getsignal(signal.SIGINT) is inside  # the thread's block did not uninstall it
+    assert signal.getsignal(signal.SIGINT) is before
