@@ -427,8 +427,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 def console_main() -> None:
     """The ``cosim`` console script and ``python -m cosim``: :func:`main`, then exit.
 
-    After FMUs were loaded the process leaves without interpreter teardown
-    (:func:`cosim.slaves.exit_without_teardown`); everything is saved by then.
+    After FMUs were loaded, and always after ``cosim run``, the process leaves without
+    interpreter teardown (:func:`cosim.slaves.exit_without_teardown`); everything is saved
+    by then, and a late signal cannot end it by the default handler that finalisation
+    restores.
     """
     from .signals import deferral
 
@@ -436,7 +438,7 @@ def console_main() -> None:
     code = main()
     from .slaves import exit_without_teardown
 
-    exit_without_teardown(code)
+    exit_without_teardown(code, force=deferral.held)  # held: `cosim run` (its files are closed by now)
     sys.exit(code)
 
 

@@ -40,17 +40,19 @@ def fmus_loaded() -> bool:
     return _STATE["loaded"]
 
 
-def exit_without_teardown(code: int) -> None:
-    """Flush and leave the process at once if an FMU was loaded, else return.
+def exit_without_teardown(code: int, force: bool = False) -> None:
+    """Flush and leave the process at once if an FMU was loaded (or ``force``), else return.
 
     pythonfmu 0.7.0's binary runs C++ static destructors that touch Python after
     the interpreter has been finalised; in a process that loaded many of its
     FMUs this intermittently ends in a heap-corruption abort *after* all work
     was done and saved. Leaving with ``os._exit`` skips that teardown (files
     are closed and flushed first by our observers; here we flush stdio and
-    remove the extracted FMU folders).
+    remove the extracted FMU folders). ``cosim run`` forces it: Python's finalisation puts the
+    default signal handlers back, so a late Ctrl-C would otherwise kill a finished run by the
+    signal after its one-line message.
     """
-    if not fmus_loaded():
+    if not (fmus_loaded() or force):
         return
     import os
     import sys
