@@ -262,6 +262,12 @@ class IsolatedSlave(FMUSlave):
         self._wfd, self._rfd = c2w_w, w2c_r
         self._request(("open", self.name, str(self.path)), "loading the FMU", wait=False)
 
+    @property
+    def worker_pid(self) -> int | None:
+        """Process id of the worker (``None`` once terminated)."""
+        proc = getattr(self, "_proc", None)
+        return None if proc is None else proc.pid
+
     # -- the wire ---------------------------------------------------------------------
     def _request(self, msg: tuple, doing: str, wait: bool = True) -> Any:
         """Send one request; with ``wait``, read every outstanding reply and return this one's value."""

@@ -296,3 +296,22 @@ def test_an_isolated_master_never_loads_an_fmu_binary():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240, cwd=ROOT,
                        env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert r.returncode == 0 and r.stdout.split() == ["50", "False"], r.stderr
+
+
+def test_a_worker_killed_from_outside_is_reported_and_the_rows_before_kept():
+    from cosim.observers import Observer
+
+    class KillAt(Observer):
+        def start(self, ex):
+            self.ex = ex
+
+        def record(self, n, t, row):
+            if n == 100:
+                os.kill(self.ex.slaves["mass2"].worker_pid, signal.SIGKILL)
+
+    s = _oscillator("gauss-seidel")
+    with s.build(master="fmu", isolate=True, observers=[KillAt()]) as ex:
+        r = ex.run(raise_errors=False)
+    assert isinstance(r.error, SlaveDied) and r.error.slave == "mass2" and r.error.exitcode == -signal.SIGKILL
+    assert "killed by SIGKILL" in str(r.error) and "t=0.1 s" in str(r.error)
+    assert r.steps == 100 and r.time[-1] == pytest.approx(0.1) and len(r.time) == 101
