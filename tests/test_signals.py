@@ -73,7 +73,8 @@ def _signalled_run(cmd: list[str], delay: float, signums: list[int], gap: float 
 
 
 def _storm(tmp: Path, system: Path, runs: int, seed: int, extra: tuple[str, ...] = (), repeat: tuple[int, ...] = (1,)):
-    wall = _wall(system, tmp, *extra)
+    """``extra`` arguments with RRD in them name each run's own recording."""
+    wall = _wall(system, tmp, *(a.replace("RRD", str(tmp / "warm.rrd")) for a in extra))
     rng = random.Random(seed)
     problems = []
     for i in range(runs):
