@@ -192,7 +192,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     observers += files
     if not args.quiet:
         observers.append(ProgressBar())
-    ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers)
+    ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers,
+                      isolate=True if args.isolate else None)
+    from .signals import deferral
+
     try:
         reads = _input_files(args.system, system, ex)
         if args.fmu_dir:
@@ -203,6 +206,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
                     raise CosimError(f"{flag} {out}: is {what}, an input of this run; give another file")
         if system.times_note and not args.quiet:
             print(f"cosim: {system.times_note}", file=sys.stderr)
+        # a signal during start-up was only noted (cosim.signals): stop here, nothing written yet
+        deferral.check("before the run started; nothing was written")
         ex.initialize()  # bad parameter values surface here: exit 2, before any output is written
         result = ex.run(raise_errors=False, table=False)
     finally:
@@ -213,11 +218,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _report_run(args: argparse.Namespace, system, ex, result, files: list, default_csv: str | None) -> int:
     """The run's last words: one line for a failure (naming what each output holds), a summary otherwise."""
     from .errors import OutputError
+    from .signals import deferral, stopped_words
 
-    good = [f.target for f in files if f.failed is None and f.path is not None]  # files (not a viewer)
+    started = ex.started_observers  # only files the run opened are named (a signal at start-up: none)
+    ok = [f for f in files if f.failed is None and f.path is not None and f in started]  # files, not a viewer
+    good = [f.target for f in ok]
     if result.error is not None:
         t = ex.time_of(result.steps)
-        ok = [f for f in files if f.failed is None and f.path is not None]
         tail = ""
         for until in dict.fromkeys(f.saved_until for f in ok):  # each file says up to when it holds rows
             names = ", ".join(f.target for f in ok if f.saved_until == until)
@@ -226,9 +233,14 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
         for f in files:  # a second output that failed too: what it holds
             if f.failed is not None and not (isinstance(result.error, OutputError) and f.target in str(result.error)):
                 tail += f"; {f.target} failed too: {f.held()}"
+        if not tail:
+            tail = "; nothing was written"
         if isinstance(result.error, KeyboardInterrupt):
-            print(f"cosim: interrupted at t={t:.9g} s{tail}", file=sys.stderr)
-            return 130
+            signum = getattr(result.error, "signum", 2)
+            deferral.take()
+            where = f"at t={t:.9g} s" if started else "before the first step"
+            print(f"cosim: {stopped_words(signum)} {where}{tail}", file=sys.stderr)
+            return 128 + signum
         if isinstance(result.error, CosimError):
             print(f"cosim: error: {_one_line(result.error)}{tail}", file=sys.stderr)
             # an output in a place that cannot take it is the user's to fix; a full disk is a fault
@@ -252,6 +264,11 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
                                   if p == default_csv else ""))
         if args.connect is not None:
             print(f"sent the recording to the viewer at {args.connect}")
+    late = deferral.take()
+    if late is not None:  # arrived while the slaves were terminated: the results are complete
+        print(f"cosim: {stopped_words(late)} after the run had finished; results complete"
+              + (f" in {', '.join(good)}" if good else ""), file=sys.stderr)
+        return 128 + late
     return 0
 
 
@@ -504,6 +521,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--fmu-dir", help="use prebuilt FMUs from this folder (default: build into the cache)")
     r.add_argument("--max-steps", type=int, metavar="N",
                    help="refuse runs of more than N base macro steps (default: max_steps in [system], else 1e8)")
+    r.add_argument("--isolate", action="store_true",
+                   help="run each FMU in its own worker process: an FMU that crashes, aborts or exits "
+                        "ends the run with a message naming it, results up to then saved "
+                        "(also `isolate = true` in [system] or a component's table)")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     r.set_defaults(func=_cmd_run)
 
@@ -555,50 +576,72 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``cosim``; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
-    try:
-        return args.func(args)
-    except KeyboardInterrupt:
-        print("cosim: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # `cosim ports | head`: the reader left; not an error of ours
-        import os
+    from .signals import deferral, stopped_words
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
-    except CosimError as exc:
-        print(f"cosim: error: {_one_line(exc)}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # a path the user gave (a folder to write into, a file to read): one line
-        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
-        print(f"cosim: error:{where}: {exc.strerror or exc}", file=sys.stderr)
-        return 2 if isinstance(exc, (FileNotFoundError, IsADirectoryError, NotADirectoryError,
-                                     PermissionError, FileExistsError)) else 1
-    except Exception as exc:  # a fault of ours: one line, the traceback on request
-        if os.environ.get("COSIM_DEBUG"):
-            raise
-        print(f"cosim: error: internal error: {type(exc).__name__}: {_one_line(exc)} "
-              "(COSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
-        return 1
+    # from the first line, SIGINT/SIGTERM/SIGHUP are only noted, never raised inside an import
+    # or an FMU (cosim.signals); `run` acts on them between steps, other commands get
+    # Python's default behaviour back once parsed
+    held_before = deferral.held  # console_main (and python -m cosim) hold it until the process leaves
+    deferral.hold()
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if deferral.pending is None and getattr(args, "func", None) is not _cmd_run:
+            deferral.release()
+        if deferral.pending is not None:
+            signum = deferral.take()
+            print(f"cosim: {stopped_words(signum)} before the run started; nothing was written", file=sys.stderr)
+            return 128 + signum
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 2
+        try:
+            return args.func(args)
+        except KeyboardInterrupt as exc:
+            signum = getattr(exc, "signum", 2)
+            print(f"cosim: {exc}" if str(exc) else "cosim: interrupted", file=sys.stderr)
+            return 128 + signum
+        except BrokenPipeError:  # `cosim ports | head`: the reader left; not an error of ours
+            import os
+
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 0
+        except CosimError as exc:
+            print(f"cosim: error: {_one_line(exc)}", file=sys.stderr)
+            return 2
+        except OSError as exc:  # a path the user gave (a folder to write into, a file to read): one line
+            where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+            print(f"cosim: error:{where}: {exc.strerror or exc}", file=sys.stderr)
+            return 2 if isinstance(exc, (FileNotFoundError, IsADirectoryError, NotADirectoryError,
+                                         PermissionError, FileExistsError)) else 1
+        except Exception as exc:  # a fault of ours: one line, the traceback on request
+            if os.environ.get("COSIM_DEBUG"):
+                raise
+            print(f"cosim: error: internal error: {type(exc).__name__}: {_one_line(exc)} "
+                  "(COSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
+            return 1
+    finally:
+        if not held_before or not deferral.held:
+            deferral.release(deliver=False)
 
 
 def console_main() -> None:
     """The ``cosim`` console script and ``python -m cosim``: :func:`main`, then exit.
 
-    After FMUs were loaded, or after a recording sink failed (see
-    :func:`cosim.rerun_observer.abandoned_sinks`), the process leaves without
-    interpreter teardown (:func:`cosim.slaves.exit_without_teardown`); everything
-    is saved by then.
+    After FMUs were loaded, always after ``cosim run``, and after a recording sink failed
+    (see :func:`cosim.rerun_observer.abandoned_sinks`), the process leaves without
+    interpreter teardown (:func:`cosim.slaves.exit_without_teardown`); everything is saved
+    by then, and a late signal cannot end it by the default handler that finalisation
+    restores.
     """
+    from .signals import deferral
+
+    deferral.hold()  # until the process leaves: a late signal must not raise in the clean-up
     code = main()
     from .rerun_observer import abandoned_sinks
     from .slaves import exit_without_teardown
 
-    exit_without_teardown(code)
+    exit_without_teardown(code, force=deferral.held)  # held: `cosim run` (its files are closed by now)
     if abandoned_sinks():  # a recording sink failed: rerun's exit hook could wait for it for ever
         for stream in (sys.stdout, sys.stderr):
             try:

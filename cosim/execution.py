@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import signal
-import threading
 import uuid
 import time as _time
 from dataclasses import dataclass, field
@@ -32,6 +30,7 @@ from components.errors import CosimError
 from .algorithms import Algorithm, graph_order
 from .errors import ConfigurationError, ExecutionClosed, Interrupted, NonFiniteError, TerminationRequested
 from .observers import Observer, Table
+from .signals import deferred, signal_name
 from .slaves import Slave
 
 __all__ = ["Execution", "Member", "Link", "RunResult", "DEFAULT_MAX_STEPS", "step_count", "seconds"]
@@ -191,42 +190,6 @@ class RunResult:
                            + (" ..." if len(self.columns) > 20 else "")) from None
 
 
-class _DeferredInterrupt:
-    """Ctrl-C during a run takes effect between macro steps, not inside a step or an observer.
-
-    In the main thread with Python's default SIGINT handler, the first SIGINT
-    only sets :attr:`pending`, which the run loop checks after every step; so
-    no slave is interrupted mid-step and no observer mid-row (an interrupted
-    recorder used to write a batch twice). A second SIGINT raises at once, for
-    a step that never returns. Anywhere else nothing changes.
-    """
-
-    def __init__(self) -> None:
-        self.pending = False
-        self._old: Any = None
-
-    def __enter__(self) -> "_DeferredInterrupt":
-        if threading.current_thread() is threading.main_thread() \
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            self._old = signal.signal(signal.SIGINT, self._handle)
-        return self
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        if self.pending:
-            raise KeyboardInterrupt
-        self.pending = True
-
-    def check(self) -> None:
-        """Raise :class:`KeyboardInterrupt` if a Ctrl-C arrived since the last check."""
-        if self.pending:
-            raise KeyboardInterrupt
-
-    def __exit__(self, *exc: Any) -> None:
-        if self._old is not None:
-            signal.signal(signal.SIGINT, self._old)
-            self._old = None
-
-
 class Execution:
     """A built, checked system ready to run (usually made by :meth:`cosim.system.System.build`).
 
@@ -290,6 +253,9 @@ class Execution:
         self.n = 0
         self.started = False
         self.closed = False
+        #: the observers the last :meth:`run` started (their files exist)
+        self.started_observers: list[Observer] = []
+        self._recorded = -1  # the base step of the last recorded row
         self.terminated: TerminationRequested | None = None
         self._token = uuid.uuid4().hex  # marks this execution's snapshots
 
@@ -471,6 +437,10 @@ class Execution:
         self._check_open()
         if self.started:
             return
+        with deferred():  # a signal now must not raise inside an FMU's start-up (cosim.signals)
+            self._initialize()
+
+    def _initialize(self) -> None:
         problems = []
         ready = []
         for name, member in self.members.items():
@@ -557,18 +527,23 @@ class Execution:
         keep = Table() if table else None
         observers = [*([keep] if keep is not None else []), *self.observers]
         started: list[Observer] = []
+        self.started_observers = started
         error: BaseException | None = None
-        guard = _DeferredInterrupt()
-        try:
-            with guard:
+        # SIGINT/SIGTERM/SIGHUP are only noted inside this block and acted on between macro
+        # steps (never inside a slave's code: cosim.signals); observers finish inside it too
+        stepping = False
+        with deferred() as sig:
+            try:
                 self.initialize()
+                sig.check()  # a signal during start-up: stop before any file is opened
                 for ob in observers:
                     ob.start(self)
                     started.append(ob)
                 self._record(observers, self.n)
                 while self.n < last and self.terminated is None:
-                    guard.check()
+                    sig.check()
                     n = self.n
+                    stepping = True
                     try:
                         self.algorithm.step(self, n)
                     except TerminationRequested as req:
@@ -580,20 +555,32 @@ class Execution:
                         self._record(observers, self.n, t=req.time)
                         break
                     self.n = n + 1
+                    stepping = False
                     if self.n % every == 0 or self.n == last:
                         self._record(observers, self.n)
-        except KeyboardInterrupt:
-            error = Interrupted(f"{self.name}: interrupted at t={self.time_of(self.n):.9g} s; "
-                                "results up to then were saved")
-        except BaseException as exc:
-            error = exc
-        finally:
-            for ob in started:
-                try:
-                    ob.finish(self, error)
-                except Exception as exc:  # an observer failing must not hide the run's error
-                    if error is None:
-                        error = exc
+            except KeyboardInterrupt as exc:
+                signum = getattr(exc, "signum", 2)
+                if started and not stepping and self._recorded != self.n:
+                    # between steps every slave is at step n: keep that row too (record_every > 1)
+                    try:
+                        self._record(observers, self.n)
+                    except Exception:
+                        pass
+                if signum == 2:
+                    sig.take()  # the error carries it; SIGTERM/SIGHUP stay pending for the caller
+                how = "interrupted" if signum == 2 else f"stopped by {signal_name(signum)}"
+                where = f"at t={self.time_of(self.n):.9g} s; results up to then were saved" if started \
+                    else "before the first step; nothing was written"
+                error = Interrupted(f"{self.name}: {how} {where}", signum=signum)
+            except BaseException as exc:
+                error = exc
+            finally:
+                for ob in started:
+                    try:
+                        ob.finish(self, error)
+                    except Exception as exc:  # an observer failing must not hide the run's error
+                        if error is None:
+                            error = exc
         if keep is None:
             keep = Table()
         result = RunResult(self.columns, keep.times(), keep.values(len(self.columns)),
@@ -605,6 +592,7 @@ class Execution:
         return result
 
     def _record(self, observers: Sequence[Observer], n: int, t: float | None = None) -> None:
+        self._recorded = n
         t = self.time_of(n) if t is None else t
         row = self.read_row()
         if self._text_readers:
@@ -652,13 +640,15 @@ class Execution:
             self.transfer_to(name)
 
     def terminate(self) -> None:
-        """Terminate and free every slave (safe to call twice); the execution cannot run after it."""
+        """Terminate and free every slave (safe to call twice; a signal meanwhile is acted on
+        afterwards); the execution cannot run after it."""
         self.closed = True
-        for s in self.slaves.values():
-            try:
-                s.terminate()
-            except Exception:
-                pass
+        with deferred():
+            for s in self.slaves.values():
+                try:
+                    s.terminate()
+                except Exception:
+                    pass
 
     def __enter__(self) -> "Execution":
         return self
