@@ -78,6 +78,36 @@ def _converted(write: Callable[[np.ndarray], None], convert: str | None) -> Call
     return write
 
 
+def _merged(links: Sequence[Link], slaves: Mapping[str, Slave]) -> list[Link]:
+    """The links with every group of one source, one target and one way of moving merged into one.
+
+    One get and one set per source/destination pair and macro step instead of
+    one per connection. Numeric links merge only where the target scalars are
+    of one FMI type (one set call); a scalar that two links would write stays
+    in separate links (never happens in a checked system: one source per input).
+    """
+    groups: dict[tuple, list[Link]] = {}
+    for link in links:
+        dst = slaves[link.target].variables
+        typ = "String" if link.text else {dst[s].type for s in link.target_scalars if s in dst}
+        key = (link.source, link.target, link.convert, link.text,
+               typ if isinstance(typ, str) else (next(iter(typ)) if len(typ) == 1 else id(link)))
+        groups.setdefault(key, []).append(link)
+    out = []
+    for group in groups.values():
+        if len(group) == 1:
+            out.append(group[0])
+            continue
+        targets = [s for g in group for s in g.target_scalars]
+        if len(set(targets)) != len(targets):
+            out.extend(group)
+            continue
+        first = group[0]
+        out.append(Link(first.source, tuple(s for g in group for s in g.source_scalars), first.target,
+                        tuple(targets), first.convert, first.text))
+    return out
+
+
 @dataclass
 class _Published:
     """Published view of a multi-rate slave's outputs: ``live`` read when its step ends."""
@@ -223,8 +253,9 @@ class Execution:
         self.terminated: TerminationRequested | None = None
 
     # ------------------------------------------------------------ value movement
-    def _reader(self, name: str, scalars: Sequence[str], text: bool = False) -> Callable[[], Any]:
-        """Reader of a slave's *published* outputs.
+    def _reader(self, name: str, scalars: Sequence[str], text: bool = False,
+                transfer: bool = False) -> Callable[[], Any]:
+        """Reader of a slave's *published* outputs (``transfer``: its result is used at once, not kept).
 
         A slave stepping every base step publishes as it steps. A slave with step
         multiple ``m > 1`` that stepped at ``t_n`` holds its values at
@@ -232,9 +263,10 @@ class Execution:
         other slaves and to the recorders) only when master time reaches
         ``t_n+m``, and until then the values of ``t_n`` are held.
         """
-        live = (self.slaves[name].text_reader if text else self.slaves[name].reader)(scalars)
+        slave = self.slaves[name]
         if self.multiple[name] == 1:
-            return live
+            return (slave.text_reader if text else slave.transfer_reader if transfer else slave.reader)(scalars)
+        live = (slave.text_reader if text else slave.reader)(scalars)  # a new array: held until published
         pub = _Published(live)  # filled when the slaves are initialised
         self._published[name].append(pub)
         return lambda: pub.value
@@ -250,15 +282,15 @@ class Execution:
     def _compile(self) -> None:
         self._published: dict[str, list[_Published]] = {n: [] for n in self.slaves}
         self._transfers: dict[str, list[_Transfer]] = {n: [] for n in self.slaves}
-        for link in self.links:
+        for link in _merged(self.links, self.slaves):
             src = self.slaves[link.source]
             skip = src.no_feedthrough(link.source_scalars)
             dst = self.slaves[link.target]
             write = (dst.text_writer(link.target_scalars) if link.text
                      else _converted(dst.writer(link.target_scalars), link.convert))
             self._transfers[link.target].append(_Transfer(
-                link.source, self._reader(link.source, link.source_scalars, link.text), write,
-                (src.text_reader if link.text else src.reader)(link.source_scalars), -1 if skip else None))
+                link.source, self._reader(link.source, link.source_scalars, link.text, transfer=True), write,
+                (src.text_reader if link.text else src.transfer_reader)(link.source_scalars), -1 if skip else None))
         self.version = {n: 0 for n in self.slaves}
         cols, text = self._recorded_columns()
         self.columns = [f"{c}.{v}" for c, v in cols]

@@ -27,6 +27,7 @@ from components.base import Component, split_element
 from components.errors import ComponentError, CosimError, PortError
 
 from .errors import FMUError, SlaveStepError, TerminationRequested
+from .fastfmi import STATUS, Channel, RawFMI2
 
 __all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_ports"]
 
@@ -192,6 +193,14 @@ class Slave(ABC):
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
         """A function setting ``scalars`` (inputs) from an array."""
 
+    def transfer_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """As :meth:`reader`, for a caller that uses the result at once and keeps no reference.
+
+        An implementation may then return the same buffer on every call, valid
+        until the next one (the FMU slave does: no allocation per transfer).
+        """
+        return self.reader(scalars)
+
     def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
         """A function returning the current values of String variables ``scalars``."""
         raise PortError(f"slave {self.name!r}: String variables cannot be read")
@@ -287,41 +296,61 @@ class InProcessSlave(Slave):
                 out.append((s, None))
         return out
 
+    def _segments(self, scalars: Sequence[str]) -> list[tuple[str, slice, np.ndarray | None]]:
+        """Runs of consecutive scalars of one port: ``(port, slice of scalars, element indices or None)``."""
+        segs: list[tuple[str, int, list[int] | None]] = []
+        for k, (p, i) in enumerate(self._locate(scalars)):
+            if segs and segs[-1][0] == p and i is not None and segs[-1][2] is not None:
+                segs[-1][2].append(i)
+            else:
+                segs.append((p, k, None if i is None else [i]))
+        out = []
+        for j, (p, start, idx) in enumerate(segs):
+            stop = segs[j + 1][1] if j + 1 < len(segs) else len(scalars)
+            out.append((p, slice(start, stop), None if idx is None else np.array(idx)))
+        return out
+
     def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
-        loc = self._locate(scalars)
-        values = lambda: self.component._values  # noqa: E731 - dict replaced by set_state
-        # fast path: a whole vector port in order
-        if loc and all(i is not None for _, i in loc) and len({p for p, _ in loc}) == 1:
-            pname = loc[0][0]
-            idx = np.array([i for _, i in loc])
-            if np.array_equal(idx, np.arange(self.component.ports[pname].size)):
-                return lambda: np.asarray(values()[pname], dtype=float).copy()
-            return lambda: np.asarray(values()[pname], dtype=float)[idx]
+        segs = self._segments(scalars)
+        ports = self.component.ports
+        # fast path: one vector port, whole and in order, or a part of it
+        if len(segs) == 1 and segs[0][2] is not None:
+            pname, _, idx = segs[0]
+            if np.array_equal(idx, np.arange(ports[pname].size)):
+                return lambda: np.asarray(self.component._values[pname], dtype=float).copy()
+            return lambda: np.asarray(self.component._values[pname], dtype=float)[idx]
+        n = len(scalars)
 
         def read() -> np.ndarray:
-            v = values()
-            return np.array([float(v[p]) if i is None else float(v[p][i]) for p, i in loc])
+            v = self.component._values  # looked up per call: set_state replaces the dict
+            out = np.empty(n)
+            for p, sl, idx in segs:
+                if idx is None:
+                    out[sl] = float(v[p])
+                else:
+                    out[sl] = np.asarray(v[p], dtype=float)[idx]
+            return out
         return read
 
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
-        loc = self._locate(scalars)
+        segs = self._segments(scalars)
         ports = self.component.ports
-        if loc and all(i is not None for _, i in loc) and len({p for p, _ in loc}) == 1:
-            pname = loc[0][0]
-            idx = np.array([i for _, i in loc])
+        if len(segs) == 1 and segs[0][2] is not None:
+            pname, _, idx = segs[0]
 
             def write_vec(a: np.ndarray) -> None:
                 self.component._values[pname][idx] = a
             return write_vec
-        conv = [{"Real": float, "Integer": int, "Boolean": bool}.get(ports[p].type, float) for p, _ in loc]
+        conv = {p: {"Real": float, "Integer": int, "Boolean": bool}.get(ports[p].type, float)
+                for p, _, idx in segs if idx is None}
 
         def write(a: np.ndarray) -> None:
             v = self.component._values
-            for (p, i), x, f in zip(loc, a, conv):
-                if i is None:
-                    v[p] = f(x)
+            for p, sl, idx in segs:
+                if idx is None:
+                    v[p] = conv[p](a[sl.start])
                 else:
-                    v[p][i] = x
+                    v[p][idx] = a[sl]
         return write
 
     def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
@@ -352,6 +381,11 @@ class InProcessSlave(Slave):
 
 
 # ------------------------------------------------------------------------------ FMU
+def _status_text(function: str, status: int) -> str:
+    label = STATUS[status] if 0 <= status < len(STATUS) else "illegal return code"
+    return f"{function} failed with status {status} ({label})"
+
+
 def _number_or_none(x: Any) -> float | None:
     if x is None:
         return None
@@ -409,6 +443,7 @@ class FMUSlave(Slave):
         self.ports = group_ports([v for v in self.variables.values()
                                   if v.causality in ("parameter", "input", "output")])
         self._fmu = None
+        self._raw: RawFMI2 | None = None  # the hot path's raw functions, while instantiated
         self._unzip = None
         self._log: list[str] = []
         self._errors = 0
@@ -474,6 +509,7 @@ class FMUSlave(Slave):
         except Exception as exc:
             raise FMUError(f"slave {self.name!r}: cannot load the binary of {self.path} for this platform: {exc}") from None
         self._call("fmi2Instantiate", self._fmu.instantiate, False, cb, True)
+        self._raw = RawFMI2(self._fmu.dll, self._fmu.component)
         self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
         self._in_init = False
 
@@ -529,18 +565,25 @@ class FMUSlave(Slave):
         self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
 
     def do_step(self, t: float, h: float) -> None:
-        self._log.clear()
+        raw = self._raw
+        if raw is None:
+            raise SlaveStepError(f"slave {self.name!r}: step at t={t:.9g} s failed: the FMU is not instantiated",
+                                 slave=self.name, time=t)
+        if self._log:
+            self._log.clear()
         self._errors = 0
-        try:
-            self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        except Exception as exc:
-            # fmi2Discard without an error logged: a termination request? (pythonfmu 0.7.0
-            # answers a failed step with fmi2Discard and fmi2Terminated too, but logs the error)
-            if getattr(exc, "status", None) == 2 and not self._errors:
-                self._terminated_at(t, h)
-            detail = next((m for m in reversed(self._log) if "Traceback" not in m), str(exc))
-            raise SlaveStepError(f"slave {self.name!r}: step at t={t:.9g} s failed: {detail}",
-                                 slave=self.name, time=t) from None
+        status = raw.doStep(raw.component, t, h, 1)
+        if status <= 1:
+            self._errors = 0  # an error logged by a step that succeeded is not the next call's
+            return
+        # fmi2Discard without an error logged: a termination request? (pythonfmu 0.7.0
+        # answers a failed step with fmi2Discard and fmi2Terminated too, but logs the error)
+        if status == 2 and not self._errors:
+            self._terminated_at(t, h)
+        detail = next((m for m in reversed(self._log) if "Traceback" not in m), _status_text("fmi2DoStep", status))
+        self._errors = 0
+        raise SlaveStepError(f"slave {self.name!r}: step at t={t:.9g} s failed: {detail}",
+                             slave=self.name, time=t)
 
     def _terminated_at(self, t: float, h: float) -> None:
         """Raise :class:`TerminationRequested` if the FMU says fmi2Terminated (else return)."""
@@ -562,6 +605,7 @@ class FMUSlave(Slave):
             f"in the step from t={t:.9g} s){': ' + why if why else ''}", slave=self.name, time=tl)
 
     def terminate(self) -> None:
+        self._raw = None  # readers and writers of a terminated slave raise, never call
         if self._fmu is not None:
             fmu, self._fmu = self._fmu, None
             try:
@@ -587,39 +631,133 @@ class FMUSlave(Slave):
             raise PortError(f"slave {self.name!r}: cannot move variables of mixed types {sorted(types)} at once")
         return [self.variables[s].vr for s in scalars], types.pop()
 
-    def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
-        if not scalars:
-            return lambda: np.zeros(0)
-        # group by type, keep order
+    def _value_error(self, function: str, status: int, scalars: Sequence[str]) -> FMUError:
+        """The one-line error of a failed get/set: slave, FMI function, status, first variables, FMU's log."""
+        shown = ", ".join(scalars[:3]) + (f" (+{len(scalars) - 3} more)" if len(scalars) > 3 else "")
+        detail = self._detail() or _status_text(function, status)
+        if status <= 1:  # status fine, but the FMU logged an error (Python FMUs do)
+            detail = f"{function} logged an error: {detail}"
+        elif self._detail():
+            detail = f"{_status_text(function, status)}: {detail}"
+        self._log.clear()
+        self._errors = 0
+        return FMUError(f"slave {self.name!r}: {function} of {shown} failed: {detail}")
+
+    def _not_instantiated(self) -> FMUError:
+        return FMUError(f"slave {self.name!r}: values read or set while the FMU is not instantiated "
+                        "(before setup or after terminate)")
+
+    def _channels(self, scalars: Sequence[str], what: str) -> list[tuple[np.ndarray, Channel]]:
+        """``(positions in scalars, channel)`` per FMI type, in first-appearance order."""
         groups: dict[str, list[int]] = {}
         for pos, s in enumerate(scalars):
-            groups.setdefault(self.variables[s].type, []).append(pos)
-        parts = []
+            v = self.variables.get(s)
+            if v is None:
+                raise PortError(f"slave {self.name!r}: no variable {s!r}")
+            groups.setdefault(v.type, []).append(pos)
+        out = []
         for typ, pos in groups.items():
-            vrs = [self.variables[scalars[p]].vr for p in pos]
-            getter = {"Real": "getReal", "Integer": "getInteger", "Boolean": "getBoolean",
-                      "Enumeration": "getInteger"}.get(typ)
-            if getter is None:
-                raise PortError(f"slave {self.name!r}: {typ} variables cannot be recorded or connected numerically")
-            parts.append((np.array(pos), vrs, getter))
-        n = len(scalars)
+            if typ not in ("Real", "Integer", "Enumeration", "Boolean"):
+                raise PortError(f"slave {self.name!r}: {typ} variables cannot be {what} numerically")
+            out.append((np.array(pos), Channel(typ, [self.variables[scalars[p]].vr for p in pos])))
+        return out
+
+    def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """A function returning the current values of ``scalars`` as a new float array.
+
+        One raw ``fmi2Get<Type>`` per FMI type into a buffer made here, status
+        checked (and any error the FMU logged).
+        """
+        return self._reader(scalars, fresh=True)
+
+    def transfer_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """As :meth:`reader`, but the array returned is the reader's own buffer (no copy)."""
+        return self._reader(scalars, fresh=False)
+
+    def _reader(self, scalars: Sequence[str], fresh: bool) -> Callable[[], np.ndarray]:
+        if not scalars:
+            return lambda: np.zeros(0)
+        parts = self._channels(scalars, "recorded or connected")
+        names = list(scalars)
+        if len(parts) == 1:
+            ch = parts[0][1]
+            vra, bufa, n, values, fn = ch.vr_address, ch.buffer_address, ch.n, ch.values, "fmi2Get" + ch.function
+            # the positions of a single group are 0..n-1: the buffer is the result
+            convert = ch.fmi_type != "Real"
+            copy = fresh or convert
+
+            def read_one() -> np.ndarray:
+                raw = self._raw
+                if raw is None:
+                    raise self._not_instantiated()
+                status = raw.get[ch.function](raw.component, vra, n, bufa)
+                if status > 1 or self._errors:
+                    raise self._value_error(fn, status, names)
+                return values.astype(float) if convert else (values.copy() if copy else values)
+            return read_one
+        out = np.empty(len(scalars))
+        # ch rides along: its ctypes arrays must live as long as the closure uses their addresses
+        calls = [(pos, ch.function, ch.vr_address, ch.n, ch.buffer_address, ch.values, ch) for pos, ch in parts]
 
         def read() -> np.ndarray:
-            out = np.empty(n)
-            for pos, vrs, getter in parts:
-                out[pos] = getattr(self._fmu, getter)(vrs)
-            return out
+            raw = self._raw
+            if raw is None:
+                raise self._not_instantiated()
+            for pos, f, vra, n, bufa, values, _ in calls:
+                status = raw.get[f](raw.component, vra, n, bufa)
+                if status > 1 or self._errors:
+                    raise self._value_error("fmi2Get" + f, status, [names[p] for p in pos])
+                out[pos] = values
+            return out.copy() if fresh else out
         return read
 
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
+        """A function setting ``scalars`` (inputs of one FMI type) from an array.
+
+        The values are copied into a buffer made here (Integer and Enumeration
+        rounded half to even, Boolean true where non-zero) and set with one raw
+        ``fmi2Set<Type>``, status checked.
+        """
         vrs, typ = self._refs(scalars)
+        if typ not in ("Real", "Integer", "Enumeration", "Boolean"):
+            raise PortError(f"slave {self.name!r}: cannot connect {typ} inputs")
+        ch = Channel(typ, vrs)
+        vra, bufa, n, values, f = ch.vr_address, ch.buffer_address, ch.n, ch.values, ch.function
+        fn = "fmi2Set" + f
+        names = list(scalars)
+
+        def check(raw: RawFMI2 | None) -> None:
+            if raw is None or ch is None:  # (ch referenced: its buffers must live as long as this)
+                raise self._not_instantiated()
+
+        def send(status: int) -> None:
+            if status > 1 or self._errors:
+                raise self._value_error(fn, status, names)
+
         if typ == "Real":
-            return lambda a: self._fmu.setReal(vrs, [float(x) for x in a])
-        if typ in ("Integer", "Enumeration"):
-            return lambda a: self._fmu.setInteger(vrs, [int(round(x)) for x in a])
+            def write(a: np.ndarray) -> None:
+                raw = self._raw
+                if raw is None or ch is None:  # (ch referenced: its buffers must outlive the closure)
+                    raise self._not_instantiated()
+                values[:] = a
+                status = raw.set["Real"](raw.component, vra, n, bufa)
+                if status > 1 or self._errors:
+                    raise self._value_error(fn, status, names)
+            return write
         if typ == "Boolean":
-            return lambda a: self._fmu.setBoolean(vrs, [bool(x) for x in a])
-        raise PortError(f"slave {self.name!r}: cannot connect {typ} inputs")
+            def write_bool(a: np.ndarray) -> None:
+                raw = self._raw
+                check(raw)
+                values[:] = np.asarray(a) != 0
+                send(raw.set[f](raw.component, vra, n, bufa))
+            return write_bool
+
+        def write_int(a: np.ndarray) -> None:
+            raw = self._raw
+            check(raw)
+            values[:] = np.rint(a)
+            send(raw.set[f](raw.component, vra, n, bufa))
+        return write_int
 
     def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
         vrs, typ = self._refs(scalars)

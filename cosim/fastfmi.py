@@ -1,0 +1,84 @@
+"""The FMU slave's hot path: raw FMI 2.0 get/set/doStep through cached ctypes buffers.
+
+fmpy's Pythonic layer (``FMU2Slave.getReal(vrs)``) builds two ctypes arrays and
+a list on every call; in a co-simulation the same value references are moved
+every macro step. Here each reader or writer owns, once and for all, its
+value-reference array and a value buffer with a numpy view on it
+(:class:`Channel`), and calls the FMU's own ``fmi2GetReal`` .. ``fmi2DoStep``
+function pointers (:class:`RawFMI2`, bound from the loaded library with plain
+integer-address prototypes, so ctypes converts nothing but ints and floats).
+No allocation per call; the status is checked on every call by the caller.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from ctypes import CFUNCTYPE, c_double, c_int, c_size_t, c_uint, c_void_p
+from typing import Any, Sequence
+
+import numpy as np
+
+__all__ = ["RawFMI2", "Channel", "STATUS"]
+
+#: FMI 2.0 status names by code
+STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+# fmi2Status f(fmi2Component, const fmi2ValueReference*, size_t, value*), all pointers as ints
+_GETSET = CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
+# fmi2Status fmi2DoStep(fmi2Component, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
+_DOSTEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
+
+#: ctypes element type of each FMI 2.0 numeric type (fmi2Boolean is an int)
+_CTYPE = {"Real": c_double, "Integer": c_int, "Enumeration": c_int, "Boolean": c_int}
+#: the get/set function suffix of each type
+_FN = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
+
+
+class RawFMI2:
+    """The raw numeric get/set and doStep functions of one FMI 2.0 instance.
+
+    Parameters
+    ----------
+    dll : ctypes.CDLL
+        The FMU's loaded shared library (fmpy's ``FMU2Slave.dll``).
+    component : int
+        The ``fmi2Component`` returned by ``fmi2Instantiate``.
+    """
+
+    __slots__ = ("component", "get", "set", "doStep")
+
+    def __init__(self, dll: Any, component: int) -> None:
+        self.component = int(component)
+
+        def bind(proto: Any, name: str) -> Any:
+            return proto(ctypes.cast(getattr(dll, name), c_void_p).value)
+
+        self.get = {t: bind(_GETSET, f"fmi2Get{t}") for t in ("Real", "Integer", "Boolean")}
+        self.set = {t: bind(_GETSET, f"fmi2Set{t}") for t in ("Real", "Integer", "Boolean")}
+        self.doStep = bind(_DOSTEP, "fmi2DoStep")
+
+
+class Channel:
+    """Value references of one FMI type and a value buffer for them, with a numpy view.
+
+    ``vr_address`` and ``buffer_address`` are what the raw functions take;
+    :attr:`values` (float64 for Real, int32 otherwise) is the buffer itself.
+
+    Parameters
+    ----------
+    fmi_type : str
+        ``Real``, ``Integer``, ``Enumeration`` or ``Boolean``.
+    vrs : sequence of int
+        The value references, in the order of the buffer.
+    """
+
+    def __init__(self, fmi_type: str, vrs: Sequence[int]) -> None:
+        n = len(vrs)
+        self.fmi_type = fmi_type
+        self.function = _FN[fmi_type]
+        self.n = n
+        self._vr = (c_uint * max(n, 1))(*vrs)
+        self._buf = (_CTYPE[fmi_type] * max(n, 1))()
+        self.values = np.ctypeslib.as_array(self._buf)[:n]
+        self.vr_address = ctypes.addressof(self._vr)
+        self.buffer_address = ctypes.addressof(self._buf)
