@@ -15,6 +15,8 @@ import pickle
 import traceback
 from xml.etree.ElementTree import Element, SubElement
 
+import numpy as np
+
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
@@ -57,6 +59,9 @@ class SlaveTemplate(Fmi2Slave):
         self._init_mode = False
         self._dirty = True  # a parameter or input changed since the last initialize
         self._units = {}
+        #: by value reference: (name, port, element index or None, FMI type, causality)
+        self._table = []
+        self._plans = {}  # (type, set?, VRs) -> how to move them (see _plan)
         for name, port, idx in self._c.scalar_variables():
             self._register(name, port, idx)
 
@@ -124,8 +129,154 @@ class SlaveTemplate(Fmi2Slave):
         var = _VARTYPE[port.type](name, start=start, description=desc, getter=getter,
                                   setter=setter, **kw)
         self.register_variable(var, nested=False)
+        assert var.value_reference == len(self._table)
+        self._table.append((name, pname, idx, port.type, port.causality))
         if port.type == "Real" and port.unit:
             self._units[name] = port.unit
+
+    # -- vectorised get/set ----------------------------------------------------------
+    # pythonfmu's binary calls get_real(vrs) / set_real(vrs, values) with Python lists
+    # (and reads a list back); its default walks the variables one by one through
+    # their getter/setter closures. Here a call is planned once per distinct VR list
+    # (cached) as runs over whole ports: numpy take/put on the port arrays. Any VR
+    # order, subsets and repeated VRs work; an unknown VR, a VR of another type or a
+    # set of an output is an error logged with status error (nothing raises into
+    # pythonfmu, see _fail), and a failed set fails the next step.
+    _PLAN_CACHE = 256  # distinct VR lists remembered per instance
+
+    def _plan(self, vrs, typ, setting):
+        key = (typ, setting, tuple(vrs))
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._make_plan(key[2], typ, setting)
+            if len(self._plans) < self._PLAN_CACHE:
+                self._plans[key] = plan
+        return plan
+
+    def _make_plan(self, vrs, typ, setting):
+        """``(error message or None, segments, reads an output, whole port or None)``.
+
+        A segment is ``(port, positions in the call, element indices or None)``
+        for a run of VRs of one port; a set keeps only the last of repeated VRs.
+        """
+        table = self._table
+        for vr in vrs:
+            if not 0 <= vr < len(table):
+                return (f"{self.instance_name}: unknown value reference {vr} "
+                        f"(this FMU has 0..{len(table) - 1})", [], False, None)
+            name, _, _, vtype, causality = table[vr]
+            if vtype != typ:
+                return (f"{self.instance_name}: value reference {vr} ({name}) is {vtype}, "
+                        f"not {typ}", [], False, None)
+            if setting and causality == "output":
+                return (f"{self.instance_name}: {name} (value reference {vr}) is an output "
+                        "and cannot be set", [], False, None)
+        order = list(range(len(vrs)))
+        if setting:  # repeated VRs: the last value wins, as one-by-one setting gives
+            last = {vr: k for k, vr in enumerate(vrs)}
+            order = sorted(last.values())
+        runs = []  # [port, [positions], [indices] or None]
+        for k in order:
+            _, pname, idx, _, _ = table[vrs[k]]
+            if runs and runs[-1][0] == pname and idx is not None and runs[-1][2] is not None:
+                runs[-1][1].append(k)
+                runs[-1][2].append(idx)
+            else:
+                runs.append([pname, [k], None if idx is None else [idx]])
+        segments = [(p, np.array(pos), None if idx is None else np.array(idx)) for p, pos, idx in runs]
+        outputs = any(table[vr][4] == "output" for vr in vrs)
+        whole = None
+        if len(segments) == 1 and segments[0][2] is not None:
+            p, pos, idx = segments[0]
+            size = self._c.ports[p].size
+            if len(idx) == size and np.array_equal(idx, np.arange(size)) and np.array_equal(pos, np.arange(size)):
+                whole = p
+        return None, segments, outputs, whole
+
+    _DTYPE = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_}
+
+    def _get(self, vrs, typ):
+        error, segments, outputs, whole = self._plan(vrs, typ, False)
+        if error is not None:
+            self.log(error, Fmi2Status.error)
+            return [float("nan") if typ == "Real" else (False if typ == "Boolean" else 0)] * len(vrs)
+        if outputs and self._init_mode:
+            self._initialize_now()
+        values = self._c._values  # looked up per call: set_state replaces the dict
+        if whole is not None and typ == "Real":
+            return np.asarray(values[whole], dtype=np.float64).tolist()
+        out = np.empty(len(vrs), dtype=self._DTYPE[typ])
+        for pname, pos, idx in segments:
+            out[pos] = values[pname] if idx is None else np.asarray(values[pname])[idx]
+        return out.tolist()
+
+    def _set(self, vrs, values, typ):
+        error, segments, _, _ = self._plan(vrs, typ, True)
+        if error is not None:
+            self._fail(error)
+            return
+        self._dirty = True
+        vals = np.asarray(values, dtype=self._DTYPE[typ])
+        current = self._c._values
+        pytype = _PYTYPE[typ]
+        try:
+            for pname, pos, idx in segments:
+                if self._table[vrs[pos[0]]][4] == "parameter":
+                    if idx is None:
+                        self._c.set(pname, pytype(vals[pos[0]]))
+                    else:
+                        arr = self._c.get(pname)
+                        arr[idx] = vals[pos]
+                        self._c.set(pname, arr)
+                elif idx is None:
+                    current[pname] = pytype(vals[pos[0]])
+                else:
+                    current[pname][idx] = vals[pos]
+        except Exception as exc:  # never let an exception cross into pythonfmu (see _fail)
+            self._fail(str(exc) or "setting values failed")
+
+    def get_real(self, vrs):
+        return self._get(vrs, "Real")
+
+    def get_integer(self, vrs):
+        return self._get(vrs, "Integer")
+
+    def get_boolean(self, vrs):
+        return self._get(vrs, "Boolean")
+
+    def set_real(self, vrs, values):
+        self._set(vrs, values, "Real")
+
+    def set_integer(self, vrs, values):
+        self._set(vrs, values, "Integer")
+
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, "Boolean")
+
+    def get_string(self, vrs):
+        error, segments, outputs, _ = self._plan(vrs, "String", False)
+        if error is not None:
+            self.log(error, Fmi2Status.error)
+            return [""] * len(vrs)
+        if outputs and self._init_mode:
+            self._initialize_now()
+        values = self._c._values
+        out = [""] * len(vrs)
+        for pname, pos, idx in segments:
+            for j, k in enumerate(pos):
+                out[k] = str(values[pname] if idx is None else values[pname][idx[j]])
+        return out
+
+    def set_string(self, vrs, values):
+        error, segments, _, _ = self._plan(vrs, "String", True)
+        if error is not None:
+            self._fail(error)
+            return
+        try:
+            for k, vr in enumerate(vrs):  # one by one (rare, and a String port may check each)
+                self.vars[vr].setter(values[k])
+        except Exception as exc:
+            self._fail(str(exc) or "setting values failed")
 
     # -- model description -------------------------------------------------------
     def to_xml(self, model_options=dict()):
