@@ -40,3 +40,13 @@ def update_section(title: str, body: str) -> None:
     else:
         text = text.rstrip() + "\n\n" + block
     README.write_text(text.rstrip() + "\n")
+
+
+def save_json(name: str, data: dict) -> Path:
+    """Write ``data`` to benchmarks/results/<name>.json (the figures of one benchmark run)."""
+    import json
+
+    out = README.parent / "results" / f"{name}.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    return out

@@ -61,7 +61,7 @@ class SlaveTemplate(Fmi2Slave):
         self._units = {}
         #: by value reference: (name, port, element index or None, FMI type, causality)
         self._table = []
-        self._plans = {}  # (type, set?, VRs) -> how to move them (see _plan)
+        self._plans = {}  # (type, set?) -> {VRs: how to move them} (see _plan)
         for name, port, idx in self._c.scalar_variables():
             self._register(name, port, idx)
 
@@ -142,22 +142,27 @@ class SlaveTemplate(Fmi2Slave):
     # order, subsets and repeated VRs work; an unknown VR, a VR of another type or a
     # set of an output is an error logged with status error (nothing raises into
     # pythonfmu, see _fail), and a failed set fails the next step.
-    _PLAN_CACHE = 256  # distinct VR lists remembered per instance
+    _PLAN_CACHE = 256  # distinct VR lists remembered per instance and kind of call
 
     def _plan(self, vrs, typ, setting):
-        key = (typ, setting, tuple(vrs))
-        plan = self._plans.get(key)
+        """The cached plan of one call (see :meth:`_make_plan`)."""
+        plans = self._plans.setdefault((typ, setting), {})
+        key = tuple(vrs)
+        plan = plans.get(key)
         if plan is None:
-            plan = self._make_plan(key[2], typ, setting)
-            if len(self._plans) < self._PLAN_CACHE:
-                self._plans[key] = plan
+            plan = self._make_plan(key, typ, setting)
+            if len(plans) < self._PLAN_CACHE:
+                plans[key] = plan
         return plan
 
     def _make_plan(self, vrs, typ, setting):
-        """``(error message or None, segments, reads an output, whole port or None)``.
+        """``(error message or None, segments, reads an output, order or None)``.
 
-        A segment is ``(port, positions in the call, element indices or None)``
-        for a run of VRs of one port; a set keeps only the last of repeated VRs.
+        A segment ``(port, kind, element indices, slice of the call, parameter?)``
+        is a run of consecutive VRs of one port: kind 0 a scalar port, 1 a whole
+        vector port in order, 2 some elements. A set with repeated VRs keeps the
+        last of each (``order``: the positions kept; segments then index the
+        kept values).
         """
         table = self._table
         for vr in vrs:
@@ -171,67 +176,75 @@ class SlaveTemplate(Fmi2Slave):
             if setting and causality == "output":
                 return (f"{self.instance_name}: {name} (value reference {vr}) is an output "
                         "and cannot be set", [], False, None)
-        order = list(range(len(vrs)))
-        if setting:  # repeated VRs: the last value wins, as one-by-one setting gives
+        order = None
+        if setting and len(set(vrs)) != len(vrs):  # the last value wins, as one-by-one setting gives
             last = {vr: k for k, vr in enumerate(vrs)}
             order = sorted(last.values())
-        runs = []  # [port, [positions], [indices] or None]
-        for k in order:
-            _, pname, idx, _, _ = table[vrs[k]]
+            vrs = [vrs[k] for k in order]
+        runs = []  # [port, start, [indices] or None, parameter?]
+        for k, vr in enumerate(vrs):
+            _, pname, idx, _, causality = table[vr]
             if runs and runs[-1][0] == pname and idx is not None and runs[-1][2] is not None:
-                runs[-1][1].append(k)
                 runs[-1][2].append(idx)
             else:
-                runs.append([pname, [k], None if idx is None else [idx]])
-        segments = [(p, np.array(pos), None if idx is None else np.array(idx)) for p, pos, idx in runs]
+                runs.append([pname, k, None if idx is None else [idx], causality == "parameter"])
+        segments = []
+        for j, (pname, start, idx, par) in enumerate(runs):
+            stop = runs[j + 1][1] if j + 1 < len(runs) else len(vrs)
+            if idx is None:
+                kind = 0
+            elif idx == list(range(self._c.ports[pname].size)):
+                kind = 1
+            else:
+                kind = 2
+            segments.append((pname, kind, None if idx is None else np.array(idx), slice(start, stop), par))
         outputs = any(table[vr][4] == "output" for vr in vrs)
-        whole = None
-        if len(segments) == 1 and segments[0][2] is not None:
-            p, pos, idx = segments[0]
-            size = self._c.ports[p].size
-            if len(idx) == size and np.array_equal(idx, np.arange(size)) and np.array_equal(pos, np.arange(size)):
-                whole = p
-        return None, segments, outputs, whole
-
-    _DTYPE = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_}
+        return None, segments, outputs, order
 
     def _get(self, vrs, typ):
-        error, segments, outputs, whole = self._plan(vrs, typ, False)
+        error, segments, outputs, _ = self._plan(vrs, typ, False)
         if error is not None:
             self.log(error, Fmi2Status.error)
             return [float("nan") if typ == "Real" else (False if typ == "Boolean" else 0)] * len(vrs)
         if outputs and self._init_mode:
             self._initialize_now()
         values = self._c._values  # looked up per call: set_state replaces the dict
-        if whole is not None and typ == "Real":
-            return np.asarray(values[whole], dtype=np.float64).tolist()
-        out = np.empty(len(vrs), dtype=self._DTYPE[typ])
-        for pname, pos, idx in segments:
-            out[pos] = values[pname] if idx is None else np.asarray(values[pname])[idx]
-        return out.tolist()
+        pytype = _PYTYPE[typ]
+        out = []
+        for pname, kind, idx, _, _ in segments:
+            if kind == 1:  # a vector port is stored as an array of its type
+                out += values[pname].tolist()
+            elif kind == 0:
+                out.append(pytype(values[pname]))
+            else:
+                out += values[pname][idx].tolist()
+        return out
 
     def _set(self, vrs, values, typ):
-        error, segments, _, _ = self._plan(vrs, typ, True)
+        error, segments, _, order = self._plan(vrs, typ, True)
         if error is not None:
             self._fail(error)
             return
         self._dirty = True
-        vals = np.asarray(values, dtype=self._DTYPE[typ])
+        if order is not None:
+            values = [values[k] for k in order]
         current = self._c._values
         pytype = _PYTYPE[typ]
         try:
-            for pname, pos, idx in segments:
-                if self._table[vrs[pos[0]]][4] == "parameter":
-                    if idx is None:
-                        self._c.set(pname, pytype(vals[pos[0]]))
+            for pname, kind, idx, sl, par in segments:
+                if par:  # through the component: parameters are validated
+                    if kind == 0:
+                        self._c.set(pname, pytype(values[sl.start]))
                     else:
                         arr = self._c.get(pname)
-                        arr[idx] = vals[pos]
+                        arr[idx] = values[sl]
                         self._c.set(pname, arr)
-                elif idx is None:
-                    current[pname] = pytype(vals[pos[0]])
+                elif kind == 1:
+                    current[pname][:] = values[sl]
+                elif kind == 0:
+                    current[pname] = pytype(values[sl.start])
                 else:
-                    current[pname][idx] = vals[pos]
+                    current[pname][idx] = values[sl]
         except Exception as exc:  # never let an exception cross into pythonfmu (see _fail)
             self._fail(str(exc) or "setting values failed")
 
@@ -262,9 +275,9 @@ class SlaveTemplate(Fmi2Slave):
             self._initialize_now()
         values = self._c._values
         out = [""] * len(vrs)
-        for pname, pos, idx in segments:
-            for j, k in enumerate(pos):
-                out[k] = str(values[pname] if idx is None else values[pname][idx[j]])
+        for pname, kind, idx, sl, _ in segments:
+            for j, k in enumerate(range(sl.start, sl.stop)):
+                out[k] = str(values[pname] if kind == 0 else values[pname][idx[j]])
         return out
 
     def set_string(self, vrs, values):
