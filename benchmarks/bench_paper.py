@@ -1,68 +1,164 @@
-"""Wall time of the paper's controlled run: FMU master, in-process master, monolithic reference.
+"""Wall time of the paper's controlled run: FMU master, in-process master, bare components.
 
-Prints and saves (benchmarks/README.md, section "Paper system: controlled 10 s run")
-the wall time of the 10 s controlled run of examples/paper/paper.toml with FMU
-slaves and with in-process slaves (same algorithm, same recording), their
-ratio, and the monolithic reference's time (controller sampled at 1 ms,
-DOP853 at rtol 1e-12). Interleaved, best of ``--repeat``.
+Prints and saves (benchmarks/README.md, section "Paper system: controlled 10 s run";
+JSON in benchmarks/results/bench_paper.json), per macro step, the 10 s
+controlled run of examples/paper/paper.toml (10 000 macro steps of 1 ms,
+thermal every 10, Gauss-Seidel, 489 signals recorded every 10 steps)
 
-    python benchmarks/bench_paper.py [--stop-time 10] [--repeat 2]
+* with FMU slaves and with in-process slaves (same algorithm, same recording),
+* the four components' own ``step()`` work alone ("bare": the same component
+  objects, parameters and step pattern, inputs held, no master, no transfers,
+  no recording),
+
+the ratios FMU / in-process and in-process / bare, the wall time of the FMU run
+against real time, and the monolithic reference's time (controller sampled at
+1 ms, DOP853 at rtol 1e-12; ``--no-reference`` skips it). With ``--baseline
+TREE`` (a checkout of another commit, e.g. ``git archive 464965c | tar -x -C
+/tmp/base``) the FMU and in-process runs are also measured in that tree, in the
+same run, interleaved, and the speed-ups printed. Every measurement runs in its
+own process; best of ``--repeat``.
+
+    python benchmarks/bench_paper.py [--stop-time 10] [--repeat 2] [--baseline /tmp/base] [--no-reference]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
 
-from _util import machine, run_wall, update_section  # noqa: E402
+from _util import machine, save_json, update_section  # noqa: E402
 
-from hooptruss.reference import run_reference  # noqa: E402
-from cosim.system import System  # noqa: E402
-
-PAPER = Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.toml"
+PAPER = ROOT / "examples" / "paper" / "paper.toml"
 
 
-def cosim_wall(master: str, stop: float) -> float:
+def _system(stop: float):
+    from cosim.system import System
+
     s = System.from_toml(PAPER)
     s.stop_time = stop
-    return run_wall(s, master)
+    return s
+
+
+def bare_wall(stop: float) -> float:
+    """The components' own steps: built and initialised by the in-process master, then stepped alone."""
+    s = _system(stop)
+    ex = s.build("inprocess")
+    ex.initialize()
+    comps = [(ex.slaves[n].component, ex.multiple[n]) for n in ex.names]
+    h, n_steps, t0 = ex.h, ex.n_steps, ex.t0
+    t = time.perf_counter()
+    for n in range(n_steps):
+        for comp, m in comps:
+            if n % m == 0:
+                comp.step(t0 + n * h, min(m, n_steps - n) * h)
+    wall = time.perf_counter() - t
+    ex.terminate()
+    return wall
+
+
+def child(what: str, stop: float) -> None:
+    """One measurement in this process; prints ``{"wall": seconds}``."""
+    if what == "bare":
+        wall = bare_wall(stop)
+    elif what == "reference":
+        from hooptruss.reference import run_reference
+
+        t = time.perf_counter()
+        run_reference(stop, "smc", controller_params={"sample_time": 1e-3}, record_every=10)
+        wall = time.perf_counter() - t
+    else:
+        from _util import run_wall
+
+        wall = run_wall(_system(stop), what)
+    print(json.dumps({"wall": wall}), flush=True)
+    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.exit_without_teardown)
+
+
+def _measure(tree: Path, what: str, stop: float, cache: Path) -> float:
+    env = dict(os.environ, PYTHONPATH=str(tree), COSIM_FMU_CACHE=str(cache))
+    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", what,
+                          "--stop-time", repr(stop)], env=env, capture_output=True, text=True,
+                         timeout=3600, cwd=str(tree))
+    if out.returncode != 0:
+        raise SystemExit(f"bench_paper: {what} in {tree} failed: {out.stderr.strip()[-600:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])["wall"]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop-time", type=float, default=10.0)
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--baseline", type=Path, default=None, help="a checkout of the commit to compare with")
+    ap.add_argument("--no-reference", action="store_true", help="skip the monolithic reference")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    cosim_wall("fmu", 0.01)  # FMUs into the cache
-    walls = {"fmu": [], "inprocess": [], "reference": []}
+    stop = args.stop_time
+    if args.child:
+        child(args.child, stop)
+        return
+    cache = Path(os.environ.get("COSIM_FMU_CACHE", Path.home() / ".cache" / "hooptruss-cosim" / "fmus"))
+    runs = [("this", ROOT, "fmu"), ("this", ROOT, "inprocess"), ("this", ROOT, "bare")]
+    if args.baseline is not None:
+        base = args.baseline.resolve()
+        runs += [("baseline", base, "fmu"), ("baseline", base, "inprocess")]
+    if not args.no_reference:
+        runs.append(("this", ROOT, "reference"))
+    for k, tree in {k: t for k, t, _ in runs}.items():  # FMUs into each tree's cache, not timed
+        _measure(tree, "fmu", 0.01, cache / k)
+    walls: dict[str, list[float]] = {f"{k}/{w}": [] for k, _, w in runs}
     for _ in range(args.repeat):
-        walls["fmu"].append(cosim_wall("fmu", args.stop_time))
-        walls["inprocess"].append(cosim_wall("inprocess", args.stop_time))
-        t = time.perf_counter()
-        run_reference(args.stop_time, "smc", controller_params={"sample_time": 1e-3}, record_every=10)
-        walls["reference"].append(time.perf_counter() - t)
+        for k, tree, what in runs:  # interleaved
+            walls[f"{k}/{what}"].append(_measure(tree, what, stop, cache / k))
     best = {k: min(v) for k, v in walls.items()}
-    steps = int(round(args.stop_time / 1e-3))
-    body = "\n".join([
-        f"examples/paper/paper.toml, {args.stop_time:g} s controlled run ({steps} macro steps of 1 ms, thermal every "
-        f"10, Gauss-Seidel, 489 signals recorded every 10 ms, no CSV or Rerun); best of {args.repeat}.",
-        f"Measured on {machine()} with `python benchmarks/bench_paper.py --stop-time {args.stop_time:g} --repeat {args.repeat}`.",
+    steps = int(round(stop / 1e-3))
+    per = {k: v / steps * 1e3 for k, v in best.items()}  # ms per macro step
+    cmd = (f"python benchmarks/bench_paper.py --stop-time {stop:g} --repeat {args.repeat}"
+           + (f" --baseline {args.baseline}" if args.baseline else "") + (" --no-reference" if args.no_reference else ""))
+    lines = [
+        f"examples/paper/paper.toml, {stop:g} s controlled run ({steps} macro steps of 1 ms, thermal every "
+        f"10, Gauss-Seidel, 489 signals recorded every 10 ms, no CSV or Rerun); best of {args.repeat}, "
+        "each measurement in its own process, interleaved.",
+        f"Measured on {machine()} with `{cmd}`.",
         "",
         "| run | wall (s) | per macro step (ms) |",
         "|---|---|---|",
-        f"| FMU master (4 FMUs) | {best['fmu']:.2f} | {best['fmu'] / steps * 1e3:.3f} |",
-        f"| in-process master | {best['inprocess']:.2f} | {best['inprocess'] / steps * 1e3:.3f} |",
-        f"| monolithic reference (solve_ivp DOP853, rtol 1e-12) | {best['reference']:.2f} | - |",
-        "",
-        f"- FMU / in-process: **{best['fmu'] / best['inprocess']:.2f}x**; monolithic reference / in-process: "
-        f"{best['reference'] / best['inprocess']:.2f}x",
-    ])
+    ]
+    names = {"this/fmu": "FMU master (4 FMUs)", "this/inprocess": "in-process master",
+             "this/bare": "bare components (their own step() only)",
+             "baseline/fmu": f"FMU master, baseline ({args.baseline})",
+             "baseline/inprocess": f"in-process master, baseline ({args.baseline})",
+             "this/reference": "monolithic reference (solve_ivp DOP853, rtol 1e-12)"}
+    for k in walls:
+        lines.append(f"| {names[k]} | {best[k]:.2f} | {per[k]:.3f} |" if k != "this/reference"
+                     else f"| {names[k]} | {best[k]:.2f} | - |")
+    fi = best["this/fmu"] / best["this/inprocess"]
+    ib = best["this/inprocess"] / best["this/bare"]
+    lines += ["",
+              f"- FMU / in-process: **{fi:.2f}x** (target <= 1.25); in-process / bare: **{ib:.2f}x** (target <= 1.15)",
+              f"- the FMU run against real time: **{stop / best['this/fmu']:.2f}x** faster than real time (target >= 2)"]
+    ratios = {"fmu_over_inprocess": fi, "inprocess_over_bare": ib, "fmu_realtime_factor": stop / best["this/fmu"]}
+    if args.baseline is not None:
+        sf = best["baseline/fmu"] / best["this/fmu"]
+        si = best["baseline/inprocess"] / best["this/inprocess"]
+        lines.append(f"- speed-up against the baseline: FMU run **{sf:.2f}x** (target >= 4), in-process {si:.2f}x")
+        ratios.update(fmu_speedup=sf, inprocess_speedup=si)
+    if "this/reference" in best:
+        lines.append(f"- monolithic reference / in-process: {best['this/reference'] / best['this/inprocess']:.2f}x")
+    body = "\n".join(lines)
     print(body)
     update_section("Paper system: controlled 10 s run", body)
+    save_json("bench_paper", {"command": cmd, "machine": machine(), "stop_time": stop, "repeat": args.repeat,
+                              "walls_s": walls, "per_step_ms": per, "ratios": ratios,
+                              "baseline": str(args.baseline) if args.baseline else None})
 
 
 if __name__ == "__main__":
