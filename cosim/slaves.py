@@ -320,6 +320,9 @@ class InProcessSlave(Slave):
                 return lambda: np.asarray(self.component._values[pname], dtype=float).copy()
             return lambda: np.asarray(self.component._values[pname], dtype=float)[idx]
         n = len(scalars)
+        if all(idx is None for _, _, idx in segs):  # scalar ports only
+            names = [p for p, _, _ in segs]
+            return lambda: np.array([float(x) for x in map(self.component._values.__getitem__, names)])
 
         def read() -> np.ndarray:
             v = self.component._values  # looked up per call: set_state replaces the dict

@@ -83,8 +83,7 @@ def test_oscillator_under_libcosim_equals_our_jacobi(tmp_path):
     _assert_equal_rows(r)
 
 
-@pytest.mark.slow
 def test_paper_fmus_under_libcosim_equal_our_jacobi(tmp_path):
-    r = _both(ROOT / "examples" / "paper" / "paper.toml", 0.3, tmp_path)
+    r = _both(ROOT / "examples" / "paper" / "paper.toml", 0.1, tmp_path)
     assert r["ours"].shape[1] > 400
     _assert_equal_rows(r)
