@@ -275,3 +275,31 @@ def test_outputs_read_in_initialization_mode_follow_the_inputs_set(mixed_fmu):
     comp.set("s", 0.75)
     comp.initialize(0.0)
     assert y == list(comp.get("y"))
+
+
+def test_master_errors_name_the_slave_the_call_and_the_status(c_fmu, mixed_fmu):
+    """The master's raw get/set path: a bad status, an error the FMU logged, a slave not instantiated."""
+    from cosim.errors import FMUError
+    from cosim.slaves import FMUSlave
+
+    lag = FMUSlave("lag", c_fmu)
+    write = lag.writer(["y"])  # an output: the C FMU answers fmi2Error
+    with pytest.raises(FMUError, match=r"slave 'lag': .*not instantiated"):
+        write(np.array([1.0]))
+    lag.setup(0.0, 1.0)
+    lag.initialize()
+    with pytest.raises(FMUError, match=r"^slave 'lag': fmi2SetReal of y failed: fmi2SetReal failed with status 3 \(error\)"):
+        write(np.array([1.0]))
+    assert lag.reader(["u", "y"])().shape == (2,)  # the slave still answers
+    lag.terminate()
+    with pytest.raises(FMUError, match="not instantiated"):
+        lag.reader(["y"])()
+
+    fmu, _ = mixed_fmu
+    m = FMUSlave("m", fmu)
+    m.setup(0.0, 1.0)
+    m.initialize()
+    with pytest.raises(FMUError, match=r"^slave 'm': fmi2SetReal of y\[2\] failed: fmi2SetReal logged an error: "
+                                       r"m: y\[2\] \(value reference \d+\) is an output and cannot be set"):
+        m.writer(["y[2]"])(np.array([1.0]))
+    m.terminate()
