@@ -120,6 +120,25 @@ class _Published:
 
 
 @dataclass
+class _SharedRead:
+    """The outputs of one source that several transfers move, read once per source version."""
+
+    live: Callable[[], np.ndarray]
+    seen: int | None = None  # the source version last read (None: read again)
+    value: np.ndarray | None = None
+
+    def slice(self, version: dict[str, int], name: str, start: int, stop: int) -> Callable[[], np.ndarray]:
+        """A reader of elements ``start:stop`` of the shared read (a view, used at once by its transfer)."""
+        def read() -> np.ndarray:
+            v = version[name]
+            if self.seen != v:
+                self.value = self.live()
+                self.seen = v
+            return self.value[start:stop]
+        return read
+
+
+@dataclass
 class _Transfer:
     """One link, compiled: read the (published) source, write the target.
 
@@ -282,16 +301,20 @@ class Execution:
     def _compile(self) -> None:
         self._published: dict[str, list[_Published]] = {n: [] for n in self.slaves}
         self._transfers: dict[str, list[_Transfer]] = {n: [] for n in self.slaves}
-        for link in _merged(self.links, self.slaves):
+        self._shared: list[_SharedRead] = []
+        links = _merged(self.links, self.slaves)
+        self.version = {n: 0 for n in self.slaves}
+        shared = self._shared_reads(links)
+        for link in links:
             src = self.slaves[link.source]
             skip = src.no_feedthrough(link.source_scalars)
             dst = self.slaves[link.target]
             write = (dst.text_writer(link.target_scalars) if link.text
                      else _converted(dst.writer(link.target_scalars), link.convert))
+            read = shared.get(id(link)) or self._reader(link.source, link.source_scalars, link.text, transfer=True)
             self._transfers[link.target].append(_Transfer(
-                link.source, self._reader(link.source, link.source_scalars, link.text, transfer=True), write,
+                link.source, read, write,
                 (src.text_reader if link.text else src.transfer_reader)(link.source_scalars), -1 if skip else None))
-        self.version = {n: 0 for n in self.slaves}
         cols, text = self._recorded_columns()
         self.columns = [f"{c}.{v}" for c, v in cols]
         # String columns: not in the numeric table, in RunResult.text and the CSV (after the numbers)
@@ -320,6 +343,32 @@ class Execution:
             extra = [sc for sc in link.source_scalars if (link.source, sc) not in recorded]
             if extra:
                 self._checks.append((link.source, extra, self._reader(link.source, extra)))
+
+    def _shared_reads(self, links: Sequence[Link]) -> dict[int, Callable[[], np.ndarray]]:
+        """One read per source and version for the numeric links of a source read by several targets.
+
+        A source stepping every base step and without direct feedthrough changes
+        its outputs only when it steps (its version): the outputs that several
+        transfers need are read once per version, in one call, and each
+        transfer takes its slice (by ``id(link)``).
+        """
+        by_source: dict[str, list[Link]] = {}
+        for link in links:
+            if not link.text and self.multiple[link.source] == 1:
+                by_source.setdefault(link.source, []).append(link)
+        out: dict[int, Callable[[], np.ndarray]] = {}
+        for name, group in by_source.items():
+            src = self.slaves[name]
+            if len(group) < 2 or not src.no_feedthrough([sc for g in group for sc in g.source_scalars]):
+                continue
+            cache = _SharedRead(src.transfer_reader([sc for g in group for sc in g.source_scalars]))
+            self._shared.append(cache)
+            start = 0
+            for link in group:
+                stop = start + len(link.source_scalars)
+                out[id(link)] = cache.slice(self.version, name, start, stop)
+                start = stop
+        return out
 
     def _recorded_columns(self) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
         """``(numeric columns, String columns)`` as ``(component, scalar)``."""
@@ -375,6 +424,8 @@ class Execution:
                 tr.write(tr.read())
 
     def _invalidate_transfers(self) -> None:
+        for cache in self._shared:
+            cache.seen = None
         for trs in self._transfers.values():
             for tr in trs:
                 if tr.seen is not None:
