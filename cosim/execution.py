@@ -129,6 +129,36 @@ def _converted(write: Callable[[np.ndarray], None], convert: str | None) -> Call
     return write
 
 
+def _merged(links: Sequence[Link], slaves: Mapping[str, Slave]) -> list[Link]:
+    """The links with every group of one source, one target and one way of moving merged into one.
+
+    One get and one set per source/destination pair and macro step instead of
+    one per connection. Numeric links merge only where the target scalars are
+    of one FMI type (one set call); a scalar that two links would write stays
+    in separate links (never happens in a checked system: one source per input).
+    """
+    groups: dict[tuple, list[Link]] = {}
+    for link in links:
+        dst = slaves[link.target].variables
+        typ = "String" if link.text else {dst[s].type for s in link.target_scalars if s in dst}
+        key = (link.source, link.target, link.convert, link.text,
+               typ if isinstance(typ, str) else (next(iter(typ)) if len(typ) == 1 else id(link)))
+        groups.setdefault(key, []).append(link)
+    out = []
+    for group in groups.values():
+        if len(group) == 1:
+            out.append(group[0])
+            continue
+        targets = [s for g in group for s in g.target_scalars]
+        if len(set(targets)) != len(targets):
+            out.extend(group)
+            continue
+        first = group[0]
+        out.append(Link(first.source, tuple(s for g in group for s in g.source_scalars), first.target,
+                        tuple(targets), first.convert, first.text))
+    return out
+
+
 @dataclass
 class _Published:
     """Published view of a multi-rate slave's outputs: ``live`` read when its step ends."""
@@ -138,6 +168,25 @@ class _Published:
 
     def refresh(self) -> None:
         self.value = self.live()
+
+
+@dataclass
+class _SharedRead:
+    """The outputs of one source that several transfers move, read once per source version."""
+
+    live: Callable[[], np.ndarray]
+    seen: int | None = None  # the source version last read (None: read again)
+    value: np.ndarray | None = None
+
+    def slice(self, version: dict[str, int], name: str, start: int, stop: int) -> Callable[[], np.ndarray]:
+        """A reader of elements ``start:stop`` of the shared read (a view, used at once by its transfer)."""
+        def read() -> np.ndarray:
+            v = version[name]
+            if self.seen != v:
+                self.value = self.live()
+                self.seen = v
+            return self.value[start:stop]
+        return read
 
 
 @dataclass
@@ -260,8 +309,9 @@ class Execution:
         self._token = uuid.uuid4().hex  # marks this execution's snapshots
 
     # ------------------------------------------------------------ value movement
-    def _reader(self, name: str, scalars: Sequence[str], text: bool = False) -> Callable[[], Any]:
-        """Reader of a slave's *published* outputs.
+    def _reader(self, name: str, scalars: Sequence[str], text: bool = False,
+                transfer: bool = False) -> Callable[[], Any]:
+        """Reader of a slave's *published* outputs (``transfer``: its result is used at once, not kept).
 
         A slave stepping every base step publishes as it steps. A slave with step
         multiple ``m > 1`` that stepped at ``t_n`` holds its values at
@@ -269,9 +319,10 @@ class Execution:
         other slaves and to the recorders) only when master time reaches
         ``t_n+m``, and until then the values of ``t_n`` are held.
         """
-        live = (self.slaves[name].text_reader if text else self.slaves[name].reader)(scalars)
+        slave = self.slaves[name]
         if self.multiple[name] == 1:
-            return live
+            return (slave.text_reader if text else slave.transfer_reader if transfer else slave.reader)(scalars)
+        live = (slave.text_reader if text else slave.reader)(scalars)  # a new array: held until published
         pub = _Published(live)  # filled when the slaves are initialised
         self._published[name].append(pub)
         return lambda: pub.value
@@ -287,16 +338,20 @@ class Execution:
     def _compile(self) -> None:
         self._published: dict[str, list[_Published]] = {n: [] for n in self.slaves}
         self._transfers: dict[str, list[_Transfer]] = {n: [] for n in self.slaves}
-        for link in self.links:
+        self._shared: list[_SharedRead] = []
+        links = _merged(self.links, self.slaves)
+        self.version = {n: 0 for n in self.slaves}
+        shared = self._shared_reads(links)
+        for link in links:
             src = self.slaves[link.source]
             skip = src.no_feedthrough(link.source_scalars)
             dst = self.slaves[link.target]
             write = (dst.text_writer(link.target_scalars) if link.text
                      else _converted(dst.writer(link.target_scalars), link.convert))
+            read = shared.get(id(link)) or self._reader(link.source, link.source_scalars, link.text, transfer=True)
             self._transfers[link.target].append(_Transfer(
-                link.source, self._reader(link.source, link.source_scalars, link.text), write,
-                (src.text_reader if link.text else src.reader)(link.source_scalars), -1 if skip else None))
-        self.version = {n: 0 for n in self.slaves}
+                link.source, read, write,
+                (src.text_reader if link.text else src.transfer_reader)(link.source_scalars), -1 if skip else None))
         cols, text = self._recorded_columns()
         self.columns = [f"{c}.{v}" for c, v in cols]
         # String columns: not in the numeric table, in RunResult.text and the CSV (after the numbers)
@@ -325,6 +380,32 @@ class Execution:
             extra = [sc for sc in link.source_scalars if (link.source, sc) not in recorded]
             if extra:
                 self._checks.append((link.source, extra, self._reader(link.source, extra)))
+
+    def _shared_reads(self, links: Sequence[Link]) -> dict[int, Callable[[], np.ndarray]]:
+        """One read per source and version for the numeric links of a source read by several targets.
+
+        A source stepping every base step and without direct feedthrough changes
+        its outputs only when it steps (its version): the outputs that several
+        transfers need are read once per version, in one call, and each
+        transfer takes its slice (by ``id(link)``).
+        """
+        by_source: dict[str, list[Link]] = {}
+        for link in links:
+            if not link.text and self.multiple[link.source] == 1:
+                by_source.setdefault(link.source, []).append(link)
+        out: dict[int, Callable[[], np.ndarray]] = {}
+        for name, group in by_source.items():
+            src = self.slaves[name]
+            if len(group) < 2 or not src.no_feedthrough([sc for g in group for sc in g.source_scalars]):
+                continue
+            cache = _SharedRead(src.transfer_reader([sc for g in group for sc in g.source_scalars]))
+            self._shared.append(cache)
+            start = 0
+            for link in group:
+                stop = start + len(link.source_scalars)
+                out[id(link)] = cache.slice(self.version, name, start, stop)
+                start = stop
+        return out
 
     def _recorded_columns(self) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
         """``(numeric columns, String columns)`` as ``(component, scalar)``."""
@@ -380,6 +461,8 @@ class Execution:
                 tr.write(tr.read())
 
     def _invalidate_transfers(self) -> None:
+        for cache in self._shared:
+            cache.seen = None
         for trs in self._transfers.values():
             for tr in trs:
                 if tr.seen is not None:

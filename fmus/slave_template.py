@@ -64,6 +64,9 @@ class SlaveTemplate(Fmi2Slave):
         self._init_mode = False
         self._dirty = True  # a parameter or input changed since the last initialize
         self._units = {}
+        #: by value reference: (name, port, element index or None, FMI type, causality)
+        self._table = []
+        self._plans = {}  # (type, set?) -> {VRs: how to move them} (see _plan)
         for name, port, idx in self._c.scalar_variables():
             self._register(name, port, idx)
 
@@ -131,8 +134,167 @@ class SlaveTemplate(Fmi2Slave):
         var = _VARTYPE[port.type](name, start=start, description=desc, getter=getter,
                                   setter=setter, **kw)
         self.register_variable(var, nested=False)
+        assert var.value_reference == len(self._table)
+        self._table.append((name, pname, idx, port.type, port.causality))
         if port.type == "Real" and port.unit:
             self._units[name] = port.unit
+
+    # -- vectorised get/set ----------------------------------------------------------
+    # pythonfmu's binary calls get_real(vrs) / set_real(vrs, values) with Python lists
+    # (and reads a list back); its default walks the variables one by one through
+    # their getter/setter closures. Here a call is planned once per distinct VR list
+    # (cached) as runs over whole ports: numpy take/put on the port arrays. Any VR
+    # order, subsets and repeated VRs work; an unknown VR, a VR of another type or a
+    # set of an output is an error logged with status error (nothing raises into
+    # pythonfmu, see _fail), and a failed set fails the next step.
+    _PLAN_CACHE = 256  # distinct VR lists remembered per instance and kind of call
+
+    def _plan(self, vrs, typ, setting):
+        """The cached plan of one call (see :meth:`_make_plan`)."""
+        plans = self._plans.setdefault((typ, setting), {})
+        key = tuple(vrs)
+        plan = plans.get(key)
+        if plan is None:
+            plan = self._make_plan(key, typ, setting)
+            if len(plans) < self._PLAN_CACHE:
+                plans[key] = plan
+        return plan
+
+    def _make_plan(self, vrs, typ, setting):
+        """``(error message or None, segments, reads an output, order or None)``.
+
+        A segment ``(port, kind, element indices, slice of the call, parameter?)``
+        is a run of consecutive VRs of one port: kind 0 a scalar port, 1 a whole
+        vector port in order, 2 some elements. A set with repeated VRs keeps the
+        last of each (``order``: the positions kept; segments then index the
+        kept values).
+        """
+        table = self._table
+        for vr in vrs:
+            if not 0 <= vr < len(table):
+                return (f"{self.instance_name}: unknown value reference {vr} "
+                        f"(this FMU has 0..{len(table) - 1})", [], False, None)
+            name, _, _, vtype, causality = table[vr]
+            if vtype != typ:
+                return (f"{self.instance_name}: value reference {vr} ({name}) is {vtype}, "
+                        f"not {typ}", [], False, None)
+            if setting and causality == "output":
+                return (f"{self.instance_name}: {name} (value reference {vr}) is an output "
+                        "and cannot be set", [], False, None)
+        order = None
+        if setting and len(set(vrs)) != len(vrs):  # the last value wins, as one-by-one setting gives
+            last = {vr: k for k, vr in enumerate(vrs)}
+            order = sorted(last.values())
+            vrs = [vrs[k] for k in order]
+        runs = []  # [port, start, [indices] or None, parameter?]
+        for k, vr in enumerate(vrs):
+            _, pname, idx, _, causality = table[vr]
+            if runs and runs[-1][0] == pname and idx is not None and runs[-1][2] is not None:
+                runs[-1][2].append(idx)
+            else:
+                runs.append([pname, k, None if idx is None else [idx], causality == "parameter"])
+        segments = []
+        for j, (pname, start, idx, par) in enumerate(runs):
+            stop = runs[j + 1][1] if j + 1 < len(runs) else len(vrs)
+            if idx is None:
+                kind = 0
+            elif idx == list(range(self._c.ports[pname].size)):
+                kind = 1
+            else:
+                kind = 2
+            segments.append((pname, kind, None if idx is None else np.array(idx), slice(start, stop), par))
+        outputs = any(table[vr][4] == "output" for vr in vrs)
+        return None, segments, outputs, order
+
+    def _get(self, vrs, typ):
+        error, segments, outputs, _ = self._plan(vrs, typ, False)
+        if error is not None:
+            self.log(error, Fmi2Status.error)
+            return [float("nan") if typ == "Real" else (False if typ == "Boolean" else 0)] * len(vrs)
+        if outputs and self._init_mode:
+            self._initialize_now()
+        values = self._c._values  # looked up per call: set_state replaces the dict
+        pytype = _PYTYPE[typ]
+        out = []
+        for pname, kind, idx, _, _ in segments:
+            if kind == 1:  # a vector port is stored as an array of its type
+                out += values[pname].tolist()
+            elif kind == 0:
+                out.append(pytype(values[pname]))
+            else:
+                out += values[pname][idx].tolist()
+        return out
+
+    def _set(self, vrs, values, typ):
+        error, segments, _, order = self._plan(vrs, typ, True)
+        if error is not None:
+            self._fail(error)
+            return
+        self._dirty = True
+        if order is not None:
+            values = [values[k] for k in order]
+        current = self._c._values
+        pytype = _PYTYPE[typ]
+        try:
+            for pname, kind, idx, sl, par in segments:
+                if par:  # through the component: parameters are validated
+                    if kind == 0:
+                        self._c.set(pname, pytype(values[sl.start]))
+                    else:
+                        arr = self._c.get(pname)
+                        arr[idx] = values[sl]
+                        self._c.set(pname, arr)
+                elif kind == 1:
+                    current[pname][:] = values[sl]
+                elif kind == 0:
+                    current[pname] = pytype(values[sl.start])
+                else:
+                    current[pname][idx] = values[sl]
+        except Exception as exc:  # never let an exception cross into pythonfmu (see _fail)
+            self._fail(str(exc) or "setting values failed")
+
+    def get_real(self, vrs):
+        return self._get(vrs, "Real")
+
+    def get_integer(self, vrs):
+        return self._get(vrs, "Integer")
+
+    def get_boolean(self, vrs):
+        return self._get(vrs, "Boolean")
+
+    def set_real(self, vrs, values):
+        self._set(vrs, values, "Real")
+
+    def set_integer(self, vrs, values):
+        self._set(vrs, values, "Integer")
+
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, "Boolean")
+
+    def get_string(self, vrs):
+        error, segments, outputs, _ = self._plan(vrs, "String", False)
+        if error is not None:
+            self.log(error, Fmi2Status.error)
+            return [""] * len(vrs)
+        if outputs and self._init_mode:
+            self._initialize_now()
+        values = self._c._values
+        out = [""] * len(vrs)
+        for pname, kind, idx, sl, _ in segments:
+            for j, k in enumerate(range(sl.start, sl.stop)):
+                out[k] = str(values[pname] if kind == 0 else values[pname][idx[j]])
+        return out
+
+    def set_string(self, vrs, values):
+        error, segments, _, _ = self._plan(vrs, "String", True)
+        if error is not None:
+            self._fail(error)
+            return
+        try:
+            for k, vr in enumerate(vrs):  # one by one (rare, and a String port may check each)
+                self.vars[vr].setter(values[k])
+        except Exception as exc:
+            self._fail(str(exc) or "setting values failed")
 
     # -- model description -------------------------------------------------------
     def to_xml(self, model_options=dict()):
