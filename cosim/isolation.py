@@ -442,6 +442,10 @@ class IsolatedSlave(FMUSlave):
             return self._out[idx]
         return read
 
+    def transfer_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """As :meth:`reader` (the values live in the master: no FMU buffer to lend)."""
+        return self.reader(scalars)
+
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
         _, typ = self._refs(scalars)
         if typ not in ("Real", "Integer", "Enumeration", "Boolean"):

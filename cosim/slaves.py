@@ -553,8 +553,10 @@ class FMUSlave(Slave):
         try:
             out = fn(*args)
         except Exception as exc:
+            self._errors = 0  # reported here: not the next call's (the raw get/set check the count)
             raise FMUError(f"slave {self.name!r}: {what} failed: {self._detail() or exc}") from None
         if self._errors:  # logged with status error but returned OK (Python FMUs do)
+            self._errors = 0
             raise FMUError(f"slave {self.name!r}: {what} failed: {self._detail()}")
         return out
 
