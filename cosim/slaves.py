@@ -634,7 +634,11 @@ class FMUSlave(Slave):
                     raise FMUError(f"slave {self.name!r}: {self.path.name} has no variable {n!r}"
                                    + _element_hint(n, self.ports))
                 setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
-                          "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[v.type]
+                          "Enumeration": self._fmu.setInteger,  # FMI 2: enumerations are set as integers
+                          "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}.get(v.type)
+                if setter is None:
+                    raise FMUError(f"slave {self.name!r}: {self.path.name}: {n} is of type {v.type}; "
+                                   "it cannot be given a value")
                 what = "parameter" if v.causality == "parameter" else "start value"
                 self._call(f"setting {what} {n} = {x!r}", setter, [v.vr], [self._convert(n, v.type, x)])
 
