@@ -59,6 +59,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .attitude_ext import angular_acceleration_ext, rk4_attitude_step_tv
 from .base import Choice, Component, Predicate, Range, input_port, output_port, parameter
 from .errors import ParameterError, StepError
 from .kinematics import quat_derivative, quat_from_rotation_vector, quat_multiply, quat_to_dcm, quat_to_euler
@@ -346,7 +347,10 @@ class Attitude(Component):
         first, body -> inertial), ``w0`` (3, rad/s), ``sun_inertial`` (3),
         ``max_substep`` (s).
     inputs
-        ``Tc`` (3, N.m), ``D`` (3, N.m), ``eta_dot`` (n_modes, modal rates).
+        ``Tc`` (3, N.m), ``D`` (3, N.m), ``eta_dot`` (n_modes, modal rates),
+        ``theta_res`` (3, rad); orbit scenario (default 0, paper unchanged):
+        ``T_ext`` (3, N.m), ``h_w`` and ``h_w_dot`` (3, wheel momentum and
+        its rate, :mod:`components.attitude_ext`).
     outputs
         ``euler`` (3, rad; roll, pitch, yaw, 3-2-1), ``gimbal_lock`` (Boolean),
         ``w`` (3, rad/s), ``w_dot`` (3, rad/s2), ``q`` (4), ``sun_dir`` (3,
@@ -405,6 +409,10 @@ class Attitude(Component):
             input_port("eta_dot", "", "modal rates from the structure (for J w + delta^T eta_dot)", size=n),
             input_port("theta_res", "rad", "hub rotation from the structure's static correction, added to the "
                        "integrated attitude", size=3),
+            input_port("T_ext", "N.m", "external torque, body axes (gravity gradient from Orbit.T_gg)", size=3),
+            input_port("h_w", "N.m.s", "reaction-wheel momentum, body axes, at the end of the step "
+                       "(Wheels.h_w, wheels stepped first; gyroscopic term w x h_w)", size=3),
+            input_port("h_w_dot", "N.m", "mean rate of h_w over the step (Wheels.h_w_dot)", size=3),
             output_port("euler", "rad", "roll, pitch, yaw (3-2-1 sequence; roll = 0 at gimbal lock)", size=3),
             output_port("gimbal_lock", "", "pitch at +-90 deg: roll/yaw not separable", type="Boolean",
                         start=False),
@@ -414,7 +422,7 @@ class Attitude(Component):
                         start=[1.0, 0.0, 0.0, 0.0]),
             output_port("sun_dir", "", "sun direction in the body (antenna) frame = R(q)^T sun_inertial",
                         size=3, start=list(DEFAULT_SUN_INERTIAL)),
-            output_port("H", "N.m.s", "total angular momentum R(q) (J w + delta^T eta_dot), inertial frame",
+            output_port("H", "N.m.s", "total angular momentum R(q) (J w + delta^T eta_dot + h_w), inertial frame",
                         size=3),
         ]
 
@@ -450,12 +458,32 @@ class Attitude(Component):
         ed = self._gyro_eta_dot()
         J, delta, Jinv = st["J"], st["delta"], st["J_eff_inv"]
         n_sub = max(1, math.ceil(h / self["max_substep"] - 1e-9))
-        q, w = rk4_attitude_step(st["q"], st["w"], h, n_sub,
-                                 lambda w_: angular_acceleration(w_, Tc, D, ed, J, delta, Jinv))
+        if self._environment():
+            q, w = self._step_environment(h, n_sub, Tc + D, ed)
+        else:
+            q, w = rk4_attitude_step(st["q"], st["w"], h, n_sub,
+                                     lambda w_: angular_acceleration(w_, Tc, D, ed, J, delta, Jinv))
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))):
             raise StepError(f"{self.instance_name}: non-finite attitude state at t = {t + h:.9g} s")
         st["q"], st["w"] = q, w
         self._outputs()
+
+    # ---------------------------------------------------------------- orbit scenario terms
+    def _environment(self) -> bool:
+        """Whether an external torque or wheel momentum is connected (else the paper's equations, untouched)."""
+        return bool(self["T_ext"].any() or self["h_w"].any() or self["h_w_dot"].any())
+
+    def _step_environment(self, h: float, n_sub: int, TcD: np.ndarray, ed: np.ndarray):
+        # components/attitude_ext.py: T_ext and w x h_w(s), with h_w the wheel momentum at the END of
+        # the step (Gauss-Seidel, wheels before attitude) and h_w(s) = h_w - (h - s) h_w_dot over it
+        st = self.state
+        J, delta, Jinv = st["J"], st["delta"], st["J_eff_inv"]
+        torque = TcD + np.asarray(self["T_ext"], dtype=float)
+        hwd = np.asarray(self["h_w_dot"], dtype=float)
+        hw0 = np.asarray(self["h_w"], dtype=float) - h * hwd
+        return rk4_attitude_step_tv(st["q"], st["w"], h, n_sub,
+                                    lambda s, w_: angular_acceleration_ext(w_, torque, ed, hw0 + s * hwd,
+                                                                           J, delta, Jinv))
 
     # ---------------------------------------------------------------- outputs
     def _gyro_eta_dot(self) -> np.ndarray:
@@ -471,6 +499,11 @@ class Attitude(Component):
                                              st["J_eff_inv"])
         R = quat_to_dcm(st["q"])
         self["H"] = R @ body_momentum(st["w"], ed, st["J"], st["delta"])
+        if self._environment():
+            hw = self["h_w"]  # the wheel momentum at the time reached
+            self["w_dot"] = angular_acceleration_ext(st["w"], Tc + D + self["T_ext"], self._gyro_eta_dot(), hw,
+                                                     st["J"], st["delta"], st["J_eff_inv"])
+            self["H"] = R @ (body_momentum(st["w"], ed, st["J"], st["delta"]) + hw)
 
     def hub_quaternion(self) -> np.ndarray:
         """Attitude of the hub: the integrated ``q`` turned by the structure's ``theta_res`` (body axes)."""

@@ -16,6 +16,8 @@ CATALOG: dict[str, str] = {
     "Attitude": "components.attitude:Attitude",
     "SlidingModeController": "components.controller:SlidingModeController",
     "PDController": "components.controller:PDController",
+    "Orbit": "components.orbit:Orbit",
+    "Wheels": "components.wheels:Wheels",
 }
 
 #: Older names still accepted in system files.
