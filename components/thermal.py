@@ -373,8 +373,23 @@ class Thermal(Component):
             parameter("penumbra_s", 0.0, "s", "duration of the linear flux ramp after eclipse exit",
                       check=Range(0.0, None)),
             parameter("max_substep", 1.0, "s", "largest internal Runge-Kutta step", check=pos),
+            parameter("T_init", "uniform", "", "initial state: 'uniform' (T0, no perturbation) or 'given' "
+                      "(T_mean0, T_y0, T_z0, e.g. the orbit-periodic state of components.thermal_env)",
+                      type="String", check=Choice(("uniform", "given"))),
+            parameter("T_mean0", T_INITIAL, "K", "T_init = 'given': initial mean temperature per beam",
+                      size=nb, check=pos),
+            parameter("T_y0", 0.0, "K", "T_init = 'given': initial T_y per beam", size=nb, check=Range()),
+            parameter("T_z0", 0.0, "K", "T_init = 'given': initial T_z per beam", size=nb, check=Range()),
             input_port("sun_dir", "1", "sun direction in the antenna frame (geometric mode; "
                        "any non-zero length)", start=sun0, size=3),
+            input_port("shadow", "1", "geometric mode: lit fraction of the sun (Orbit.shadow), scales the "
+                       "direct solar flux", start=1.0),
+            input_port("nadir_dir", "1", "geometric mode: direction to the Earth's centre, antenna frame "
+                       "(Orbit.nadir)", start=[0.0, 0.0, -1.0], size=3),
+            input_port("q_ir", "W/m2", "geometric mode: Earth IR flux on a nadir-facing plate (Orbit.q_ir)",
+                       start=0.0),
+            input_port("q_albedo", "W/m2", "geometric mode: Earth albedo flux on a nadir-facing plate "
+                       "(Orbit.q_albedo)", start=0.0),
             output_port("T_mean", "K", "mean temperature of each beam", start=T_INITIAL, size=nb),
             output_port("T_y", "K", "cos(phi) perturbation amplitude along the beam's local ey",
                         start=0.0, size=nb),
@@ -423,6 +438,8 @@ class Thermal(Component):
         nb = 4 * int(self.structural["n_bays"])
         x = np.zeros((3, nb))
         x[0] = self["T0"]
+        if self["T_init"] == "given":
+            x = np.array([self["T_mean0"], self["T_y0"], self["T_z0"]], dtype=float)
         d["x"] = x
         self.state = d
         self._write_outputs(t0, d["gabs"] if d["paper"] else None)
@@ -456,6 +473,10 @@ class Thermal(Component):
         else:
             g = self._lighting()
             A, gabs = lighting_forcing(g, st["aS"])
+            if self._environment():
+                self._step_environment(t, h, A)
+                self._write_outputs(t + h, gabs)
+                return
         b, kc = st["b"], st["kc"]
         x = st["x"]
         tmax = float(x[0].max())
@@ -481,6 +502,45 @@ class Thermal(Component):
         st["x"] = x
         self._write_outputs(t + h, gabs)
 
+    # ---------------------------------------------------------------- orbit environment
+    def _environment(self) -> bool:
+        """Geometric mode with an eclipse or Earth loads on the inputs (else the paper's equations, untouched)."""
+        return (not self.state["paper"]) and (self["shadow"] != 1.0 or self["q_ir"] != 0.0
+                                              or self["q_albedo"] != 0.0)
+
+    def _step_environment(self, t: float, h: float, A: np.ndarray) -> None:
+        # components/thermal_env.py: shadow-scaled sun plus the Earth's IR and albedo from nadir
+        from .thermal_env import earth_forcing, heun_env, rk4_env
+
+        st = self.state
+        shadow = float(self["shadow"])
+        if not (0.0 <= shadow <= 1.0):
+            raise StepError(f"{self.instance_name}.shadow = {shadow!r}: expected a lit fraction in [0, 1] "
+                            f"at t = {t:g} s")
+        tube = self.tube()
+        E = earth_forcing(st["frames"], self["nadir_dir"], float(self["q_ir"]), float(self["q_albedo"]),
+                          tube.eps, tube.alpha_s, tube.C)
+        A = shadow * A
+        b, kc = st["b"], st["kc"]
+        x = st["x"]
+        tmax = float(x[0].max())
+        lam = kc + 4.0 * b * tmax * tmax * tmax
+        dt_max = min(self["max_substep"], _DT_TAU / lam) if lam > 0.0 else self["max_substep"]
+        for lo, hi, f0, df in _pieces(t, t + h, self["t_eclipse_exit"], self["penumbra_s"]):
+            span = hi - lo
+            n = max(1, math.ceil(span / dt_max - 1e-9))
+            dt = span / n
+            for i in range(n):
+                fa = f0 + df * (i * dt)
+                if lam * dt <= _DT_TAU_HEUN:
+                    x = heun_env(x, dt, fa, fa + df * dt, A, E, b, kc, tube_rhs)
+                else:
+                    x = rk4_env(x, dt, fa, fa + 0.5 * df * dt, fa + df * dt, A, E, b, kc, tube_rhs)
+            if not (math.isfinite(float(x.sum())) and float(x[0].min()) > 0.0):
+                raise StepError(f"{self.instance_name}: non-finite or non-positive temperature at t = {hi:g} s "
+                                f"(macro step {h:g} s); check the parameters")
+        st["x"] = x
+
     def _write_outputs(self, t: float, gabs: np.ndarray | None) -> None:
         x = self.state["x"]
         self["T_mean"] = x[0]
@@ -492,6 +552,8 @@ class Thermal(Component):
             except StepError:
                 gabs = np.zeros(x.shape[1])
         f = flux_factor_scalar(t, self["t_eclipse_exit"], self["penumbra_s"])
+        if not self.state["paper"] and self["shadow"] != 1.0:
+            f *= float(self["shadow"])  # the orbit's eclipse (components/thermal_env.py)
         self["S_normal"] = (self["S0"] * f) * gabs
 
 
