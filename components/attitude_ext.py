@@ -46,7 +46,9 @@ def angular_acceleration_ext(w: np.ndarray, torque: np.ndarray, eta_dot: np.ndar
         Inertia (3, 3), modal coupling (n_modes, 3), inverse effective inertia (3, 3).
     """
     h = J @ w + delta.T @ eta_dot + h_w
-    return J_eff_inv @ (torque - np.cross(w, h))
+    # the cross product written out: np.cross costs ~15 us on 3-vectors, the hot path here
+    wxh = np.array([w[1] * h[2] - w[2] * h[1], w[2] * h[0] - w[0] * h[2], w[0] * h[1] - w[1] * h[0]])
+    return J_eff_inv @ (torque - wxh)
 
 
 def rk4_attitude_step_tv(q: np.ndarray, w: np.ndarray, h: float, n_sub: int,

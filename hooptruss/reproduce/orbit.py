@@ -1,0 +1,56 @@
+"""Section ``orbit``: the eclipse scenario over one orbit (issue 15; docs/orbit.md).
+
+Not in the paper: the paper's flux step at t = 0 replaced by a real orbit. Runs
+:func:`hooptruss.orbit_scenario.run_scenario` (in-process master, one orbit at
+0.1 s base steps from the orbit-periodic thermal state) and reports the simulated
+eclipse and penumbra beside their closed forms, the beam temperatures over the
+orbit, the deformation, the attitude error and the wheel momentum.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["run", "report"]
+
+
+def run(section: str = "orbit") -> dict[str, Any]:
+    """The section's JSON object (``wall_s``: the run's wall time, not a result; skipped by comparisons)."""
+    from hooptruss.orbit_scenario import run_scenario, scenario_metrics, scenario_parameters
+
+    params = scenario_parameters()
+    r, wall = run_scenario("inprocess", params)
+    out = scenario_metrics(r, params)
+    out["wall_s"] = wall
+    return out
+
+
+def report(section: str, r: dict[str, Any]) -> list[str]:
+    """Markdown lines (the wall time is left out: the report is a function of the code)."""
+    lines = [
+        "## Orbit: one 685 km orbit through the Earth's shadow (not in the paper)",
+        "",
+        "Sun-pointing spacecraft (the paper's lighting held), beta = 0, orbit-periodic thermal state, "
+        "gravity gradient, reaction wheels, PID below the first flexible mode (docs/orbit.md).",
+        "",
+        "| quantity | simulated | closed form |",
+        "|---|---|---|",
+        f"| eclipse (umbra) duration (s) | {r['eclipse_duration_s']:.3f} | {r['eclipse_duration_closed_form_s']:.3f} |",
+        f"| penumbra, one transit (s) | {r['penumbra_duration_s']:.3f} | {r['penumbra_duration_closed_form_s']:.3f} |",
+        "",
+        "| beam class | T_mean min (K) | T_mean max (K) | at eclipse exit: T_mean (K) | perturbation (K) |",
+        "|---|---|---|---|---|",
+    ]
+    for c in r["T_mean_min_K"]:
+        ex = r["tubes_at_eclipse_exit"][c]
+        lines.append(f"| {c} | {r['T_mean_min_K'][c]:.2f} | {r['T_mean_max_K'][c]:.2f} | {ex['T_mean_K']:.2f} | "
+                     f"{ex['T_pert_K']:.3f} |")
+    lines += [
+        "",
+        f"Largest node displacement {r['max_node_disp_m']:.3e} m; largest attitude error "
+        f"{r['max_attitude_error_deg']:.3e} deg at {r['max_attitude_error_time_from_eclipse_exit_s']:+.0f} s "
+        f"from eclipse exit; largest wheel momentum {r['max_wheel_momentum_Nms']:.3f} N m s "
+        f"(capacity reached: {'yes' if r['wheel_momentum_saturated'] else 'no'}); run over "
+        f"{r['stop_time_s']:.0f} s.",
+    ]
+    return lines
