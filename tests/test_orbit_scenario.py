@@ -1,0 +1,95 @@
+"""The eclipse scenario (examples/orbit): system file, FMU = in-process, controller margins, the section.
+
+* ``examples/orbit/eclipse.toml`` is the system :func:`hooptruss.orbit_scenario.scenario_system` builds;
+* the Orbit and Wheels FMUs (and the whole scenario as FMUs) give the in-process results bit for bit;
+* the orbit controller's margins on a plant with 10 flexible modes: stable with half a sample and with
+  1.5 samples of delay at the scenario's 0.1 s sample, crossover below the first flexible mode;
+* the reproduce section (one orbit, ~90 s) reports the keys of issue 15. Both slow (margins: ~60 s).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.system import System
+from hooptruss.orbit_scenario import (MACRO_STEP, orbit_controller_gains, orbit_margins, scenario_parameters,
+                                      scenario_system)
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def params():
+    return scenario_parameters()
+
+
+def test_the_system_file_is_the_scenario(params):
+    a = System.from_toml(ROOT / "examples" / "orbit" / "eclipse.toml")
+    b = scenario_system(params)
+    assert (a.stop_time, a.macro_step, a.algorithm, a.order, a.record_every) == \
+        (b.stop_time, b.macro_step, b.algorithm, b.order, b.record_every)
+    assert [(c.source, c.target) for c in a.connections] == [(c.source, c.target) for c in b.connections]
+    assert list(a.components) == list(b.components)
+    for name, spec in b.components.items():
+        other = a.components[name]
+        assert (other.model, other.step_multiple) == (spec.model, spec.step_multiple)
+        assert set(other.parameters) == set(spec.parameters), name
+        for k, v in spec.parameters.items():
+            if isinstance(v, str):
+                assert other.parameters[k] == v
+            else:  # the periodic state is recomputed here: the same deterministic relaxation
+                assert np.allclose(other.parameters[k], v, rtol=1e-12, atol=1e-12), (name, k)
+
+
+def test_fmus_give_the_in_process_results_bit_for_bit(params):
+    runs = {}
+    for master in ("fmu", "inprocess"):
+        with scenario_system(params, stop_time=5.0, record_every=1).build(master) as ex:
+            runs[master] = ex.run()
+    a, b = runs["fmu"], runs["inprocess"]
+    assert a.columns == b.columns and any(c.startswith("orbit.") for c in a.columns) \
+        and any(c.startswith("wheels.") for c in a.columns)
+    assert np.array_equal(a.values, b.values)
+
+
+@pytest.mark.slow
+def test_orbit_controller_is_stable_below_the_first_flexible_mode_at_the_scenario_sample():
+    m = orbit_margins(n_modes=10)
+    w1 = m["first_mode_rad_s"]
+    for key in ("half_sample", "one_and_half_samples"):
+        for axis in m[key]:
+            assert axis["closed_loop_stable"], (key, axis)
+    for axis in m["half_sample"]:
+        assert axis["phase_margin_deg"] > 40.0 and axis["stability_margin"] > 0.5
+    # the rigid-body loop's crossover (the design bandwidth's) sits at a fifth of the first mode:
+    # the LQR rate gain over the inertia, Kd / J
+    g = orbit_controller_gains()
+    from components.attitude import coupling_data
+
+    J = np.diag(coupling_data().J)
+    assert np.all(g.Kd / J < w1 / 4.0)
+    assert np.all(g.Ki > 0)  # integral action against the gravity-gradient bias
+    assert MACRO_STEP * np.max(g.Kd / J) < 0.05  # 0.1 s is far below the loop's time scale
+
+
+@pytest.mark.slow
+def test_reproduce_orbit_section_reports_the_issue_keys():
+    from hooptruss.reproduce.orbit import report, run
+    from hooptruss.orbit_scenario import eclipse_closed_form
+
+    r = run("orbit")
+    for k in ("eclipse_duration_s", "penumbra_duration_s", "eclipse_duration_closed_form_s",
+              "penumbra_duration_closed_form_s", "T_mean_min_K", "T_mean_max_K", "tubes_at_eclipse_exit",
+              "max_node_disp_m", "max_attitude_error_deg", "max_attitude_error_time_from_eclipse_exit_s",
+              "max_wheel_momentum_Nms", "wall_s"):
+        assert k in r
+    umbra, pen = eclipse_closed_form(685e3, 0.0)
+    assert abs(r["eclipse_duration_s"] - umbra) < 1.0 and abs(r["penumbra_duration_s"] - pen) < 1.0
+    for c in r["T_mean_min_K"]:
+        assert r["T_mean_min_K"][c] < r["tubes_at_eclipse_exit"][c]["T_mean_K"] + 1.0 < r["T_mean_max_K"][c]
+    assert 0.0 < r["max_wheel_momentum_Nms"] < 12.0 and not r["wheel_momentum_saturated"]
+    assert "wall" not in "\n".join(report("orbit", r)).lower()
