@@ -38,7 +38,7 @@ from hooptruss.reproduce import SECTIONS
 from hooptruss.reproduce.driver import DEFAULT_JSON, render_markdown, run_sections
 
 FAST_SECTIONS = ["modal", "thermal", "vibration", "uncontrolled"]
-SLOW_SECTIONS = ["controlled", "cosim", "reduction"]
+SLOW_SECTIONS = ["controlled", "cosim", "reduction", "orbit"]
 
 RTOL = {
     "modal": 1e-9,
@@ -49,6 +49,7 @@ RTOL = {
     "uncontrolled": 1e-6,
     "controlled": 1e-6,
     "cosim": 1e-6,
+    "orbit": 1e-6,       # a fixed-step co-simulation (deterministic) after a relaxation to 1e-6 K
 }
 
 #: Leaves that are round-off: compared as |a - b| <= this (absolute, in the leaf's unit).

@@ -18,4 +18,5 @@ SECTIONS: dict[str, str] = {
     "controlled": "hooptruss.reproduce.attitude",
     "cosim": "hooptruss.reproduce.cosim_study",
     "reduction": "hooptruss.reproduce.reduction",
+    "orbit": "hooptruss.reproduce.orbit",
 }
