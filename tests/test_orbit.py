@@ -279,3 +279,19 @@ def test_bad_parameters_get_one_line_errors(param, value, needle):
 def test_shadow_function_rejects_an_unknown_model():
     with pytest.raises(ParameterError, match="shadow model 'x'"):
         shadow_factor(np.array([7e6, 0, 0]), np.array([1.0, 0, 0]), "x")
+
+
+@pytest.mark.parametrize("params,needle", [
+    ('altitude = -5.0', "orbit.altitude = -5.0: expected an altitude >= 200000 m"),
+    ('inclination_deg = 200.0', "orbit.inclination_deg = 200.0: expected a finite number in [0, 180]"),
+    ('shadow_model = "umbral"', "orbit.shadow_model = 'umbral': expected one of 'conical'"),
+])
+def test_the_cli_reports_bad_orbit_parameters_in_one_line_with_exit_2(tmp_path, capsys, params, needle):
+    from cosim.cli import main as cosim_main
+
+    p = tmp_path / "orbit.toml"
+    p.write_text(f'[system]\nstop_time = 10.0\nmacro_step = 1.0\n\n[components.orbit]\nmodel = "Orbit"\n'
+                 f'parameters = {{ {params} }}\n')
+    code = cosim_main(["run", str(p), "--master", "inprocess"])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert code == 2 and len(err) == 1 and needle in err[0], err
