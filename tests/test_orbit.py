@@ -286,12 +286,14 @@ def test_shadow_function_rejects_an_unknown_model():
     ('inclination_deg = 200.0', "orbit.inclination_deg = 200.0: expected a finite number in [0, 180]"),
     ('shadow_model = "umbral"', "orbit.shadow_model = 'umbral': expected one of 'conical'"),
 ])
-def test_the_cli_reports_bad_orbit_parameters_in_one_line_with_exit_2(tmp_path, capsys, params, needle):
-    from cosim.cli import main as cosim_main
+def test_the_cli_reports_bad_orbit_parameters_in_one_line_with_exit_2(tmp_path, params, needle):
+    import subprocess
+    import sys
 
     p = tmp_path / "orbit.toml"
     p.write_text(f'[system]\nstop_time = 10.0\nmacro_step = 1.0\n\n[components.orbit]\nmodel = "Orbit"\n'
                  f'parameters = {{ {params} }}\n')
-    code = cosim_main(["run", str(p), "--master", "inprocess"])
-    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
-    assert code == 2 and len(err) == 1 and needle in err[0], err
+    proc = subprocess.run([sys.executable, "-m", "cosim", "run", str(p), "--master", "inprocess"],
+                          capture_output=True, text=True, timeout=120)
+    err = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == 2 and len(err) == 1 and needle in err[0], err
