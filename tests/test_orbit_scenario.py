@@ -93,3 +93,34 @@ def test_reproduce_orbit_section_reports_the_issue_keys():
         assert r["T_mean_min_K"][c] < r["tubes_at_eclipse_exit"][c]["T_mean_K"] + 1.0 < r["T_mean_max_K"][c]
     assert 0.0 < r["max_wheel_momentum_Nms"] < 12.0 and not r["wheel_momentum_saturated"]
     assert "wall" not in "\n".join(report("orbit", r)).lower()
+
+
+@pytest.mark.slow
+def test_the_scenario_converges_at_first_order_as_the_macro_step_shrinks(params):
+    """Self-convergence (the monolithic reference is not extended to the orbit scenario, docs/orbit.md).
+
+    200 s from the scenario's start (the start-up transient, the largest attitude motion of the
+    orbit); the attitude error and the wheel momentum at the base steps 0.2, 0.1, 0.05 s against
+    0.025 s. Orbit (1 s) and thermal (10 s) keep their rates. The errors fall with the step at the
+    first order of the sequential (Gauss-Seidel) coupling.
+    """
+    def run(h):
+        with scenario_system(params, macro_step=h, stop_time=200.0, record_every=max(1, round(10.0 / h))).build(
+                "inprocess") as ex:
+            r = ex.run()
+        e = np.column_stack([r.column(f"attitude.euler[{i}]") for i in (1, 2, 3)])
+        w = np.column_stack([r.column(f"wheels.h[{i}]") for i in (1, 2, 3)])
+        return r.time, e, w
+
+    t_ref, e_ref, w_ref = run(0.025)
+    errs = []
+    for h in (0.2, 0.1, 0.05):
+        t, e, w = run(h)
+        assert np.allclose(t, t_ref)
+        errs.append(max(np.max(np.abs(e - e_ref)) / np.max(np.abs(e_ref - e_ref[0])),
+                        np.max(np.abs(w - w_ref)) / np.max(np.abs(w_ref))))
+    # first order: err(h) ~ C (h - 0.025), so the ratios are (0.2 - 0.025)/(0.1 - 0.025) = 2.33 and 3
+    # (measured 2.34 and 3.00)
+    ratios = [errs[0] / errs[1], errs[1] / errs[2]]
+    assert ratios[0] == pytest.approx(7.0 / 3.0, rel=0.1) and ratios[1] == pytest.approx(3.0, rel=0.1), errs
+    assert errs[1] < 0.05  # the scenario's 0.1 s step: 3.3 % of the transient's attitude motion
