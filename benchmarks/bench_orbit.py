@@ -32,7 +32,8 @@ def main() -> None:
         s = scenario_system(params, stop_time=args.stop_time)
         walls[master] = run_wall(s, master)
         print(f"{master:9s}: {s.stop_time:g} s simulated in {walls[master]:.1f} s wall")
-    body = (f"`python benchmarks/bench_orbit.py` ({machine()}): one orbit ({s.stop_time:g} s, 0.1 s base step, "
+    what = "one orbit" if args.stop_time is None else "part of the orbit"
+    body = (f"`python benchmarks/bench_orbit.py` ({machine()}): {what} ({s.stop_time:g} s, 0.1 s base step, "
             f"{round(s.stop_time / s.macro_step)} steps, six components): in-process {walls['inprocess']:.1f} s, "
             f"FMU {walls['fmu']:.1f} s (ratio {walls['fmu'] / walls['inprocess']:.2f}).")
     if args.stop_time is None:
