@@ -40,7 +40,7 @@ from components.thermal import Thermal
 from components.thermal_env import periodic_state
 from cosim.system import System
 
-__all__ = ["ORBIT_BANDWIDTH", "ORBIT_ZETA", "MACRO_STEP", "orbit_controller_gains", "orbit_margins",
+__all__ = ["ORBIT_BANDWIDTH", "ORBIT_ZETA", "MACRO_STEP", "SETTLED_S", "orbit_controller_gains", "orbit_margins",
            "sun_pointing_quaternion", "scenario_parameters", "scenario_system", "shadow_transitions",
            "eclipse_closed_form", "scenario_metrics", "run_scenario", "CONNECTIONS", "ORDER"]
 
@@ -52,6 +52,9 @@ ORBIT_BANDWIDTH = 0.05
 ORBIT_ZETA = 0.005
 #: Base macro step of the scenario (s): also the controller's sample time.
 MACRO_STEP = 0.1
+#: The start-up transient is over by this time (s): the closed loop's slowest pole (-8.8e-3 1/s,
+#: :func:`orbit_margins`) has decayed by e^-9 (the "after transient" attitude metric starts here).
+SETTLED_S = 1000.0
 
 ORDER = ["controller", "wheels", "thermal", "structure", "attitude", "orbit"]
 CONNECTIONS: list[tuple[str, str]] = [
@@ -243,6 +246,8 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
     cmd = np.asarray(params["controller"]["euler_cmd"], float)
     err = np.degrees(np.linalg.norm(np.angle(np.exp(1j * (euler - cmd))), axis=1))
     k_err = int(np.argmax(err))
+    late = t >= SETTLED_S   # after the start-up transient: what the eclipse does to the pointing
+    k_late = int(np.argmax(np.where(late, err, -1.0)))
     h = _cols(r, "wheels.h", 3)
     return {
         "eclipse_duration_s": tr["umbra_exit"] - tr["umbra_entry"],
@@ -256,6 +261,10 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
         "max_node_disp_m": float(disp.max()),
         "max_attitude_error_deg": float(err[k_err]),
         "max_attitude_error_time_from_eclipse_exit_s": float(t[k_err] - exit_t) if exit_t is not None else None,
+        "settled_s": SETTLED_S,
+        "max_attitude_error_after_transient_deg": float(err[k_late]),
+        "max_attitude_error_after_transient_time_from_eclipse_exit_s":
+            float(t[k_late] - exit_t) if exit_t is not None else None,
         "max_wheel_momentum_Nms": float(np.abs(h).max()),
         "wheel_momentum_saturated": bool(np.any(r.column("wheels.momentum_saturated"))),
         "stop_time_s": float(t[-1]),

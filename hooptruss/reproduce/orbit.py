@@ -49,7 +49,10 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
         "",
         f"Largest node displacement {r['max_node_disp_m']:.3e} m; largest attitude error "
         f"{r['max_attitude_error_deg']:.3e} deg at {r['max_attitude_error_time_from_eclipse_exit_s']:+.0f} s "
-        f"from eclipse exit; largest wheel momentum {r['max_wheel_momentum_Nms']:.3f} N m s "
+        f"from eclipse exit (the start-up transient); after {r['settled_s']:.0f} s the largest is "
+        f"{r['max_attitude_error_after_transient_deg']:.3e} deg at "
+        f"{r['max_attitude_error_after_transient_time_from_eclipse_exit_s']:+.0f} s from eclipse exit; "
+        f"largest wheel momentum {r['max_wheel_momentum_Nms']:.3f} N m s "
         f"(capacity reached: {'yes' if r['wheel_momentum_saturated'] else 'no'}); run over "
         f"{r['stop_time_s']:.0f} s.",
     ]
