@@ -189,7 +189,7 @@ def test_fmu_rejects_bad_parameter_with_its_message(built):
 
 
 @pytest.mark.parametrize("model", ["CoupledMass", "Thermal", "Structure", "Attitude", "SlidingModeController",
-                                   "PDController"])
+                                   "PDController", "Orbit", "Wheels"])
 def test_every_catalogued_fmu_validates_clean(model):
     from cosim.fmucache import fmu_for
     from cosim.registry import registry
