@@ -68,11 +68,14 @@ def main() -> None:
         return
     params = scenario_parameters()
     observers = []
+    kw = {"stop_time": args.stop_time} if args.stop_time else {}
     if args.rrd:
+        from cosim.registry import registry
         from cosim.rerun_observer import RerunRecorder
 
-        observers.append(RerunRecorder(args.rrd))
-    kw = {"stop_time": args.stop_time} if args.stop_time else {}
+        # the application's extras, as `cosim run --rrd` adds them: the 3D truss, class temperatures
+        observers.append(RerunRecorder(args.rrd, extras=registry.extras_for(scenario_system(params, **kw)),
+                                       recording_name="eclipse"))
     r, wall = run_scenario(args.master, params, observers=observers, **kw)
     print(f"{args.master} master: {r.steps} steps in {wall:.1f} s")
     if args.compare:
