@@ -59,6 +59,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .attitude_ext import angular_acceleration_ext, rk4_attitude_step_tv
 from .base import Choice, Component, Predicate, Range, input_port, output_port, parameter
 from .errors import ParameterError, StepError
 from .kinematics import quat_from_rotation_vector, quat_multiply, quat_to_euler
@@ -450,7 +451,10 @@ class Attitude(Component):
         first, body -> inertial), ``w0`` (3, rad/s), ``sun_inertial`` (3),
         ``max_substep`` (s).
     inputs
-        ``Tc`` (3, N.m), ``D`` (3, N.m), ``eta_dot`` (n_modes, modal rates).
+        ``Tc`` (3, N.m), ``D`` (3, N.m), ``eta_dot`` (n_modes, modal rates),
+        ``theta_res`` (3, rad); orbit scenario (default 0, paper unchanged):
+        ``T_ext`` (3, N.m), ``h_w`` and ``h_w_dot`` (3, wheel momentum and
+        its rate, :mod:`components.attitude_ext`).
     outputs
         ``euler`` (3, rad; roll, pitch, yaw, 3-2-1), ``gimbal_lock`` (Boolean),
         ``w`` (3, rad/s), ``w_dot`` (3, rad/s2), ``q`` (4), ``sun_dir`` (3,
@@ -509,6 +513,10 @@ class Attitude(Component):
             input_port("eta_dot", "", "modal rates from the structure (for J w + delta^T eta_dot)", size=n),
             input_port("theta_res", "rad", "hub rotation from the structure's static correction, added to the "
                        "integrated attitude", size=3),
+            input_port("T_ext", "N.m", "external torque, body axes (gravity gradient from Orbit.T_gg)", size=3),
+            input_port("h_w", "N.m.s", "reaction-wheel momentum, body axes, at the end of the step "
+                       "(Wheels.h_w, wheels stepped first; gyroscopic term w x h_w)", size=3),
+            input_port("h_w_dot", "N.m", "mean rate of h_w over the step (Wheels.h_w_dot)", size=3),
             output_port("euler", "rad", "roll, pitch, yaw (3-2-1 sequence; roll = 0 at gimbal lock)", size=3),
             output_port("gimbal_lock", "", "pitch at +-90 deg: roll/yaw not separable", type="Boolean",
                         start=False),
@@ -518,7 +526,7 @@ class Attitude(Component):
                         start=[1.0, 0.0, 0.0, 0.0]),
             output_port("sun_dir", "", "sun direction in the body (antenna) frame = R(q)^T sun_inertial",
                         size=3, start=list(DEFAULT_SUN_INERTIAL)),
-            output_port("H", "N.m.s", "total angular momentum R(q) (J w + delta^T eta_dot), inertial frame",
+            output_port("H", "N.m.s", "total angular momentum R(q) (J w + delta^T eta_dot + h_w), inertial frame",
                         size=3),
         ]
 
@@ -555,11 +563,31 @@ class Attitude(Component):
         J, delta, Jinv = self._coefficients()
         wdot = held_acceleration(Tc, D, ed, J, delta, Jinv)
         n_sub = max(1, math.ceil(h / self["max_substep"] - 1e-9))
-        q, w = rk4_attitude_step(st["q"], st["w"], h, n_sub, wdot)
+        if self._environment():
+            q, w = self._step_environment(h, n_sub, np.asarray(Tc, dtype=float) + D, np.asarray(ed, dtype=float))
+        else:
+            q, w = rk4_attitude_step(st["q"], st["w"], h, n_sub, wdot)
         if not math.isfinite(math.fsum(q.tolist()) + math.fsum(w.tolist())):
             raise StepError(f"{self.instance_name}: non-finite attitude state at t = {t + h:.9g} s")
         st["q"], st["w"] = q, w
         self._outputs(wdot)
+
+    # ---------------------------------------------------------------- orbit scenario terms
+    def _environment(self) -> bool:
+        """Whether an external torque or wheel momentum is connected (else the paper's equations, untouched)."""
+        return bool(self["T_ext"].any() or self["h_w"].any() or self["h_w_dot"].any())
+
+    def _step_environment(self, h: float, n_sub: int, TcD: np.ndarray, ed: np.ndarray):
+        # components/attitude_ext.py: T_ext and w x h_w(s), with h_w the wheel momentum at the END of
+        # the step (Gauss-Seidel, wheels before attitude) and h_w(s) = h_w - (h - s) h_w_dot over it
+        st = self.state
+        J, delta, Jinv = st["J"], st["delta"], st["J_eff_inv"]
+        torque = TcD + np.asarray(self["T_ext"], dtype=float)
+        hwd = np.asarray(self["h_w_dot"], dtype=float)
+        hw0 = np.asarray(self["h_w"], dtype=float) - h * hwd
+        return rk4_attitude_step_tv(st["q"], st["w"], h, n_sub,
+                                    lambda s, w_: angular_acceleration_ext(w_, torque, ed, hw0 + s * hwd,
+                                                                           J, delta, Jinv))
 
     # ---------------------------------------------------------------- outputs
     def _gyro_eta_dot(self) -> np.ndarray:
@@ -594,6 +622,12 @@ class Attitude(Component):
         hb = (j00 * w0 + j01 * w1 + j02 * w2 + c0, j10 * w0 + j11 * w1 + j12 * w2 + c1,
               j20 * w0 + j21 * w1 + j22 * w2 + c2)
         self.put("H", np.array(_rotate(st["q"].tolist(), hb, False)))
+        if self._environment():  # the orbit scenario's terms (components/attitude_ext.py)
+            hw = np.asarray(self["h_w"], dtype=float)  # the wheel momentum at the time reached
+            torque = np.asarray(self["Tc"], dtype=float) + self["D"] + self["T_ext"]
+            self.put("w_dot", np.asarray(angular_acceleration_ext(st["w"], torque, np.asarray(self._gyro_eta_dot(), dtype=float),
+                                                                   hw, st["J"], st["delta"], st["J_eff_inv"]), dtype=float))
+            self.put("H", np.array(_rotate(st["q"].tolist(), (hb[0] + hw[0], hb[1] + hw[1], hb[2] + hw[2]), False)))
 
     def hub_quaternion(self) -> np.ndarray:
         """Attitude of the hub: the integrated ``q`` turned by the structure's ``theta_res`` (body axes)."""
