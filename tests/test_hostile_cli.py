@@ -338,10 +338,16 @@ def test_viewer_that_accepts_but_never_answers_is_a_bounded_fault(osc, tmp_path)
             c.close()
         srv.close()
     assert code == 1
-    # the recorder fails as it starts, before the first row: the CSV says so and is a valid empty table
-    one_line(err, f"cannot write the recording to the viewer at {url}", "a.csv holds no rows")
+    # the recorder fails at its first flush: as it starts (the CSV then holds no rows and says so),
+    # or, on a loaded machine where the start-up flush went through, at a later one (the line then
+    # names the time of the CSV's last row); either way the CSV is a valid table of what it says
+    line = one_line(err, f"cannot write the recording to the viewer at {url}")
     head, rows = read_csv(tmp_path / "a.csv")
-    assert head[0] == "time" and len(rows) == 0
+    assert head[0] == "time"
+    if rows:
+        assert f"results up to t={float(rows[-1][0]):.9g} s saved in a.csv" in line, line
+    else:
+        assert "a.csv holds no rows" in line, line
 
 
 @pytest.mark.parametrize("flag", ["--csv", "--rrd"])
