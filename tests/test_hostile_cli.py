@@ -344,8 +344,8 @@ def test_viewer_that_accepts_but_never_answers_is_a_bounded_fault(osc, tmp_path)
     line = one_line(err, f"cannot write the recording to the viewer at {url}")
     head, rows = read_csv(tmp_path / "a.csv")
     assert head[0] == "time"
-    if rows:
-        assert f"results up to t={float(rows[-1][0]):.9g} s saved in a.csv" in line, line
+    if len(rows):
+        assert f"results up to t={rows[-1][0]:.9g} s saved in a.csv" in line, line
     else:
         assert "a.csv holds no rows" in line, line
 
