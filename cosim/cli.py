@@ -226,9 +226,12 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
     if result.error is not None:
         t = ex.time_of(result.steps)
         tail = ""
-        for until in dict.fromkeys(f.saved_until for f in ok):  # each file says up to when it holds rows
-            names = ", ".join(f.target for f in ok if f.saved_until == until)
-            tail += (f"; results up to t={until:.9g} s saved in {names}" if until is not None
+        def shown(until: float | None) -> str | None:  # files are grouped by the time as printed
+            return None if until is None else f"{until:.9g}"
+
+        for until in dict.fromkeys(shown(f.saved_until) for f in ok):  # each file says up to when it holds rows
+            names = ", ".join(f.target for f in ok if shown(f.saved_until) == until)
+            tail += (f"; results up to t={until} s saved in {names}" if until is not None
                      else f"; {names} hold{'s' if ',' not in names else ''} no rows (the run stopped before its first)")
         for f in files:  # a second output that failed too: what it holds
             if f.failed is not None and not (isinstance(result.error, OutputError) and f.target in str(result.error)):
