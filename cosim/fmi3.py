@@ -42,7 +42,7 @@ import numpy as np
 from components.errors import ComponentError, PortError
 
 from .errors import FMUError, SlaveStepError, TerminationRequested
-from .fmuarchive import C_IDENTIFIER, MAX_MODEL_DESCRIPTION, one_line, safe_extract
+from .fmuarchive import C_IDENTIFIER, one_line, read_description, safe_extract
 from .slaves import FMUSlave, PortInfo, Slave, VarInfo, mark_fmu_loaded
 
 __all__ = ["FMU3Slave", "open_fmu", "fmi_version", "FMI3_KIND", "element_names"]
@@ -132,30 +132,9 @@ class FMU3Slave(Slave):
     kind = "fmu"
 
     def __init__(self, name: str, path: str | Path) -> None:
-        from fmpy import read_model_description
-
         self.name = name
         self.path = Path(path)
-        if not self.path.exists():
-            raise FMUError(f"slave {name!r}: FMU file not found: {self.path}")
-        if not self.path.is_file():
-            raise FMUError(f"slave {name!r}: {self.path} is not a file (expected an .fmu archive)")
-        if not zipfile.is_zipfile(self.path):
-            raise FMUError(f"slave {name!r}: {self.path} is not an FMU (not a zip archive)")
-        try:
-            with zipfile.ZipFile(self.path) as z:
-                size = z.getinfo("modelDescription.xml").file_size
-            if size > MAX_MODEL_DESCRIPTION:
-                raise FMUError(f"slave {name!r}: {self.path}: modelDescription.xml is {size} bytes, more "
-                               f"than the {MAX_MODEL_DESCRIPTION} this master reads")
-            md = read_model_description(str(self.path), validate=False)
-        except FMUError:
-            raise
-        except KeyError:
-            raise FMUError(f"slave {name!r}: {self.path} has no modelDescription.xml") from None
-        except Exception as exc:
-            raise FMUError(f"slave {name!r}: cannot read modelDescription.xml of {self.path}: "
-                           f"{one_line(exc)}") from None
+        md = read_description(self.path, f"slave {name!r}", scan=False)  # the FMI 2 raw scan does not apply
         if not str(md.fmiVersion).startswith("3."):
             raise FMUError(f"slave {name!r}: {self.path} is FMI {md.fmiVersion}, not FMI 3")
         if md.coSimulation is None:

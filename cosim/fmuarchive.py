@@ -278,3 +278,39 @@ def validate_variables(variables: Iterable[Any]) -> list[str]:
             problems.append(f"{label} and {other.name!r} share the {_BASE_TYPE[typ]} valueReference {vr} "
                             f"(aliases) but declare different start values {other.start!r} and {v.start!r}")
     return problems
+
+
+def read_description(path: Path, who: str, scan: bool = True) -> Any:
+    """fmpy's model description of the FMU at ``path``, after the archive checks.
+
+    The file must exist and be a zip archive whose ``modelDescription.xml`` is at
+    most :data:`MAX_MODEL_DESCRIPTION` bytes; with ``scan`` (FMI 2.0) the raw XML
+    also passes :func:`scan_model_description` (what fmpy would silently skip or
+    mistype). Every problem is a one-line :class:`FMUError` starting with ``who``.
+    """
+    from fmpy import read_model_description
+
+    if not path.exists():
+        raise FMUError(f"{who}: FMU file not found: {path}")
+    if not path.is_file():
+        raise FMUError(f"{who}: {path} is not a file (expected an .fmu archive)")
+    if not zipfile.is_zipfile(path):
+        raise FMUError(f"{who}: {path} is not an FMU (not a zip archive)")
+    try:
+        with zipfile.ZipFile(path) as z:
+            info = z.getinfo("modelDescription.xml")
+            if info.file_size > MAX_MODEL_DESCRIPTION:
+                raise FMUError(f"{who}: {path}: modelDescription.xml is {info.file_size} "
+                               f"bytes, more than the {MAX_MODEL_DESCRIPTION} this master reads")
+            xml = z.read(info) if scan else b""
+        raw = scan_model_description(xml) if scan else []
+        if raw:
+            more = f" (and {len(raw) - 5} more)" if len(raw) > 5 else ""
+            raise FMUError(f"{who}: {path.name}: invalid modelDescription.xml: " + "; ".join(raw[:5]) + more)
+        return read_model_description(str(path), validate=False)
+    except FMUError:
+        raise
+    except KeyError:
+        raise FMUError(f"{who}: {path} has no modelDescription.xml") from None
+    except Exception as exc:
+        raise FMUError(f"{who}: cannot read modelDescription.xml of {path}: {one_line(exc)}") from None

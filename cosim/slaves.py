@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import atexit
 import os
-import zipfile
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,8 +27,7 @@ from components.base import Component, split_element
 from components.errors import ComponentError, CosimError, PortError
 
 from .errors import FMUError, SlaveStepError, TerminationRequested
-from .fmuarchive import (C_IDENTIFIER, MAX_MODEL_DESCRIPTION, one_line, safe_extract, scan_model_description,
-                         validate_variables)
+from .fmuarchive import C_IDENTIFIER, one_line, read_description, safe_extract, validate_variables
 from .fastfmi import STATUS, Channel, RawFMI2
 
 __all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_ports"]
@@ -458,36 +456,9 @@ class FMUSlave(Slave):
     kind = "fmu"
 
     def __init__(self, name: str, path: str | Path) -> None:
-        from fmpy import read_model_description
-
         self.name = name
         self.path = Path(path)
-        if not self.path.exists():
-            raise FMUError(f"slave {name!r}: FMU file not found: {self.path}")
-        if not self.path.is_file():
-            raise FMUError(f"slave {name!r}: {self.path} is not a file (expected an .fmu archive)")
-        if not zipfile.is_zipfile(self.path):
-            raise FMUError(f"slave {name!r}: {self.path} is not an FMU (not a zip archive)")
-        try:
-            with zipfile.ZipFile(self.path) as z:
-                info = z.getinfo("modelDescription.xml")
-                if info.file_size > MAX_MODEL_DESCRIPTION:
-                    raise FMUError(f"slave {name!r}: {self.path}: modelDescription.xml is {info.file_size} "
-                                   f"bytes, more than the {MAX_MODEL_DESCRIPTION} this master reads")
-                xml = z.read(info)
-            raw = scan_model_description(xml)
-            if raw:
-                more = f" (and {len(raw) - 5} more)" if len(raw) > 5 else ""
-                raise FMUError(f"slave {name!r}: {self.path.name}: invalid modelDescription.xml: "
-                               + "; ".join(raw[:5]) + more)
-            md = read_model_description(str(self.path), validate=False)
-        except FMUError:
-            raise
-        except KeyError:
-            raise FMUError(f"slave {name!r}: {self.path} has no modelDescription.xml") from None
-        except Exception as exc:
-            raise FMUError(f"slave {name!r}: cannot read modelDescription.xml of {self.path}: "
-                           f"{one_line(exc)}") from None
+        md = read_description(self.path, f"slave {name!r}", scan=True)
         if md.fmiVersion != "2.0":
             raise FMUError(f"slave {name!r}: {self.path} is FMI {md.fmiVersion}; only FMI 2.0 is supported")
         if md.coSimulation is None:
