@@ -14,7 +14,6 @@ complete internal state is the FMU state.
 
 import importlib
 import json
-import sys
 import traceback
 from xml.etree.ElementTree import Element, SubElement
 
@@ -217,25 +216,10 @@ class SlaveTemplate(Fmi3Slave):
 
     def _state_problem(self, state):
         """Why ``state`` (from :meth:`_fmu_state_from_bytes`) is not one of this model's, or None."""
-        if not isinstance(state, dict):
-            return "not a state of this FMU"
-        why = state.get("rejected") or state.get("unsaved")
-        if why:
-            return why
-        if not isinstance(state.get("time"), float):
+        why = _CODEC.port_values_problem(state, self._c._values)
+        if why is None and not isinstance(state.get("time"), float):
             return "it holds no time"
-        snap = state.get("component")
-        values = snap.get("values") if isinstance(snap, dict) else None
-        if not isinstance(values, dict) or set(values) != set(self._c._values):
-            return "its port values are not this model's ports"
-        for name, now in self._c._values.items():
-            got = values[name]
-            if isinstance(now, np.ndarray):
-                if not (isinstance(got, np.ndarray) and got.shape == now.shape and got.dtype == now.dtype):
-                    return f"port {name}: expected an array {now.dtype}{list(now.shape)}"
-            elif isinstance(got, np.ndarray) or type(got) is not type(now):
-                return f"port {name}: expected a {type(now).__name__}"
-        return None
+        return why
 
     # Serialised states are untrusted bytes from the host: fmus/statecodec.py builds
     # only plain values and this FMU's own dataclasses, never runs code from them.
@@ -254,24 +238,12 @@ class SlaveTemplate(Fmi3Slave):
             return {"rejected": f"fmi3DeserializeFMUState: {exc}"}
 
 
+
 def _type_name(t):
-    """``package.module:Qualname`` of a dataclass of this FMU, its private package name undone."""
-    mod = t.__module__
-    for private, top in _PRIVATE.items():
-        if mod == private or mod.startswith(private + "."):
-            return top + mod[len(private):] + ":" + t.__qualname__
-    raise TypeError(f"{mod}.{t.__qualname__} is not a class of this FMU")
+    """``package.module:Qualname`` of a dataclass of this FMU (fmus/statecodec.py)."""
+    return _CODEC.private_type_name(t, _PRIVATE)
 
 
 def _resolve_type(name):
     """The dataclass ``name`` written by :func:`_type_name`, if this FMU has loaded it (no import)."""
-    mod, _, qual = name.partition(":")
-    top, dot, rest = mod.partition(".")
-    private = next((p for p, t in _PRIVATE.items() if t == top), None)
-    module = sys.modules.get(private + dot + rest) if private else None
-    obj = module
-    for part in qual.split(".") if module is not None else ():
-        if not part.isidentifier() or part.startswith("__"):
-            return None
-        obj = getattr(obj, part, None)
-    return obj if isinstance(obj, type) else None
+    return _CODEC.private_type(name, _PRIVATE)

@@ -44,7 +44,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["MAGIC", "FORMAT_VERSION", "MAX_DEPTH", "StateFormatError", "encode", "decode", "read_key"]
+__all__ = ["MAGIC", "FORMAT_VERSION", "MAX_DEPTH", "StateFormatError", "encode", "decode", "read_key",
+           "private_type_name", "private_type", "port_values_problem"]
 
 MAGIC = b"COSIMST\x00"
 FORMAT_VERSION = 1
@@ -310,3 +311,64 @@ class _Reader:
                 object.__setattr__(obj, k, x)
             return obj
         raise StateFormatError(f"unknown value tag {tag!r} at byte {self.pos - 1}")
+
+
+# -- helpers of the FMU templates (fmus/slave_template.py, slave_template3.py) -------------------
+def private_type_name(t: type, private: dict[str, str]) -> str:
+    """``package.module:Qualname`` of a dataclass of an FMU, its private package name undone.
+
+    ``private`` maps the FMU's private package names to the packages they copy, so
+    a state names the same class whichever build of the FMU wrote it.
+    """
+    mod = t.__module__
+    for priv, top in private.items():
+        if mod == priv or mod.startswith(priv + "."):
+            return top + mod[len(priv):] + ":" + t.__qualname__
+    raise TypeError(f"{mod}.{t.__qualname__} is not a class of this FMU")
+
+
+def private_type(name: str, private: dict[str, str]) -> type | None:
+    """The dataclass ``name`` written by :func:`private_type_name`, if the FMU has loaded it.
+
+    Looked up among already-imported modules only (never imports anything).
+    """
+    import sys
+
+    mod, _, qual = name.partition(":")
+    top, dot, rest = mod.partition(".")
+    priv = next((p for p, t in private.items() if t == top), None)
+    module = sys.modules.get(priv + dot + rest) if priv else None
+    obj: Any = module
+    for part in qual.split(".") if module is not None else ():
+        if not part.isidentifier() or part.startswith("__"):
+            return None
+        obj = getattr(obj, part, None)
+    return obj if isinstance(obj, type) else None
+
+
+def port_values_problem(state: Any, now: dict[str, Any]) -> str | None:
+    """Why a decoded FMU ``state`` does not fit a component whose port values are ``now``, or None.
+
+    The state is a dict with the component's snapshot under ``"component"`` (its
+    ``"values"``: one entry per port, arrays of the same shape and dtype, scalars of
+    the same type), or a ``"rejected"``/``"unsaved"`` reason from the codec.
+    """
+    import numpy as np
+
+    if not isinstance(state, dict):
+        return "not a state of this FMU"
+    why = state.get("rejected") or state.get("unsaved")
+    if why:
+        return why
+    snap = state.get("component")
+    values = snap.get("values") if isinstance(snap, dict) else None
+    if not isinstance(values, dict) or set(values) != set(now):
+        return "its port values are not this model's ports"
+    for name, cur in now.items():
+        got = values[name]
+        if isinstance(cur, np.ndarray):
+            if not (isinstance(got, np.ndarray) and got.shape == cur.shape and got.dtype == cur.dtype):
+                return f"port {name}: expected an array {cur.dtype}{list(cur.shape)}"
+        elif isinstance(got, np.ndarray) or type(got) is not type(cur):
+            return f"port {name}: expected a {type(cur).__name__}"
+    return None
