@@ -1,0 +1,313 @@
+"""Monolithic reference of the orbit scenario: orbit, environment, thermal, structure, attitude, PID, wheels.
+
+The eclipse scenario of :mod:`hooptruss.orbit_scenario` (docs/orbit.md) as one
+ODE integrated at tight tolerance, the ground truth its co-simulation converges
+to as the macro step shrinks (``tests/test_reference_orbit.py``). It extends
+:class:`hooptruss.reference.MonolithicReference` (thermal eq. 17-18, modal
+structure eq. 19-23 with recoil, centrifugal load and static correction,
+attitude eq. 24) with the scenario's components, every one evaluated at the
+same instant (no held inputs, no coupling delay). The state is
+
+    y = [q (4), w (3), eta, eta' (n), Tbar, T_y, T_z (3 x n_beams), x_hub, v_hub (3, 3),
+         h (n_wheels), int e (3)]
+
+* **orbit**: a closed form of time, not a state: ``r(t)`` from
+  :meth:`components.orbit.Orbit.position` (``u = u0 + n t``), and from it, with
+  the hub attitude ``q_hub`` (the integrated ``q`` turned by the static
+  correction, what the attitude component outputs as ``q``), the sun and nadir
+  directions in body axes, the shadow factor
+  (:func:`components.orbit.shadow_factor`), the Earth IR and albedo fluxes
+  (:func:`components.orbit.earth_fluxes`) and the gravity-gradient torque
+  ``3 mu / r^3 (rb x J rb)`` (:func:`components.orbit.gravity_gradient_torque`);
+* **thermal** (eq. 18 with the environment, components/thermal_env.py):
+  ``x' = tube_rhs(x, 1, shadow A(s_body)) + E(nadir, q_ir, q_albedo)``;
+* **attitude with wheels and gravity gradient** (components/attitude_ext.py):
+  ``(J - delta^T delta) w' = -w x (J w + delta^T eta' + A h) + T_body + D + T_gg``,
+  ``T_body = -A h'``;
+* **wheels**: ``h_i' = tau_i - (c_v / I_w) h_i`` with ``tau`` the command
+  distributed and scaled by :func:`components.wheels.distribute`;
+* **controller**: the PID's *continuous* law ``Tc = sat(Kp e + Ki int e - Kd w)``,
+  ``e = wrap(theta_c - theta)``, ``(int e)' = e`` (the limit of the sampled
+  :func:`components.controller.pid_sample` as the sample time, which the
+  scenario ties to the macro step, goes to zero).
+
+**Non-smooth parts, handled by checking the operating range.** The torque
+limits (the controller's per-axis clip, the wheels' scaling), the integral's
+anti-windup, the wheels' momentum capacity and Coulomb friction (a sign
+and stiction) make the right-hand side non-smooth. The scenario stays in the
+smooth range (peak command ~7e-4 N m against 0.03 N m, wheel momentum far from
+12 N m s, no Coulomb friction): :meth:`OrbitReference.run` records the largest
+command, torque scale and wheel momentum, and raises :class:`StepError` if a
+limit is reached or :class:`ParameterError` for Coulomb friction, rather than
+integrating through a kink the accuracy claim would not cover. The shadow
+factor has kinks at the penumbra's ends (continuous, not differentiable): the
+adaptive step shortens there; the integration is restarted at every recording
+instant (default every second), which also renormalises the quaternion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from components.attitude_ext import angular_acceleration_ext
+from components.controller import PDController, wrap_angle
+from components.errors import ParameterError, StepError
+from components.kinematics import quat_derivative, quat_to_dcm, quat_to_euler
+from components.orbit import AU, MU_EARTH, R_EARTH, R_SUN, Orbit, earth_fluxes, gravity_gradient_torque, \
+    shadow_factor
+from components.thermal import lighting_forcing, tube_rhs
+from components.thermal_env import earth_forcing
+from components.wheels import Wheels, distribute, wheel_axes
+from hooptruss.reference import MonolithicReference
+
+__all__ = ["OrbitReferenceResult", "OrbitReference", "u0_before_eclipse"]
+
+
+def u0_before_eclipse(lead_s: float, altitude: float = 685e3, beta_deg: float = 0.0) -> float:
+    """Argument of latitude at ``t = 0`` (deg, from orbit noon) putting the penumbra entry ``lead_s`` later.
+
+    Closed form with the sun at infinity (docs/orbit.md, "Eclipse closed forms"): the
+    penumbra starts at ``u = pi - acos(cos(theta_E + theta_s) / cos beta)``.
+    """
+    a = R_EARTH + altitude
+    n = math.sqrt(MU_EARTH / a ** 3)
+    te, ts = math.asin(R_EARTH / a), R_SUN / AU
+    c = math.cos(te + ts) / math.cos(math.radians(beta_deg))
+    if c >= 1.0:
+        raise ParameterError(f"u0_before_eclipse: beta_deg = {beta_deg!r} is above the critical beta angle "
+                             f"(no eclipse)")
+    return math.degrees(math.pi - math.acos(c) - n * lead_s)
+
+
+@dataclass
+class OrbitReferenceResult:
+    """Time histories of the orbit reference at the recording instants ``t``.
+
+    Attributes
+    ----------
+    t : ndarray (m,)
+    euler : ndarray (m, 3)
+        Hub attitude, roll, pitch, yaw (rad, 3-2-1): the attitude component's ``euler``.
+    w : ndarray (m, 3)
+    eta, eta_dot : ndarray (m, n_modes)
+    T_mean : ndarray (m, n_beams)
+        Beam mean temperatures (K).
+    h : ndarray (m, n_wheels)
+        Wheel momenta (N m s), the wheels component's ``h``.
+    integ : ndarray (m, 3)
+        Integral of the angle error (rad s).
+    Tc : ndarray (m, 3)
+        Controller torque at ``t``.
+    shadow : ndarray (m,)
+    H : ndarray (m, 3)
+        Inertial total angular momentum ``R(q) (J w + delta^T eta' + A h)`` (N m s).
+    extra : dict
+        ``max_command_Nm`` (largest unsaturated command over all right-hand-side
+        evaluations), ``min_torque_scale``, ``max_wheel_momentum_Nms``.
+    """
+
+    t: np.ndarray
+    euler: np.ndarray
+    w: np.ndarray
+    eta: np.ndarray
+    eta_dot: np.ndarray
+    T_mean: np.ndarray
+    h: np.ndarray
+    integ: np.ndarray
+    Tc: np.ndarray
+    shadow: np.ndarray
+    H: np.ndarray
+    extra: dict = field(default_factory=dict)
+
+
+class OrbitReference(MonolithicReference):
+    """The orbit scenario's six components as one ODE (see the module docstring).
+
+    Parameters
+    ----------
+    params : mapping
+        The scenario's parameters per component, as
+        :func:`hooptruss.orbit_scenario.scenario_parameters` returns them (keys
+        ``orbit``, ``thermal``, ``structure``, ``attitude``, ``controller``, ``wheels``).
+    rtol, atol : float
+        solve_ivp tolerances (``atol`` scaled per state block, as the base class).
+    """
+
+    def __init__(self, params: Mapping[str, Mapping[str, Any]], rtol: float = 1e-10, atol: float = 1e-15) -> None:
+        missing = {"orbit", "thermal", "structure", "attitude", "controller", "wheels"} - set(params)
+        if missing:
+            raise ParameterError(f"OrbitReference: params lack the components {', '.join(sorted(missing))}")
+        super().__init__(attitude=params["attitude"], structure=params["structure"], thermal=params["thermal"],
+                         controller=None, rtol=rtol, atol=atol)
+        if self.therm["mode"] != "geometric":
+            raise ParameterError("OrbitReference: thermal.mode must be 'geometric' (the orbit's sun direction)")
+        if self.paper_as_written:
+            raise ParameterError("OrbitReference: torque_model 'paper_as_written' has no wheel/orbit terms")
+        self.orbit = Orbit("orbit", **{k: v for k, v in params["orbit"].items() if k != "q"})
+        self.orbit.initialize(0.0)
+        self.sun_i = self.orbit.sun_inertial()
+        self.J_gg = np.asarray(self.orbit["J"], dtype=float).reshape(3, 3)
+        self.gg = bool(self.orbit["gravity_gradient"])
+        tube = self.therm.tube()
+        self.eps, self.alpha_s, self.C = tube.eps, tube.alpha_s, tube.C
+        ctrl = PDController("controller", **dict(params["controller"]))
+        ctrl.initialize(0.0)
+        self.gains = ctrl.gains()
+        self.euler_cmd = np.asarray(ctrl["euler_cmd"], dtype=float)
+        wh = Wheels("wheels", **dict(params["wheels"]))
+        wh.initialize(0.0)
+        if wh["coulomb"] > 0.0:
+            raise ParameterError(f"OrbitReference: wheels.coulomb = {wh['coulomb']!r}: Coulomb friction "
+                                 f"(sign and stiction) is not smooth; the reference supports viscous only")
+        self.A_w = wheel_axes(int(wh["n_wheels"]), wh["elevation_deg"])
+        self.A_w_pinv = np.linalg.pinv(self.A_w)
+        self.nw = self.A_w.shape[1]
+        self.h0 = np.asarray(wh["h0"], dtype=float).copy()
+        self.torque_max = float(wh["torque_max"])
+        self.h_max = float(wh["h_max"])
+        self.k_visc = float(wh["viscous"]) / float(wh["wheel_inertia"])
+        self._peak = {"cmd": 0.0, "scale": 1.0}
+
+    # ---------------------------------------------------------------- state layout
+    def _base_size(self) -> int:
+        return 7 + 2 * self.n + 3 * self.nb + 6
+
+    def initial_state(self) -> np.ndarray:
+        """``y(0)``: the base state, the wheels' ``h0`` and a zero integral."""
+        return np.concatenate([super().initial_state(), self.h0, np.zeros(3)])
+
+    def _hub(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        m = self._base_size()
+        return y[m - 6:m - 3], y[m - 3:m]
+
+    def _atol(self) -> np.ndarray:
+        # the base blocks, then wheel momenta (~1e-2 N m s) and the integral (~1e-5 rad s)
+        m = self._base_size()
+        a = np.empty(m + self.nw + 3)
+        a[:m - 6] = super()._atol()[:m - 6]
+        a[m - 6:m] = self.atol * 1e-7
+        a[m:m + self.nw] = self.atol * 1e-2
+        a[m + self.nw:] = self.atol * 1e-5
+        return a
+
+    # ---------------------------------------------------------------- the environment and the control
+    def environment(self, t: float, q_hub: np.ndarray) -> dict[str, Any]:
+        """Orbit outputs at ``t`` for the hub attitude ``q_hub``: body sun/nadir, shadow, fluxes, ``T_gg``."""
+        o = self.orbit
+        r = o.position(t)
+        Rt = quat_to_dcm(q_hub).T
+        r_b = Rt @ r
+        q_ir, q_alb = earth_fluxes(r, self.sun_i, o["earth_ir"], o["albedo"], o["S0"])
+        return {"sun": Rt @ self.sun_i, "nadir": -r_b / np.linalg.norm(r_b),
+                "shadow": shadow_factor(r, self.sun_i, o["shadow_model"]), "q_ir": q_ir, "q_albedo": q_alb,
+                "T_gg": gravity_gradient_torque(r_b, self.J_gg) if self.gg else np.zeros(3)}
+
+    def control(self, euler: np.ndarray, w: np.ndarray, integ: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                                    np.ndarray]:
+        """Continuous PID: ``(Tc, (int e)', unsaturated command)``; raises if a limit is reached."""
+        g = self.gains
+        e = wrap_angle(self.euler_cmd - euler)
+        T = g.Kp * e + g.Ki * integ - g.Kd * w
+        peak = float(np.abs(T).max())
+        self._peak["cmd"] = max(self._peak["cmd"], peak)
+        if peak > g.torque_limit:
+            raise StepError(f"OrbitReference: the PID command {peak:.3g} N m exceeds controller.torque_limit = "
+                            f"{g.torque_limit!r} (saturation and anti-windup are not smooth; outside the "
+                            f"reference's range)")
+        return T, e, T
+
+    def rhs(self, t: float, y: np.ndarray, Tc: np.ndarray | None = None) -> np.ndarray:
+        """Right-hand side of the coupled orbit-scenario ODE (``Tc`` unused: the PID is part of it)."""
+        q, w, eta, eta_dot, x = self._split(y)
+        m = self._base_size()
+        h = y[m:m + self.nw]
+        integ = y[m + self.nw:]
+        q_hub, _ = self.hub_attitude(q, x)
+        env = self.environment(t, q_hub)
+        A, _ = lighting_forcing(self.th["frames"] @ env["sun"], self.th["aS"])
+        E = earth_forcing(self.th["frames"], env["nadir"], env["q_ir"], env["q_albedo"], self.eps, self.alpha_s,
+                          self.C)
+        dx = tube_rhs(x, 1.0, env["shadow"] * A, self.th["b"], self.th["kc"]) + E     # eq. (18) + environment
+        F = self.modal_load(x, w)                                                      # eq. (19-21, 23)
+        D = self.flexible_torque(eta, eta_dot, F, x)                                   # eq. (24)
+        euler, _ = quat_to_euler(q_hub)
+        Tcmd, de, _ = self.control(euler, w, integ)
+        tau, scale = distribute(Tcmd, self.A_w, self.A_w_pinv, self.torque_max)
+        if scale < 1.0:
+            raise StepError(f"OrbitReference: a wheel torque reaches wheels.torque_max = {self.torque_max!r} at "
+                            f"t = {t:.6g} s (outside the reference's smooth range)")
+        if np.abs(h).max() >= self.h_max:
+            raise StepError(f"OrbitReference: a wheel reaches wheels.h_max = {self.h_max!r} at t = {t:.6g} s "
+                            f"(outside the reference's smooth range)")
+        hd = tau - self.k_visc * h                                                     # wheels
+        T_body = -(self.A_w @ hd)
+        wd = angular_acceleration_ext(w, T_body + D + env["T_gg"], eta_dot, self.A_w @ h, self.J, self.delta,
+                                      self.J_eff_inv)                                  # eq. (24) + wheels, T_gg
+        om = self.omega
+        edd = F - om * om * eta - 2.0 * self.zeta * om * eta_dot - self.delta @ wd    # eq. (23)
+        _, v = self._hub(y)
+        vd = -(self.P_t.T @ edd) / self.mass
+        return np.concatenate([quat_derivative(q, w), wd, eta_dot, edd, dx.ravel(), v, vd, hd, de])
+
+    # ---------------------------------------------------------------- run
+    def run(self, t_end: float, record_interval: float = 1.0) -> OrbitReferenceResult:  # type: ignore[override]
+        """Integrate from 0 to ``t_end``, recording every ``record_interval`` s.
+
+        Parameters
+        ----------
+        t_end : float
+            Final time (s), a whole multiple of ``record_interval``.
+        record_interval : float
+            Recording (and restart) interval (s).
+
+        Returns
+        -------
+        OrbitReferenceResult
+        """
+        n_seg = int(round(t_end / record_interval))
+        if n_seg < 1 or abs(n_seg * record_interval - t_end) > 1e-9 * t_end:
+            raise ParameterError(f"OrbitReference.run: t_end = {t_end} is not a multiple of record_interval = "
+                                 f"{record_interval}")
+        y = self.initial_state()
+        atol = self._atol()
+        m = self._base_size()
+        rec: dict[str, list] = {k: [] for k in ("t", "euler", "w", "eta", "eta_dot", "T_mean", "h", "integ", "Tc",
+                                                 "shadow", "H")}
+        self._peak = {"cmd": 0.0, "scale": 1.0}
+        h_try = record_interval
+        for k in range(n_seg + 1):
+            t = k * record_interval
+            q, w, eta, eta_dot, x = self._split(y)
+            h, integ = y[m:m + self.nw], y[m + self.nw:]
+            q_hub, _ = self.hub_attitude(q, x)
+            euler, _ = quat_to_euler(q_hub)
+            rec["t"].append(t)
+            rec["euler"].append(euler)
+            rec["w"].append(w.copy())
+            rec["eta"].append(eta.copy())
+            rec["eta_dot"].append(eta_dot.copy())
+            rec["T_mean"].append(x[0].copy())
+            rec["h"].append(h.copy())
+            rec["integ"].append(integ.copy())
+            rec["Tc"].append(self.control(euler, w, integ)[0])
+            rec["shadow"].append(self.environment(t, q_hub)["shadow"])
+            rec["H"].append(quat_to_dcm(q) @ (self.J @ w + self.delta.T @ eta_dot + self.A_w @ h))
+            if k == n_seg:
+                break
+            sol = solve_ivp(self.rhs, (t, t + record_interval), y, method="DOP853", rtol=self.rtol, atol=atol,
+                            first_step=min(h_try, record_interval))
+            if not sol.success:
+                raise StepError(f"OrbitReference: solve_ivp failed at t = {t:.9g} s: {sol.message}")
+            y = sol.y[:, -1].copy()
+            y[0:4] /= np.linalg.norm(y[0:4])
+            h_try = float(np.diff(sol.t).max()) if sol.t.size > 1 else record_interval
+        res = OrbitReferenceResult(**{k: np.array(v) for k, v in rec.items()})
+        res.extra = {"max_command_Nm": self._peak["cmd"],
+                     "max_wheel_momentum_Nms": float(np.abs(res.h).max()),
+                     "torque_limit_Nm": self.gains.torque_limit, "h_max_Nms": self.h_max}
+        return res
