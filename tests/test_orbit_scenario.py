@@ -97,7 +97,8 @@ def test_reproduce_orbit_section_reports_the_issue_keys():
 
 @pytest.mark.slow
 def test_the_scenario_converges_at_first_order_as_the_macro_step_shrinks(params):
-    """Self-convergence (the monolithic reference is not extended to the orbit scenario, docs/orbit.md).
+    """Self-convergence at the scenario's own rates (convergence to the monolithic reference, every
+    component at the macro step: tests/test_reference_orbit.py).
 
     200 s from the scenario's start (the start-up transient, the largest attitude motion of the
     orbit); the attitude error and the wheel momentum at the base steps 0.2, 0.1, 0.05 s against

@@ -117,7 +117,7 @@ def test_u0_before_eclipse_places_the_penumbra_entry(params_30):
 
 @pytest.mark.slow
 def test_cosimulation_converges_over_300_s_through_the_eclipse_entry():
-    """300 s, penumbra entry at 100 s; h = 0.2, 0.1, 0.05, 0.025 s (measured orders 1.00 each; ~30 s)."""
+    """300 s, penumbra entry at 100 s; h = 0.2, 0.1, 0.05, 0.025 s (measured orders 1.00 each; ~25 s)."""
     params = _params(100.0)
     ref = OrbitReference(params).run(300.0)
     _check_window(ref)
