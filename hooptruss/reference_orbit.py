@@ -65,7 +65,8 @@ from components.thermal_env import earth_forcing
 from components.wheels import Wheels, distribute, wheel_axes
 from hooptruss.reference import MonolithicReference
 
-__all__ = ["OrbitReferenceResult", "OrbitReference", "u0_before_eclipse"]
+__all__ = ["OrbitReferenceResult", "OrbitReference", "u0_before_eclipse", "cosim_histories", "convergence_errors",
+           "convergence_study"]
 
 
 def u0_before_eclipse(lead_s: float, altitude: float = 685e3, beta_deg: float = 0.0) -> float:
@@ -311,3 +312,74 @@ class OrbitReference(MonolithicReference):
                      "max_wheel_momentum_Nms": float(np.abs(res.h).max()),
                      "torque_limit_Nm": self.gains.torque_limit, "h_max_Nms": self.h_max}
         return res
+
+
+def cosim_histories(params: Mapping[str, Mapping[str, Any]], h: float, stop_time: float,
+                    record_interval: float = 1.0) -> dict[str, np.ndarray]:
+    """The scenario co-simulated (in-process master) with every component at the macro step ``h``.
+
+    Returns the recorded ``t``, ``euler`` (attitude), ``h`` (wheels) and ``T_mean``
+    (thermal) every ``record_interval`` s, the quantities :class:`OrbitReference` records.
+    """
+    from hooptruss.orbit_scenario import scenario_system
+
+    s = scenario_system(dict(params), macro_step=h, stop_time=stop_time, record_every=round(record_interval / h),
+                        step_multiples=(1, 1))
+    with s.build("inprocess") as ex:
+        r = ex.run()
+
+    def cols(base: str) -> np.ndarray:
+        names = sorted((c for c in r.columns if c.startswith(base + "[")), key=lambda c: int(c[len(base) + 1:-1]))
+        return np.column_stack([r.column(c) for c in names])
+
+    return {"t": r.time, "euler": cols("attitude.euler"), "h": cols("wheels.h"), "T_mean": cols("thermal.T_mean")}
+
+
+def convergence_errors(ref: OrbitReferenceResult, run: Mapping[str, np.ndarray]) -> dict[str, float]:
+    """Largest errors of a co-simulation against the reference, each relative to its motion.
+
+    ``euler``: hub Euler angles over ``max |euler - euler(0)|``; ``h``: wheel momenta over
+    their peak; ``T_mean``: beam mean temperatures over their largest change.
+    """
+    if run["t"].shape != ref.t.shape or not np.allclose(run["t"], ref.t, rtol=0.0, atol=1e-9):
+        raise ParameterError("convergence_errors: the co-simulation and the reference record different instants")
+    return {"euler": float(np.abs(run["euler"] - ref.euler).max() / np.abs(ref.euler - ref.euler[0]).max()),
+            "h": float(np.abs(run["h"] - ref.h).max() / np.abs(ref.h).max()),
+            "T_mean": float(np.abs(run["T_mean"] - ref.T_mean).max() / np.abs(ref.T_mean - ref.T_mean[0]).max())}
+
+
+def convergence_study(lead_s: float = 30.0, window_s: float = 60.0, steps: tuple[float, ...] = (0.2, 0.1, 0.05),
+                      params: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
+    """Co-simulation against the reference as the macro step halves (docs/orbit.md, section 6).
+
+    Parameters
+    ----------
+    lead_s : float
+        Penumbra entry this long after the start (the orbit-periodic thermal state is
+        computed for that start; with ``params`` given, only reported: it must describe them).
+    window_s : float
+        Simulated time (s).
+    steps : tuple of float
+        Macro steps (s), each the half of the one before for the orders to be ``log2`` ratios.
+    params : mapping, optional
+        Scenario parameters (default: :func:`~hooptruss.orbit_scenario.scenario_parameters`
+        with ``u0_deg = u0_before_eclipse(lead_s)``).
+
+    Returns
+    -------
+    dict
+        ``window_s``, ``penumbra_entry_s``, ``steps_s``, ``errors`` (per step, the keys of
+        :func:`convergence_errors`), ``orders`` (``log2(err(h_k) / err(h_k+1))`` per quantity
+        and pair of steps), ``reference`` (its peaks: ``max_command_Nm``, ``max_wheel_momentum_Nms``).
+    """
+    if params is None:
+        from hooptruss.orbit_scenario import scenario_parameters
+
+        params = scenario_parameters(u0_deg=u0_before_eclipse(lead_s))
+    ref = OrbitReference(params).run(window_s)
+    errs = [convergence_errors(ref, cosim_histories(params, h, window_s)) for h in steps]
+    orders = [{k: math.log2(a[k] / b[k]) for k in a} for a, b in zip(errs, errs[1:])]
+    return {"window_s": window_s, "penumbra_entry_s": lead_s, "steps_s": list(steps), "errors": errs,
+            "orders": orders, "reference": {"max_command_Nm": ref.extra["max_command_Nm"],
+                                            "max_wheel_momentum_Nms": ref.extra["max_wheel_momentum_Nms"],
+                                            "shadow_min": float(ref.shadow.min())}}

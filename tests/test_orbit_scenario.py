@@ -92,6 +92,9 @@ def test_reproduce_orbit_section_reports_the_issue_keys():
     for c in r["T_mean_min_K"]:
         assert r["T_mean_min_K"][c] < r["tubes_at_eclipse_exit"][c]["T_mean_K"] + 1.0 < r["T_mean_max_K"][c]
     assert 0.0 < r["max_wheel_momentum_Nms"] < 12.0 and not r["wheel_momentum_saturated"]
+    c = r["convergence_to_reference"]   # against the monolithic reference (tests/test_reference_orbit.py)
+    assert len(c["errors"]) == len(c["steps_s"]) == 3
+    assert all(0.8 <= v <= 1.3 for o in c["orders"] for v in o.values()), c["orders"]
     assert "wall" not in "\n".join(report("orbit", r)).lower()
 
 

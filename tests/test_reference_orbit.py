@@ -21,8 +21,9 @@ import numpy as np
 import pytest
 
 from components.errors import ParameterError
-from hooptruss.orbit_scenario import scenario_parameters, scenario_system
-from hooptruss.reference_orbit import OrbitReference, u0_before_eclipse
+from hooptruss.orbit_scenario import scenario_parameters
+from hooptruss.reference_orbit import (OrbitReference, convergence_errors, convergence_study, cosim_histories,
+                                       u0_before_eclipse)
 
 
 def _params(lead_s: float) -> dict:
@@ -34,24 +35,8 @@ def params_30():
     return _params(30.0)
 
 
-def _cosim(params: dict, h: float, stop: float) -> dict[str, np.ndarray]:
-    with scenario_system(params, macro_step=h, stop_time=stop, record_every=round(1.0 / h),
-                         step_multiples=(1, 1)).build("inprocess") as ex:
-        r = ex.run()
-    cols = lambda base, n: np.column_stack([r.column(f"{base}[{i}]") for i in range(1, n + 1)])  # noqa: E731
-    return {"t": r.time, "euler": cols("attitude.euler", 3), "h": cols("wheels.h", 3),
-            "T_mean": cols("thermal.T_mean", 64)}
-
-
-def _errors(ref, run: dict[str, np.ndarray]) -> dict[str, float]:
-    assert np.allclose(run["t"], ref.t, rtol=0, atol=1e-9)
-    return {"euler": np.abs(run["euler"] - ref.euler).max() / np.abs(ref.euler - ref.euler[0]).max(),
-            "h": np.abs(run["h"] - ref.h).max() / np.abs(ref.h).max(),
-            "T_mean": np.abs(run["T_mean"] - ref.T_mean).max() / np.abs(ref.T_mean - ref.T_mean[0]).max()}
-
-
 def _orders(ref, params: dict, steps: tuple[float, ...], stop: float) -> tuple[list[dict], list[dict]]:
-    errs = [_errors(ref, _cosim(params, h, stop)) for h in steps]
+    errs = [convergence_errors(ref, cosim_histories(params, h, stop)) for h in steps]
     orders = [{k: math.log2(a[k] / b[k]) for k in a} for a, b in zip(errs, errs[1:])]
     return errs, orders
 
@@ -97,6 +82,16 @@ def test_without_gravity_gradient_the_reference_conserves_total_momentum(params_
     exchanged = np.abs(ref.h).max()
     assert exchanged > 1e-3
     assert np.abs(ref.H - ref.H[0]).max() < 1e-9 * exchanged
+
+
+def test_convergence_study_matches_the_test_and_refuses_mismatched_records(params_30):
+    """The reproduce section's function gives the numbers of the test above (two steps, 20 s)."""
+    st = convergence_study(window_s=20.0, steps=(0.2, 0.1), params=params_30)
+    ref = OrbitReference(params_30).run(20.0)
+    errs, orders = _orders(ref, params_30, (0.2, 0.1), 20.0)
+    assert st["errors"] == errs and st["orders"] == orders
+    with pytest.raises(ParameterError, match="different instants"):
+        convergence_errors(ref, cosim_histories(params_30, 0.2, 10.0))
 
 
 def test_coulomb_friction_is_refused_in_one_line(params_30):

@@ -4,7 +4,10 @@ Not in the paper: the paper's flux step at t = 0 replaced by a real orbit. Runs
 :func:`hooptruss.orbit_scenario.run_scenario` (in-process master, one orbit at
 0.1 s base steps from the orbit-periodic thermal state) and reports the simulated
 eclipse and penumbra beside their closed forms, the beam temperatures over the
-orbit, the deformation, the attitude error and the wheel momentum.
+orbit, the deformation, the attitude error and the wheel momentum; then the
+co-simulation's convergence to the scenario's monolithic reference
+(:func:`hooptruss.reference_orbit.convergence_study`: 60 s across the eclipse
+entry, h = 0.2, 0.1, 0.05 s, about 10 s).
 """
 
 from __future__ import annotations
@@ -21,6 +24,9 @@ def run(section: str = "orbit") -> dict[str, Any]:
     params = scenario_parameters()
     r, wall = run_scenario("inprocess", params)
     out = scenario_metrics(r, params)
+    from hooptruss.reference_orbit import convergence_study
+
+    out["convergence_to_reference"] = convergence_study()
     out["wall_s"] = wall
     return out
 
@@ -56,4 +62,18 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
         f"(capacity reached: {'yes' if r['wheel_momentum_saturated'] else 'no'}); run over "
         f"{r['stop_time_s']:.0f} s.",
     ]
+    c = r.get("convergence_to_reference")
+    if c:
+        lines += [
+            "",
+            f"Convergence to the scenario's monolithic reference (hooptruss/reference_orbit.py; {c['window_s']:.0f} s "
+            f"from the orbit-periodic state, penumbra entry at {c['penumbra_entry_s']:.0f} s; every component at "
+            "the macro step h; errors relative to each quantity's motion in the window):",
+            "",
+            "| h (s) | attitude | wheel momentum | T_mean | observed order (attitude, wheels, T_mean) |",
+            "|---|---|---|---|---|",
+        ]
+        for i, (h, e) in enumerate(zip(c["steps_s"], c["errors"])):
+            o = "" if i == 0 else ", ".join(f"{c['orders'][i - 1][k]:.3f}" for k in ("euler", "h", "T_mean"))
+            lines.append(f"| {h:g} | {e['euler']:.3e} | {e['h']:.3e} | {e['T_mean']:.3e} | {o} |")
     return lines
