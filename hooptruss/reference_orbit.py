@@ -208,9 +208,8 @@ class OrbitReference(MonolithicReference):
                 "shadow": shadow_factor(r, self.sun_i, o["shadow_model"]), "q_ir": q_ir, "q_albedo": q_alb,
                 "T_gg": gravity_gradient_torque(r_b, self.J_gg) if self.gg else np.zeros(3)}
 
-    def control(self, euler: np.ndarray, w: np.ndarray, integ: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                                                    np.ndarray]:
-        """Continuous PID: ``(Tc, (int e)', unsaturated command)``; raises if a limit is reached."""
+    def control(self, euler: np.ndarray, w: np.ndarray, integ: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Continuous PID: ``(Tc, (int e)')``; raises :class:`StepError` if the command reaches the limit."""
         g = self.gains
         e = wrap_angle(self.euler_cmd - euler)
         T = g.Kp * e + g.Ki * integ - g.Kd * w
@@ -220,7 +219,7 @@ class OrbitReference(MonolithicReference):
             raise StepError(f"OrbitReference: the PID command {peak:.3g} N m exceeds controller.torque_limit = "
                             f"{g.torque_limit!r} (saturation and anti-windup are not smooth; outside the "
                             f"reference's range)")
-        return T, e, T
+        return T, e
 
     def rhs(self, t: float, y: np.ndarray, Tc: np.ndarray | None = None) -> np.ndarray:
         """Right-hand side of the coupled orbit-scenario ODE (``Tc`` unused: the PID is part of it)."""
@@ -237,7 +236,7 @@ class OrbitReference(MonolithicReference):
         F = self.modal_load(x, w)                                                      # eq. (19-21, 23)
         D = self.flexible_torque(eta, eta_dot, F, x)                                   # eq. (24)
         euler, _ = quat_to_euler(q_hub)
-        Tcmd, de, _ = self.control(euler, w, integ)
+        Tcmd, de = self.control(euler, w, integ)
         tau, scale = distribute(Tcmd, self.A_w, self.A_w_pinv, self.torque_max)
         if scale < 1.0:
             raise StepError(f"OrbitReference: a wheel torque reaches wheels.torque_max = {self.torque_max!r} at "

@@ -94,6 +94,17 @@ def test_convergence_study_matches_the_test_and_refuses_mismatched_records(param
         convergence_errors(ref, cosim_histories(params_30, 0.2, 10.0))
 
 
+def test_a_saturating_command_stops_the_reference_in_one_line(params_30):
+    """Outside the smooth range (here a 1e-3 rad/s initial rate: Kd w ~ 0.1 N m > 0.03 N m) it refuses."""
+    from components.errors import StepError
+
+    p = {k: dict(v) for k, v in params_30.items()}
+    p["attitude"]["w0"] = [1e-3, 1e-3, 1e-3]
+    with pytest.raises(StepError, match="torque_limit") as e:
+        OrbitReference(p).run(2.0)
+    assert "\n" not in str(e.value)
+
+
 def test_coulomb_friction_is_refused_in_one_line(params_30):
     p = {k: dict(v) for k, v in params_30.items()}
     p["wheels"]["coulomb"] = 1e-4
