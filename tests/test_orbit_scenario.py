@@ -92,12 +92,16 @@ def test_reproduce_orbit_section_reports_the_issue_keys():
     for c in r["T_mean_min_K"]:
         assert r["T_mean_min_K"][c] < r["tubes_at_eclipse_exit"][c]["T_mean_K"] + 1.0 < r["T_mean_max_K"][c]
     assert 0.0 < r["max_wheel_momentum_Nms"] < 12.0 and not r["wheel_momentum_saturated"]
+    c = r["convergence_to_reference"]   # against the monolithic reference (tests/test_reference_orbit.py)
+    assert len(c["errors"]) == len(c["steps_s"]) == 3
+    assert all(0.8 <= v <= 1.3 for o in c["orders"] for v in o.values()), c["orders"]
     assert "wall" not in "\n".join(report("orbit", r)).lower()
 
 
 @pytest.mark.slow
 def test_the_scenario_converges_at_first_order_as_the_macro_step_shrinks(params):
-    """Self-convergence (the monolithic reference is not extended to the orbit scenario, docs/orbit.md).
+    """Self-convergence at the scenario's own rates (convergence to the monolithic reference, every
+    component at the macro step: tests/test_reference_orbit.py).
 
     200 s from the scenario's start (the start-up transient, the largest attitude motion of the
     orbit); the attitude error and the wheel momentum at the base steps 0.2, 0.1, 0.05 s against
