@@ -56,6 +56,18 @@ class Algorithm(ABC):
         self._names = list(self.order)
         for name in self._names:
             ex.transfer_to(name)
+        self._plan_of, self._plan = None, []
+
+    def plan(self, ex: "Execution") -> list:
+        """``ex.plan(order)`` (:meth:`cosim.execution.Execution.plan`), made once per execution.
+
+        An algorithm object may be shared by several builds of a system: the plan
+        is remade when another execution steps.
+        """
+        if getattr(self, "_plan_of", None) is not ex:
+            self._plan = ex.plan(self._names)
+            self._plan_of = ex
+        return self._plan
 
     def default_order(self, ex: "Execution") -> list[str]:
         """The order used when none is given: the connection graph's."""
@@ -77,13 +89,15 @@ class Jacobi(Algorithm):
 
     def step(self, ex: "Execution", n: int) -> None:
         """Step every due slave, publish, then move the inputs of those due next."""
-        for name in self._names:
-            if ex.due(name, n):
-                ex.step_slave(name, n)
-        ex.publish(n + 1)
-        for name in self._names:
-            if ex.due(name, n + 1):
-                ex.transfer_to(name)
+        plan = self.plan(ex)
+        for m, _, step in plan:
+            if n % m == 0:
+                step(n)
+        n += 1
+        ex.publish(n)
+        for m, transfer, _ in plan:
+            if transfer is not None and n % m == 0:
+                transfer()
 
 
 class GaussSeidel(Algorithm):
@@ -93,10 +107,11 @@ class GaussSeidel(Algorithm):
 
     def step(self, ex: "Execution", n: int) -> None:
         """Move each due slave's inputs just before it steps, in order; then publish."""
-        for name in self._names:
-            if ex.due(name, n):
-                ex.transfer_to(name)
-                ex.step_slave(name, n)
+        for m, transfer, step in self.plan(ex):
+            if n % m == 0:
+                if transfer is not None:
+                    transfer()
+                step(n)
         ex.publish(n + 1)
 
 

@@ -189,7 +189,7 @@ class _SharedRead:
         return read
 
 
-@dataclass
+@dataclass(slots=True)
 class _Transfer:
     """One link, compiled: read the (published) source, write the target.
 
@@ -329,8 +329,8 @@ class Execution:
 
     def publish(self, n: int) -> None:
         """Publish the outputs of every multi-rate slave whose step ends at base step ``n``."""
-        for name, pubs in self._published.items():
-            if pubs and (n % self.multiple[name] == 0 or n == self.n_steps):
+        for name, m, pubs in self._publishing:
+            if n % m == 0 or n == self.n_steps:
                 for pub in pubs:
                     pub.refresh()
                 self.version[name] += 1
@@ -369,6 +369,8 @@ class Execution:
             by_slave.setdefault(c, []).append((i, v))
         for c, items in by_slave.items():
             idx = np.array([i for i, _ in items])
+            if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+                idx = slice(int(idx[0]), int(idx[0]) + len(idx))  # a view: no gather or scatter per row
             self._col_slaves.append((c, idx, self._reader(c, [v for _, v in items]),
                                      [v for _, v in items]))
         # connected outputs are checked for NaN even when not recorded (the recorded ones are in the row)
@@ -380,6 +382,8 @@ class Execution:
             extra = [sc for sc in link.source_scalars if (link.source, sc) not in recorded]
             if extra:
                 self._checks.append((link.source, extra, self._reader(link.source, extra)))
+        # the multi-rate slaves something reads (publish's loop, in declaration order)
+        self._publishing = [(n, self.multiple[n], pubs) for n, pubs in self._published.items() if pubs]
 
     def _shared_reads(self, links: Sequence[Link]) -> dict[int, Callable[[], np.ndarray]]:
         """One read per source and version for the numeric links of a source read by several targets.
@@ -451,14 +455,66 @@ class Execution:
         """
         version = self.version
         for tr in self._transfers[name]:
-            if tr.seen is not None:
-                v = version[tr.source]
-                if v == tr.seen:
-                    continue
+            seen = tr.seen
+            if seen is None:
                 tr.write(tr.read())
-                tr.seen = v
             else:
-                tr.write(tr.read())
+                v = version[tr.source]
+                if v != seen:
+                    tr.write(tr.read())
+                    tr.seen = v
+
+    def transfer_function(self, name: str) -> Callable[[], None] | None:
+        """:meth:`transfer_to` for slave ``name`` as a function of no argument (None: it has no inputs to move).
+
+        For algorithms that call it every macro step (the built-in ones): the
+        lookups are done once here.
+        """
+        trs = self._transfers[name]
+        if not trs:
+            return None
+        version = self.version
+
+        def transfer() -> None:
+            for tr in trs:
+                seen = tr.seen
+                if seen is None:
+                    tr.write(tr.read())
+                else:
+                    v = version[tr.source]
+                    if v != seen:
+                        tr.write(tr.read())
+                        tr.seen = v
+        return transfer
+
+    def step_function(self, name: str) -> Callable[[int], None]:
+        """:meth:`step_slave` for slave ``name`` as a function of the base step ``n`` (same times, counts, versions).
+
+        For algorithms that call it every macro step (the built-in ones): the
+        lookups are done once here.
+        """
+        do_step = self.slaves[name].do_step
+        m, t0, h, last = self.multiple[name], self.t0, self.h, self.n_steps
+        calls, version = self.calls, self.version
+        if m == 1:
+            def step_unit(n: int) -> None:
+                do_step(t0 + n * h, h if n < last else min(1, last - n) * h)
+                calls[name] += 1
+                version[name] += 1
+            return step_unit
+
+        def step(n: int) -> None:
+            do_step(t0 + n * h, min(m, last - n) * h)
+            calls[name] += 1  # multi-rate slaves change version when they publish
+        return step
+
+    def plan(self, order: Sequence[str]) -> list[tuple[int, Callable[[], None] | None, Callable[[int], None]]]:
+        """``(step multiple, transfer function or None, step function)`` of each slave of ``order``.
+
+        See :meth:`transfer_function` and :meth:`step_function`; slave ``name``
+        is due at base step ``n`` when ``n % multiple == 0`` (:meth:`due`).
+        """
+        return [(self.multiple[name], self.transfer_function(name), self.step_function(name)) for name in order]
 
     def _invalidate_transfers(self) -> None:
         for cache in self._shared:
@@ -494,7 +550,9 @@ class Execution:
 
     def _check_finite(self, row: np.ndarray, t: float) -> None:
         """Raise :class:`NonFiniteError` naming slave, output and time if a recorded or connected value is not finite."""
-        if np.all(np.isfinite(row)) and all(np.all(np.isfinite(read())) for _, _, read in self._checks):
+        # a finite sum means every value is finite (a NaN or an infinity makes the sum NaN or
+        # infinite); a sum that overflows falls through to the search below, which finds nothing
+        if math.isfinite(row.sum()) and all(math.isfinite(read().sum()) for _, _, read in self._checks):
             return
         for comp, idx, _, names in self._col_slaves:
             bad = [nm for nm, x in zip(names, row[idx]) if not math.isfinite(x)]
@@ -623,12 +681,13 @@ class Execution:
                     ob.start(self)
                     started.append(ob)
                 self._record(observers, self.n)
+                check, step, record = sig.check, self.algorithm.step, self._record
                 while self.n < last and self.terminated is None:
-                    sig.check()
+                    check()
                     n = self.n
                     stepping = True
                     try:
-                        self.algorithm.step(self, n)
+                        step(self, n)
                     except TerminationRequested as req:
                         # a normal end (FMI: fmi2Terminated): the row at the slave's last
                         # successful time is kept, as fmpy does
@@ -637,10 +696,10 @@ class Execution:
                         self.publish(self.n)
                         self._record(observers, self.n, t=req.time)
                         break
-                    self.n = n + 1
+                    self.n = n = n + 1
                     stepping = False
-                    if self.n % every == 0 or self.n == last:
-                        self._record(observers, self.n)
+                    if n % every == 0 or n == last:
+                        record(observers, n)
             except KeyboardInterrupt as exc:
                 signum = getattr(exc, "signum", 2)
                 if started and not stepping and self._recorded != self.n:

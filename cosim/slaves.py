@@ -331,49 +331,68 @@ class InProcessSlave(Slave):
         return out
 
     def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
-        segs = self._segments(scalars)
-        ports = self.component.ports
-        # fast path: one vector port, whole and in order, or a part of it
-        if len(segs) == 1 and segs[0][2] is not None:
-            pname, _, idx = segs[0]
-            if np.array_equal(idx, np.arange(ports[pname].size)):
-                return lambda: np.asarray(self.component._values[pname], dtype=float).copy()
-            return lambda: np.asarray(self.component._values[pname], dtype=float)[idx]
+        return self._reader(scalars, fresh=True)
+
+    def transfer_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """As :meth:`reader`, but the array returned is the reader's own buffer (no copy per call)."""
+        return self._reader(scalars, fresh=False)
+
+    def _reader(self, scalars: Sequence[str], fresh: bool) -> Callable[[], np.ndarray]:
+        # The port values are looked up per call (``put`` stores a new array, set_state a new
+        # dict); runs of consecutive elements are read as slices (no fancy indexing per call).
+        segs = [(p, sl, _as_slice(idx)) for p, sl, idx in self._segments(scalars)]
+        comp = self.component
+        ports = comp.ports
+        if len(segs) == 1 and segs[0][2] is not None:  # one vector port, or a part of it
+            pname, _, src = segs[0]
+            if isinstance(src, slice) and src == slice(0, ports[pname].size):
+                return lambda: np.array(comp._values[pname], dtype=float)
+            if fresh:
+                return lambda: np.array(comp._values[pname][src], dtype=float)
         n = len(scalars)
-        if all(idx is None for _, _, idx in segs):  # scalar ports only
-            names = [p for p, _, _ in segs]
-            return lambda: np.array([float(x) for x in map(self.component._values.__getitem__, names)])
+        out = np.empty(n)
+        if all(src is None for _, _, src in segs):  # scalar ports only
+            names = [(k, p) for k, (p, _, _) in enumerate(segs)]
+
+            def read_scalars() -> np.ndarray:
+                v = comp._values
+                for k, p in names:
+                    out[k] = float(v[p])
+                return out.copy() if fresh else out
+            return read_scalars
+        plan = [(p, sl, src) for p, sl, src in segs]
 
         def read() -> np.ndarray:
-            v = self.component._values  # looked up per call: set_state replaces the dict
-            out = np.empty(n)
-            for p, sl, idx in segs:
-                if idx is None:
-                    out[sl] = float(v[p])
+            v = comp._values
+            for p, sl, src in plan:
+                if src is None:
+                    out[sl.start] = float(v[p])
                 else:
-                    out[sl] = np.asarray(v[p], dtype=float)[idx]
-            return out
+                    out[sl] = v[p][src]
+            return out.copy() if fresh else out
         return read
 
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
-        segs = self._segments(scalars)
-        ports = self.component.ports
+        segs = [(p, sl, _as_slice(idx)) for p, sl, idx in self._segments(scalars)]
+        comp = self.component
+        ports = comp.ports
         if len(segs) == 1 and segs[0][2] is not None:
-            pname, _, idx = segs[0]
+            pname, _, dst = segs[0]
 
             def write_vec(a: np.ndarray) -> None:
-                self.component._values[pname][idx] = a
+                comp._values[pname][dst] = a
             return write_vec
         conv = {p: {"Real": float, "Integer": int, "Boolean": bool}.get(ports[p].type, float)
-                for p, _, idx in segs if idx is None}
+                for p, _, dst in segs if dst is None}
+        plan = [(p, sl.start if dst is None else sl, dst, conv.get(p)) for p, sl, dst in segs]
 
         def write(a: np.ndarray) -> None:
-            v = self.component._values
-            for p, sl, idx in segs:
-                if idx is None:
-                    v[p] = conv[p](a[sl.start])
+            v = comp._values
+            for p, sl, dst, cv in plan:
+                if dst is None:
+                    v[p] = cv(a[sl])
                 else:
-                    v[p][idx] = a[sl]
+                    v[p][dst] = a[sl]
         return write
 
     def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
@@ -401,6 +420,16 @@ class InProcessSlave(Slave):
 
     def set_state(self, state: Any) -> None:
         self.component.set_state(state)
+
+
+def _as_slice(idx: np.ndarray | None) -> slice | np.ndarray | None:
+    """Element indices as a slice when they are one ascending run (``a[s]`` is then a view, no gather)."""
+    if idx is None or len(idx) == 0:
+        return idx
+    a = int(idx[0])
+    if np.array_equal(idx, np.arange(a, a + len(idx))):
+        return slice(a, a + len(idx))
+    return idx
 
 
 def _element_hint(name: str, ports: dict[str, PortInfo]) -> str:
