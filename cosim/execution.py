@@ -195,13 +195,15 @@ class _Transfer:
 
     ``seen`` is the source version last moved (``None``: always move, the source
     may have direct feedthrough); ``live`` reads the source's current outputs
-    (used at initialisation, before anything is published).
+    (used at initialisation, before anything is published). A direct transfer
+    (:meth:`cosim.slaves.Slave.direct_transfer`) has no ``read`` nor ``live``:
+    ``write()`` moves the values.
     """
 
     source: str
-    read: Callable[[], np.ndarray]
-    write: Callable[[np.ndarray], None]
-    live: Callable[[], np.ndarray]
+    read: Callable[[], np.ndarray] | None
+    write: Callable[..., None]
+    live: Callable[[], np.ndarray] | None
     seen: int | None = None
 
 
@@ -341,10 +343,23 @@ class Execution:
         self._shared: list[_SharedRead] = []
         links = _merged(self.links, self.slaves)
         self.version = {n: 0 for n in self.slaves}
-        shared = self._shared_reads(links)
+        # a slave that can move values straight into the target (in-process components: port
+        # to port, no array in between) does so where the master would read and write at once
+        direct = {}
+        for link in links:
+            if not link.text and link.convert is None and self.multiple[link.source] == 1:
+                move = self.slaves[link.source].direct_transfer(link.source_scalars, self.slaves[link.target],
+                                                                link.target_scalars)
+                if move is not None:
+                    direct[id(link)] = move
+        shared = self._shared_reads([link for link in links if id(link) not in direct])
         for link in links:
             src = self.slaves[link.source]
             skip = src.no_feedthrough(link.source_scalars)
+            if id(link) in direct:
+                self._transfers[link.target].append(_Transfer(link.source, None, direct[id(link)], None,
+                                                              -1 if skip else None))
+                continue
             dst = self.slaves[link.target]
             write = (dst.text_writer(link.target_scalars) if link.text
                      else _converted(dst.writer(link.target_scalars), link.convert))
@@ -457,11 +472,19 @@ class Execution:
         for tr in self._transfers[name]:
             seen = tr.seen
             if seen is None:
-                tr.write(tr.read())
+                read = tr.read
+                if read is None:
+                    tr.write()
+                else:
+                    tr.write(read())
             else:
                 v = version[tr.source]
                 if v != seen:
-                    tr.write(tr.read())
+                    read = tr.read
+                    if read is None:
+                        tr.write()
+                    else:
+                        tr.write(read())
                     tr.seen = v
 
     def transfer_function(self, name: str) -> Callable[[], None] | None:
@@ -479,11 +502,19 @@ class Execution:
             for tr in trs:
                 seen = tr.seen
                 if seen is None:
-                    tr.write(tr.read())
+                    read = tr.read
+                    if read is None:
+                        tr.write()
+                    else:
+                        tr.write(read())
                 else:
                     v = version[tr.source]
                     if v != seen:
-                        tr.write(tr.read())
+                        read = tr.read
+                        if read is None:
+                            tr.write()
+                        else:
+                            tr.write(read())
                         tr.seen = v
         return transfer
 
@@ -598,7 +629,7 @@ class Execution:
                 try:
                     for tr in self._transfers[name]:
                         if tr.source in done:
-                            tr.write(tr.live())
+                            tr.write() if tr.live is None else tr.write(tr.live())
                     self.slaves[name].initialize()
                     done.add(name)
                 except CosimError as exc:

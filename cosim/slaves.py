@@ -215,6 +215,16 @@ class Slave(ABC):
         """
         return self.reader(scalars)
 
+    def direct_transfer(self, scalars: Sequence[str], target: "Slave",
+                        target_scalars: Sequence[str]) -> Callable[[], None] | None:
+        """A function moving ``scalars`` of this slave into inputs ``target_scalars`` of ``target``, or None.
+
+        For a pair of slaves that can move values without the master's array in
+        between (the same values as ``target.writer(target_scalars)(self.reader(scalars)())``).
+        The default is None: the master reads and writes.
+        """
+        return None
+
     def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
         """A function returning the current values of String variables ``scalars``."""
         raise PortError(f"slave {self.name!r}: String variables cannot be read")
@@ -371,6 +381,44 @@ class InProcessSlave(Slave):
                     out[sl] = v[p][src]
             return out.copy() if fresh else out
         return read
+
+    def direct_transfer(self, scalars: Sequence[str], target: Slave,
+                        target_scalars: Sequence[str]) -> Callable[[], None] | None:
+        """Port to port between two in-process components: Real values copied in place, no array in between.
+
+        Only where every run of consecutive source elements lands on a run of
+        the same length of one Real target port (else None: the master reads and
+        writes). The values are those the reader and writer would move: a Real
+        scalar as ``float``, vector elements copied into the target's array.
+        """
+        if not isinstance(target, InProcessSlave) or len(scalars) != len(target_scalars) or not scalars:
+            return None
+        src, dst = self._segments(scalars), target._segments(target_scalars)
+        if len(src) != len(dst):
+            return None
+        sports, tports = self.component.ports, target.component.ports
+        moves = []
+        for (p, sl, idx), (q, tsl, tidx) in zip(src, dst):
+            if sl != tsl or (idx is None) != (tidx is None) or p not in sports or q not in tports \
+                    or sports[p].type != "Real" or tports[q].type != "Real":
+                return None
+            moves.append((p, _as_slice(idx), q, _as_slice(tidx)))
+        a, b = self.component, target.component
+        if len(moves) == 1 and moves[0][1] is not None:
+            p, s, q, d = moves[0]
+
+            def move_one() -> None:
+                b._values[q][d] = a._values[p][s]
+            return move_one
+
+        def move() -> None:
+            sv, tv = a._values, b._values  # looked up per call: set_state replaces the dicts
+            for p, s, q, d in moves:
+                if s is None:
+                    tv[q] = float(sv[p])
+                else:
+                    tv[q][d] = sv[p][s]
+        return move
 
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
         segs = [(p, sl, _as_slice(idx)) for p, sl, idx in self._segments(scalars)]

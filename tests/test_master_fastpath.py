@@ -1,0 +1,199 @@
+"""The master's fast paths (issue 12, part I) give the values of the generic ones, bit for bit.
+
+* in-process readers (slices, reused transfer buffers) against an independent
+  gather of the port values;
+* a direct port-to-port transfer against the master's read-then-write;
+* the built-in algorithms' step plan (:meth:`cosim.execution.Execution.plan`)
+  against an algorithm written with the generic ``due`` / ``transfer_to`` /
+  ``step_slave`` calls, and with direct transfers switched off;
+* an algorithm object shared by two builds stepping in turn.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from components.base import Component, element_name, input_port, output_port, split_element
+from cosim.algorithms import Algorithm, GaussSeidel
+from cosim.slaves import InProcessSlave
+from cosim.system import System
+
+from pathlib import Path
+
+PAPER = Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.toml"
+
+
+class Source(Component):
+    """Outputs of every shape the readers handle: vectors, a scalar, an Integer vector."""
+
+    model_name = "Source"
+
+    def declare_ports(self):
+        return [output_port("a", size=5), output_port("c"), output_port("b", size=3),
+                output_port("k", type="Integer", size=2)]
+
+    def on_step(self, t, h):
+        pass
+
+
+class Target(Component):
+    """Inputs to move values into."""
+
+    model_name = "Target"
+
+    def declare_ports(self):
+        return [input_port("x", size=5), input_port("z"), input_port("y", size=3), output_port("o")]
+
+    def on_step(self, t, h):
+        pass
+
+
+def _pair(values: np.ndarray) -> tuple[InProcessSlave, InProcessSlave]:
+    src, dst = InProcessSlave("src", Source()), InProcessSlave("dst", Target())
+    src.component.initialize(0.0)
+    dst.component.initialize(0.0)
+    v = src.component._values
+    v["a"], v["c"], v["b"] = values[:5].copy(), float(values[5]), values[6:9].copy()
+    v["k"] = np.array([3, -7], dtype=np.int64)
+    return src, dst
+
+
+def _gathered(comp: Component, scalars: list[str]) -> np.ndarray:
+    """The values of ``scalars`` one by one, from the component's public ``get``."""
+    out = []
+    for s in scalars:
+        base, i = split_element(s)
+        out.append(float(comp.get(base)[i - 1]) if i is not None else float(comp.get(s)))
+    return np.array(out)
+
+
+SOURCE_SCALARS = [element_name("a", i) for i in range(1, 6)] + ["c"] + \
+    [element_name("b", i) for i in range(1, 4)] + [element_name("k", i) for i in range(1, 3)]
+TARGET_SCALARS = [element_name("x", i) for i in range(1, 6)] + ["z"] + [element_name("y", i) for i in range(1, 4)]
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+values9 = st.lists(finite, min_size=9, max_size=9).map(np.array)
+
+
+@settings(max_examples=150, deadline=None)
+@given(values9, st.lists(st.sampled_from(SOURCE_SCALARS), min_size=1, max_size=14))
+def test_inprocess_readers_match_the_port_values(values, scalars):
+    src, _ = _pair(values)
+    want = _gathered(src.component, scalars)
+    fresh, buffered = src.reader(scalars), src.transfer_reader(scalars)
+    a = fresh()
+    np.testing.assert_array_equal(a, want)
+    np.testing.assert_array_equal(buffered(), want)
+    assert a.dtype == np.float64
+    a[:] = 12345.0  # a fresh reader's result is the caller's: the next read is unaffected
+    np.testing.assert_array_equal(fresh(), want)
+    src.component._values["a"] = values[:5] + 1.0  # put() stores a new array: readers see it
+    np.testing.assert_array_equal(fresh(), _gathered(src.component, scalars))
+
+
+@settings(max_examples=150, deadline=None)
+@given(values9, st.data())
+def test_direct_transfer_equals_read_then_write(values, data):
+    n = data.draw(st.integers(1, 9))
+    source = data.draw(st.lists(st.sampled_from(SOURCE_SCALARS[:9]), min_size=n, max_size=n))
+    target = data.draw(st.permutations(TARGET_SCALARS).map(lambda p: p[:n]))
+    src, dst = _pair(values)
+    ref_src, ref_dst = _pair(values)
+    move = src.direct_transfer(source, dst, target)
+    ref_dst.writer(target)(ref_src.reader(source)())
+    if move is None:  # not aligned port to port: the master reads and writes (checked elsewhere)
+        return
+    move()
+    for p in ("x", "z", "y"):
+        np.testing.assert_array_equal(dst.component.get(p), ref_dst.component.get(p))
+        assert type(dst.component.get(p)) is type(ref_dst.component.get(p))
+
+
+def test_direct_transfer_is_made_for_whole_real_ports_only():
+    src, dst = _pair(np.arange(9.0))
+    a = [element_name("a", i) for i in range(1, 6)]
+    x = [element_name("x", i) for i in range(1, 6)]
+    assert src.direct_transfer(a + ["c"], dst, x + ["z"]) is not None
+    assert src.direct_transfer([element_name("k", 1)], dst, ["z"]) is None  # Integer source
+    assert src.direct_transfer(a, dst, x[:4] + ["z"]) is None  # runs not aligned
+    assert src.direct_transfer(a, InProcessSlave("t", Target()), x[:4]) is None  # lengths differ
+
+
+class GenericGaussSeidel(Algorithm):
+    """Gauss-Seidel through the generic calls only (what a plugin algorithm does)."""
+
+    name = "generic-gs"
+
+    def step(self, ex, n):
+        for name in self._names:
+            if ex.due(name, n):
+                ex.transfer_to(name)
+                ex.step_slave(name, n)
+        ex.publish(n + 1)
+
+
+class GenericJacobi(Algorithm):
+    name = "generic-jacobi"
+
+    def default_order(self, ex):
+        return list(ex.names)
+
+    def step(self, ex, n):
+        for name in self._names:
+            if ex.due(name, n):
+                ex.step_slave(name, n)
+        ex.publish(n + 1)
+        for name in self._names:
+            if ex.due(name, n + 1):
+                ex.transfer_to(name)
+
+
+def _paper_run(algorithm, stop=0.05, **build):
+    s = System.from_toml(PAPER)
+    s.stop_time = stop
+    s.algorithm, s.order = algorithm, None
+    with s.build("inprocess", **build) as ex:
+        return ex.run()
+
+
+@pytest.fixture(scope="module")
+def order():
+    return System.from_toml(PAPER).order
+
+
+@pytest.mark.parametrize("generic, builtin", [("gs", "gauss-seidel"), ("jacobi", "jacobi")])
+def test_step_plan_equals_the_generic_calls(generic, builtin, order, monkeypatch):
+    """Paper system, 50 macro steps (thermal every 10): every recorded value and call count equal."""
+    ref = _paper_run(GenericGaussSeidel(order) if generic == "gs" else GenericJacobi(order))
+    fast = _paper_run(GaussSeidel(order) if generic == "gs" else builtin)
+    monkeypatch.setattr(InProcessSlave, "direct_transfer", lambda self, *a: None)
+    no_direct = _paper_run(GaussSeidel(order) if generic == "gs" else builtin)
+    for r in (fast, no_direct):
+        assert r.columns == ref.columns and r.calls == ref.calls
+        np.testing.assert_array_equal(r.time, ref.time)
+        np.testing.assert_array_equal(r.values, ref.values)
+    assert ref.calls["thermal"] == 5 and ref.calls["attitude"] == 50
+
+
+def test_algorithm_object_shared_by_two_builds(order):
+    """Two executions of one algorithm object stepping in turn: each as a run of its own."""
+    def build(alg):
+        s = System.from_toml(PAPER)
+        s.stop_time = 0.02
+        s.algorithm, s.order = alg, None
+        return s.build("inprocess")
+
+    def rows(parts):
+        return np.concatenate([p.values[(1 if k else 0):] for k, p in enumerate(parts)])
+
+    alg = GaussSeidel(order)
+    with build(GaussSeidel(order)) as alone, build(alg) as one, build(alg) as two:
+        ref = [alone.run(until_step=u) for u in (5, 12, 20)]
+        parts = {id(one): [], id(two): []}
+        for until in (5, 12, 20):
+            for ex in (one, two):
+                parts[id(ex)].append(ex.run(until_step=until))
+    for ex in (one, two):
+        np.testing.assert_array_equal(rows(parts[id(ex)]), rows(ref))
