@@ -66,7 +66,7 @@ class SlaveTemplate(Fmi2Slave):
         self._units = {}
         #: by value reference: (name, port, element index or None, FMI type, causality)
         self._table = []
-        self._plans = {}  # (type, set?) -> {VRs: how to move them} (see _plan)
+        self._plans = {False: {}, True: {}}  # set? -> type -> {VRs: how to move them} (see _plan)
         for name, port, idx in self._c.scalar_variables():
             self._register(name, port, idx)
 
@@ -151,7 +151,10 @@ class SlaveTemplate(Fmi2Slave):
 
     def _plan(self, vrs, typ, setting):
         """The cached plan of one call (see :meth:`_make_plan`)."""
-        plans = self._plans.setdefault((typ, setting), {})
+        by_type = self._plans[setting]
+        plans = by_type.get(typ)
+        if plans is None:
+            plans = by_type[typ] = {}
         key = tuple(vrs)
         plan = plans.get(key)
         if plan is None:
@@ -161,26 +164,28 @@ class SlaveTemplate(Fmi2Slave):
         return plan
 
     def _make_plan(self, vrs, typ, setting):
-        """``(error message or None, segments, reads an output, order or None)``.
+        """``(error message or None, segments, reads an output, order or None, whole port or None)``.
 
         A segment ``(port, kind, element indices, slice of the call, parameter?)``
         is a run of consecutive VRs of one port: kind 0 a scalar port, 1 a whole
         vector port in order, 2 some elements. A set with repeated VRs keeps the
         last of each (``order``: the positions kept; segments then index the
-        kept values).
+        kept values). ``whole port`` names the port when the call is exactly one
+        whole vector port that is not a parameter (the common transfer: moved
+        in one numpy call).
         """
         table = self._table
         for vr in vrs:
             if not 0 <= vr < len(table):
                 return (f"{self.instance_name}: unknown value reference {vr} "
-                        f"(this FMU has 0..{len(table) - 1})", [], False, None)
+                        f"(this FMU has 0..{len(table) - 1})", [], False, None, None)
             name, _, _, vtype, causality = table[vr]
             if vtype != typ:
                 return (f"{self.instance_name}: value reference {vr} ({name}) is {vtype}, "
-                        f"not {typ}", [], False, None)
+                        f"not {typ}", [], False, None, None)
             if setting and causality == "output":
                 return (f"{self.instance_name}: {name} (value reference {vr}) is an output "
-                        "and cannot be set", [], False, None)
+                        "and cannot be set", [], False, None, None)
         order = None
         if setting and len(set(vrs)) != len(vrs):  # the last value wins, as one-by-one setting gives
             last = {vr: k for k, vr in enumerate(vrs)}
@@ -204,16 +209,20 @@ class SlaveTemplate(Fmi2Slave):
                 kind = 2
             segments.append((pname, kind, None if idx is None else np.array(idx), slice(start, stop), par))
         outputs = any(table[vr][4] == "output" for vr in vrs)
-        return None, segments, outputs, order
+        whole = segments[0][0] if len(segments) == 1 and segments[0][1] == 1 and not segments[0][4] \
+            and order is None else None
+        return None, segments, outputs, order, whole
 
     def _get(self, vrs, typ):
-        error, segments, outputs, _ = self._plan(vrs, typ, False)
+        error, segments, outputs, _, whole = self._plan(vrs, typ, False)
         if error is not None:
             self.log(error, Fmi2Status.error)
             return [float("nan") if typ == "Real" else (False if typ == "Boolean" else 0)] * len(vrs)
         if outputs and self._init_mode:
             self._initialize_now()
         values = self._c._values  # looked up per call: set_state replaces the dict
+        if whole is not None:  # a vector port is stored as an array of its type
+            return values[whole].tolist()
         pytype = _PYTYPE[typ]
         out = []
         for pname, kind, idx, _, _ in segments:
@@ -226,11 +235,17 @@ class SlaveTemplate(Fmi2Slave):
         return out
 
     def _set(self, vrs, values, typ):
-        error, segments, _, order = self._plan(vrs, typ, True)
+        error, segments, _, order, whole = self._plan(vrs, typ, True)
         if error is not None:
             self._fail(error)
             return
         self._dirty = True
+        if whole is not None:
+            try:
+                self._c._values[whole][:] = values
+            except Exception as exc:  # never let an exception cross into pythonfmu (see _fail)
+                self._fail(str(exc) or "setting values failed")
+            return
         if order is not None:
             values = [values[k] for k in order]
         current = self._c._values
@@ -272,7 +287,7 @@ class SlaveTemplate(Fmi2Slave):
         self._set(vrs, values, "Boolean")
 
     def get_string(self, vrs):
-        error, segments, outputs, _ = self._plan(vrs, "String", False)
+        error, segments, outputs, _, _ = self._plan(vrs, "String", False)
         if error is not None:
             self.log(error, Fmi2Status.error)
             return [""] * len(vrs)
@@ -286,7 +301,7 @@ class SlaveTemplate(Fmi2Slave):
         return out
 
     def set_string(self, vrs, values):
-        error, segments, _, _ = self._plan(vrs, "String", True)
+        error, segments, _, _, _ = self._plan(vrs, "String", True)
         if error is not None:
             self._fail(error)
             return
