@@ -352,6 +352,7 @@ class RerunRecorder(Observer):
         if self.rec is None:
             return
         self._times.append(int(round(t * 1e9)))
+        self._tlast = t  # saved_until is this time itself (t * 1e9 / 1e9 is not always t)
         self._rows.append(row)
         if len(self._rows) >= self.batch or time.monotonic() - self._last_send >= self.flush_seconds:
             try:
@@ -379,10 +380,10 @@ class RerunRecorder(Observer):
             else:
                 self.extras[k - len(self._entities)].rows(times, block)
             self._sent = k + 1
-        last = self._times[-1]
+        last = self._tlast
         self._times, self._rows, self._sent = [], [], 0
         self.rec.flush(timeout_sec=self.flush_timeout)
-        self.saved_until = last / 1e9
+        self.saved_until = float(last)
         self._last_send = time.monotonic()
 
     def finish(self, ex: Any, error: BaseException | None) -> None:

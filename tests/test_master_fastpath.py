@@ -197,3 +197,19 @@ def test_algorithm_object_shared_by_two_builds(order):
                 parts[id(ex)].append(ex.run(until_step=until))
     for ex in (one, two):
         np.testing.assert_array_equal(rows(parts[id(ex)]), rows(ref))
+
+
+def test_csv_and_rerun_report_the_same_saved_time(tmp_path):
+    """Both outputs hold rows up to the same master time, and say so with the same float (at
+    t = 9 ms, t * 1e9 / 1e9 != t: the CLI then named the two files in two clauses)."""
+    from cosim.observers import CSVWriter
+    from cosim.rerun_observer import RerunRecorder
+
+    assert round(9 * 1e-3 * 1e9) / 1e9 != 9 * 1e-3  # the case this test is about
+    s = System(stop_time=0.009, macro_step=1e-3)
+    s.add("m", model="CoupledMass", parameters={"x0": 0.1})
+    csv, rrd = CSVWriter(tmp_path / "a.csv", flush_every=4), RerunRecorder(tmp_path / "a.rrd", batch=4)
+    with s.build("inprocess", observers=[csv, rrd]) as ex:
+        ex.run()
+        t_end = ex.time_of(ex.n_steps)
+    assert csv.saved_until == rrd.saved_until == t_end
