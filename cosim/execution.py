@@ -207,6 +207,37 @@ class _Transfer:
     seen: int | None = None
 
 
+def _combined_move(sources: list[str], reads: list[Callable[[], np.ndarray]], sizes: list[int],
+                   write: Callable[[np.ndarray], None], seen: list[int | None],
+                   version: dict[str, int]) -> Callable[[], None]:
+    """One write of the outputs of several sources (see :meth:`Execution._combine_writes`).
+
+    ``seen[k]`` is the version of ``sources[k]`` last moved (None: always move);
+    nothing is moved when no part changed.
+    """
+    buf = np.empty(sum(sizes))
+    parts = []
+    start = 0
+    for k, (src, read, size) in enumerate(zip(sources, reads, sizes)):
+        parts.append((k, src, read, slice(start, start + size)))
+        start += size
+
+    def move() -> None:
+        for k, src, _, _ in parts:
+            s = seen[k]
+            if s is None or version[src] != s:
+                break
+        else:
+            return
+        for _, _, read, sl in parts:
+            buf[sl] = read()
+        write(buf)
+        for k, src, _, _ in parts:
+            if seen[k] is not None:
+                seen[k] = version[src]
+    return move
+
+
 @dataclass
 class RunResult:
     """What a run returns: the recorded table and how it ended."""
@@ -353,6 +384,7 @@ class Execution:
                 if move is not None:
                     direct[id(link)] = move
         shared = self._shared_reads([link for link in links if id(link) not in direct])
+        kept: list[Link] = []  # the links moved by a read and a write, in the order of their transfers
         for link in links:
             src = self.slaves[link.source]
             skip = src.no_feedthrough(link.source_scalars)
@@ -367,6 +399,12 @@ class Execution:
             self._transfers[link.target].append(_Transfer(
                 link.source, read, write,
                 (src.text_reader if link.text else src.transfer_reader)(link.source_scalars), -1 if skip else None))
+            kept.append(link)
+        # initialisation moves link by link (only from sources already initialised); stepping
+        # moves the values several sources send one target in one write (one FMI set call)
+        self._init_transfers = {n: list(trs) for n, trs in self._transfers.items()}
+        self._combined_seen: list[list[int | None]] = []
+        self._combine_writes(kept)
         cols, text = self._recorded_columns()
         self.columns = [f"{c}.{v}" for c, v in cols]
         # String columns: not in the numeric table, in RunResult.text and the CSV (after the numbers)
@@ -399,6 +437,48 @@ class Execution:
                 self._checks.append((link.source, extra, self._reader(link.source, extra)))
         # the multi-rate slaves something reads (publish's loop, in declaration order)
         self._publishing = [(n, self.multiple[n], pubs) for n, pubs in self._published.items() if pubs]
+
+    def _combine_writes(self, links: Sequence[Link]) -> None:
+        """Replace, in the stepping transfers, the links of several sources into one target by one write.
+
+        Only numeric links without conversion from sources stepping every base
+        step, into target scalars of one FMI type (each written once): each
+        source is read into its part of one buffer, then one writer sets all of
+        them. The values moved are the same; a part whose source has not
+        changed since the last move is set again with the value it already has
+        when another part changed (never happens in a Gauss-Seidel or Jacobi
+        step: every such source steps between two moves).
+        """
+        by_target: dict[str, list[tuple[Link, _Transfer]]] = {}
+        for name, trs in self._transfers.items():
+            ours = [tr for tr in trs if tr.read is not None]
+            mine = [link for link in links if link.target == name]
+            by_target[name] = list(zip(mine, ours))
+        for name, pairs in by_target.items():
+            group = [(link, tr) for link, tr in pairs
+                     if not link.text and link.convert is None and self.multiple[link.source] == 1]
+            if len(group) < 2:
+                continue
+            dst = self.slaves[name]
+            scalars = [sc for link, _ in group for sc in link.target_scalars]
+            types = {dst.variables[sc].type for sc in scalars if sc in dst.variables}
+            if len(set(scalars)) != len(scalars) or len(types) != 1 or \
+                    not types <= {"Real", "Integer", "Enumeration", "Boolean"}:
+                continue
+            try:
+                write = dst.writer(scalars)
+            except CosimError:
+                continue
+            seen = [tr.seen for _, tr in group]
+            self._combined_seen.append(seen)
+            move = _combined_move([link.source for link, _ in group], [tr.read for _, tr in group],
+                                  [len(link.target_scalars) for link, _ in group], write, seen, self.version)
+            members = {id(tr) for _, tr in group}
+            trs = self._transfers[name]
+            at = next(k for k, tr in enumerate(trs) if id(tr) in members)
+            rest = [tr for tr in trs if id(tr) not in members]
+            rest.insert(min(at, len(rest)), _Transfer(group[0][0].source, None, move, None, None))
+            self._transfers[name] = rest
 
     def _shared_reads(self, links: Sequence[Link]) -> dict[int, Callable[[], np.ndarray]]:
         """One read per source and version for the numeric links of a source read by several targets.
@@ -550,6 +630,10 @@ class Execution:
     def _invalidate_transfers(self) -> None:
         for cache in self._shared:
             cache.seen = None
+        for seen in self._combined_seen:
+            for k, v in enumerate(seen):
+                if v is not None:
+                    seen[k] = -1
         for trs in self._transfers.values():
             for tr in trs:
                 if tr.seen is not None:
@@ -627,7 +711,7 @@ class Execution:
             done: set[str] = set()
             for name in graph_order(ready, self.links):
                 try:
-                    for tr in self._transfers[name]:
+                    for tr in self._init_transfers[name]:
                         if tr.source in done:
                             tr.write() if tr.live is None else tr.write(tr.live())
                     self.slaves[name].initialize()

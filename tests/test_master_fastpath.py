@@ -213,3 +213,29 @@ def test_csv_and_rerun_report_the_same_saved_time(tmp_path):
         ex.run()
         t_end = ex.time_of(ex.n_steps)
     assert csv.saved_until == rrd.saved_until == t_end
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_one_write_per_target_equals_one_per_link_with_fmus(algorithm, monkeypatch):
+    """FMU slaves: attitude's inputs from structure and controller set in one fmi2SetReal per
+    step, the same values as one set per link; and FMU = in-process bit for bit."""
+    from cosim.execution import Execution
+
+    def run(master):
+        s = System.from_toml(PAPER)
+        s.stop_time, s.algorithm = 0.03, algorithm
+        if algorithm == "jacobi":
+            s.order = None
+        with s.build(master) as ex:
+            combined = [tr for tr in ex._transfers["attitude"] if tr.read is None]
+            return ex.run(), combined
+
+    one, combined = run("fmu")
+    assert len(combined) == 1  # structure and controller -> attitude: one write
+    inproc, _ = run("inprocess")
+    monkeypatch.setattr(Execution, "_combine_writes", lambda self, links: None)
+    per_link, combined = run("fmu")
+    assert combined == []
+    for r in (per_link, inproc):
+        assert r.columns == one.columns and r.calls == one.calls
+        np.testing.assert_array_equal(r.values, one.values)
