@@ -165,6 +165,10 @@ class _Published:
 
     live: Callable[[], np.ndarray]
     value: np.ndarray | None = None
+    #: the scalars read (numeric ones: several readers of one slave are read in one call, see
+    #: :meth:`Execution._publish_plan`)
+    scalars: tuple[str, ...] = ()
+    text: bool = False
 
     def refresh(self) -> None:
         self.value = self.live()
@@ -356,16 +360,15 @@ class Execution:
         if self.multiple[name] == 1:
             return (slave.text_reader if text else slave.transfer_reader if transfer else slave.reader)(scalars)
         live = (slave.text_reader if text else slave.reader)(scalars)  # a new array: held until published
-        pub = _Published(live)  # filled when the slaves are initialised
+        pub = _Published(live, scalars=tuple(scalars), text=text)  # filled when the slaves are initialised
         self._published[name].append(pub)
         return lambda: pub.value
 
     def publish(self, n: int) -> None:
         """Publish the outputs of every multi-rate slave whose step ends at base step ``n``."""
-        for name, m, pubs in self._publishing:
+        for name, m, refresh in self._publishing:
             if n % m == 0 or n == self.n_steps:
-                for pub in pubs:
-                    pub.refresh()
+                refresh()
                 self.version[name] += 1
 
     def _compile(self) -> None:
@@ -436,7 +439,35 @@ class Execution:
             if extra:
                 self._checks.append((link.source, extra, self._reader(link.source, extra)))
         # the multi-rate slaves something reads (publish's loop, in declaration order)
-        self._publishing = [(n, self.multiple[n], pubs) for n, pubs in self._published.items() if pubs]
+        self._publishing = [(n, self.multiple[n], self._publish_plan(n)) for n, pubs in self._published.items()
+                            if pubs]
+
+    def _publish_plan(self, name: str) -> Callable[[], None]:
+        """The function publishing slave ``name``: its numeric readers in one read, then each takes its part.
+
+        One call (one FMI get per type) instead of one per reader; every
+        published value is a new array, as each reader's own read gives.
+        """
+        pubs = self._published[name]
+        numeric = [p for p in pubs if not p.text]
+        if len(numeric) < 2:
+            def refresh_each() -> None:
+                for pub in pubs:
+                    pub.refresh()
+            return refresh_each
+        union = list(dict.fromkeys(sc for p in numeric for sc in p.scalars))
+        pos = {sc: i for i, sc in enumerate(union)}
+        read_all = self.slaves[name].transfer_reader(union)
+        parts = [(p, np.array([pos[sc] for sc in p.scalars], dtype=np.intp)) for p in numeric]
+        others = [p for p in pubs if p.text]
+
+        def refresh() -> None:
+            values = read_all()
+            for pub, idx in parts:
+                pub.value = values[idx]  # a gather: a new array
+            for pub in others:
+                pub.refresh()
+        return refresh
 
     def _combine_writes(self, links: Sequence[Link]) -> None:
         """Replace, in the stepping transfers, the links of several sources into one target by one write.
@@ -721,9 +752,8 @@ class Execution:
         if problems:
             self.terminate()
             raise ConfigurationError(problems, what=f"{self.name} initialisation")
-        for pubs in self._published.values():
-            for pub in pubs:
-                pub.refresh()
+        for _, _, refresh in self._publishing:
+            refresh()
         self.algorithm.initialize(self)
         self.started = True
 

@@ -239,3 +239,28 @@ def test_one_write_per_target_equals_one_per_link_with_fmus(algorithm, monkeypat
     for r in (per_link, inproc):
         assert r.columns == one.columns and r.calls == one.calls
         np.testing.assert_array_equal(r.values, one.values)
+
+
+def test_multirate_slave_published_in_one_read(monkeypatch):
+    """Thermal (every 10 steps) is read by structure and by the recorder: one read per publish,
+    the same values as a read per reader (FMU slaves; in process the values are checked by
+    test_master's multi-rate tests against the hold semantics)."""
+    from cosim.execution import Execution
+
+    def run():
+        s = System.from_toml(PAPER)
+        s.stop_time = 0.03
+        with s.build("fmu") as ex:
+            return ex.run()
+
+    one = run()
+    original = Execution._publish_plan
+
+    def each(self, name):
+        pubs = self._published[name]
+        return lambda: [pub.refresh() for pub in pubs] and None
+    monkeypatch.setattr(Execution, "_publish_plan", each)
+    per_reader = run()
+    monkeypatch.setattr(Execution, "_publish_plan", original)
+    np.testing.assert_array_equal(per_reader.values, one.values)
+    assert one.calls["thermal"] == 3
