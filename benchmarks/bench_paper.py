@@ -16,7 +16,10 @@ against real time, and the monolithic reference's time (controller sampled at
 TREE`` (a checkout of another commit, e.g. ``git archive 464965c | tar -x -C
 /tmp/base``) the FMU and in-process runs are also measured in that tree, in the
 same run, interleaved, and the speed-ups printed. Every measurement runs in its
-own process; best of ``--repeat``.
+own process; best of ``--repeat``. Besides the wall time, each measurement
+reports the CPU time of its process (``time.process_time``) over the same
+span: on a machine shared with other jobs a process descheduled for a while
+loses wall time but no CPU time, so the CPU ratios are the steadier ones.
 
     python benchmarks/bench_paper.py [--stop-time 10] [--repeat 2] [--baseline /tmp/base] [--no-reference]
 """
@@ -48,49 +51,62 @@ def _system(stop: float):
     return s
 
 
-def bare_wall(stop: float) -> float:
-    """The components' own steps: built and initialised by the in-process master, then stepped alone."""
+def bare_wall(stop: float) -> tuple[float, float]:
+    """The components' own steps: built and initialised by the in-process master, then stepped alone.
+
+    Returns ``(wall, cpu)`` seconds.
+    """
     s = _system(stop)
     ex = s.build("inprocess")
     ex.initialize()
     comps = [(ex.slaves[n].component, ex.multiple[n]) for n in ex.names]
     h, n_steps, t0 = ex.h, ex.n_steps, ex.t0
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     for n in range(n_steps):
         for comp, m in comps:
             if n % m == 0:
                 comp.step(t0 + n * h, min(m, n_steps - n) * h)
-    wall = time.perf_counter() - t
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
     ex.terminate()
-    return wall
+    return wall, cpu
+
+
+def run_times(system, master: str) -> tuple[float, float]:
+    """``(wall, cpu)`` seconds of ``system.build(master).run()`` alone (build and initialisation excluded)."""
+    ex = system.build(master)
+    ex.initialize()
+    t, c = time.perf_counter(), time.process_time()
+    ex.run()
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    ex.terminate()
+    return wall, cpu
 
 
 def child(what: str, stop: float) -> None:
-    """One measurement in this process; prints ``{"wall": seconds}``."""
+    """One measurement in this process; prints ``{"wall": seconds, "cpu": seconds}``."""
     if what == "bare":
-        wall = bare_wall(stop)
+        wall, cpu = bare_wall(stop)
     elif what == "reference":
         from hooptruss.reference import run_reference
 
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         run_reference(stop, "smc", controller_params={"sample_time": 1e-3}, record_every=10)
-        wall = time.perf_counter() - t
+        wall, cpu = time.perf_counter() - t, time.process_time() - c
     else:
-        from _util import run_wall
-
-        wall = run_wall(_system(stop), what)
-    print(json.dumps({"wall": wall}), flush=True)
+        wall, cpu = run_times(_system(stop), what)
+    print(json.dumps({"wall": wall, "cpu": cpu}), flush=True)
     os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.exit_without_teardown)
 
 
-def _measure(tree: Path, what: str, stop: float, cache: Path) -> float:
+def _measure(tree: Path, what: str, stop: float, cache: Path) -> tuple[float, float]:
     env = dict(os.environ, PYTHONPATH=str(tree), COSIM_FMU_CACHE=str(cache))
     out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", what,
                           "--stop-time", repr(stop)], env=env, capture_output=True, text=True,
                          timeout=3600, cwd=str(tree))
     if out.returncode != 0:
         raise SystemExit(f"bench_paper: {what} in {tree} failed: {out.stderr.strip()[-600:]}")
-    return json.loads(out.stdout.strip().splitlines()[-1])["wall"]
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    return got["wall"], got.get("cpu", float("nan"))
 
 
 def main() -> None:
@@ -115,12 +131,17 @@ def main() -> None:
     for k, tree in {k: t for k, t, _ in runs}.items():  # FMUs into each tree's cache, not timed
         _measure(tree, "fmu", 0.01, cache / k)
     walls: dict[str, list[float]] = {f"{k}/{w}": [] for k, _, w in runs}
+    cpus: dict[str, list[float]] = {f"{k}/{w}": [] for k, _, w in runs}
     for _ in range(args.repeat):
         for k, tree, what in runs:  # interleaved
-            walls[f"{k}/{what}"].append(_measure(tree, what, stop, cache / k))
+            wall, cpu = _measure(tree, what, stop, cache / k)
+            walls[f"{k}/{what}"].append(wall)
+            cpus[f"{k}/{what}"].append(cpu)
     best = {k: min(v) for k, v in walls.items()}
+    cbest = {k: min(v) for k, v in cpus.items()}
     steps = int(round(stop / 1e-3))
     per = {k: v / steps * 1e3 for k, v in best.items()}  # ms per macro step
+    cper = {k: v / steps * 1e3 for k, v in cbest.items()}
     cmd = (f"python benchmarks/bench_paper.py --stop-time {stop:g} --repeat {args.repeat}"
            + (f" --baseline {args.baseline}" if args.baseline else "") + (" --no-reference" if args.no_reference else ""))
     lines = [
@@ -129,8 +150,8 @@ def main() -> None:
         "each measurement in its own process, interleaved.",
         f"Measured on {machine()} with `{cmd}`.",
         "",
-        "| run | wall (s) | per macro step (ms) |",
-        "|---|---|---|",
+        "| run | wall (s) | per macro step (ms) | CPU per macro step (ms) |",
+        "|---|---|---|---|",
     ]
     names = {"this/fmu": "FMU master (4 FMUs)", "this/inprocess": "in-process master",
              "this/bare": "bare components (their own step() only)",
@@ -138,26 +159,34 @@ def main() -> None:
              "baseline/inprocess": f"in-process master, baseline ({args.baseline})",
              "this/reference": "monolithic reference (solve_ivp DOP853, rtol 1e-12)"}
     for k in walls:
-        lines.append(f"| {names[k]} | {best[k]:.2f} | {per[k]:.3f} |" if k != "this/reference"
-                     else f"| {names[k]} | {best[k]:.2f} | - |")
+        lines.append(f"| {names[k]} | {best[k]:.2f} | {per[k]:.3f} | {cper[k]:.3f} |" if k != "this/reference"
+                     else f"| {names[k]} | {best[k]:.2f} | - | - |")
     fi = best["this/fmu"] / best["this/inprocess"]
     ib = best["this/inprocess"] / best["this/bare"]
+    cfi = cbest["this/fmu"] / cbest["this/inprocess"]
+    cib = cbest["this/inprocess"] / cbest["this/bare"]
     lines += ["",
               f"- FMU / in-process: **{fi:.2f}x** (target <= 1.25); in-process / bare: **{ib:.2f}x** (target <= 1.15)",
+              f"- the same in CPU time: FMU / in-process {cfi:.2f}x, in-process / bare {cib:.2f}x",
               f"- the FMU run against real time: **{stop / best['this/fmu']:.2f}x** faster than real time (target >= 2)"]
-    ratios = {"fmu_over_inprocess": fi, "inprocess_over_bare": ib, "fmu_realtime_factor": stop / best["this/fmu"]}
+    ratios = {"fmu_over_inprocess": fi, "inprocess_over_bare": ib, "fmu_realtime_factor": stop / best["this/fmu"],
+              "cpu_fmu_over_inprocess": cfi, "cpu_inprocess_over_bare": cib}
     if args.baseline is not None:
         sf = best["baseline/fmu"] / best["this/fmu"]
         si = best["baseline/inprocess"] / best["this/inprocess"]
-        lines.append(f"- speed-up against the baseline: FMU run **{sf:.2f}x** (target >= 4), in-process {si:.2f}x")
-        ratios.update(fmu_speedup=sf, inprocess_speedup=si)
+        csf = cbest["baseline/fmu"] / cbest["this/fmu"]
+        csi = cbest["baseline/inprocess"] / cbest["this/inprocess"]
+        lines.append(f"- speed-up against the baseline: FMU run **{sf:.2f}x** (target >= 4), in-process {si:.2f}x; "
+                     f"in CPU time {csf:.2f}x and {csi:.2f}x")
+        ratios.update(fmu_speedup=sf, inprocess_speedup=si, cpu_fmu_speedup=csf, cpu_inprocess_speedup=csi)
     if "this/reference" in best:
         lines.append(f"- monolithic reference / in-process: {best['this/reference'] / best['this/inprocess']:.2f}x")
     body = "\n".join(lines)
     print(body)
     update_section("Paper system: controlled 10 s run", body)
     save_json("bench_paper", {"command": cmd, "machine": machine(), "stop_time": stop, "repeat": args.repeat,
-                              "walls_s": walls, "per_step_ms": per, "ratios": ratios,
+                              "walls_s": walls, "cpu_s": cpus, "per_step_ms": per, "cpu_per_step_ms": cper,
+                              "ratios": ratios,
                               "baseline": str(args.baseline) if args.baseline else None})
 
 
