@@ -165,6 +165,10 @@ class _Published:
 
     live: Callable[[], np.ndarray]
     value: np.ndarray | None = None
+    #: the scalars read (numeric ones: several readers of one slave are read in one call, see
+    #: :meth:`Execution._publish_plan`)
+    scalars: tuple[str, ...] = ()
+    text: bool = False
 
     def refresh(self) -> None:
         self.value = self.live()
@@ -189,20 +193,53 @@ class _SharedRead:
         return read
 
 
-@dataclass
+@dataclass(slots=True)
 class _Transfer:
     """One link, compiled: read the (published) source, write the target.
 
     ``seen`` is the source version last moved (``None``: always move, the source
     may have direct feedthrough); ``live`` reads the source's current outputs
-    (used at initialisation, before anything is published).
+    (used at initialisation, before anything is published). A direct transfer
+    (:meth:`cosim.slaves.Slave.direct_transfer`) has no ``read`` nor ``live``:
+    ``write()`` moves the values.
     """
 
     source: str
-    read: Callable[[], np.ndarray]
-    write: Callable[[np.ndarray], None]
-    live: Callable[[], np.ndarray]
+    read: Callable[[], np.ndarray] | None
+    write: Callable[..., None]
+    live: Callable[[], np.ndarray] | None
     seen: int | None = None
+
+
+def _combined_move(sources: list[str], reads: list[Callable[[], np.ndarray]], sizes: list[int],
+                   write: Callable[[np.ndarray], None], seen: list[int | None],
+                   version: dict[str, int]) -> Callable[[], None]:
+    """One write of the outputs of several sources (see :meth:`Execution._combine_writes`).
+
+    ``seen[k]`` is the version of ``sources[k]`` last moved (None: always move);
+    nothing is moved when no part changed.
+    """
+    buf = np.empty(sum(sizes))
+    parts = []
+    start = 0
+    for k, (src, read, size) in enumerate(zip(sources, reads, sizes)):
+        parts.append((k, src, read, slice(start, start + size)))
+        start += size
+
+    def move() -> None:
+        for k, src, _, _ in parts:
+            s = seen[k]
+            if s is None or version[src] != s:
+                break
+        else:
+            return
+        for _, _, read, sl in parts:
+            buf[sl] = read()
+        write(buf)
+        for k, src, _, _ in parts:
+            if seen[k] is not None:
+                seen[k] = version[src]
+    return move
 
 
 @dataclass
@@ -323,16 +360,15 @@ class Execution:
         if self.multiple[name] == 1:
             return (slave.text_reader if text else slave.transfer_reader if transfer else slave.reader)(scalars)
         live = (slave.text_reader if text else slave.reader)(scalars)  # a new array: held until published
-        pub = _Published(live)  # filled when the slaves are initialised
+        pub = _Published(live, scalars=tuple(scalars), text=text)  # filled when the slaves are initialised
         self._published[name].append(pub)
         return lambda: pub.value
 
     def publish(self, n: int) -> None:
         """Publish the outputs of every multi-rate slave whose step ends at base step ``n``."""
-        for name, pubs in self._published.items():
-            if pubs and (n % self.multiple[name] == 0 or n == self.n_steps):
-                for pub in pubs:
-                    pub.refresh()
+        for name, m, refresh in self._publishing:
+            if n % m == 0 or n == self.n_steps:
+                refresh()
                 self.version[name] += 1
 
     def _compile(self) -> None:
@@ -341,10 +377,24 @@ class Execution:
         self._shared: list[_SharedRead] = []
         links = _merged(self.links, self.slaves)
         self.version = {n: 0 for n in self.slaves}
-        shared = self._shared_reads(links)
+        # a slave that can move values straight into the target (in-process components: port
+        # to port, no array in between) does so where the master would read and write at once
+        direct = {}
+        for link in links:
+            if not link.text and link.convert is None and self.multiple[link.source] == 1:
+                move = self.slaves[link.source].direct_transfer(link.source_scalars, self.slaves[link.target],
+                                                                link.target_scalars)
+                if move is not None:
+                    direct[id(link)] = move
+        shared = self._shared_reads([link for link in links if id(link) not in direct])
+        kept: list[Link] = []  # the links moved by a read and a write, in the order of their transfers
         for link in links:
             src = self.slaves[link.source]
             skip = src.no_feedthrough(link.source_scalars)
+            if id(link) in direct:
+                self._transfers[link.target].append(_Transfer(link.source, None, direct[id(link)], None,
+                                                              -1 if skip else None))
+                continue
             dst = self.slaves[link.target]
             write = (dst.text_writer(link.target_scalars) if link.text
                      else _converted(dst.writer(link.target_scalars), link.convert))
@@ -352,6 +402,12 @@ class Execution:
             self._transfers[link.target].append(_Transfer(
                 link.source, read, write,
                 (src.text_reader if link.text else src.transfer_reader)(link.source_scalars), -1 if skip else None))
+            kept.append(link)
+        # initialisation moves link by link (only from sources already initialised); stepping
+        # moves the values several sources send one target in one write (one FMI set call)
+        self._init_transfers = {n: list(trs) for n, trs in self._transfers.items()}
+        self._combined_seen: list[list[int | None]] = []
+        self._combine_writes(kept)
         cols, text = self._recorded_columns()
         self.columns = [f"{c}.{v}" for c, v in cols]
         # String columns: not in the numeric table, in RunResult.text and the CSV (after the numbers)
@@ -369,6 +425,8 @@ class Execution:
             by_slave.setdefault(c, []).append((i, v))
         for c, items in by_slave.items():
             idx = np.array([i for i, _ in items])
+            if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+                idx = slice(int(idx[0]), int(idx[0]) + len(idx))  # a view: no gather or scatter per row
             self._col_slaves.append((c, idx, self._reader(c, [v for _, v in items]),
                                      [v for _, v in items]))
         # connected outputs are checked for NaN even when not recorded (the recorded ones are in the row)
@@ -380,6 +438,78 @@ class Execution:
             extra = [sc for sc in link.source_scalars if (link.source, sc) not in recorded]
             if extra:
                 self._checks.append((link.source, extra, self._reader(link.source, extra)))
+        # the multi-rate slaves something reads (publish's loop, in declaration order)
+        self._publishing = [(n, self.multiple[n], self._publish_plan(n)) for n, pubs in self._published.items()
+                            if pubs]
+
+    def _publish_plan(self, name: str) -> Callable[[], None]:
+        """The function publishing slave ``name``: its numeric readers in one read, then each takes its part.
+
+        One call (one FMI get per type) instead of one per reader; every
+        published value is a new array, as each reader's own read gives.
+        """
+        pubs = self._published[name]
+        numeric = [p for p in pubs if not p.text]
+        if len(numeric) < 2:
+            def refresh_each() -> None:
+                for pub in pubs:
+                    pub.refresh()
+            return refresh_each
+        union = list(dict.fromkeys(sc for p in numeric for sc in p.scalars))
+        pos = {sc: i for i, sc in enumerate(union)}
+        read_all = self.slaves[name].transfer_reader(union)
+        parts = [(p, np.array([pos[sc] for sc in p.scalars], dtype=np.intp)) for p in numeric]
+        others = [p for p in pubs if p.text]
+
+        def refresh() -> None:
+            values = read_all()
+            for pub, idx in parts:
+                pub.value = values[idx]  # a gather: a new array
+            for pub in others:
+                pub.refresh()
+        return refresh
+
+    def _combine_writes(self, links: Sequence[Link]) -> None:
+        """Replace, in the stepping transfers, the links of several sources into one target by one write.
+
+        Only numeric links without conversion from sources stepping every base
+        step, into target scalars of one FMI type (each written once): each
+        source is read into its part of one buffer, then one writer sets all of
+        them. The values moved are the same; a part whose source has not
+        changed since the last move is set again with the value it already has
+        when another part changed (never happens in a Gauss-Seidel or Jacobi
+        step: every such source steps between two moves).
+        """
+        by_target: dict[str, list[tuple[Link, _Transfer]]] = {}
+        for name, trs in self._transfers.items():
+            ours = [tr for tr in trs if tr.read is not None]
+            mine = [link for link in links if link.target == name]
+            by_target[name] = list(zip(mine, ours))
+        for name, pairs in by_target.items():
+            group = [(link, tr) for link, tr in pairs
+                     if not link.text and link.convert is None and self.multiple[link.source] == 1]
+            if len(group) < 2:
+                continue
+            dst = self.slaves[name]
+            scalars = [sc for link, _ in group for sc in link.target_scalars]
+            types = {dst.variables[sc].type for sc in scalars if sc in dst.variables}
+            if len(set(scalars)) != len(scalars) or len(types) != 1 or \
+                    not types <= {"Real", "Integer", "Enumeration", "Boolean"}:
+                continue
+            try:
+                write = dst.writer(scalars)
+            except CosimError:
+                continue
+            seen = [tr.seen for _, tr in group]
+            self._combined_seen.append(seen)
+            move = _combined_move([link.source for link, _ in group], [tr.read for _, tr in group],
+                                  [len(link.target_scalars) for link, _ in group], write, seen, self.version)
+            members = {id(tr) for _, tr in group}
+            trs = self._transfers[name]
+            at = next(k for k, tr in enumerate(trs) if id(tr) in members)
+            rest = [tr for tr in trs if id(tr) not in members]
+            rest.insert(min(at, len(rest)), _Transfer(group[0][0].source, None, move, None, None))
+            self._transfers[name] = rest
 
     def _shared_reads(self, links: Sequence[Link]) -> dict[int, Callable[[], np.ndarray]]:
         """One read per source and version for the numeric links of a source read by several targets.
@@ -451,18 +581,90 @@ class Execution:
         """
         version = self.version
         for tr in self._transfers[name]:
-            if tr.seen is not None:
-                v = version[tr.source]
-                if v == tr.seen:
-                    continue
-                tr.write(tr.read())
-                tr.seen = v
+            seen = tr.seen
+            if seen is None:
+                read = tr.read
+                if read is None:
+                    tr.write()
+                else:
+                    tr.write(read())
             else:
-                tr.write(tr.read())
+                v = version[tr.source]
+                if v != seen:
+                    read = tr.read
+                    if read is None:
+                        tr.write()
+                    else:
+                        tr.write(read())
+                    tr.seen = v
+
+    def transfer_function(self, name: str) -> Callable[[], None] | None:
+        """:meth:`transfer_to` for slave ``name`` as a function of no argument (None: it has no inputs to move).
+
+        For algorithms that call it every macro step (the built-in ones): the
+        lookups are done once here.
+        """
+        trs = self._transfers[name]
+        if not trs:
+            return None
+        version = self.version
+
+        def transfer() -> None:
+            for tr in trs:
+                seen = tr.seen
+                if seen is None:
+                    read = tr.read
+                    if read is None:
+                        tr.write()
+                    else:
+                        tr.write(read())
+                else:
+                    v = version[tr.source]
+                    if v != seen:
+                        read = tr.read
+                        if read is None:
+                            tr.write()
+                        else:
+                            tr.write(read())
+                        tr.seen = v
+        return transfer
+
+    def step_function(self, name: str) -> Callable[[int], None]:
+        """:meth:`step_slave` for slave ``name`` as a function of the base step ``n`` (same times, counts, versions).
+
+        For algorithms that call it every macro step (the built-in ones): the
+        lookups are done once here.
+        """
+        do_step = self.slaves[name].do_step
+        m, t0, h, last = self.multiple[name], self.t0, self.h, self.n_steps
+        calls, version = self.calls, self.version
+        if m == 1:
+            def step_unit(n: int) -> None:
+                do_step(t0 + n * h, h if n < last else min(1, last - n) * h)
+                calls[name] += 1
+                version[name] += 1
+            return step_unit
+
+        def step(n: int) -> None:
+            do_step(t0 + n * h, min(m, last - n) * h)
+            calls[name] += 1  # multi-rate slaves change version when they publish
+        return step
+
+    def plan(self, order: Sequence[str]) -> list[tuple[int, Callable[[], None] | None, Callable[[int], None]]]:
+        """``(step multiple, transfer function or None, step function)`` of each slave of ``order``.
+
+        See :meth:`transfer_function` and :meth:`step_function`; slave ``name``
+        is due at base step ``n`` when ``n % multiple == 0`` (:meth:`due`).
+        """
+        return [(self.multiple[name], self.transfer_function(name), self.step_function(name)) for name in order]
 
     def _invalidate_transfers(self) -> None:
         for cache in self._shared:
             cache.seen = None
+        for seen in self._combined_seen:
+            for k, v in enumerate(seen):
+                if v is not None:
+                    seen[k] = -1
         for trs in self._transfers.values():
             for tr in trs:
                 if tr.seen is not None:
@@ -494,7 +696,9 @@ class Execution:
 
     def _check_finite(self, row: np.ndarray, t: float) -> None:
         """Raise :class:`NonFiniteError` naming slave, output and time if a recorded or connected value is not finite."""
-        if np.all(np.isfinite(row)) and all(np.all(np.isfinite(read())) for _, _, read in self._checks):
+        # a finite sum means every value is finite (a NaN or an infinity makes the sum NaN or
+        # infinite); a sum that overflows falls through to the search below, which finds nothing
+        if math.isfinite(row.sum()) and all(math.isfinite(read().sum()) for _, _, read in self._checks):
             return
         for comp, idx, _, names in self._col_slaves:
             bad = [nm for nm, x in zip(names, row[idx]) if not math.isfinite(x)]
@@ -538,9 +742,9 @@ class Execution:
             done: set[str] = set()
             for name in graph_order(ready, self.links):
                 try:
-                    for tr in self._transfers[name]:
+                    for tr in self._init_transfers[name]:
                         if tr.source in done:
-                            tr.write(tr.live())
+                            tr.write() if tr.live is None else tr.write(tr.live())
                     self.slaves[name].initialize()
                     done.add(name)
                 except CosimError as exc:
@@ -548,9 +752,8 @@ class Execution:
         if problems:
             self.terminate()
             raise ConfigurationError(problems, what=f"{self.name} initialisation")
-        for pubs in self._published.values():
-            for pub in pubs:
-                pub.refresh()
+        for _, _, refresh in self._publishing:
+            refresh()
         self.algorithm.initialize(self)
         self.started = True
 
@@ -623,12 +826,13 @@ class Execution:
                     ob.start(self)
                     started.append(ob)
                 self._record(observers, self.n)
+                check, step, record = sig.check, self.algorithm.step, self._record
                 while self.n < last and self.terminated is None:
-                    sig.check()
+                    check()
                     n = self.n
                     stepping = True
                     try:
-                        self.algorithm.step(self, n)
+                        step(self, n)
                     except TerminationRequested as req:
                         # a normal end (FMI: fmi2Terminated): the row at the slave's last
                         # successful time is kept, as fmpy does
@@ -637,10 +841,10 @@ class Execution:
                         self.publish(self.n)
                         self._record(observers, self.n, t=req.time)
                         break
-                    self.n = n + 1
+                    self.n = n = n + 1
                     stepping = False
-                    if self.n % every == 0 or self.n == last:
-                        self._record(observers, self.n)
+                    if n % every == 0 or n == last:
+                        record(observers, n)
             except KeyboardInterrupt as exc:
                 signum = getattr(exc, "signum", 2)
                 if started and not stepping and self._recorded != self.n:

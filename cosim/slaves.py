@@ -213,6 +213,16 @@ class Slave(ABC):
         """
         return self.reader(scalars)
 
+    def direct_transfer(self, scalars: Sequence[str], target: "Slave",
+                        target_scalars: Sequence[str]) -> Callable[[], None] | None:
+        """A function moving ``scalars`` of this slave into inputs ``target_scalars`` of ``target``, or None.
+
+        For a pair of slaves that can move values without the master's array in
+        between (the same values as ``target.writer(target_scalars)(self.reader(scalars)())``).
+        The default is None: the master reads and writes.
+        """
+        return None
+
     def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
         """A function returning the current values of String variables ``scalars``."""
         raise PortError(f"slave {self.name!r}: String variables cannot be read")
@@ -329,49 +339,106 @@ class InProcessSlave(Slave):
         return out
 
     def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
-        segs = self._segments(scalars)
-        ports = self.component.ports
-        # fast path: one vector port, whole and in order, or a part of it
-        if len(segs) == 1 and segs[0][2] is not None:
-            pname, _, idx = segs[0]
-            if np.array_equal(idx, np.arange(ports[pname].size)):
-                return lambda: np.asarray(self.component._values[pname], dtype=float).copy()
-            return lambda: np.asarray(self.component._values[pname], dtype=float)[idx]
+        return self._reader(scalars, fresh=True)
+
+    def transfer_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """As :meth:`reader`, but the array returned is the reader's own buffer (no copy per call)."""
+        return self._reader(scalars, fresh=False)
+
+    def _reader(self, scalars: Sequence[str], fresh: bool) -> Callable[[], np.ndarray]:
+        # The port values are looked up per call (``put`` stores a new array, set_state a new
+        # dict); runs of consecutive elements are read as slices (no fancy indexing per call).
+        segs = [(p, sl, _as_slice(idx)) for p, sl, idx in self._segments(scalars)]
+        comp = self.component
+        ports = comp.ports
+        if len(segs) == 1 and segs[0][2] is not None:  # one vector port, or a part of it
+            pname, _, src = segs[0]
+            if isinstance(src, slice) and src == slice(0, ports[pname].size):
+                return lambda: np.array(comp._values[pname], dtype=float)
+            if fresh:
+                return lambda: np.array(comp._values[pname][src], dtype=float)
         n = len(scalars)
-        if all(idx is None for _, _, idx in segs):  # scalar ports only
-            names = [p for p, _, _ in segs]
-            return lambda: np.array([float(x) for x in map(self.component._values.__getitem__, names)])
+        out = np.empty(n)
+        if all(src is None for _, _, src in segs):  # scalar ports only
+            names = [(k, p) for k, (p, _, _) in enumerate(segs)]
+
+            def read_scalars() -> np.ndarray:
+                v = comp._values
+                for k, p in names:
+                    out[k] = float(v[p])
+                return out.copy() if fresh else out
+            return read_scalars
+        plan = [(p, sl, src) for p, sl, src in segs]
 
         def read() -> np.ndarray:
-            v = self.component._values  # looked up per call: set_state replaces the dict
-            out = np.empty(n)
-            for p, sl, idx in segs:
-                if idx is None:
-                    out[sl] = float(v[p])
+            v = comp._values
+            for p, sl, src in plan:
+                if src is None:
+                    out[sl.start] = float(v[p])
                 else:
-                    out[sl] = np.asarray(v[p], dtype=float)[idx]
-            return out
+                    out[sl] = v[p][src]
+            return out.copy() if fresh else out
         return read
 
+    def direct_transfer(self, scalars: Sequence[str], target: Slave,
+                        target_scalars: Sequence[str]) -> Callable[[], None] | None:
+        """Port to port between two in-process components: Real values copied in place, no array in between.
+
+        Only where every run of consecutive source elements lands on a run of
+        the same length of one Real target port (else None: the master reads and
+        writes). The values are those the reader and writer would move: a Real
+        scalar as ``float``, vector elements copied into the target's array.
+        """
+        if not isinstance(target, InProcessSlave) or len(scalars) != len(target_scalars) or not scalars:
+            return None
+        src, dst = self._segments(scalars), target._segments(target_scalars)
+        if len(src) != len(dst):
+            return None
+        sports, tports = self.component.ports, target.component.ports
+        moves = []
+        for (p, sl, idx), (q, tsl, tidx) in zip(src, dst):
+            if sl != tsl or (idx is None) != (tidx is None) or p not in sports or q not in tports \
+                    or sports[p].type != "Real" or tports[q].type != "Real":
+                return None
+            moves.append((p, _as_slice(idx), q, _as_slice(tidx)))
+        a, b = self.component, target.component
+        if len(moves) == 1 and moves[0][1] is not None:
+            p, s, q, d = moves[0]
+
+            def move_one() -> None:
+                b._values[q][d] = a._values[p][s]
+            return move_one
+
+        def move() -> None:
+            sv, tv = a._values, b._values  # looked up per call: set_state replaces the dicts
+            for p, s, q, d in moves:
+                if s is None:
+                    tv[q] = float(sv[p])
+                else:
+                    tv[q][d] = sv[p][s]
+        return move
+
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
-        segs = self._segments(scalars)
-        ports = self.component.ports
+        segs = [(p, sl, _as_slice(idx)) for p, sl, idx in self._segments(scalars)]
+        comp = self.component
+        ports = comp.ports
         if len(segs) == 1 and segs[0][2] is not None:
-            pname, _, idx = segs[0]
+            pname, _, dst = segs[0]
 
             def write_vec(a: np.ndarray) -> None:
-                self.component._values[pname][idx] = a
+                comp._values[pname][dst] = a
             return write_vec
         conv = {p: {"Real": float, "Integer": int, "Boolean": bool}.get(ports[p].type, float)
-                for p, _, idx in segs if idx is None}
+                for p, _, dst in segs if dst is None}
+        plan = [(p, sl.start if dst is None else sl, dst, conv.get(p)) for p, sl, dst in segs]
 
         def write(a: np.ndarray) -> None:
-            v = self.component._values
-            for p, sl, idx in segs:
-                if idx is None:
-                    v[p] = conv[p](a[sl.start])
+            v = comp._values
+            for p, sl, dst, cv in plan:
+                if dst is None:
+                    v[p] = cv(a[sl])
                 else:
-                    v[p][idx] = a[sl]
+                    v[p][dst] = a[sl]
         return write
 
     def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
@@ -399,6 +466,16 @@ class InProcessSlave(Slave):
 
     def set_state(self, state: Any) -> None:
         self.component.set_state(state)
+
+
+def _as_slice(idx: np.ndarray | None) -> slice | np.ndarray | None:
+    """Element indices as a slice when they are one ascending run (``a[s]`` is then a view, no gather)."""
+    if idx is None or len(idx) == 0:
+        return idx
+    a = int(idx[0])
+    if np.array_equal(idx, np.arange(a, a + len(idx))):
+        return slice(a, a + len(idx))
+    return idx
 
 
 def _element_hint(name: str, ports: dict[str, PortInfo]) -> str:
