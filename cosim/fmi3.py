@@ -43,7 +43,7 @@ from components.errors import ComponentError, PortError
 
 from .errors import FMUError, SlaveStepError, TerminationRequested
 from .fmuarchive import C_IDENTIFIER, one_line, read_description, safe_extract
-from .slaves import FMUSlave, PortInfo, Slave, VarInfo, mark_fmu_loaded
+from .slaves import FMUSlave, PortInfo, Slave, VarInfo, mark_fmu_loaded, start_value
 
 __all__ = ["FMU3Slave", "open_fmu", "fmi_version", "FMI3_KIND", "element_names"]
 
@@ -343,27 +343,12 @@ class FMU3Slave(Slave):
                 except ValueError:
                     raise FMUError(f"slave {self.name!r}: parameter {name} = {x!r}: expected bytes or a hex string") from None
             raise bad
-        if kind == "String":
-            if isinstance(x, bytes):
-                return x.decode("utf-8")
-            if not isinstance(x, str):
-                raise bad
-            return x
-        if kind == "Boolean":
-            if isinstance(x, (bool, np.bool_)) or (isinstance(x, (int, np.integer)) and x in (0, 1)):
-                return bool(x)
-            raise bad
-        if isinstance(x, (str, bytes, bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
-            raise bad
-        if kind in ("Integer", "Enumeration"):
-            if float(x) != int(x):
-                raise bad
-            x = int(x)
-            if ftype in _INT_RANGE and not _INT_RANGE[ftype][0] <= x <= _INT_RANGE[ftype][1]:
-                lo, hi = _INT_RANGE[ftype]
-                raise FMUError(f"slave {self.name!r}: parameter {name} = {x!r} does not fit {ftype} [{lo}, {hi}]")
-            return x
-        return float(x)
+        x = start_value(f"slave {self.name!r}", name, kind, ftype, x)
+        if kind in ("Integer", "Enumeration") and ftype in _INT_RANGE \
+                and not _INT_RANGE[ftype][0] <= x <= _INT_RANGE[ftype][1]:
+            lo, hi = _INT_RANGE[ftype]
+            raise FMUError(f"slave {self.name!r}: parameter {name} = {x!r} does not fit {ftype} [{lo}, {hi}]")
+        return x
 
     def _getter(self, ftype: str) -> Callable:
         name = "getInt64" if ftype == "Enumeration" else f"get{ftype}"

@@ -30,7 +30,7 @@ from .errors import FMUError, SlaveStepError, TerminationRequested
 from .fmuarchive import C_IDENTIFIER, one_line, read_description, safe_extract, validate_variables
 from .fastfmi import STATUS, Channel, RawFMI2
 
-__all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_ports"]
+__all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_ports", "start_value"]
 
 _EXTRACTED: list[str] = []
 _LOADED: list[Any] = []  # FMU libraries stay loaded until the interpreter exits
@@ -519,6 +519,30 @@ def _number_or_none(x: Any) -> float | None:
         return None
 
 
+def start_value(who: str, name: str, kind: str, type_name: str, x: Any) -> Any:
+    """``x`` as a start value of an FMU variable of base ``kind`` (Real, Integer, Enumeration,
+    Boolean, String), or a one-line :class:`FMUError` starting with ``who`` and naming
+    the variable and its ``type_name`` (the FMI type as declared: ``Real``, ``Int8``, ...)."""
+    bad = FMUError(f"{who}: parameter {name} = {x!r}: expected {'an' if type_name[0] in 'IUE' else 'a'} {type_name}")
+    if kind == "String":
+        if isinstance(x, bytes):
+            return x.decode("utf-8")
+        if not isinstance(x, str):
+            raise bad
+        return x
+    if kind == "Boolean":
+        if isinstance(x, (bool, np.bool_)) or (isinstance(x, (int, np.integer)) and x in (0, 1)):
+            return bool(x)
+        raise bad
+    if isinstance(x, (str, bytes, bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
+        raise bad
+    if kind in ("Integer", "Enumeration"):
+        if float(x) != int(x):
+            raise bad
+        return int(x)
+    return float(x)
+
+
 class FMUSlave(Slave):
     """Any FMI 2.0 co-simulation FMU, through fmpy.
 
@@ -692,24 +716,7 @@ class FMUSlave(Slave):
 
     def _convert(self, name: str, typ: str, x: Any) -> Any:
         """A parameter value as the FMI type wants it, or a one-line FMUError."""
-        bad = FMUError(f"slave {self.name!r}: parameter {name} = {x!r}: expected {'an' if typ[0] in 'IE' else 'a'} {typ}")
-        if typ == "String":
-            if isinstance(x, bytes):
-                return x.decode("utf-8")
-            if not isinstance(x, str):
-                raise bad
-            return x
-        if typ == "Boolean":
-            if isinstance(x, (bool, np.bool_)) or (isinstance(x, (int, np.integer)) and x in (0, 1)):
-                return bool(x)
-            raise bad
-        if isinstance(x, (str, bytes, bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
-            raise bad
-        if typ in ("Integer", "Enumeration"):
-            if float(x) != int(x):
-                raise bad
-            return int(x)
-        return float(x)
+        return start_value(f"slave {self.name!r}", name, typ, typ, x)
 
     def initialize(self) -> None:
         self.enter_initialization()
