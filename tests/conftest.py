@@ -110,3 +110,20 @@ def pytest_unconfigure(config):
     from cosim.slaves import exit_without_teardown
 
     exit_without_teardown(getattr(config, "_cosim_exitstatus", 0))
+
+
+@pytest.fixture
+def default_sigint():
+    """Python's default SIGINT handler for the test, restored after it.
+
+    A background job (a CI runner, ``cmd &``) starts with SIGINT ignored; the tests of
+    the signal deferral need the handler a terminal gives.
+    """
+    import signal
+
+    before = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)

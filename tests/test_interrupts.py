@@ -62,7 +62,7 @@ def test_recorder_interrupted_inside_a_batch_writes_each_row_once(tmp_path, monk
         np.testing.assert_array_equal(y[:, 0], result.column(col))
 
 
-def test_first_sigint_stops_the_run_at_a_step_boundary(tmp_path):
+def test_first_sigint_stops_the_run_at_a_step_boundary(tmp_path, default_sigint):
     """A SIGINT raised inside a slave's step: the step completes, the run stops after it, rows are whole."""
     from components.oscillator import CoupledMass
 
@@ -72,8 +72,6 @@ def test_first_sigint_stops_the_run_at_a_step_boundary(tmp_path):
                 os.kill(os.getpid(), signal.SIGINT)  # delivered while this step runs
             super().on_step(t, h)
 
-    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        pytest.skip("SIGINT is not Python's default handler in this process")
     s = System(stop_time=1.0, macro_step=1e-3)
     s.add("mass1", component=Signalling(x0=0.1))
     s.add("mass2", model="CoupledMass")

@@ -232,7 +232,9 @@ def test_second_ctrl_c_abandons_a_worker_that_never_returns(tmp_path, crasher_fm
     p = _system_file(tmp_path, crasher_fmu, 4, isolate="none")
     csv = tmp_path / "out.csv"
     proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(p), "--isolate", "--quiet", "--csv", str(csv)],
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            # a background job inherits SIGINT ignored; a user's terminal does not
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 120
         while not csv.exists() and proc.poll() is None and time.monotonic() < deadline:

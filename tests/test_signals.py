@@ -54,7 +54,8 @@ def _wall(system: Path, tmp: Path, *extra: str) -> float:
 
 def _signalled_run(cmd: list[str], delay: float, signums: list[int], gap: float = 0.1,
                    timeout: float = 120) -> tuple[int, str]:
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=_env())
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=_env(),
+                            preexec_fn=storm.default_signals)
     try:
         storm.wait_until_caught(proc)
         time.sleep(delay)
@@ -109,7 +110,7 @@ def _mid_run(tmp: Path, signums: list[int], *extra: str) -> tuple[int, str, Path
     """Signal once the CSV exists (the run is stepping), recording to an .rrd too."""
     csv, rrd = tmp / "out.csv", tmp / "out.rrd"
     proc = subprocess.Popen(_cmd(OSC, csv, "--rrd", str(rrd), *extra), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, env=_env())
+                            stderr=subprocess.PIPE, text=True, env=_env(), preexec_fn=storm.default_signals)
     try:
         deadline = time.monotonic() + 120
         while proc.poll() is None and time.monotonic() < deadline and not (
@@ -160,8 +161,7 @@ def test_sigint_at_start_up_claims_only_files_that_exist(tmp_path):
 
 
 # ------------------------------------------------------------------------------ the deferral itself
-needs_default_sigint = pytest.mark.skipif(signal.getsignal(signal.SIGINT) is not signal.default_int_handler,
-                                          reason="SIGINT is not Python's default handler in this process")
+needs_default_sigint = pytest.mark.usefixtures("default_sigint")  # tests/conftest.py
 
 
 @needs_default_sigint

@@ -79,6 +79,17 @@ def _check_csv(csv: Path, t_last: float | None) -> str | None:
     return None
 
 
+def default_signals() -> None:
+    """``preexec_fn`` of a signalled run: SIGINT, SIGTERM and SIGHUP at their defaults in the child.
+
+    A background job (``cmd &`` in a script, a CI runner) starts with SIGINT ignored, and
+    cosim, as any well-behaved program, then leaves it ignored (``nohup`` semantics); a
+    user's terminal does not, and that is the case these runs check.
+    """
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_DFL)
+
+
 def wait_until_caught(proc: subprocess.Popen, timeout: float = 60.0) -> None:
     """Until ``proc`` catches SIGTERM (cosim's first line); elsewhere than Linux half a second."""
     status = Path(f"/proc/{proc.pid}/status")
@@ -127,7 +138,8 @@ def main(argv: list[str] | None = None) -> int:
         with tempfile.TemporaryDirectory() as d:
             csv = Path(d) / "out.csv"
             extra = ["--csv", str(csv)] + (["--rrd", str(Path(d) / "out.rrd")] if args.rrd else [])
-            proc = subprocess.Popen(cmd + extra, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            proc = subprocess.Popen(cmd + extra, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                    preexec_fn=default_signals)
             delay = rng.uniform(0.0, max_delay)
             wait_until_caught(proc)
             time.sleep(delay)
