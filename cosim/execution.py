@@ -579,24 +579,9 @@ class Execution:
         last move and declares no direct feedthrough (its outputs then cannot
         have changed): multi-rate sources cost nothing between their steps.
         """
-        version = self.version
-        for tr in self._transfers[name]:
-            seen = tr.seen
-            if seen is None:
-                read = tr.read
-                if read is None:
-                    tr.write()
-                else:
-                    tr.write(read())
-            else:
-                v = version[tr.source]
-                if v != seen:
-                    read = tr.read
-                    if read is None:
-                        tr.write()
-                    else:
-                        tr.write(read())
-                    tr.seen = v
+        transfer = self.transfer_function(name)
+        if transfer is not None:
+            transfer()
 
     def transfer_function(self, name: str) -> Callable[[], None] | None:
         """:meth:`transfer_to` for slave ``name`` as a function of no argument (None: it has no inputs to move).

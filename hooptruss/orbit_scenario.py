@@ -40,6 +40,8 @@ from components.thermal import Thermal
 from components.thermal_env import periodic_state
 from cosim.system import System
 
+from .paper import SPACECRAFT_CONNECTIONS
+
 __all__ = ["ORBIT_BANDWIDTH", "ORBIT_ZETA", "MACRO_STEP", "SETTLED_S", "orbit_controller_gains", "orbit_margins",
            "sun_pointing_quaternion", "scenario_parameters", "scenario_system", "shadow_transitions",
            "eclipse_closed_form", "scenario_metrics", "run_scenario", "CONNECTIONS", "ORDER"]
@@ -65,14 +67,7 @@ CONNECTIONS: list[tuple[str, str]] = [
     ("orbit.q_ir", "thermal.q_ir"),
     ("orbit.q_albedo", "thermal.q_albedo"),
     ("orbit.T_gg", "attitude.T_ext"),
-    ("thermal.T_mean", "structure.T_mean"),
-    ("thermal.T_y", "structure.T_y"),
-    ("thermal.T_z", "structure.T_z"),
-    ("attitude.w", "structure.w"),
-    ("attitude.w_dot", "structure.w_dot"),
-    ("structure.D", "attitude.D"),
-    ("structure.eta_dot", "attitude.eta_dot"),
-    ("structure.theta_res", "attitude.theta_res"),
+    *SPACECRAFT_CONNECTIONS,
     ("attitude.euler", "controller.euler"),
     ("attitude.w", "controller.w"),
     ("controller.Tc", "wheels.T_cmd"),

@@ -30,10 +30,12 @@ from components.spacecraft import T_INITIAL
 from cosim.errors import ConfigurationError
 from cosim.system import System
 
-__all__ = ["paper_system", "PAPER_CONNECTIONS", "PAPER_ORDER", "SHARED"]
+__all__ = ["paper_system", "PAPER_CONNECTIONS", "SPACECRAFT_CONNECTIONS", "PAPER_ORDER", "SHARED"]
 
-PAPER_CONNECTIONS: list[tuple[str, str]] = [
-    ("attitude.sun_dir", "thermal.sun_dir"),
+#: The spacecraft's thermal-structure-attitude coupling, the same in every scenario (the paper's,
+#: the orbit's): beam temperatures into the structure, hub motion into the structure, the
+#: flexible torque, modal rates and residual rotation back into the attitude (eq. 24).
+SPACECRAFT_CONNECTIONS: list[tuple[str, str]] = [
     ("thermal.T_mean", "structure.T_mean"),
     ("thermal.T_y", "structure.T_y"),
     ("thermal.T_z", "structure.T_z"),
@@ -42,6 +44,11 @@ PAPER_CONNECTIONS: list[tuple[str, str]] = [
     ("structure.D", "attitude.D"),
     ("structure.eta_dot", "attitude.eta_dot"),
     ("structure.theta_res", "attitude.theta_res"),
+]
+
+PAPER_CONNECTIONS: list[tuple[str, str]] = [
+    ("attitude.sun_dir", "thermal.sun_dir"),
+    *SPACECRAFT_CONNECTIONS,
     ("controller.Tc", "attitude.Tc"),
     ("attitude.euler", "controller.euler"),
     ("attitude.w", "controller.w"),
