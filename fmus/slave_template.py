@@ -66,6 +66,9 @@ class SlaveTemplate(Fmi2Slave):
         #: by value reference: (name, port, element index or None, FMI type, causality)
         self._table = []
         self._plans = {False: {}, True: {}}  # set? -> type -> {VRs: how to move them} (see _plan)
+        # the hot path: Real VR lists already planned without error -> a closure moving them
+        self._fast_get = {}  # VRs -> () -> list
+        self._fast_set = {}  # VRs -> (values) -> None
         for name, port, idx in self._c.scalar_variables():
             self._register(name, port, idx)
 
@@ -219,56 +222,87 @@ class SlaveTemplate(Fmi2Slave):
             return [float("nan") if typ == "Real" else (False if typ == "Boolean" else 0)] * len(vrs)
         if outputs and self._init_mode:
             self._initialize_now()
-        values = self._c._values  # looked up per call: set_state replaces the dict
+        move = self._getter(segments, whole, typ)
+        if typ == "Real" and len(self._fast_get) < self._PLAN_CACHE:
+            self._fast_get[tuple(vrs)] = move
+        return move()
+
+    def _getter(self, segments, whole, typ):
+        """The function returning the values of a planned get (the component's port dict looked up per call)."""
+        c = self._c  # values looked up per call: set_state replaces the dict
         if whole is not None:  # a vector port is stored as an array of its type
-            return values[whole].tolist()
+            return lambda: c._values[whole].tolist()
         pytype = _PYTYPE[typ]
-        out = []
-        for pname, kind, idx, _, _ in segments:
-            if kind == 1:  # a vector port is stored as an array of its type
-                out += values[pname].tolist()
-            elif kind == 0:
-                out.append(pytype(values[pname]))
-            else:
-                out += values[pname][idx].tolist()
-        return out
+        plan = [(pname, kind, idx) for pname, kind, idx, _, _ in segments]
+
+        def get():
+            values = c._values
+            out = []
+            for pname, kind, idx in plan:
+                if kind == 1:
+                    out += values[pname].tolist()
+                elif kind == 0:
+                    out.append(pytype(values[pname]))
+                else:
+                    out += values[pname][idx].tolist()
+            return out
+        return get
 
     def _set(self, vrs, values, typ):
         error, segments, _, order, whole = self._plan(vrs, typ, True)
         if error is not None:
             self._fail(error)
             return
-        self._dirty = True
-        if whole is not None:
-            try:
-                self._c._values[whole][:] = values
-            except Exception as exc:  # never let an exception cross into pythonfmu (see _fail)
-                self._fail(str(exc) or "setting values failed")
-            return
-        if order is not None:
-            values = [values[k] for k in order]
-        current = self._c._values
-        pytype = _PYTYPE[typ]
-        try:
-            for pname, kind, idx, sl, par in segments:
-                if par:  # through the component: parameters are validated
-                    if kind == 0:
-                        self._c.set(pname, pytype(values[sl.start]))
-                    else:
-                        arr = self._c.get(pname)
-                        arr[idx] = values[sl]
-                        self._c.set(pname, arr)
-                elif kind == 1:
-                    current[pname][:] = values[sl]
-                elif kind == 0:
-                    current[pname] = pytype(values[sl.start])
-                else:
-                    current[pname][idx] = values[sl]
-        except Exception as exc:  # never let an exception cross into pythonfmu (see _fail)
-            self._fail(str(exc) or "setting values failed")
+        move = self._setter(segments, whole, order, typ)
+        if typ == "Real" and len(self._fast_set) < self._PLAN_CACHE:
+            self._fast_set[tuple(vrs)] = move
+        move(values)
 
+    def _setter(self, segments, whole, order, typ):
+        """The function writing the values of a planned set (never raising into pythonfmu, see _fail)."""
+        c = self._c
+        fail = self._fail
+        if whole is not None:
+            def set_whole(values):
+                self._dirty = True
+                try:
+                    c._values[whole][:] = values
+                except Exception as exc:
+                    fail(str(exc) or "setting values failed")
+            return set_whole
+        pytype = _PYTYPE[typ]
+
+        def set_values(values):
+            self._dirty = True
+            if order is not None:
+                values = [values[k] for k in order]
+            current = c._values
+            try:
+                for pname, kind, idx, sl, par in segments:
+                    if par:  # through the component: parameters are validated
+                        if kind == 0:
+                            c.set(pname, pytype(values[sl.start]))
+                        else:
+                            arr = c.get(pname)
+                            arr[idx] = values[sl]
+                            c.set(pname, arr)
+                    elif kind == 1:
+                        current[pname][:] = values[sl]
+                    elif kind == 0:
+                        current[pname] = pytype(values[sl.start])
+                    else:
+                        current[pname][idx] = values[sl]
+            except Exception as exc:
+                fail(str(exc) or "setting values failed")
+        return set_values
+
+    # get_real / set_real: pythonfmu calls them for every Real get/set; a VR list seen before
+    # (every transfer, every recorded row) goes straight to its closure
     def get_real(self, vrs):
-        return self._get(vrs, "Real")
+        move = self._fast_get.get(tuple(vrs))
+        if move is None or self._init_mode:
+            return self._get(vrs, "Real")
+        return move()
 
     def get_integer(self, vrs):
         return self._get(vrs, "Integer")
@@ -277,7 +311,11 @@ class SlaveTemplate(Fmi2Slave):
         return self._get(vrs, "Boolean")
 
     def set_real(self, vrs, values):
-        self._set(vrs, values, "Real")
+        move = self._fast_set.get(tuple(vrs))
+        if move is None:
+            self._set(vrs, values, "Real")
+        else:
+            move(values)
 
     def set_integer(self, vrs, values):
         self._set(vrs, values, "Integer")

@@ -303,3 +303,36 @@ def test_master_errors_name_the_slave_the_call_and_the_status(c_fmu, mixed_fmu):
                                        r"m: y\[2\] \(value reference \d+\) is an output and cannot be set"):
         m.writer(["y[2]"])(np.array([1.0]))
     m.terminate()
+
+
+def test_the_cached_calls_follow_a_restored_state(mixed_fmu):
+    """A VR list moved once is moved by a cached closure from then on; after fmi2SetFMUstate
+    (which replaces the component's port dict) the same lists read and write the restored values."""
+    fmu, _ = mixed_fmu
+    inst = Instance(fmu, "restore")
+    f, vr = inst.fmu, inst.vr
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+    u = [vr[f"u[{i}]"] for i in (1, 2, 3, 4)]
+    mixed = [vr["u[3]"], vr["s"], vr["u[1]"]]  # several segments, a scalar port among them
+    y = [vr[f"y[{i}]"] for i in range(1, 6)]
+    f.setReal(u, [1.0, 2.0, 3.0, 4.0])
+    f.setReal(mixed, [30.0, 0.5, 10.0])  # second list: both now cached
+    f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.1)
+    y_then = f.getReal(y)
+    assert f.getReal(mixed) == [30.0, 0.5, 10.0]
+    state = f.deSerializeFMUstate(f.serializeFMUstate(f.getFMUstate()))
+    f.setReal(u, [-1.0, -2.0, -3.0, -4.0])
+    f.setReal(mixed, [7.0, 8.0, 9.0])
+    f.doStep(currentCommunicationPoint=0.1, communicationStepSize=0.1)
+    assert f.getReal(mixed) == [7.0, 8.0, 9.0]
+    assert f.getReal(y) != y_then
+    f.setFMUstate(state)
+    assert f.getReal(y) == y_then
+    assert f.getReal(u) == [10.0, 2.0, 30.0, 4.0]
+    assert f.getReal(mixed) == [30.0, 0.5, 10.0]
+    f.setReal(mixed, [5.0, 6.0, 7.0])  # writes into the restored dict, read back through it
+    assert f.getReal(u) == [7.0, 2.0, 5.0, 4.0]
+    assert f.getReal([vr["s"]]) == [6.0]
+    assert inst.errors() == []
