@@ -22,7 +22,7 @@ join as new classes, registered under a name.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import TYPE_CHECKING, Iterable, Sequence
+from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only
     from .execution import Execution
@@ -73,6 +73,15 @@ class Algorithm(ABC):
         """The order used when none is given: the connection graph's."""
         return graph_order(ex.names, ex.links)
 
+    def macro_step(self, ex: "Execution") -> Callable[[int], None]:
+        """The function ``f(n)`` advancing ``ex`` from base step ``n`` (what :meth:`step` does).
+
+        :meth:`cosim.execution.Execution.run` asks for it once per run and calls
+        it every macro step. The default calls :meth:`step`; the built-in
+        algorithms return a closure over their plan (no lookups per step).
+        """
+        return lambda n: self.step(ex, n)
+
     @abstractmethod
     def step(self, ex: "Execution", n: int) -> None:
         """Advance the system from base step ``n`` to ``n + 1`` (ending with ``ex.publish(n + 1)``)."""
@@ -99,6 +108,24 @@ class Jacobi(Algorithm):
             if transfer is not None and n % m == 0:
                 transfer()
 
+    def macro_step(self, ex: "Execution") -> Callable[[int], None]:
+        """:meth:`step` as a closure over the plan (declaration order kept; no lookups per step)."""
+        plan = self.plan(ex)
+        steps = [(m, step) for m, _, step in plan]
+        moves = [(m, transfer) for m, transfer, _ in plan if transfer is not None]
+        publish = ex.publish
+
+        def macro(n: int) -> None:
+            for m, step in steps:
+                if m == 1 or n % m == 0:
+                    step(n)
+            n += 1
+            publish(n)
+            for m, transfer in moves:
+                if m == 1 or n % m == 0:
+                    transfer()
+        return macro
+
 
 class GaussSeidel(Algorithm):
     """Fixed-step Gauss-Seidel in a given order (default: from the connection graph)."""
@@ -113,6 +140,23 @@ class GaussSeidel(Algorithm):
                     transfer()
                 step(n)
         ex.publish(n + 1)
+
+    def macro_step(self, ex: "Execution") -> Callable[[int], None]:
+        """:meth:`step` as a closure over the plan (the order kept; no lookups per step)."""
+        plan = [(m, transfer or _nothing, step) for m, transfer, step in self.plan(ex)]
+        publish = ex.publish
+
+        def macro(n: int) -> None:
+            for m, transfer, step in plan:
+                if m == 1 or n % m == 0:
+                    transfer()
+                    step(n)
+            publish(n + 1)
+        return macro
+
+
+def _nothing() -> None:
+    """The transfer of a slave without connected inputs."""
 
 
 def order_problems(order: Sequence[str] | None, names: Sequence[str]) -> list[str]:

@@ -811,13 +811,14 @@ class Execution:
                     ob.start(self)
                     started.append(ob)
                 self._record(observers, self.n)
-                check, step, record = sig.check, self.algorithm.step, self._record
+                check, record = sig.check, self._record
+                macro = self.algorithm.macro_step(self)
                 while self.n < last and self.terminated is None:
                     check()
                     n = self.n
                     stepping = True
                     try:
-                        step(self, n)
+                        macro(n)
                     except TerminationRequested as req:
                         # a normal end (FMI: fmi2Terminated): the row at the slave's last
                         # successful time is kept, as fmpy does

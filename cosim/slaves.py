@@ -402,17 +402,27 @@ class InProcessSlave(Slave):
                 return None
             moves.append((p, _as_slice(idx), q, _as_slice(tidx)))
         a, b = self.component, target.component
+        # a whole port into a whole port of its size: assigned without slicing either side
+        whole = [isinstance(s, slice) and isinstance(d, slice) and s == slice(0, sports[p].size) == d
+                 and sports[p].size == tports[q].size for p, s, q, d in moves]
         if len(moves) == 1 and moves[0][1] is not None:
             p, s, q, d = moves[0]
+            if whole[0]:
+                def move_port() -> None:
+                    b._values[q][:] = a._values[p]
+                return move_port
 
             def move_one() -> None:
                 b._values[q][d] = a._values[p][s]
             return move_one
+        plan = [(p, s, q, d, w) for (p, s, q, d), w in zip(moves, whole)]
 
         def move() -> None:
             sv, tv = a._values, b._values  # looked up per call: set_state replaces the dicts
-            for p, s, q, d in moves:
-                if s is None:
+            for p, s, q, d, w in plan:
+                if w:
+                    tv[q][:] = sv[p]
+                elif s is None:
                     tv[q] = float(sv[p])
                 else:
                     tv[q][d] = sv[p][s]
