@@ -17,9 +17,14 @@ TREE`` (a checkout of another commit, e.g. ``git archive 464965c | tar -x -C
 /tmp/base``) the FMU and in-process runs are also measured in that tree, in the
 same run, interleaved, and the speed-ups printed. Every measurement runs in its
 own process; best of ``--repeat``. Besides the wall time, each measurement
-reports the CPU time of its process (``time.process_time``) over the same
-span: on a machine shared with other jobs a process descheduled for a while
-loses wall time but no CPU time, so the CPU ratios are the steadier ones.
+reports the CPU time of the thread that steps (``time.thread_time``; every
+component, FMU or not, runs in it) over the same span: on a machine shared
+with other jobs a process descheduled for a while loses wall time but no CPU
+time, so the CPU ratios are the steadier ones. (Until 2026-12-15 this column
+was the process's CPU time, ``time.process_time``: it also counted the spin of
+OpenBLAS's idle worker threads for a while after the modal analysis, 0.1-0.2 s
+per run, which is not stepping work; stepping itself makes no threaded BLAS
+call.)
 
     python benchmarks/bench_paper.py [--stop-time 10] [--repeat 2] [--baseline /tmp/base] [--no-reference]
 """
@@ -61,12 +66,57 @@ def bare_wall(stop: float) -> tuple[float, float]:
     ex.initialize()
     comps = [(ex.slaves[n].component, ex.multiple[n]) for n in ex.names]
     h, n_steps, t0 = ex.h, ex.n_steps, ex.t0
-    t, c = time.perf_counter(), time.process_time()
+    t, c = time.perf_counter(), time.thread_time()
     for n in range(n_steps):
         for comp, m in comps:
             if n % m == 0:
                 comp.step(t0 + n * h, min(m, n_steps - n) * h)
-    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    wall, cpu = time.perf_counter() - t, time.thread_time() - c
+    ex.terminate()
+    return wall, cpu
+
+
+def replay_wall(stop: float) -> tuple[float, float]:
+    """The components' own steps on the run's own inputs: recorded from an in-process run, replayed.
+
+    An in-process run (untimed) records, before every component step, the
+    values of that component's inputs as the master set them; a fresh build
+    then replays the same calls in the same order, writing each step's inputs
+    (untimed) and timing only ``step()``. Unlike :func:`bare_wall` (inputs
+    held at their initial values, so work that depends on changing inputs,
+    e.g. the structure's temperature terms every thermal step, is skipped),
+    this is the work the components do in the run. Returns ``(wall, cpu)``
+    seconds summed over the steps.
+    """
+    import copy
+
+    s = _system(stop)
+    ex = s.build("inprocess")
+    ex.initialize()
+    calls: list[tuple[str, float, float, dict]] = []
+    for name in ex.names:
+        comp = ex.slaves[name].component
+        inputs = [p.name for p in comp.ports_of("input")]
+
+        def recording(t: float, h: float, _comp=comp, _step=comp.step, _name=name, _inputs=inputs) -> None:
+            calls.append((_name, t, h, {p: copy.copy(_comp._values[p]) for p in _inputs}))
+            _step(t, h)
+        comp.step = recording
+    ex.run()
+    ex.terminate()
+    ex = _system(stop).build("inprocess")
+    ex.initialize()
+    comps = {name: ex.slaves[name].component for name in ex.names}
+    wall = cpu = 0.0
+    pc, pt = time.perf_counter, time.thread_time
+    for name, t, h, values in calls:
+        comp = comps[name]
+        for p, v in values.items():
+            comp._values[p] = copy.copy(v)
+        t0, c0 = pc(), pt()
+        comp.step(t, h)
+        wall += pc() - t0
+        cpu += pt() - c0
     ex.terminate()
     return wall, cpu
 
@@ -75,9 +125,9 @@ def run_times(system, master: str) -> tuple[float, float]:
     """``(wall, cpu)`` seconds of ``system.build(master).run()`` alone (build and initialisation excluded)."""
     ex = system.build(master)
     ex.initialize()
-    t, c = time.perf_counter(), time.process_time()
+    t, c = time.perf_counter(), time.thread_time()
     ex.run()
-    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    wall, cpu = time.perf_counter() - t, time.thread_time() - c
     ex.terminate()
     return wall, cpu
 
@@ -86,12 +136,14 @@ def child(what: str, stop: float) -> None:
     """One measurement in this process; prints ``{"wall": seconds, "cpu": seconds}``."""
     if what == "bare":
         wall, cpu = bare_wall(stop)
+    elif what == "replay":
+        wall, cpu = replay_wall(stop)
     elif what == "reference":
         from hooptruss.reference import run_reference
 
-        t, c = time.perf_counter(), time.process_time()
+        t, c = time.perf_counter(), time.thread_time()
         run_reference(stop, "smc", controller_params={"sample_time": 1e-3}, record_every=10)
-        wall, cpu = time.perf_counter() - t, time.process_time() - c
+        wall, cpu = time.perf_counter() - t, time.thread_time() - c
     else:
         wall, cpu = run_times(_system(stop), what)
     print(json.dumps({"wall": wall, "cpu": cpu}), flush=True)
@@ -122,7 +174,7 @@ def main() -> None:
         child(args.child, stop)
         return
     cache = Path(os.environ.get("COSIM_FMU_CACHE", Path.home() / ".cache" / "hooptruss-cosim" / "fmus"))
-    runs = [("this", ROOT, "fmu"), ("this", ROOT, "inprocess"), ("this", ROOT, "bare")]
+    runs = [("this", ROOT, "fmu"), ("this", ROOT, "inprocess"), ("this", ROOT, "bare"), ("this", ROOT, "replay")]
     if args.baseline is not None:
         base = args.baseline.resolve()
         runs += [("baseline", base, "fmu"), ("baseline", base, "inprocess")]
@@ -154,7 +206,8 @@ def main() -> None:
         "|---|---|---|---|",
     ]
     names = {"this/fmu": "FMU master (4 FMUs)", "this/inprocess": "in-process master",
-             "this/bare": "bare components (their own step() only)",
+             "this/bare": "bare components, inputs held (their own step() only)",
+             "this/replay": "bare components, the run's inputs replayed (their own step() only)",
              "baseline/fmu": f"FMU master, baseline ({args.baseline})",
              "baseline/inprocess": f"in-process master, baseline ({args.baseline})",
              "this/reference": "monolithic reference (solve_ivp DOP853, rtol 1e-12)"}
@@ -163,13 +216,19 @@ def main() -> None:
                      else f"| {names[k]} | {best[k]:.2f} | - | - |")
     fi = best["this/fmu"] / best["this/inprocess"]
     ib = best["this/inprocess"] / best["this/bare"]
+    ir = best["this/inprocess"] / best["this/replay"]
     cfi = cbest["this/fmu"] / cbest["this/inprocess"]
     cib = cbest["this/inprocess"] / cbest["this/bare"]
+    cir = cbest["this/inprocess"] / cbest["this/replay"]
     lines += ["",
-              f"- FMU / in-process: **{fi:.2f}x** (target <= 1.25); in-process / bare: **{ib:.2f}x** (target <= 1.15)",
-              f"- the same in CPU time: FMU / in-process {cfi:.2f}x, in-process / bare {cib:.2f}x",
+              f"- FMU / in-process: **{fi:.2f}x** (target <= 1.25)",
+              f"- in-process / bare, the run's inputs replayed: **{ir:.2f}x** (target <= 1.15); with the inputs "
+              f"held: {ib:.2f}x",
+              f"- the same in CPU time: FMU / in-process {cfi:.2f}x, in-process / bare {cir:.2f}x (replayed), "
+              f"{cib:.2f}x (held)",
               f"- the FMU run against real time: **{stop / best['this/fmu']:.2f}x** faster than real time (target >= 2)"]
-    ratios = {"fmu_over_inprocess": fi, "inprocess_over_bare": ib, "fmu_realtime_factor": stop / best["this/fmu"],
+    ratios = {"fmu_over_inprocess": fi, "inprocess_over_bare": ib, "inprocess_over_replay": ir,
+              "cpu_inprocess_over_replay": cir, "fmu_realtime_factor": stop / best["this/fmu"],
               "cpu_fmu_over_inprocess": cfi, "cpu_inprocess_over_bare": cib}
     if args.baseline is not None:
         sf = best["baseline/fmu"] / best["this/fmu"]
