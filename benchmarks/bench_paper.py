@@ -82,7 +82,8 @@ def replay_wall(stop: float) -> tuple[float, float]:
     An in-process run (untimed) records, before every component step, the
     values of that component's inputs as the master set them; a fresh build
     then replays the same calls in the same order, writing each step's inputs
-    (untimed) and timing only ``step()``. Unlike :func:`bare_wall` (inputs
+    (untimed) and timing only ``step()`` (the timers' own cost, measured on the
+    same number of empty spans, subtracted). Unlike :func:`bare_wall` (inputs
     held at their initial values, so work that depends on changing inputs,
     e.g. the structure's temperature terms every thermal step, is skipped),
     this is the work the components do in the run. Returns ``(wall, cpu)``
@@ -107,18 +108,30 @@ def replay_wall(stop: float) -> tuple[float, float]:
     ex = _system(stop).build("inprocess")
     ex.initialize()
     comps = {name: ex.slaves[name].component for name in ex.names}
-    wall = cpu = 0.0
+    plan = [(comps[name].step, comps[name]._values, t, h, values) for name, t, h, values in calls]
+    cp = copy.copy
     pc, pt = time.perf_counter, time.thread_time
-    for name, t, h, values in calls:
-        comp = comps[name]
-        for p, v in values.items():
-            comp._values[p] = copy.copy(v)
+    wall = cpu = 0.0
+    for step, vals, t, h, values in plan:
+        for p, v in values.items():  # the step's inputs, untimed
+            vals[p] = cp(v)
         t0, c0 = pc(), pt()
-        comp.step(t, h)
-        wall += pc() - t0
-        cpu += pt() - c0
+        step(t, h)
+        c1, t1 = pt(), pc()
+        wall += t1 - t0
+        cpu += c1 - c0
+    # the timers' own cost inside the timed spans (same calls, nothing between them), subtracted
+    tw = tc = float("inf")
+    for _ in range(5):
+        w = c = 0.0
+        for _ in plan:
+            t0, c0 = pc(), pt()
+            c1, t1 = pt(), pc()
+            w += t1 - t0
+            c += c1 - c0
+        tw, tc = min(tw, w), min(tc, c)
     ex.terminate()
-    return wall, cpu
+    return wall - tw, cpu - tc
 
 
 def run_times(system, master: str) -> tuple[float, float]:
