@@ -9,6 +9,7 @@ The Rerun recorder lives in :mod:`cosim.rerun_observer`.
 from __future__ import annotations
 
 import csv
+import io
 import os
 import sys
 import time
@@ -19,7 +20,12 @@ import numpy as np
 
 from .errors import OutputError
 
-__all__ = ["Observer", "Table", "CSVWriter", "ProgressBar"]
+try:  # a core dependency; without it the writer falls back to repr (same values, slower)
+    import orjson as _orjson
+except ImportError:  # pragma: no cover - only on a host without the package
+    _orjson = None
+
+__all__ = ["Observer", "Table", "CSVWriter", "ProgressBar", "format_block"]
 
 
 class Observer:
@@ -86,6 +92,58 @@ class Table(Observer):
         return a[:, 1:] if a is not None else np.zeros((0, n_columns))
 
 
+def _text_lines(rows: list[tuple[str, ...]]) -> list[bytes]:
+    """Each tuple of String values as one RFC 4180 CSV line (the csv module quotes), CRLF ended."""
+    sio = io.StringIO()
+    w = csv.writer(sio, lineterminator="\r\n")  # RFC 4180: CRLF; CR and LF in fields get quoted
+    ends = [0]
+    for r in rows:
+        w.writerow(r)
+        ends.append(sio.tell())
+    text = sio.getvalue()
+    return [text[a:b].encode("utf-8") for a, b in zip(ends, ends[1:])]
+
+
+def format_block(block: np.ndarray, text: list[tuple[str, ...]] | None = None, *, fast: bool = True) -> bytes:
+    """A block of rows as CSV lines: numbers, then the String values (quoted as RFC 4180 says), CRLF.
+
+    Parameters
+    ----------
+    block : numpy.ndarray
+        Shape ``(rows, columns)``, float64: one CSV line per row.
+    text : list of tuple of str, optional
+        One tuple of String values per row, written after the numbers.
+    fast : bool
+        Format the numbers with orjson (compiled, the whole row in one call); ``False``, or a
+        host without orjson, or a block with a NaN or an infinity (which orjson cannot write),
+        formats them with Python's ``repr``.
+
+    Returns
+    -------
+    bytes
+        UTF-8 text, every line ended by CRLF. Every number is the shortest decimal that reads
+        back to the same double (``float(text) == value`` bit for bit, -0.0 included); an
+        integer keeps its ``.0``. The two paths may differ in the exponent form only (orjson
+        ``0.00001``, ``1e-7``, ``1e+16``; repr ``1e-05``, ``1e-07``, ``1e+16``), which every
+        reader of decimal floats reads as the same double. NaN and infinities (the master
+        refuses non-finite rows before they get here) are written ``nan``, ``inf``, ``-inf``.
+    """
+    block = np.ascontiguousarray(block, dtype=np.float64)
+    if block.ndim != 2:
+        raise ValueError(f"format_block: expected a 2-D block of rows, got shape {block.shape}")
+    if fast and _orjson is not None and np.isfinite(block).all():
+        opt = _orjson.OPT_SERIALIZE_NUMPY
+        dumps = _orjson.dumps
+        nums = [dumps(r, option=opt)[1:-1] for r in block]  # "[a,b,c]" -> "a,b,c"
+    else:
+        nums = [",".join(map(repr, r)).encode() for r in block.tolist()]
+    if text is None:
+        return b"\r\n".join(nums) + b"\r\n" if nums else b""
+    if len(text) != len(nums):
+        raise ValueError(f"format_block: {len(nums)} rows of numbers but {len(text)} rows of String values")
+    return b"".join([n + b"," + t for n, t in zip(nums, _text_lines(text))])
+
+
 def _reason(exc: BaseException) -> str:
     return getattr(exc, "strerror", None) or str(exc)
 
@@ -97,11 +155,11 @@ class CSVWriter(Observer):
     comma, a quote or a line break is quoted, quotes doubled), so any variable
     name or String value reads back the same; lines end with CRLF, as RFC 4180
     says (so a CR inside a field is quoted too). Numbers are
-    written in the shortest form that reads back to the same double.
+    written in the shortest form that reads back to the same double
+    (:func:`format_block`: orjson's compiled formatter, one call per row).
 
     Rows are collected in a numpy block of ``flush_every`` rows, which is
-    formatted in one call (one ``%`` of the whole block; ``csv.writer.writerows``
-    when there are String columns) and flushed: a run that fails, is
+    formatted at once and flushed: a run that fails, is
     interrupted or killed leaves every block written up to then
     (:attr:`saved_until` is the time of the last row on disk). A file that
     cannot be written (unwritable place, disk full) raises
@@ -140,18 +198,16 @@ class CSVWriter(Observer):
         self._text = list(getattr(ex, "text_columns", []))
         self._ex = ex
         self._buf = np.empty((self.flush_every, 1 + len(ex.columns)))
-        self._fmt = ",".join(["%r"] * (1 + len(ex.columns))) + "\r\n"
         self._tbuf: list[tuple[str, ...]] = []
         self._k = 0
         self.saved_until, self.failed = None, None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._f = open(self.path, "w", newline="", encoding="utf-8")
-            self._w = csv.writer(self._f, lineterminator="\r\n")  # RFC 4180: CRLF; CR and LF in fields get quoted
             self._good = 0
-            self._w.writerow(["time", *ex.columns, *self._text])
+            self._f = open(self.path, "wb")
+            self._f.write(_text_lines([("time", *ex.columns, *self._text)])[0])
             self._f.flush()
-            self._good = self._f.buffer.tell()
+            self._good = self._f.tell()
         except (OSError, csv.Error) as exc:
             self._close_quietly()
             raise self._error(exc, "write") from None
@@ -172,12 +228,10 @@ class CSVWriter(Observer):
             return
         block = self._buf[:self._k]
         try:
-            if self._text:  # String columns after the numbers: the csv module quotes them
-                self._w.writerows([r + list(tx) for r, tx in zip(block.tolist(), self._tbuf)])
-            else:  # numbers only: the whole block in one formatting call (%r: shortest round-trip repr)
-                self._f.write((self._fmt * self._k) % tuple(block.ravel().tolist()))
+            # String columns after the numbers (the csv module quotes them)
+            self._f.write(format_block(block, self._tbuf if self._text else None))
             self._f.flush()
-            self._good = self._f.buffer.tell()
+            self._good = self._f.tell()
         except (OSError, csv.Error) as exc:
             self._close_quietly()
             raise self._error(exc, "write") from None
@@ -193,7 +247,7 @@ class CSVWriter(Observer):
         try:
             regular = os.path.isfile(self.path)
             if regular:
-                f.buffer.raw.truncate(self._good)  # bytes left in the buffers are dropped with it
+                f.raw.truncate(self._good)  # bytes left in the buffer are dropped with it
         except (OSError, AttributeError):
             pass
         try:
