@@ -18,6 +18,7 @@ import io
 import math
 import struct
 import sys
+from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
@@ -77,6 +78,8 @@ def test_every_double_reads_back_bit_for_bit(values, width, fast):
         texts = line.decode().split(",")
         assert [struct.pack("<d", float(x)) for x in texts] == [struct.pack("<d", v) for v in row]
         assert all(("." in x or "e" in x) for x in texts)  # "1.0", never "1": no reader takes it for an integer
+        # the same decimal as Python's repr (shortest round trip, nearest): only its spelling may differ
+        assert [Decimal(x) for x in texts] == [Decimal(repr(v)) for v in row.tolist()]
 
 
 def test_edge_values_by_name_and_the_two_paths_agree():
