@@ -24,6 +24,8 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 
+from components.errors import CosimError
+
 if TYPE_CHECKING:  # pragma: no cover - annotations only
     from .execution import Execution
 
@@ -88,20 +90,59 @@ class Algorithm(ABC):
 
 
 class Jacobi(Algorithm):
-    """Fixed-step Jacobi: all due slaves step from the same inputs, then values move."""
+    """Fixed-step Jacobi: all due slaves step from the same inputs, then values move.
+
+    Parameters
+    ----------
+    order : sequence of str, optional
+        The order in which slaves are stepped (the values do not depend on it).
+    parallel : bool
+        Overlap the steps of slaves in worker processes (:mod:`cosim.isolation`):
+        send every due worker its step request first, step the slaves in the
+        master meanwhile, then collect the replies. The values are those of the
+        serial run, bit for bit (every slave steps from the same inputs either
+        way). A failure of one step is raised once every sent step has answered
+        (the first in stepping order); a worker's termination request likewise,
+        so the other workers of that macro step have stepped.
+    """
 
     name = "jacobi"
+
+    def __init__(self, order: Sequence[str] | None = None, parallel: bool = False) -> None:
+        super().__init__(order)
+        self.parallel = bool(parallel)
 
     def default_order(self, ex: "Execution") -> list[str]:
         """Declaration order (the values do not depend on it)."""
         return list(ex.names)
 
+    def plan(self, ex: "Execution") -> list:
+        """As :meth:`Algorithm.plan`; with :attr:`parallel`, the overlapping slaves first, each with its ``finish_step``."""
+        if getattr(self, "_plan_of", None) is ex:
+            return self._plan
+        plan = super().plan(ex)
+        self._finish: list[tuple[int, int, Callable[[], None]]] = []
+        if self.parallel:
+            # slaves that can overlap their steps (an isolated slave's do_step then only sends)
+            slaves = [ex.slaves[name] for name in self._names]
+            can = [callable(getattr(s, "finish_step", None)) and hasattr(s, "overlap") for s in slaves]
+            for s, c in zip(slaves, can):
+                if c:
+                    s.overlap = True
+            ranked = sorted(range(len(plan)), key=lambda i: not can[i])  # sent first, in order
+            self._plan = [plan[i] for i in ranked]
+            self._finish = [(k, plan[i][0], slaves[i].finish_step) for k, i in enumerate(ranked) if can[i]]
+        return self._plan
+
     def step(self, ex: "Execution", n: int) -> None:
         """Step every due slave, publish, then move the inputs of those due next."""
         plan = self.plan(ex)
-        for m, _, step in plan:
-            if n % m == 0:
-                step(n)
+        if self._finish:
+            self._step_overlapped(plan, n)
+        else:
+            for m, _, step in plan:
+                if n % m == 0:
+                    step(n)
         n += 1
         ex.publish(n)
         for m, transfer, _ in plan:
@@ -109,8 +150,14 @@ class Jacobi(Algorithm):
                 transfer()
 
     def macro_step(self, ex: "Execution") -> Callable[[int], None]:
-        """:meth:`step` as a closure over the plan (declaration order kept; no lookups per step)."""
+        """:meth:`step` as a closure over the plan (declaration order kept; no lookups per step).
+
+        With :attr:`parallel` and slaves that overlap their steps, :meth:`step` itself
+        (every due worker sent its step first, then the replies collected).
+        """
         plan = self.plan(ex)
+        if self._finish:
+            return lambda n: self.step(ex, n)
         steps = [(m, step) for m, _, step in plan]
         moves = [(m, transfer) for m, transfer, _ in plan if transfer is not None]
         publish = ex.publish
@@ -125,6 +172,30 @@ class Jacobi(Algorithm):
                 if m == 1 or n % m == 0:
                     transfer()
         return macro
+
+    def _step_overlapped(self, plan: list, n: int) -> None:
+        # a failure stops sending (as the serial loop stops stepping); every step already
+        # sent is collected before the first failure, in stepping order, is raised
+        failed: list[tuple[int, CosimError]] = []
+        for k, (m, _, step) in enumerate(plan):
+            if n % m == 0:
+                try:
+                    step(n)
+                except KeyboardInterrupt:
+                    raise
+                except CosimError as exc:
+                    failed.append((k, exc))
+                    break
+        for k, m, finish in self._finish:
+            if n % m == 0:
+                try:
+                    finish()
+                except KeyboardInterrupt:
+                    raise
+                except CosimError as exc:
+                    failed.append((k, exc))
+        if failed:
+            raise min(failed, key=lambda f: f[0])[1]
 
 
 class GaussSeidel(Algorithm):

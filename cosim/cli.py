@@ -154,6 +154,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         system.stop_time = args.stop_time
     if args.algorithm is not None:
         system.algorithm = args.algorithm
+    if args.parallel:
+        system.parallel = True
     if args.max_steps is not None:
         system.max_steps = args.max_steps
     recording = args.rrd is not None or args.connect is not None
@@ -528,6 +530,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run each FMU in its own worker process: an FMU that crashes, aborts or exits "
                         "ends the run with a message naming it, results up to then saved "
                         "(also `isolate = true` in [system] or a component's table)")
+    r.add_argument("--parallel", action="store_true",
+                   help="jacobi only: each FMU in its own worker process (as --isolate), their steps "
+                        "overlapping; the same values as the serial run (also `parallel = true` in [system])")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     r.set_defaults(func=_cmd_run)
 

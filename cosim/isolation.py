@@ -177,14 +177,20 @@ def _worker_main(rfd: int, wfd: int, parent: int) -> None:
             elif op == "terminate":
                 if slave is not None:
                     slave.terminate()
-                _send(wfd, ("ok", None))
+                try:
+                    _send(wfd, ("ok", None))
+                except OSError:
+                    pass
                 break
             else:
                 raise FMUError(f"isolated worker: unknown request {op!r}")
             reply: tuple = ("ok", out)
         except Exception as exc:
             reply = _error_reply(exc)
-        _send(wfd, reply)
+        try:
+            _send(wfd, reply)
+        except OSError:  # the master closed its end (it abandoned this worker or died): leave quietly
+            break
     from .slaves import exit_without_teardown
 
     exit_without_teardown(0)  # never run pythonfmu's teardown (it can abort after the work is done)
@@ -215,6 +221,10 @@ class IsolatedSlave(FMUSlave):
     kind = "fmu"
     #: seconds the master waits for a worker to terminate before killing it
     terminate_timeout = 10.0
+    #: :meth:`do_step` only sends its request and returns, so that the steps of several
+    #: workers overlap; :meth:`finish_step` (or the next request that waits) reads the reply.
+    #: Set by the parallel Jacobi algorithm (:class:`cosim.algorithms.Jacobi`, ``parallel=True``).
+    overlap = False
 
     def __init__(self, name: str, path: str | Path) -> None:
         super().__init__(name, path)
@@ -243,7 +253,8 @@ class IsolatedSlave(FMUSlave):
         self._t = float("nan")
         self._doing = "start-up"
         self._dead: SlaveDied | None = None
-        self._outstanding: list[str] = []  # what each request not yet answered does, oldest first
+        # what each request not yet answered does, and who takes its value, oldest first
+        self._outstanding: list[tuple[str, Callable[[Any], None] | None]] = []
         c2w_r, c2w_w = os.pipe()
         w2c_r, w2c_w = os.pipe()
         env = dict(os.environ)
@@ -269,28 +280,41 @@ class IsolatedSlave(FMUSlave):
         return None if proc is None else proc.pid
 
     # -- the wire ---------------------------------------------------------------------
-    def _request(self, msg: tuple, doing: str, wait: bool = True) -> Any:
-        """Send one request; with ``wait``, read every outstanding reply and return this one's value."""
+    def _request(self, msg: tuple, doing: str, wait: bool = True,
+                 keep: Callable[[Any], None] | None = None) -> Any:
+        """Send one request; with ``wait``, read every outstanding reply and return this one's value.
+
+        A request sent without waiting may name ``keep``, which gets its reply's
+        value when that reply is read (an overlapped step's outputs).
+        """
         if self._dead is not None:
             raise self._dead
         if self._wfd < 0:
             raise FMUError(f"slave {self.name!r}: {doing}: the slave was terminated")
-        self._outstanding.append(doing)
+        self._outstanding.append((doing, keep))
         try:
             _send(self._wfd, msg)
         except (BrokenPipeError, OSError):
-            self._doing = self._outstanding[0]
+            self._doing = self._outstanding[0][0]
             self._died()
-        if not wait:
-            return None
+        return self._wait() if wait else None
+
+    def _wait(self) -> Any:
+        """Read every outstanding reply (none stays in the pipe); return the last one's value.
+
+        The replies are answered in order: the first error among them is raised,
+        after every reply was read.
+        """
         replies = []
-        while self._outstanding:  # none stays in the pipe
-            self._doing = self._outstanding[0]
-            replies.append(self._receive())
-            self._outstanding.pop(0)
-        for reply in replies[:-1]:
-            self._answer(reply)  # requests sent without waiting: their errors come first
-        return self._answer(replies[-1])
+        while self._outstanding:
+            self._doing = self._outstanding[0][0]
+            replies.append((self._receive(), self._outstanding.pop(0)[1]))
+        value = None
+        for reply, keep in replies:
+            value = self._answer(reply)
+            if keep is not None:
+                keep(value)
+        return value
 
     def _receive(self) -> tuple:
         while True:
@@ -388,7 +412,19 @@ class IsolatedSlave(FMUSlave):
     def do_step(self, t: float, h: float) -> None:
         self._t = t
         self._fresh = False
-        self._set_out(self._request(("step", self._writes_out(), t, h), "stepping"))
+        if self.overlap:  # the reply (outputs or error) is read by finish_step or the next request
+            self._request(("step", self._writes_out(), t, h), "stepping", wait=False, keep=self._set_out)
+        else:
+            self._set_out(self._request(("step", self._writes_out(), t, h), "stepping"))
+
+    def finish_step(self) -> None:
+        """Wait for a step sent by :meth:`do_step` under :attr:`overlap`: take its outputs or raise its error.
+
+        Nothing to do when no request is outstanding. A worker that died while
+        stepping raises :class:`SlaveDied` naming the slave and the step's time.
+        """
+        if self._outstanding:
+            self._wait()
 
     def _set_out(self, out: Any) -> None:
         self._out = np.asarray(out, dtype=float)
@@ -403,13 +439,22 @@ class IsolatedSlave(FMUSlave):
         if proc is None:
             return
         if self._wfd >= 0 and proc.poll() is None:
+            # the replies still outstanding (an overlapped step the run did not collect) come
+            # before the terminate reply: read them all, so the worker never writes to a closed pipe
+            waiting = len(self._outstanding) + 1
+            self._outstanding.clear()
             try:
                 self._doing = "terminating"
                 _send(self._wfd, ("terminate",))
-                ready, _, _ = select.select([self._rfd], [], [], self.terminate_timeout)
-            except OSError:
-                ready = []
-            if not ready:
+                ready = [self._rfd]
+                while waiting and ready:
+                    ready, _, _ = select.select([self._rfd], [], [], self.terminate_timeout)
+                    if ready:
+                        _recv(self._rfd)
+                        waiting -= 1
+            except (OSError, EOFError):
+                waiting = 0  # the worker is gone
+            if waiting:
                 proc.kill()
         self._close()
         try:

@@ -38,7 +38,7 @@ from components.base import split_element
 from components.errors import CosimError
 from components.units import parse_unit
 
-from .algorithms import Algorithm, order_problems
+from .algorithms import Algorithm, Jacobi, order_problems
 from .errors import ArgumentTypeError, ConfigurationError
 from .execution import DEFAULT_MAX_STEPS, Execution, Link, Member, seconds, step_count
 from .registry import registry
@@ -117,6 +117,11 @@ class System:
     isolate : bool
         Run every FMU slave in its own worker process (:mod:`cosim.isolation`); a
         member's own ``isolate`` overrides it.
+    parallel : bool
+        Overlap the steps of the FMU slaves under Jacobi: each in its own worker
+        process (``isolate`` is then the default), every due worker sent its step
+        before any reply is awaited (:class:`cosim.algorithms.Jacobi`). Same
+        values as the serial run, bit for bit; refused under Gauss-Seidel.
     """
 
     #: The master's times when neither the system nor (single-FMU system) the FMU gives them.
@@ -127,8 +132,9 @@ class System:
                  algorithm: str | Algorithm = "jacobi", order: Sequence[str] | None = None,
                  record: str | Sequence[str] = "outputs", record_every: int = 1,
                  name: str = "system", max_steps: int = DEFAULT_MAX_STEPS,
-                 allow_algebraic_loops: bool = False, isolate: bool = False) -> None:
+                 allow_algebraic_loops: bool = False, isolate: bool = False, parallel: bool = False) -> None:
         self.isolate = isolate
+        self.parallel = parallel
         self.name = name
         self.max_steps = max_steps
         self.allow_algebraic_loops = allow_algebraic_loops
@@ -262,7 +268,7 @@ class System:
             s = {}
         s = dict(s)
         known_sys = {"name", "start_time", "stop_time", "macro_step", "algorithm", "order", "record", "record_every",
-                     "max_steps", "allow_algebraic_loops", "isolate"}
+                     "max_steps", "allow_algebraic_loops", "isolate", "parallel"}
         for k in list(s):
             if k not in known_sys:
                 problems.append(f"[system]: unknown key {k!r}; keys are {sorted(known_sys)}")
@@ -339,6 +345,7 @@ class System:
             p.append(f"component name {d!r} is used twice")
         if not isinstance(self.isolate, bool):
             p.append(f"isolate must be true or false, got {self.isolate!r}")
+        p += self._parallel_problems()
         p += [f"{s.name}: isolate must be true or false, got {s.isolate!r}" for s in self.components.values()
               if s.isolate is not None and not isinstance(s.isolate, bool)]
         for spec in self.components.values():
@@ -355,13 +362,38 @@ class System:
             p += order_problems(self.order, list(self.components))
         return p
 
+    def _parallel_problems(self) -> list[str]:
+        if not isinstance(self.parallel, bool):
+            return [f"parallel must be true or false, got {self.parallel!r}"]
+        if not self.parallel:
+            return []
+        alg = self.algorithm
+        name = alg.name if isinstance(alg, Algorithm) else alg
+        if isinstance(alg, Algorithm) and not (isinstance(alg, Jacobi) and alg.parallel):
+            return [f"parallel = true with an algorithm object ({type(alg).__name__}): give Jacobi(parallel=True) "
+                    "as the algorithm instead"]
+        if not isinstance(alg, Algorithm) and name != "jacobi":
+            return [f"parallel = true needs algorithm = \"jacobi\", got {name!r}: under {name} each slave steps "
+                    "from the outputs of those before it, so no two steps can overlap"]
+        return []
+
+    def _parallel(self) -> bool:
+        """Whether the FMU slaves overlap their steps (the system's ``parallel`` or a parallel Jacobi object)."""
+        return self.parallel is True or bool(getattr(self.algorithm, "parallel", False))
+
     def _algorithm(self) -> Algorithm:
         if isinstance(self.algorithm, Algorithm):
             if self.order is not None:
                 raise ConfigurationError(["give the order to the algorithm object, not to the system"],
                                          what=self.name)
             return self.algorithm
-        return registry.algorithm(self.algorithm, order=self.order)
+        alg = registry.algorithm(self.algorithm, order=self.order)
+        if self.parallel is True:
+            if not isinstance(alg, Jacobi):
+                raise ConfigurationError([f"parallel = true: the algorithm registered as {self.algorithm!r} is "
+                                          f"a {type(alg).__name__}, not a Jacobi"], what=self.name)
+            alg.parallel = True
+        return alg
 
     def build(self, master: str = "inprocess", fmu_dir: str | Path | None = None,
               observers: Sequence[Any] = (), resolvers: Sequence[Resolver] = DEFAULT_RESOLVERS,
@@ -382,7 +414,7 @@ class System:
             How members become slaves (default :data:`cosim.resolve.DEFAULT_RESOLVERS`).
         isolate : bool, optional
             Run every FMU slave in its own worker process (:mod:`cosim.isolation`);
-            ``None``: as the system and its members say.
+            ``None``: as the system and its members say (with ``parallel``: isolated).
         """
         self._default_times()
         problems = self._check_settings()
@@ -406,7 +438,8 @@ class System:
         if problems:
             give_up()
         for spec in self.components.values():  # FMU slaves into worker processes, where asked
-            want = isolate if isolate is not None else spec.isolate if spec.isolate is not None else self.isolate
+            want = (isolate if isolate is not None else spec.isolate if spec.isolate is not None
+                    else self.isolate or self._parallel())
             if want:
                 from .isolation import isolated
 
