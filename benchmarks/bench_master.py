@@ -68,7 +68,18 @@ class Mirror(Component):
 '''
 
 
-def _noop_system(stop: float):
+def write_mirror_site(site: Path) -> Path:
+    """Write the package ``noopbench`` (the no-op mirror component) under ``site``; returns ``site``.
+
+    A process that builds or runs the mirrors puts ``site`` on ``sys.path`` first.
+    """
+    (site / "noopbench").mkdir(parents=True, exist_ok=True)
+    (site / "noopbench" / "__init__.py").write_text('"""No-op mirrors for the master benchmark."""\n')
+    (site / "noopbench" / "mirror.py").write_text(textwrap.dedent(MIRROR))
+    return site
+
+
+def noop_system(stop: float):
     """The paper system with every component replaced by its no-op mirror."""
     from cosim.registry import registry
     from cosim.system import System
@@ -99,7 +110,7 @@ def child(case: str, master: str, steps: int, site: str) -> None:
     sys.path.insert(0, site)
     from _util import run_wall
 
-    s = (_noop_system if case == "noop" else _oscillator_system)(steps * 1e-3)
+    s = (noop_system if case == "noop" else _oscillator_system)(steps * 1e-3)
     wall = run_wall(s, master)
     print(json.dumps({"wall": wall}), flush=True)
     os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.exit_without_teardown)
@@ -131,10 +142,7 @@ def main() -> None:
         trees["baseline"] = args.baseline.resolve()
     cases = [("noop", "fmu"), ("noop", "inprocess"), ("oscillator", "fmu"), ("oscillator", "inprocess")]
     with tempfile.TemporaryDirectory() as tmp:
-        site = Path(tmp) / "site"
-        (site / "noopbench").mkdir(parents=True)
-        (site / "noopbench" / "__init__.py").write_text('"""No-op mirrors for the master benchmark."""\n')
-        (site / "noopbench" / "mirror.py").write_text(textwrap.dedent(MIRROR))
+        site = write_mirror_site(Path(tmp) / "site")
         caches = {k: Path(tmp) / f"cache_{k}" for k in trees}
         for k, tree in trees.items():  # FMUs into each tree's cache, not timed
             for case, master in cases:

@@ -43,9 +43,12 @@ class LibcosimRun:
     record : bool
         Attach a time-series observer to every recorded (numeric) column of
         ``execution`` so that :meth:`table` can return them.
+    last_value : bool
+        Attach libcosim's last-value observer too (it keeps the newest value of
+        every variable of every slave, read after each step).
     """
 
-    def __init__(self, execution: Any, record: bool = True) -> None:
+    def __init__(self, execution: Any, record: bool = True, last_value: bool = False) -> None:
         ex = execution
         multi = {n: m for n, m in ex.multiple.items() if m != 1}
         if multi:
@@ -85,6 +88,10 @@ class LibcosimRun:
         self.columns = [c for c in ex.columns
                         if ex.slaves[c.partition(".")[0]].variables[c.partition(".")[2]].type != "Boolean"]
         self._observer = None
+        self._last_value = None
+        if last_value:
+            self._last_value = CosimObserver.create_last_value()
+            self.cosim.add_observer(observer=self._last_value)
         if record:
             self._observer = CosimObserver.create_time_series()
             self.cosim.add_observer(observer=self._observer)

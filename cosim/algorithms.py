@@ -13,7 +13,8 @@ methods: :meth:`~cosim.execution.Execution.due`,
 join as new classes, registered under a name.
 
 * :class:`Jacobi`: every due slave steps from the same inputs (values at
-  ``t_n``); values move after all have stepped.
+  ``t_n``); values move after all have stepped. ``Jacobi(parallel=True)``
+  overlaps the steps of slaves in worker processes (:mod:`cosim.isolation`).
 * :class:`GaussSeidel`: slaves step one after another in a fixed order; each
   takes its inputs just before stepping, so it sees the outputs at ``t_{n+1}``
   of those before it.

@@ -15,6 +15,12 @@ readers then serve from memory. A read that must see inputs just set (an
 input, a local, or an output with direct feedthrough) sends a ``get`` with
 the pending inputs first, so values are exactly those of an in-process FMU.
 
+Under a parallel Jacobi (:class:`cosim.algorithms.Jacobi` with ``parallel=True``)
+:attr:`IsolatedSlave.overlap` is set: ``do_step`` only sends its request, so
+every due worker steps at the same time, and :meth:`IsolatedSlave.finish_step`
+reads the reply (any request that waits reads it too, so no read ever sees
+values older than the step).
+
 When the worker dies, the next request sees the pipe close; the master
 raises :class:`SlaveDied` (a :class:`~cosim.errors.SlaveStepError`) naming
 the slave, what it was doing, the time and the exit status or signal. The
