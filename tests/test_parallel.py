@@ -385,3 +385,34 @@ def test_an_overlapped_slave_outside_a_parallel_run_waits_as_before():
         after = read()  # waits for the step's reply, then reads
         slave.finish_step()  # nothing outstanding: no-op
     assert not np.array_equal(before, after)
+
+
+def test_one_ctrl_c_ends_a_parallel_run_between_steps_with_its_rows_saved(tmp_path):
+    """SIGINT once: the run stops at a macro step (cosim.signals), exit 130, one line, the CSV a prefix of the full run."""
+    csv = tmp_path / "out.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(ROOT / "examples" / "oscillator.toml"),
+                             "--algorithm", "jacobi", "--parallel", "--stop-time", "1000", "--quiet",
+                             "--csv", str(csv)],
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.monotonic() + 120
+        while not (csv.exists() and csv.stat().st_size > 0) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "interrupted at t=" in lines[0] and "Traceback" not in err, err
+    got = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+    assert 1 < len(got) < 1_000_001
+    np.testing.assert_allclose(got[:, 0], np.arange(len(got)) * 1e-3, atol=1e-9)
+    s = System.from_toml(ROOT / "examples" / "oscillator.toml")
+    s.algorithm, s.stop_time = "jacobi", (len(got) - 1) * 1e-3
+    ref, _ = _run(s)
+    np.testing.assert_array_equal(got[:, 1:], ref.values)  # the CSV keeps full precision (repr)
