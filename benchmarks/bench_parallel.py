@@ -63,18 +63,31 @@ def _system(case: str, steps: int, thermal_substeps: int, attitude_substeps: int
     return s
 
 
+def _cpu_of(pid: int) -> float:
+    """CPU seconds (user + system) of process ``pid`` so far (Linux /proc; 0 elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
 def child(case: str, master: str, steps: int, ts: int, ats: int) -> None:
     """One measurement in this process: print the wall and CPU time of the run (build and init excluded)."""
     s = _system(case, steps, ts, ats)
     s.parallel = master == "parallel"
     ex = s.build("fmu", isolate=master != "fmu")
     ex.initialize()
+    pids = [p for p in (getattr(sl, "worker_pid", None) for sl in ex.slaves.values()) if p]
+    w0 = sum(_cpu_of(p) for p in pids)
     t, c = time.perf_counter(), time.process_time()
     r = ex.run()
     wall, cpu = time.perf_counter() - t, time.process_time() - c
+    workers = sum(_cpu_of(p) for p in pids) - w0
     ex.terminate()
     assert r.error is None and r.steps == steps
-    print(json.dumps({"wall": wall, "cpu": cpu}), flush=True)
+    print(json.dumps({"wall": wall, "cpu": cpu, "worker_cpu": workers, "slave_steps": sum(r.calls.values())}),
+          flush=True)
     os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.exit_without_teardown)
 
 
@@ -130,26 +143,30 @@ def main() -> None:
         f"Measured on {machine()} with `{cmd}`.",
         "",
         "| system | macro steps | fmu (us/step) | isolated (us/step) | parallel (us/step) "
-        "| parallel / isolated | parallel / fmu | master CPU, fmu / parallel (us/step) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| parallel / isolated | parallel / fmu | master CPU, fmu / parallel (us/step) "
+        "| worker CPU per slave step, isolated (us) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     per: dict[str, dict[str, dict[str, float]]] = {}
     for case, (_, steps, _, _, label) in cases.items():
         best = {m: min(x["wall"] for x in got[case][m]) / steps * 1e6 for m in MASTERS}
         med = {m: statistics.median(x["wall"] for x in got[case][m]) / steps * 1e6 for m in MASTERS}
         cpu = {m: min(x["cpu"] for x in got[case][m]) / steps * 1e6 for m in MASTERS}
-        per[case] = {"best": best, "median": med, "master_cpu": cpu}
+        wcpu = min(x["worker_cpu"] / x["slave_steps"] for x in got[case]["isolated"]) * 1e6
+        per[case] = {"best": best, "median": med, "master_cpu": cpu, "worker_cpu_per_slave_step": wcpu}
         lines.append(
             f"| {label} | {steps} | {best['fmu']:.0f} ({med['fmu']:.0f}) | {best['isolated']:.0f} "
             f"({med['isolated']:.0f}) | {best['parallel']:.0f} ({med['parallel']:.0f}) "
             f"| {best['parallel'] / best['isolated']:.2f} ({med['parallel'] / med['isolated']:.2f}) "
             f"| {best['parallel'] / best['fmu']:.2f} ({med['parallel'] / med['fmu']:.2f}) "
-            f"| {cpu['fmu']:.0f} / {cpu['parallel']:.0f} |")
+            f"| {cpu['fmu']:.0f} / {cpu['parallel']:.0f} | {wcpu:.0f} |")
     pays = [cases[c][4] for c in cases if per[c]["best"]["parallel"] < per[c]["best"]["fmu"]]
     lines += ["", "- parallel faster than the FMU master with the FMUs in the master (best of the runs): "
               + ("; ".join(pays) if pays else "**nowhere**"),
               "- parallel faster than isolated serial: " + ("; ".join(
                   cases[c][4] for c in cases if per[c]["best"]["parallel"] < per[c]["best"]["isolated"]) or "nowhere")]
+    lines += ["", "Worker CPU per slave step: user + system time of the worker processes during the run "
+              "(/proc/PID/stat), divided by the slave steps; it includes the FMU's own step and every pipe hand-off."]
     lines += ["", f"A bare pipe round trip of a step-sized pickled message to an echoing process: {trip * 1e6:.0f} us "
                   "(each worker pays at least this per step; `python benchmarks/bench_isolation.py`)."]
     body = "\n".join(lines)
