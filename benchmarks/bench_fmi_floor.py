@@ -33,7 +33,6 @@ import gc
 import os
 import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
@@ -164,16 +163,14 @@ MIRROR_SITE = None
 
 
 def _noop(stop: float):
+    """bench_master's no-op mirror system (its mirror package written once per process)."""
     global MIRROR_SITE
     import bench_master
 
     if MIRROR_SITE is None:
-        MIRROR_SITE = Path(tempfile.mkdtemp(prefix="fmifloor_"))
-        (MIRROR_SITE / "noopbench").mkdir()
-        (MIRROR_SITE / "noopbench" / "__init__.py").write_text('"""No-op mirrors."""\n')
-        (MIRROR_SITE / "noopbench" / "mirror.py").write_text(textwrap.dedent(bench_master.MIRROR))
+        MIRROR_SITE = bench_master.write_mirror_site(Path(tempfile.mkdtemp(prefix="fmifloor_")) / "site")
         sys.path.insert(0, str(MIRROR_SITE))
-    return bench_master._noop_system(stop)
+    return bench_master.noop_system(stop)
 
 
 def overhead(steps: int, repeat: int) -> dict:

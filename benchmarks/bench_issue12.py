@@ -139,7 +139,8 @@ def main() -> None:
             "--baseline", str(base), "--no-reference")
     try:
         import libcosimpy  # noqa: F401
-        _script("bench_libcosim.py", "--stop-time", "2" if q else "10", "--repeat", "1" if q else "2")
+        _script("bench_libcosim.py", "--part", "both", "--stop-time", "2" if q else "10", "--repeat", "1" if q else "2",
+                "--noop-steps", "2000" if q else "10000", "--noop-repeat", "2" if q else "3")
         have_libcosim = True
     except ImportError:
         have_libcosim = False
@@ -147,6 +148,7 @@ def main() -> None:
 
     comp, master, paper, lib = _load("bench_components"), _load("bench_master"), _load("bench_paper"), \
         _load("bench_libcosim")
+    lib_noop = _load("bench_libcosim_noop")
     r = paper.get("ratios", {})
     over = master.get("per_step_us", {})
     rows = []
@@ -179,11 +181,13 @@ def main() -> None:
             r["fmu_realtime_factor"] >= 2)
     if have_libcosim and lib:
         lr = lib.get("libcosim_over_ours")
-        row("libcosim / ours, the same FMUs, every slave every 1 ms", ">= 2 (report)",
+        row("libcosim / ours, the paper's FMUs, Jacobi, every slave every 1 ms", ">= 2 (report)",
             f"{lr:.2f}" if lr else "-", lr is not None and lr >= 2)
-        for k, v in lib.items():
-            if k.startswith("noop_") and isinstance(v, (int, float)):
-                row(f"libcosim: {k.replace('_', ' ')}", "(report)", f"{v:.2f}", None)
+        for key, what in (("libcosim_over_ours_none", "nothing recorded"),
+                          ("libcosim_over_ours_recording", "the 489 outputs recorded every step")):
+            v = lib_noop.get(key)
+            if v is not None:
+                row(f"libcosim / ours, no-op FMUs (the masters alone), {what}", ">= 2 (report)", f"{v:.2f}", v >= 2)
     for master_ in ("inprocess", "fmu"):
         n = nums[f"base_vs_this_{master_}"]
         row(f"paper's 1 s CSV, base vs this, {master_} master: largest relative difference per column",
