@@ -161,7 +161,7 @@ class Jacobi(Algorithm):
             return lambda n: self.step(ex, n)
         steps = [(m, step) for m, _, step in plan]
         moves = [(m, transfer) for m, transfer, _ in plan if transfer is not None]
-        publish = ex.publish
+        publish = ex.publish_function()
 
         def macro(n: int) -> None:
             for m, step in steps:
@@ -216,7 +216,7 @@ class GaussSeidel(Algorithm):
     def macro_step(self, ex: "Execution") -> Callable[[int], None]:
         """:meth:`step` as a closure over the plan (the order kept; no lookups per step)."""
         plan = [(m, transfer or _nothing, step) for m, transfer, step in self.plan(ex)]
-        publish = ex.publish
+        publish = ex.publish_function()
 
         def macro(n: int) -> None:
             for m, transfer, step in plan:

@@ -242,6 +242,10 @@ def _combined_move(sources: list[str], reads: list[Callable[[], np.ndarray]], si
     return move
 
 
+def _no_publish(n: int) -> None:
+    """The publish of a system without multi-rate slaves that something reads."""
+
+
 @dataclass
 class RunResult:
     """What a run returns: the recorded table and how it ended."""
@@ -371,6 +375,20 @@ class Execution:
                 refresh()
                 self.version[name] += 1
 
+    def publish_function(self) -> Callable[[int], None]:
+        """:meth:`publish` as a function of ``n`` with its lookups done once (for the algorithms' macro steps)."""
+        pubs = list(self._publishing)
+        if not pubs:
+            return _no_publish
+        last, version = self.n_steps, self.version
+
+        def publish(n: int) -> None:
+            for name, m, refresh in pubs:
+                if n % m == 0 or n == last:
+                    refresh()
+                    version[name] += 1
+        return publish
+
     def _compile(self) -> None:
         self._published: dict[str, list[_Published]] = {n: [] for n in self.slaves}
         self._transfers: dict[str, list[_Transfer]] = {n: [] for n in self.slaves}
@@ -427,7 +445,8 @@ class Execution:
             idx = np.array([i for i, _ in items])
             if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
                 idx = slice(int(idx[0]), int(idx[0]) + len(idx))  # a view: no gather or scatter per row
-            self._col_slaves.append((c, idx, self._reader(c, [v for _, v in items]),
+            # read_row copies the values into the row at once: the reader's own buffer will do
+            self._col_slaves.append((c, idx, self._reader(c, [v for _, v in items], transfer=True),
                                      [v for _, v in items]))
         # connected outputs are checked for NaN even when not recorded (the recorded ones are in the row)
         recorded = set(cols)
@@ -813,9 +832,9 @@ class Execution:
                 self._record(observers, self.n)
                 check, record = sig.check, self._record
                 macro = self.algorithm.macro_step(self)
-                while self.n < last and self.terminated is None:
+                n = self.n  # self.terminated is None here (run() refuses a terminated execution)
+                while n < last:
                     check()
-                    n = self.n
                     stepping = True
                     try:
                         macro(n)

@@ -368,13 +368,18 @@ class InProcessSlave(Slave):
                     out[k] = float(v[p])
                 return out.copy() if fresh else out
             return read_scalars
-        plan = [(p, sl, src) for p, sl, src in segs]
+        # kind 0: a scalar port; 1: a whole vector port (assigned without a view of it); 2: a part
+        plan = [(p, sl.start if src is None else sl,
+                 0 if src is None else 1 if isinstance(src, slice) and src == slice(0, ports[p].size) else 2, src)
+                for p, sl, src in segs]
 
         def read() -> np.ndarray:
             v = comp._values
-            for p, sl, src in plan:
-                if src is None:
-                    out[sl.start] = float(v[p])
+            for p, sl, kind, src in plan:
+                if kind == 1:
+                    out[sl] = v[p]
+                elif kind == 0:
+                    out[sl] = float(v[p])
                 else:
                     out[sl] = v[p][src]
             return out.copy() if fresh else out
