@@ -135,6 +135,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--base", type=Path, default=Path("/tmp/base12"),
                     help="work tree of the base commit (default /tmp/base12, 464965c)")
+    ap.add_argument("--base-label", default="", help="the base tree's commit, when it is not a git checkout")
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--paper-stop", type=float, default=2.0,
@@ -144,8 +145,8 @@ def main() -> None:
         print(f"bench_components: no base tree at {args.base}; create it with "
               f"`git worktree add {args.base} 464965c`", file=sys.stderr)
         raise SystemExit(2)
-    base_commit = subprocess.run(["git", "-C", str(args.base), "rev-parse", "--short", "HEAD"],
-                                 capture_output=True, text=True).stdout.strip() or "?"
+    base_commit = args.base_label or subprocess.run(["git", "-C", str(args.base), "rev-parse", "--short", "HEAD"],
+                                                    capture_output=True, text=True).stdout.strip() or "?"
     this_commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                                  capture_output=True, text=True).stdout.strip() or "?"
     runs: dict[str, list[dict[str, float]]] = {"base": [], "this": []}

@@ -131,7 +131,7 @@ def main() -> None:
     args = ap.parse_args()
     base = _base_tree(args.base.resolve())
     q = args.quick
-    _script("bench_components.py", "--base", str(base), "--rounds", "3" if q else "7",
+    _script("bench_components.py", "--base", str(base), "--base-label", BASE_COMMIT, "--rounds", "3" if q else "7",
             "--steps", "1000" if q else "2000", "--paper-stop", "1" if q else "2")
     _script("bench_master.py", "--steps", "1000" if q else "3000", "--repeat", "3" if q else "5",
             "--baseline", str(base))
