@@ -88,12 +88,13 @@ def crasher_fmu(tmp_path_factory) -> Path:
     return out / "Crasher.fmu"
 
 
-def _system_file(tmp: Path, fmu: Path, mode: int, isolate: str = "[system]") -> Path:
+def _system_file(tmp: Path, fmu: Path, mode: int, isolate: str = "[system]", algorithm: str = "jacobi") -> Path:
     text = f"""
 [system]
 name = "crash"
 stop_time = 1.0
 macro_step = 0.01
+algorithm = "{algorithm}"
 {'isolate = true' if isolate == '[system]' else ''}
 
 [components.c]
@@ -228,10 +229,12 @@ def test_without_isolation_an_exiting_fmu_takes_the_master_with_it(tmp_path, cra
     assert r.returncode == 7 and r.stderr == ""
 
 
-def test_second_ctrl_c_abandons_a_worker_that_never_returns(tmp_path, crasher_fmu):
-    p = _system_file(tmp_path, crasher_fmu, 4, isolate="none")
+@pytest.mark.parametrize("flag", ["--isolate", "--parallel"])
+def test_second_ctrl_c_abandons_a_worker_that_never_returns(tmp_path, crasher_fmu, flag):
+    """Isolated, and under parallel Jacobi (the step only sent, its reply awaited later)."""
+    p = _system_file(tmp_path, crasher_fmu, 4, isolate="none")  # Jacobi: --parallel needs it
     csv = tmp_path / "out.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(p), "--isolate", "--quiet", "--csv", str(csv)],
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(p), flag, "--quiet", "--csv", str(csv)],
                             stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)},
                             # a background job inherits SIGINT ignored; a user's terminal does not
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))

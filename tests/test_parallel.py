@@ -315,35 +315,6 @@ def test_cli_parallel_reports_the_dead_slave_and_keeps_the_csv(tmp_path, test_fm
     np.testing.assert_allclose(t, np.arange(51) * 0.01, atol=1e-12)
 
 
-def test_second_ctrl_c_abandons_a_parallel_step_that_never_returns(tmp_path, test_fmus):
-    p = _crash_file(tmp_path, test_fmus["crasher"], 4)
-    csv = tmp_path / "out.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(p), "--parallel", "--quiet", "--csv", str(csv)],
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)},
-                            # a background job inherits SIGINT ignored; a user's terminal does not
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    try:
-        deadline = time.monotonic() + 120
-        while not csv.exists() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.1)
-        time.sleep(3.0)  # 50 steps take far less: the worker now hangs in the step from 0.5 s
-        proc.send_signal(signal.SIGINT)
-        time.sleep(0.5)
-        assert proc.poll() is None  # the first Ctrl-C waits for the step
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 130, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "interrupted at t=0.5 s" in lines[0], err
-    np.testing.assert_allclose(np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)[:, 0], np.arange(51) * 0.01,
-                               atol=1e-12)
-
-
-# ------------------------------------------------------------------------------ refused
 def test_parallel_under_gauss_seidel_is_refused_in_one_line(tmp_path, test_fmus):
     s = _oscillator(parallel=True)
     s.algorithm = "gauss-seidel"
