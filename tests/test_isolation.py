@@ -16,7 +16,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
@@ -27,65 +26,16 @@ from cosim.isolation import IsolatedSlave, SlaveDied
 from cosim.rrd import read_scalars
 from cosim.system import System
 
+from .crasher import build_crasher_fmu
+
 ROOT = Path(__file__).resolve().parent.parent
 
-CRASHER = '''
-"""Integrates its input and crashes on purpose at t_crash (tests of cosim.isolation only)."""
-import ctypes
-import os
-import time
 
-from components.base import Component, Range, input_port, output_port, parameter
-
-MODES = {0: "none", 1: "abort", 2: "exit7", 3: "segfault", 4: "hang"}
-
-
-class Crasher(Component):
-    """y' = u; at t >= t_crash the step does what ``mode`` says."""
-
-    model_name = "Crasher"
-    model_description = "integrator that crashes on purpose (tests)"
-
-    def declare_ports(self):
-        return [parameter("mode", 0, "", "0 none, 1 abort, 2 exit(7), 3 segfault, 4 hang", type="Integer"),
-                parameter("t_crash", 0.5, "s", "time of the crash", check=Range()),
-                input_port("u", "m", "input"),
-                output_port("y", "m", "integral of u plus the time")]
-
-    def on_initialize(self, t0):
-        self.state = {"y": 0.0}
-        self["y"] = 0.0
-
-    def on_step(self, t, h):
-        if self["mode"] and t >= self["t_crash"] - 1e-12:
-            mode = MODES[self["mode"]]
-            if mode == "abort":
-                os.abort()
-            if mode == "exit7":
-                os._exit(7)
-            if mode == "segfault":
-                ctypes.string_at(0)
-            if mode == "hang":
-                time.sleep(600)
-        self.state["y"] += h * (self["u"] + 1.0)
-        self["y"] = self.state["y"]
-'''
 
 
 @pytest.fixture(scope="module")
 def crasher_fmu(tmp_path_factory) -> Path:
-    site = tmp_path_factory.mktemp("crashsite")
-    pkg = site / "crashpkg"
-    pkg.mkdir()
-    (pkg / "__init__.py").write_text('"""Test-only crashing components."""\n')
-    (pkg / "crasher.py").write_text(textwrap.dedent(CRASHER))
-    out = tmp_path_factory.mktemp("crashfmu")
-    # built in a fresh interpreter: this process must not import the FMU's modules
-    code = f"import sys; sys.path.insert(0, {str(site)!r}); from fmus.adapter import build_fmu; " \
-           f"print(build_fmu('crashpkg.crasher:Crasher', {str(out)!r}))"
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=300, capture_output=True,
-                   env={**os.environ, "PYTHONPATH": str(ROOT)})
-    return out / "Crasher.fmu"
+    return build_crasher_fmu(tmp_path_factory.mktemp("crashsite"), tmp_path_factory.mktemp("crashfmu"))
 
 
 def _system_file(tmp: Path, fmu: Path, mode: int, isolate: str = "[system]", algorithm: str = "jacobi") -> Path:

@@ -30,43 +30,18 @@ from cosim.errors import ConfigurationError
 from cosim.isolation import IsolatedSlave, SlaveDied
 from cosim.system import System
 
+from .crasher import build_crasher_fmu
+
 ROOT = Path(__file__).resolve().parent.parent
 
-#: test-only components: a crashing integrator and one that waits in its step for a partner
+#: a test-only component that waits in its step for a partner (the crasher: tests/crasher.py)
 COMPONENTS = '''
 """Test-only components of tests/test_parallel.py."""
-import os
 import time
 from pathlib import Path
 
 from components.base import Component, Range, input_port, output_port, parameter
 from components.errors import StepError
-
-
-class Crasher(Component):
-    """y' = u + 1; at t >= t_crash the step exits with status 7 (mode 2) or never returns (mode 4)."""
-
-    model_name = "ParCrasher"
-    model_description = "integrator that crashes on purpose (tests)"
-
-    def declare_ports(self):
-        return [parameter("mode", 0, "", "0 none, 2 exit(7), 4 hang", type="Integer"),
-                parameter("t_crash", 0.5, "s", "time of the crash", check=Range()),
-                input_port("u", "m", "input"),
-                output_port("y", "m", "integral of u plus the time")]
-
-    def on_initialize(self, t0):
-        self.state = {"y": 0.0}
-        self["y"] = 0.0
-
-    def on_step(self, t, h):
-        if self["mode"] and t >= self["t_crash"] - 1e-12:
-            if self["mode"] == 2:
-                os._exit(7)
-            if self["mode"] == 4:
-                time.sleep(600)
-        self.state["y"] += h * (self["u"] + 1.0)
-        self["y"] = self.state["y"]
 
 
 class Rendezvous(Component):
@@ -115,11 +90,10 @@ def test_fmus(tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("parfmu")
     # built in a fresh interpreter: this process must not import the FMUs' modules
     code = (f"import sys; sys.path.insert(0, {str(site)!r}); from fmus.adapter import build_fmu; "
-            f"print(build_fmu('parpkg.comps:Crasher', {str(out)!r})); "
             f"print(build_fmu('parpkg.comps:Rendezvous', {str(out)!r}))")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=300, capture_output=True,
                    env={**os.environ, "PYTHONPATH": str(ROOT)})
-    return {"crasher": out / "ParCrasher.fmu", "rendezvous": out / "Rendezvous.fmu"}
+    return {"crasher": build_crasher_fmu(site, out), "rendezvous": out / "Rendezvous.fmu"}
 
 
 def _cosim(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
