@@ -30,6 +30,33 @@ def run_wall(system, master: str, observers=()) -> float:
     return wall
 
 
+def best_call_us(f, number: int = 2000, repeat: int = 15) -> float:
+    """Best time of one call of ``f`` in microseconds, over ``repeat`` batches of ``number`` calls."""
+    import time
+
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for _ in range(number):
+            f()
+        best = min(best, time.perf_counter() - t)
+    return best / number * 1e6
+
+
+def live_template_slave(component_class: str):
+    """The live slave-template object (made by an FMU's binary in this process) whose component is of this class.
+
+    Found with :mod:`gc`: the benchmarks that time the template's Python methods
+    directly, beside the FMI calls into the same instance.
+    """
+    import gc
+
+    for o in gc.get_objects():
+        if hasattr(type(o), "_fmu_state_to_bytes") and type(getattr(o, "_c", None)).__name__ == component_class:
+            return o
+    raise SystemExit(f"no live FMU slave of {component_class} in this process")
+
+
 def update_section(title: str, body: str) -> None:
     """Replace (or append) the ``## title`` section of benchmarks/README.md."""
     text = README.read_text() if README.exists() else "# Benchmarks\n\nFigures written by the scripts in this folder; rerun a script to refresh its section.\n"

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import gc
 import os
 import sys
 import tempfile
@@ -42,29 +41,10 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from _util import machine, save_json, update_section  # noqa: E402
+from _util import best_call_us, live_template_slave, machine, save_json, update_section  # noqa: E402
 
 PAPER = ROOT / "examples" / "paper" / "paper.toml"
 SIZES = (1, 3, 10, 30, 100, 192)
-
-
-def _best(f, number: int = 2000, repeat: int = 15) -> float:
-    """Best time of one call of ``f`` (s) over ``repeat`` batches of ``number`` calls."""
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        for _ in range(number):
-            f()
-        best = min(best, time.perf_counter() - t)
-    return best / number
-
-
-def _python_slave(component_class: str):
-    """The live template object (pythonfmu's binary made it) whose component is of this class."""
-    for o in gc.get_objects():
-        if hasattr(type(o), "_fmu_state_to_bytes") and type(getattr(o, "_c", None)).__name__ == component_class:
-            return o
-    raise SystemExit(f"bench_fmi_floor: no live slave of {component_class}")
 
 
 def _fit(ns, ts) -> tuple[float, float]:
@@ -83,7 +63,7 @@ def call_costs() -> dict:
     ex = s.build("fmu")
     ex.initialize()
     sl = ex.slaves["structure"]
-    py = _python_slave("StructureModal")
+    py = live_template_slave("StructureModal")
     raw = sl._raw
     comp = raw.component
     real = [v for v in sl.variables.values() if v.type == "Real"]
@@ -99,22 +79,22 @@ def call_costs() -> dict:
             if kind == "get":
                 ch.values[:] = 0.0
                 fn = raw.get["Real"]
-                t_raw = _best(lambda: fn(comp, ch.vr_address, n, ch.buffer_address))
-                t_py = _best(lambda: py.get_real(vr_list))
+                t_raw = best_call_us(lambda: fn(comp, ch.vr_address, n, ch.buffer_address)) * 1e-6
+                t_py = best_call_us(lambda: py.get_real(vr_list)) * 1e-6
             else:
                 ch.values[:] = np.asarray(py.get_real(vr_list))  # the values it holds: nothing changes
                 values = ch.values.tolist()
                 fn = raw.set["Real"]
-                t_raw = _best(lambda: fn(comp, ch.vr_address, n, ch.buffer_address))
-                t_py = _best(lambda: py.set_real(vr_list, values))
+                t_raw = best_call_us(lambda: fn(comp, ch.vr_address, n, ch.buffer_address)) * 1e-6
+                t_py = best_call_us(lambda: py.set_real(vr_list, values)) * 1e-6
             rows.append({"call": f"fmi2{kind.capitalize()}Real", "n": n, "raw_us": t_raw * 1e6,
                          "python_us": t_py * 1e6, "glue_us": (t_raw - t_py) * 1e6})
     # doStep on the controller: between samples its step does next to nothing
     ctl = ex.slaves["controller"]
-    pyc = _python_slave("SlidingModeController")
+    pyc = live_template_slave("SlidingModeController")
     rc = ctl._raw
-    t_raw = _best(lambda: rc.doStep(rc.component, 0.0, 1e-3, 1))
-    t_py = _best(lambda: pyc.do_step(0.0, 1e-3))
+    t_raw = best_call_us(lambda: rc.doStep(rc.component, 0.0, 1e-3, 1)) * 1e-6
+    t_py = best_call_us(lambda: pyc.do_step(0.0, 1e-3)) * 1e-6
     rows.append({"call": "fmi2DoStep", "n": 0, "raw_us": t_raw * 1e6, "python_us": t_py * 1e6,
                  "glue_us": (t_raw - t_py) * 1e6})
     fits = {}

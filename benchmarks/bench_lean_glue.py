@@ -25,14 +25,12 @@ Needs a C compiler (``cc``); without one it says so and stops.
 from __future__ import annotations
 
 import ctypes
-import gc
 import os
 import shutil
 import subprocess
 import sys
 import sysconfig
 import tempfile
-import time
 from ctypes import CFUNCTYPE, c_double, c_int, c_size_t, c_void_p
 from pathlib import Path
 
@@ -42,7 +40,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from _util import machine, save_json, update_section  # noqa: E402
+from _util import best_call_us, live_template_slave, machine, save_json, update_section  # noqa: E402
 
 PAPER = ROOT / "examples" / "paper" / "paper.toml"
 SIZES = (1, 3, 10, 30, 100, 192)
@@ -56,23 +54,6 @@ def _compile() -> Path:
     subprocess.run([cc, "-O2", "-shared", "-fPIC", "-I", sysconfig.get_paths()["include"],
                     str(HERE / "proto_glue" / "lean_glue.c"), "-o", str(out)], check=True, timeout=120)
     return out
-
-
-def _live(component_class: str):
-    for o in gc.get_objects():
-        if hasattr(type(o), "_fmu_state_to_bytes") and type(getattr(o, "_c", None)).__name__ == component_class:
-            return o
-    raise SystemExit(f"bench_lean_glue: no live slave of {component_class}")
-
-
-def _best(f, number: int = 3000, repeat: int = 15) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        for _ in range(number):
-            f()
-        best = min(best, time.perf_counter() - t)
-    return best / number * 1e6
 
 
 def _methods(py):
@@ -134,9 +115,9 @@ def main() -> None:
     ex = s.build("fmu")
     ex.initialize()
     sl = ex.slaves["structure"]
-    py = _live("StructureModal")
+    py = live_template_slave("StructureModal")
     get_into, set_from = _methods(py)
-    pyc = _live("SlidingModeController")
+    pyc = live_template_slave("SlidingModeController")
     lib = ctypes.PyDLL(str(lib_path))
     lib.glue_bind.argtypes = [ctypes.py_object] * 3
     lib.glue_bind(get_into, set_from, pyc.do_step)
@@ -151,20 +132,20 @@ def main() -> None:
     rows = []
     for n in SIZES:
         a, b = Channel("Real", outs[:n]), Channel("Real", outs[:n])
-        t_py = _best(lambda: raw.get["Real"](comp, a.vr_address, n, a.buffer_address))
-        t_lean = _best(lambda: gget(0, b.vr_address, n, b.buffer_address))
+        t_py = best_call_us(lambda: raw.get["Real"](comp, a.vr_address, n, a.buffer_address))
+        t_lean = best_call_us(lambda: gget(0, b.vr_address, n, b.buffer_address))
         rows.append(("fmi2GetReal", n, t_py, t_lean, bool(np.array_equal(a.values, b.values))))
     for n in SIZES:
         if n > len(ins):
             continue
         a = Channel("Real", ins[:n])
         a.values[:] = np.asarray(py.get_real(list(ins[:n])))  # the values it holds: nothing changes
-        t_py = _best(lambda: raw.set["Real"](comp, a.vr_address, n, a.buffer_address))
-        t_lean = _best(lambda: gset(0, a.vr_address, n, a.buffer_address))
+        t_py = best_call_us(lambda: raw.set["Real"](comp, a.vr_address, n, a.buffer_address))
+        t_lean = best_call_us(lambda: gset(0, a.vr_address, n, a.buffer_address))
         rows.append(("fmi2SetReal", n, t_py, t_lean, None))
     rc = ex.slaves["controller"]._raw
-    rows.append(("fmi2DoStep", 0, _best(lambda: rc.doStep(rc.component, 0.0, 1e-3, 1)),
-                 _best(lambda: gstep(0, 0.0, 1e-3, 1)), None))
+    rows.append(("fmi2DoStep", 0, best_call_us(lambda: rc.doStep(rc.component, 0.0, 1e-3, 1)),
+                 best_call_us(lambda: gstep(0, 0.0, 1e-3, 1)), None))
     fit = {}
     for call in ("fmi2GetReal", "fmi2SetReal"):
         rs = [r for r in rows if r[0] == call]

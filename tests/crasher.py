@@ -1,12 +1,15 @@
-"""The crashing test FMU of tests/test_isolation.py and tests/test_parallel.py (built once per module)."""
+"""What tests/test_isolation.py and tests/test_parallel.py share: the crashing test FMU, a worker killer."""
 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
+
+from cosim.observers import Observer
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -68,3 +71,17 @@ def build_crasher_fmu(site: Path, out: Path) -> Path:
     subprocess.run([sys.executable, "-c", code], check=True, timeout=300, capture_output=True,
                    env={**os.environ, "PYTHONPATH": str(ROOT)})
     return out / "Crasher.fmu"
+
+
+class KillWorkerAt(Observer):
+    """Kills slave ``slave``'s worker process (SIGKILL) when base step ``n`` is recorded."""
+
+    def __init__(self, slave: str, n: int) -> None:
+        self.slave, self.n = slave, n
+
+    def start(self, ex) -> None:
+        self.ex = ex
+
+    def record(self, n, t, row) -> None:
+        if n == self.n:
+            os.kill(self.ex.slaves[self.slave].worker_pid, signal.SIGKILL)

@@ -26,7 +26,7 @@ from cosim.isolation import IsolatedSlave, SlaveDied
 from cosim.rrd import read_scalars
 from cosim.system import System
 
-from .crasher import build_crasher_fmu
+from .crasher import KillWorkerAt, build_crasher_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -254,18 +254,8 @@ def test_an_isolated_master_never_loads_an_fmu_binary():
 
 
 def test_a_worker_killed_from_outside_is_reported_and_the_rows_before_kept():
-    from cosim.observers import Observer
-
-    class KillAt(Observer):
-        def start(self, ex):
-            self.ex = ex
-
-        def record(self, n, t, row):
-            if n == 100:
-                os.kill(self.ex.slaves["mass2"].worker_pid, signal.SIGKILL)
-
     s = _oscillator("gauss-seidel")
-    with s.build(master="fmu", isolate=True, observers=[KillAt()]) as ex:
+    with s.build(master="fmu", isolate=True, observers=[KillWorkerAt("mass2", 100)]) as ex:
         r = ex.run(raise_errors=False)
     assert isinstance(r.error, SlaveDied) and r.error.slave == "mass2" and r.error.exitcode == -signal.SIGKILL
     assert "killed by SIGKILL" in str(r.error) and "t=0.1 s" in str(r.error)

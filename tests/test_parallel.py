@@ -30,7 +30,7 @@ from cosim.errors import ConfigurationError
 from cosim.isolation import IsolatedSlave, SlaveDied
 from cosim.system import System
 
-from .crasher import build_crasher_fmu
+from .crasher import KillWorkerAt, build_crasher_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -234,17 +234,7 @@ def test_a_worker_dying_in_a_parallel_step_is_reported_and_the_rows_before_kept(
 
 
 def test_a_worker_killed_from_outside_during_a_parallel_run():
-    from cosim.observers import Observer
-
-    class KillAt(Observer):
-        def start(self, ex):
-            self.ex = ex
-
-        def record(self, n, t, row):
-            if n == 100:
-                os.kill(self.ex.slaves["mass2"].worker_pid, signal.SIGKILL)
-
-    with _oscillator(parallel=True).build(master="fmu", observers=[KillAt()]) as ex:
+    with _oscillator(parallel=True).build(master="fmu", observers=[KillWorkerAt("mass2", 100)]) as ex:
         r = ex.run(raise_errors=False)
     assert isinstance(r.error, SlaveDied) and r.error.slave == "mass2" and r.error.exitcode == -signal.SIGKILL
     assert "killed by SIGKILL" in str(r.error) and "t=0.1 s" in str(r.error)
