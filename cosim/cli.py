@@ -262,8 +262,10 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
     if not args.quiet:
         calls = ", ".join(f"{k} {v}" for k, v in result.calls.items())
         t_end = result.terminated.time if result.terminated is not None else ex.time_of(result.steps)
+        simulated = t_end - ex.time_of(0)
+        pace = (f" ({simulated / result.wall_s:.3g}x real time)" if result.wall_s > 0 and simulated > 0 else "")
         print(f"{system.name}: {result.steps} macro steps of {system.macro_step:g} s to t={t_end:g} s "
-              f"({args.master} master, {system.algorithm}) in {result.wall_s:.2f} s; steps per slave: {calls}")
+              f"({args.master} master, {system.algorithm}) in {result.wall_s:.2f} s{pace}; steps per slave: {calls}")
         for p in good:
             print(f"wrote {p}" + (" (the default; choose with --csv FILE or --rrd FILE)"
                                   if p == default_csv else ""))
