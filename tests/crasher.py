@@ -73,6 +73,41 @@ def build_crasher_fmu(site: Path, out: Path) -> Path:
     return out / "Crasher.fmu"
 
 
+def crash_system_file(tmp: Path, fmu: Path, mode: int, isolate: str = "[system]", algorithm: str = "jacobi") -> Path:
+    """A system file: the crasher FMU ``fmu`` (``mode``, crashing at 0.5 s) coupled to a mass.
+
+    ``isolate``: ``"[system]"`` (isolate = true for every FMU), ``"component"`` (for the
+    crasher only) or anything else (no isolate line).
+    """
+    text = f"""
+[system]
+name = "crash"
+stop_time = 1.0
+macro_step = 0.01
+algorithm = "{algorithm}"
+{'isolate = true' if isolate == '[system]' else ''}
+
+[components.c]
+fmu = "{fmu}"
+parameters = {{ mode = {mode}, t_crash = 0.5 }}
+{'isolate = true' if isolate == 'component' else ''}
+
+[components.mass]
+model = "CoupledMass"
+
+[[connections]]
+from = "c.y"
+to = "mass.x_other"
+
+[[connections]]
+from = "mass.x"
+to = "c.u"
+"""
+    p = tmp / "crash.toml"
+    p.write_text(text)
+    return p
+
+
 class KillWorkerAt(Observer):
     """Kills slave ``slave``'s worker process (SIGKILL) when base step ``n`` is recorded."""
 

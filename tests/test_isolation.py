@@ -26,7 +26,7 @@ from cosim.isolation import IsolatedSlave, SlaveDied
 from cosim.rrd import read_scalars
 from cosim.system import System
 
-from .crasher import KillWorkerAt, build_crasher_fmu
+from .crasher import KillWorkerAt, build_crasher_fmu, crash_system_file
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -38,34 +38,6 @@ def crasher_fmu(tmp_path_factory) -> Path:
     return build_crasher_fmu(tmp_path_factory.mktemp("crashsite"), tmp_path_factory.mktemp("crashfmu"))
 
 
-def _system_file(tmp: Path, fmu: Path, mode: int, isolate: str = "[system]", algorithm: str = "jacobi") -> Path:
-    text = f"""
-[system]
-name = "crash"
-stop_time = 1.0
-macro_step = 0.01
-algorithm = "{algorithm}"
-{'isolate = true' if isolate == '[system]' else ''}
-
-[components.c]
-fmu = "{fmu}"
-parameters = {{ mode = {mode}, t_crash = 0.5 }}
-{'isolate = true' if isolate == 'component' else ''}
-
-[components.mass]
-model = "CoupledMass"
-
-[[connections]]
-from = "c.y"
-to = "mass.x_other"
-
-[[connections]]
-from = "mass.x"
-to = "c.u"
-"""
-    p = tmp / "crash.toml"
-    p.write_text(text)
-    return p
 
 
 def _cosim(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
@@ -114,14 +86,14 @@ def test_isolated_state_save_and_restore_replays_exactly():
 
 
 def test_isolate_per_component_and_from_the_system_file(tmp_path, crasher_fmu):
-    s = System.from_toml(_system_file(tmp_path, crasher_fmu, 0, isolate="component"))
+    s = System.from_toml(crash_system_file(tmp_path, crasher_fmu, 0, isolate="component"))
     with s.build(master="fmu") as ex:
         assert isinstance(ex.slaves["c"], IsolatedSlave)
         assert not isinstance(ex.slaves["mass"], IsolatedSlave)
         r = ex.run()
     # y' = u + 1 with u = mass.x: y(1) is 1 plus the integral of the mass's position
     assert r.error is None and r.steps == 100
-    s = System.from_toml(_system_file(tmp_path, crasher_fmu, 0))
+    s = System.from_toml(crash_system_file(tmp_path, crasher_fmu, 0))
     with s.build(master="fmu") as ex:
         assert all(isinstance(x, IsolatedSlave) for x in ex.slaves.values())
         r2 = ex.run()
@@ -129,7 +101,7 @@ def test_isolate_per_component_and_from_the_system_file(tmp_path, crasher_fmu):
 
 
 def test_bad_isolate_value_is_a_one_line_error(tmp_path, crasher_fmu):
-    p = _system_file(tmp_path, crasher_fmu, 0, isolate="none")
+    p = crash_system_file(tmp_path, crasher_fmu, 0, isolate="none")
     p.write_text(p.read_text().replace('name = "crash"', 'name = "crash"\nisolate = "yes"'))
     r = _cosim(str(p), "--csv", str(tmp_path / "x.csv"))
     assert r.returncode == 2
@@ -156,7 +128,7 @@ def test_crashing_fmu_in_a_worker_leaves_the_master_standing(crasher_fmu, mode, 
 
 @pytest.mark.parametrize("mode,how", [(1, "killed by SIGABRT"), (2, "exit status 7"), (3, "killed by SIGSEGV")])
 def test_cli_reports_the_dead_slave_and_keeps_csv_and_recording(tmp_path, crasher_fmu, mode, how):
-    p = _system_file(tmp_path, crasher_fmu, mode, isolate="none")
+    p = crash_system_file(tmp_path, crasher_fmu, mode, isolate="none")
     csv, rrd = tmp_path / "out.csv", tmp_path / "out.rrd"
     r = _cosim(str(p), "--isolate", "--csv", str(csv), "--rrd", str(rrd))
     assert r.returncode == 1, r.stderr
@@ -174,7 +146,7 @@ def test_cli_reports_the_dead_slave_and_keeps_csv_and_recording(tmp_path, crashe
 
 def test_without_isolation_an_exiting_fmu_takes_the_master_with_it(tmp_path, crasher_fmu):
     """Why the option exists: in process, exit(7) in the FMU is the master's exit status."""
-    p = _system_file(tmp_path, crasher_fmu, 2, isolate="none")
+    p = crash_system_file(tmp_path, crasher_fmu, 2, isolate="none")
     r = _cosim(str(p), "--csv", str(tmp_path / "x.csv"))
     assert r.returncode == 7 and r.stderr == ""
 
@@ -182,7 +154,7 @@ def test_without_isolation_an_exiting_fmu_takes_the_master_with_it(tmp_path, cra
 @pytest.mark.parametrize("flag", ["--isolate", "--parallel"])
 def test_second_ctrl_c_abandons_a_worker_that_never_returns(tmp_path, crasher_fmu, flag):
     """Isolated, and under parallel Jacobi (the step only sent, its reply awaited later)."""
-    p = _system_file(tmp_path, crasher_fmu, 4, isolate="none")  # Jacobi: --parallel needs it
+    p = crash_system_file(tmp_path, crasher_fmu, 4, isolate="none")  # Jacobi: --parallel needs it
     csv = tmp_path / "out.csv"
     proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(p), flag, "--quiet", "--csv", str(csv)],
                             stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)},

@@ -30,7 +30,7 @@ from cosim.errors import ConfigurationError
 from cosim.isolation import IsolatedSlave, SlaveDied
 from cosim.system import System
 
-from .crasher import KillWorkerAt, build_crasher_fmu
+from .crasher import KillWorkerAt, build_crasher_fmu, crash_system_file
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -242,30 +242,7 @@ def test_a_worker_killed_from_outside_during_a_parallel_run():
 
 
 def _crash_file(tmp: Path, crasher: Path, mode: int, algorithm: str = "jacobi") -> Path:
-    p = tmp / "crash.toml"
-    p.write_text(f"""
-[system]
-name = "crash"
-stop_time = 1.0
-macro_step = 0.01
-algorithm = "{algorithm}"
-
-[components.c]
-fmu = "{crasher}"
-parameters = {{ mode = {mode}, t_crash = 0.5 }}
-
-[components.mass]
-model = "CoupledMass"
-
-[[connections]]
-from = "c.y"
-to = "mass.x_other"
-
-[[connections]]
-from = "mass.x"
-to = "c.u"
-""")
-    return p
+    return crash_system_file(tmp, crasher, mode, isolate="none", algorithm=algorithm)
 
 
 def test_cli_parallel_reports_the_dead_slave_and_keeps_the_csv(tmp_path, test_fmus):
