@@ -103,7 +103,7 @@ def measure(steps: int, block: int = 100, seed: int = 12, warmup: int = 20) -> d
 
 def paper_run(stop_time: float) -> float:
     """Wall time (s) of the paper's controlled run in process (examples/paper/paper.toml), run() alone."""
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System.from_toml(Path.cwd() / "examples" / "paper" / "paper.toml")
     s.stop_time = stop_time

@@ -21,8 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _util import machine, update_section  # noqa: E402
 
-from cosim.fmucache import fmu_for  # noqa: E402
-from cosim.system import System  # noqa: E402
+from cosim.slaves.cache import fmu_for  # noqa: E402
+from cosim.system.system import System  # noqa: E402
 
 P1 = {"m": 1.0, "k": 10.0, "c": 0.1, "kc": 5.0, "x0": 0.1}
 P2 = {"m": 2.0, "k": 20.0, "c": 0.2, "kc": 5.0}

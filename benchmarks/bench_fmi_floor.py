@@ -8,7 +8,7 @@ by value. This script separates the two parts of every call:
 
 * **Python**: the template's method, called directly on the live slave object
   the binary created (found with :mod:`gc`);
-* **glue**: the whole raw FMI call (``cosim.fastfmi``'s function pointers, as the
+* **glue**: the whole raw FMI call (``cosim.slaves.fastfmi``'s function pointers, as the
   master makes it) minus the Python part: ctypes, pythonfmu's C++ conversions
   and method call, its log-buffer check.
 
@@ -55,8 +55,8 @@ def _fit(ns, ts) -> tuple[float, float]:
 
 def call_costs() -> dict:
     """Raw call, Python part and glue of get/set/doStep on the paper's structure FMU."""
-    from cosim.fastfmi import Channel
-    from cosim.system import System
+    from cosim.slaves.fastfmi import Channel
+    from cosim.system.system import System
 
     s = System.from_toml(PAPER)
     s.stop_time = 0.01
@@ -109,7 +109,7 @@ def call_costs() -> dict:
 
 def calls_per_step(stop: float) -> dict:
     """FMI calls and values per macro step of the paper's run (by function and type)."""
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System.from_toml(PAPER)
     s.stop_time = stop
@@ -219,7 +219,7 @@ def main() -> None:
     save_json("bench_fmi_floor", {"command": cmd, "machine": machine(), "calls": costs["rows"],
                                   "fits": fits, "per_step": per, "noop_overhead_us": over,
                                   "glue_per_step_us": floor})
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.exit_without_teardown)
+    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.base.exit_without_teardown)
 
 
 if __name__ == "__main__":

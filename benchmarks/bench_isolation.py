@@ -2,7 +2,7 @@
 
 Prints and saves (benchmarks/README.md, section "Crash isolation") the wall time
 per macro step of the oscillator and of the paper system with the FMU master,
-in process and isolated (``isolate=True``, :mod:`cosim.isolation`), their
+in process and isolated (``isolate=True``, :mod:`cosim.slaves.isolation`), their
 ratio and the added cost per slave step (one pipe round trip). The two
 variants are measured interleaved in one run, best of ``--repeat``; start-up
 (worker processes, FMU loading) is reported separately.

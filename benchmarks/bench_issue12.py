@@ -71,7 +71,7 @@ def _csv_run(tree: Path, master: str, out: Path, cache: Path) -> None:
     differences; the comparison is of our changes, not of OpenBLAS's threading.
     """
     env = dict(os.environ, PYTHONPATH=str(tree), COSIM_FMU_CACHE=str(cache), OPENBLAS_NUM_THREADS="1")
-    code = ("import sys; from cosim.system import System; from cosim.observers import CSVWriter\n"
+    code = ("import sys; from cosim.system.system import System; from cosim.observers.base import CSVWriter\n"
             "s = System.from_toml(sys.argv[1]); s.stop_time = 1.0\n"
             "ex = s.build(sys.argv[2], observers=[CSVWriter(sys.argv[3])]); ex.run(); ex.terminate()\n"
             "import os; os._exit(0)\n")

@@ -8,7 +8,7 @@ call a method bound once. On the Python side the methods find a closure cached
 per value-reference list (the bytes of the VR array) that moves whole ports
 between the component and ``numpy.frombuffer`` of the values, the same moves the
 slave template's cached closures make. Both paths are called as our master
-calls an FMU (``ctypes`` function pointers on ``cosim.fastfmi.Channel``
+calls an FMU (``ctypes`` function pointers on ``cosim.slaves.fastfmi.Channel``
 buffers) on the live structure slave of the paper's FMUs (doStep: the
 controller's, between samples); best of 15 batches. The values read are
 checked equal to pythonfmu's.
@@ -106,8 +106,8 @@ def _methods(py):
 
 
 def main() -> None:
-    from cosim.fastfmi import Channel
-    from cosim.system import System
+    from cosim.slaves.fastfmi import Channel
+    from cosim.system.system import System
 
     lib_path = _compile()
     s = System.from_toml(PAPER)
@@ -121,7 +121,7 @@ def main() -> None:
     lib = ctypes.PyDLL(str(lib_path))
     lib.glue_bind.argtypes = [ctypes.py_object] * 3
     lib.glue_bind(get_into, set_from, pyc.do_step)
-    fn = CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)  # as cosim.fastfmi binds the FMU's
+    fn = CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)  # as cosim.slaves.fastfmi binds the FMU's
     gget = fn(ctypes.cast(lib.glue_get_real, c_void_p).value)
     gset = fn(ctypes.cast(lib.glue_set_real, c_void_p).value)
     gstep = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)(ctypes.cast(lib.glue_do_step, c_void_p).value)
@@ -189,7 +189,7 @@ def main() -> None:
     update_section("FMU path: a lean glue prototype", body)
     save_json("bench_lean_glue", {"command": cmd, "machine": machine(), "rows": rows, "fit": fit,
                                    "paper_per_step_us": est})
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.exit_without_teardown)
+    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.base.exit_without_teardown)
 
 
 if __name__ == "__main__":

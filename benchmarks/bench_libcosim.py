@@ -55,7 +55,7 @@ PAPER = ROOT / "examples" / "paper" / "paper.toml"
 
 
 def _system(stop: float, same_steps: bool):
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System.from_toml(PAPER)
     s.stop_time = stop

@@ -82,7 +82,7 @@ def write_mirror_site(site: Path) -> Path:
 def noop_system(stop: float):
     """The paper system with every component replaced by its no-op mirror."""
     from cosim.registry import registry
-    from cosim.system import System
+    from cosim.system.system import System
 
     registry.add_model("NoOpMirror", "noopbench.mirror:Mirror")
     s = System.from_toml(PAPER)
@@ -113,7 +113,7 @@ def child(case: str, master: str, steps: int, site: str) -> None:
     s = (noop_system if case == "noop" else _oscillator_system)(steps * 1e-3)
     wall = run_wall(s, master)
     print(json.dumps({"wall": wall}), flush=True)
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.exit_without_teardown)
+    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.base.exit_without_teardown)
 
 
 def _measure(tree: Path, case: str, master: str, steps: int, site: str, cache: Path) -> float:

@@ -2,12 +2,12 @@
 
 Prints and saves (benchmarks/README.md, section "Observers: CSV writer"; JSON in
 benchmarks/results/bench_observers.json) the time per row of
-:class:`cosim.observers.CSVWriter` (rows collected in a numpy block, the numbers formatted by
+:class:`cosim.observers.base.CSVWriter` (rows collected in a numpy block, the numbers formatted by
 orjson, issue 12) beside the writers before it, reimplemented here as baselines: the block
 writer of issue 11 (one ``%r`` string format of the whole block), the per-row writer before
 that (``",".join(map(repr, ...))`` per row), and a pyarrow candidate (``pyarrow.compute.cast``
 to string + ``binary_join``, not used: measured slower), for a narrow table (the oscillator: 6
-columns) and the paper's (489). Also the in-memory :class:`cosim.observers.Table` against a
+columns) and the paper's (489). Also the in-memory :class:`cosim.observers.base.Table` against a
 list of row arrays, the peak memory of a run that keeps its table against one that only
 streams, and the paper run (examples/paper/paper.toml, in-process master, ``--paper-stop``
 seconds, 489 columns every 10 macro steps, streamed as ``cosim run --csv`` does): the wall per
@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _util import machine, save_json, update_section  # noqa: E402
 
-from cosim.observers import CSVWriter, Table  # noqa: E402
+from cosim.observers.base import CSVWriter, Table  # noqa: E402
 
 PAPER = Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.toml"
 
@@ -130,7 +130,7 @@ class Timed:
 def paper_run(stop: float, make, out: Path) -> tuple[float, float, int]:
     """The paper run, in-process, streamed (``run(table=False)``, as ``cosim run``) with the CSV
     writer ``make(out)`` (None: no CSV). Returns ``(wall of run, writer's own seconds, macro steps)``."""
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System.from_toml(PAPER)
     s.stop_time = stop

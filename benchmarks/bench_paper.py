@@ -49,7 +49,7 @@ PAPER = ROOT / "examples" / "paper" / "paper.toml"
 
 
 def _system(stop: float):
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System.from_toml(PAPER)
     s.stop_time = stop
@@ -160,7 +160,7 @@ def child(what: str, stop: float) -> None:
     else:
         wall, cpu = run_times(_system(stop), what)
     print(json.dumps({"wall": wall, "cpu": cpu}), flush=True)
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.exit_without_teardown)
+    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.base.exit_without_teardown)
 
 
 def _measure(tree: Path, what: str, stop: float, cache: Path) -> tuple[float, float]:

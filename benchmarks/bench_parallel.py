@@ -8,7 +8,7 @@ process (build and initialisation excluded), interleaved, best and median of
 * ``isolated``: each FMU in its own worker process, one request and one reply
   per slave step, the master waiting for each (``isolate = true``);
 * ``parallel``: the same workers, every due worker sent its step before any
-  reply is awaited (``parallel = true``, :class:`cosim.algorithms.Jacobi`).
+  reply is awaited (``parallel = true``, :class:`cosim.algorithms.base.Jacobi`).
 
 Systems (examples/paper/paper.toml under Jacobi, 489 outputs recorded every 10 steps):
 
@@ -50,7 +50,7 @@ MASTERS = ("fmu", "isolated", "parallel")
 
 
 def _system(case: str, steps: int, thermal_substeps: int, attitude_substeps: int):
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System.from_toml(PAPER)
     s.algorithm, s.order = "jacobi", None
@@ -88,7 +88,7 @@ def child(case: str, master: str, steps: int, ts: int, ats: int) -> None:
     assert r.error is None and r.steps == steps
     print(json.dumps({"wall": wall, "cpu": cpu, "worker_cpu": workers, "slave_steps": sum(r.calls.values())}),
           flush=True)
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.exit_without_teardown)
+    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.base.exit_without_teardown)
 
 
 def _measure(case: str, master: str, steps: int, ts: int, ats: int) -> dict:

@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _util import run_wall  # noqa: E402
 
-from cosim.system import System  # noqa: E402
+from cosim.system.system import System  # noqa: E402
 
 SCENARIO = Path(__file__).resolve().parent.parent / "examples" / "paper" / "thermal_transient.toml"
 
@@ -36,7 +36,7 @@ def main() -> None:
             observers = []
             if args.rrd:
                 from cosim.registry import registry
-                from cosim.rerun_observer import RerunRecorder
+                from cosim.observers.rerun import RerunRecorder
 
                 tmp = Path(tempfile.mkdtemp()) / "tt.rrd"
                 observers.append(RerunRecorder(path=tmp, extras=registry.extras_for(s)))

@@ -38,7 +38,7 @@ class LibcosimRun:
 
     Parameters
     ----------
-    execution : cosim.execution.Execution
+    execution : cosim.core.execution.Execution
         Built with the FMU master, not initialised (its slaves are only read).
     record : bool
         Attach a time-series observer to every recorded (numeric) column of

@@ -42,7 +42,7 @@ def main() -> int:
     args = ap.parse_args()
     from fmpy import read_model_description, simulate_fmu
 
-    from cosim.fmi3 import element_names
+    from cosim.slaves.fmi3 import element_names
 
     print("| FMU | FMI | algorithm | rows | last t | outputs | max abs diff | strings equal | ok |")
     print("|---|---|---|---|---|---|---|---|---|")

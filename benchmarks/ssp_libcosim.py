@@ -3,7 +3,7 @@
     python benchmarks/ssp_libcosim.py SYSTEM.toml --python PY [--stop-time S] [--tol 1e-12]
 
 ``cosim export-ssp`` writes the system (with the Jacobi algorithm, libcosim's fixed-step
-algorithm) as an SSP archive; our master runs that archive (``cosim.ssp.read_ssp``), and libcosim
+algorithm) as an SSP archive; our master runs that archive (``cosim.system.ssp.read_ssp``), and libcosim
 runs the same archive through ``CosimExecution.from_ssp_file`` in the Python ``PY`` (one with
 libcosimpy, numpy and scipy: our FMUs run Python inside their host), reading every recorded Real
 and Integer column after each recorded step. It takes libcosim's base step and step multiples
@@ -66,8 +66,8 @@ def main() -> int:
     ap.add_argument("--out", help="JSON of the differences (default: next to the archive)")
     args = ap.parse_args()
 
-    from cosim.ssp import read_ssp, write_ssp
-    from cosim.system import System
+    from cosim.system.ssp import read_ssp, write_ssp
+    from cosim.system.system import System
 
     with tempfile.TemporaryDirectory() as tmp:
         system = System.from_toml(args.system)
@@ -113,6 +113,6 @@ def main() -> int:
 
 if __name__ == "__main__":
     code = main()
-    from cosim.slaves import exit_without_teardown
+    from cosim.slaves.base import exit_without_teardown
 
     exit_without_teardown(code)

@@ -9,7 +9,7 @@ from components.errors import ComponentError, CosimError, ParameterError, PortEr
 __all__ = [
     "CosimError", "ComponentError", "ParameterError", "PortError", "StepError",
     "ConfigurationError", "FMUError", "SlaveStepError", "NonFiniteError", "Interrupted",
-    "TerminationRequested", "ExecutionClosed", "OutputError", "ArgumentTypeError",
+    "TerminationRequested", "ExecutionClosed", "OutputError", "ArgumentTypeError", "one_line",
 ]
 
 
@@ -73,3 +73,25 @@ class OutputError(CosimError, OSError):
 
 class ArgumentTypeError(CosimError, TypeError):
     """An argument of the Python API has the wrong type; the message names the argument."""
+
+
+def one_line(exc: BaseException | str, *, limit: int | None = None, with_type: bool = False) -> str:
+    """An exception's message (or a text) on one line: whitespace and newlines folded.
+
+    Parameters
+    ----------
+    exc : BaseException or str
+        An empty message gives the exception's type name.
+    limit : int, optional
+        Cut the text to at most this many characters (ending ``...``).
+    with_type : bool
+        Put the type name before the message of an exception that is not a
+        :class:`CosimError` (an unexpected one: ``OSError: ...``).
+    """
+    text = str(exc).strip() or (type(exc).__name__ if isinstance(exc, BaseException) else "")
+    if with_type and isinstance(exc, BaseException) and not isinstance(exc, CosimError):
+        text = f"{type(exc).__name__}: {text}"
+    text = " ".join(text.split())
+    if limit is not None and len(text) > limit:
+        text = text[:max(0, limit - 3)] + "..."
+    return text

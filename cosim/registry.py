@@ -35,7 +35,7 @@ from typing import Any, Callable, Iterable
 
 from components.errors import ComponentError
 
-from .algorithms import ALGORITHMS
+from cosim.algorithms.base import ALGORITHMS
 
 __all__ = ["ModelEntry", "CommandEntry", "Registry", "registry", "PLUGIN_GROUP"]
 
@@ -148,7 +148,7 @@ class Registry:
                 finally:
                     self._origin = "script"
             # the master's own table source, after the plugins' models (unless one took the name)
-            self.models.setdefault("Table", ModelEntry("Table", "cosim.table:TableSource", "cosim",
+            self.models.setdefault("Table", ModelEntry("Table", "cosim.slaves.table_source:TableSource", "cosim",
                                                        inprocess_only=True))
 
     # ------------------------------------------------------------ look-ups

@@ -29,20 +29,20 @@ which is how ``resume`` skips finished runs.
 Metrics: ``stat(comp.var)`` with ``stat`` one of :data:`STATS` over the
 recorded samples; a vector port is reduced at every sample to its max-norm
 (largest absolute element) first; ``time_above`` needs a ``threshold``. Or a
-function ``pkg.mod:func`` called with the :class:`~cosim.execution.RunResult`
+function ``pkg.mod:func`` called with the :class:`~cosim.core.execution.RunResult`
 and returning a float.
 
 Execution: each run is one task on a ``dask.distributed`` cluster (a
 ``LocalCluster`` of single-threaded worker processes on 127.0.0.1 by default),
 one co-simulation per worker process at a time. With the FMU master, the FMUs
 are built once in the calling process (the content-addressed cache of
-:mod:`cosim.fmucache`) and their bytes are shipped to every worker with
+:mod:`cosim.slaves.cache`) and their bytes are shipped to every worker with
 ``Client.scatter(broadcast=True)``; a worker writes each under its SHA-256,
 checks it and runs exactly that file, so every worker runs the same bytes and
 the workers never build. The workers must run the same component code as the
 client: each run checks the code hash of every model it uses and fails with
 a message if it differs. A worker process that loaded FMUs leaves through
-:func:`cosim.slaves.exit_without_teardown` (pythonfmu 0.7.0's teardown abort).
+:func:`cosim.slaves.base.exit_without_teardown` (pythonfmu 0.7.0's teardown abort).
 
 Rows are written as they complete (Parquet, CSV on request; rewritten
 atomically at most every ``flush_s`` seconds and at the end, Ctrl-C included),
@@ -71,6 +71,7 @@ import numpy as np
 
 from components.base import split_element
 from components.errors import ComponentError, CosimError
+from cosim.errors import one_line
 
 __all__ = ["Study", "StudyError", "Metric", "Axis", "Distribution", "STATS", "DISTRIBUTIONS", "SYSTEM_KEYS",
            "run_point", "run_point_isolated", "run_process", "stop_run_process", "run_id", "plot_results",
@@ -239,7 +240,7 @@ class Metric:
     ``stat`` is one of :data:`STATS` applied to ``of`` (``comp.var``,
     ``comp.port`` reduced to its max-norm over elements, or ``comp.port[i]``);
     ``function`` is an import path ``pkg.mod:func`` taking the
-    :class:`~cosim.execution.RunResult`.
+    :class:`~cosim.core.execution.RunResult`.
     """
 
     name: str
@@ -312,7 +313,7 @@ class Metric:
         return idx
 
     def compute(self, result: Any) -> float:
-        """The metric of one run's :class:`~cosim.execution.RunResult`."""
+        """The metric of one run's :class:`~cosim.core.execution.RunResult`."""
         if self.function:
             return float(self.load()(result))
         idx = self.columns(result.columns)
@@ -357,7 +358,7 @@ def _materialize(sha: str, name: str, data: bytes | str | Path) -> Path:
     if isinstance(data, (str, Path)):  # a local file (serial runs, or the client's own cache)
         path = Path(data)
     else:
-        from .fmucache import cache_dir
+        from cosim.slaves.cache import cache_dir
 
         folder = cache_dir() / "shipped" / sha[:16]
         path = folder / name
@@ -383,9 +384,9 @@ class _ShippedResolver:
     def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Any:
         if spec.model is None or master != "fmu":
             return None
-        from .execution import Member
-        from .registry import registry
-        from .slaves import FMUSlave
+        from cosim.core.execution import Member
+        from cosim.registry import registry
+        from cosim.slaves.base import FMUSlave
 
         entry = registry.model(spec.model)
         structural, rest = entry.load().split_structural(spec.parameters)
@@ -408,13 +409,6 @@ def _apply(system: Any, point: Mapping[str, Any], targets: Mapping[str, Sequence
     return s
 
 
-def _one_line(exc: BaseException) -> str:
-    msg = str(exc).strip() or type(exc).__name__
-    if not isinstance(exc, CosimError):
-        msg = f"{type(exc).__name__}: {msg}"
-    return " ".join(msg.split())
-
-
 def _worker_name() -> str:
     try:
         from distributed import get_worker
@@ -431,7 +425,7 @@ def _install_exit_hook() -> None:
     import atexit
     import multiprocessing
 
-    from .slaves import exit_without_teardown, fmus_loaded
+    from cosim.slaves.base import exit_without_teardown, fmus_loaded
 
     try:
         from distributed import get_worker
@@ -459,8 +453,8 @@ def run_point(system: Any, point: Mapping[str, Any], *, master: str, metrics: Se
     row: dict[str, Any] = {"run_id": run_id(point), "index": index, **point}
     ex = None
     try:
-        from .registry import registry
-        from .resolve import ComponentResolver, FMUFileResolver, ModelResolver
+        from cosim.registry import registry
+        from cosim.system.resolve import ComponentResolver, FMUFileResolver, ModelResolver
 
         for model, want in (code_hashes or {}).items():
             have = _code_hash(registry.model(model).load())
@@ -475,7 +469,7 @@ def run_point(system: Any, point: Mapping[str, Any], *, master: str, metrics: Se
         resolvers = (ComponentResolver(), FMUFileResolver(), _ShippedResolver(files), ModelResolver())
         observers = []
         if csv_path:
-            from .observers import CSVWriter
+            from cosim.observers.base import CSVWriter
 
             Path(csv_path).parent.mkdir(parents=True, exist_ok=True)
             observers.append(CSVWriter(csv_path))
@@ -490,7 +484,7 @@ def run_point(system: Any, point: Mapping[str, Any], *, master: str, metrics: Se
     except Exception as exc:  # a failing run is a row, never the end of the study
         for m in metrics:
             row.setdefault(m.name, float("nan"))
-        row["status"], row["error"] = "failed", _one_line(exc)
+        row["status"], row["error"] = "failed", one_line(exc, with_type=True)
     finally:
         if ex is not None:
             ex.terminate()
@@ -558,7 +552,7 @@ def _runner_main() -> None:
     """The run process: points in on stdin, rows out on stdout (pickles this package wrote), until EOF."""
     import os
 
-    from .slaves import exit_without_teardown
+    from cosim.slaves.base import exit_without_teardown
 
     inp, out = sys.stdin.buffer, os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     sys.stdout = sys.stderr  # nothing a model prints may corrupt the protocol
@@ -665,7 +659,7 @@ def _read_previous(out: Path, fingerprint: str, ids: set[str]) -> list[dict[str,
     try:
         table = pq.read_table(out)
     except Exception as exc:
-        raise StudyError(f"--resume: cannot read {out}: {_one_line(exc)}") from None
+        raise StudyError(f"--resume: cannot read {out}: {one_line(exc, with_type=True)}") from None
     got = (table.schema.metadata or {}).get(b"cosim.study", b"").decode()
     if got != fingerprint:
         raise StudyError(f"--resume: {out} was written by another study (system, overrides or metrics differ); "
@@ -736,7 +730,7 @@ def connect(address: str, timeout: float = 10.0):
     try:
         return Client(address, timeout=timeout)
     except Exception as exc:
-        raise StudyError(f"cannot reach the Dask scheduler at {address}: {_one_line(exc)}") from None
+        raise StudyError(f"cannot reach the Dask scheduler at {address}: {one_line(exc, with_type=True)}") from None
 
 
 def dashboard_link(client: Any) -> str | None:
@@ -799,7 +793,7 @@ class Study:
                  sampling: str = "monte_carlo", samples: int | None = None, seed: int = 0,
                  overrides: Mapping[str, Any] | None = None, keep: str = "none",
                  runs_dir: str | Path | None = None, name: str = "study", fmu_dir: str | Path | None = None) -> None:
-        from .system import System
+        from cosim.system.system import System
 
         self.system = system if isinstance(system, System) else System.from_toml(system)
         self.name = name
@@ -975,8 +969,8 @@ class Study:
 
     def _prepare_fmus(self, points: Sequence[Mapping[str, Any]]) -> dict[str, tuple[str, str, Path]]:
         """Build (or find in the cache) every FMU the runs need: key -> (sha256, file name, path)."""
-        from .fmucache import fmu_for
-        from .registry import registry
+        from cosim.slaves.cache import fmu_for
+        from cosim.registry import registry
 
         out: dict[str, tuple[str, str, Path]] = {}
         shas: dict[Path, str] = {}
@@ -1007,7 +1001,7 @@ class Study:
         return out
 
     def _code_hashes(self) -> dict[str, str]:
-        from .registry import registry
+        from cosim.registry import registry
 
         return {registry.model(c.model).name: _code_hash(registry.model(c.model).load())
                 for c in self.system.components.values() if c.model is not None}
@@ -1128,7 +1122,7 @@ class Study:
                 except Exception as exc:  # the worker died: not the run's fault, --resume reruns it
                     i, pt = futures[fut]
                     row = {"run_id": run_id(pt), "index": i, **pt, **{m.name: float("nan") for m in self.metrics},
-                           "status": "lost", "error": _one_line(exc), "wall_s": float("nan"), "worker": None}
+                           "status": "lost", "error": one_line(exc, with_type=True), "wall_s": float("nan"), "worker": None}
                 results.add(row)
                 self._count(row)
                 s = self.summary

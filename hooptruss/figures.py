@@ -74,7 +74,7 @@ def compute_series(thermal_stop: float | None = None, attitude_stop: float = 10.
         Stop time of the monolithic-reference runs of Figure 14, physical and
         ``paper_as_written`` (s).
     """
-    from cosim.system import System
+    from cosim.system.system import System
 
     from .paper import paper_system
 

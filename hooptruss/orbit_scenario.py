@@ -38,7 +38,7 @@ from components.kinematics import quat_from_axis_angle, quat_to_euler
 from components.orbit import AU, MU_EARTH, R_EARTH, R_SUN, Orbit, beta_frame_sun
 from components.thermal import Thermal
 from components.thermal_env import periodic_state
-from cosim.system import System
+from cosim.system.system import System
 
 from .paper import SPACECRAFT_CONNECTIONS
 
@@ -147,7 +147,7 @@ def scenario_parameters(beta_deg: float = 0.0, altitude: float = 685e3, u0_deg: 
 def scenario_system(params: dict[str, dict[str, Any]] | None = None, macro_step: float = MACRO_STEP,
                     stop_time: float | None = None, record_every: int = 10,
                     step_multiples: tuple[int, int] | None = None) -> System:
-    """The eclipse scenario as a :class:`~cosim.system.System` (default: one orbit, rounded to 10 s steps).
+    """The eclipse scenario as a :class:`~cosim.system.system.System` (default: one orbit, rounded to 10 s steps).
 
     ``step_multiples = (orbit, thermal)``: the two slow components' step multiples of
     ``macro_step`` (default: orbit every 1 s, thermal every 10 s whatever the base step;

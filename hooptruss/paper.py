@@ -28,7 +28,7 @@ from typing import Any, Mapping
 
 from components.spacecraft import T_INITIAL
 from cosim.errors import ConfigurationError
-from cosim.system import System
+from cosim.system.system import System
 
 __all__ = ["paper_system", "PAPER_CONNECTIONS", "SPACECRAFT_CONNECTIONS", "PAPER_ORDER", "SHARED"]
 
@@ -94,7 +94,7 @@ def paper_system(macro_step: float = 1e-3, stop_time: float = 10.0, algorithm: s
         override of a shared parameter that disagrees with another component's
         is a :class:`~cosim.errors.ConfigurationError`.
     record, record_every
-        What to record (see :class:`cosim.system.System`).
+        What to record (see :class:`cosim.system.system.System`).
     """
     order = PAPER_ORDER if controller else [c for c in PAPER_ORDER if c != "controller"]
     s = System(stop_time=stop_time, macro_step=macro_step, algorithm=algorithm,

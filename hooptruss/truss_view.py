@@ -17,7 +17,7 @@ class colours (:data:`CLASS_COLORS`, the same in the 3D view, the plots and the
 legend) and the recording's description documents. Per-beam and per-node
 vectors stay logged but are not in the default views.
 
-All are ``extras`` of :class:`cosim.rerun_observer.RerunRecorder`;
+All are ``extras`` of :class:`cosim.observers.rerun.RerunRecorder`;
 :func:`extras_for` picks them for a system from its components' models.
 """
 
@@ -33,7 +33,7 @@ from components.structure.component import StructureModal
 from components.structure.geometry import BEAM_CLASSES, hoop_truss
 from components.thermal import Thermal
 from cosim.registry import registry
-from cosim.rerun_observer import whole_run_axis
+from cosim.observers.rerun import whole_run_axis
 
 __all__ = ["TrussView", "ClassTemperatures", "PaperPanels", "extras_for", "DEFAULT_SCALE", "CLASS_COLORS",
            "AXIS_COLORS", "NAMED_NODES"]

@@ -144,7 +144,7 @@ def paper_run(stop_time: float = 1.0) -> tuple[list[str], np.ndarray]:
     """The paper's controlled run (examples/paper/paper.toml), in process: CSV columns and rows."""
     from pathlib import Path
 
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System.from_toml(Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.toml")
     s.stop_time = stop_time

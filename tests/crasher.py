@@ -9,13 +9,13 @@ import sys
 import textwrap
 from pathlib import Path
 
-from cosim.observers import Observer
+from cosim.observers.base import Observer
 
 ROOT = Path(__file__).resolve().parent.parent
 
 #: a component that integrates its input and crashes on purpose at ``t_crash``
 CRASHER = '''
-"""Integrates its input and crashes on purpose at t_crash (tests of cosim.isolation only)."""
+"""Integrates its input and crashes on purpose at t_crash (tests of cosim.slaves.isolation only)."""
 import ctypes
 import os
 import time

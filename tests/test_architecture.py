@@ -88,9 +88,9 @@ def _top(m: str) -> str:
 
 
 def test_the_graph_is_read():
-    assert "cosim.system" in GRAPH and "hooptruss.paper" in GRAPH
-    assert "cosim.system" in GRAPH["hooptruss.paper"]
-    assert "components.base" in GRAPH["cosim.slaves"]
+    assert "cosim.system.system" in GRAPH and "hooptruss.paper" in GRAPH
+    assert "cosim.system.system" in GRAPH["hooptruss.paper"]
+    assert "components.base" in GRAPH["cosim.slaves.base"]
 
 
 @pytest.mark.parametrize("layer", ["cosim", "fmus"])

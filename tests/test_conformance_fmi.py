@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.cli import main as cosim_main
-from cosim.slaves import FMUSlave
+from cosim.cli.main import main as cosim_main
+from cosim.slaves.base import FMUSlave
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +69,7 @@ def test_termination_request_ends_the_run_normally(types_fmu, tmp_path, capsys):
 
 # ---------------------------------------------------------------- 13.4 types, 13.5 start values
 def _types_system(types_fmu, **kw):
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System(stop_time=0.3, macro_step=0.1, **kw)
     s.add("a", fmu=types_fmu)
@@ -78,7 +78,7 @@ def _types_system(types_fmu, **kw):
 
 
 def test_enumeration_and_string_outputs_are_recorded(types_fmu, tmp_path):
-    from cosim.observers import CSVWriter
+    from cosim.observers.base import CSVWriter
 
     s = _types_system(types_fmu)
     out = tmp_path / "t.csv"
@@ -128,7 +128,7 @@ def test_integer_and_boolean_to_real_need_an_explicit_conversion(types_fmu):
 
 
 def test_convert_key_in_a_system_file(types_fmu, tmp_path):
-    from cosim.system import System
+    from cosim.system.system import System
 
     toml = tmp_path / "c.toml"
     toml.write_text(f'[system]\nstop_time = 0.2\nmacro_step = 0.1\n[components.a]\nfmu = "{types_fmu}"\n'
@@ -141,7 +141,7 @@ def test_convert_key_in_a_system_file(types_fmu, tmp_path):
 
 def test_a_variable_without_unit_connects_to_one_with_a_unit(types_fmu, c_fmu):
     """FMI: no unit means not declared (not dimensionless): compatible with any unit."""
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System(stop_time=0.2, macro_step=0.1)
     s.add("lag", fmu=c_fmu, parameters={"y0": 2.0})
@@ -153,7 +153,7 @@ def test_a_variable_without_unit_connects_to_one_with_a_unit(types_fmu, c_fmu):
 
 
 def test_start_values_on_inputs_and_approx_variables(types_fmu):
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System(stop_time=0.1, macro_step=0.1)
     s.add("m", fmu=types_fmu, parameters={"u": 0.5, "x": 2.0, "i_in": 1})  # input, initial="approx", input
@@ -164,7 +164,7 @@ def test_start_values_on_inputs_and_approx_variables(types_fmu):
 
 def test_start_value_outside_min_max_is_an_error(types_fmu):
     from cosim.errors import ConfigurationError
-    from cosim.system import System
+    from cosim.system.system import System
 
     for name, value, rng in (("k", 11.0, r"\[0, 10\]"), ("n", -1, r"\[0, 5\]")):
         s = System(stop_time=0.1, macro_step=0.1)

@@ -1,11 +1,11 @@
 """The CSV writer's number format (issue 12, item 3): compiled formatting, every double back bit for bit.
 
-* :func:`cosim.observers.format_block` (orjson, and the ``repr`` fallback) against every reader we
+* :func:`cosim.observers.base.format_block` (orjson, and the ``repr`` fallback) against every reader we
   care about (Python ``float`` through the :mod:`csv` module, ``numpy.loadtxt``, pandas): a
   hypothesis property over all finite doubles, compared as bit patterns (so -0.0 and subnormals
   count), and the edge values by name;
 * the CSV of a real run (the paper system, FMU and in-process masters) read back equals the
-  :class:`~cosim.execution.RunResult` bit for bit;
+  :class:`~cosim.core.execution.RunResult` bit for bit;
 * the blocks: a block of ``flush_every`` rows is on disk (and :attr:`saved_until` says so)
   before the next is complete; String columns after the numbers; no orjson or a non-finite value:
   the ``repr`` path, same values.
@@ -26,8 +26,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import cosim.observers as observers
-from cosim.observers import CSVWriter, format_block
+import cosim.observers.base as observers
+from cosim.observers.base import CSVWriter, format_block
 
 PAPER = Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.toml"
 
@@ -161,7 +161,7 @@ def test_without_orjson_the_writer_writes_the_same_doubles(tmp_path, monkeypatch
 def test_csv_of_a_real_run_reads_back_as_the_run_result_bit_for_bit(tmp_path, master):
     """The paper system (489 columns, zeros, integers, tiny and large values), 60 ms: the file
     read back by every reader equals the RunResult's time and values, bit for bit."""
-    from cosim.system import System
+    from cosim.system.system import System
 
     s = System.from_toml(PAPER)
     s.stop_time = 0.06

@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from cosim.portdoc import sync_readme
+from cosim.cli.portdoc import sync_readme
 
 ROOT = Path(__file__).resolve().parent.parent
 

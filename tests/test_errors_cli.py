@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 
 from components.base import Component, input_port, output_port
-from cosim.cli import main as cosim_main
+from cosim.cli.main import main as cosim_main
 from cosim.errors import ConfigurationError, Interrupted, SlaveStepError
-from cosim.observers import CSVWriter
-from cosim.rerun_observer import RerunRecorder
-from cosim.rrd import read_scalars
-from cosim.system import System
+from cosim.observers.base import CSVWriter
+from cosim.observers.rerun import RerunRecorder
+from cosim.observers.rrd import read_scalars
+from cosim.system.system import System
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -271,8 +271,8 @@ def test_fmu_rejects_bad_parameter_and_keeps_working(tmp_path):
     import gc
 
     from cosim.errors import FMUError
-    from cosim.fmucache import fmu_for
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.cache import fmu_for
+    from cosim.slaves.base import FMUSlave
 
     for _ in range(3):
         s = FMUSlave("m", fmu_for("CoupledMass"))
@@ -301,7 +301,7 @@ def test_bad_parameter_values_both_masters(tmp_path, capsys, params, message, ma
 
 def test_boolean_parameter_rejects_strings(c_fmu, tmp_path):
     from cosim.errors import FMUError
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     s = FMUSlave("lag", c_fmu)
     s.setup(0.0, 1.0)

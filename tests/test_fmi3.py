@@ -1,4 +1,4 @@
-"""FMI 3.0 co-simulation import (cosim.fmi3) with an FMU of our own (tests/data/fmi3, C, compiled
+"""FMI 3.0 co-simulation import (cosim.slaves.fmi3) with an FMU of our own (tests/data/fmi3, C, compiled
 here with gcc against fmpy's FMI 3 headers): every FMI 3 type, direct feedthrough, arrays, a
 termination request, start values with min/max, FMU state; and the same run in fmpy."""
 
@@ -14,9 +14,9 @@ import pytest
 
 from components.base import Component, output_port, parameter
 from cosim.errors import ConfigurationError, FMUError
-from cosim.fmi3 import FMU3Slave, element_names, fmi_version, open_fmu
-from cosim.slaves import FMUSlave
-from cosim.system import System
+from cosim.slaves.fmi3 import FMU3Slave, element_names, fmi_version, open_fmu
+from cosim.slaves.base import FMUSlave
+from cosim.system.system import System
 
 from .fmi3_fixtures import compile_alltypes, have_gcc, pack, variant
 
@@ -470,7 +470,7 @@ def test_fmi3_fmu_state_save_restore_reruns_identically(exported):
 
 @needs_pythonfmu3
 def test_cosim_build_fmi3_and_run_with_fmu_dir(tmp_path):
-    from cosim.cli import main as cosim_main
+    from cosim.cli.main import main as cosim_main
 
     assert cosim_main(["build", "--fmi", "3", "--out", str(tmp_path), "--model", "CoupledMass"]) == 0
     assert fmi_version(tmp_path / "CoupledMass.fmu") == "3.0"

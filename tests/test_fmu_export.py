@@ -13,8 +13,8 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from cosim.cli import main as cosim_main
-from cosim.slaves import FMUSlave
+from cosim.cli.main import main as cosim_main
+from cosim.slaves.base import FMUSlave
 
 from .conftest import simulate_in_subprocess
 
@@ -123,7 +123,7 @@ def test_fmus_run_without_our_package(built, tmp_path):
     """
     import numpy
 
-    from cosim.fmucache import fmu_for
+    from cosim.slaves.cache import fmu_for
     from hooptruss.catalog import CATALOG
 
     site = Path(numpy.__file__).resolve().parent.parent
@@ -191,7 +191,7 @@ def test_fmu_rejects_bad_parameter_with_its_message(built):
 @pytest.mark.parametrize("model", ["CoupledMass", "Thermal", "Structure", "Attitude", "SlidingModeController",
                                    "PDController", "Orbit", "Wheels"])
 def test_every_catalogued_fmu_validates_clean(model):
-    from cosim.fmucache import fmu_for
+    from cosim.slaves.cache import fmu_for
     from cosim.registry import registry
 
     fmu = fmu_for(model)

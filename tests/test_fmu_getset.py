@@ -280,7 +280,7 @@ def test_outputs_read_in_initialization_mode_follow_the_inputs_set(mixed_fmu):
 def test_master_errors_name_the_slave_the_call_and_the_status(c_fmu, mixed_fmu):
     """The master's raw get/set path: a bad status, an error the FMU logged, a slave not instantiated."""
     from cosim.errors import FMUError
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     lag = FMUSlave("lag", c_fmu)
     write = lag.writer(["y"])  # an output: the C FMU answers fmi2Error

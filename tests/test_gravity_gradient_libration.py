@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 
 from components.kinematics import quat_to_dcm
 from components.orbit import MU_EARTH, R_EARTH
-from cosim.system import System
+from cosim.system.system import System
 
 JX, JY, JZ = 100.0, 120.0, 40.0
 

@@ -24,8 +24,8 @@ from hypothesis import strategies as st
 
 from components.base import Component, input_port, output_port
 from cosim.errors import ArgumentTypeError, ConfigurationError, CosimError, ExecutionClosed
-from cosim.observers import CSVWriter
-from cosim.system import MAX_SYSTEM_FILE_BYTES, System
+from cosim.observers.base import CSVWriter
+from cosim.system.system import MAX_SYSTEM_FILE_BYTES, System
 
 ROOT = Path(__file__).resolve().parent.parent
 OSC = ROOT / "examples" / "oscillator.toml"
@@ -422,7 +422,7 @@ def test_csv_round_trips_any_name_and_value(tmp_path_factory, names, values, tex
 # ----------------------------------------------------------------------------- recording flush
 def test_sigkill_mid_run_leaves_the_time_series_up_to_the_last_batch(osc, tmp_path):
     """The recorder flushes every 2000 rows (or 2 s): a SIGKILL loses at most the last batch."""
-    from cosim.rrd import read_scalars
+    from cosim.observers.rrd import read_scalars
 
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
@@ -540,7 +540,7 @@ def test_run_without_table_keeps_no_rows_but_feeds_the_observers(tmp_path):
 
 
 def test_order_object_listing_a_slave_twice_is_refused():
-    from cosim.algorithms import GaussSeidel
+    from cosim.algorithms.base import GaussSeidel
 
     s = _pair(algorithm=GaussSeidel(order=["m", "g", "m"]))
     with pytest.raises(ConfigurationError, match=r"order lists \['m'\] more than once"):

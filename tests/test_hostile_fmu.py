@@ -81,7 +81,7 @@ def lag_binary(tmp_path_factory) -> Path:
 def test_unsafe_model_identifier_is_refused_before_loading(tmp_path, ident):
     md = BASE_MD.replace('modelIdentifier="lag"', f'modelIdentifier="{ident}"')
     p = _fmu_with(tmp_path, "Evil.fmu", md)
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     with pytest.raises(FMUError, match=r"slave 'e'.*modelIdentifier .* is not a C identifier") as exc:
         FMUSlave("e", p)  # the library is opened only in setup(): refusing here opens nothing
@@ -90,7 +90,7 @@ def test_unsafe_model_identifier_is_refused_before_loading(tmp_path, ident):
 
 def test_model_identifier_with_nul_is_refused(tmp_path):
     md = BASE_MD.replace('modelIdentifier="lag"', 'modelIdentifier="lag&#0;x"')
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     with pytest.raises(FMUError, match=r"slave 'e'") as exc:
         FMUSlave("e", _fmu_with(tmp_path, "Nul.fmu", md))
@@ -113,7 +113,7 @@ def _symlink(name: str, target: str) -> tuple[zipfile.ZipInfo, bytes]:
     ("link", "is a symbolic link"),
 ])
 def test_unsafe_entries_are_refused_and_nothing_is_written(tmp_path, private_tmp, lag_binary, entry, why):
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     if entry == "link":
         infos = [_symlink("resources/link", "/etc/passwd")]
@@ -129,7 +129,7 @@ def test_unsafe_entries_are_refused_and_nothing_is_written(tmp_path, private_tmp
 
 
 def test_zip_bomb_is_refused_by_ratio(tmp_path, private_tmp, lag_binary):
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     p = _fmu_with(tmp_path, "Bomb.fmu", extra={"resources/zeros.bin": bytes(64 * 1024**2)}, binary=lag_binary)
     assert p.stat().st_size < 1024**2  # 64 MiB of zeros deflate to about 64 kB
@@ -140,7 +140,7 @@ def test_zip_bomb_is_refused_by_ratio(tmp_path, private_tmp, lag_binary):
 
 
 def test_total_size_limit_is_configurable(tmp_path, private_tmp, lag_binary, monkeypatch):
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     p = _fmu_with(tmp_path, "Big.fmu", extra={"resources/noise.bin": os.urandom(3 * 1024**2)}, binary=lag_binary)
     monkeypatch.setenv("COSIM_FMU_MAX_EXTRACT", "2M")
@@ -160,7 +160,7 @@ def test_total_size_limit_is_configurable(tmp_path, private_tmp, lag_binary, mon
 def test_headers_that_lie_about_sizes_are_caught(tmp_path, private_tmp):
     """An entry whose local data is longer than its declared size: zipfile stops at the declared
     size and the CRC check fails, a one-line error, folder removed."""
-    from cosim.fmuarchive import safe_extract
+    from cosim.slaves.archive import safe_extract
 
     p = tmp_path / "Lie.fmu"
     with zipfile.ZipFile(p, "w", zipfile.ZIP_STORED) as z:
@@ -188,7 +188,7 @@ import resource, signal, sys
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 resource.setrlimit(resource.RLIMIT_FSIZE, (256 * 1024, 256 * 1024))
 from cosim.errors import FMUError
-from cosim.slaves import FMUSlave
+from cosim.slaves.base import FMUSlave
 try:
     FMUSlave("f", {str(fmu)!r}).setup(0.0, 1.0)
 except FMUError as exc:
@@ -205,7 +205,7 @@ sys.exit(0)
 
 
 def test_failed_load_restores_cwd_and_removes_its_folder(tmp_path, private_tmp):
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     p = _fmu_with(tmp_path, "Broken.fmu", binary=b"\x7fELF this is not a shared library")
     cwd = os.getcwd()
@@ -217,7 +217,7 @@ def test_failed_load_restores_cwd_and_removes_its_folder(tmp_path, private_tmp):
 
 
 def test_not_a_file_and_missing_description(tmp_path):
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     d = tmp_path / "Dir.fmu"
     d.mkdir()
@@ -253,7 +253,7 @@ _SV_U = 'name="u" valueReference="1"'
      r"variable 'y0' and 'k' share the Real valueReference 0 \(aliases\) but declare different start values"),
 ])
 def test_invalid_model_descriptions(tmp_path, old, new, match):
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     md = BASE_MD.replace(old, new, 1)
     assert md != BASE_MD
@@ -265,7 +265,7 @@ def test_invalid_model_descriptions(tmp_path, old, new, match):
 def test_legal_aliases_and_shared_references_across_types(tmp_path):
     """FMI 2.0: a valueReference is unique per base type except for aliases (identical values);
     the same number on variables of different base types is legal too."""
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     md = (BASE_MD
           .replace('name="y0" valueReference="9"', 'name="y0" valueReference="2"')  # alias of the output y
@@ -278,7 +278,7 @@ def test_legal_aliases_and_shared_references_across_types(tmp_path):
 
 
 def test_unknown_element_names_in_parameters(tmp_path, c_fmu):
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     s = FMUSlave("s", c_fmu)
     s.setup(0.0, 1.0)
@@ -403,8 +403,8 @@ _STATE_CASES = [
 
 
 def _slave_after_steps(model, structural, inputs, steps=4, h=0.05):
-    from cosim.fmucache import fmu_for
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.cache import fmu_for
+    from cosim.slaves.base import FMUSlave
 
     s = FMUSlave("s", fmu_for(model, structural))
     s.setup(0.0, 10.0)
@@ -420,7 +420,7 @@ def _slave_after_steps(model, structural, inputs, steps=4, h=0.05):
 def test_every_component_state_round_trips_through_its_fmu_bit_for_bit(model, structural, inputs):
     """fmi2SerializeFMUstate -> fmi2DeSerializeFMUstate -> fmi2SetFMUstate: the serialised bytes
     come back identical, and stepping on from the restored state gives the very same outputs."""
-    from cosim.fmucache import structural_key
+    from cosim.slaves.cache import structural_key
     from cosim.registry import registry
 
     s = _slave_after_steps(model, structural, inputs)
@@ -514,7 +514,7 @@ def cache(tmp_path, monkeypatch) -> Path:
 
 
 def test_empty_cache_variable_is_refused_and_builds_nothing_here(tmp_path, monkeypatch):
-    from cosim.fmucache import fmu_for
+    from cosim.slaves.cache import fmu_for
 
     monkeypatch.setenv("COSIM_FMU_CACHE", "")
     monkeypatch.chdir(tmp_path)
@@ -525,7 +525,7 @@ def test_empty_cache_variable_is_refused_and_builds_nothing_here(tmp_path, monke
 
 
 def test_cache_that_is_a_file_or_cannot_be_created(tmp_path, monkeypatch):
-    from cosim.fmucache import fmu_for
+    from cosim.slaves.cache import fmu_for
 
     f = tmp_path / "file"
     f.write_text("x")
@@ -544,7 +544,7 @@ def test_cache_that_is_a_file_or_cannot_be_created(tmp_path, monkeypatch):
 
 def test_full_cache_disk_is_one_line_and_leaves_no_partial_entry(cache, monkeypatch):
     import fmus.adapter
-    from cosim.fmucache import fmu_for
+    from cosim.slaves.cache import fmu_for
 
     def full(cls, out_dir, *a, fmu_name=None, **kw):
         (Path(out_dir) / fmu_name).write_bytes(b"PK partial")
@@ -558,7 +558,7 @@ def test_full_cache_disk_is_one_line_and_leaves_no_partial_entry(cache, monkeypa
 
 def test_built_fmu_without_binaries_is_not_cached(cache, monkeypatch):
     import fmus.adapter
-    from cosim.fmucache import fmu_for
+    from cosim.slaves.cache import fmu_for
 
     class NoBinaries:
         @staticmethod
@@ -576,7 +576,7 @@ def test_built_fmu_without_binaries_is_not_cached(cache, monkeypatch):
 
 @pytest.mark.parametrize("damage", ["truncate", "flip", "no hash"])
 def test_broken_cache_entry_is_rebuilt_with_a_notice(cache, capsys, damage):
-    from cosim.fmucache import fmu_for, verify_entry
+    from cosim.slaves.cache import fmu_for, verify_entry
 
     p = fmu_for("CoupledMass")
     digest = p.with_name(p.name + ".sha256")
@@ -602,14 +602,14 @@ def test_broken_cache_entry_is_rebuilt_with_a_notice(cache, capsys, damage):
 def test_build_after_loading_a_pythonfmu_fmu_has_binaries(tmp_path, monkeypatch):
     """The FMU's private pythonfmu copy (no binaries) is on sys.path and imported first:
     a later build still uses the installed pythonfmu. In a child process (fmpy loads the FMU)."""
-    from cosim.fmucache import fmu_for
+    from cosim.slaves.cache import fmu_for
 
     monkeypatch.setenv("COSIM_FMU_CACHE", str(tmp_path / "a"))
     first = fmu_for("CoupledMass")  # built here; the child only loads it
     code = f"""
 import os, sys
 first = {str(first)!r}
-from cosim.fmucache import fmu_for
+from cosim.slaves.cache import fmu_for
 assert "pythonfmu" not in sys.modules
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
@@ -666,7 +666,7 @@ def test_structure_size_bounds():
 @given(st.integers(3, 256))
 def test_equal_structural_values_share_one_cache_key(n):
     from components.structure.component import StructureModal
-    from cosim.fmucache import structural_key
+    from cosim.slaves.cache import structural_key
 
     keys = {json.dumps(structural_key(StructureModal, s), sort_keys=True)
             for s in ({"n_bays": n}, {"n_bays": np.int64(n)}, {"n_bays": np.int32(n), "n_modes": 3})}
@@ -677,7 +677,7 @@ def test_equal_structural_values_share_one_cache_key(n):
 
 def test_structural_element_names_are_refused():
     from components.structure.component import StructureModal
-    from cosim.fmucache import structural_key
+    from cosim.slaves.cache import structural_key
 
     with pytest.raises(ComponentError, match=r"'n_bays\[1\]' is not a structural parameter.*set whole"):
         structural_key(StructureModal, {"n_bays[1]": 16})
@@ -690,7 +690,7 @@ def test_structural_element_names_are_refused():
 ])
 def test_parameter_elements_are_one_based_and_checked(key, match):
     from components.structure.component import StructureModal
-    from cosim.slaves import InProcessSlave
+    from cosim.slaves.base import InProcessSlave
 
     c = StructureModal(n_bays=3, n_modes=2)
     before = c.get("hub_inertia").copy()
@@ -794,7 +794,7 @@ def test_empty_cache_variable_through_the_cli(tmp_path):
 
 def test_concurrent_builders_leave_one_verified_entry(tmp_path):
     """Three processes ask for the same missing entry at once: one builds, all get an intact FMU."""
-    code = "from cosim.fmucache import fmu_for, verify_entry; p = fmu_for('CoupledMass'); " \
+    code = "from cosim.slaves.cache import fmu_for, verify_entry; p = fmu_for('CoupledMass'); " \
            "assert verify_entry(p) is None; print(p)"
     env = dict(os.environ, PYTHONPATH=str(ROOT), COSIM_FMU_CACHE=str(tmp_path / "c"))
     procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -812,7 +812,7 @@ def test_concurrent_builders_leave_one_verified_entry(tmp_path):
 
 def test_entity_expansion_bomb_in_the_model_description(tmp_path):
     """A 'billion laughs' modelDescription.xml: refused by the XML parser's amplification limit."""
-    from cosim.slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     ents = '<!DOCTYPE m [<!ENTITY l0 "lollollollollollollollollollol">' + "".join(
         f'<!ENTITY l{i} "{("&l%d;" % (i - 1)) * 10}">' for i in range(1, 10)) + "]>"

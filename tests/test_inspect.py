@@ -1,4 +1,4 @@
-"""``cosim inspect FMU|SYSTEM`` (cosim.describe): FMI 2 and FMI 3 FMUs, system files, and its errors."""
+"""``cosim inspect FMU|SYSTEM`` (cosim.cli.describe): FMI 2 and FMI 3 FMUs, system files, and its errors."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cli import main as cosim_main
+from cosim.cli.main import main as cosim_main
 
 from .fmi3_fixtures import compile_alltypes, have_gcc, pack, variant
 

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from cosim.errors import Interrupted
-from cosim.rerun_observer import RerunRecorder
-from cosim.rrd import read_scalars
-from cosim.system import System
+from cosim.observers.rerun import RerunRecorder
+from cosim.observers.rrd import read_scalars
+from cosim.system.system import System
 
 
 def _oscillator(stop_time: float = 1.0) -> System:

@@ -1,4 +1,4 @@
-"""Crash isolation: FMU slaves in worker processes (cosim.isolation).
+"""Crash isolation: FMU slaves in worker processes (cosim.slaves.isolation).
 
 Proofs: an isolated run gives bit-identical results to the same FMUs loaded in
 process (Jacobi, Gauss-Seidel, multi-rate, state save/restore); an FMU that
@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.isolation import IsolatedSlave, SlaveDied
-from cosim.rrd import read_scalars
-from cosim.system import System
+from cosim.slaves.isolation import IsolatedSlave, SlaveDied
+from cosim.observers.rrd import read_scalars
+from cosim.system.system import System
 
 from .crasher import KillWorkerAt, build_crasher_fmu, crash_system_file
 
@@ -217,7 +217,7 @@ def test_a_set_up_error_reads_the_same_isolated(tmp_path):
 def test_an_isolated_master_never_loads_an_fmu_binary():
     """So pythonfmu's teardown (which can abort at exit) never runs in the master: workers leave with os._exit."""
     code = ("import sys; sys.path.insert(0, 'examples'); import oscillator as o; "
-            "from cosim.slaves import fmus_loaded; "
+            "from cosim.slaves.base import fmus_loaded; "
             "ex = o.make_system(stop_time=0.05).build(master='fmu', isolate=True); r = ex.run(); ex.terminate(); "
             "print(r.steps, fmus_loaded())")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240, cwd=ROOT,

@@ -34,7 +34,7 @@ CHILD = '''
 import os, sys
 import numpy as np
 sys.path.insert(0, {bench!r})
-from cosim.system import System
+from cosim.system.system import System
 from libcosim_run import LibcosimRun
 
 s = System.from_toml({toml!r})

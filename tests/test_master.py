@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from components.base import Component, input_port, output_port
-from cosim.cli import main as cosim_main
-from cosim.algorithms import graph_order
-from cosim.execution import Link
-from cosim.system import System
+from cosim.cli.main import main as cosim_main
+from cosim.algorithms.base import graph_order
+from cosim.core.execution import Link
+from cosim.system.system import System
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "examples"))
 import oscillator as osc  # noqa: E402  (the example master script)
@@ -166,7 +166,7 @@ def test_vector_element_connection(c_fmu):
 def test_progress_bar_only_on_a_terminal():
     import io
 
-    from cosim.observers import ProgressBar
+    from cosim.observers.base import ProgressBar
 
     class Tty(io.StringIO):
         def isatty(self):

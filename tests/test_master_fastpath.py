@@ -3,7 +3,7 @@
 * in-process readers (slices, reused transfer buffers) against an independent
   gather of the port values;
 * a direct port-to-port transfer against the master's read-then-write;
-* the built-in algorithms' step plan (:meth:`cosim.execution.Execution.plan`)
+* the built-in algorithms' step plan (:meth:`cosim.core.execution.Execution.plan`)
   against an algorithm written with the generic ``due`` / ``transfer_to`` /
   ``step_slave`` calls, and with direct transfers switched off;
 * an algorithm object shared by two builds stepping in turn.
@@ -17,9 +17,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from components.base import Component, element_name, input_port, output_port, split_element
-from cosim.algorithms import Algorithm, GaussSeidel
-from cosim.slaves import InProcessSlave
-from cosim.system import System
+from cosim.algorithms.base import Algorithm, GaussSeidel
+from cosim.slaves.base import InProcessSlave
+from cosim.system.system import System
 
 from pathlib import Path
 
@@ -202,8 +202,8 @@ def test_algorithm_object_shared_by_two_builds(order):
 def test_csv_and_rerun_report_the_same_saved_time(tmp_path):
     """Both outputs hold rows up to the same master time, and say so with the same float (at
     t = 9 ms, t * 1e9 / 1e9 != t: the CLI then named the two files in two clauses)."""
-    from cosim.observers import CSVWriter
-    from cosim.rerun_observer import RerunRecorder
+    from cosim.observers.base import CSVWriter
+    from cosim.observers.rerun import RerunRecorder
 
     assert round(9 * 1e-3 * 1e9) / 1e9 != 9 * 1e-3  # the case this test is about
     s = System(stop_time=0.009, macro_step=1e-3)
@@ -219,7 +219,7 @@ def test_csv_and_rerun_report_the_same_saved_time(tmp_path):
 def test_one_write_per_target_equals_one_per_link_with_fmus(algorithm, monkeypatch):
     """FMU slaves: attitude's inputs from structure and controller set in one fmi2SetReal per
     step, the same values as one set per link; and FMU = in-process bit for bit."""
-    from cosim.execution import Execution
+    from cosim.core.execution import Execution
 
     def run(master):
         s = System.from_toml(PAPER)
@@ -245,7 +245,7 @@ def test_multirate_slave_published_in_one_read(monkeypatch):
     """Thermal (every 10 steps) is read by structure and by the recorder: one read per publish,
     the same values as a read per reader (FMU slaves; in process the values are checked by
     test_master's multi-rate tests against the hold semantics)."""
-    from cosim.execution import Execution
+    from cosim.core.execution import Execution
 
     def run():
         s = System.from_toml(PAPER)

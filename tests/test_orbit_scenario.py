@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.system import System
+from cosim.system.system import System
 from hooptruss.orbit_scenario import (MACRO_STEP, orbit_controller_gains, orbit_margins, scenario_parameters,
                                       scenario_system)
 

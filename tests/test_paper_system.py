@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.cli import main as cosim_main
+from cosim.cli.main import main as cosim_main
 from hooptruss.paper import paper_system
-from cosim.rrd import read_entities, read_scalars
-from cosim.system import System
+from cosim.observers.rrd import read_entities, read_scalars
+from cosim.system.system import System
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_TOML = ROOT / "examples" / "paper" / "paper.toml"
@@ -75,7 +75,7 @@ def test_recording_has_every_coupled_signal_and_the_3d_truss(tmp_path, capsys):
 
 def test_each_fmu_runs_alone_under_fmpy_with_inputs_from_csv(tmp_path):
     """fmpy.simulate_fmu drives each FMU alone from the inputs the co-simulation gave it."""
-    from cosim.fmucache import fmu_for
+    from cosim.slaves.cache import fmu_for
 
     from .conftest import simulate_in_subprocess
 

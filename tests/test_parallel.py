@@ -1,4 +1,4 @@
-"""Process-parallel Jacobi: the steps of isolated FMU slaves overlap (cosim.isolation, cosim.algorithms).
+"""Process-parallel Jacobi: the steps of isolated FMU slaves overlap (cosim.slaves.isolation, cosim.algorithms.base).
 
 Proofs: a parallel run gives bit-identical tables and step counts to the serial
 Jacobi run of the same FMUs, in process and isolated (the oscillator, single-
@@ -25,10 +25,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.algorithms import GaussSeidel, Jacobi
+from cosim.algorithms.base import GaussSeidel, Jacobi
 from cosim.errors import ConfigurationError
-from cosim.isolation import IsolatedSlave, SlaveDied
-from cosim.system import System
+from cosim.slaves.isolation import IsolatedSlave, SlaveDied
+from cosim.system.system import System
 
 from .crasher import KillWorkerAt, build_crasher_fmu, crash_system_file
 
@@ -300,7 +300,7 @@ def test_an_overlapped_slave_outside_a_parallel_run_waits_as_before():
 
 
 def test_one_ctrl_c_ends_a_parallel_run_between_steps_with_its_rows_saved(tmp_path):
-    """SIGINT once: the run stops at a macro step (cosim.signals), exit 130, one line, the CSV a prefix of the full run."""
+    """SIGINT once: the run stops at a macro step (cosim.core.signals), exit 130, one line, the CSV a prefix of the full run."""
     csv = tmp_path / "out.csv"
     proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(ROOT / "examples" / "oscillator.toml"),
                              "--algorithm", "jacobi", "--parallel", "--stop-time", "1000", "--quiet",

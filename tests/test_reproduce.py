@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from cosim.cli import main as cosim_main
+from cosim.cli.main import main as cosim_main
 from hooptruss.reproduce import SECTIONS
 from hooptruss.reproduce.driver import DEFAULT_JSON, DEFAULT_REPORT, render_markdown, run_sections
 

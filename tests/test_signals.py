@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.rrd import read_scalars
-from cosim.signals import deferral, deferred
+from cosim.observers.rrd import read_scalars
+from cosim.core.signals import deferral, deferred
 
 ROOT = Path(__file__).resolve().parent.parent
 OSC = ROOT / "examples" / "oscillator.toml"

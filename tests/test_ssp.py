@@ -1,4 +1,4 @@
-"""SSP 1.0 import and export (cosim.ssp): round trips bit for bit, the SSP schemas, fmpy's SSP
+"""SSP 1.0 import and export (cosim.system.ssp): round trips bit for bit, the SSP schemas, fmpy's SSP
 reader, an archive written by hand the way other tools write them, nested systems, hostile
 archives (all in one bounded subprocess)."""
 
@@ -24,8 +24,8 @@ from lxml import etree
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cosim.ssp import NS, SSPError, archive_path, format_double, identifier, read_ssp, validate, write_ssp
-from cosim.system import System
+from cosim.system.ssp import NS, SSPError, archive_path, format_double, identifier, read_ssp, validate, write_ssp
+from cosim.system.system import System
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "examples" / "paper" / "paper.toml"
@@ -150,7 +150,7 @@ def test_export_is_reproducible(tmp_path):
 
 def test_cli_export_then_run(tmp_path, capsys):
     """The documented commands: `cosim export-ssp` then `cosim run x.ssp` give the CSV of the TOML run."""
-    from cosim.cli import main
+    from cosim.cli.main import main
 
     a, b, ssp = tmp_path / "a.csv", tmp_path / "b.csv", tmp_path / "sub" / "osc.ssp"
     assert main(["export-ssp", str(OSC), "-o", str(ssp)]) == 0
@@ -432,7 +432,7 @@ def test_nested_system_flattens_to_the_same_run(c_fmu, tmp_path):
 
 def test_damaged_extracted_fmu_is_replaced(c_fmu, tmp_path):
     """The extracted FMU is content-addressed; a damaged copy in the cache is written again."""
-    from cosim.fmucache import cache_dir
+    from cosim.slaves.cache import cache_dir
 
     arc = _archive(tmp_path / "chain.ssp", _flat_ssd(), c_fmu)
     fmu = read_ssp(arc).components["Lag_1"].fmu
@@ -577,7 +577,7 @@ def _hostile_cases(tmp: Path, c_fmu: Path) -> dict[str, tuple[Path, str]]:
 
 _BATCH = """
 import contextlib, io, json, os, sys
-from cosim.cli import main
+from cosim.cli.main import main
 out = {}
 for name, path in json.loads(sys.argv[1]).items():
     err = io.StringIO()

@@ -66,7 +66,7 @@ def test_reproduce_modal():
 
 # --------------------------------------------------------------------------- cosim modal --spacecraft
 def _cosim(argv, capsys):
-    from cosim.cli import main
+    from cosim.cli.main import main
 
     code = main(list(argv))
     out = capsys.readouterr()
@@ -128,8 +128,8 @@ def test_modal_spacecraft_bad_input_one_line_exit_2(argv, match, capsys):
 
 
 def test_modal_rrd_writes_one_animated_entity_per_mode(tmp_path, capsys, monkeypatch):
-    from cosim.cli import main
-    from cosim.rrd import read_entities
+    from cosim.cli.main import main
+    from cosim.observers.rrd import read_entities
 
     monkeypatch.setenv("RERUN", "on")
     rrd = tmp_path / "modes.rrd"

@@ -18,9 +18,9 @@ pytest.importorskip("distributed")
 pd = pytest.importorskip("pandas")
 pq = pytest.importorskip("pyarrow.parquet")
 
-from cosim.cli import main  # noqa: E402
+from cosim.cli.main import main  # noqa: E402
 from cosim.study import Metric, Study, plot_results, run_id  # noqa: E402
-from cosim.system import System  # noqa: E402
+from cosim.system.system import System  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 OSC = ROOT / "examples" / "oscillator.toml"

@@ -9,7 +9,7 @@ import pytest
 
 from components.oscillator import CoupledMass
 from cosim.study import run_point_isolated, run_process, stop_run_process
-from cosim.system import System
+from cosim.system.system import System
 
 
 class Crasher(CoupledMass):

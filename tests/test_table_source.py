@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from cosim.errors import CosimError
-from cosim.system import System
-from cosim.table import TableSource
+from cosim.system.system import System
+from cosim.slaves.table_source import TableSource
 
 CSV = "time,u,i\n0,0,1\n0.25,1,1\n0.25,2,3\n1,-1,4\n"
 

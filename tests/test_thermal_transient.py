@@ -8,7 +8,7 @@ import numpy as np
 
 from components.structure.geometry import BEAM_CLASSES
 from components.thermal import Thermal, paper_class_betas
-from cosim.system import System
+from cosim.system.system import System
 
 SCENARIO = Path(__file__).resolve().parent.parent / "examples" / "paper" / "thermal_transient.toml"
 

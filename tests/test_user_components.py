@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from cosim.registry import Registry, registry
-from cosim.resolve import ComponentResolver, FMUFileResolver, ModelResolver
-from cosim.system import System
+from cosim.system.resolve import ComponentResolver, FMUFileResolver, ModelResolver
+from cosim.system.system import System
 
 GAIN = '''
 """A first-order lag y' = (k u - y) / tau, exact for held u (a user's component)."""

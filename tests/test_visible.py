@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.cli import main
-from cosim.rrd import read_entities, read_scalars
+from cosim.cli.main import main
+from cosim.observers.rrd import read_entities, read_scalars
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "examples" / "paper" / "paper.toml"
@@ -63,8 +63,8 @@ def test_series_names_carry_units(paper_rrd):
 
 
 def test_generic_blueprint_one_view_per_port_hides_large_vectors():
-    from cosim.rerun_observer import MAX_SERIES_IN_VIEW, RerunRecorder
-    from cosim.system import System
+    from cosim.observers.rerun import MAX_SERIES_IN_VIEW, RerunRecorder
+    from cosim.system.system import System
 
     s = System.from_toml(PAPER)
     ex = s.build(master="inprocess")

@@ -24,7 +24,7 @@ from components.attitude_ext import angular_acceleration_ext
 from components.errors import ParameterError
 from components.kinematics import quat_derivative, quat_to_dcm
 from components.wheels import Wheels, wheel_axes
-from cosim.system import System
+from cosim.system.system import System
 
 
 @pytest.mark.parametrize("n", [3, 4])

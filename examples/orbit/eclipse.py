@@ -71,7 +71,7 @@ def main() -> None:
     kw = {"stop_time": args.stop_time} if args.stop_time else {}
     if args.rrd:
         from cosim.registry import registry
-        from cosim.rerun_observer import RerunRecorder
+        from cosim.observers.rerun import RerunRecorder
 
         # the application's extras, as `cosim run --rrd` adds them: the 3D truss, class temperatures
         observers.append(RerunRecorder(args.rrd, extras=registry.extras_for(scenario_system(params, **kw)),

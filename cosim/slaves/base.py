@@ -26,9 +26,9 @@ import numpy as np
 from components.base import Component, split_element
 from components.errors import ComponentError, CosimError, PortError
 
-from .errors import FMUError, SlaveStepError, TerminationRequested
-from .fmuarchive import C_IDENTIFIER, one_line, read_description, safe_extract, validate_variables
-from .fastfmi import STATUS, Channel, RawFMI2
+from cosim.errors import one_line, FMUError, SlaveStepError, TerminationRequested
+from cosim.slaves.archive import C_IDENTIFIER, read_description, safe_extract, validate_variables
+from cosim.slaves.fastfmi import STATUS, Channel, RawFMI2
 
 __all__ = ["VarInfo", "PortInfo", "Slave", "InProcessSlave", "FMUSlave", "group_ports", "start_value"]
 
@@ -40,7 +40,7 @@ _STATE = {"loaded": False}
 def mark_fmu_loaded(folder: str) -> None:
     """Note that an FMU was extracted to ``folder`` (removed at exit) and its binary is being loaded.
 
-    For slaves of other FMI versions (:mod:`cosim.fmi3`): :func:`exit_without_teardown` then applies.
+    For slaves of other FMI versions (:mod:`cosim.slaves.fmi3`): :func:`exit_without_teardown` then applies.
     """
     _EXTRACTED.append(folder)
     _STATE["loaded"] = True
@@ -191,6 +191,23 @@ class Slave(ABC):
     @abstractmethod
     def do_step(self, t: float, h: float) -> None:
         """Advance from ``t`` to ``t + h``; raise :class:`SlaveStepError` on failure."""
+
+    #: True when :meth:`begin_step` only starts the step and :meth:`finish_step` waits for it
+    #: (a slave in a worker process): an algorithm may then begin the steps of several such
+    #: slaves before finishing any, so they overlap. False: :meth:`begin_step` is the whole step.
+    overlaps_steps: bool = False
+
+    def begin_step(self, t: float, h: float) -> None:
+        """Start the step from ``t`` to ``t + h``; :meth:`finish_step` completes it.
+
+        Between the two calls no other method of this slave may be called. The
+        default steps at once (:meth:`do_step`). A failure may be raised by
+        either call.
+        """
+        self.do_step(t, h)
+
+    def finish_step(self) -> None:
+        """Complete the step started by :meth:`begin_step` (default: nothing left to do)."""
 
     @abstractmethod
     def terminate(self) -> None:
@@ -689,7 +706,7 @@ class FMUSlave(Slave):
             _restore_cwd(cwd)
             self._forget_extracted()
             raise FMUError(f"slave {self.name!r}: cannot load the binary of {self.path} for this platform: "
-                           f"{one_line(exc)}") from None
+                           f"{one_line(exc, limit=300)}") from None
         _restore_cwd(cwd)
         self._call("fmi2Instantiate", self._fmu.instantiate, False, cb, True)
         self._raw = RawFMI2(self._fmu.dll, self._fmu.component)

@@ -9,9 +9,9 @@ time (see :meth:`Execution.publish`).
 
 An :class:`Execution` is made of named records only: :class:`Member` (a slave,
 its step multiple and the parameters to set), :class:`Link` (which scalars of
-one slave drive which of another), and an :class:`~cosim.algorithms.Algorithm`
-object. It does not know :class:`~cosim.system.System`, which builds it
-(:meth:`cosim.system.System.build`), nor how slaves were found.
+one slave drive which of another), and an :class:`~cosim.algorithms.base.Algorithm`
+object. It does not know :class:`~cosim.system.system.System`, which builds it
+(:meth:`cosim.system.system.System.build`), nor how slaves were found.
 """
 
 from __future__ import annotations
@@ -27,11 +27,11 @@ import numpy as np
 
 from components.errors import CosimError
 
-from .algorithms import Algorithm, graph_order
-from .errors import ConfigurationError, ExecutionClosed, Interrupted, NonFiniteError, TerminationRequested
-from .observers import Observer, Table
-from .signals import deferred, signal_name
-from .slaves import Slave
+from cosim.algorithms.base import Algorithm, graph_order
+from cosim.errors import ConfigurationError, ExecutionClosed, Interrupted, NonFiniteError, TerminationRequested
+from cosim.observers.base import Observer, Table
+from cosim.core.signals import deferred, signal_name
+from cosim.slaves.base import Slave
 
 __all__ = ["Execution", "Member", "Link", "RunResult", "DEFAULT_MAX_STEPS", "step_count", "seconds"]
 
@@ -200,7 +200,7 @@ class _Transfer:
     ``seen`` is the source version last moved (``None``: always move, the source
     may have direct feedthrough); ``live`` reads the source's current outputs
     (used at initialisation, before anything is published). A direct transfer
-    (:meth:`cosim.slaves.Slave.direct_transfer`) has no ``read`` nor ``live``:
+    (:meth:`cosim.slaves.base.Slave.direct_transfer`) has no ``read`` nor ``live``:
     ``write()`` moves the values.
     """
 
@@ -281,7 +281,7 @@ class RunResult:
 
 
 class Execution:
-    """A built, checked system ready to run (usually made by :meth:`cosim.system.System.build`).
+    """A built, checked system ready to run (usually made by :meth:`cosim.system.system.System.build`).
 
     Parameters
     ----------
@@ -728,7 +728,7 @@ class Execution:
         self._check_open()
         if self.started:
             return
-        with deferred():  # a signal now must not raise inside an FMU's start-up (cosim.signals)
+        with deferred():  # a signal now must not raise inside an FMU's start-up (cosim.core.signals)
             self._initialize()
 
     def _initialize(self) -> None:
@@ -769,7 +769,7 @@ class Execution:
     def run(self, until_step: int | None = None, raise_errors: bool = True, table: bool = True) -> RunResult:
         """Run from the current step to the stop time (or to base step ``until_step``).
 
-        The results table is an observer (:class:`cosim.observers.Table`) like
+        The results table is an observer (:class:`cosim.observers.base.Table`) like
         the CSV and Rerun ones. Observers are finished whatever happens, so
         results and recordings up to a failure or a Ctrl-C are saved; then the
         error is raised (unless ``raise_errors`` is false, when it is stored in
@@ -820,7 +820,7 @@ class Execution:
         self.started_observers = started
         error: BaseException | None = None
         # SIGINT/SIGTERM/SIGHUP are only noted inside this block and acted on between macro
-        # steps (never inside a slave's code: cosim.signals); observers finish inside it too
+        # steps (never inside a slave's code: cosim.core.signals); observers finish inside it too
         stepping = False
         with deferred() as sig:
             try:

@@ -2,9 +2,9 @@
 
 A system names each member by one of: a component object (``component=``), an
 FMU file (``fmu=``) or a registered model name (``model=``). A *resolver*
-turns such a description into a :class:`cosim.execution.Member` (the slave plus
+turns such a description into a :class:`cosim.core.execution.Member` (the slave plus
 the parameter values still to set), or returns ``None`` when the description
-is not its kind. :class:`cosim.system.System` asks its resolvers in turn
+is not its kind. :class:`cosim.system.system.System` asks its resolvers in turn
 (:data:`DEFAULT_RESOLVERS` unless given), much as libcosim's
 ``model_uri_resolver`` does. The system description itself knows nothing of
 how models are found.
@@ -13,7 +13,7 @@ how models are found.
 * :class:`FMUFileResolver`: any FMI 2.0 or 3.0 co-simulation FMU file, through fmpy.
 * :class:`ModelResolver`: a model name of :data:`cosim.registry.registry`, run
   in process (``master="inprocess"``) or as an FMU built on demand into the
-  content-addressed cache (``master="fmu"``, :mod:`cosim.fmucache`).
+  content-addressed cache (``master="fmu"``, :mod:`cosim.slaves.cache`).
 
 Structural parameters (those that fix port sizes) are consumed here, once: a
 model's go to its constructor (in process) or into the FMU build; what is
@@ -27,10 +27,10 @@ from typing import Any, Protocol, Sequence
 
 from components.errors import ComponentError
 
-from .execution import Member
-from .fmi3 import open_fmu
-from .registry import Registry, registry as _default_registry
-from .slaves import InProcessSlave
+from cosim.core.execution import Member
+from cosim.slaves.fmi3 import open_fmu
+from cosim.registry import Registry, registry as _default_registry
+from cosim.slaves.base import InProcessSlave
 
 __all__ = ["Resolver", "ComponentResolver", "FMUFileResolver", "ModelResolver", "DEFAULT_RESOLVERS",
            "resolve_member"]
@@ -63,7 +63,7 @@ class FMUFileResolver:
     """An FMU file: every parameter is set through FMI."""
 
     def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
-        """A :class:`cosim.slaves.FMUSlave` (FMI 2.0) or :class:`cosim.fmi3.FMU3Slave` (FMI 3.0) of ``spec.fmu``."""
+        """A :class:`cosim.slaves.base.FMUSlave` (FMI 2.0) or :class:`cosim.slaves.fmi3.FMU3Slave` (FMI 3.0) of ``spec.fmu``."""
         if spec.fmu is None:
             return None
         return Member(open_fmu(spec.name, spec.fmu), spec.step_multiple, dict(spec.parameters))
@@ -99,7 +99,7 @@ class ModelResolver:
         if master == "inprocess" or entry.inprocess_only:
             return Member(InProcessSlave(spec.name, cls(instance_name=spec.name, **structural)),
                           spec.step_multiple, rest)
-        from .fmucache import fmu_for
+        from cosim.slaves.cache import fmu_for
 
         return Member(open_fmu(spec.name, fmu_for(entry.name, structural, fmu_dir, cls=cls)),
                       spec.step_multiple, rest)

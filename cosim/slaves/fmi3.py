@@ -1,7 +1,7 @@
 """FMI 3.0 co-simulation FMUs as slaves of the master, through fmpy's FMI 3 layer.
 
-:class:`FMU3Slave` implements the same :class:`cosim.slaves.Slave` interface as
-:class:`cosim.slaves.FMUSlave` (FMI 2.0). :func:`open_fmu` reads an FMU's
+:class:`FMU3Slave` implements the same :class:`cosim.slaves.base.Slave` interface as
+:class:`cosim.slaves.base.FMUSlave` (FMI 2.0). :func:`open_fmu` reads an FMU's
 ``fmiVersion`` and returns the right one.
 
 How FMI 3 maps onto the master's scalar view
@@ -41,9 +41,9 @@ import numpy as np
 
 from components.errors import ComponentError, PortError
 
-from .errors import FMUError, SlaveStepError, TerminationRequested
-from .fmuarchive import C_IDENTIFIER, one_line, read_description, safe_extract
-from .slaves import FMUSlave, PortInfo, Slave, VarInfo, mark_fmu_loaded, start_value
+from cosim.errors import one_line, FMUError, SlaveStepError, TerminationRequested
+from cosim.slaves.archive import C_IDENTIFIER, read_description, safe_extract
+from cosim.slaves.base import FMUSlave, PortInfo, Slave, VarInfo, mark_fmu_loaded, start_value
 
 __all__ = ["FMU3Slave", "open_fmu", "fmi_version", "FMI3_KIND", "element_names"]
 
@@ -70,7 +70,7 @@ def fmi_version(path: str | Path) -> str:
 
 
 def open_fmu(name: str, path: str | Path) -> Slave:
-    """The slave of an FMU file: :class:`FMU3Slave` for FMI 3.x, else :class:`cosim.slaves.FMUSlave`."""
+    """The slave of an FMU file: :class:`FMU3Slave` for FMI 3.x, else :class:`cosim.slaves.base.FMUSlave`."""
     if Path(path).is_file() and fmi_version(path).startswith("3."):
         return FMU3Slave(name, path)
     return FMUSlave(name, path)
@@ -270,7 +270,7 @@ class FMU3Slave(Slave):
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
         except Exception as exc:
             raise FMUError(f"slave {self.name!r}: cannot load the binary of {self.path} for this platform: "
-                           f"{one_line(exc)}") from None
+                           f"{one_line(exc, limit=300)}") from None
         finally:
             if os.getcwd() != cwd:  # fmpy changes into the library's folder and may stay there on failure
                 os.chdir(cwd)

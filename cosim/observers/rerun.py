@@ -42,8 +42,8 @@ import numpy as np
 
 from components.base import split_element
 
-from .errors import OutputError
-from .observers import Observer
+from cosim.errors import OutputError
+from cosim.observers.base import Observer
 
 __all__ = ["RerunRecorder", "rerun_enabled", "MAX_SERIES_IN_VIEW", "series_label", "whole_run_axis",
            "abandoned_sinks"]

@@ -5,10 +5,10 @@ a zip holding ``SystemStructure.ssd`` (the system: components, connectors,
 connections, parameter bindings, units, default experiment), the component FMUs
 (usually under ``resources/``) and parameter sets (``.ssv``).
 
-* :func:`read_ssp` reads an archive into the same :class:`~cosim.system.System` the
+* :func:`read_ssp` reads an archive into the same :class:`~cosim.system.system.System` the
   TOML reader builds, so every check of the system (names, causality, types, units,
   one source per input, start values) is the system's own, at
-  :meth:`~cosim.system.System.build`. Here are only the SSP-specific ones: the archive
+  :meth:`~cosim.system.system.System.build`. Here are only the SSP-specific ones: the archive
   (no ``..``, absolute or symlink entries; bounded size and compression ratio), the
   SSD and SSV against the SSP 1.0 XML schemas that fmpy ships, and the SSD's
   references (components, connectors, connector kinds and types, parameter names).
@@ -51,7 +51,7 @@ from urllib.parse import unquote, urlsplit
 
 from components.base import split_element
 
-from .errors import ConfigurationError
+from cosim.errors import ConfigurationError
 
 __all__ = ["SSPError", "read_ssp", "ssd_text", "write_ssp", "validate", "schema_dir", "identifier",
            "archive_path", "format_double", "ANNOTATION_TYPE",
@@ -214,7 +214,7 @@ def _extract_fmu(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str,
     """The FMU entry as a file in the content-addressed SSP cache, and what ``check`` (run on
     the extracted file before it takes its place) returns. Written to a temporary name, then
     renamed: nothing is left behind on failure, nor when ``check`` refuses the FMU."""
-    from .fmucache import cache_dir
+    from cosim.slaves.cache import cache_dir
 
     folder = cache_dir() / "ssp"
     base = re.sub(r"[^\w.+-]", "_", posixpath.basename(info.filename)) or "component.fmu"
@@ -355,7 +355,7 @@ def _unit_text(u: tuple) -> str:
 
 
 def identifier(name: str) -> str:
-    """``name`` as a component name of a :class:`~cosim.system.System` (a Python identifier):
+    """``name`` as a component name of a :class:`~cosim.system.system.System` (a Python identifier):
     characters that cannot be in one become ``_``, and ``_`` goes first where needed
     (``"Lag 1"`` -> ``"Lag_1"``, ``"2nd"`` -> ``"_2nd"``); identifiers stay as they are."""
     s = "".join(c if ("a" + c).isidentifier() else "_" for c in name)
@@ -593,7 +593,7 @@ class _Reader:
 
     # -------------------------------------------------------------- the system
     def system_of(self, root: Any) -> Any:
-        from .system import System
+        from cosim.system.system import System
 
         top_node = root.find(_q("ssd", "System"))
         top = self.element(top_node, (), True)
@@ -850,7 +850,7 @@ def _merge_vectors(links: list, flat: dict[str, _Element]) -> list[tuple[str, st
 
 
 def read_ssp(path: str | Path) -> Any:
-    """Read an SSP 1.0 archive into a :class:`~cosim.system.System` (checked at ``build``).
+    """Read an SSP 1.0 archive into a :class:`~cosim.system.system.System` (checked at ``build``).
 
     Parameters
     ----------
@@ -932,7 +932,7 @@ def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None) -
     """
     from lxml import etree
 
-    from .slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     out = Path(out)
     ex = system.build(master="fmu", fmu_dir=fmu_dir)  # every check of the system, FMUs built

@@ -1,20 +1,20 @@
 """Co-simulation algorithms: how slaves are stepped and values moved.
 
-An algorithm is an object handed to :class:`cosim.execution.Execution`
+An algorithm is an object handed to :class:`cosim.core.execution.Execution`
 (``System(algorithm=GaussSeidel(order=[...]))``, or by name through
 :data:`cosim.registry.registry`: ``"jacobi"``, ``"gauss-seidel"``). It has
 ``initialize(ex)`` (once, after the slaves are initialised) and ``step(ex, n)``
 (advance base step ``n`` to ``n + 1``), and uses only the execution's public
-methods: :meth:`~cosim.execution.Execution.due`,
-:meth:`~cosim.execution.Execution.step_slave`,
-:meth:`~cosim.execution.Execution.transfer_to` and
-:meth:`~cosim.execution.Execution.publish`. Iterative coupling with rollback
+methods: :meth:`~cosim.core.execution.Execution.due`,
+:meth:`~cosim.core.execution.Execution.step_slave`,
+:meth:`~cosim.core.execution.Execution.transfer_to` and
+:meth:`~cosim.core.execution.Execution.publish`. Iterative coupling with rollback
 (``ex.save_state``/``ex.restore_state``), input extrapolation or adaptive steps
 join as new classes, registered under a name.
 
 * :class:`Jacobi`: every due slave steps from the same inputs (values at
   ``t_n``); values move after all have stepped. ``Jacobi(parallel=True)``
-  overlaps the steps of slaves in worker processes (:mod:`cosim.isolation`).
+  overlaps the steps of slaves in worker processes (:mod:`cosim.slaves.isolation`).
 * :class:`GaussSeidel`: slaves step one after another in a fixed order; each
   takes its inputs just before stepping, so it sees the outputs at ``t_{n+1}``
   of those before it.
@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 from components.errors import CosimError
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only
-    from .execution import Execution
+    from cosim.core.execution import Execution
 
 __all__ = ["Algorithm", "Jacobi", "GaussSeidel", "graph_order", "order_problems", "ALGORITHMS"]
 
@@ -62,7 +62,7 @@ class Algorithm(ABC):
         self._plan_of, self._plan = None, []
 
     def plan(self, ex: "Execution") -> list:
-        """``ex.plan(order)`` (:meth:`cosim.execution.Execution.plan`), made once per execution.
+        """``ex.plan(order)`` (:meth:`cosim.core.execution.Execution.plan`), made once per execution.
 
         An algorithm object may be shared by several builds of a system: the plan
         is remade when another execution steps.
@@ -79,7 +79,7 @@ class Algorithm(ABC):
     def macro_step(self, ex: "Execution") -> Callable[[int], None]:
         """The function ``f(n)`` advancing ``ex`` from base step ``n`` (what :meth:`step` does).
 
-        :meth:`cosim.execution.Execution.run` asks for it once per run and calls
+        :meth:`cosim.core.execution.Execution.run` asks for it once per run and calls
         it every macro step. The default calls :meth:`step`; the built-in
         algorithms return a closure over their plan (no lookups per step).
         """
@@ -98,7 +98,7 @@ class Jacobi(Algorithm):
     order : sequence of str, optional
         The order in which slaves are stepped (the values do not depend on it).
     parallel : bool
-        Overlap the steps of slaves in worker processes (:mod:`cosim.isolation`):
+        Overlap the steps of slaves in worker processes (:mod:`cosim.slaves.isolation`):
         send every due worker its step request first, step the slaves in the
         master meanwhile, then collect the replies. The values are those of the
         serial run, bit for bit (every slave steps from the same inputs either
@@ -273,7 +273,7 @@ def graph_order(names: Sequence[str], links: Iterable) -> list[str]:
         The slaves, in declaration order.
     links : iterable
         Objects with ``source`` and ``target`` slave names
-        (:class:`cosim.execution.Link`); links naming other slaves are ignored.
+        (:class:`cosim.core.execution.Link`); links naming other slaves are ignored.
 
     Returns
     -------

@@ -3,7 +3,7 @@
 An observer has ``start(ex)``, ``record(n, t, row)`` (after every recorded
 step, with the values of ``ex.columns``) and ``finish(ex, error)`` (always
 called, also after an exception or Ctrl-C, so what was computed is saved).
-The Rerun recorder lives in :mod:`cosim.rerun_observer`.
+The Rerun recorder lives in :mod:`cosim.observers.rerun`.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .errors import OutputError
+from cosim.errors import OutputError
 
 try:  # a core dependency; without it the writer falls back to repr (same values, slower)
     import orjson as _orjson
@@ -42,7 +42,7 @@ class Observer:
 
 
 class Table(Observer):
-    """The results table in memory: every recorded row, as :class:`cosim.execution.RunResult` returns it.
+    """The results table in memory: every recorded row, as :class:`cosim.core.execution.RunResult` returns it.
 
     Rows are kept in numpy blocks of ``block`` rows (no Python object per row).
     """

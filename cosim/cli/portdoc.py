@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 from typing import Sequence
 
-from .registry import registry
+from cosim.registry import registry
 
 __all__ = ["ports_markdown", "fmu_markdown", "sync_readme"]
 
@@ -31,7 +31,7 @@ def ports_markdown(models: Sequence[str] | None = None) -> str:
 
 def fmu_markdown(path: Path) -> str:
     """Model name, FMI version and the port table of an FMU file (from its model description)."""
-    from .slaves import FMUSlave
+    from cosim.slaves.base import FMUSlave
 
     s = FMUSlave(path.stem, path)
     md = s.md

@@ -1,6 +1,6 @@
 """Safe handling of FMU archives: extraction limits and model-description checks.
 
-An FMU is a zip archive from anywhere; :class:`cosim.slaves.FMUSlave` opens it
+An FMU is a zip archive from anywhere; :class:`cosim.slaves.base.FMUSlave` opens it
 only through these functions:
 
 * :func:`safe_extract` unpacks it into a fresh temporary folder, refusing
@@ -35,11 +35,10 @@ import zipfile
 from pathlib import Path
 from typing import Any, Iterable
 
-from .errors import FMUError
+from cosim.errors import FMUError, one_line
 
 __all__ = ["DEFAULT_MAX_EXTRACT", "DEFAULT_MAX_RATIO", "MAX_MODEL_DESCRIPTION", "C_IDENTIFIER",
-           "extract_limits", "safe_extract", "unsafe_entry", "validate_variables", "scan_model_description",
-           "one_line"]
+           "extract_limits", "safe_extract", "unsafe_entry", "validate_variables", "scan_model_description"]
 
 DEFAULT_MAX_EXTRACT = 2 * 1024**3
 DEFAULT_MAX_RATIO = 200.0
@@ -54,12 +53,6 @@ _INT32 = 2**31
 _BASE_TYPE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
               "String": "String"}
 _CHUNK = 1 << 20
-
-
-def one_line(exc: BaseException | str) -> str:
-    """An exception's message on one line (newlines folded, at most 300 characters)."""
-    text = " ".join(str(exc).split()) or type(exc).__name__
-    return text if len(text) <= 300 else text[:297] + "..."
 
 
 def _size(text: str, var: str) -> int:
@@ -126,7 +119,7 @@ def safe_extract(path: str | Path, who: str) -> str:
         archive_size = path.stat().st_size
         z = zipfile.ZipFile(path)
     except (OSError, zipfile.BadZipFile) as exc:
-        raise FMUError(f"{who}: cannot open {path}: {one_line(exc)}") from None
+        raise FMUError(f"{who}: cannot open {path}: {one_line(exc, limit=300)}") from None
     with z:
         infos = z.infolist()
         for info in infos:
@@ -145,7 +138,7 @@ def safe_extract(path: str | Path, who: str) -> str:
             folder = tempfile.mkdtemp(prefix="cosim_fmu_")
         except OSError as exc:
             raise FMUError(f"{who}: cannot create a temporary folder to extract {path.name} into: "
-                           f"{one_line(exc)}") from None
+                           f"{one_line(exc, limit=300)}") from None
         try:
             root = Path(folder).resolve()
             written = 0
@@ -175,7 +168,7 @@ def safe_extract(path: str | Path, who: str) -> str:
             raise
         except (OSError, zipfile.BadZipFile, EOFError, RuntimeError, ValueError) as exc:
             shutil.rmtree(folder, ignore_errors=True)
-            raise FMUError(f"{who}: cannot extract {path.name} into {folder}: {one_line(exc)}") from None
+            raise FMUError(f"{who}: cannot extract {path.name} into {folder}: {one_line(exc, limit=300)}") from None
     return folder
 
 
@@ -211,7 +204,7 @@ def scan_model_description(xml: bytes) -> list[str]:
     try:
         root = ET.fromstring(xml)
     except ET.ParseError as exc:
-        return [f"not well-formed XML: {one_line(exc)}"]
+        return [f"not well-formed XML: {one_line(exc, limit=300)}"]
     problems: list[str] = []
     mv = root.find("ModelVariables")
     for pos, sv in enumerate(mv.findall("ScalarVariable") if mv is not None else [], start=1):
@@ -313,4 +306,4 @@ def read_description(path: Path, who: str, scan: bool = True) -> Any:
     except KeyError:
         raise FMUError(f"{who}: {path} has no modelDescription.xml") from None
     except Exception as exc:
-        raise FMUError(f"{who}: cannot read modelDescription.xml of {path}: {one_line(exc)}") from None
+        raise FMUError(f"{who}: cannot read modelDescription.xml of {path}: {one_line(exc, limit=300)}") from None

@@ -171,7 +171,7 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
     """
     from fmus.adapter import code_hash
 
-    from .registry import registry
+    from cosim.registry import registry
 
     if cls is None:
         entry = registry.model(model)

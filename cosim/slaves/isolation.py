@@ -3,7 +3,7 @@
 pythonfmu FMUs run Python inside the host's interpreter, so a segfault, an
 ``abort()``, an ``exit(7)`` or the pythonfmu teardown abort in one of them ends
 the master, and everything not yet flushed with it. An :class:`IsolatedSlave`
-is an :class:`~cosim.slaves.FMUSlave` whose FMU is loaded by the same class in
+is an :class:`~cosim.slaves.base.FMUSlave` whose FMU is loaded by the same class in
 a worker process of its own; the master keeps the model description (ports,
 variables, checks) and talks to the worker through two pipes.
 
@@ -15,7 +15,7 @@ readers then serve from memory. A read that must see inputs just set (an
 input, a local, or an output with direct feedthrough) sends a ``get`` with
 the pending inputs first, so values are exactly those of an in-process FMU.
 
-Under a parallel Jacobi (:class:`cosim.algorithms.Jacobi` with ``parallel=True``)
+Under a parallel Jacobi (:class:`cosim.algorithms.base.Jacobi` with ``parallel=True``)
 :attr:`IsolatedSlave.overlap` is set: ``do_step`` only sends its request, so
 every due worker steps at the same time, and :meth:`IsolatedSlave.finish_step`
 reads the reply (any request that waits reads it too, so no read ever sees
@@ -53,9 +53,9 @@ import numpy as np
 
 from components.errors import ComponentError, CosimError, PortError
 
-from .errors import FMUError, Interrupted, NonFiniteError, SlaveStepError, TerminationRequested
-from .signals import deferral, signal_name
-from .slaves import FMUSlave
+from cosim.errors import FMUError, Interrupted, NonFiniteError, SlaveStepError, TerminationRequested
+from cosim.core.signals import deferral, signal_name
+from cosim.slaves.base import FMUSlave
 
 __all__ = ["IsolatedSlave", "SlaveDied", "isolated"]
 
@@ -197,7 +197,7 @@ def _worker_main(rfd: int, wfd: int, parent: int) -> None:
             _send(wfd, reply)
         except OSError:  # the master closed its end (it abandoned this worker or died): leave quietly
             break
-    from .slaves import exit_without_teardown
+    from cosim.slaves.base import exit_without_teardown
 
     exit_without_teardown(0)  # never run pythonfmu's teardown (it can abort after the work is done)
     os._exit(0)
@@ -207,7 +207,7 @@ _WORKER_CODE = (
     "import signal, sys\n"
     "for s in ('SIGINT', 'SIGTERM', 'SIGHUP'):\n"
     "    if hasattr(signal, s): signal.signal(getattr(signal, s), signal.SIG_IGN)\n"
-    "from cosim.isolation import _worker_main\n"
+    "from cosim.slaves.isolation import _worker_main\n"
     "_worker_main(int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]))\n"
 )
 
@@ -229,7 +229,7 @@ class IsolatedSlave(FMUSlave):
     terminate_timeout = 10.0
     #: :meth:`do_step` only sends its request and returns, so that the steps of several
     #: workers overlap; :meth:`finish_step` (or the next request that waits) reads the reply.
-    #: Set by the parallel Jacobi algorithm (:class:`cosim.algorithms.Jacobi`, ``parallel=True``).
+    #: Set by the parallel Jacobi algorithm (:class:`cosim.algorithms.base.Jacobi`, ``parallel=True``).
     overlap = False
 
     def __init__(self, name: str, path: str | Path) -> None:

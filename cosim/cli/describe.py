@@ -58,7 +58,7 @@ def _capabilities(md: Any) -> tuple[list[str], list[str]]:
 
 def _runnable(path: Path) -> tuple[Any, str]:
     """The slave ``cosim run`` would make (ports only, no binary loaded), or the one-line reason it cannot."""
-    from .fmi3 import open_fmu
+    from cosim.slaves.fmi3 import open_fmu
 
     try:
         return open_fmu(path.stem, path), ""
@@ -160,7 +160,7 @@ def describe_system(path: str | Path, fmu_dir: str | Path | None = None) -> str:
     The members are resolved as ``cosim run --master inprocess`` would (registered models are
     not built as FMUs; FMU files are read, not loaded), so every check of the system applies.
     """
-    from .system import System
+    from cosim.system.system import System
 
     system = System.from_toml(path)
     ex = system.build(master="inprocess", fmu_dir=fmu_dir)
@@ -182,7 +182,7 @@ def describe_system(path: str | Path, fmu_dir: str | Path | None = None) -> str:
             m = ex.members[name]
             s = m.slave
             if spec.fmu is not None:
-                from .fmi3 import fmi_version
+                from cosim.slaves.fmi3 import fmi_version
 
                 kind, what = f"FMU (FMI {fmi_version(spec.fmu) or '?'})", str(spec.fmu)
             elif spec.model is not None:

@@ -96,7 +96,7 @@ class Deferral:
         Its message is ``interrupted`` (SIGINT) or ``stopped by SIGTERM``, then ``where``.
         """
         if self._unhandled:
-            from .errors import Interrupted
+            from cosim.errors import Interrupted
 
             s = self._unhandled[0]
             raise Interrupted(f"{stopped_words(s)} {where}".strip(), signum=s)

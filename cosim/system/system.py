@@ -12,9 +12,9 @@ Built in a script::
 or read from TOML with :meth:`System.from_toml` (see ``examples/oscillator.toml``).
 ``model`` names are resolved by the registry (:mod:`cosim.registry`: whatever
 the installed applications registered), ``fmu`` files by the FMU loader, and
-component objects run in process (:mod:`cosim.resolve`). The algorithm is a
+component objects run in process (:mod:`cosim.system.resolve`). The algorithm is a
 name of the registry (``"jacobi"``, ``"gauss-seidel"``) or an
-:class:`~cosim.algorithms.Algorithm` object.
+:class:`~cosim.algorithms.base.Algorithm` object.
 Connections name whole ports (``a.x``, vector or scalar) or single elements
 (``a.x[2]``, 1-based as in FMI). Every problem is collected and raised at once
 as a :class:`~cosim.errors.ConfigurationError` before the first step.
@@ -38,12 +38,12 @@ from components.base import split_element
 from components.errors import CosimError
 from components.units import parse_unit
 
-from .algorithms import Algorithm, Jacobi, order_problems
-from .errors import ArgumentTypeError, ConfigurationError
-from .execution import DEFAULT_MAX_STEPS, Execution, Link, Member, seconds, step_count
-from .registry import registry
-from .resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
-from .slaves import FMUSlave, InProcessSlave, Slave
+from cosim.algorithms.base import Algorithm, Jacobi, order_problems
+from cosim.errors import ArgumentTypeError, ConfigurationError
+from cosim.core.execution import DEFAULT_MAX_STEPS, Execution, Link, Member, seconds, step_count
+from cosim.registry import registry
+from cosim.system.resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
+from cosim.slaves.base import FMUSlave, InProcessSlave, Slave
 
 __all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "MAX_SYSTEM_FILE_BYTES", "algebraic_loops"]
 
@@ -64,7 +64,7 @@ class ComponentSpec:
     step_multiple: int = 1
     instance: Any = None
     base_dir: Path | None = None  # relative paths among the parameters (a Table's file) start here
-    isolate: bool | None = None  # None: as the system says (cosim.isolation)
+    isolate: bool | None = None  # None: as the system says (cosim.slaves.isolation)
 
 
 #: Explicit type conversions a connection may ask for (``convert = "real"``), by target type.
@@ -109,18 +109,18 @@ class System:
     name : str
         Used in messages, recordings and the default CSV name.
     max_steps : int
-        The most base macro steps a run may have (:data:`cosim.execution.DEFAULT_MAX_STEPS`);
+        The most base macro steps a run may have (:data:`cosim.core.execution.DEFAULT_MAX_STEPS`);
         a longer run is refused when the system is built.
     allow_algebraic_loops : bool
         Run a loop of direct-feedthrough connections anyway (default: refuse it
         when the system is built; see :func:`algebraic_loops`).
     isolate : bool
-        Run every FMU slave in its own worker process (:mod:`cosim.isolation`); a
+        Run every FMU slave in its own worker process (:mod:`cosim.slaves.isolation`); a
         member's own ``isolate`` overrides it.
     parallel : bool
         Overlap the steps of the FMU slaves under Jacobi: each in its own worker
         process (``isolate`` is then the default), every due worker sent its step
-        before any reply is awaited (:class:`cosim.algorithms.Jacobi`). Same
+        before any reply is awaited (:class:`cosim.algorithms.base.Jacobi`). Same
         values as the serial run, bit for bit; refused under Gauss-Seidel.
     """
 
@@ -398,7 +398,7 @@ class System:
     def build(self, master: str = "inprocess", fmu_dir: str | Path | None = None,
               observers: Sequence[Any] = (), resolvers: Sequence[Resolver] = DEFAULT_RESOLVERS,
               isolate: bool | None = None) -> Execution:
-        """Check everything, create the slaves and return a ready :class:`~cosim.execution.Execution`.
+        """Check everything, create the slaves and return a ready :class:`~cosim.core.execution.Execution`.
 
         Parameters
         ----------
@@ -409,11 +409,11 @@ class System:
         fmu_dir : path, optional
             Folder with prebuilt ``<Model>.fmu`` files to use instead of the cache.
         observers : sequence
-            Observers to attach (see :mod:`cosim.observers`).
+            Observers to attach (see :mod:`cosim.observers.base`).
         resolvers : sequence of Resolver
-            How members become slaves (default :data:`cosim.resolve.DEFAULT_RESOLVERS`).
+            How members become slaves (default :data:`cosim.system.resolve.DEFAULT_RESOLVERS`).
         isolate : bool, optional
-            Run every FMU slave in its own worker process (:mod:`cosim.isolation`);
+            Run every FMU slave in its own worker process (:mod:`cosim.slaves.isolation`);
             ``None``: as the system and its members say (with ``parallel``: isolated).
         """
         self._default_times()
@@ -441,7 +441,7 @@ class System:
             want = (isolate if isolate is not None else spec.isolate if spec.isolate is not None
                     else self.isolate or self._parallel())
             if want:
-                from .isolation import isolated
+                from cosim.slaves.isolation import isolated
 
                 try:
                     members[spec.name].slave = isolated(members[spec.name].slave)

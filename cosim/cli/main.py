@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import NoReturn, Sequence
 
 from components.errors import CosimError
+from cosim.errors import one_line
 
 __all__ = ["main", "console_main", "build_parser"]
 
@@ -25,7 +26,7 @@ __all__ = ["main", "console_main", "build_parser"]
 def _cmd_build(args: argparse.Namespace) -> int:
     from fmus.adapter import build_fmu
 
-    from .registry import registry
+    from cosim.registry import registry
 
     names = registry.model_names(fmu=True)
     models = args.model or names
@@ -97,7 +98,7 @@ def _check_viewer(address: str, timeout: float = 3.0) -> None:
 def _input_files(system_path: str, system, ex) -> list[tuple[str, Path]]:
     """``(what, path)`` of every file the run reads: the system file (TOML or any other format the
     command reads), FMUs, path parameters (a table's CSV)."""
-    from .registry import registry
+    from cosim.registry import registry
 
     out: list[tuple[str, Path]] = [("the system file", Path(system_path))]
     for name, slave in ex.slaves.items():
@@ -119,9 +120,9 @@ def _input_files(system_path: str, system, ex) -> list[tuple[str, Path]]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .observers import CSVWriter, ProgressBar
-    from .rerun_observer import rerun_enabled
-    from .system import System
+    from cosim.observers.base import CSVWriter, ProgressBar
+    from cosim.observers.rerun import rerun_enabled
+    from cosim.system.system import System
 
     if args.rrd is not None and args.connect is not None:
         raise CosimError("--rrd and --connect: give one of them (a recording file or a viewer)")
@@ -133,8 +134,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise CosimError(f"--csv and --rrd name the same file {args.csv}; give two files")
     if args.max_steps is not None and args.max_steps < 1:
         raise CosimError(f"--max-steps must be >= 1, got {args.max_steps}")
-    if Path(args.system).suffix.lower() == ".ssp":  # an SSP 1.0 archive (cosim.ssp)
-        from .ssp import read_ssp, ssd_text
+    if Path(args.system).suffix.lower() == ".ssp":  # an SSP 1.0 archive (cosim.system.ssp)
+        from cosim.system.ssp import read_ssp, ssd_text
 
         system, system_text = read_ssp(args.system), ssd_text(args.system)
     else:
@@ -184,8 +185,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.csv is not None:
         files.append(CSVWriter(args.csv))
     if recording:
-        from .registry import registry
-        from .rerun_observer import RerunRecorder
+        from cosim.registry import registry
+        from cosim.observers.rerun import RerunRecorder
 
         extras = registry.extras_for(system)
         files.append(RerunRecorder(path=args.rrd, address=args.connect, extras=extras,
@@ -196,7 +197,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         observers.append(ProgressBar())
     ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers,
                       isolate=True if args.isolate else None)
-    from .signals import deferral
+    from cosim.core.signals import deferral
 
     try:
         reads = _input_files(args.system, system, ex)
@@ -208,7 +209,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                     raise CosimError(f"{flag} {out}: is {what}, an input of this run; give another file")
         if system.times_note and not args.quiet:
             print(f"cosim: {system.times_note}", file=sys.stderr)
-        # a signal during start-up was only noted (cosim.signals): stop here, nothing written yet
+        # a signal during start-up was only noted (cosim.core.signals): stop here, nothing written yet
         deferral.check("before the run started; nothing was written")
         ex.initialize()  # bad parameter values surface here: exit 2, before any output is written
         result = ex.run(raise_errors=False, table=False)
@@ -219,8 +220,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _report_run(args: argparse.Namespace, system, ex, result, files: list, default_csv: str | None) -> int:
     """The run's last words: one line for a failure (naming what each output holds), a summary otherwise."""
-    from .errors import OutputError
-    from .signals import deferral, stopped_words
+    from cosim.errors import OutputError
+    from cosim.core.signals import deferral, stopped_words
 
     started = ex.started_observers  # only files the run opened are named (a signal at start-up: none)
     ok = [f for f in files if f.failed is None and f.path is not None and f in started]  # files, not a viewer
@@ -247,14 +248,14 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
             print(f"cosim: {stopped_words(signum)} {where}{tail}", file=sys.stderr)
             return 128 + signum
         if isinstance(result.error, CosimError):
-            print(f"cosim: error: {_one_line(result.error)}{tail}", file=sys.stderr)
+            print(f"cosim: error: {one_line(result.error)}{tail}", file=sys.stderr)
             # an output in a place that cannot take it is the user's to fix; a full disk is a fault
             user = isinstance(result.error, OutputError) and result.error.errno not in _FAULTS
             return 2 if user else 1
         if os.environ.get("COSIM_DEBUG"):
             raise result.error
         print(f"cosim: error: internal error at t={t:.9g} s: {type(result.error).__name__}: "
-              f"{_one_line(result.error)}{tail} (COSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
+              f"{one_line(result.error)}{tail} (COSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
         return 1
     if result.terminated is not None:
         print(f"cosim: {result.terminated}; the run ended there normally"
@@ -281,10 +282,6 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
 
 #: errno values of a failed write that are faults of the machine, not of the path given (exit 1, not 2)
 _FAULTS = (None, errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG)
-
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or repr(exc)
 
 
 def _parse_sets(items: Sequence[str], system) -> list[tuple[str, str, object]]:
@@ -318,8 +315,8 @@ def _parse_sets(items: Sequence[str], system) -> list[tuple[str, str, object]]:
 
 
 def _cmd_export_ssp(args: argparse.Namespace) -> int:
-    from .ssp import write_ssp
-    from .system import System
+    from cosim.system.ssp import write_ssp
+    from cosim.system.system import System
 
     system = System.from_toml(args.system)
     out = Path(args.out) if args.out else Path(f"{system.name}.ssp")
@@ -403,9 +400,9 @@ def _version() -> str:
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
-    from .describe import describe_fmu, describe_system
-    from .portdoc import ports_markdown
-    from .registry import registry
+    from cosim.cli.describe import describe_fmu, describe_system
+    from cosim.cli.portdoc import ports_markdown
+    from cosim.registry import registry
 
     what = args.what
     if what.endswith(".toml"):
@@ -421,7 +418,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def _cmd_ports(args: argparse.Namespace) -> int:
-    from .portdoc import ports_markdown, sync_readme
+    from cosim.cli.portdoc import ports_markdown, sync_readme
 
     if args.update_readme:
         current = sync_readme(Path(__file__).resolve().parent.parent / "README.md")
@@ -432,7 +429,7 @@ def _cmd_ports(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .study import Study, StudyError, connect, dashboard_link, plot_results
+    from cosim.study import Study, StudyError, connect, dashboard_link, plot_results
 
     study = Study.from_toml(args.study, system=args.system)
     if args.master:
@@ -482,7 +479,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``cosim``."""
-    from .registry import registry
+    from cosim.registry import registry
 
     try:
         registry.load_plugins()
@@ -586,10 +583,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``cosim``; returns the exit status."""
-    from .signals import deferral, stopped_words
+    from cosim.core.signals import deferral, stopped_words
 
     # from the first line, SIGINT/SIGTERM/SIGHUP are only noted, never raised inside an import
-    # or an FMU (cosim.signals); `run` acts on them between steps, other commands get
+    # or an FMU (cosim.core.signals); `run` acts on them between steps, other commands get
     # Python's default behaviour back once parsed
     held_before = deferral.held  # console_main (and python -m cosim) hold it until the process leaves
     deferral.hold()
@@ -617,7 +614,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 0
         except CosimError as exc:
-            print(f"cosim: error: {_one_line(exc)}", file=sys.stderr)
+            print(f"cosim: error: {one_line(exc)}", file=sys.stderr)
             return 2
         except OSError as exc:  # a path the user gave (a folder to write into, a file to read): one line
             where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
@@ -627,7 +624,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except Exception as exc:  # a fault of ours: one line, the traceback on request
             if os.environ.get("COSIM_DEBUG"):
                 raise
-            print(f"cosim: error: internal error: {type(exc).__name__}: {_one_line(exc)} "
+            print(f"cosim: error: internal error: {type(exc).__name__}: {one_line(exc)} "
                   "(COSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
             return 1
     finally:
@@ -639,17 +636,17 @@ def console_main() -> None:
     """The ``cosim`` console script and ``python -m cosim``: :func:`main`, then exit.
 
     After FMUs were loaded, always after ``cosim run``, and after a recording sink failed
-    (see :func:`cosim.rerun_observer.abandoned_sinks`), the process leaves without
-    interpreter teardown (:func:`cosim.slaves.exit_without_teardown`); everything is saved
+    (see :func:`cosim.observers.rerun.abandoned_sinks`), the process leaves without
+    interpreter teardown (:func:`cosim.slaves.base.exit_without_teardown`); everything is saved
     by then, and a late signal cannot end it by the default handler that finalisation
     restores.
     """
-    from .signals import deferral
+    from cosim.core.signals import deferral
 
     deferral.hold()  # until the process leaves: a late signal must not raise in the clean-up
     code = main()
-    from .rerun_observer import abandoned_sinks
-    from .slaves import exit_without_teardown
+    from cosim.observers.rerun import abandoned_sinks
+    from cosim.slaves.base import exit_without_teardown
 
     exit_without_teardown(code, force=deferral.held)  # held: `cosim run` (its files are closed by now)
     if abandoned_sinks():  # a recording sink failed: rerun's exit hook could wait for it for ever

@@ -1,0 +1,1 @@
+"""The ``cosim`` command line (``cosim.cli.main``), ``cosim inspect`` and the port tables."""

@@ -1,0 +1,1 @@
+"""The execution core: the time grid, value exchange, recording, the run loop, signals."""
