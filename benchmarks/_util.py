@@ -22,7 +22,7 @@ def run_wall(system, master: str, observers=()) -> float:
     import time
 
     ex = system.build(master, observers=list(observers))
-    ex.initialize()
+    ex.start()
     t = time.perf_counter()
     ex.run()
     wall = time.perf_counter() - t

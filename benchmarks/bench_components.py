@@ -108,7 +108,7 @@ def paper_run(stop_time: float) -> float:
     s = System.from_toml(Path.cwd() / "examples" / "paper" / "paper.toml")
     s.stop_time = stop_time
     ex = s.build("inprocess")
-    ex.initialize()
+    ex.start()
     t0 = time.perf_counter()
     ex.run()
     wall = time.perf_counter() - t0

@@ -42,7 +42,7 @@ def system(kind: str, steps: int) -> System:
 
 def timed(kind: str, steps: int) -> tuple[float, np.ndarray]:
     ex = system(kind, steps).build("inprocess")
-    ex.initialize()
+    ex.start()
     t = time.perf_counter()
     r = ex.run()
     wall = time.perf_counter() - t

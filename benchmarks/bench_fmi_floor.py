@@ -61,7 +61,7 @@ def call_costs() -> dict:
     s = System.from_toml(PAPER)
     s.stop_time = 0.01
     ex = s.build("fmu")
-    ex.initialize()
+    ex.start()
     sl = ex.slaves["structure"]
     py = live_template_slave("StructureModal")
     raw = sl._raw
@@ -114,7 +114,7 @@ def calls_per_step(stop: float) -> dict:
     s = System.from_toml(PAPER)
     s.stop_time = stop
     ex = s.build("fmu")
-    ex.initialize()
+    ex.start()
     cnt: collections.Counter = collections.Counter()
     vals: collections.Counter = collections.Counter()
     for sl in ex.slaves.values():
@@ -134,7 +134,7 @@ def calls_per_step(stop: float) -> dict:
             return f(c, t, h, b)
         raw.doStep = step
     ex.run()
-    n = ex.n_steps
+    n = ex.grid.n_steps
     ex.terminate()
     return {k: {"calls": cnt[k] / n, "values": vals[k] / n} for k in sorted(cnt)}
 
@@ -159,10 +159,10 @@ def overhead(steps: int, repeat: int) -> dict:
     for _ in range(repeat):
         for master in best:
             ex = _noop(steps * 1e-3).build(master)
-            ex.initialize()
+            ex.start()
             t = time.thread_time()
             ex.run()
-            best[master] = min(best[master], (time.thread_time() - t) / ex.n_steps * 1e6)
+            best[master] = min(best[master], (time.thread_time() - t) / ex.grid.n_steps * 1e6)
             ex.terminate()
     return best
 

@@ -31,7 +31,7 @@ def timed(make, isolate: bool) -> tuple[float, float, int]:
     """``(start-up s, run s, slave steps)`` of one FMU-master run."""
     t0 = time.perf_counter()
     ex = make().build(master="fmu", isolate=isolate)
-    ex.initialize()
+    ex.start()
     t1 = time.perf_counter()
     r = ex.run()
     t2 = time.perf_counter()

@@ -113,7 +113,7 @@ def main() -> None:
     s = System.from_toml(PAPER)
     s.stop_time = 0.01
     ex = s.build("fmu")
-    ex.initialize()
+    ex.start()
     sl = ex.slaves["structure"]
     py = live_template_slave("StructureModal")
     get_into, set_from = _methods(py)

@@ -32,18 +32,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _util import machine, save_json, update_section  # noqa: E402
 
+from cosim.core.description import RunDescription  # noqa: E402
 from cosim.observers.base import CSVWriter, Table  # noqa: E402
 
 PAPER = Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.toml"
 
 
-class _Ex:
-    """The little of an execution the writers read."""
-
-    def __init__(self, n_cols: int) -> None:
-        self.columns = [f"c{i // 3}.x[{i % 3 + 1}]" for i in range(n_cols)]
-        self.text_columns: list[str] = []
-        self.text_row: list[str] = []
+def _Ex(n_cols: int) -> RunDescription:
+    """The description of a run of ``n_cols`` columns, as the writers get it."""
+    return RunDescription("bench", 0.0, 1.0, 1e-3, 1000, 1, "jacobi",
+                          tuple(f"c{i // 3}.x[{i % 3 + 1}]" for i in range(n_cols)))
 
 
 class PerRowCSV:
@@ -52,17 +50,17 @@ class PerRowCSV:
     def __init__(self, path: Path, flush_every: int = 200) -> None:
         self.path, self.flush_every, self._k = path, flush_every, 0
 
-    def start(self, ex) -> None:
+    def start(self, run) -> None:
         self._f = open(self.path, "w", newline="")
-        self._f.write(",".join(["time", *ex.columns]) + "\n")
+        self._f.write(",".join(["time", *run.columns]) + "\n")
 
-    def record(self, n, t, row) -> None:
+    def record(self, n, t, row, text=()) -> None:
         self._f.write(",".join([repr(float(t)), *map(repr, row.tolist())]) + "\n")
         self._k += 1
         if self._k % self.flush_every == 0:
             self._f.flush()
 
-    def finish(self, ex, error) -> None:
+    def finish(self, run, error) -> None:
         self._f.close()
 
 
@@ -111,19 +109,19 @@ class Timed:
     def __init__(self, inner) -> None:
         self.inner, self.seconds = inner, 0.0
 
-    def start(self, ex) -> None:
+    def start(self, run) -> None:
         t = time.perf_counter()
-        self.inner.start(ex)
+        self.inner.start(run)
         self.seconds += time.perf_counter() - t
 
-    def record(self, n, t, row) -> None:
+    def record(self, n, t, row, text=()) -> None:
         t0 = time.perf_counter()
-        self.inner.record(n, t, row)
+        self.inner.record(n, t, row, text)
         self.seconds += time.perf_counter() - t0
 
-    def finish(self, ex, error) -> None:
+    def finish(self, run, error) -> None:
         t = time.perf_counter()
-        self.inner.finish(ex, error)
+        self.inner.finish(run, error)
         self.seconds += time.perf_counter() - t
 
 
@@ -136,25 +134,25 @@ def paper_run(stop: float, make, out: Path) -> tuple[float, float, int]:
     s.stop_time = stop
     obs = [Timed(make(out))] if make is not None else []
     ex = s.build("inprocess", observers=obs)
-    ex.initialize()
+    ex.start()
     t = time.perf_counter()
     ex.run(table=False)
     wall = time.perf_counter() - t
     ex.terminate()
-    return wall, (obs[0].seconds if obs else 0.0), ex.n_steps
+    return wall, (obs[0].seconds if obs else 0.0), ex.grid.n_steps
 
 
 class ListTable:
     """The table before issue 11: a Python list of row arrays."""
 
-    def start(self, ex) -> None:
+    def start(self, run) -> None:
         self._t, self._rows = [], []
 
-    def record(self, n, t, row) -> None:
+    def record(self, n, t, row, text=()) -> None:
         self._t.append(t)
         self._rows.append(row)
 
-    def finish(self, ex, error) -> None:
+    def finish(self, run, error) -> None:
         np.array(self._t), np.array(self._rows)
 
 
@@ -182,7 +180,7 @@ def peak_mib(steps: int, keep: bool) -> float:
     with tempfile.TemporaryDirectory() as d:
         ex = osc.make_system(macro_step=1e-3, stop_time=steps * 1e-3).build(
             "inprocess", observers=[CSVWriter(Path(d) / "m.csv")])
-        ex.initialize()
+        ex.start()
         tracemalloc.start()
         ex.run(table=keep)
         peak = tracemalloc.get_traced_memory()[1]

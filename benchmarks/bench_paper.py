@@ -63,9 +63,9 @@ def bare_wall(stop: float) -> tuple[float, float]:
     """
     s = _system(stop)
     ex = s.build("inprocess")
-    ex.initialize()
-    comps = [(ex.slaves[n].component, ex.multiple[n]) for n in ex.names]
-    h, n_steps, t0 = ex.h, ex.n_steps, ex.t0
+    ex.start()
+    comps = [(ex.slaves[n].component, ex.members[n].step_multiple) for n in list(ex.members)]
+    h, n_steps, t0 = ex.grid.h, ex.grid.n_steps, ex.grid.t0
     t, c = time.perf_counter(), time.thread_time()
     for n in range(n_steps):
         for comp, m in comps:
@@ -93,9 +93,9 @@ def replay_wall(stop: float) -> tuple[float, float]:
 
     s = _system(stop)
     ex = s.build("inprocess")
-    ex.initialize()
+    ex.start()
     calls: list[tuple[str, float, float, dict]] = []
-    for name in ex.names:
+    for name in list(ex.members):
         comp = ex.slaves[name].component
         inputs = [p.name for p in comp.ports_of("input")]
 
@@ -106,8 +106,8 @@ def replay_wall(stop: float) -> tuple[float, float]:
     ex.run()
     ex.terminate()
     ex = _system(stop).build("inprocess")
-    ex.initialize()
-    comps = {name: ex.slaves[name].component for name in ex.names}
+    ex.start()
+    comps = {name: ex.slaves[name].component for name in list(ex.members)}
     plan = [(comps[name].step, comps[name]._values, t, h, values) for name, t, h, values in calls]
     cp = copy.copy
     pc, pt = time.perf_counter, time.thread_time
@@ -137,7 +137,7 @@ def replay_wall(stop: float) -> tuple[float, float]:
 def run_times(system, master: str) -> tuple[float, float]:
     """``(wall, cpu)`` seconds of ``system.build(master).run()`` alone (build and initialisation excluded)."""
     ex = system.build(master)
-    ex.initialize()
+    ex.start()
     t, c = time.perf_counter(), time.thread_time()
     ex.run()
     wall, cpu = time.perf_counter() - t, time.thread_time() - c

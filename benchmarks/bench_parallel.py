@@ -77,7 +77,7 @@ def child(case: str, master: str, steps: int, ts: int, ats: int) -> None:
     s = _system(case, steps, ts, ats)
     s.parallel = master == "parallel"
     ex = s.build("fmu", isolate=master != "fmu")
-    ex.initialize()
+    ex.start()
     pids = [p for p in (getattr(sl, "worker_pid", None) for sl in ex.slaves.values()) if p]
     w0 = sum(_cpu_of(p) for p in pids)
     t, c = time.perf_counter(), time.process_time()

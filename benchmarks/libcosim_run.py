@@ -50,15 +50,15 @@ class LibcosimRun:
 
     def __init__(self, execution: Any, record: bool = True, last_value: bool = False) -> None:
         ex = execution
-        multi = {n: m for n, m in ex.multiple.items() if m != 1}
+        multi = {n: m for n, m in {n: m.step_multiple for n, m in ex.members.items()}.items() if m != 1}
         if multi:
             raise ValueError(f"libcosimpy 0.0.6 has no per-slave step multiple; these step slower: {multi}")
         self.source = ex
-        self.h = ex.h
-        self.n_steps = ex.n_steps
-        self.step_ns = int(round(ex.h * 1e9))
-        if abs(self.step_ns * 1e-9 - ex.h) > 1e-15 * ex.h + 1e-18:
-            raise ValueError(f"macro step {ex.h} s is not a whole number of nanoseconds")
+        self.h = ex.grid.h
+        self.n_steps = ex.grid.n_steps
+        self.step_ns = int(round(ex.grid.h * 1e9))
+        if abs(self.step_ns * 1e-9 - ex.grid.h) > 1e-15 * ex.grid.h + 1e-18:
+            raise ValueError(f"macro step {ex.grid.h} s is not a whole number of nanoseconds")
         log_output_level(CosimLogLevel.WARNING)  # libcosim logs every FMI call at debug level
         self.cosim = CosimExecution.from_step_size(step_size=self.step_ns)
         self.index: dict[str, int] = {}

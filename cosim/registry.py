@@ -35,7 +35,7 @@ from typing import Any, Callable, Iterable
 
 from components.errors import ComponentError
 
-from cosim.algorithms.base import ALGORITHMS
+from cosim.algorithms import ALGORITHMS
 
 __all__ = ["ModelEntry", "CommandEntry", "Registry", "registry", "PLUGIN_GROUP"]
 

@@ -49,7 +49,7 @@ _AX = ("roll", "pitch", "yaw")
 
 def _run(system: Any) -> Any:
     ex = system.build(master="inprocess")
-    ex.initialize()
+    ex.start()
     try:
         return ex.run()
     finally:

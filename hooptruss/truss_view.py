@@ -98,13 +98,13 @@ class TrussView:
         self.hub = cfg.hub_position(self.truss.radius, self.truss.height)
         self.base = self.truss.nodes - self.hub  # node positions in the body frame (origin: hub CM)
 
-    def setup(self, rec: Any, ex: Any) -> None:
+    def setup(self, rec: Any, run: Any) -> None:
         """Log the static geometry (hub, boom, undeformed truss) and the first frame."""
         import rerun as rr
 
         self.rr = rr
         self.rec = rec.rec
-        cols = ex.columns
+        cols = run.columns
         n = self.truss.n_nodes
         u_names = [f"{self.structure}.u_nodes[{i + 1}]" for i in range(3 * n)]
         self.u_idx = np.array([cols.index(c) for c in u_names]) if all(c in cols for c in u_names) else None
@@ -168,14 +168,14 @@ class ClassTemperatures:
         self.truss = hoop_truss(int(params.get("n_bays", 16)), float(params.get("bay_width", 2.0)),
                                 float(params.get("height", 2.0)))
 
-    def setup(self, rec: Any, ex: Any) -> None:
+    def setup(self, rec: Any, run: Any) -> None:
         """Find the thermal columns and name the per-class series."""
         import rerun as rr
 
         self.rr = rr
         self.rec = rec.rec
         nb = self.truss.n_beams
-        cols = ex.columns
+        cols = run.columns
 
         def idx(port: str):
             names = [f"{self.thermal}.{port}[{i + 1}]" for i in range(nb)]
@@ -215,9 +215,10 @@ def _cols(cols: list[str], names: list[str]) -> np.ndarray | None:
     return np.array([cols.index(c) for c in names]) if names and all(c in cols for c in names) else None
 
 
-def _member_with(ex: Any, output: str, parameter: str | None = None) -> str | None:
-    """The first slave with output port ``output`` (and parameter ``parameter``)."""
-    for n, s in ex.slaves.items():
+def _member_with(run: Any, output: str, parameter: str | None = None) -> str | None:
+    """The first member of a run (:class:`cosim.core.description.RunDescription`) with output port ``output``
+    (and parameter ``parameter``)."""
+    for n, s in run.members.items():
         p = s.ports.get(output)
         if p is not None and p.causality == "output" and (parameter is None or parameter in s.ports):
             return n
@@ -239,19 +240,17 @@ class PaperPanels:
         p = params or {}
         self.truss = hoop_truss(int(p.get("n_bays", 16)), float(p.get("bay_width", 2.0)), float(p.get("height", 2.0)))
 
-    def setup(self, rec: Any, ex: Any) -> None:
+    def setup(self, rec: Any, run: Any) -> None:
         import rerun as rr
 
         self.rr = rr
         self.rec = rec.rec
-        cols = ex.columns
+        cols = run.columns
         a, st = self.attitude, self.structure
-        self.ctrl = _member_with(ex, "Tc", "torque_limit") or _member_with(ex, "Tc")
+        self.ctrl = _member_with(run, "Tc", "torque_limit") or _member_with(run, "Tc")
         self.limit = None
-        if self.ctrl is not None and "torque_limit" in ex.slaves[self.ctrl].ports:
-            given = ex.members[self.ctrl].parameters.get("torque_limit")
-            start = ex.slaves[self.ctrl].variables["torque_limit"].start if given is None else given
-            self.limit = float(start)
+        if self.ctrl is not None and "torque_limit" in run.members[self.ctrl].ports:
+            self.limit = float(run.members[self.ctrl].start_of("torque_limit"))
         self.i_euler = _cols(cols, [f"{a}.euler[{i}]" for i in (1, 2, 3)]) if a else None
         self.i_w = _cols(cols, [f"{a}.w[{i}]" for i in (1, 2, 3)]) if a else None
         self.i_tc = _cols(cols, [f"{self.ctrl}.Tc[{i}]" for i in (1, 2, 3)]) if self.ctrl else None
@@ -281,11 +280,11 @@ class PaperPanels:
             r.log("modal/eta", rr.SeriesLines(names=[f"eta {i + 1} (kg^0.5 m)" for i in range(len(self.i_eta))],
                                               widths=2.0), static=True)
         betas = {}
-        th = _member_with(ex, "T_mean", "beta0_deg")
+        th = _member_with(run, "T_mean", "beta0_deg")
         if th is not None:
             from components.thermal import paper_class_betas
 
-            b0 = ex.members[th].parameters.get("beta0_deg", ex.slaves[th].variables["beta0_deg"].start)
+            b0 = run.members[th].start_of("beta0_deg")
             betas = paper_class_betas(float(b0))
         lines = ["# legend", "", "Beam classes (3D view, class temperature plots; hover a beam for its class):", "",
                  "| colour | class | beta (paper mode) |", "|---|---|---|"]
@@ -330,7 +329,7 @@ class PaperPanels:
     def views(self) -> list:
         return []
 
-    def layout(self, recorder: Any, ex: Any) -> Any:
+    def layout(self, recorder: Any, run: Any) -> Any:
         """The whole blueprint: 3D view and legend on the left, the per-quantity plots on the right."""
         import rerun.blueprint as rrb
 

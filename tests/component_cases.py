@@ -149,7 +149,7 @@ def paper_run(stop_time: float = 1.0) -> tuple[list[str], np.ndarray]:
     s = System.from_toml(Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.toml")
     s.stop_time = stop_time
     ex = s.build("inprocess")
-    ex.initialize()
+    ex.start()
     res = ex.run()
     ex.terminate()
     return ["time", *res.columns], np.column_stack([res.time, res.values])

@@ -109,14 +109,15 @@ to = "c.u"
 
 
 class KillWorkerAt(Observer):
-    """Kills slave ``slave``'s worker process (SIGKILL) when base step ``n`` is recorded."""
+    """Kills slave ``slave``'s worker process (SIGKILL) when base step ``n`` is recorded.
+
+    Observers are not given the execution: set :attr:`execution` once it is built.
+    """
 
     def __init__(self, slave: str, n: int) -> None:
         self.slave, self.n = slave, n
+        self.execution = None
 
-    def start(self, ex) -> None:
-        self.ex = ex
-
-    def record(self, n, t, row) -> None:
+    def record(self, n, t, row, text=()) -> None:
         if n == self.n:
-            os.kill(self.ex.slaves[self.slave].worker_pid, signal.SIGKILL)
+            os.kill(self.execution.slaves[self.slave].worker_pid, signal.SIGKILL)

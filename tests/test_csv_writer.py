@@ -27,6 +27,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cosim.observers.base as observers
+from cosim.core.description import RunDescription
 from cosim.observers.base import CSVWriter, format_block
 
 PAPER = Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.toml"
@@ -118,9 +119,7 @@ def test_string_values_after_the_numbers_quoted_as_rfc4180():
         format_block(np.zeros(3))
 
 
-class FakeEx:
-    columns = ["a.x", "a.v"]
-    text_columns: list[str] = []
+FakeEx = RunDescription("fake", 0.0, 1.0, 1e-3, 1000, 1, "jacobi", ("a.x", "a.v"))
 
 
 def test_blocks_of_flush_every_rows_are_on_disk_before_the_next(tmp_path):

@@ -204,7 +204,7 @@ def test_values_the_fmi3_type_cannot_hold_are_one_line_errors(fmu, params, expec
     s.add("m", fmu=fmu, parameters=params)
     ex = s.build(master="fmu")
     with pytest.raises(ConfigurationError, match=expected) as e:
-        ex.initialize()
+        ex.start()
     assert "\n" not in str(e.value)
 
 
@@ -245,7 +245,7 @@ def test_fmu_state_round_trip_reruns_identically(fmu):
     s.add("m", fmu=fmu, parameters={"f64_in": 2.0})
     ex = s.build(master="fmu")
     with ex:
-        ex.initialize()
+        ex.start()
         ex.run(until_step=4)
         snap = ex.save_state()
         first = ex.run().values
@@ -458,7 +458,7 @@ def test_fmi3_fmu_state_save_restore_reruns_identically(exported):
     s = System(macro_step=0.1, stop_time=1.0, name="state")
     s.add("m", fmu=exported["Mixed"], parameters={"u": [1.0, 1.0, 1.0]})
     with s.build(master="fmu") as ex:
-        ex.initialize()
+        ex.start()
         ex.run(until_step=3)
         snap = ex.save_state()
         first = ex.run()

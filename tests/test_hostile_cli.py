@@ -398,10 +398,9 @@ def test_rerun_off_with_rrd_says_no_recording_and_keeps_the_results(osc, tmp_pat
 def test_csv_round_trips_any_name_and_value(tmp_path_factory, names, values, text):
     """RFC 4180 quoting: commas, quotes, newlines, spaces in names or String values read back the same;
     numbers read back to the same double."""
-    class FakeEx:
-        columns = names
-        text_columns = ["m.s"]
-        text_row = [text]
+    from cosim.core.description import RunDescription
+
+    FakeEx = RunDescription("q", 0.0, 1.0, 0.1, 10, 1, "jacobi", tuple(names), ("m.s",))
 
     path = tmp_path_factory.mktemp("q") / "q.csv"
     w = CSVWriter(path, flush_every=3)
@@ -409,7 +408,7 @@ def test_csv_round_trips_any_name_and_value(tmp_path_factory, names, values, tex
     rows = [np.array(values[:len(names)] + [0.0] * (len(names) - len(values[:len(names)])))
             for _ in range(4)]
     for k, r in enumerate(rows):
-        w.record(k, 0.1 * k, r)
+        w.record(k, 0.1 * k, r, (text,))
     w.finish(FakeEx, None)
     with open(path, newline="", encoding="utf-8") as f:
         back = list(csv.reader(f))
@@ -540,7 +539,7 @@ def test_run_without_table_keeps_no_rows_but_feeds_the_observers(tmp_path):
 
 
 def test_order_object_listing_a_slave_twice_is_refused():
-    from cosim.algorithms.base import GaussSeidel
+    from cosim.algorithms import GaussSeidel
 
     s = _pair(algorithm=GaussSeidel(order=["m", "g", "m"]))
     with pytest.raises(ConfigurationError, match=r"order lists \['m'\] more than once"):

@@ -75,7 +75,7 @@ def test_isolated_run_equals_the_in_process_fmu_run(algorithm, multiple):
 def test_isolated_state_save_and_restore_replays_exactly():
     """get/set FMU state through the worker: a restored run repeats the same values."""
     with _oscillator("gauss-seidel").build(master="fmu", isolate=True) as ex:
-        ex.initialize()
+        ex.start()
         ex.run(until_step=100)
         snap = ex.save_state()
         first = ex.run(until_step=200)
@@ -227,7 +227,9 @@ def test_an_isolated_master_never_loads_an_fmu_binary():
 
 def test_a_worker_killed_from_outside_is_reported_and_the_rows_before_kept():
     s = _oscillator("gauss-seidel")
-    with s.build(master="fmu", isolate=True, observers=[KillWorkerAt("mass2", 100)]) as ex:
+    killer = KillWorkerAt("mass2", 100)
+    with s.build(master="fmu", isolate=True, observers=[killer]) as ex:
+        killer.execution = ex
         r = ex.run(raise_errors=False)
     assert isinstance(r.error, SlaveDied) and r.error.slave == "mass2" and r.error.exitcode == -signal.SIGKILL
     assert "killed by SIGKILL" in str(r.error) and "t=0.1 s" in str(r.error)

@@ -11,8 +11,8 @@ import pytest
 
 from components.base import Component, input_port, output_port
 from cosim.cli.main import main as cosim_main
-from cosim.algorithms.base import graph_order
-from cosim.core.execution import Link
+from cosim.algorithms import graph_order
+from cosim.core.exchange import Link
 from cosim.system.system import System
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "examples"))

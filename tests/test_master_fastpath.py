@@ -1,12 +1,15 @@
-"""The master's fast paths (issue 12, part I) give the values of the generic ones, bit for bit.
+"""The master's fast paths give the values of the generic ones, bit for bit; the algorithm contract holds.
 
 * in-process readers (slices, reused transfer buffers) against an independent
   gather of the port values;
 * a direct port-to-port transfer against the master's read-then-write;
-* the built-in algorithms' step plan (:meth:`cosim.core.execution.Execution.plan`)
-  against an algorithm written with the generic ``due`` / ``transfer_to`` /
-  ``step_slave`` calls, and with direct transfers switched off;
-* an algorithm object shared by two builds stepping in turn.
+* the built-in algorithms against plugin algorithms written from the contract's
+  rules alone (:mod:`cosim.algorithms.base`), and with direct transfers
+  switched off;
+* an algorithm that re-steps every macro step from a snapshot (rule 8) against
+  the same algorithm stepping once;
+* an algorithm object shared by two builds stepping in turn, and one running
+  two different systems.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from components.base import Component, element_name, input_port, output_port, split_element
-from cosim.algorithms.base import Algorithm, GaussSeidel
+from cosim.algorithms import Algorithm, GaussSeidel
 from cosim.slaves.base import InProcessSlave
 from cosim.system.system import System
 
@@ -122,32 +125,65 @@ def test_direct_transfer_is_made_for_whole_real_ports_only():
 
 
 class GenericGaussSeidel(Algorithm):
-    """Gauss-Seidel through the generic calls only (what a plugin algorithm does)."""
+    """Gauss-Seidel written from the contract's rules only (what a plugin algorithm does)."""
 
     name = "generic-gs"
 
-    def step(self, ex, n):
-        for name in self._names:
-            if ex.due(name, n):
-                ex.transfer_to(name)
-                ex.step_slave(name, n)
-        ex.publish(n + 1)
+    def start(self, plan):
+        plan.transfer_all()
+
+        def macro(n):
+            for s in plan.slaves:
+                if n % s.multiple == 0:
+                    if s.transfer is not None:
+                        s.transfer()
+                    s.step(n)
+            plan.publish(n + 1)
+            return n + 1
+        return macro
 
 
 class GenericJacobi(Algorithm):
+    """Jacobi written from the contract's rules only."""
+
     name = "generic-jacobi"
 
-    def default_order(self, ex):
-        return list(ex.names)
+    def default_order(self, names, links):
+        return list(names)
 
-    def step(self, ex, n):
-        for name in self._names:
-            if ex.due(name, n):
-                ex.step_slave(name, n)
-        ex.publish(n + 1)
-        for name in self._names:
-            if ex.due(name, n + 1):
-                ex.transfer_to(name)
+    def start(self, plan):
+        plan.transfer_all()
+
+        def macro(n):
+            for s in plan.slaves:
+                if n % s.multiple == 0:
+                    s.step(n)
+            plan.publish(n + 1)
+            for s in plan.slaves:
+                if (n + 1) % s.multiple == 0 and s.transfer is not None:
+                    s.transfer()
+            return n + 1
+        return macro
+
+
+class RestepGaussSeidel(GenericGaussSeidel):
+    """Gauss-Seidel that steps every macro step, rolls it back from a snapshot and steps it again.
+
+    The second pass must give the first pass's values exactly: what an iterating or
+    step-rejecting algorithm relies on (rule 8).
+    """
+
+    name = "restep-gs"
+
+    def start(self, plan):
+        once = super().start(plan)
+
+        def macro(n):
+            snap = plan.save()
+            once(n)
+            plan.restore(snap)
+            return once(n)
+        return macro
 
 
 def _paper_run(algorithm, stop=0.05, **build):
@@ -175,6 +211,46 @@ def test_step_plan_equals_the_generic_calls(generic, builtin, order, monkeypatch
         np.testing.assert_array_equal(r.time, ref.time)
         np.testing.assert_array_equal(r.values, ref.values)
     assert ref.calls["thermal"] == 5 and ref.calls["attitude"] == 50
+
+
+@pytest.mark.parametrize("master", ["inprocess", "fmu"])
+def test_a_macro_step_stepped_again_after_a_rollback_gives_the_same_values(order, master):
+    """Paper system (multi-rate thermal, direct transfers in process, FMU states with FMUs): every
+    macro step saved, stepped, restored and stepped again equals stepping it once, bit for bit."""
+    def run(alg):
+        s = System.from_toml(PAPER)
+        s.stop_time = 0.03
+        s.algorithm, s.order = alg, None
+        with s.build(master) as ex:
+            return ex.run()
+
+    once, twice = run(GaussSeidel(order)), run(RestepGaussSeidel(order))
+    assert twice.columns == once.columns
+    np.testing.assert_array_equal(twice.time, once.time)
+    np.testing.assert_array_equal(twice.values, once.values)
+    assert twice.calls["attitude"] == 2 * once.calls["attitude"] == 60
+
+
+def test_one_algorithm_object_runs_two_different_systems():
+    """The object holds configuration only: the paper and the oscillator in turn with one Jacobi()."""
+    from cosim.algorithms import Jacobi
+
+    alg = Jacobi()
+    paper = System.from_toml(PAPER)
+    paper.stop_time, paper.algorithm, paper.order = 0.01, alg, None
+    osc = System(stop_time=0.01, macro_step=1e-3)
+    osc.add("a", model="CoupledMass", parameters={"x0": 0.1})
+    osc.add("b", model="CoupledMass")
+    osc.connect("a.x", "b.x_other")
+    osc.connect("b.x", "a.x_other")
+    osc.algorithm = alg
+    results = []
+    for s in (paper, osc, paper):
+        with s.build("inprocess") as ex:
+            results.append(ex.run())
+    assert results[1].columns[0] == "a.x" and results[1].values.shape[0] == 11
+    np.testing.assert_array_equal(results[0].values, results[2].values)
+    assert alg.order is None and vars(alg) == {"order": None, "parallel": False}
 
 
 def test_algorithm_object_shared_by_two_builds(order):
@@ -211,7 +287,7 @@ def test_csv_and_rerun_report_the_same_saved_time(tmp_path):
     csv, rrd = CSVWriter(tmp_path / "a.csv", flush_every=4), RerunRecorder(tmp_path / "a.rrd", batch=4)
     with s.build("inprocess", observers=[csv, rrd]) as ex:
         ex.run()
-        t_end = ex.time_of(ex.n_steps)
+        t_end = ex.grid.time_of(ex.grid.n_steps)
     assert csv.saved_until == rrd.saved_until == t_end
 
 
@@ -219,7 +295,7 @@ def test_csv_and_rerun_report_the_same_saved_time(tmp_path):
 def test_one_write_per_target_equals_one_per_link_with_fmus(algorithm, monkeypatch):
     """FMU slaves: attitude's inputs from structure and controller set in one fmi2SetReal per
     step, the same values as one set per link; and FMU = in-process bit for bit."""
-    from cosim.core.execution import Execution
+    from cosim.core.exchange import Exchange
 
     def run(master):
         s = System.from_toml(PAPER)
@@ -227,13 +303,13 @@ def test_one_write_per_target_equals_one_per_link_with_fmus(algorithm, monkeypat
         if algorithm == "jacobi":
             s.order = None
         with s.build(master) as ex:
-            combined = [tr for tr in ex._transfers["attitude"] if tr.read is None]
+            combined = [tr for tr in ex._exchange._transfers["attitude"] if tr.read is None]
             return ex.run(), combined
 
     one, combined = run("fmu")
     assert len(combined) == 1  # structure and controller -> attitude: one write
     inproc, _ = run("inprocess")
-    monkeypatch.setattr(Execution, "_combine_writes", lambda self, links: None)
+    monkeypatch.setattr(Exchange, "_combine_writes", lambda self, links: None)
     per_link, combined = run("fmu")
     assert combined == []
     for r in (per_link, inproc):
@@ -245,7 +321,7 @@ def test_multirate_slave_published_in_one_read(monkeypatch):
     """Thermal (every 10 steps) is read by structure and by the recorder: one read per publish,
     the same values as a read per reader (FMU slaves; in process the values are checked by
     test_master's multi-rate tests against the hold semantics)."""
-    from cosim.core.execution import Execution
+    from cosim.core.exchange import Exchange
 
     def run():
         s = System.from_toml(PAPER)
@@ -254,13 +330,13 @@ def test_multirate_slave_published_in_one_read(monkeypatch):
             return ex.run()
 
     one = run()
-    original = Execution._publish_plan
+    original = Exchange._publish_plan
 
     def each(self, name):
         pubs = self._published[name]
         return lambda: [pub.refresh() for pub in pubs] and None
-    monkeypatch.setattr(Execution, "_publish_plan", each)
+    monkeypatch.setattr(Exchange, "_publish_plan", each)
     per_reader = run()
-    monkeypatch.setattr(Execution, "_publish_plan", original)
+    monkeypatch.setattr(Exchange, "_publish_plan", original)
     np.testing.assert_array_equal(per_reader.values, one.values)
     assert one.calls["thermal"] == 3

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.algorithms.base import GaussSeidel, Jacobi
+from cosim.algorithms import GaussSeidel, Jacobi
 from cosim.errors import ConfigurationError
 from cosim.slaves.isolation import IsolatedSlave, SlaveDied
 from cosim.system.system import System
@@ -234,7 +234,9 @@ def test_a_worker_dying_in_a_parallel_step_is_reported_and_the_rows_before_kept(
 
 
 def test_a_worker_killed_from_outside_during_a_parallel_run():
-    with _oscillator(parallel=True).build(master="fmu", observers=[KillWorkerAt("mass2", 100)]) as ex:
+    killer = KillWorkerAt("mass2", 100)
+    with _oscillator(parallel=True).build(master="fmu", observers=[killer]) as ex:
+        killer.execution = ex
         r = ex.run(raise_errors=False)
     assert isinstance(r.error, SlaveDied) and r.error.slave == "mass2" and r.error.exitcode == -signal.SIGKILL
     assert "killed by SIGKILL" in str(r.error) and "t=0.1 s" in str(r.error)
@@ -287,7 +289,7 @@ def test_bad_parallel_value_is_a_one_line_error(tmp_path, test_fmus):
 def test_an_overlapped_slave_outside_a_parallel_run_waits_as_before():
     """IsolatedSlave.overlap alone: do_step only sends; the next read still sees the stepped outputs."""
     with _oscillator().build(master="fmu", isolate=True) as ex:
-        ex.initialize()
+        ex.start()
         slave = ex.slaves["mass1"]
         assert isinstance(slave, IsolatedSlave) and not slave.overlap
         read = slave.reader(["x", "v"])

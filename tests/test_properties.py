@@ -22,8 +22,8 @@ from components.controller import wrap_angle
 from components.errors import PortError
 from components.kinematics import GIMBAL_LOCK_COS, quat_from_euler, quat_to_dcm, quat_to_euler
 from components.units import BASE_UNITS, parse_unit
-from cosim.algorithms.base import graph_order
-from cosim.core.execution import Link
+from cosim.algorithms import graph_order
+from cosim.core.exchange import Link
 from cosim.slaves.base import VarInfo, group_ports
 
 # no .hypothesis/ in the tree; under CI the examples are derandomised (the same every run, so a

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from components.oscillator import two_mass_exact
-from cosim.core.execution import RunResult
+from cosim.core.result import RunResult
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 

@@ -17,7 +17,7 @@ def test_class_temperatures_end_within_1pct_of_steady_state():
     s = System.from_toml(SCENARIO)
     assert s.stop_time >= 3000.0
     ex = s.build(master="inprocess")
-    ex.initialize()
+    ex.start()
     try:
         res = ex.run()
     finally:

@@ -1,5 +1,21 @@
-"""Co-simulation algorithms: how slaves are stepped and values moved."""
+"""Co-simulation algorithms: how slaves are stepped and values moved.
 
-from cosim.algorithms.base import ALGORITHMS, Algorithm, GaussSeidel, Jacobi, graph_order, order_problems
+The contract for implementers is :mod:`cosim.algorithms.base`; the built-ins:
 
-__all__ = ["Algorithm", "Jacobi", "GaussSeidel", "graph_order", "order_problems", "ALGORITHMS"]
+* :class:`Jacobi`: every due slave steps from the same inputs (values at
+  ``t_n``); values move after all have stepped. ``Jacobi(parallel=True)``
+  overlaps the steps of slaves in worker processes.
+* :class:`GaussSeidel`: slaves step one after another in a fixed order; each
+  takes its inputs just before stepping, so it sees the outputs at ``t_{n+1}``
+  of those before it.
+"""
+
+from cosim.algorithms.base import Algorithm, MacroStep
+from cosim.algorithms.gauss_seidel import GaussSeidel
+from cosim.algorithms.jacobi import Jacobi
+from cosim.algorithms.ordering import graph_order, order_problems
+
+__all__ = ["Algorithm", "MacroStep", "Jacobi", "GaussSeidel", "graph_order", "order_problems", "ALGORITHMS"]
+
+#: The built-in algorithms by name (the registry starts with these).
+ALGORITHMS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}

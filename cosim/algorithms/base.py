@@ -1,296 +1,104 @@
-"""Co-simulation algorithms: how slaves are stepped and values moved.
+"""The algorithm contract: how a co-simulation algorithm steps the slaves of a run.
 
-An algorithm is an object handed to :class:`cosim.core.execution.Execution`
-(``System(algorithm=GaussSeidel(order=[...]))``, or by name through
-:data:`cosim.registry.registry`: ``"jacobi"``, ``"gauss-seidel"``). It has
-``initialize(ex)`` (once, after the slaves are initialised) and ``step(ex, n)``
-(advance base step ``n`` to ``n + 1``), and uses only the execution's public
-methods: :meth:`~cosim.core.execution.Execution.due`,
-:meth:`~cosim.core.execution.Execution.step_slave`,
-:meth:`~cosim.core.execution.Execution.transfer_to` and
-:meth:`~cosim.core.execution.Execution.publish`. Iterative coupling with rollback
-(``ex.save_state``/``ex.restore_state``), input extrapolation or adaptive steps
-join as new classes, registered under a name.
+An algorithm is an object handed to a system (``System(algorithm=GaussSeidel())``,
+or by name through :data:`cosim.registry.registry`: ``"jacobi"``,
+``"gauss-seidel"``). It decides in which order and from which inputs the
+slaves step; the execution owns the slaves, the time grid, the recording and
+every per-run state (libcosim's division between ``execution`` and
+``algorithm``).
 
-* :class:`Jacobi`: every due slave steps from the same inputs (values at
-  ``t_n``); values move after all have stepped. ``Jacobi(parallel=True)``
-  overlaps the steps of slaves in worker processes (:mod:`cosim.slaves.isolation`).
-* :class:`GaussSeidel`: slaves step one after another in a fixed order; each
-  takes its inputs just before stepping, so it sees the outputs at ``t_{n+1}``
-  of those before it.
+Rules for implementers
+----------------------
+1. **Configuration only.** An algorithm object holds its settings and nothing
+   of a run: one object may run several systems, one after the other or at
+   the same time. What a run needs lives in the closure that :meth:`Algorithm.start`
+   returns, which the execution owns.
+2. **Problems first.** :meth:`Algorithm.problems` lists what is wrong with the
+   settings for a system's members (an order naming unknown members, an option
+   a member cannot support); the system refuses to build with all of them in
+   one message. :meth:`Algorithm.order_for` gives the stepping order.
+3. **Start.** :meth:`Algorithm.start` is called once per run, after every slave
+   has left initialisation mode and before the first macro step, with the
+   run's :class:`~cosim.core.plan.StepPlan`. It moves the initial inputs the
+   first step needs (usually :meth:`~cosim.core.plan.StepPlan.transfer_all`) and
+   returns the *macro step*, a function ``macro(n) -> n_reached``.
+4. **One macro step.** ``macro(n)`` advances the system from base step ``n``
+   to a base step ``n_reached`` with ``n < n_reached <= plan.grid.n_steps`` and
+   returns it (a fixed-step algorithm returns ``n + 1``). Every slave due at
+   ``n`` (``n % multiple == 0``) ends the macro step having stepped exactly once
+   from the time of ``n``.
+5. **Through the plan only.** Slaves are stepped by
+   :attr:`~cosim.core.plan.PlannedSlave.step` (or ``begin`` then ``finish``),
+   never by calling the slave, and inputs are moved by
+   :attr:`~cosim.core.plan.PlannedSlave.transfer`: the plan counts calls and
+   output versions, on which the exchange's skipping of unchanged values
+   rests.
+6. **Publish once.** Before returning, ``macro`` calls
+   ``plan.publish(n_reached)`` once: the recorder then reads the outputs at
+   ``n_reached``.
+7. **Overlap.** For slaves with ``overlaps_steps`` (worker processes) an
+   algorithm may ``begin`` several steps before it ``finish``-es any; every
+   begun step is finished before the macro step returns or raises.
+8. **Re-stepping.** An algorithm may take ``snap = plan.save()`` before
+   stepping and ``plan.restore(snap)`` to step the same macro step again
+   (iteration with rollback, step rejection). It checks ``plan.can_save`` in
+   :meth:`Algorithm.start` and refuses with a
+   :class:`~cosim.errors.ConfigurationError` naming the members that cannot.
+9. **Failures.** A slave's :class:`~cosim.errors.CosimError` propagates (the
+   first failure in stepping order, once every begun step has finished);
+   :class:`~cosim.errors.TerminationRequested` ends the run normally at its
+   time. ``KeyboardInterrupt`` is never caught: signals are acted on between
+   macro steps by the execution.
+
+:class:`~cosim.algorithms.jacobi.Jacobi` and
+:class:`~cosim.algorithms.gauss_seidel.GaussSeidel` are the built-in examples.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import TYPE_CHECKING, Callable, Iterable, Sequence
+from typing import Callable, ClassVar, Iterable, Sequence
 
-from components.errors import CosimError
+from cosim.algorithms.ordering import graph_order, order_problems
+from cosim.core.plan import StepPlan
 
-if TYPE_CHECKING:  # pragma: no cover - annotations only
-    from cosim.core.execution import Execution
+__all__ = ["Algorithm", "MacroStep"]
 
-__all__ = ["Algorithm", "Jacobi", "GaussSeidel", "graph_order", "order_problems", "ALGORITHMS"]
+#: The function an algorithm's :meth:`Algorithm.start` returns: ``macro(n) -> base step reached``.
+MacroStep = Callable[[int], int]
 
 
 class Algorithm(ABC):
-    """A co-simulation algorithm (see module docstring).
+    """A co-simulation algorithm (the rules are in the module docstring).
 
     Parameters
     ----------
     order : sequence of str, optional
         The order in which slaves are stepped (every slave once); default:
-        the connection graph's order (:func:`graph_order`).
+        :meth:`order_for` (the connection graph's order).
     """
 
-    name = "algorithm"
+    #: The name a system file uses (``algorithm = "..."``).
+    name: ClassVar[str] = "algorithm"
 
     def __init__(self, order: Sequence[str] | None = None) -> None:
         self.order = list(order) if order else None
 
-    def order_problems(self, names: Sequence[str]) -> list[str]:
-        """What is wrong with :attr:`order` for slaves ``names`` (see :func:`order_problems`)."""
-        return order_problems(getattr(self, "order", None), names)
+    def problems(self, names: Sequence[str]) -> list[str]:
+        """What is wrong with these settings for a system of members ``names`` (empty: nothing)."""
+        return order_problems(self.order, names)
 
-    def initialize(self, ex: "Execution") -> None:
-        """Called once after the slaves are initialised: fix the order, move all values."""
-        if self.order is None:
-            self.order = self.default_order(ex)
-        self._names = list(self.order)
-        for name in self._names:
-            ex.transfer_to(name)
-        self._plan_of, self._plan = None, []
+    def order_for(self, names: Sequence[str], links: Iterable) -> list[str]:
+        """The stepping order for members ``names`` connected by ``links``: the given one, else the graph's."""
+        return list(self.order) if self.order is not None else self.default_order(names, links)
 
-    def plan(self, ex: "Execution") -> list:
-        """``ex.plan(order)`` (:meth:`cosim.core.execution.Execution.plan`), made once per execution.
-
-        An algorithm object may be shared by several builds of a system: the plan
-        is remade when another execution steps.
-        """
-        if getattr(self, "_plan_of", None) is not ex:
-            self._plan = ex.plan(self._names)
-            self._plan_of = ex
-        return self._plan
-
-    def default_order(self, ex: "Execution") -> list[str]:
-        """The order used when none is given: the connection graph's."""
-        return graph_order(ex.names, ex.links)
-
-    def macro_step(self, ex: "Execution") -> Callable[[int], None]:
-        """The function ``f(n)`` advancing ``ex`` from base step ``n`` (what :meth:`step` does).
-
-        :meth:`cosim.core.execution.Execution.run` asks for it once per run and calls
-        it every macro step. The default calls :meth:`step`; the built-in
-        algorithms return a closure over their plan (no lookups per step).
-        """
-        return lambda n: self.step(ex, n)
+    def default_order(self, names: Sequence[str], links: Iterable) -> list[str]:
+        """The order used when none is given: the connection graph's (:func:`~cosim.algorithms.ordering.graph_order`)."""
+        return graph_order(names, links)
 
     @abstractmethod
-    def step(self, ex: "Execution", n: int) -> None:
-        """Advance the system from base step ``n`` to ``n + 1`` (ending with ``ex.publish(n + 1)``)."""
+    def start(self, plan: StepPlan) -> MacroStep:
+        """Set the initial inputs of a run and return its macro step (rules 3 to 9)."""
 
-
-class Jacobi(Algorithm):
-    """Fixed-step Jacobi: all due slaves step from the same inputs, then values move.
-
-    Parameters
-    ----------
-    order : sequence of str, optional
-        The order in which slaves are stepped (the values do not depend on it).
-    parallel : bool
-        Overlap the steps of slaves in worker processes (:mod:`cosim.slaves.isolation`):
-        send every due worker its step request first, step the slaves in the
-        master meanwhile, then collect the replies. The values are those of the
-        serial run, bit for bit (every slave steps from the same inputs either
-        way). A failure of one step is raised once every sent step has answered
-        (the first in stepping order); a worker's termination request likewise,
-        so the other workers of that macro step have stepped.
-    """
-
-    name = "jacobi"
-
-    def __init__(self, order: Sequence[str] | None = None, parallel: bool = False) -> None:
-        super().__init__(order)
-        self.parallel = bool(parallel)
-
-    def default_order(self, ex: "Execution") -> list[str]:
-        """Declaration order (the values do not depend on it)."""
-        return list(ex.names)
-
-    def plan(self, ex: "Execution") -> list:
-        """As :meth:`Algorithm.plan`; with :attr:`parallel`, the overlapping slaves first, each with its ``finish_step``."""
-        if getattr(self, "_plan_of", None) is ex:
-            return self._plan
-        plan = super().plan(ex)
-        self._finish: list[tuple[int, int, Callable[[], None]]] = []
-        if self.parallel:
-            # slaves that can overlap their steps (an isolated slave's do_step then only sends)
-            slaves = [ex.slaves[name] for name in self._names]
-            can = [callable(getattr(s, "finish_step", None)) and hasattr(s, "overlap") for s in slaves]
-            for s, c in zip(slaves, can):
-                if c:
-                    s.overlap = True
-            ranked = sorted(range(len(plan)), key=lambda i: not can[i])  # sent first, in order
-            self._plan = [plan[i] for i in ranked]
-            self._finish = [(k, plan[i][0], slaves[i].finish_step) for k, i in enumerate(ranked) if can[i]]
-        return self._plan
-
-    def step(self, ex: "Execution", n: int) -> None:
-        """Step every due slave, publish, then move the inputs of those due next."""
-        plan = self.plan(ex)
-        if self._finish:
-            self._step_overlapped(plan, n)
-        else:
-            for m, _, step in plan:
-                if n % m == 0:
-                    step(n)
-        n += 1
-        ex.publish(n)
-        for m, transfer, _ in plan:
-            if transfer is not None and n % m == 0:
-                transfer()
-
-    def macro_step(self, ex: "Execution") -> Callable[[int], None]:
-        """:meth:`step` as a closure over the plan (declaration order kept; no lookups per step).
-
-        With :attr:`parallel` and slaves that overlap their steps, :meth:`step` itself
-        (every due worker sent its step first, then the replies collected).
-        """
-        plan = self.plan(ex)
-        if self._finish:
-            return lambda n: self.step(ex, n)
-        steps = [(m, step) for m, _, step in plan]
-        moves = [(m, transfer) for m, transfer, _ in plan if transfer is not None]
-        publish = ex.publish_function()
-
-        def macro(n: int) -> None:
-            for m, step in steps:
-                if m == 1 or n % m == 0:
-                    step(n)
-            n += 1
-            publish(n)
-            for m, transfer in moves:
-                if m == 1 or n % m == 0:
-                    transfer()
-        return macro
-
-    def _step_overlapped(self, plan: list, n: int) -> None:
-        # a failure stops sending (as the serial loop stops stepping); every step already
-        # sent is collected before the first failure, in stepping order, is raised
-        failed: list[tuple[int, CosimError]] = []
-        for k, (m, _, step) in enumerate(plan):
-            if n % m == 0:
-                try:
-                    step(n)
-                except KeyboardInterrupt:
-                    raise
-                except CosimError as exc:
-                    failed.append((k, exc))
-                    break
-        for k, m, finish in self._finish:
-            if n % m == 0:
-                try:
-                    finish()
-                except KeyboardInterrupt:
-                    raise
-                except CosimError as exc:
-                    failed.append((k, exc))
-        if failed:
-            raise min(failed, key=lambda f: f[0])[1]
-
-
-class GaussSeidel(Algorithm):
-    """Fixed-step Gauss-Seidel in a given order (default: from the connection graph)."""
-
-    name = "gauss-seidel"
-
-    def step(self, ex: "Execution", n: int) -> None:
-        """Move each due slave's inputs just before it steps, in order; then publish."""
-        for m, transfer, step in self.plan(ex):
-            if n % m == 0:
-                if transfer is not None:
-                    transfer()
-                step(n)
-        ex.publish(n + 1)
-
-    def macro_step(self, ex: "Execution") -> Callable[[int], None]:
-        """:meth:`step` as a closure over the plan (the order kept; no lookups per step)."""
-        plan = [(m, transfer or _nothing, step) for m, transfer, step in self.plan(ex)]
-        publish = ex.publish_function()
-
-        def macro(n: int) -> None:
-            for m, transfer, step in plan:
-                if m == 1 or n % m == 0:
-                    transfer()
-                    step(n)
-            publish(n + 1)
-        return macro
-
-
-def _nothing() -> None:
-    """The transfer of a slave without connected inputs."""
-
-
-def order_problems(order: Sequence[str] | None, names: Sequence[str]) -> list[str]:
-    """What is wrong with a stepping order for slaves ``names`` (empty when it is fine or None).
-
-    An order must name every slave exactly once: a slave listed twice would
-    step twice per macro step (its time running ahead of the master's).
-    """
-    if order is None:
-        return []
-    order = list(order)
-    if not all(isinstance(o, str) for o in order):
-        return [f"order must be a list of component names, got {order!r}"]
-    p = []
-    twice = sorted({o for o in order if order.count(o) > 1})
-    unknown = [o for o in order if o not in names]
-    missing = [n for n in names if n not in order]
-    if twice:
-        p.append(f"order lists {twice} more than once; each component steps once per macro step, "
-                 "so list each exactly once")
-    if unknown:
-        p.append(f"order names unknown component(s) {unknown}; components are: {', '.join(names)}")
-    if missing:
-        p.append(f"order must list every component; missing {missing}")
-    return p
-
-
-#: The built-in algorithms by name (the registry starts with these).
-ALGORITHMS = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
-
-
-def graph_order(names: Sequence[str], links: Iterable) -> list[str]:
-    """A Gauss-Seidel order from the connection graph.
-
-    Kahn's topological sort of "source feeds target"; when only cycles remain,
-    the slave with the fewest not-yet-updated sources goes next (ties by
-    declaration order), which breaks each feedback loop once.
-
-    Parameters
-    ----------
-    names : sequence of str
-        The slaves, in declaration order.
-    links : iterable
-        Objects with ``source`` and ``target`` slave names
-        (:class:`cosim.core.execution.Link`); links naming other slaves are ignored.
-
-    Returns
-    -------
-    list of str
-        A permutation of ``names``.
-    """
-    deps: dict[str, set[str]] = {n: set() for n in names}
-    for link in links:
-        if link.source != link.target and link.target in deps and link.source in deps:
-            deps[link.target].add(link.source)
-    done: list[str] = []
-    done_set: set[str] = set()
-    left = list(names)
-    while left:
-        ready = [n for n in left if deps[n] <= done_set]
-        nxt = ready[0] if ready else min(left, key=lambda n: (len(deps[n] - done_set), left.index(n)))
-        done.append(nxt)
-        done_set.add(nxt)
-        left.remove(nxt)
-    return done
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(order={self.order!r})"

@@ -211,7 +211,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"cosim: {system.times_note}", file=sys.stderr)
         # a signal during start-up was only noted (cosim.core.signals): stop here, nothing written yet
         deferral.check("before the run started; nothing was written")
-        ex.initialize()  # bad parameter values surface here: exit 2, before any output is written
+        ex.start()  # bad parameter values surface here: exit 2, before any output is written
         result = ex.run(raise_errors=False, table=False)
     finally:
         ex.terminate()
@@ -227,7 +227,7 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
     ok = [f for f in files if f.failed is None and f.path is not None and f in started]  # files, not a viewer
     good = [f.target for f in ok]
     if result.error is not None:
-        t = ex.time_of(result.steps)
+        t = ex.grid.time_of(result.steps)
         tail = ""
         def shown(until: float | None) -> str | None:  # files are grouped by the time as printed
             return None if until is None else f"{until:.9g}"
@@ -262,8 +262,8 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
               + (f", results up to then saved in {', '.join(good)}" if good else ""), file=sys.stderr)
     if not args.quiet:
         calls = ", ".join(f"{k} {v}" for k, v in result.calls.items())
-        t_end = result.terminated.time if result.terminated is not None else ex.time_of(result.steps)
-        simulated = t_end - ex.time_of(0)
+        t_end = result.terminated.time if result.terminated is not None else ex.grid.time_of(result.steps)
+        simulated = t_end - ex.grid.time_of(0)
         pace = (f" ({simulated / result.wall_s:.3g}x real time)" if result.wall_s > 0 and simulated > 0 else "")
         print(f"{system.name}: {result.steps} macro steps of {system.macro_step:g} s to t={t_end:g} s "
               f"({args.master} master, {system.algorithm}) in {result.wall_s:.2f} s{pace}; steps per slave: {calls}")

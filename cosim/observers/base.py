@@ -1,9 +1,12 @@
 """Read-only observers of a run: the in-memory table, CSV, progress bar.
 
-An observer has ``start(ex)``, ``record(n, t, row)`` (after every recorded
-step, with the values of ``ex.columns``) and ``finish(ex, error)`` (always
-called, also after an exception or Ctrl-C, so what was computed is saved).
-The Rerun recorder lives in :mod:`cosim.observers.rerun`.
+An observer has ``start(run)`` (``run`` is the
+:class:`~cosim.core.description.RunDescription`), ``record(n, t, row, text)``
+(after every recorded step: the values of ``run.columns`` and the String
+values of ``run.text_columns``) and ``finish(run, error)`` (always called,
+also after an exception or Ctrl-C, so what was computed is saved). Observers
+only read: they never change the run. The Rerun recorder lives in
+:mod:`cosim.observers.rerun`.
 """
 
 from __future__ import annotations
@@ -14,11 +17,14 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
 from cosim.errors import OutputError
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from cosim.core.description import RunDescription
 
 try:  # a core dependency; without it the writer falls back to repr (same values, slower)
     import orjson as _orjson
@@ -29,16 +35,19 @@ __all__ = ["Observer", "Table", "CSVWriter", "ProgressBar", "format_block"]
 
 
 class Observer:
-    """Base observer: does nothing."""
+    """Base observer: does nothing (see the module docstring for the calls)."""
 
-    def start(self, ex: Any) -> None:
-        """Called once before the first recorded row."""
+    def start(self, run: "RunDescription") -> None:
+        """Called once before the first recorded row, with what the run is."""
 
-    def record(self, n: int, t: float, row: np.ndarray) -> None:
-        """Called after every recorded step."""
+    def record(self, n: int, t: float, row: np.ndarray, text: tuple[str, ...] = ()) -> None:
+        """Called after every recorded step: base step ``n``, time ``t`` (s), the numeric row and the String values.
 
-    def finish(self, ex: Any, error: BaseException | None) -> None:
-        """Called once at the end, whatever happened."""
+        ``row`` is the observer's to read during the call only (copy what is kept).
+        """
+
+    def finish(self, run: "RunDescription | None", error: BaseException | None) -> None:
+        """Called once at the end, whatever happened (``error``: why the run stopped, or None)."""
 
 
 class Table(Observer):
@@ -52,16 +61,16 @@ class Table(Observer):
         self._blocks: list[np.ndarray] = []
         self._k = 0
         self._text: list[tuple[str, ...]] = []
-        self._ex: Any = None
+        self._keep_text = False
 
-    def start(self, ex: Any) -> None:
+    def start(self, run: "RunDescription") -> None:
         self._blocks = []
         self._k = self.block
-        self._width = 1 + len(ex.columns)
+        self._width = 1 + len(run.columns)
         self._text.clear()
-        self._ex = ex if getattr(ex, "text_columns", None) else None
+        self._keep_text = bool(run.text_columns)
 
-    def record(self, n: int, t: float, row: np.ndarray) -> None:
+    def record(self, n: int, t: float, row: np.ndarray, text: tuple[str, ...] = ()) -> None:
         if self._k == self.block:
             self._blocks.append(np.empty((self.block, self._width)))
             self._k = 0
@@ -69,8 +78,8 @@ class Table(Observer):
         b[self._k, 0] = t
         b[self._k, 1:] = row
         self._k += 1
-        if self._ex is not None:
-            self._text.append(tuple(self._ex.text_row))
+        if self._keep_text:
+            self._text.append(tuple(text))
 
     def _all(self) -> np.ndarray | None:
         if not self._blocks:
@@ -78,7 +87,7 @@ class Table(Observer):
         return np.concatenate(self._blocks[:-1] + [self._blocks[-1][:self._k]])
 
     def text(self) -> list[tuple[str, ...]]:
-        """Recorded String values, one tuple per row (``ex.text_columns``)."""
+        """Recorded String values, one tuple per row (``run.text_columns``)."""
         return list(self._text)
 
     def times(self) -> np.ndarray:
@@ -194,10 +203,9 @@ class CSVWriter(Observer):
         out.errno = getattr(exc, "errno", None)
         return out
 
-    def start(self, ex: Any) -> None:
-        self._text = list(getattr(ex, "text_columns", []))
-        self._ex = ex
-        self._buf = np.empty((self.flush_every, 1 + len(ex.columns)))
+    def start(self, run: "RunDescription") -> None:
+        self._text = list(run.text_columns)
+        self._buf = np.empty((self.flush_every, 1 + len(run.columns)))
         self._tbuf: list[tuple[str, ...]] = []
         self._k = 0
         self.saved_until, self.failed = None, None
@@ -205,20 +213,20 @@ class CSVWriter(Observer):
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._good = 0
             self._f = open(self.path, "wb")
-            self._f.write(_text_lines([("time", *ex.columns, *self._text)])[0])
+            self._f.write(_text_lines([("time", *run.columns, *self._text)])[0])
             self._f.flush()
             self._good = self._f.tell()
         except (OSError, csv.Error) as exc:
             self._close_quietly()
             raise self._error(exc, "write") from None
 
-    def record(self, n: int, t: float, row: np.ndarray) -> None:
+    def record(self, n: int, t: float, row: np.ndarray, text: tuple[str, ...] = ()) -> None:
         if self._f is None:
             return
         self._buf[self._k, 0] = t
         self._buf[self._k, 1:] = row
         if self._text:
-            self._tbuf.append(tuple(self._ex.text_row))
+            self._tbuf.append(tuple(text))
         self._k += 1
         if self._k == self.flush_every:
             self._write()
@@ -260,7 +268,7 @@ class CSVWriter(Observer):
             except OSError:
                 pass
 
-    def finish(self, ex: Any, error: BaseException | None) -> None:
+    def finish(self, run: "RunDescription | None", error: BaseException | None) -> None:
         if self._f is None:
             return
         self._write()
@@ -282,12 +290,12 @@ class ProgressBar(Observer):
         self.width = width
         self._last = 0.0
 
-    def start(self, ex: Any) -> None:
-        self._n = max(1, ex.n_steps)
+    def start(self, run: "RunDescription") -> None:
+        self._n = max(1, run.n_steps)
         self._t0 = time.perf_counter()
-        self._tstop = ex.time_of(ex.n_steps)
+        self._tstop = run.time_of(run.n_steps)
 
-    def record(self, n: int, t: float, row: np.ndarray) -> None:
+    def record(self, n: int, t: float, row: np.ndarray, text: tuple[str, ...] = ()) -> None:
         if not self.enabled:
             return
         now = time.perf_counter()
@@ -302,7 +310,7 @@ class ProgressBar(Observer):
                           f"{el:5.1f} s elapsed, {eta:5.1f} s left ")
         self.stream.flush()
 
-    def finish(self, ex: Any, error: BaseException | None) -> None:
+    def finish(self, run: "RunDescription | None", error: BaseException | None) -> None:
         if self.enabled:
             self.stream.write("\n")
             self.stream.flush()

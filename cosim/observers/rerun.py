@@ -24,8 +24,8 @@ vectors) stay in the recording but are left out of the views (reach them in the
 entity tree).
 
 Extra content (a 3D view, say) plugs in through ``extras``: objects with
-``setup(recorder, ex)``, ``rows(times_ns, block)`` and ``views()``; an extra
-may also have ``layout(recorder, ex)`` returning a whole blueprint container
+``setup(recorder, run)``, ``rows(times_ns, block)`` and ``views()``; an extra
+may also have ``layout(recorder, run)`` returning a whole blueprint container
 (a layout designed per quantity for a known system), which then replaces the
 default one.
 """
@@ -43,6 +43,7 @@ import numpy as np
 from components.base import split_element
 
 from cosim.errors import OutputError
+from cosim.core.description import RunDescription
 from cosim.observers.base import Observer
 
 __all__ = ["RerunRecorder", "rerun_enabled", "MAX_SERIES_IN_VIEW", "series_label", "whole_run_axis",
@@ -165,7 +166,7 @@ class RerunRecorder(Observer):
         return out
 
     # -------------------------------------------------------------- observer
-    def start(self, ex: Any) -> None:
+    def start(self, run: RunDescription) -> None:
         if not self.enabled:
             return
         import rerun as rr
@@ -180,7 +181,7 @@ class RerunRecorder(Observer):
                 self.rec.save(str(self.path))
             else:
                 self.rec.connect_grpc(self.address)
-            self._start(ex)
+            self._start(run)
             self.rec.flush(timeout_sec=self.flush_timeout)
         except (OSError, RuntimeError) as exc:
             self._drop()
@@ -192,7 +193,7 @@ class RerunRecorder(Observer):
         if rec is not None:
             _ABANDONED.append(rec)  # kept referenced: dropping it would flush (and may wait) now
 
-    def _start(self, ex: Any) -> None:
+    def _start(self, run: RunDescription) -> None:
         rr = self._rr
         if self.recording_name:
             self.rec.send_recording_name(self.recording_name)
@@ -200,7 +201,7 @@ class RerunRecorder(Observer):
         self._entities: list[tuple[str, np.ndarray, list[str]]] = []
         groups: dict[tuple[str, str], list[tuple[int, str]]] = {}
         order = []
-        for i, col in enumerate(ex.columns):
+        for i, col in enumerate(run.columns):
             comp, _, var = col.partition(".")
             port = split_element(var)[0]
             key = (comp, port)
@@ -215,22 +216,22 @@ class RerunRecorder(Observer):
             idx = np.array([i for i, _ in items])
             entity = f"{comp}/{port}"
             names = [v for _, v in items]
-            unit = self.unit_of(ex, comp, port)
+            unit = self.unit_of(run, comp, port)
             self._entities.append((entity, idx, names))
             self.ports.append((comp, port, entity, len(names), unit))
             self.rec.log(entity, rr.SeriesLines(names=[series_label(v, unit) for v in names]), static=True)
-            self.rec.log(entity, rr.AnyValues(unit=unit or "1", description=self.description_of(ex, comp, port)),
+            self.rec.log(entity, rr.AnyValues(unit=unit or "1", description=self.description_of(run, comp, port)),
                          static=True)
-        self._describe(ex)
+        self._describe(run)
         for extra in self.extras:
-            extra.setup(self, ex)
-        self._send_blueprint(ex)
+            extra.setup(self, run)
+        self._send_blueprint(run)
 
     # -------------------------------------------------------------- describing
     @staticmethod
-    def unit_of(ex: Any, comp: str, port: str) -> str:
-        """The unit of a port (or scalar variable) of a slave, '' when it has none."""
-        s = ex.slaves.get(comp)
+    def unit_of(run: RunDescription, comp: str, port: str) -> str:
+        """The unit of a port (or scalar variable) of a member, '' when it has none."""
+        s = run.members.get(comp)
         if s is None:
             return ""
         if port in s.ports:
@@ -239,28 +240,28 @@ class RerunRecorder(Observer):
         return (v.unit or "") if v is not None else ""
 
     @staticmethod
-    def description_of(ex: Any, comp: str, port: str) -> str:
+    def description_of(run: RunDescription, comp: str, port: str) -> str:
         """The description of a port (its first scalar's), '' when there is none."""
-        s = ex.slaves.get(comp)
+        s = run.members.get(comp)
         if s is None:
             return ""
         names = s.ports[port].scalars if port in s.ports else [port]
         v = s.variables.get(names[0]) if names else None
         return (v.description or "") if v is not None else ""
 
-    def _describe(self, ex: Any) -> None:
+    def _describe(self, run: RunDescription) -> None:
         """Static documents under ``/description`` and recording properties: what this run is."""
         rr = self._rr
-        alg = getattr(ex.algorithm, "name", type(ex.algorithm).__name__)
-        settings = {"system": str(ex.name), "start_time_s": float(ex.t0), "stop_time_s": float(ex.stop_time),
-                    "macro_step_s": float(ex.h), "algorithm": str(alg), "record_every": int(ex.record_every)}
-        lines = [f"# {ex.name}: execution", "", "| setting | value |", "|---|---|"]
+        settings = {"system": str(run.name), "start_time_s": float(run.start_time),
+                    "stop_time_s": float(run.stop_time), "macro_step_s": float(run.macro_step),
+                    "algorithm": str(run.algorithm), "record_every": int(run.record_every)}
+        lines = [f"# {run.name}: execution", "", "| setting | value |", "|---|---|"]
         lines += [f"| {k} | {v} |" for k, v in settings.items()]
         lines += ["", "| component | slave | steps every |", "|---|---|---|"]
-        for n, s in ex.slaves.items():
-            lines.append(f"| {n} | {type(s).__name__} | {ex.multiple[n]} x {ex.h:g} s |")
+        for n, m in run.members.items():
+            lines.append(f"| {n} | {m.kind} | {m.step_multiple} x {run.macro_step:g} s |")
         lines += ["", "| connection from | to |", "|---|---|"]
-        for link in ex.links:
+        for link in run.links:
             lines.append(f"| {link.source}.{_span(link.source_scalars)} | {link.target}.{_span(link.target_scalars)} |")
         self.rec.log("description/execution", rr.TextDocument("\n".join(lines), media_type="text/markdown"),
                      static=True)
@@ -271,8 +272,8 @@ class RerunRecorder(Observer):
             self.rec.log("description/system", rr.TextDocument(body, media_type="text/markdown"), static=True)
         # parameters: every parameter port of every slave, the value set by the system or the default
         lines = ["# parameters", "", "| component | parameter | value | unit | description |", "|---|---|---|---|---|"]
-        for n, s in ex.slaves.items():
-            given = ex.members[n].parameters if n in ex.members else {}
+        for n, s in run.members.items():
+            given = s.parameters
             props = {}
             for p in s.ports.values():
                 if p.causality != "parameter":
@@ -285,7 +286,7 @@ class RerunRecorder(Observer):
                 text = _short(val)
                 props[p.name] = text
                 lines.append(f"| {n} | {p.name} | {text} | {p.unit or ''} | "
-                             f"{self.description_of(ex, n, p.name).replace('|', '/')} |")
+                             f"{self.description_of(run, n, p.name).replace('|', '/')} |")
             for k, v in given.items():  # structural parameters the slave no longer lists as ports
                 if k not in props:
                     props[k] = _short(v)
@@ -298,7 +299,7 @@ class RerunRecorder(Observer):
                  "|---|---|---|---|"]
         for comp, port, entity, size, unit in self.ports:
             lines.append(f"| /{entity} | {size} | {unit or '1'} | "
-                         f"{self.description_of(ex, comp, port).replace('|', '/')} |")
+                         f"{self.description_of(run, comp, port).replace('|', '/')} |")
         self.rec.log("description/units", rr.TextDocument("\n".join(lines), media_type="text/markdown"),
                      static=True)
         self.rec.send_property("units", rr.AnyValues(**{f"{c}.{p}": (u or "1") for c, p, _, _, u in self.ports}))
@@ -325,14 +326,14 @@ class RerunRecorder(Observer):
         docs = (["system"] if self.system_text is not None else []) + ["execution", "parameters", "units"]
         return [rrb.TextDocumentView(origin=f"/description/{d}", name=d) for d in docs]
 
-    def _send_blueprint(self, ex: Any) -> None:
+    def _send_blueprint(self, run: RunDescription) -> None:
         import rerun.blueprint as rrb
 
         layout = None
         for e in self.extras:
             fn = getattr(e, "layout", None)
             if fn is not None:
-                layout = fn(self, ex)
+                layout = fn(self, run)
                 if layout is not None:
                     break
         if layout is None:
@@ -348,7 +349,7 @@ class RerunRecorder(Observer):
             layout, rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
             rrb.TimePanel(state="collapsed", timeline="sim_time", play_state="following")))
 
-    def record(self, n: int, t: float, row: np.ndarray) -> None:
+    def record(self, n: int, t: float, row: np.ndarray, text: tuple[str, ...] = ()) -> None:
         if self.rec is None:
             return
         self._times.append(int(round(t * 1e9)))
@@ -386,7 +387,7 @@ class RerunRecorder(Observer):
         self.saved_until = float(last)
         self._last_send = time.monotonic()
 
-    def finish(self, ex: Any, error: BaseException | None) -> None:
+    def finish(self, run: RunDescription | None, error: BaseException | None) -> None:
         if self.rec is None:
             return
         try:

@@ -38,9 +38,11 @@ from components.base import split_element
 from components.errors import CosimError
 from components.units import parse_unit
 
-from cosim.algorithms.base import Algorithm, Jacobi, order_problems
+from cosim.algorithms import Algorithm, Jacobi, order_problems
 from cosim.errors import ArgumentTypeError, ConfigurationError
-from cosim.core.execution import DEFAULT_MAX_STEPS, Execution, Link, Member, seconds, step_count
+from cosim.core.exchange import Link
+from cosim.core.execution import Execution, Member
+from cosim.core.timegrid import DEFAULT_MAX_STEPS, seconds, step_count
 from cosim.registry import registry
 from cosim.system.resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
 from cosim.slaves.base import FMUSlave, InProcessSlave, Slave

@@ -1,0 +1,101 @@
+"""The step plan: what an algorithm gets to step one run (see :mod:`cosim.algorithms.base`).
+
+The execution makes one :class:`StepPlan` per run, after every slave has left
+initialisation mode: the slaves in the algorithm's order, each with the
+functions that step it and move its inputs (their lookups done once), the
+publishing of multi-rate outputs, and snapshots for algorithms that re-step a
+macro step. The functions count the slaves' calls and output versions, which is
+why an algorithm steps slaves only through them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from cosim.core.exchange import Exchange
+from cosim.core.timegrid import TimeGrid
+from cosim.slaves.base import Slave
+
+__all__ = ["PlannedSlave", "StepPlan", "Snapshot"]
+
+
+@dataclass(frozen=True)
+class PlannedSlave:
+    """One slave in a step plan.
+
+    Attributes
+    ----------
+    name : str
+    slave : Slave
+        For its metadata and capabilities (``overlaps_steps``,
+        ``can_get_set_state``); step it through the functions below only.
+    multiple : int
+        Its step multiple: it is due at base step ``n`` when ``n % multiple == 0``.
+    step : callable
+        ``step(n)``: the slave's whole step from base step ``n`` over its
+        multiple (clipped at the stop time).
+    begin : callable
+        ``begin(n)``: start that step; :attr:`finish` completes it. For a slave
+        that does not overlap its steps, ``begin`` is the whole step and
+        ``finish`` does nothing.
+    finish : callable
+        ``finish()``: complete the step begun.
+    transfer : callable or None
+        ``transfer()``: move every connected input of the slave from the
+        published outputs of its sources (None: it has no connected input).
+    """
+
+    name: str
+    slave: Slave
+    multiple: int
+    step: Callable[[int], None]
+    begin: Callable[[int], None]
+    finish: Callable[[], None]
+    transfer: Callable[[], None] | None
+
+
+#: An opaque snapshot from :meth:`StepPlan.save`.
+Snapshot = Any
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    """What an algorithm gets for one run.
+
+    Attributes
+    ----------
+    slaves : tuple of PlannedSlave
+        In the algorithm's order (:meth:`cosim.algorithms.base.Algorithm.order_for`).
+    grid : TimeGrid
+        The base steps of the run.
+    exchange : Exchange
+        The compiled links (for algorithms that move or inspect values beyond
+        :attr:`PlannedSlave.transfer`).
+    publish : callable
+        ``publish(n)``: make the outputs of the multi-rate slaves whose step
+        ends at base step ``n`` visible (call it once per macro step, with the
+        base step reached).
+    save : callable
+        ``save()``: a snapshot of every slave's state and the published values.
+    restore : callable
+        ``restore(snapshot)``: go back to a snapshot of this run; the exchange
+        then moves every value again at its next transfer.
+    can_save : bool
+        Whether every slave can save and restore its state (else :attr:`save`
+        raises :class:`~cosim.errors.ConfigurationError`).
+    """
+
+    slaves: tuple[PlannedSlave, ...]
+    grid: TimeGrid
+    exchange: Exchange
+    publish: Callable[[int], None]
+    save: Callable[[], Snapshot]
+    restore: Callable[[Snapshot], None]
+    can_save: bool
+
+    def transfer_all(self) -> None:
+        """Move every connected input of every slave (in plan order)."""
+        for s in self.slaves:
+            if s.transfer is not None:
+                s.transfer()
