@@ -18,10 +18,10 @@ checkout of the commit before issue 12, 464965c, made with ``git archive`` when
 Each script prints and saves its own section of benchmarks/README.md; this one
 then prints the targets with the figures and whether each is met, and saves
 them (section "Issue 12: the targets"; JSON in
-benchmarks/results/bench_issue12.json). About 20 minutes on 2 cores;
+benchmarks/results/bench_speed_targets.json). About 20 minutes on 2 cores;
 ``--quick`` shortens every run (figures then noisier).
 
-    python benchmarks/bench_issue12.py [--base /tmp/base464965c] [--quick]
+    python benchmarks/bench_speed_targets.py [--base /tmp/base464965c] [--quick]
 """
 
 from __future__ import annotations
@@ -104,7 +104,7 @@ def _largest_relative(a: Path, b: Path) -> tuple[float, bool]:
 
 def numbers_check(base: Path) -> dict:
     """Base vs this on the paper's 1 s CSVs (both masters), and this tree's FMU vs in process."""
-    out = Path(tempfile.mkdtemp(prefix="issue12_csv_"))
+    out = Path(tempfile.mkdtemp(prefix="speed_targets_csv_"))
     cache = out / "fmus"
     got = {}
     for tag, tree in (("base", base), ("this", ROOT)):
@@ -196,7 +196,7 @@ def main() -> None:
     n = nums["fmu_vs_inprocess"]
     row("paper's 1 s CSV, FMU vs in process (this)", "bit for bit",
         "bit for bit" if n["bit_equal"] else f"{n['largest_relative']:.1e}", n["bit_equal"])
-    cmd = "python benchmarks/bench_issue12.py" + (" --quick" if q else "")
+    cmd = "python benchmarks/bench_speed_targets.py" + (" --quick" if q else "")
     lines = [f"Measured on {machine()} with `{cmd}` (base: {BASE_COMMIT}, the commit before issue 12). "
              "Each figure comes from the script's own section above, measured in this one run.", "",
              "| target | wanted | measured | met |", "|---|---|---|---|"]
@@ -204,7 +204,7 @@ def main() -> None:
     body = "\n".join(lines)
     print("\n" + body)
     update_section("Issue 12: the targets", body)
-    save_json("bench_issue12", {"command": cmd, "machine": machine(), "base": BASE_COMMIT,
+    save_json("bench_speed_targets", {"command": cmd, "machine": machine(), "base": BASE_COMMIT,
                                 "targets": [dict(zip(("target", "wanted", "measured", "met"), x)) for x in rows],
                                 "numbers": nums})
 
