@@ -1,6 +1,6 @@
 """Benchmark: bare step cost of the four paper components, today's against a base commit, in one run.
 
-    git -C /work/main worktree add /tmp/base12 464965c    # the commit before issue 12 (once)
+    git -C /work/main worktree add /tmp/base12 464965c    # the base tree (once)
     python benchmarks/bench_components.py [--base /tmp/base12] [--rounds 7] [--steps 2000]
 
 Each component of the paper's system (examples/paper/paper.toml: thermal every
@@ -179,7 +179,7 @@ def main() -> None:
         f"The four paper components alone (no master), paper parameters, seeded inputs set between steps; "
         f"after 20 untimed steps only `step()` timed, each step alone; medians over the steps of a process, "
         f"then over {args.rounds} interleaved rounds of fresh processes of {args.steps} steps. "
-        f"Base {base_commit} (before issue 12), "
+        f"Base {base_commit}, "
         f"this {this_commit}.",
         f"Measured on {machine()} with `python benchmarks/bench_components.py --rounds {args.rounds} "
         f"--steps {args.steps} --paper-stop {args.paper_stop:g}` (base tree: "
@@ -191,9 +191,9 @@ def main() -> None:
         f"(target at most 0.2)",
         *paper,
         "",
-        "History: before issue 12 (464965c) the issue's author measured about 300 us per macro step of the "
+        "An earlier measurement of 464965c on a quiet machine gave about 300 us per macro step of the "
         "four components' own work in the paper's 10 s run (thermal 24 us per 10 ms step, structure 52, "
-        "attitude 88, controller 61, quiet machine); the table above measures that commit and this one "
+        "attitude 88, controller 61); the table above measures that commit and this one "
         "in the same run.",
     ])
     print(body)

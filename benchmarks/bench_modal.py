@@ -5,7 +5,7 @@
     python benchmarks/bench_modal.py --write-readme   # also rewrite the table in README.md
     python benchmarks/bench_modal.py --threads        # BLAS threads: 1 (default) against no limit
 
-``--threads`` (issue 12) runs the cases of ``THREAD_CASES`` in fresh processes
+``--threads`` runs the cases of ``THREAD_CASES`` in fresh processes
 with ``COSIM_BLAS_THREADS=1`` (the default limit inside the structural solves,
 :mod:`components.blas_threads`) and ``COSIM_BLAS_THREADS=0`` (no limit:
 OpenBLAS's own thread count), interleaved, and prints the medians and their
@@ -15,7 +15,7 @@ spinning meanwhile (a loaded machine). Writes
 ``benchmarks/results/bench_modal_threads.json`` and, with ``--write-readme``,
 the "Modal analysis: BLAS threads" section of README.md.
 
-Target (issue 3): 100 bays, every beam split into 8 elements (3000 nodes, 18 000
+Target: 100 bays, every beam split into 8 elements (3000 nodes, 18 000
 DOFs), the 20 lowest modes, under 3 s and 1 GiB. Each case runs in a fresh
 subprocess so that its peak resident memory (``resource.getrusage`` maxrss,
 which includes SuperLU's C allocations) is its own; ``tracemalloc`` gives the
@@ -229,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--raw", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--repeat", type=int, default=3, help="fresh-process runs per case (best time, worst memory)")
     p.add_argument("--write-readme", action="store_true", help="rewrite the section in benchmarks/README.md")
-    p.add_argument("--threads", action="store_true", help="BLAS thread limit 1 against no limit (issue 12)")
+    p.add_argument("--threads", action="store_true", help="BLAS thread limit 1 against no limit")
     p.add_argument("--rounds", type=int, default=5, help="--threads: interleaved rounds")
     p.add_argument("--busy", type=int, default=0, help="--threads: extra spinning processes meanwhile")
     a = p.parse_args(argv)

@@ -3,15 +3,15 @@
 Prints and saves (benchmarks/README.md, section "Observers: CSV writer"; JSON in
 benchmarks/results/bench_observers.json) the time per row of
 :class:`cosim.observers.CSVWriter` (rows collected in a numpy block, the numbers formatted by
-orjson, issue 12) beside the writers before it, reimplemented here as baselines: the block
-writer of issue 11 (one ``%r`` string format of the whole block), the per-row writer before
-that (``",".join(map(repr, ...))`` per row), and a pyarrow candidate (``pyarrow.compute.cast``
+orjson) beside simpler writers, reimplemented here as baselines: a block
+writer formatting the whole block by one ``%r`` string format, a per-row writer
+(``",".join(map(repr, ...))`` per row), and a pyarrow candidate (``pyarrow.compute.cast``
 to string + ``binary_join``, not used: measured slower), for a narrow table (the oscillator: 6
 columns) and the paper's (489). Also the in-memory :class:`cosim.observers.Table` against a
 list of row arrays, the peak memory of a run that keeps its table against one that only
 streams, and the paper run (examples/paper/paper.toml, in-process master, ``--paper-stop``
 seconds, 489 columns every 10 macro steps, streamed as ``cosim run --csv`` does): the wall per
-macro step without a CSV, with the new and with the old writer, and the writer's own time per
+macro step without a CSV, with CSVWriter and with the ``%r`` block writer, and the writer's own time per
 macro step (its ``record`` and ``finish`` calls timed inside the run). Interleaved, best of
 ``--repeat``; ratios in one run.
 
@@ -47,7 +47,7 @@ class _Ex:
 
 
 class PerRowCSV:
-    """The writer before issue 11: every row formatted in Python and written on its own."""
+    """Baseline per-row writer: every row formatted in Python and written on its own."""
 
     def __init__(self, path: Path, flush_every: int = 200) -> None:
         self.path, self.flush_every, self._k = path, flush_every, 0
@@ -67,7 +67,7 @@ class PerRowCSV:
 
 
 class ReprBlockCSV(CSVWriter):
-    """The block writer of issue 11: the whole block formatted by one ``%r`` string format."""
+    """Baseline block writer: the whole block formatted by one ``%r`` string format."""
 
     def _write(self) -> None:
         if self._k and self._f is not None and not self._text:
@@ -145,7 +145,7 @@ def paper_run(stop: float, make, out: Path) -> tuple[float, float, int]:
 
 
 class ListTable:
-    """The table before issue 11: a Python list of row arrays."""
+    """Baseline table: a Python list of row arrays."""
 
     def start(self, ex) -> None:
         self._t, self._rows = [], []
@@ -200,26 +200,26 @@ def main() -> None:
     args = ap.parse_args()
     rng = np.random.default_rng(1)
     lines, figures = [], {}
-    new, old = "CSV, orjson (CSVWriter, issue 12)", "CSV, one %r format per block (issue 11)"
+    new, old = "CSV, orjson (CSVWriter)", "CSV, one %r format per block (baseline)"
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "r.csv"
         for n_cols in (6, 489):
             data = rng.standard_normal((64, n_cols)) * 10.0 ** rng.integers(-12, 12, (64, n_cols))
             data[:, ::7] = 0.0  # zeros and integers, as recorded tables have
             data[:, 3::7] = np.round(data[:, 3::7])
-            cases = {"CSV per row (before issue 11)": lambda: PerRowCSV(out), old: lambda: ReprBlockCSV(out),
+            cases = {"CSV per row (baseline)": lambda: PerRowCSV(out), old: lambda: ReprBlockCSV(out),
                      "CSV, pyarrow cast (candidate)": lambda: ArrowCSV(out), new: lambda: CSVWriter(out),
-                     "table as list of rows (before issue 11)": ListTable, "table in numpy blocks (Table)": Table}
+                     "table as list of rows (baseline)": ListTable, "table in numpy blocks (Table)": Table}
             best = {k: float("inf") for k in cases}
             for _ in range(args.repeat):  # interleaved: the machine's load hits every case alike
                 for name, make in cases.items():
                     best[name] = min(best[name], per_row_us(make, n_cols, args.rows, data))
             for name, us in best.items():
                 lines.append(f"| {n_cols} | {name} | {us:.2f} |")
-            for label, a, b in (("CSV issue 11 / issue 12", old, new),
+            for label, a, b in (("CSV %r block / orjson", old, new),
                                 ("CSV pyarrow / orjson", "CSV, pyarrow cast (candidate)", new),
-                                ("CSV per row / issue 12", "CSV per row (before issue 11)", new),
-                                ("table before / blocks", "table as list of rows (before issue 11)",
+                                ("CSV per row / orjson", "CSV per row (baseline)", new),
+                                ("table list of rows / blocks", "table as list of rows (baseline)",
                                  "table in numpy blocks (Table)")):
                 lines.append(f"| {n_cols} | ratio {label} | {best[a] / best[b]:.2f} |")
             figures[f"us_per_row_{n_cols}"] = best
@@ -237,7 +237,7 @@ def main() -> None:
                 us, ous = wall[name] / steps * 1e6, own[name] / steps * 1e6
                 extra = (wall[name] - wall["no CSV"]) / steps * 1e6
                 paper.append(f"| {name} | {us:.1f} | {extra:+.1f} | {ous:.2f} |")
-            paper.append(f"| ratio issue 11 / issue 12 | | | {own[old] / own[new]:.2f} |")
+            paper.append(f"| ratio %r block / orjson | | | {own[old] / own[new]:.2f} |")
             figures["paper"] = {"stop_time": args.paper_stop, "steps": steps,
                                 "us_per_step_wall": {k: wall[k] / steps * 1e6 for k in runs},
                                 "us_per_step_writer": {k: own[k] / steps * 1e6 for k in runs}}
@@ -258,12 +258,12 @@ def main() -> None:
                  f"{figures['paper']['steps']} macro steps, 489 columns recorded every 10 steps, streamed as "
                  "`cosim run --csv` does): wall per macro step, its difference from the run without a CSV "
                  "(noisy: a few us in a run of hundreds), and the writer's own time per macro step (its "
-                 "`record` and `finish` calls timed inside the run; the target of issue 12: at most 1/5 of "
-                 "issue 11's).\n\n| CSV | wall us/step | vs no CSV | writer us/step |\n|---|---|---|---|\n"
+                 "`record` and `finish` calls timed inside the run; target: at most 1/5 of the %r block "
+                 "writer's).\n\n| CSV | wall us/step | vs no CSV | writer us/step |\n|---|---|---|---|\n"
                  + "\n".join(paper))
     body += ("\n\nPeak Python memory (tracemalloc) of an in-process oscillator run (6 columns) writing a CSV, "
              "keeping the table in memory (the Python API's default) or streaming only (what `cosim run` "
-             "does since issue 11):\n\n| run | steps | peak MiB |\n|---|---|---|\n" + "\n".join(mem))
+             "does):\n\n| run | steps | peak MiB |\n|---|---|---|\n" + "\n".join(mem))
     print(body)
     update_section("Observers: CSV writer", body)
     save_json("bench_observers", {"command": cmd, "machine": machine(), "figures": figures})

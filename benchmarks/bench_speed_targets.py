@@ -1,7 +1,7 @@
-"""Issue 12's targets in one run: every figure the issue asks for, against the commit before it.
+"""The speed targets in one run: every speed figure and its target, against a base tree (464965c).
 
 Runs, one after the other on the same machine, with the same baseline tree (a
-checkout of the commit before issue 12, 464965c, made with ``git archive`` when
+checkout of the base commit, 464965c, made with ``git archive`` when
 ``--base`` does not exist):
 
 * ``bench_components.py``: the four components' bare step cost, base and this;
@@ -17,7 +17,7 @@ checkout of the commit before issue 12, 464965c, made with ``git archive`` when
 
 Each script prints and saves its own section of benchmarks/README.md; this one
 then prints the targets with the figures and whether each is met, and saves
-them (section "Issue 12: the targets"; JSON in
+them (section "Speed targets"; JSON in
 benchmarks/results/bench_speed_targets.json). About 20 minutes on 2 cores;
 ``--quick`` shortens every run (figures then noisier).
 
@@ -197,16 +197,16 @@ def main() -> None:
     row("paper's 1 s CSV, FMU vs in process (this)", "bit for bit",
         "bit for bit" if n["bit_equal"] else f"{n['largest_relative']:.1e}", n["bit_equal"])
     cmd = "python benchmarks/bench_speed_targets.py" + (" --quick" if q else "")
-    lines = [f"Measured on {machine()} with `{cmd}` (base: {BASE_COMMIT}, the commit before issue 12). "
+    lines = [f"Measured on {machine()} with `{cmd}` (base: {BASE_COMMIT}). "
              "Each figure comes from the script's own section above, measured in this one run.", "",
              "| target | wanted | measured | met |", "|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
     body = "\n".join(lines)
     print("\n" + body)
-    update_section("Issue 12: the targets", body)
+    update_section("Speed targets", body)
     save_json("bench_speed_targets", {"command": cmd, "machine": machine(), "base": BASE_COMMIT,
-                                "targets": [dict(zip(("target", "wanted", "measured", "met"), x)) for x in rows],
-                                "numbers": nums})
+                                      "targets": [dict(zip(("target", "wanted", "measured", "met"), x)) for x in rows],
+                                      "numbers": nums})
 
 
 if __name__ == "__main__":
