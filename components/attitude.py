@@ -278,7 +278,7 @@ def effective_inertia(J: np.ndarray, delta: np.ndarray) -> np.ndarray:
     return je
 
 
-# Plain Python floats on the hot path (issue 12): numpy's per-call overhead on 3-vectors
+# Plain Python floats on the hot path: numpy's per-call overhead on 3-vectors
 # (about 1 us per operation, 15 us for np.cross) was most of the attitude's step. The
 # formulas and their order are those of the numpy version; the sums of the 3x3 products
 # round differently from numpy's ``@`` (which uses fused multiply-adds) in the last bit.

@@ -1,4 +1,4 @@
-"""BLAS thread control for the dense linear algebra of the structural model (issue 12).
+"""BLAS thread control for the dense linear algebra of the structural model.
 
 The modal eigensolve, the Rayleigh-Ritz clean-up and the static-correction maps
 spend their time in BLAS/LAPACK (OpenBLAS under numpy and scipy). On a small

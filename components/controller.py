@@ -155,7 +155,7 @@ class SMCState:
         return SMCState(self.I1.copy(), self.I2.copy(), self.w_c_prev.copy(), self.started)
 
 
-# Plain Python floats in smc_sample (issue 12): numpy's per-call overhead on 3-vectors was
+# Plain Python floats in smc_sample: numpy's per-call overhead on 3-vectors was
 # most of the controller's step. Element-wise operations are those of the numpy version in
 # the same order (bit for bit); the 3x3 products are plain sums, which round differently
 # from numpy's ``@`` (fused multiply-adds) in the last bit.

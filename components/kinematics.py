@@ -52,8 +52,8 @@ __all__ = [
 GIMBAL_LOCK_COS = 1e-6
 
 # Plain Python floats inside every function here: numpy's per-call overhead on 3- and
-# 4-vectors is 10-50 times the arithmetic (issue 12). The formulas and their order are
-# unchanged; only ``math.atan2``/``math.hypot``/``math.tan`` and the plain-float norm may
+# 4-vectors is 10-50 times the arithmetic. The formulas and their order are those of the
+# numpy version; only ``math.atan2``/``math.hypot``/``math.tan`` and the plain-float norm may
 # round differently from numpy's in the last bit.
 
 

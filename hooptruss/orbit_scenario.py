@@ -225,7 +225,7 @@ def _cols(r: Any, base: str, n: int) -> np.ndarray:
 
 
 def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """The reproduce section's numbers from a scenario run (keys of issue 15, item 7)."""
+    """The reproduce section's numbers from a scenario run (eclipse, temperatures, pointing, wheels)."""
     from components.structure.geometry import BEAM_CLASSES, hoop_truss
 
     orbit_p = {k: v for k, v in params["orbit"].items() if k != "q"}

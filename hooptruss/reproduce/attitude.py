@@ -15,8 +15,8 @@ damping, the default SMAP-like hub and boom (components/spacecraft.py).
     thermal loads can only shift the attitude by a bounded amount. We report
     the momentum drift (angular and linear), the peak attitude excursion over
     600 s, and the rigid case (delta = 0) for the paper's "single rigid body"
-    curve. Beside it the ``paper_as_written`` reading (issue 10,
-    :func:`paper_as_written`): ``D = -delta^T Phi^T P`` without the restoring
+    curve. Beside it the ``paper_as_written`` reading
+    (:func:`paper_as_written`): ``D = -delta^T Phi^T P`` without the restoring
     ``Lambda eta`` acts on the hub as an external torque, which reproduces the
     divergence of Figure 14.
 ``controlled``

@@ -6,7 +6,7 @@ per beam, as in the paper's eq. (15); a mesh with four elements per beam checks
 that the element count does not matter at this accuracy.
 
 The section also carries the convergence study of the free-flying reduced model
-(issue 10, :func:`convergence`): for 3 to 100 retained clamped modes, the
+(:func:`convergence`): for 3 to 100 retained clamped modes, the
 first six free-flying elastic frequencies with and without hub recoil, the
 static thermal deformation with and without the static (mode-acceleration)
 correction, and the quasi-static attitude offset, all against the full FE of
@@ -38,7 +38,7 @@ ALPHA_T, T_REF, BETA0_DEG = 1e-8, 330.0, 60.0
 
 
 def convergence(n_modes: tuple[int, ...] = CONVERGENCE_MODES) -> dict[str, Any]:
-    """Convergence of the free-flying reduced model against the full FE (issue 10).
+    """Convergence of the free-flying reduced model against the full FE.
 
     For each number ``n`` of retained clamped modes:
 
@@ -191,7 +191,7 @@ def _vec(v: list[float]) -> str:
 def _convergence_report(c: dict[str, Any]) -> list[str]:
     lines = [
         "",
-        "#### Free-flying spacecraft: convergence of the reduced model (issue 10)",
+        "#### Free-flying spacecraft: convergence of the reduced model",
         "",
         "Reduced model = n retained clamped modes coupled to the free hub; reference = full free-free FE of "
         "hub + rigid boom + truss (first six elastic modes "

@@ -1,4 +1,4 @@
-"""Section ``orbit``: the eclipse scenario over one orbit (issue 15; docs/orbit.md).
+"""Section ``orbit``: the eclipse scenario over one orbit (docs/orbit.md).
 
 Not in the paper: the paper's flux step at t = 0 replaced by a real orbit. Runs
 :func:`hooptruss.orbit_scenario.run_scenario` (in-process master, one orbit at

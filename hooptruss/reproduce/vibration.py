@@ -19,7 +19,7 @@ centimetres; steel's coefficient is about ``1.2e-5 1/K``, and we report both
 (the model is never tuned to the figures). The ``alpha_T`` that would make
 our node-9 axial displacement equal the paper's is reported too.
 
-Static correction (issue 10): the same steady thermal load through the structure
+Static correction: the same steady thermal load through the structure
 component's own reduced data, the default three modes with hub recoil
 (:func:`components.structure.reduction.coupled_modes`), at the static modal state
 ``eta = Lambda^-1 Q T`` (the steady state the component's oscillators settle to;
@@ -237,7 +237,7 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
         d, e = sc["max_node_disp_m"], sc["max_node_disp_error_m"]
         lines += [
             "",
-            f"Static correction (issue 10): the same steady load through the structure component's reduced data "
+            f"Static correction: the same steady load through the structure component's reduced data "
             f"({sc['n_modes']} modes, hub recoil) at its static modal state; largest nodal displacement (m) and "
             "quasi-static attitude offset of zero total momentum (roll, pitch, yaw; deg):",
             "",
