@@ -1,9 +1,9 @@
-"""Seeded stand-alone runs of the four paper components: the reference outputs of issue 12.
+"""Seeded stand-alone runs of the four paper components: the reference outputs of their numerics.
 
 Each case builds one component, initialises it and steps it ``N`` times with
 seeded random inputs (set from outside with :meth:`components.base.Component.set`,
 as a master does), recording every output after every step. The same script
-ran on the commit before the component numerics were rewritten (464965c) and
+ran on 464965c (the components' numpy formulation) and
 its output is committed as ``tests/data/component_reference.npz``, together
 with the table of the paper's 1 s controlled run in process (:func:`paper_run`,
 the CSV's columns); ``tests/test_component_reference.py`` checks today's code

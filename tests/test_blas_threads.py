@@ -1,4 +1,4 @@
-"""BLAS thread control of the structural solves (components.blas_threads, issue 12)."""
+"""BLAS thread control of the structural solves (components.blas_threads)."""
 
 from __future__ import annotations
 

@@ -1,9 +1,9 @@
-"""Same numbers after the issue-12 rewrite of the component numerics.
+"""The component numerics give the reference outputs of their numpy formulation (464965c).
 
 ``tests/data/component_reference.npz`` holds the outputs of every case of
 :mod:`tests.component_cases` (each paper component alone, seeded random inputs,
 every output after every step) and the table of the paper's 1 s controlled run,
-all produced by the commit before the rewrite (464965c); see that module for how
+all produced by 464965c; see that module for how
 to regenerate them. What "same" means, per component (docs/components.md):
 
 * thermal, PD controller: bit for bit (the same floating-point operations in the

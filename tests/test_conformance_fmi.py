@@ -1,4 +1,4 @@
-"""Issue 13: FMI conformance of our FMUs and of the master's FMU import."""
+"""FMI conformance of our FMUs and of the master's FMU import."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 13.2: step-size caches tolerate the jitter of t(n+1) - t(n) (fmpy, libcosim)."""
+"""Step-size caches tolerate the jitter of t(n+1) - t(n) (fmpy, libcosim)."""
 
 from __future__ import annotations
 

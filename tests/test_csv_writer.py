@@ -1,4 +1,4 @@
-"""The CSV writer's number format (issue 12, item 3): compiled formatting, every double back bit for bit.
+"""The CSV writer's number format: compiled formatting, every double back bit for bit.
 
 * :func:`cosim.observers.format_block` (orjson, and the ``repr`` fallback) against every reader we
   care about (Python ``float`` through the :mod:`csv` module, ``numpy.loadtxt``, pandas): a

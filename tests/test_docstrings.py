@@ -1,4 +1,8 @@
-"""Every public module, class, function and method of the package has a docstring (STYLE.md)."""
+"""Every public module, class, function and method of components, cosim and fmus has a docstring.
+
+The rule: the public API is documented by numpydoc-style docstrings. This test enforces only that
+every public object has a non-empty docstring, not its sections.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Hostile and clumsy input to ``cosim run`` (issue 11, part A): every case runs the real CLI in a
+"""Hostile and clumsy input to ``cosim run``: every case runs the real CLI in a
 subprocess with a timeout and must end with ONE line on stderr naming the culprit, exit 2 for a
 user mistake or 1 for a fault, no traceback, no hang, and the files already written kept and
 readable. The Python API cases at the end run in process."""

@@ -1,4 +1,4 @@
-"""Issue 13: our FMUs under libcosim (libcosimpy) equal our own Jacobi run, every row, t = 0 included.
+"""Our FMUs under libcosim (libcosimpy) equal our own Jacobi run, every row, t = 0 included.
 
 libcosim's fixed-step algorithm is a Jacobi scheme (every slave steps, then
 values move); it reads outputs in Initialization Mode and computes each step

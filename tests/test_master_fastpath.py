@@ -1,4 +1,4 @@
-"""The master's fast paths (issue 12, part I) give the values of the generic ones, bit for bit.
+"""The master's fast paths give the values of the generic ones, bit for bit.
 
 * in-process readers (slices, reused transfer buffers) against an independent
   gather of the port values;

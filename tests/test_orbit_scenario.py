@@ -4,7 +4,8 @@
 * the Orbit and Wheels FMUs (and the whole scenario as FMUs) give the in-process results bit for bit;
 * the orbit controller's margins on a plant with 10 flexible modes: stable with half a sample and with
   1.5 samples of delay at the scenario's 0.1 s sample, crossover below the first flexible mode;
-* the reproduce section (one orbit, ~90 s) reports the keys of issue 15. Both slow (margins: ~60 s).
+* the reproduce section (one orbit, ~90 s) reports the eclipse, temperature, displacement, pointing and
+  wheel keys. Both slow (margins: ~60 s).
 """
 
 from __future__ import annotations
@@ -77,7 +78,7 @@ def test_orbit_controller_is_stable_below_the_first_flexible_mode_at_the_scenari
 
 
 @pytest.mark.slow
-def test_reproduce_orbit_section_reports_the_issue_keys():
+def test_reproduce_orbit_section_reports_its_keys():
     from hooptruss.reproduce.orbit import report, run
     from hooptruss.orbit_scenario import eclipse_closed_form
 

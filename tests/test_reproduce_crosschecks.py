@@ -1,4 +1,5 @@
-"""Issue 10 in `cosim reproduce`: what the new numbers prove, checked by independent means.
+"""`cosim reproduce`'s static correction, paper_as_written reading and convergence study, checked
+by independent means.
 
 * vibration: the static correction makes the 3-mode structure component's steady deformation
   and attitude offset those of the full FE; the modal-only ones are far off. The steady state is
@@ -178,7 +179,7 @@ def test_convergence_full_frequencies_against_dense_pencil(conv):
     assert_allclose(conv["full_frequencies_hz"], f, rtol=1e-7)
 
 
-def test_reports_render_the_new_tables(vib, conv):
+def test_reports_render_the_static_correction_and_convergence_tables(vib, conv):
     text = "\n".join(rep_vib.report("vibration", vib))
     assert "Static correction" in text and "attitude offset (deg)" in text
     lines = rep_modal._convergence_report(conv)

@@ -1,4 +1,4 @@
-"""Issue 13.7: a CSV table drives an FMU's inputs (model = "Table", in process under any master)."""
+"""A CSV table drives an FMU's inputs (model = "Table", in process under any master)."""
 
 from __future__ import annotations
 

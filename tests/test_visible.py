@@ -1,4 +1,4 @@
-"""Issue 14: the recording describes itself and lays out per quantity; CLI options; figures."""
+"""The recording describes itself and lays out per quantity; CLI options; figures."""
 
 from __future__ import annotations
 

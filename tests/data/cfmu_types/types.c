@@ -1,4 +1,4 @@
-/* An FMI 2.0 co-simulation FMU in C for the conformance tests (issue 13).
+/* An FMI 2.0 co-simulation FMU in C for the conformance tests.
  *
  *   y = k * u                 direct feedthrough (Real, no unit)
  *   x' = -x, x(0) = start     an output with initial="approx" (its start value can be set)
