@@ -35,7 +35,7 @@ from cosim.algorithms.base import Algorithm, MacroStep
 from cosim.algorithms.ordering import graph_order
 from cosim.core.description import MemberDescription, RunDescription
 from cosim.core.exchange import Exchange, Link
-from cosim.core.plan import PlannedSlave, StepPlan
+from cosim.core.plan import StepPlan, planned_slave
 from cosim.core.recorder import Recorder
 from cosim.core.result import RunResult
 from cosim.core.signals import deferred, signal_name
@@ -233,39 +233,12 @@ class Execution:
 
     def _plan(self, order: Sequence[str]) -> StepPlan:
         cannot = [n for n, s in self._slaves.items() if not s.can_get_set_state]
-        return StepPlan(tuple(self._planned(name) for name in order), self.grid, self._exchange,
+        ex = self._exchange
+        planned = tuple(planned_slave(name, self._slaves[name], int(self.members[name].step_multiple), self.grid,
+                                      self._calls, ex.version, ex.transfer_function(name)) for name in order)
+        return StepPlan(planned, self.grid, self._exchange,
                         self._exchange.publish_function(), self._snapshot_function(cannot), self._restore_snapshot,
                         not cannot)
-
-    def _planned(self, name: str) -> PlannedSlave:
-        """The functions stepping slave ``name`` (counting its calls and, stepping every base step, its versions)."""
-        slave = self._slaves[name]
-        m = int(self.members[name].step_multiple)
-        t0, h, last = self.grid.t0, self.grid.h, self.grid.n_steps
-        calls, version = self._calls, self._exchange.version
-        do_step = slave.do_step
-        if m == 1:
-            def step(n: int) -> None:
-                do_step(t0 + n * h, h if n < last else min(1, last - n) * h)
-                calls[name] += 1
-                version[name] += 1
-        else:
-            def step(n: int) -> None:
-                do_step(t0 + n * h, min(m, last - n) * h)
-                calls[name] += 1  # multi-rate slaves change version when they publish
-        if not slave.overlaps_steps:
-            return PlannedSlave(name, slave, m, step, step, _nothing, self._exchange.transfer_function(name))
-        begin_step, finish_step = slave.begin_step, slave.finish_step
-
-        def begin(n: int) -> None:
-            begin_step(t0 + n * h, min(m, last - n) * h)
-
-        def finish() -> None:
-            finish_step()
-            calls[name] += 1
-            if m == 1:
-                version[name] += 1
-        return PlannedSlave(name, slave, m, step, begin, finish, self._exchange.transfer_function(name))
 
     def _snapshot_function(self, cannot: list[str]) -> Callable[[], Any]:
         def save() -> Any:
@@ -474,6 +447,3 @@ class Execution:
     def __exit__(self, *exc: Any) -> None:
         self.terminate()
 
-
-def _nothing() -> None:
-    """The finish of a slave whose begin is its whole step."""

@@ -11,13 +11,13 @@ why an algorithm steps slaves only through them.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, MutableMapping
 
 from cosim.core.exchange import Exchange
 from cosim.core.timegrid import TimeGrid
 from cosim.slaves.base import Slave
 
-__all__ = ["PlannedSlave", "StepPlan", "Snapshot"]
+__all__ = ["PlannedSlave", "StepPlan", "Snapshot", "planned_slave"]
 
 
 @dataclass(frozen=True)
@@ -99,3 +99,41 @@ class StepPlan:
         for s in self.slaves:
             if s.transfer is not None:
                 s.transfer()
+
+
+def _nothing() -> None:
+    """The finish of a slave whose begin is its whole step."""
+
+
+def planned_slave(name: str, slave: Slave, m: int, grid: TimeGrid, calls: MutableMapping[str, int],
+                  version: MutableMapping[str, int], transfer: Callable[[], None] | None) -> PlannedSlave:
+    """The functions stepping slave ``name`` with step multiple ``m`` on ``grid``.
+
+    Each step counts the slave's calls in ``calls`` and, for a slave stepping
+    every base step, its output version in ``version`` (a multi-rate slave's
+    outputs change version when they are published).
+    """
+    t0, h, last = grid.t0, grid.h, grid.n_steps
+    do_step = slave.do_step
+    if m == 1:
+        def step(n: int) -> None:
+            do_step(t0 + n * h, h if n < last else min(1, last - n) * h)
+            calls[name] += 1
+            version[name] += 1
+    else:
+        def step(n: int) -> None:
+            do_step(t0 + n * h, min(m, last - n) * h)
+            calls[name] += 1
+    if not slave.overlaps_steps:
+        return PlannedSlave(name, slave, m, step, step, _nothing, transfer)
+    begin_step, finish_step = slave.begin_step, slave.finish_step
+
+    def begin(n: int) -> None:
+        begin_step(t0 + n * h, min(m, last - n) * h)
+
+    def finish() -> None:
+        finish_step()
+        calls[name] += 1
+        if m == 1:
+            version[name] += 1
+    return PlannedSlave(name, slave, m, step, begin, finish, transfer)

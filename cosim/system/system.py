@@ -22,11 +22,7 @@ as a :class:`~cosim.errors.ConfigurationError` before the first step.
 
 from __future__ import annotations
 
-import math
 import numbers
-import re
-import stat
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,23 +32,20 @@ import numpy as np
 
 from components.base import split_element
 from components.errors import CosimError
-from components.units import parse_unit
 
 from cosim.algorithms import Algorithm, Jacobi, order_problems
 from cosim.errors import ArgumentTypeError, ConfigurationError
-from cosim.core.exchange import Link
 from cosim.core.execution import Execution, Member
 from cosim.core.timegrid import DEFAULT_MAX_STEPS, seconds, step_count
 from cosim.registry import registry
+from cosim.system.connections import CONVERSIONS, algebraic_loops, resolve_connections
+from cosim.system.files import MAX_SYSTEM_FILE_BYTES
 from cosim.system.resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
-from cosim.slaves.base import FMUSlave, InProcessSlave, Slave
+from cosim.slaves.base import InProcessSlave
 
 __all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "MAX_SYSTEM_FILE_BYTES", "algebraic_loops"]
 
 MASTERS = ("fmu", "inprocess")
-#: A system file larger than this is refused before it is read (a system file is a few kB).
-MAX_SYSTEM_FILE_BYTES = 16 * 2**20
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 
 
 @dataclass
@@ -70,8 +63,6 @@ class ComponentSpec:
 
 
 #: Explicit type conversions a connection may ask for (``convert = "real"``), by target type.
-CONVERSIONS = {"real": "Real", "integer": "Integer", "boolean": "Boolean"}
-_NUMERIC = ("Real", "Integer", "Boolean", "Enumeration")
 
 
 @dataclass(frozen=True)
@@ -252,74 +243,10 @@ class System:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "System":
-        """Read a system file (see ``examples/oscillator.toml`` for the format)."""
-        path = Path(path)
-        text = read_system_file(path)
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigurationError([f"{path}: not valid TOML: {exc}"]) from None
-        problems = []
-        known_top = {"system", "components", "connections"}
-        for k in data:
-            if k not in known_top:
-                problems.append(f"{path.name}: unknown table [{k}]; expected {sorted(known_top)}")
-        s = data.get("system", {})
-        if not isinstance(s, dict):
-            problems.append(f"{path.name}: 'system' must be a table [system], got {type(s).__name__}")
-            s = {}
-        s = dict(s)
-        known_sys = {"name", "start_time", "stop_time", "macro_step", "algorithm", "order", "record", "record_every",
-                     "max_steps", "allow_algebraic_loops", "isolate", "parallel"}
-        for k in list(s):
-            if k not in known_sys:
-                problems.append(f"[system]: unknown key {k!r}; keys are {sorted(known_sys)}")
-                s.pop(k)
-        system = cls(**s)
-        system.base_dir = path.parent.resolve()
-        system.source_text, system.source_path = text, path
-        comps = data.get("components", {})
-        if not isinstance(comps, dict):
-            problems.append(f"{path.name}: 'components' must be tables [components.NAME]")
-            comps = {}
-        if not comps:
-            problems.append(f"{path.name}: no [components.NAME] tables")
-        known_comp = {"model", "fmu", "parameters", "step_multiple", "isolate"}
-        for name, spec in comps.items():
-            if not isinstance(spec, dict):
-                problems.append(f"components.{name}: must be a table [components.{name}], got {type(spec).__name__}")
-                continue
-            bad = set(spec) - known_comp
-            if bad:
-                problems.append(f"[components.{name}]: unknown key(s) {sorted(bad)}; keys are {sorted(known_comp)}")
-            params = spec.get("parameters", {})
-            if not isinstance(params, dict):
-                problems.append(f"[components.{name}]: 'parameters' must be a table, got {type(params).__name__}")
-                params = {}
-            fmu = spec.get("fmu")
-            if fmu is not None:
-                if not isinstance(fmu, str):
-                    problems.append(f"[components.{name}]: 'fmu' must be a file path string")
-                    continue
-                fmu = Path(fmu)
-                if not fmu.is_absolute():
-                    fmu = system.base_dir / fmu
-            system.add(name, spec.get("model"), fmu, params, spec.get("step_multiple", 1),
-                       isolate=spec.get("isolate"))
-        conns = data.get("connections", [])
-        if not isinstance(conns, list):
-            problems.append(f"{path.name}: 'connections' must be an array of tables [[connections]]")
-            conns = []
-        for i, c in enumerate(conns):
-            if not isinstance(c, dict) or not {"from", "to"} <= set(c) or set(c) - {"from", "to", "convert"}:
-                got = sorted(c) if isinstance(c, dict) else type(c).__name__
-                problems.append(f"connections[{i}]: expected a table with keys 'from' and 'to' "
-                                f"(and optionally 'convert'), got {got}")
-                continue
-            system.connect(c["from"], c["to"], c.get("convert"))
-        if problems:
-            raise ConfigurationError(problems, what=str(path))
-        return system
+        """Read a system file (see ``examples/oscillator.toml`` for the format; :mod:`cosim.system.files`)."""
+        from cosim.system.files import system_from_toml
+
+        return system_from_toml(cls, path)
 
     # ------------------------------------------------------------------ checks
     def _check_settings(self) -> list[str]:
@@ -452,7 +379,7 @@ class System:
         if problems:
             give_up()
         problems += self._check_parameters(members)
-        links, p2 = self._resolve_connections({n: m.slave for n, m in members.items()})
+        links, p2 = resolve_connections(self.connections, {n: m.slave for n, m in members.items()})
         problems += p2
         if problems:
             give_up()
@@ -492,7 +419,7 @@ class System:
                     scalars, values = [], []  # an element of a structural/vector parameter
                 else:
                     p.append(f"{name}: no parameter {k!r}; parameters are: {', '.join(params) or '(none)'}"
-                             + (f" (inputs and variables with initial exact/approx take start values too)"
+                             + (" (inputs and variables with initial exact/approx take start values too)"
                                 if s.kind == "fmu" else ""))
                     continue
                 for sc, x in zip(scalars, values):
@@ -518,79 +445,6 @@ class System:
                     p.append(str(exc))
         return p
 
-    def _parse_ref(self, ref: str, slaves: dict[str, Slave], want: str) -> tuple[Any, list[str]] | str:
-        comp, _, rest = ref.strip().partition(".") if isinstance(ref, str) else ("", "", "")
-        port, idx = split_element(rest)
-        if not (comp.isidentifier() and _NAME.match(port)):
-            return f"connection end {ref!r}: expected 'component.port' or 'component.port[i]'"
-        if comp not in slaves:
-            return f"connection end {ref!r}: no component {comp!r}; components are: {', '.join(slaves)}"
-        s = slaves[comp]
-        if port not in s.ports:
-            if rest in s.ports:  # irregular element names
-                port, idx = rest, None
-            else:
-                same = [n for n, pi in s.ports.items() if pi.causality == want]
-                return (f"connection end {ref!r}: {comp} has no port {port!r}; its {want}s are: "
-                        f"{', '.join(same) or '(none)'}")
-        pi = s.ports[port]
-        if pi.causality != want:
-            role = "source" if want == "output" else "target"
-            return f"connection {role} {ref!r} is {'an' if pi.causality[0] in 'aeiou' else 'a'} {pi.causality}, expected an {want}"
-        if idx is not None:
-            i = idx
-            if pi.size is None or not 1 <= i <= pi.size:
-                return f"connection end {ref!r}: element [{i}] out of range for port {port} of size {pi.size or 1}"
-            return (comp, pi, [pi.scalars[i - 1]]), [pi.scalars[i - 1]]
-        return (comp, pi, list(pi.scalars)), list(pi.scalars)
-
-    def _resolve_connections(self, slaves: dict[str, Slave]):
-        problems: list[str] = []
-        links = []
-        driven: dict[tuple[str, str], str] = {}
-        for c in self.connections:
-            src = self._parse_ref(c.source, slaves, "output")
-            dst = self._parse_ref(c.target, slaves, "input")
-            bad = [x for x in (src, dst) if isinstance(x, str)]
-            if bad:
-                problems.extend(bad)
-                continue
-            (scomp, spi, sscal), _ = src
-            (dcomp, dpi, dscal), _ = dst
-            label = f"{c.source} -> {c.target}"
-            if len(sscal) != len(dscal):
-                problems.append(f"{label}: size mismatch, {len(sscal)} value(s) to {len(dscal)}")
-                continue
-            if c.convert is not None:
-                want = CONVERSIONS.get(c.convert) if isinstance(c.convert, str) else None
-                if want is None:
-                    problems.append(f"{label}: convert = {c.convert!r} is unknown; conversions are: "
-                                    f"{', '.join(map(repr, CONVERSIONS))}")
-                    continue
-                if spi.type not in _NUMERIC or dpi.type != want and not (want == "Integer" and dpi.type == "Enumeration"):
-                    problems.append(f"{label}: convert = {c.convert!r} takes a numeric source to a {want} "
-                                    f"input, not {spi.type} to {dpi.type}")
-                    continue
-            elif spi.type != dpi.type and not ({spi.type, dpi.type} <= {"Integer", "Enumeration"}):
-                hint = ""
-                if spi.type in _NUMERIC and dpi.type in ("Real", "Integer", "Boolean"):
-                    hint = f' (ask for a conversion with convert = "{dpi.type.lower()}")'
-                problems.append(f"{label}: type mismatch, {spi.type} to {dpi.type}{hint}")
-                continue
-            if not _units_agree(spi.unit, dpi.unit):
-                problems.append(f"{label}: unit mismatch, {spi.unit or 'dimensionless'!s} to {dpi.unit or 'dimensionless'}")
-                continue
-            for sc in dscal:
-                key = (dcomp, sc)
-                if key in driven:
-                    problems.append(f"input {dcomp}.{sc} has two sources: {driven[key]} and {c.source}")
-                else:
-                    driven[key] = c.source
-            links.append(Link(scomp, tuple(sscal), dcomp, tuple(dscal),
-                              c.convert if c.convert is not None and CONVERSIONS[c.convert] != spi.type else None,
-                              spi.type == "String"))
-        return links, problems
-
 
 def _number(x: Any) -> bool:
     """A real number (Python or numpy), not a boolean."""
@@ -605,159 +459,3 @@ def _integer(x: Any) -> bool:
 def _expect(arg: str, value: Any, types: Any, what: str) -> None:
     if not isinstance(value, types):
         raise ArgumentTypeError(f"{arg} must be {what}, got {type(value).__name__} {value!r}")
-
-
-def read_system_file(path: Path) -> str:
-    """The text of a system file; a :class:`ConfigurationError` naming it when it is not a readable,
-    regular, UTF-8 file of at most :data:`MAX_SYSTEM_FILE_BYTES` (a FIFO or device is never opened)."""
-    try:
-        st = path.stat()
-    except FileNotFoundError:
-        raise ConfigurationError([f"system file not found: {path}"]) from None
-    except OSError as exc:
-        raise ConfigurationError([f"system file {path}: {exc.strerror or exc}"]) from None
-    if stat.S_ISDIR(st.st_mode):
-        raise ConfigurationError([f"system file {path} is a directory; give a .toml file"])
-    if not stat.S_ISREG(st.st_mode):
-        raise ConfigurationError([f"system file {path} is not a regular file (a FIFO, device or socket); "
-                                  "give a .toml file"])
-    if st.st_size > MAX_SYSTEM_FILE_BYTES:
-        raise ConfigurationError([f"system file {path} is {st.st_size} bytes; a system file may have at most "
-                                  f"{MAX_SYSTEM_FILE_BYTES} bytes"])
-    try:
-        with open(path, "rb") as f:
-            data = f.read(MAX_SYSTEM_FILE_BYTES + 1)
-    except OSError as exc:
-        raise ConfigurationError([f"system file {path}: cannot read it: {exc.strerror or exc}"]) from None
-    if len(data) > MAX_SYSTEM_FILE_BYTES:
-        raise ConfigurationError([f"system file {path} has more than {MAX_SYSTEM_FILE_BYTES} bytes"])
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigurationError([f"system file {path} is not UTF-8 text (byte {exc.start}: "
-                                  f"{data[exc.start:exc.start + 1]!r}); TOML files are UTF-8"]) from None
-
-
-def _direct_inputs(slave: Slave, scalar: str) -> frozenset[str] | None:
-    """The inputs output ``scalar`` depends on directly (FMI ModelStructure), None for all of them."""
-    if isinstance(slave, FMUSlave):
-        for u in slave.md.outputs:
-            if u.variable.name == scalar:
-                if u.dependencies is None:
-                    return None
-                return frozenset(v.name for v in u.dependencies if v.causality == "input")
-        return None  # not listed in <Outputs>: assume the worst
-    return frozenset() if slave.no_feedthrough([scalar]) else None
-
-
-def algebraic_loops(slaves: dict[str, Slave], links: Sequence[Link]) -> list[str]:
-    """Cycles of connections along which every value passes an output that depends directly on the input
-    before it: ``a.y -> b.u, b.y -> a.u`` when ``a.y`` depends on ``a.u`` and ``b.y`` on ``b.u``.
-
-    Link ``L`` (into slave ``B``) leads to link ``M`` (out of ``B``) when one of ``M``'s source outputs
-    depends directly on one of ``L``'s target inputs. A cycle of that graph is an algebraic loop: an
-    equation for the inputs at each communication point that a fixed-step master does not solve.
-    One loop is named per strongly connected group of links.
-
-    Returns
-    -------
-    list of str
-        Each loop as ``src -> dst, src -> dst`` text, empty when there is none.
-    """
-    def span(comp: str, scalars: Sequence[str]) -> str:
-        return f"{comp}.{scalars[0]}" + (f"..{scalars[-1]}" if len(scalars) > 1 else "")
-
-    deps: dict[tuple[str, str], frozenset[str] | None] = {}
-    nxt: list[list[int]] = []
-    for link in links:
-        succ = []
-        for j, m in enumerate(links):
-            if m.source != link.target:
-                continue
-            for sc in m.source_scalars:
-                key = (m.source, sc)
-                if key not in deps:
-                    deps[key] = _direct_inputs(slaves[m.source], sc)
-                d = deps[key]
-                if d is None or d & set(link.target_scalars):
-                    succ.append(j)
-                    break
-        nxt.append(succ)
-    # Tarjan's strongly connected components, iteratively
-    index: dict[int, int] = {}
-    low: dict[int, int] = {}
-    on: set[int] = set()
-    stack: list[int] = []
-    comps: list[list[int]] = []
-    counter = 0
-    for root in range(len(links)):
-        if root in index:
-            continue
-        work = [(root, 0)]
-        while work:
-            v, i = work.pop()
-            if i == 0:
-                index[v] = low[v] = counter
-                counter += 1
-                stack.append(v)
-                on.add(v)
-            if i < len(nxt[v]):
-                work.append((v, i + 1))
-                w = nxt[v][i]
-                if w not in index:
-                    work.append((w, 0))
-                elif w in on:
-                    low[v] = min(low[v], index[w])
-                continue
-            if low[v] == index[v]:
-                comp = []
-                while True:
-                    w = stack.pop()
-                    on.discard(w)
-                    comp.append(w)
-                    if w == v:
-                        break
-                comps.append(comp)
-            if work:
-                u = work[-1][0]
-                low[u] = min(low[u], low[v])
-    loops = []
-    for comp in comps:
-        members = set(comp)
-        if len(comp) == 1 and comp[0] not in nxt[comp[0]]:
-            continue
-        # the shortest cycle through the group's first link (declaration order), breadth first
-        start = min(comp)
-        parent: dict[int, int] = {}
-        frontier, end = [start], None
-        while frontier and end is None:
-            nxt_frontier = []
-            for v in frontier:
-                for w in nxt[v]:
-                    if w == start:
-                        end = v
-                        break
-                    if w in members and w not in parent:
-                        parent[w] = v
-                        nxt_frontier.append(w)
-                if end is not None:
-                    break
-            frontier = nxt_frontier
-        path = [end]
-        while path[-1] != start:
-            path.append(parent[path[-1]])
-        path.reverse()
-        loops.append(", ".join(f"{span(links[k].source, links[k].source_scalars)} -> "
-                               f"{span(links[k].target, links[k].target_scalars)}" for k in path))
-    return loops
-
-
-def _units_agree(a: str, b: str) -> bool:
-    """Whether two units are compatible. No unit is *not declared* in FMI (not
-    "dimensionless"), so a variable without one connects to any unit."""
-    if (a or "") == (b or "") or not a or not b:
-        return True
-    try:
-        return parse_unit(a).same_as(parse_unit(b))
-    except CosimError:
-        return False
