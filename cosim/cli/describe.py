@@ -169,8 +169,8 @@ def describe_system(path: str | Path, fmu_dir: str | Path | None = None) -> str:
         out = [f"#### system {system.name} ({Path(path).name})\n",
                "| | |\n|---|---|",
                f"| algorithm | {alg} |",
-               f"| start / stop time | {ex.t0:g} s / {ex.stop_time:g} s |",
-               f"| base macro step | {ex.h:g} s ({ex.n_steps} base steps) |",
+               f"| start / stop time | {ex.grid.t0:g} s / {ex.grid.stop_time:g} s |",
+               f"| base macro step | {ex.grid.h:g} s ({ex.grid.n_steps} base steps) |",
                f"| record | {system.record if isinstance(system.record, str) else ', '.join(system.record)} "
                f"(every {system.record_every} base step{'s' if system.record_every != 1 else ''}) |"]
         if system.times_note:
@@ -189,10 +189,10 @@ def describe_system(path: str | Path, fmu_dir: str | Path | None = None) -> str:
                 kind, what = "model", spec.model
             else:
                 kind, what = "component", type(spec.instance).__name__
-            mult = ex.multiple[name]
-            n = -(-ex.n_steps // mult)
+            mult = ex.members[name].step_multiple
+            n = -(-ex.grid.n_steps // mult)
             params = ", ".join(f"{k}={_cell(v, 30)}" for k, v in spec.parameters.items()) or "-"
-            out.append(f"| {name} | {kind} | {_cell(what, 80)} ({s.model_name}) | {mult} | {n} of {mult * ex.h:g} s | "
+            out.append(f"| {name} | {kind} | {_cell(what, 80)} ({s.model_name}) | {mult} | {n} of {mult * ex.grid.h:g} s | "
                        f"{_cell(params, 120)} |")
         out.append(f"\nConnections ({len(system.connections)}):\n")
         if system.connections:

@@ -24,6 +24,7 @@ slave pair that can move port to port does so (:meth:`cosim.slaves.Slave.direct_
 
 from __future__ import annotations
 
+from copy import copy
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
@@ -94,8 +95,8 @@ def _merged(links: Sequence[Link], slaves: Mapping[str, Slave]) -> list[Link]:
 class _Published:
     """Published view of a multi-rate slave's outputs: ``live`` read when its step ends."""
 
-    live: Callable[[], np.ndarray]
-    value: np.ndarray | None = None
+    live: Callable[[], Any]
+    value: Any = None
     #: the scalars read (numeric ones: several readers of one slave are read in one call, see
     #: :meth:`Execution._publish_plan`)
     scalars: tuple[str, ...] = ()
@@ -120,7 +121,7 @@ class _SharedRead:
             if self.seen != v:
                 self.value = self.live()
                 self.seen = v
-            return self.value[start:stop]
+            return self.value[start:stop]  # type: ignore[index]  # read just above
         return read
 
 
@@ -138,7 +139,7 @@ class _Transfer:
     source: str
     read: Callable[[], np.ndarray] | None
     write: Callable[..., None]
-    live: Callable[[], np.ndarray] | None
+    live: Callable[[], Any] | None
     seen: int | None = None
 
 
@@ -307,7 +308,7 @@ class Exchange:
 
     def published_values(self) -> dict[str, list[Any]]:
         """Copies of the values held for the multi-rate slaves (for a snapshot)."""
-        return {n: [pub.value.copy() for pub in pubs] for n, pubs in self._published.items()}
+        return {n: [copy(pub.value) for pub in pubs] for n, pubs in self._published.items()}
 
     def restore_published(self, values: Mapping[str, Sequence[Any]]) -> None:
         """Put back values from :meth:`published_values` and forget what was moved (:meth:`invalidate`)."""
@@ -422,7 +423,7 @@ class Exchange:
                 continue
             seen = [tr.seen for _, tr in group]
             self._combined_seen.append(seen)
-            move = _combined_move([link.source for link, _ in group], [tr.read for _, tr in group],
+            move = _combined_move([link.source for link, _ in group], [tr.read for _, tr in group if tr.read],
                                   [len(link.target_scalars) for link, _ in group], write, seen, self.version)
             members = {id(tr) for _, tr in group}
             trs = self._transfers[name]

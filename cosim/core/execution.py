@@ -127,7 +127,9 @@ class Execution:
             [f"algorithm must be an Algorithm object, got {algorithm!r}"]
         if problems:
             raise ConfigurationError(problems, what=name)
-        self.grid = TimeGrid(seconds(start_time), seconds(macro_step), n_steps, seconds(stop_time))
+        t0, h, t1 = seconds(start_time), seconds(macro_step), seconds(stop_time)
+        assert t0 is not None and h is not None and t1 is not None  # step_count checked them
+        self.grid = TimeGrid(t0, h, n_steps, t1)
         self._record_every = int(record_every)
         self._slaves = {n: m.slave for n, m in self.members.items()}
         multiples = {n: int(m.step_multiple) for n, m in self.members.items()}
@@ -341,6 +343,7 @@ class Execution:
                     started.append(ob)
                 self._record(observers, self.n)
                 check, record, macro = sig.check, self._record, self._macro
+                assert macro is not None  # start() made it
                 n = self.n  # not terminated here (run() refuses a terminated execution)
                 while n < last:
                     check()

@@ -72,9 +72,10 @@ class Recorder:
         for i, (c, v) in enumerate(cols):
             by_slave.setdefault(c, []).append((i, v))
         for c, items in by_slave.items():
-            idx = np.array([i for i, _ in items])
-            if np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
-                idx = slice(int(idx[0]), int(idx[0]) + len(idx))  # a view: no gather or scatter per row
+            at = np.array([i for i, _ in items])
+            idx: slice | np.ndarray = at
+            if np.array_equal(at, np.arange(at[0], at[0] + len(at))):
+                idx = slice(int(at[0]), int(at[0]) + len(at))  # a view: no gather or scatter per row
             # read_row copies the values into the row at once: the reader's own buffer will do
             self._col_slaves.append((c, idx, exchange.reader(c, [v for _, v in items], transfer=True),
                                      [v for _, v in items]))
@@ -141,15 +142,15 @@ class Recorder:
             problems = []
             for r in rec:
                 comp, _, var = r.partition(".")
-                s = slaves.get(comp)
-                if s is None:
+                found = slaves.get(comp)
+                if found is None:
                     problems.append(f"record {r!r}: no component {comp!r}; components are: {', '.join(slaves)}")
-                elif var in s.ports:
-                    cols += [(comp, sc) for sc in s.ports[var].scalars]
-                elif var in s.variables:
+                elif var in found.ports:
+                    cols += [(comp, sc) for sc in found.ports[var].scalars]
+                elif var in found.variables:
                     cols.append((comp, var))
                 else:
-                    problems.append(f"record {r!r}: {comp} has no variable {var!r}; ports are: {', '.join(s.ports)}")
+                    problems.append(f"record {r!r}: {comp} has no variable {var!r}; ports are: {', '.join(found.ports)}")
             if problems:
                 raise ConfigurationError(problems, what=self.name)
         is_text = [slaves[c].variables[v].type == "String" if v in slaves[c].variables else False

@@ -17,7 +17,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, BinaryIO, TextIO
 
 import numpy as np
 
@@ -29,7 +29,7 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
 try:  # a core dependency; without it the writer falls back to repr (same values, slower)
     import orjson as _orjson
 except ImportError:  # pragma: no cover - only on a host without the package
-    _orjson = None
+    _orjson = None  # type: ignore[assignment]
 
 __all__ = ["Observer", "Table", "CSVWriter", "ProgressBar", "format_block"]
 
@@ -180,7 +180,7 @@ class CSVWriter(Observer):
     def __init__(self, path: str | Path, flush_every: int = 200) -> None:
         self.path = Path(path)
         self.flush_every = max(1, int(flush_every))
-        self._f: TextIO | None = None
+        self._f: BinaryIO | None = None
         self._k = 0
         #: time of the last row written to disk (None before the first block)
         self.saved_until: float | None = None
@@ -255,7 +255,7 @@ class CSVWriter(Observer):
         try:
             regular = os.path.isfile(self.path)
             if regular:
-                f.raw.truncate(self._good)  # bytes left in the buffer are dropped with it
+                f.raw.truncate(self._good)  # type: ignore[attr-defined]  # bytes left in the buffer are dropped with it
         except (OSError, AttributeError):
             pass
         try:
@@ -286,7 +286,7 @@ class ProgressBar(Observer):
         # sys.stderr when the bar is made, not when this module was imported (pytest's capture
         # replaces and closes it between tests)
         self.stream = sys.stderr if stream is None else stream
-        self.enabled = force or (hasattr(stream, "isatty") and stream.isatty())
+        self.enabled = force or (hasattr(self.stream, "isatty") and self.stream.isatty())
         self.width = width
         self._last = 0.0
 

@@ -5,11 +5,10 @@ from __future__ import annotations
 import stat
 import tomllib
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 from cosim.errors import ConfigurationError
 
-S = TypeVar("S")
 
 __all__ = ["read_system_file", "system_from_toml", "MAX_SYSTEM_FILE_BYTES"]
 
@@ -17,7 +16,7 @@ __all__ = ["read_system_file", "system_from_toml", "MAX_SYSTEM_FILE_BYTES"]
 MAX_SYSTEM_FILE_BYTES = 16 * 2**20
 
 
-def system_from_toml(cls: type[S], path: str | Path) -> S:
+def system_from_toml(cls: Any, path: str | Path) -> Any:
     """A system of class ``cls`` from a TOML system file (every problem of the file in one error).
 
     Parameters

@@ -36,7 +36,7 @@ from components.errors import CosimError
 from cosim.algorithms import Algorithm, Jacobi, order_problems
 from cosim.errors import ArgumentTypeError, ConfigurationError
 from cosim.core.execution import Execution, Member
-from cosim.core.timegrid import DEFAULT_MAX_STEPS, seconds, step_count
+from cosim.core.timegrid import DEFAULT_MAX_STEPS, step_count
 from cosim.registry import registry
 from cosim.system.connections import CONVERSIONS, algebraic_loops, resolve_connections
 from cosim.system.files import MAX_SYSTEM_FILE_BYTES
@@ -391,8 +391,8 @@ class System:
                              "allow_algebraic_loops = true (docs/cosim.md)" for loop in loops]
                 give_up()
         try:
-            return Execution(members, links, self._algorithm(), start_time=seconds(self.start_time),
-                             stop_time=seconds(self.stop_time), macro_step=seconds(self.macro_step),
+            return Execution(members, links, self._algorithm(), start_time=self.start_time,
+                             stop_time=self.stop_time, macro_step=self.macro_step,
                              record=self.record, record_every=int(self.record_every), name=self.name,
                              observers=list(observers), max_steps=int(self.max_steps))
         except CosimError:
@@ -433,7 +433,7 @@ class System:
                         break
                     if s.kind == "fmu" and v.type in ("Real", "Integer", "Enumeration") \
                             and _number(x) and (v.min is not None and x < v.min or v.max is not None and x > v.max):
-                        p.append(f"{name} ({s.path.name}): start value {sc} = {x!r} is outside its range "
+                        p.append(f"{name} ({Path(getattr(s, 'path', s.name)).name}): start value {sc} = {x!r} is outside its range "
                                  f"{v.range_text()}")
                         break
             if isinstance(s, InProcessSlave):
