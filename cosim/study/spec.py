@@ -527,7 +527,7 @@ def _runner() -> Any:
     if _RUNNER and _RUNNER[0].poll() is not None:
         _RUNNER.clear()
     if not _RUNNER:
-        code = "from cosim.study import _runner_main; _runner_main()"
+        code = "from cosim.study.spec import _runner_main; _runner_main()"
         # stderr is the worker's: an unread pipe would block a chatty FMU
         _RUNNER.append(subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
                                         stdout=subprocess.PIPE))
