@@ -1,0 +1,1 @@
+"""Small helpers shared by the parts of the master (pipes to worker processes)."""
