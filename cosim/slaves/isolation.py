@@ -40,10 +40,8 @@ interrupted, so a step that never returns cannot hold the master.
 from __future__ import annotations
 
 import os
-import pickle
 import select
 import signal
-import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -56,10 +54,10 @@ from components.errors import ComponentError, CosimError, PortError
 from cosim.errors import FMUError, Interrupted, NonFiniteError, SlaveStepError, TerminationRequested
 from cosim.core.signals import deferral, signal_name
 from cosim.slaves.base import FMUSlave
+from cosim.util.pipes import recv as _recv, send as _send
 
 __all__ = ["IsolatedSlave", "SlaveDied", "isolated"]
 
-_HEAD = struct.Struct("<I")
 #: exceptions a worker may send back, rebuilt by name
 _ERRORS: dict[str, type] = {c.__name__: c for c in (FMUError, SlaveStepError, NonFiniteError, TerminationRequested,
                                                      PortError, ComponentError, CosimError)}
@@ -71,31 +69,6 @@ class SlaveDied(SlaveStepError):
     def __init__(self, message: str, slave: str = "", time: float = float("nan"), exitcode: int | None = None) -> None:
         super().__init__(message, slave=slave, time=time)
         self.exitcode = exitcode
-
-
-# ------------------------------------------------------------------------------ framing
-def _send(fd: int, obj: Any) -> None:
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    view = memoryview(_HEAD.pack(len(data)) + data)
-    while view:
-        n = os.write(fd, view)
-        view = view[n:]
-
-
-def _read_exact(fd: int, n: int) -> bytes:
-    chunks = []
-    while n:
-        b = os.read(fd, n)
-        if not b:
-            raise EOFError
-        chunks.append(b)
-        n -= len(b)
-    return b"".join(chunks)
-
-
-def _recv(fd: int) -> Any:
-    (n,) = _HEAD.unpack(_read_exact(fd, _HEAD.size))
-    return pickle.loads(_read_exact(fd, n))
 
 
 # ------------------------------------------------------------------------------ worker
