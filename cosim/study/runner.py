@@ -11,57 +11,45 @@ on the main thread. It also isolates the worker from an FMU that crashes: a
 dead run process is a ``failed`` row saying how it died, and the next run
 starts a new one.
 
-The worker and its run process talk through the child's stdin and stdout
-with length-prefixed pickles: a ``(system, point, keywords)`` tuple in, the
-row of :func:`~cosim.study.runs.run_point` out, until the worker closes its end.
+The worker and its run process talk through two pipes with the framed pickles
+of :mod:`cosim.util.pipes` (the child is started by
+:func:`~cosim.util.pipes.start_worker`): a ``(system, point, keywords)`` tuple
+in, the row of :func:`~cosim.study.runs.run_point` out, until the worker closes
+its end.
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from typing import Any, Mapping
 
 from cosim.study.runs import run_point, worker_name
 from cosim.study.spec import run_id
+from cosim.util.pipes import Worker, recv, send, start_worker
 
 __all__ = ["run_point_isolated", "run_process", "stop_run_process"]
 
-_RUNNER: list[Any] = []  # this worker's run process (a subprocess.Popen), started on first use
+_RUNNER: list[Worker] = []  # this worker's run process, started on first use
+_RUNNER_CODE = ("import sys; from cosim.study.runner import _runner_main; "
+                "_runner_main(int(sys.argv[1]), int(sys.argv[2]))")
 
 
-def _send(stream: Any, obj: Any) -> None:
-    import pickle
-    import struct
-
-    data = pickle.dumps(obj)
-    stream.write(struct.pack("<Q", len(data)))
-    stream.write(data)
-    stream.flush()
+def _close(worker: Worker) -> None:
+    for fd in (worker.wfd, worker.rfd):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
 
 
-def _recv(stream: Any) -> Any:
-    import pickle
-    import struct
-
-    head = stream.read(8)
-    if len(head) < 8:
-        raise EOFError("the run process closed its pipe")
-    (n,) = struct.unpack("<Q", head)
-    data = stream.read(n)
-    if len(data) < n:
-        raise EOFError("the run process closed its pipe")
-    return pickle.loads(data)
-
-
-def _runner() -> Any:
-    if _RUNNER and _RUNNER[0].poll() is not None:
-        _RUNNER.clear()
+def _runner() -> Worker:
+    if _RUNNER and _RUNNER[0].proc.poll() is not None:
+        _close(_RUNNER.pop())
     if not _RUNNER:
-        code = "from cosim.study.runner import _runner_main; _runner_main()"
-        # stderr is the worker's: an unread pipe would block a chatty FMU
-        _RUNNER.append(subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
-                                        stdout=subprocess.PIPE))
+        # stdout and stderr are the worker's: an unread pipe would block a chatty FMU
+        _RUNNER.append(start_worker(_RUNNER_CODE))
     return _RUNNER[0]
 
 
@@ -72,7 +60,7 @@ def run_process() -> subprocess.Popen | None:
     -------
     subprocess.Popen or None
     """
-    return _RUNNER[0] if _RUNNER else None
+    return _RUNNER[0].proc if _RUNNER else None
 
 
 def stop_run_process(timeout: float = 30.0) -> int | None:
@@ -95,26 +83,25 @@ def stop_run_process(timeout: float = 30.0) -> int | None:
     """
     if not _RUNNER:
         return None
-    proc = _RUNNER.pop()
-    proc.stdin.close()
-    return proc.wait(timeout=timeout)
+    worker = _RUNNER.pop()
+    os.close(worker.wfd)
+    try:
+        return worker.proc.wait(timeout=timeout)
+    finally:
+        os.close(worker.rfd)
 
 
-def _runner_main() -> None:
-    """The run process: points in on stdin, rows out on stdout (pickles this package wrote), until EOF."""
-    import os
-
+def _runner_main(rfd: int, wfd: int) -> None:
+    """The run process: points in on ``rfd``, rows out on ``wfd`` (pickles this package wrote), until EOF."""
     from cosim.slaves.base import exit_without_teardown
 
-    inp, out = sys.stdin.buffer, os.fdopen(os.dup(sys.stdout.fileno()), "wb")
-    sys.stdout = sys.stderr  # nothing a model prints may corrupt the protocol
+    sys.stdout = sys.stderr  # what a model prints goes to the worker's stderr, as it always did
     while True:
         try:
-            system, point, kw = _recv(inp)
+            system, point, kw = recv(rfd)
         except EOFError:
             break
-        _send(out, run_point(system, point, **kw))
-    out.flush()
+        send(wfd, run_point(system, point, **kw))
     exit_without_teardown(0)  # pythonfmu 0.7.0 can abort in interpreter teardown
     sys.exit(0)
 
@@ -142,13 +129,14 @@ def run_point_isolated(system: Any, point: Mapping[str, Any], **kw: Any) -> dict
     """
     import signal as _signal
 
-    proc = _runner()
+    worker = _runner()
     try:
-        _send(proc.stdin, (system, dict(point), kw))
-        row = _recv(proc.stdout)
+        send(worker.wfd, (system, dict(point), kw))
+        row = recv(worker.rfd)
     except (EOFError, BrokenPipeError, OSError):
-        code = proc.wait()
+        code = worker.proc.wait()
         _RUNNER.clear()
+        _close(worker)
         how = f"signal {_signal.Signals(-code).name}" if code < 0 else f"exit status {code}"
         row = {"run_id": run_id(point), "index": kw.get("index", 0), **point,
                **{m.name: float("nan") for m in kw.get("metrics", ())}, "status": "failed",
