@@ -8,6 +8,8 @@ only through these functions:
   backslashes, ``..``, NUL characters, symbolic links) and archives that would
   unpack to more than :func:`extract_limits` allow (a zip bomb). On any failure
   the folder is removed and a one-line :class:`~cosim.errors.FMUError` says why.
+  The rules and the bounded extraction are those of :mod:`cosim.util.zipsafe`
+  (which SSP archives use too); here are the FMU's limits and wording.
 * :func:`validate_variables` checks the ``<ModelVariables>`` the way FMI 2.0
   defines them (unique non-empty names; value references that fit the
   ``xs:unsignedInt`` of the schema and are unique per base type except for
@@ -29,21 +31,19 @@ import math
 import os
 import re
 import shutil
-import stat
 import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any, Iterable
 
 from cosim.errors import FMUError, one_line
+from cosim.util.zipsafe import ZipGuard, entry_fault
 
 __all__ = ["DEFAULT_MAX_EXTRACT", "DEFAULT_MAX_RATIO", "MAX_MODEL_DESCRIPTION", "C_IDENTIFIER",
            "extract_limits", "safe_extract", "unsafe_entry", "validate_variables", "scan_model_description"]
 
 DEFAULT_MAX_EXTRACT = 2 * 1024**3
 DEFAULT_MAX_RATIO = 200.0
-#: Ratios are checked only above this unpacked size (small text files compress very well).
-_RATIO_FLOOR = 1024**2
 #: Largest modelDescription.xml read (bytes): 64 MiB holds about 200 000 variables.
 MAX_MODEL_DESCRIPTION = 64 * 1024**2
 #: FMI 2.0: the modelIdentifier is a C identifier (it names the shared library and prefixes functions).
@@ -52,7 +52,6 @@ _UINT32 = 2**32
 _INT32 = 2**31
 _BASE_TYPE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
               "String": "String"}
-_CHUNK = 1 << 20
 
 
 def _size(text: str, var: str) -> int:
@@ -77,25 +76,45 @@ def extract_limits() -> tuple[int, float]:
     return max_total, max_ratio
 
 
+#: Why :func:`safe_extract` refuses an entry, by rule of :mod:`cosim.util.zipsafe` (the rules an FMU is held to).
+_UNSAFE = {
+    "nul": "contains a NUL character",
+    "backslash": "contains a backslash",
+    "absolute": "is an absolute path",
+    "drive": "starts with a drive letter",
+    "dotdot": "contains '..'",
+    "symlink": "is a symbolic link",
+    "special": "is not a regular file or folder",
+}
+_MESSAGES = {rule: f"{{prefix}}: {{archive}}: archive entry {{name!r}} {why}; refusing to extract"
+             for rule, why in _UNSAFE.items()}
+_MESSAGES.update({
+    "total": "{prefix}: {archive} unpacks to {total} bytes, more than the limit of {limit} (COSIM_FMU_MAX_EXTRACT)",
+    "ratio": "{prefix}: {archive} unpacks to {total} bytes from {packed} "
+             "(ratio {ratio:.0f} > {limit:g}, COSIM_FMU_MAX_RATIO): a zip bomb?",
+    "leaves": "{prefix}: {archive}: archive entry {name!r} leaves the folder",
+    "written": "{prefix}: {archive} unpacks to more than the limit of {limit} bytes (COSIM_FMU_MAX_EXTRACT)",
+})
+#: :func:`read_description`'s refusal of a model description too big to read.
+_TOO_BIG = {"too_big": "{prefix}: {archive}: modelDescription.xml is {size} bytes, more than the {limit} "
+                       "this master reads"}
+
+
 def unsafe_entry(info: zipfile.ZipInfo) -> str | None:
-    """Why an archive entry may not be extracted, or None if it is safe."""
-    name = info.filename
-    mode = info.external_attr >> 16
-    if "\x00" in name:
-        return "contains a NUL character"
-    if "\\" in name:
-        return "contains a backslash"
-    if name.startswith("/"):
-        return "is an absolute path"
-    if re.match(r"[A-Za-z]:", name):
-        return "starts with a drive letter"
-    if any(part == ".." for part in name.split("/")):
-        return "contains '..'"
-    if stat.S_ISLNK(mode):
-        return "is a symbolic link"
-    if mode and not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)) and stat.S_IFMT(mode):
-        return "is not a regular file or folder"
-    return None
+    """Why an archive entry may not be extracted from an FMU, or None if it is safe.
+
+    Parameters
+    ----------
+    info : zipfile.ZipInfo
+        The entry.
+
+    Returns
+    -------
+    str or None
+        The reason, as :func:`safe_extract` words it (``"contains '..'"``).
+    """
+    rule = entry_fault(info, _UNSAFE)
+    return None if rule is None else _UNSAFE[rule]
 
 
 def safe_extract(path: str | Path, who: str) -> str:
@@ -107,6 +126,11 @@ def safe_extract(path: str | Path, who: str) -> str:
         The ``.fmu`` archive.
     who : str
         Names the slave in error messages (``"slave 'x'"``).
+
+    Returns
+    -------
+    str
+        The folder.
 
     Raises
     ------
@@ -120,49 +144,17 @@ def safe_extract(path: str | Path, who: str) -> str:
         z = zipfile.ZipFile(path)
     except (OSError, zipfile.BadZipFile) as exc:
         raise FMUError(f"{who}: cannot open {path}: {one_line(exc, limit=300)}") from None
+    guard = ZipGuard(FMUError, _MESSAGES, prefix=who, archive=path.name, max_total=max_total, max_ratio=max_ratio)
     with z:
         infos = z.infolist()
-        for info in infos:
-            why = unsafe_entry(info)
-            if why:
-                raise FMUError(f"{who}: {path.name}: archive entry {info.filename!r} {why}; refusing to extract")
-        total = sum(i.file_size for i in infos)
-        if total > max_total:
-            raise FMUError(f"{who}: {path.name} unpacks to {total} bytes, more than the limit of {max_total} "
-                           "(COSIM_FMU_MAX_EXTRACT)")
-        if total > _RATIO_FLOOR and total > max_ratio * max(archive_size, 1):
-            raise FMUError(f"{who}: {path.name} unpacks to {total} bytes from {archive_size} "
-                           f"(ratio {total / max(archive_size, 1):.0f} > {max_ratio:g}, COSIM_FMU_MAX_RATIO): "
-                           "a zip bomb?")
+        guard.check(infos, packed=archive_size)
         try:
             folder = tempfile.mkdtemp(prefix="cosim_fmu_")
         except OSError as exc:
             raise FMUError(f"{who}: cannot create a temporary folder to extract {path.name} into: "
                            f"{one_line(exc, limit=300)}") from None
         try:
-            root = Path(folder).resolve()
-            written = 0
-            for info in infos:
-                target = (root / info.filename).resolve()
-                if root != target and root not in target.parents:  # belt and braces after unsafe_entry
-                    raise FMUError(f"{who}: {path.name}: archive entry {info.filename!r} leaves the folder")
-                if info.is_dir():
-                    target.mkdir(parents=True, exist_ok=True)
-                    continue
-                target.parent.mkdir(parents=True, exist_ok=True)
-                with z.open(info) as src, open(target, "wb") as dst:
-                    while True:
-                        chunk = src.read(_CHUNK)
-                        if not chunk:
-                            break
-                        written += len(chunk)
-                        if written > max_total:  # sizes in the archive's headers lied
-                            raise FMUError(f"{who}: {path.name} unpacks to more than the limit of {max_total} "
-                                           "bytes (COSIM_FMU_MAX_EXTRACT)")
-                        dst.write(chunk)
-                mode = info.external_attr >> 16
-                if mode & 0o111:
-                    os.chmod(target, 0o755)
+            guard.extract(z, infos, folder)
         except FMUError:
             shutil.rmtree(folder, ignore_errors=True)
             raise
@@ -289,13 +281,12 @@ def read_description(path: Path, who: str, scan: bool = True) -> Any:
         raise FMUError(f"{who}: {path} is not a file (expected an .fmu archive)")
     if not zipfile.is_zipfile(path):
         raise FMUError(f"{who}: {path} is not an FMU (not a zip archive)")
+    guard = ZipGuard(FMUError, _TOO_BIG, prefix=who, archive=str(path))
     try:
         with zipfile.ZipFile(path) as z:
             info = z.getinfo("modelDescription.xml")
-            if info.file_size > MAX_MODEL_DESCRIPTION:
-                raise FMUError(f"{who}: {path}: modelDescription.xml is {info.file_size} "
-                               f"bytes, more than the {MAX_MODEL_DESCRIPTION} this master reads")
-            xml = z.read(info) if scan else b""
+            guard.check_size(info, MAX_MODEL_DESCRIPTION)
+            xml = guard.read(z, info, MAX_MODEL_DESCRIPTION) if scan else b""
         raw = scan_model_description(xml) if scan else []
         if raw:
             more = f" (and {len(raw) - 5} more)" if len(raw) > 5 else ""
