@@ -1,0 +1,99 @@
+"""A component of an SSD with its FMU: the FMU taken out of the archive, its variables, and the
+component's connectors checked against them (names, kinds, types, units)."""
+
+from __future__ import annotations
+
+import posixpath
+from typing import Any
+
+from cosim.system.ssp.archive import SSPArchive
+from cosim.system.ssp.elements import Element
+from cosim.system.ssp.schema import FMU_MIME, SSD_NAME, annotation
+from cosim.system.ssp.units import base_unit, unit_text
+
+__all__ = ["CONNECTOR_KINDS", "load_component", "variable_unit"]
+
+#: The causalities of the FMU variable each connector kind may name.
+CONNECTOR_KINDS = {"input": ("input",), "output": ("output",), "parameter": ("parameter", "input"),
+                   "calculatedParameter": ("calculatedParameter",)}
+
+
+def variable_unit(v: Any) -> str | None:
+    """An fmpy variable's unit: its own, else its declared type's.
+
+    Parameters
+    ----------
+    v : fmpy ModelVariable
+        The variable.
+
+    Returns
+    -------
+    str or None
+        The unit's name.
+    """
+    return v.unit or (getattr(v.declaredType, "unit", None) if v.declaredType is not None else None)
+
+
+def load_component(ssp: SSPArchive, el: Element, units: dict[str, tuple[int, tuple]]) -> None:
+    """Extract a component's FMU, read its variables, check the connectors against them.
+
+    Parameters
+    ----------
+    ssp : SSPArchive
+        The archive.
+    el : Element
+        The component; its ``fmu``, ``source``, ``variables``, ``enum_items`` and ``annotation``
+        are set.
+    units : dict
+        The SSD's units: ``(line, base_unit tuple)`` by name; the FMU's must agree.
+
+    Raises
+    ------
+    SSPError
+        The component is not a co-simulation FMU in the archive, or a connector or unit does not
+        match the FMU.
+    """
+    node = el.node
+    where = f"{SSD_NAME} line {el.line}: {el.label}"
+    typ = node.get("type", FMU_MIME)
+    if typ != FMU_MIME:
+        ssp.fail(f"{where}: type {typ!r} is not supported; only FMUs ({FMU_MIME})")
+    if node.get("implementation", "any") == "ModelExchange":
+        ssp.fail(f"{where}: implementation 'ModelExchange' is not supported; this master runs co-simulation FMUs")
+    src = node.get("source")
+    arc = ssp.resolve(src, f"{where}: source")
+    if arc not in ssp.entries:
+        fmus = [n for n in ssp.entries if n.lower().endswith(".fmu")]
+        ssp.fail(f"{where}: source {src!r} is not in the archive; its FMUs are: {', '.join(fmus) or '(none)'}")
+    el.fmu, md = ssp.fmu(arc, where)
+    el.source = arc
+    el.variables = {v.name: v for v in md.modelVariables}
+    for u in md.unitDefinitions or []:
+        if u.name in units:
+            line, ours = units[u.name]
+            theirs = base_unit(u.baseUnit)
+            if ours != theirs:
+                ssp.fail(f"{SSD_NAME} line {line}: unit {u.name!r} is {unit_text(ours)} here but "
+                         f"{unit_text(theirs)} in {posixpath.basename(arc)} of {el.label} "
+                         "(unit conversions are not supported)")
+    for t in md.typeDefinitions or []:
+        if getattr(t, "items", None):
+            el.enum_items[t.name] = {it.name: int(it.value) for it in t.items}
+    for c in el.connectors.values():
+        cw = f"{SSD_NAME} line {c.line}: connector {c.name!r} of {el.label}"
+        v = el.variables.get(c.name)
+        if v is None:
+            near = [n for n, x in el.variables.items() if x.causality in ("input", "output", "parameter")]
+            shown = ", ".join(near[:30]) + (" ..." if len(near) > 30 else "")
+            ssp.fail(f"{cw}: {posixpath.basename(arc)} has no variable {c.name!r}; its variables are: {shown}")
+        if c.kind == "inout":
+            ssp.fail(f"{cw}: kind 'inout' is not supported")
+        if v.causality not in CONNECTOR_KINDS.get(c.kind, ()):
+            ssp.fail(f"{cw}: kind {c.kind!r} but the FMU variable is {v.causality!r}")
+        if c.type is not None and c.type != v.type:
+            ssp.fail(f"{cw}: declared {c.type} but the FMU variable is {v.type}")
+        unit = variable_unit(v)
+        if c.unit and unit and c.unit != unit:
+            ssp.fail(f"{cw}: unit {c.unit!r} but the FMU variable's unit is {unit!r} "
+                     "(unit conversions are not supported)")
+    el.annotation = annotation(node)
