@@ -63,7 +63,18 @@ def _size(text: str, var: str) -> int:
 
 
 def extract_limits() -> tuple[int, float]:
-    """``(max total bytes, max ratio)`` from ``COSIM_FMU_MAX_EXTRACT`` / ``COSIM_FMU_MAX_RATIO``."""
+    """The extraction limits, from ``COSIM_FMU_MAX_EXTRACT`` / ``COSIM_FMU_MAX_RATIO``.
+
+    Returns
+    -------
+    tuple
+        ``(max total bytes, max ratio)``; the defaults where a variable is unset.
+
+    Raises
+    ------
+    FMUError
+        A variable that is not a size, or a ratio below 1.
+    """
     total = os.environ.get("COSIM_FMU_MAX_EXTRACT", "").strip()
     ratio = os.environ.get("COSIM_FMU_MAX_RATIO", "").strip()
     max_total = _size(total, "COSIM_FMU_MAX_EXTRACT") if total else DEFAULT_MAX_EXTRACT
@@ -189,7 +200,17 @@ def scan_model_description(xml: bytes) -> list[str]:
     fmpy 0.3 skips a variable without a ``name``, gives a variable with an
     unknown type element the *previous* variable's type, and fails on a
     non-numeric ``valueReference`` without naming the variable; this pass sees
-    the XML as written. Problems name the variable (or its position).
+    the XML as written.
+
+    Parameters
+    ----------
+    xml : bytes
+        The ``modelDescription.xml``.
+
+    Returns
+    -------
+    list of str
+        The problems, each naming the variable (or its position); empty: none.
     """
     import xml.etree.ElementTree as ET
 
@@ -227,6 +248,16 @@ def validate_variables(variables: Iterable[Any]) -> list[str]:
     variables, which share a value reference because they have identical values
     (so they must not declare different start values). The type element is one of
     Real, Integer, Boolean, String, Enumeration, and a start value must parse as it.
+
+    Parameters
+    ----------
+    variables : iterable
+        The model description's ``modelVariables``.
+
+    Returns
+    -------
+    list of str
+        The problems, each naming the variable (or its position); empty: none.
     """
     problems: list[str] = []
     names: dict[str, int] = {}
@@ -271,7 +302,26 @@ def read_description(path: Path, who: str, scan: bool = True) -> Any:
     The file must exist and be a zip archive whose ``modelDescription.xml`` is at
     most :data:`MAX_MODEL_DESCRIPTION` bytes; with ``scan`` (FMI 2.0) the raw XML
     also passes :func:`scan_model_description` (what fmpy would silently skip or
-    mistype). Every problem is a one-line :class:`FMUError` starting with ``who``.
+    mistype).
+
+    Parameters
+    ----------
+    path : Path
+        The ``.fmu`` file.
+    who : str
+        Names the slave in error messages (``"slave 'x'"``).
+    scan : bool
+        Check the raw XML too (FMI 2.0).
+
+    Returns
+    -------
+    fmpy ModelDescription
+        As ``fmpy.read_model_description`` reads it (not validated again).
+
+    Raises
+    ------
+    FMUError
+        One line starting with ``who``.
     """
     from fmpy import read_model_description
 
