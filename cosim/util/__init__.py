@@ -1,1 +1,1 @@
-"""Small helpers shared by the parts of the master (pipes to worker processes)."""
+"""Helpers the parts of the master share: zip archives read safely, framed pipes to worker processes."""
