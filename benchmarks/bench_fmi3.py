@@ -66,7 +66,7 @@ def main() -> None:
             best[kind] = min(best[kind], wall)
     same = all(np.array_equal(values["inprocess"], values[k]) for k in ("fmi2", "fmi3"))
     us = {k: 1e6 * v / n for k, v in best.items()}
-    lines = [f"| slaves | us per macro step | vs in-process |", "|---|---|---|"]
+    lines = ["| slaves | us per macro step | vs in-process |", "|---|---|---|"]
     for k, label in (("fmi2", "FMI 2.0 FMUs (pythonfmu)"), ("fmi3", "FMI 3.0 FMUs (pythonfmu3)"),
                      ("inprocess", "in process")):
         lines.append(f"| {label} | {us[k]:.1f} | {us[k] / us['inprocess']:.2f} |")

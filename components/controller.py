@@ -62,8 +62,7 @@ import numpy as np
 from .attitude import InertiaCheck, coupling_data
 from .base import Choice, Component, Range, input_port, output_port, parameter
 from .errors import ParameterError
-from .kinematics import (GIMBAL_LOCK_COS, euler_rate_inverse, euler_rate_inverse_dot,
-                         euler_rate_matrix)
+from .kinematics import (GIMBAL_LOCK_COS)
 
 __all__ = [
     "SlidingModeController",

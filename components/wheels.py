@@ -36,7 +36,7 @@ the step equals what the wheels gave up, to rounding.
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable
+from typing import Iterable
 
 import numpy as np
 

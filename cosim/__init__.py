@@ -57,8 +57,12 @@ _WHERE = {
     "Slave": "cosim.slaves.base",
 }
 
-__all__ = sorted([*_WHERE, "CosimError", "ConfigurationError", "FMUError", "SlaveStepError", "NonFiniteError",
-                  "Interrupted", "TerminationRequested", "ExecutionClosed", "OutputError"])
+__all__ = [
+    "Algorithm", "CSVWriter", "ConfigurationError", "CosimError", "Execution", "ExecutionClosed", "FMUError",
+    "GaussSeidel", "Interrupted", "Jacobi", "Member", "MemberDescription", "NonFiniteError", "Observer",
+    "OutputError", "PlannedSlave", "ProgressBar", "RunDescription", "RunResult", "Slave", "SlaveStepError",
+    "StepPlan", "System", "Table", "TerminationRequested",
+]
 
 
 def __getattr__(name: str) -> Any:

@@ -6,7 +6,6 @@ readable. The Python API cases at the end run in process."""
 from __future__ import annotations
 
 import csv
-import io
 import os
 import resource
 import signal
@@ -244,7 +243,7 @@ def test_output_that_is_an_input_is_refused_and_the_input_kept(tmp_path, types_f
         args, victim, culprit = ["--csv", "./tab.csv"], tmp_path / "tab.csv", "tab.file"
     else:
         sys_path = tmp_path / "one.toml"
-        sys_path.write_text(f'[system]\nstop_time = 0.3\nmacro_step = 0.1\n[components.a]\nfmu = "T.fmu"\n')
+        sys_path.write_text('[system]\nstop_time = 0.3\nmacro_step = 0.1\n[components.a]\nfmu = "T.fmu"\n')
         if case == "system_file":
             args, victim, culprit = ["--csv", sys_path.name], sys_path, "the system file"
         elif case == "fmu_of_system":

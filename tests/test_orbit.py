@@ -181,7 +181,7 @@ def test_disc_overlap_is_symmetric_bounded_and_matches_a_quadrature(a, b, c):
        s2=st.floats(0.0, math.pi))
 def test_lit_fraction_is_in_0_1_and_monotone_through_the_penumbra(ts, te, s1, s2):
     f1, f2 = lit_fraction(ts, te, s1), lit_fraction(ts, te, s2)
-    assert 0.0 <= f1 <= 1.0
+    assert 0.0 <= f1 <= 1.0 and 0.0 <= f2 <= 1.0
     lo, hi = sorted((s1, s2))
     assert lit_fraction(ts, te, lo) <= lit_fraction(ts, te, hi) + 1e-12
     if s1 >= te + ts:

@@ -278,7 +278,7 @@ def test_paper_form_in_recoil_modes_reproduces_free_flying_response(temps):
     k = rm.nu.size
 
     def rhs(t, y):
-        xi, xd, th, w = y[:k], y[k:2 * k], y[2 * k:2 * k + 3], y[2 * k + 3:]
+        xi, xd, w = y[:k], y[k:2 * k], y[2 * k + 3:]  # the attitude angles y[2k:2k+3] drive nothing here
         D = -rm.delta_xi.T @ (qxi - rm.nu**2 * xi)
         wd = Jinv @ D
         return np.concatenate([xd, qxi - rm.nu**2 * xi - rm.delta_xi @ wd, w, wd])

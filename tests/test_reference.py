@@ -5,12 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from components.attitude import Attitude
-from components.controller import SlidingModeController
 from components.errors import ParameterError
 from hooptruss.reference import MonolithicReference, run_reference
-from components.structure.component import StructureModal
-from components.thermal import Thermal
 
 W0 = [1e-3, -2e-3, 1.5e-3]
 

@@ -124,7 +124,8 @@ def test_figures_written_and_deterministic(tmp_path):
     series = compute_series(thermal_stop=200.0, attitude_stop=0.5, figure14_stop=12.0)
     a = plot_all(series, tmp_path / "a")
     b = plot_all(series, tmp_path / "b")
-    assert sorted(p.name for ps in a.values() for p in ps) == sorted(FIGURES)
+    assert sorted(p.name for ps in a.values() for p in ps) == sorted(p.name for ps in b.values() for p in ps) \
+        == sorted(FIGURES)
     for name in FIGURES:
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
 

@@ -31,8 +31,7 @@ import numpy as np
 from components.base import split_element
 from components.errors import CosimError
 
-if TYPE_CHECKING:
-    from cosim.study.metrics import Metric
+if TYPE_CHECKING:  # pragma: no cover - annotations only
     from cosim.system.system import System
 
 __all__ = ["StudyError", "Axis", "Distribution", "STATS", "DISTRIBUTIONS", "SYSTEM_KEYS", "SAMPLINGS", "MASTERS",
@@ -369,7 +368,7 @@ def sample_points(parameters: Sequence[Axis | Distribution], sampling: str, samp
 
 
 # --------------------------------------------------------------------------- names against the system
-def check_names(system: System, parameters: Sequence[Axis | Distribution], metrics: Sequence[Metric]) -> None:
+def check_names(system: System, parameters: Sequence[Axis | Distribution], metrics: Sequence[Any]) -> None:
     """Check every parameter and metric name against the system, built in process once.
 
     Parameters
