@@ -67,19 +67,21 @@ def _methods(py):
         _, segs, _, _, _ = py._plan(list(vrs), "Real", setting)
         plan = [(p, kind, idx, sl) for p, kind, idx, sl, _ in segs]
         if setting:
+            put = c.put
+
             def move_in(vals):
-                v = c._values
+                v = c.values
                 for p, kind, idx, sl in plan:
                     if kind == 1:
                         v[p][:] = vals[sl]
                     elif kind == 0:
-                        v[p] = float(vals[sl.start])
+                        put(p, float(vals[sl.start]))
                     else:
                         v[p][idx] = vals[sl]
             return move_in
 
         def move_out(out):
-            v = c._values
+            v = c.values
             for p, kind, idx, sl in plan:
                 if kind == 1:
                     out[sl] = v[p]

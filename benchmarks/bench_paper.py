@@ -100,7 +100,7 @@ def replay_wall(stop: float) -> tuple[float, float]:
         inputs = [p.name for p in comp.ports_of("input")]
 
         def recording(t: float, h: float, _comp=comp, _step=comp.step, _name=name, _inputs=inputs) -> None:
-            calls.append((_name, t, h, {p: copy.copy(_comp._values[p]) for p in _inputs}))
+            calls.append((_name, t, h, {p: copy.copy(_comp.values[p]) for p in _inputs}))
             _step(t, h)
         comp.step = recording
     ex.run()
@@ -108,13 +108,13 @@ def replay_wall(stop: float) -> tuple[float, float]:
     ex = _system(stop).build("inprocess")
     ex.initialize()
     comps = {name: ex.slaves[name].component for name in ex.names}
-    plan = [(comps[name].step, comps[name]._values, t, h, values) for name, t, h, values in calls]
+    plan = [(comps[name].step, comps[name].put, t, h, values) for name, t, h, values in calls]
     cp = copy.copy
     pc, pt = time.perf_counter, time.thread_time
     wall = cpu = 0.0
-    for step, vals, t, h, values in plan:
+    for step, put, t, h, values in plan:
         for p, v in values.items():  # the step's inputs, untimed
-            vals[p] = cp(v)
+            put(p, cp(v))
         t0, c0 = pc(), pt()
         step(t, h)
         c1, t1 = pt(), pc()

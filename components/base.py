@@ -14,9 +14,10 @@ Life cycle, mirrored by every master and by the FMU adapter::
     s = c.get_state(); c.set_state(s) # complete internal state
 
 All port values live in one dictionary of numpy arrays (vectors) and Python
-scalars; the mutable internal state a component needs beyond its ports lives in
-``self.state`` (a dict of arrays/scalars) so that :meth:`get_state` can capture
-everything with a deep copy.
+scalars, readable as :attr:`Component.values` (the FMU adapter and the in-process
+master move values through it without a copy); the mutable internal state a
+component needs beyond its ports lives in ``self.state`` (a dict of
+arrays/scalars) so that :meth:`get_state` can capture everything with a deep copy.
 """
 
 from __future__ import annotations
@@ -310,7 +311,40 @@ class Component:
     **params
         Parameter values (structural ones included); unknown names are an
         error listing the valid ones.
+
+    Attributes
+    ----------
+    values : Mapping[str, Any]
+        The current value of every port by name: the component's own storage,
+        not a copy. A vector port's value is a 1-D numpy array of the port's
+        size (float64 for Real, int64 for Integer, bool for Boolean, object for
+        String), a scalar port's a Python ``float``, ``int``, ``bool`` or
+        ``str``. It is for code that moves values every step without
+        allocating (the FMU adapter, the in-process master); everything else
+        uses :meth:`get` and :meth:`set`. The rules:
+
+        * read-only as a mapping: store a new value with :meth:`put` (storage
+          form, unchecked) or :meth:`set` (validated), never by assigning an
+          entry;
+        * a vector port's array may be written in place (``values[name][i] =
+          x``, ``values[name][:] = a``) for an input: no coercion, no
+          validation, no :meth:`on_parameter` hook, so the writer supplies
+          values the array's dtype holds and sets parameters with :meth:`set`;
+        * entries and the mapping are replaced, not updated: :meth:`put`,
+          :meth:`set` and ``self[name] = value`` store a new array, and
+          :meth:`set_state` a new mapping. Read ``component.values[name]`` at
+          each use; a mapping or an array kept from an earlier call may no
+          longer be the component's. An array read is the live one: copy it
+          to keep it.
+
+        A plain attribute (the same dict as the private ``_values``, rebound
+        with it), not a property: the FMU adapter reads it on every FMI get and
+        set call, and a property costs a Python call per read (about 50 ns on
+        CPython 3.11) where an attribute costs nothing more than ``_values``.
     """
+
+    #: The current port values by name (see the class docstring for its aliasing rules).
+    values: Mapping[str, Any]
 
     model_name: ClassVar[str] = "Component"
     model_description: ClassVar[str] = ""
@@ -384,6 +418,7 @@ class Component:
                     f"{self.instance_name}: structural parameter {k!r} must also be declared as a port"
                 )
         self._values: dict[str, Any] = {}
+        self.values = self._values  # the public name of the same dict (rebound together)
         self.state: dict[str, Any] = {}
         self.initialized = False
         problems = []
@@ -475,13 +510,16 @@ class Component:
             self._values[name] = p.coerce(value, self.instance_name)
 
     def put(self, name: str, value: Any) -> None:
-        """Store an output computed by this component, already in storage form: no coercion, no copy.
+        """Store a port value already in storage form: no coercion, no copy, no check.
 
-        For the hot path of ``on_step``: ``value`` must be what :meth:`Port.coerce` would
-        return (a fresh float64 array of the port's shape for a vector Real port, a
-        ``float``/``int``/``bool``/``str`` for a scalar) and must not be modified afterwards
-        (it is stored as it is). Values from outside go through :meth:`set`; ``self[name] =
-        value`` coerces (and copies) anything else.
+        For the hot paths: an output computed in ``on_step``, or an input the FMU
+        adapter or a master has already converted (a scalar input; vector inputs are
+        written in place into :attr:`values`). ``value`` must be what
+        :meth:`Port.coerce` would return (a fresh float64 array of the port's shape for
+        a vector Real port, a ``float``/``int``/``bool``/``str`` for a scalar) and must
+        not be modified afterwards (it is stored as it is, and replaces the entry of
+        :attr:`values`). Parameters and values not known to be valid go through
+        :meth:`set`; ``self[name] = value`` coerces (and copies) anything else.
         """
         self._values[name] = value
 
@@ -563,7 +601,7 @@ class Component:
     def set_state(self, snapshot: Mapping[str, Any]) -> None:
         """Restore a snapshot taken with :meth:`get_state`."""
         snap = copy.deepcopy(dict(snapshot))
-        self._values = snap["values"]
+        self._values = self.values = snap["values"]
         self.state = snap["state"]
         self.t = snap["t"]
         self.initialized = snap["initialized"]

@@ -76,7 +76,7 @@ class SlaveTemplate(Fmi2Slave):
     def _register(self, name, port, idx):
         pname = port.name
         pytype = _PYTYPE[port.type]
-        # closures read self._c._values at call time: set_state replaces that dict
+        # closures read self._c.values at call time: set_state replaces the mapping, put an entry
         if port.causality == "output":
             # in Initialization Mode an output is computed from the parameters and
             # inputs set so far (initialize on demand), as a master reading the
@@ -85,18 +85,18 @@ class SlaveTemplate(Fmi2Slave):
                 def getter():
                     if self._init_mode:
                         self._initialize_now()
-                    return self._c._values[pname]
+                    return self._c.values[pname]
             else:
                 def getter():
                     if self._init_mode:
                         self._initialize_now()
-                    return self._c._values[pname][idx]
+                    return self._c.values[pname][idx]
         elif idx is None:
             def getter():
-                return self._c._values[pname]
+                return self._c.values[pname]
         else:
             def getter():
-                return self._c._values[pname][idx]
+                return self._c.values[pname][idx]
 
         if port.causality == "parameter":
             def setter(v):
@@ -117,9 +117,9 @@ class SlaveTemplate(Fmi2Slave):
             def setter(v):
                 self._dirty = True
                 if idx is None:
-                    self._c._values[pname] = pytype(v)
+                    self._c.put(pname, pytype(v))
                 else:
-                    self._c._values[pname][idx] = v
+                    self._c.values[pname][idx] = v
             kw = dict(causality=Fmi2Causality.input, variability=_VARIABILITY[port.type])
         else:
             setter = None
@@ -228,15 +228,15 @@ class SlaveTemplate(Fmi2Slave):
         return move()
 
     def _getter(self, segments, whole, typ):
-        """The function returning the values of a planned get (the component's port dict looked up per call)."""
-        c = self._c  # values looked up per call: set_state replaces the dict
+        """The function returning the values of a planned get (the component's values looked up per call)."""
+        c = self._c  # c.values looked up per call: set_state replaces the mapping, put an entry
         if whole is not None:  # a vector port is stored as an array of its type
-            return lambda: c._values[whole].tolist()
+            return lambda: c.values[whole].tolist()
         pytype = _PYTYPE[typ]
         plan = [(pname, kind, idx) for pname, kind, idx, _, _ in segments]
 
         def get():
-            values = c._values
+            values = c.values
             out = []
             for pname, kind, idx in plan:
                 if kind == 1:
@@ -266,17 +266,18 @@ class SlaveTemplate(Fmi2Slave):
             def set_whole(values):
                 self._dirty = True
                 try:
-                    c._values[whole][:] = values
+                    c.values[whole][:] = values
                 except Exception as exc:
                     fail(str(exc) or "setting values failed")
             return set_whole
         pytype = _PYTYPE[typ]
+        put = c.put  # a scalar is stored whole; a vector port's array is written in place
 
         def set_values(values):
             self._dirty = True
             if order is not None:
                 values = [values[k] for k in order]
-            current = c._values
+            current = c.values
             try:
                 for pname, kind, idx, sl, par in segments:
                     if par:  # through the component: parameters are validated
@@ -289,7 +290,7 @@ class SlaveTemplate(Fmi2Slave):
                     elif kind == 1:
                         current[pname][:] = values[sl]
                     elif kind == 0:
-                        current[pname] = pytype(values[sl.start])
+                        put(pname, pytype(values[sl.start]))
                     else:
                         current[pname][idx] = values[sl]
             except Exception as exc:
@@ -330,7 +331,7 @@ class SlaveTemplate(Fmi2Slave):
             return [""] * len(vrs)
         if outputs and self._init_mode:
             self._initialize_now()
-        values = self._c._values
+        values = self._c.values
         out = [""] * len(vrs)
         for pname, kind, idx, sl, _ in segments:
             for j, k in enumerate(range(sl.start, sl.stop)):
@@ -444,7 +445,7 @@ class SlaveTemplate(Fmi2Slave):
 
     def _state_problem(self, state):
         """Why ``state`` (from :meth:`_fmu_state_from_bytes`) is not one of this model's, or None."""
-        why = _CODEC.port_values_problem(state, self._c._values)
+        why = _CODEC.port_values_problem(state, self._c.values)
         return why
 
     # Serialised states are untrusted bytes from the host: fmus/statecodec.py builds

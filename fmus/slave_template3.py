@@ -83,7 +83,7 @@ class SlaveTemplate(Fmi3Slave):
                             "String arrays)")
 
         def value():
-            v = self._c._values[pname]  # read at call time: set_state replaces the dict
+            v = self._c.values[pname]  # read at call time: set_state replaces the mapping, put an entry
             return [pytype(x) for x in np.asarray(v).ravel()] if vector else v
 
         if port.causality == "output":
@@ -110,9 +110,9 @@ class SlaveTemplate(Fmi3Slave):
             def setter(v):
                 self._dirty = True
                 if vector:
-                    self._c._values[pname][:] = np.atleast_1d(np.asarray(v, dtype=float))
+                    self._c.values[pname][:] = np.atleast_1d(np.asarray(v, dtype=float))
                 else:
-                    self._c._values[pname] = pytype(v)
+                    self._c.put(pname, pytype(v))
             kw = dict(causality=Fmi3Causality.input, variability=_VARIABILITY[port.type])
         else:
             setter = None
@@ -216,7 +216,7 @@ class SlaveTemplate(Fmi3Slave):
 
     def _state_problem(self, state):
         """Why ``state`` (from :meth:`_fmu_state_from_bytes`) is not one of this model's, or None."""
-        why = _CODEC.port_values_problem(state, self._c._values)
+        why = _CODEC.port_values_problem(state, self._c.values)
         if why is None and not isinstance(state.get("time"), float):
             return "it holds no time"
         return why

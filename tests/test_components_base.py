@@ -81,6 +81,29 @@ def test_state_round_trip_is_exact():
     np.testing.assert_array_equal(c.get("y"), y1)
 
 
+
+def test_values_is_the_live_storage_with_its_documented_aliasing():
+    c = Vec(n=3)
+    c.initialize(0.0)
+    v = c.values
+    assert list(v) == list(c.ports) and v["mode"] == "a" and v["n"] == 3
+    assert v["u"].dtype == np.float64 and v["u"].shape == (3,)
+    v["u"][1] = 2.5  # a vector input written in place: what get and the next step see
+    v["u"][:] = [1.0, v["u"][1], 3.0]
+    np.testing.assert_array_equal(c.get("u"), [1.0, 2.5, 3.0])
+    c.step(0.0, 0.1)
+    np.testing.assert_array_equal(c.values["y"], 0.1 * np.array([1.0, 2.5, 3.0]))
+    y = c.values["y"]
+    c.step(0.1, 0.1)  # a step stores a new array: one kept from before is no longer the output
+    assert c.values["y"] is not y and y[0] == 0.1 and c.values["y"][0] == 0.2
+    c.put("u", np.array([0.0, 0.0, 1.0]))  # put replaces the entry, in the same mapping
+    assert c.values is v and v["u"].tolist() == [0.0, 0.0, 1.0]
+    snap = c.get_state()
+    c.set_state(snap)  # a new mapping: re-read component.values after a restore
+    assert c.values is not v and c.values["u"].tolist() == [0.0, 0.0, 1.0]
+    v["u"][0] = 9.0
+    assert c.get("u")[0] == 0.0
+
 def test_step_before_initialize_and_bad_step():
     c = Vec()
     with pytest.raises(ComponentError, match="before initialize"):

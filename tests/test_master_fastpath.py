@@ -55,9 +55,11 @@ def _pair(values: np.ndarray) -> tuple[InProcessSlave, InProcessSlave]:
     src, dst = InProcessSlave("src", Source()), InProcessSlave("dst", Target())
     src.component.initialize(0.0)
     dst.component.initialize(0.0)
-    v = src.component._values
-    v["a"], v["c"], v["b"] = values[:5].copy(), float(values[5]), values[6:9].copy()
-    v["k"] = np.array([3, -7], dtype=np.int64)
+    c = src.component
+    c.put("a", values[:5].copy())
+    c.put("c", float(values[5]))
+    c.put("b", values[6:9].copy())
+    c.put("k", np.array([3, -7], dtype=np.int64))
     return src, dst
 
 
@@ -89,7 +91,7 @@ def test_inprocess_readers_match_the_port_values(values, scalars):
     assert a.dtype == np.float64
     a[:] = 12345.0  # a fresh reader's result is the caller's: the next read is unaffected
     np.testing.assert_array_equal(fresh(), want)
-    src.component._values["a"] = values[:5] + 1.0  # put() stores a new array: readers see it
+    src.component.put("a", values[:5] + 1.0)  # put() stores a new array: readers see it
     np.testing.assert_array_equal(fresh(), _gathered(src.component, scalars))
 
 
