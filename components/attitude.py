@@ -59,7 +59,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .attitude_ext import angular_acceleration_ext, rk4_attitude_step_tv
+from .attitude_ext import angular_acceleration_ext
 from .base import Choice, Component, Predicate, Range, input_port, output_port, parameter
 from .errors import ParameterError, StepError
 from .kinematics import quat_from_rotation_vector, quat_multiply, quat_to_euler
@@ -75,6 +75,7 @@ __all__ = [
     "angular_acceleration",
     "body_momentum",
     "rk4_attitude_step",
+    "rk4_attitude_step_tv",
     "held_acceleration",
     "DEFAULT_SUN_INERTIAL",
     "TRUSS_DEFAULTS",
@@ -367,7 +368,7 @@ def angular_acceleration(w: np.ndarray, Tc: np.ndarray, D: np.ndarray, eta_dot: 
 
 
 def rk4_attitude_step(q: np.ndarray, w: np.ndarray, h: float, n_sub: int,
-                      wdot: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+                      wdot: Callable[[Sequence[float]], Sequence[float]]) -> tuple[np.ndarray, np.ndarray]:
     """Advance ``(q, w)`` by ``h`` with ``n_sub`` RK4 sub-steps, renormalising ``q``.
 
     Parameters
@@ -386,35 +387,68 @@ def rk4_attitude_step(q: np.ndarray, w: np.ndarray, h: float, n_sub: int,
     Returns
     -------
     q, w : ndarray (4,), (3,)
+
+    See Also
+    --------
+    rk4_attitude_step_tv : the same integrator for a right-hand side ``w'(s, w)``.
     """
-    # plain floats: q' = 1/2 q (x) [0, w] inline (components.kinematics.quat_derivative)
+    return _rk4(q, w, h, n_sub, wdot, False)
+
+
+def rk4_attitude_step_tv(q: np.ndarray, w: np.ndarray, h: float, n_sub: int,
+                         wdot: Callable[[float, Sequence[float]], Sequence[float]]) -> tuple[np.ndarray, np.ndarray]:
+    """Advance ``(q, w)`` by ``h`` with ``n_sub`` RK4 sub-steps of ``w' = wdot(s, w)``, ``s`` from 0 to ``h``.
+
+    The time-dependent form of :func:`rk4_attitude_step` (the orbit scenario's
+    wheel momentum changes over the step, :mod:`components.attitude_ext`): the
+    same integrator, with the stage times ``s``, ``s + dt/2``, ``s + dt`` of each
+    sub-step given to ``wdot`` (called with the time and a sequence of 3 floats,
+    returning 3 numbers). ``q`` is renormalised after every sub-step with
+    ``numpy.linalg.norm`` (BLAS), as this form always was; the time-invariant
+    form uses the plain-float norm, which differs from it in the last bit now
+    and then, so each keeps its results bit for bit.
+    """
+    return _rk4(q, w, h, n_sub, wdot, True)
+
+
+def _rk4(q: Any, w: Any, h: float, n_sub: int, wdot: Callable, timed: bool) -> tuple[np.ndarray, np.ndarray]:
+    # The one RK4 of the attitude, in plain floats: q' = 1/2 q (x) [0, w] inline
+    # (components.kinematics.quat_derivative), w' = wdot(w), or wdot(s, w) with ``timed``.
+    # The time-invariant form (the paper's run) renormalises q with the plain-float norm,
+    # the time-dependent one with numpy's: numpy's norm of 4 floats is BLAS ddot, whose
+    # sum rounds differently in the last bit (fused multiply-adds) in about one case in
+    # ten, and each form keeps the numbers it always gave, bit for bit.
     dt = h / n_sub
     hd, d6 = 0.5 * dt, dt / 6.0
     q0, q1, q2, q3 = _floats(q)
     w0, w1, w2 = _floats(w)
-    for _ in range(n_sub):
-        a0, a1, a2 = wdot((w0, w1, w2))
+    for i in range(n_sub):
+        if timed:
+            s = i * dt
+            a0, a1, a2 = wdot(s, (w0, w1, w2))
+        else:
+            a0, a1, a2 = wdot((w0, w1, w2))
         k10 = 0.5 * (-q1 * w0 - q2 * w1 - q3 * w2)
         k11 = 0.5 * (q0 * w0 + q2 * w2 - q3 * w1)
         k12 = 0.5 * (q0 * w1 + q3 * w0 - q1 * w2)
         k13 = 0.5 * (q0 * w2 + q1 * w1 - q2 * w0)
         u0, u1, u2 = w0 + hd * a0, w1 + hd * a1, w2 + hd * a2
         p0, p1, p2, p3 = q0 + hd * k10, q1 + hd * k11, q2 + hd * k12, q3 + hd * k13
-        b0, b1, b2 = wdot((u0, u1, u2))
+        b0, b1, b2 = wdot(s + hd, (u0, u1, u2)) if timed else wdot((u0, u1, u2))
         k20 = 0.5 * (-p1 * u0 - p2 * u1 - p3 * u2)
         k21 = 0.5 * (p0 * u0 + p2 * u2 - p3 * u1)
         k22 = 0.5 * (p0 * u1 + p3 * u0 - p1 * u2)
         k23 = 0.5 * (p0 * u2 + p1 * u1 - p2 * u0)
         u0, u1, u2 = w0 + hd * b0, w1 + hd * b1, w2 + hd * b2
         p0, p1, p2, p3 = q0 + hd * k20, q1 + hd * k21, q2 + hd * k22, q3 + hd * k23
-        c0, c1, c2 = wdot((u0, u1, u2))
+        c0, c1, c2 = wdot(s + hd, (u0, u1, u2)) if timed else wdot((u0, u1, u2))
         k30 = 0.5 * (-p1 * u0 - p2 * u1 - p3 * u2)
         k31 = 0.5 * (p0 * u0 + p2 * u2 - p3 * u1)
         k32 = 0.5 * (p0 * u1 + p3 * u0 - p1 * u2)
         k33 = 0.5 * (p0 * u2 + p1 * u1 - p2 * u0)
         u0, u1, u2 = w0 + dt * c0, w1 + dt * c1, w2 + dt * c2
         p0, p1, p2, p3 = q0 + dt * k30, q1 + dt * k31, q2 + dt * k32, q3 + dt * k33
-        e0, e1, e2 = wdot((u0, u1, u2))
+        e0, e1, e2 = wdot(s + dt, (u0, u1, u2)) if timed else wdot((u0, u1, u2))
         k40 = 0.5 * (-p1 * u0 - p2 * u1 - p3 * u2)
         k41 = 0.5 * (p0 * u0 + p2 * u2 - p3 * u1)
         k42 = 0.5 * (p0 * u1 + p3 * u0 - p1 * u2)
@@ -426,7 +460,10 @@ def rk4_attitude_step(q: np.ndarray, w: np.ndarray, h: float, n_sub: int,
         w0 += d6 * (a0 + 2 * b0 + 2 * c0 + e0)
         w1 += d6 * (a1 + 2 * b1 + 2 * c1 + e1)
         w2 += d6 * (a2 + 2 * b2 + 2 * c2 + e2)
-        n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        if timed:
+            n = float(np.linalg.norm(np.array([q0, q1, q2, q3])))
+        else:
+            n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
         q0, q1, q2, q3 = q0 / n, q1 / n, q2 / n, q3 / n
     return np.array([q0, q1, q2, q3]), np.array([w0, w1, w2])
 
@@ -587,7 +624,7 @@ class Attitude(Component):
         hw0 = np.asarray(self["h_w"], dtype=float) - h * hwd
         return rk4_attitude_step_tv(st["q"], st["w"], h, n_sub,
                                     lambda s, w_: angular_acceleration_ext(w_, torque, ed, hw0 + s * hwd,
-                                                                           J, delta, Jinv))
+                                                                           J, delta, Jinv).tolist())
 
     # ---------------------------------------------------------------- outputs
     def _gyro_eta_dot(self) -> np.ndarray:

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 from scipy.linalg import expm
 
 from components.attitude import (Attitude, angular_acceleration, coupling_data, effective_inertia,
-                                 inertia_problem)
+                                 inertia_problem, rk4_attitude_step, rk4_attitude_step_tv)
 from components.errors import ParameterError
 from components.kinematics import (GIMBAL_LOCK_COS, euler_rate_inverse, euler_rate_matrix,
                                    quat_derivative, quat_from_euler, quat_to_dcm, quat_to_euler, skew)
@@ -61,6 +61,25 @@ def test_constant_principal_torque_gives_closed_form_angle():
     assert_allclose(att["euler"][:2], 0.0, atol=1e-14)
     assert_allclose(att["w"], [0.0, 0.0, T * t / 16.0], rtol=1e-12)
     assert_allclose(att["w_dot"], [0.0, 0.0, T / 16.0], rtol=1e-12)
+
+
+def test_time_dependent_rk4_gives_the_stage_times_and_agrees_with_the_held_form():
+    """One RK4, two forms: a rate depending on time alone is integrated exactly up to cubics
+    (Simpson per sub-step), and a rate ignoring time gives the held form's step (the
+    normalisations, numpy's and the plain-float one, may differ in the last bit)."""
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    w = np.array([0.1, -0.2, 0.3])
+    h = 0.3
+    seen = []
+    q1, w1 = rk4_attitude_step_tv(q, w, h, 3, lambda s, w_: seen.append(s) or (s * s, s ** 3, 1.0))
+    assert_allclose(seen, [0.0, 0.05, 0.05, 0.1, 0.1, 0.15, 0.15, 0.2, 0.2, 0.25, 0.25, 0.3], rtol=0, atol=1e-15)
+    assert_allclose(w1, w + [h ** 3 / 3, h ** 4 / 4, h], rtol=0, atol=1e-15)
+    assert q1.shape == (4,) and abs(np.linalg.norm(q1) - 1.0) < 1e-15
+    f = lambda w_: (-0.5 * w_[1], 0.5 * w_[0], -0.1 * w_[2])  # noqa: E731
+    qa, wa = rk4_attitude_step(q, w, h, 4, f)
+    qb, wb = rk4_attitude_step_tv(q, w, h, 4, lambda s, w_: f(w_))
+    assert_allclose(qb, qa, rtol=0, atol=1e-15)
+    assert_allclose(wb, wa, rtol=0, atol=1e-15)
 
 
 def test_rigid_coupling_uses_fem_inertia_with_zero_delta():
