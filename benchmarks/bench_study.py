@@ -93,7 +93,7 @@ def main() -> None:
     print(text)
     if args.write_readme:
         update_section("Studies: alpha_T sweep on Dask", text)
-    from cosim.slaves.base import exit_without_teardown
+    from cosim.slaves.fmu import exit_without_teardown
 
     exit_without_teardown(0)
 

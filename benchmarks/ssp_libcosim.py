@@ -113,6 +113,6 @@ def main() -> int:
 
 if __name__ == "__main__":
     code = main()
-    from cosim.slaves.base import exit_without_teardown
+    from cosim.slaves.fmu import exit_without_teardown
 
     exit_without_teardown(code)

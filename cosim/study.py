@@ -42,7 +42,7 @@ checks it and runs exactly that file, so every worker runs the same bytes and
 the workers never build. The workers must run the same component code as the
 client: each run checks the code hash of every model it uses and fails with
 a message if it differs. A worker process that loaded FMUs leaves through
-:func:`cosim.slaves.base.exit_without_teardown` (pythonfmu 0.7.0's teardown abort).
+:func:`cosim.slaves.fmu.exit_without_teardown` (pythonfmu 0.7.0's teardown abort).
 
 Rows are written as they complete (Parquet, CSV on request; rewritten
 atomically at most every ``flush_s`` seconds and at the end, Ctrl-C included),
@@ -386,7 +386,7 @@ class _ShippedResolver:
             return None
         from cosim.core.execution import Member
         from cosim.registry import registry
-        from cosim.slaves.base import FMUSlave
+        from cosim.slaves.fmi2 import FMUSlave
 
         entry = registry.model(spec.model)
         structural, rest = entry.load().split_structural(spec.parameters)
@@ -425,7 +425,7 @@ def _install_exit_hook() -> None:
     import atexit
     import multiprocessing
 
-    from cosim.slaves.base import exit_without_teardown, fmus_loaded
+    from cosim.slaves.fmu import exit_without_teardown, fmus_loaded
 
     try:
         from distributed import get_worker
@@ -552,7 +552,7 @@ def _runner_main() -> None:
     """The run process: points in on stdin, rows out on stdout (pickles this package wrote), until EOF."""
     import os
 
-    from cosim.slaves.base import exit_without_teardown
+    from cosim.slaves.fmu import exit_without_teardown
 
     inp, out = sys.stdin.buffer, os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     sys.stdout = sys.stderr  # nothing a model prints may corrupt the protocol

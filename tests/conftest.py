@@ -106,8 +106,8 @@ def pytest_sessionfinish(session, exitstatus):
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
     """Leave without interpreter teardown once FMUs were loaded (pythonfmu 0.7.0's binary can
-    abort in its C++ static destructors after Python finalised; see cosim.slaves.base)."""
-    from cosim.slaves.base import exit_without_teardown
+    abort in its C++ static destructors after Python finalised; see cosim.slaves.fmu)."""
+    from cosim.slaves.fmu import exit_without_teardown
 
     exit_without_teardown(getattr(config, "_cosim_exitstatus", 0))
 

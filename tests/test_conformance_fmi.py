@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cosim.cli.main import main as cosim_main
-from cosim.slaves.base import FMUSlave
+from cosim.slaves.fmi2 import FMUSlave
 
 
 @pytest.fixture(scope="module")

@@ -272,7 +272,7 @@ def test_fmu_rejects_bad_parameter_and_keeps_working(tmp_path):
 
     from cosim.errors import FMUError
     from cosim.slaves.cache import fmu_for
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     for _ in range(3):
         s = FMUSlave("m", fmu_for("CoupledMass"))
@@ -301,7 +301,7 @@ def test_bad_parameter_values_both_masters(tmp_path, capsys, params, message, ma
 
 def test_boolean_parameter_rejects_strings(c_fmu, tmp_path):
     from cosim.errors import FMUError
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     s = FMUSlave("lag", c_fmu)
     s.setup(0.0, 1.0)

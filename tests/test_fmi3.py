@@ -15,7 +15,7 @@ import pytest
 from components.base import Component, output_port, parameter
 from cosim.errors import ConfigurationError, FMUError
 from cosim.slaves.fmi3 import FMU3Slave, element_names, fmi_version, open_fmu
-from cosim.slaves.base import FMUSlave
+from cosim.slaves.fmi2 import FMUSlave
 from cosim.system.system import System
 
 from .fmi3_fixtures import compile_alltypes, have_gcc, pack, variant
@@ -519,10 +519,44 @@ def test_a_failing_get_or_set_is_a_one_line_error_naming_the_variables(fmu):
     s._vars_by_vr[99] = "ghost"
     s._where["ghost"] = (type(s._where["x"][0])("ghost", 99, "Float64", 1, ["ghost"], None), 0)
     s.variables["ghost"] = s.variables["x"]
-    with pytest.raises(FMUError, match=r"slave 'm': fmi3GetFloat64 of ghost failed: unknown value reference 99"):
+    with pytest.raises(FMUError, match=r"slave 'm': fmi3GetFloat64 of ghost failed: fmi3GetFloat64 failed with "
+                                       r"status 3 \(error\): unknown value reference 99$"):
         s.reader(["ghost"])()
-    with pytest.raises(FMUError, match=r"slave 'm': fmi3SetFloat64 of ghost failed: value reference 99 is not settable"):
+    with pytest.raises(FMUError, match=r"slave 'm': fmi3SetFloat64 of ghost failed: fmi3SetFloat64 failed with "
+                                       r"status 3 \(error\): value reference 99 is not settable$"):
         s.writer(["ghost"])(np.array([1.0]))
+    s.terminate()
+    with pytest.raises(FMUError, match=r"slave 'm': values read or set while the FMU is not instantiated"):
+        s.reader(["x"])()
+
+
+def _with_logging_vr(s: FMU3Slave) -> None:
+    """Value reference 98 of the test FMU answers fmi3OK but logs an error (alltypes.c): as variable 'noisy'."""
+    s._vars_by_vr[98] = "noisy"
+    s._where["noisy"] = (type(s._where["x"][0])("noisy", 98, "Float64", 1, ["noisy"], None), 0)
+    s.variables["noisy"] = s.variables["x"]
+
+
+def test_an_error_logged_by_a_get_or_set_that_returned_ok_fails_it(fmu):
+    """The error rule of both FMI versions (cosim.slaves.fmu): status above warning or an error logged."""
+    s = FMU3Slave("m", fmu)
+    s.setup(0.0, 1.0)
+    s.set_parameters({})
+    s.initialize()
+    _with_logging_vr(s)
+    read, write = s.reader(["noisy"]), s.writer(["noisy"])
+    with pytest.raises(FMUError, match=r"^slave 'm': fmi3GetFloat64 of noisy failed: fmi3GetFloat64 logged an "
+                                       r"error: value reference 98 is read with fmi3OK but logs this error$") as e:
+        read()
+    assert "\n" not in str(e.value)
+    with pytest.raises(FMUError, match=r"^slave 'm': fmi3SetFloat64 of noisy failed: fmi3SetFloat64 logged an "
+                                       r"error: value reference 98 is set with fmi3OK but logs this error$"):
+        write(np.array([1.0]))
+    # the error was reported once: the next call is judged on its own
+    assert s.reader(["x", "f64_out"])().shape == (2,)
+    # a read of several types, the logging one among them, names only its own type's variables
+    with pytest.raises(FMUError, match=r"fmi3GetFloat64 of .*noisy.* failed: fmi3GetFloat64 logged an error"):
+        s.reader(["counter", "noisy"])()
     s.terminate()
 
 

@@ -14,7 +14,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from cosim.cli.main import main as cosim_main
-from cosim.slaves.base import FMUSlave
+from cosim.slaves.fmi2 import FMUSlave
 
 from .conftest import simulate_in_subprocess
 

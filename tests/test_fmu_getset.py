@@ -280,7 +280,7 @@ def test_outputs_read_in_initialization_mode_follow_the_inputs_set(mixed_fmu):
 def test_master_errors_name_the_slave_the_call_and_the_status(c_fmu, mixed_fmu):
     """The master's raw get/set path: a bad status, an error the FMU logged, a slave not instantiated."""
     from cosim.errors import FMUError
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     lag = FMUSlave("lag", c_fmu)
     write = lag.writer(["y"])  # an output: the C FMU answers fmi2Error
@@ -303,6 +303,36 @@ def test_master_errors_name_the_slave_the_call_and_the_status(c_fmu, mixed_fmu):
                                        r"m: y\[2\] \(value reference \d+\) is an output and cannot be set"):
         m.writer(["y[2]"])(np.array([1.0]))
     m.terminate()
+
+
+def test_an_fmi2_step_that_logs_an_error_but_returns_ok_fails(c_fmu):
+    """The error rule (cosim.slaves.fmu) for steps too: fmi2OK with an error logged during the
+    step is a failed step, its message the FMU's; a step that logged only a warning is fine."""
+    from cosim.errors import SlaveStepError
+    from cosim.slaves.fmi2 import FMUSlave
+
+    lag = FMUSlave("lag", c_fmu)
+    lag.setup(0.0, 1.0)
+    lag.initialize()
+    real_step = lag._raw.doStep
+
+    def step_logging(level: int, text: bytes):
+        def do_step(component, t, h, no_set_prior):
+            lag._logger(component, b"lag", level, b"logStatusError", text)  # as the FMU's logger callback would
+            return real_step(component, t, h, no_set_prior)
+        return do_step
+
+    try:
+        lag._raw.doStep = step_logging(1, b"lag: just a warning")
+        lag.do_step(0.0, 0.1)
+        lag._raw.doStep = step_logging(3, b"lag: went wrong, said OK")
+        with pytest.raises(SlaveStepError, match=r"^slave 'lag': step at t=0\.1 s failed: lag: went wrong, said OK$") as e:
+            lag.do_step(0.1, 0.1)
+        assert e.value.slave == "lag" and e.value.time == 0.1
+        lag._raw.doStep = real_step
+        assert lag.reader(["y"])().shape == (1,)  # the logged error is not the next call's
+    finally:
+        lag.terminate()
 
 
 def test_the_cached_calls_follow_a_restored_state(mixed_fmu):

@@ -81,7 +81,7 @@ def lag_binary(tmp_path_factory) -> Path:
 def test_unsafe_model_identifier_is_refused_before_loading(tmp_path, ident):
     md = BASE_MD.replace('modelIdentifier="lag"', f'modelIdentifier="{ident}"')
     p = _fmu_with(tmp_path, "Evil.fmu", md)
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     with pytest.raises(FMUError, match=r"slave 'e'.*modelIdentifier .* is not a C identifier") as exc:
         FMUSlave("e", p)  # the library is opened only in setup(): refusing here opens nothing
@@ -90,7 +90,7 @@ def test_unsafe_model_identifier_is_refused_before_loading(tmp_path, ident):
 
 def test_model_identifier_with_nul_is_refused(tmp_path):
     md = BASE_MD.replace('modelIdentifier="lag"', 'modelIdentifier="lag&#0;x"')
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     with pytest.raises(FMUError, match=r"slave 'e'") as exc:
         FMUSlave("e", _fmu_with(tmp_path, "Nul.fmu", md))
@@ -113,7 +113,7 @@ def _symlink(name: str, target: str) -> tuple[zipfile.ZipInfo, bytes]:
     ("link", "is a symbolic link"),
 ])
 def test_unsafe_entries_are_refused_and_nothing_is_written(tmp_path, private_tmp, lag_binary, entry, why):
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     if entry == "link":
         infos = [_symlink("resources/link", "/etc/passwd")]
@@ -129,7 +129,7 @@ def test_unsafe_entries_are_refused_and_nothing_is_written(tmp_path, private_tmp
 
 
 def test_zip_bomb_is_refused_by_ratio(tmp_path, private_tmp, lag_binary):
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     p = _fmu_with(tmp_path, "Bomb.fmu", extra={"resources/zeros.bin": bytes(64 * 1024**2)}, binary=lag_binary)
     assert p.stat().st_size < 1024**2  # 64 MiB of zeros deflate to about 64 kB
@@ -140,7 +140,7 @@ def test_zip_bomb_is_refused_by_ratio(tmp_path, private_tmp, lag_binary):
 
 
 def test_total_size_limit_is_configurable(tmp_path, private_tmp, lag_binary, monkeypatch):
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     p = _fmu_with(tmp_path, "Big.fmu", extra={"resources/noise.bin": os.urandom(3 * 1024**2)}, binary=lag_binary)
     monkeypatch.setenv("COSIM_FMU_MAX_EXTRACT", "2M")
@@ -188,7 +188,7 @@ import resource, signal, sys
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 resource.setrlimit(resource.RLIMIT_FSIZE, (256 * 1024, 256 * 1024))
 from cosim.errors import FMUError
-from cosim.slaves.base import FMUSlave
+from cosim.slaves.fmi2 import FMUSlave
 try:
     FMUSlave("f", {str(fmu)!r}).setup(0.0, 1.0)
 except FMUError as exc:
@@ -205,7 +205,7 @@ sys.exit(0)
 
 
 def test_failed_load_restores_cwd_and_removes_its_folder(tmp_path, private_tmp):
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     p = _fmu_with(tmp_path, "Broken.fmu", binary=b"\x7fELF this is not a shared library")
     cwd = os.getcwd()
@@ -217,7 +217,7 @@ def test_failed_load_restores_cwd_and_removes_its_folder(tmp_path, private_tmp):
 
 
 def test_not_a_file_and_missing_description(tmp_path):
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     d = tmp_path / "Dir.fmu"
     d.mkdir()
@@ -253,7 +253,7 @@ _SV_U = 'name="u" valueReference="1"'
      r"variable 'y0' and 'k' share the Real valueReference 0 \(aliases\) but declare different start values"),
 ])
 def test_invalid_model_descriptions(tmp_path, old, new, match):
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     md = BASE_MD.replace(old, new, 1)
     assert md != BASE_MD
@@ -265,7 +265,7 @@ def test_invalid_model_descriptions(tmp_path, old, new, match):
 def test_legal_aliases_and_shared_references_across_types(tmp_path):
     """FMI 2.0: a valueReference is unique per base type except for aliases (identical values);
     the same number on variables of different base types is legal too."""
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     md = (BASE_MD
           .replace('name="y0" valueReference="9"', 'name="y0" valueReference="2"')  # alias of the output y
@@ -278,7 +278,7 @@ def test_legal_aliases_and_shared_references_across_types(tmp_path):
 
 
 def test_unknown_element_names_in_parameters(tmp_path, c_fmu):
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     s = FMUSlave("s", c_fmu)
     s.setup(0.0, 1.0)
@@ -404,7 +404,7 @@ _STATE_CASES = [
 
 def _slave_after_steps(model, structural, inputs, steps=4, h=0.05):
     from cosim.slaves.cache import fmu_for
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     s = FMUSlave("s", fmu_for(model, structural))
     s.setup(0.0, 10.0)
@@ -690,7 +690,7 @@ def test_structural_element_names_are_refused():
 ])
 def test_parameter_elements_are_one_based_and_checked(key, match):
     from components.structure.component import StructureModal
-    from cosim.slaves.base import InProcessSlave
+    from cosim.slaves.inprocess import InProcessSlave
 
     c = StructureModal(n_bays=3, n_modes=2)
     before = c.get("hub_inertia").copy()
@@ -812,7 +812,7 @@ def test_concurrent_builders_leave_one_verified_entry(tmp_path):
 
 def test_entity_expansion_bomb_in_the_model_description(tmp_path):
     """A 'billion laughs' modelDescription.xml: refused by the XML parser's amplification limit."""
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     ents = '<!DOCTYPE m [<!ENTITY l0 "lollollollollollollollollollol">' + "".join(
         f'<!ENTITY l{i} "{("&l%d;" % (i - 1)) * 10}">' for i in range(1, 10)) + "]>"

@@ -217,7 +217,7 @@ def test_a_set_up_error_reads_the_same_isolated(tmp_path):
 def test_an_isolated_master_never_loads_an_fmu_binary():
     """So pythonfmu's teardown (which can abort at exit) never runs in the master: workers leave with os._exit."""
     code = ("import sys; sys.path.insert(0, 'examples'); import oscillator as o; "
-            "from cosim.slaves.base import fmus_loaded; "
+            "from cosim.slaves.fmu import fmus_loaded; "
             "ex = o.make_system(stop_time=0.05).build(master='fmu', isolate=True); r = ex.run(); ex.terminate(); "
             "print(r.steps, fmus_loaded())")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240, cwd=ROOT,

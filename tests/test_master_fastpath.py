@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from components.base import Component, element_name, input_port, output_port, split_element
 from cosim.algorithms.base import Algorithm, GaussSeidel
-from cosim.slaves.base import InProcessSlave
+from cosim.slaves.inprocess import InProcessSlave
 from cosim.system.system import System
 
 from pathlib import Path

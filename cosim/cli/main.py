@@ -637,7 +637,7 @@ def console_main() -> None:
 
     After FMUs were loaded, always after ``cosim run``, and after a recording sink failed
     (see :func:`cosim.observers.rerun.abandoned_sinks`), the process leaves without
-    interpreter teardown (:func:`cosim.slaves.base.exit_without_teardown`); everything is saved
+    interpreter teardown (:func:`cosim.slaves.fmu.exit_without_teardown`); everything is saved
     by then, and a late signal cannot end it by the default handler that finalisation
     restores.
     """
@@ -646,7 +646,7 @@ def console_main() -> None:
     deferral.hold()  # until the process leaves: a late signal must not raise in the clean-up
     code = main()
     from cosim.observers.rerun import abandoned_sinks
-    from cosim.slaves.base import exit_without_teardown
+    from cosim.slaves.fmu import exit_without_teardown
 
     exit_without_teardown(code, force=deferral.held)  # held: `cosim run` (its files are closed by now)
     if abandoned_sinks():  # a recording sink failed: rerun's exit hook could wait for it for ever

@@ -31,7 +31,7 @@ def ports_markdown(models: Sequence[str] | None = None) -> str:
 
 def fmu_markdown(path: Path) -> str:
     """Model name, FMI version and the port table of an FMU file (from its model description)."""
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     s = FMUSlave(path.stem, path)
     md = s.md

@@ -55,7 +55,7 @@ from components.errors import ComponentError, CosimError, PortError
 
 from cosim.errors import FMUError, Interrupted, NonFiniteError, SlaveStepError, TerminationRequested
 from cosim.core.signals import deferral, signal_name
-from cosim.slaves.base import FMUSlave
+from cosim.slaves.fmi2 import FMUSlave
 
 __all__ = ["IsolatedSlave", "SlaveDied", "isolated"]
 
@@ -197,7 +197,7 @@ def _worker_main(rfd: int, wfd: int, parent: int) -> None:
             _send(wfd, reply)
         except OSError:  # the master closed its end (it abandoned this worker or died): leave quietly
             break
-    from cosim.slaves.base import exit_without_teardown
+    from cosim.slaves.fmu import exit_without_teardown
 
     exit_without_teardown(0)  # never run pythonfmu's teardown (it can abort after the work is done)
     os._exit(0)

@@ -30,7 +30,7 @@ from components.errors import ComponentError
 from cosim.core.execution import Member
 from cosim.slaves.fmi3 import open_fmu
 from cosim.registry import Registry, registry as _default_registry
-from cosim.slaves.base import InProcessSlave
+from cosim.slaves.inprocess import InProcessSlave
 
 __all__ = ["Resolver", "ComponentResolver", "FMUFileResolver", "ModelResolver", "DEFAULT_RESOLVERS",
            "resolve_member"]
@@ -63,7 +63,7 @@ class FMUFileResolver:
     """An FMU file: every parameter is set through FMI."""
 
     def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
-        """A :class:`cosim.slaves.base.FMUSlave` (FMI 2.0) or :class:`cosim.slaves.fmi3.FMU3Slave` (FMI 3.0) of ``spec.fmu``."""
+        """A :class:`cosim.slaves.fmi2.FMUSlave` (FMI 2.0) or :class:`cosim.slaves.fmi3.FMU3Slave` (FMI 3.0) of ``spec.fmu``."""
         if spec.fmu is None:
             return None
         return Member(open_fmu(spec.name, spec.fmu), spec.step_multiple, dict(spec.parameters))

@@ -932,7 +932,7 @@ def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None) -
     """
     from lxml import etree
 
-    from cosim.slaves.base import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave
 
     out = Path(out)
     ex = system.build(master="fmu", fmu_dir=fmu_dir)  # every check of the system, FMUs built

@@ -43,7 +43,8 @@ from cosim.errors import ArgumentTypeError, ConfigurationError
 from cosim.core.execution import DEFAULT_MAX_STEPS, Execution, Link, Member, seconds, step_count
 from cosim.registry import registry
 from cosim.system.resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
-from cosim.slaves.base import FMUSlave, InProcessSlave, Slave
+from cosim.slaves.base import Slave
+from cosim.slaves.inprocess import InProcessSlave
 
 __all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "MAX_SYSTEM_FILE_BYTES", "algebraic_loops"]
 
@@ -636,18 +637,6 @@ def read_system_file(path: Path) -> str:
                                   f"{data[exc.start:exc.start + 1]!r}); TOML files are UTF-8"]) from None
 
 
-def _direct_inputs(slave: Slave, scalar: str) -> frozenset[str] | None:
-    """The inputs output ``scalar`` depends on directly (FMI ModelStructure), None for all of them."""
-    if isinstance(slave, FMUSlave):
-        for u in slave.md.outputs:
-            if u.variable.name == scalar:
-                if u.dependencies is None:
-                    return None
-                return frozenset(v.name for v in u.dependencies if v.causality == "input")
-        return None  # not listed in <Outputs>: assume the worst
-    return frozenset() if slave.no_feedthrough([scalar]) else None
-
-
 def algebraic_loops(slaves: dict[str, Slave], links: Sequence[Link]) -> list[str]:
     """Cycles of connections along which every value passes an output that depends directly on the input
     before it: ``a.y -> b.u, b.y -> a.u`` when ``a.y`` depends on ``a.u`` and ``b.y`` on ``b.u``.
@@ -675,7 +664,7 @@ def algebraic_loops(slaves: dict[str, Slave], links: Sequence[Link]) -> list[str
             for sc in m.source_scalars:
                 key = (m.source, sc)
                 if key not in deps:
-                    deps[key] = _direct_inputs(slaves[m.source], sc)
+                    deps[key] = slaves[m.source].direct_inputs(sc)
                 d = deps[key]
                 if d is None or d & set(link.target_scalars):
                     succ.append(j)

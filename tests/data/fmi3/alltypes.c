@@ -128,9 +128,14 @@ NO_EXTRA(UInt16, fmi3UInt16)
 NO_EXTRA(UInt32, fmi3UInt32)
 NO_EXTRA(Boolean, fmi3Boolean)
 
-/* Float64: time 0, k 1, stop_after 3, f64_in 5 / f64_out 21, u 18, A 19, y 34, x 35, Asum 37 */
+/* Float64: time 0, k 1, stop_after 3, f64_in 5 / f64_out 21, u 18, A 19, y 34, x 35, Asum 37;
+ * value reference 98 (not in the model description: the tests add it) is read and set with
+ * fmi3OK, but logs an error each time, as FMUs built with pythonfmu do. State is the first
+ * member of Inst, so s points at its instance too. */
 static bool get_extra_Float64(State *s, fmi3ValueReference vr, fmi3Float64 v[], size_t *k, size_t n) {
     switch (vr) {
+    case 98: logf_((Inst *)s, fmi3Error, "value reference 98 is read with fmi3OK but logs this error");
+        v[(*k)++] = 0.0; return true;
     case 0: v[(*k)++] = s->time; return true;
     case 1: v[(*k)++] = s->k; return true;
     case 3: v[(*k)++] = s->stop_after; return true;
@@ -144,6 +149,8 @@ static bool get_extra_Float64(State *s, fmi3ValueReference vr, fmi3Float64 v[], 
 }
 static bool set_extra_Float64(State *s, fmi3ValueReference vr, const fmi3Float64 v[], size_t *k, size_t n) {
     switch (vr) {
+    case 98: logf_((Inst *)s, fmi3Error, "value reference 98 is set with fmi3OK but logs this error");
+        (*k)++; return true;
     case 1: s->k = v[(*k)++]; return true;
     case 3: s->stop_after = v[(*k)++]; return true;
     case 18: if (*k + N > n) return false; for (int i = 0; i < N; i++) s->u[i] = v[(*k)++]; return true;
