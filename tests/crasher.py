@@ -1,4 +1,5 @@
-"""What tests/test_isolation.py and tests/test_parallel.py share: the crashing test FMU, a worker killer."""
+"""What tests/test_isolation.py and tests/test_parallel.py share: the crashing test FMU, a worker killer,
+and user slaves that are not FMUs (one a worker process can reopen, one it cannot)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,12 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
+
+from components.errors import PortError
+
 from cosim.observers.base import Observer
+from cosim.slaves.base import Slave, VarInfo, group_ports
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -120,3 +126,61 @@ class KillWorkerAt(Observer):
     def record(self, n, t, row) -> None:
         if n == self.n:
             os.kill(self.ex.slaves[self.slave].worker_pid, signal.SIGKILL)
+
+
+class HeldSlave(Slave):
+    """A user's slave that is no FMU: output ``y`` is ``value`` plus the time, stepped; it exists only here."""
+
+    kind = "user"
+
+    def __init__(self, name: str, value: float = 2.0) -> None:
+        self.name, self.model_name, self.value = name, "Held", float(value)
+        self.variables = {"y": VarInfo("y", "output", "Real", "m")}
+        self.ports = group_ports(list(self.variables.values()))
+        self.t = 0.0
+        self.pid = os.getpid()
+
+    def setup(self, start_time: float, stop_time: float) -> None:
+        self.t = start_time
+
+    def set_parameters(self, values: dict) -> None:
+        if values:
+            raise PortError(f"slave {self.name!r}: no parameters")
+
+    def initialize(self) -> None:
+        self.pid = os.getpid()
+
+    def do_step(self, t: float, h: float) -> None:
+        self.t = t + h
+
+    def terminate(self) -> None:
+        pass
+
+    def reader(self, scalars):
+        return lambda: np.full(len(scalars), self.value + self.t)
+
+    def writer(self, scalars):
+        raise PortError(f"slave {self.name!r}: no inputs")
+
+    def get_state(self):
+        return self.t
+
+    def set_state(self, state) -> None:
+        self.t = state
+
+
+class ReopenableHeldSlave(HeldSlave):
+    """:class:`HeldSlave` that a worker process can open again (``reopen_spec``)."""
+
+    def reopen_spec(self):
+        return f"{type(self).__module__}.{type(self).__qualname__}", (self.name, self.value)
+
+
+class HeldResolver:
+    """Members of model ``Held`` / ``ReopenableHeld`` as those slaves (a user's resolver)."""
+
+    def resolve(self, spec, master, fmu_dir):
+        from cosim.core.execution import Member
+
+        cls = {"Held": HeldSlave, "ReopenableHeld": ReopenableHeldSlave}.get(spec.model)
+        return None if cls is None else Member(cls(spec.name), spec.step_multiple, {})

@@ -22,11 +22,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.errors import ConfigurationError
 from cosim.slaves.isolation import IsolatedSlave, SlaveDied
 from cosim.observers.rrd import read_scalars
+from cosim.system.resolve import DEFAULT_RESOLVERS
 from cosim.system.system import System
 
-from .crasher import KillWorkerAt, build_crasher_fmu, crash_system_file
+from .crasher import HeldResolver, KillWorkerAt, build_crasher_fmu, crash_system_file
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -232,3 +234,98 @@ def test_a_worker_killed_from_outside_is_reported_and_the_rows_before_kept():
     assert isinstance(r.error, SlaveDied) and r.error.slave == "mass2" and r.error.exitcode == -signal.SIGKILL
     assert "killed by SIGKILL" in str(r.error) and "t=0.1 s" in str(r.error)
     assert r.steps == 100 and r.time[-1] == pytest.approx(0.1) and len(r.time) == 101
+
+
+# ------------------------------------------------------------------------------ FMI 3.0
+needs_pythonfmu3 = pytest.mark.skipif(
+    __import__("importlib").util.find_spec("pythonfmu3") is None, reason="FMI 3 export needs pythonfmu3")
+
+
+@pytest.fixture(scope="module")
+def fmi3_mass(tmp_path_factory) -> Path:
+    """CoupledMass exported as an FMI 3.0 FMU (as ``cosim build --fmi 3`` does)."""
+    from components.oscillator import CoupledMass
+    from fmus.adapter import build_fmu
+
+    return build_fmu(CoupledMass, tmp_path_factory.mktemp("fmi3mass"), fmi=3)
+
+
+def _fmi3_oscillator(fmu: Path, isolate: bool) -> System:
+    s = System(stop_time=0.3, macro_step=1e-3, algorithm="gauss-seidel")
+    s.add("mass1", fmu=fmu, parameters={"x0": 0.1, "kc": 5.0}, isolate=isolate)
+    s.add("mass2", fmu=fmu, parameters={"m": 2.0, "kc": 5.0}, isolate=isolate)
+    return s.connect("mass1.x", "mass2.x_other").connect("mass2.x", "mass1.x_other")
+
+
+@needs_pythonfmu3
+def test_an_isolated_fmi3_fmu_runs_in_its_worker_with_the_same_values(fmi3_mass):
+    from cosim.slaves.fmi3 import FMU3Slave
+
+    with _fmi3_oscillator(fmi3_mass, False).build(master="fmu") as ex:
+        assert all(type(s) is FMU3Slave for s in ex.slaves.values())
+        ref = ex.run()
+    with _fmi3_oscillator(fmi3_mass, True).build(master="fmu") as ex:
+        pids = {}
+        for name, s in ex.slaves.items():
+            assert isinstance(s, IsolatedSlave) and type(s.inner) is FMU3Slave and s.overlaps_steps
+            pids[name] = s.worker_pid
+        got = ex.run()
+        assert len(set(pids.values())) == 2 and os.getpid() not in pids.values()
+        if Path("/proc/self/maps").exists():  # the FMU's library is mapped in its worker, not here
+            ident = ex.slaves["mass1"].inner.md.coSimulation.modelIdentifier
+            worker = Path(f"/proc/{pids['mass1']}/maps").read_text()
+            assert any(line.endswith(f"/{ident}.so") for line in worker.splitlines())
+            assert ex.slaves["mass1"].inner._fmu is None  # the master-side slave was never set up
+    np.testing.assert_array_equal(got.time, ref.time)
+    np.testing.assert_array_equal(got.values, ref.values)
+    assert got.calls == ref.calls
+
+
+@needs_pythonfmu3
+def test_a_killed_fmi3_worker_is_a_one_line_slave_died_with_the_rows_before_kept(fmi3_mass):
+    with _fmi3_oscillator(fmi3_mass, True).build(master="fmu", observers=[KillWorkerAt("mass2", 100)]) as ex:
+        r = ex.run(raise_errors=False)
+    assert isinstance(r.error, SlaveDied) and r.error.slave == "mass2" and r.error.exitcode == -signal.SIGKILL
+    assert "\n" not in str(r.error)
+    assert str(r.error).startswith("slave 'mass2': its worker process died while stepping at t=0.1 s")
+    assert "killed by SIGKILL" in str(r.error)
+    assert r.steps == 100 and len(r.time) == 101
+
+
+# ------------------------------------------------------------------------------ slaves that are not FMUs
+def _held_system(model: str, **isolate) -> System:
+    s = System(stop_time=0.05, macro_step=1e-2, algorithm="jacobi", **isolate.get("system", {}))
+    s.add("h", model=model, **isolate.get("member", {}))
+    s.add("mass", model="CoupledMass")
+    return s.connect("h.y", "mass.x_other")
+
+
+def test_a_slave_that_cannot_be_reopened_is_refused_only_when_its_own_isolation_was_asked():
+    resolvers = (HeldResolver(), *DEFAULT_RESOLVERS)
+    with pytest.raises(ConfigurationError) as e:
+        _held_system("Held", member={"isolate": True}).build(master="fmu", resolvers=resolvers)
+    assert str(e.value).count("\n") == 0
+    assert "h: isolate = true, but its slave (HeldSlave) cannot run in a worker process" in str(e.value)
+    # isolation of every FMU slave (system, CLI, parallel): a user's slave stays here, as a component does
+    for kw in ({"system": {"isolate": True}}, {"system": {"parallel": True}}):
+        with _held_system("Held", **kw).build(master="fmu", resolvers=resolvers) as ex:
+            assert type(ex.slaves["h"]).__name__ == "HeldSlave" and isinstance(ex.slaves["mass"], IsolatedSlave)
+            assert ex.run().steps == 5
+    # a component object asked to be isolated stays in process, as before
+    from components.oscillator import CoupledMass
+
+    s = System(stop_time=0.05, macro_step=1e-2)
+    s.add("m", component=CoupledMass(), isolate=True)
+    with s.build(master="fmu") as ex:
+        assert type(ex.slaves["m"]).__name__ == "InProcessSlave"
+
+
+def test_a_user_slave_with_a_reopen_spec_runs_in_a_worker_with_the_same_values():
+    resolvers = (HeldResolver(), *DEFAULT_RESOLVERS)
+    with _held_system("ReopenableHeld").build(master="fmu", resolvers=resolvers) as ex:
+        ref = ex.run()
+    with _held_system("ReopenableHeld", member={"isolate": True}).build(master="fmu", resolvers=resolvers) as ex:
+        h = ex.slaves["h"]
+        assert isinstance(h, IsolatedSlave) and h.kind == "user" and h.worker_pid != os.getpid()
+        got = ex.run()
+    np.testing.assert_array_equal(got.values, ref.values)

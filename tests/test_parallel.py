@@ -284,19 +284,23 @@ def test_bad_parallel_value_is_a_one_line_error(tmp_path, test_fmus):
     assert "parallel must be true or false, got 'yes'" in r.stderr
 
 
-def test_an_overlapped_slave_outside_a_parallel_run_waits_as_before():
-    """IsolatedSlave.overlap alone: do_step only sends; the next read still sees the stepped outputs."""
+def test_a_begun_step_outside_a_parallel_run_is_waited_for_by_the_next_read():
+    """The slave contract's overlapping steps alone: begin_step only sends; the next read still
+    sees the stepped outputs, and finish_step with nothing outstanding does nothing."""
     with _oscillator().build(master="fmu", isolate=True) as ex:
         ex.initialize()
         slave = ex.slaves["mass1"]
-        assert isinstance(slave, IsolatedSlave) and not slave.overlap
+        assert isinstance(slave, IsolatedSlave) and slave.overlaps_steps
         read = slave.reader(["x", "v"])
         before = read().copy()
-        slave.overlap = True
-        slave.do_step(0.0, 1e-3)
+        slave.begin_step(0.0, 1e-3)
+        assert slave._outstanding  # sent, not answered yet
         after = read()  # waits for the step's reply, then reads
         slave.finish_step()  # nothing outstanding: no-op
-    assert not np.array_equal(before, after)
+        slave.begin_step(1e-3, 1e-3)
+        slave.finish_step()
+        later = read()
+    assert not np.array_equal(before, after) and not np.array_equal(after, later)
 
 
 def test_one_ctrl_c_ends_a_parallel_run_between_steps_with_its_rows_saved(tmp_path):

@@ -124,14 +124,12 @@ class Jacobi(Algorithm):
         plan = super().plan(ex)
         self._finish: list[tuple[int, int, Callable[[], None]]] = []
         if self.parallel:
-            # slaves that can overlap their steps (an isolated slave's do_step then only sends)
+            # slaves that overlap their steps (Slave.overlaps_steps): begin_step only starts the step
             slaves = [ex.slaves[name] for name in self._names]
-            can = [callable(getattr(s, "finish_step", None)) and hasattr(s, "overlap") for s in slaves]
-            for s, c in zip(slaves, can):
-                if c:
-                    s.overlap = True
-            ranked = sorted(range(len(plan)), key=lambda i: not can[i])  # sent first, in order
-            self._plan = [plan[i] for i in ranked]
+            can = [s.overlaps_steps for s in slaves]
+            ranked = sorted(range(len(plan)), key=lambda i: not can[i])  # begun first, in order
+            self._plan = [(plan[i][0], plan[i][1], _begin_function(ex, self._names[i])) if can[i] else plan[i]
+                          for i in ranked]
             self._finish = [(k, plan[i][0], slaves[i].finish_step) for k, i in enumerate(ranked) if can[i]]
         return self._plan
 
@@ -225,6 +223,21 @@ class GaussSeidel(Algorithm):
                     step(n)
             publish(n + 1)
         return macro
+
+
+def _begin_function(ex: "Execution", name: str) -> Callable[[int], None]:
+    """:meth:`cosim.core.execution.Execution.step_function` of slave ``name``, calling its
+    ``begin_step`` instead of ``do_step`` (the same times, call counts and versions)."""
+    begin = ex.slaves[name].begin_step
+    m, t0, h, last = ex.multiple[name], ex.t0, ex.h, ex.n_steps
+    calls, version = ex.calls, ex.version
+
+    def step(n: int) -> None:
+        begin(t0 + n * h, min(m, last - n) * h)
+        calls[name] += 1
+        if m == 1:
+            version[name] += 1  # multi-rate slaves change version when they publish
+    return step
 
 
 def _nothing() -> None:

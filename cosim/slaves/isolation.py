@@ -1,11 +1,16 @@
-"""FMU slaves in worker processes: an FMU that crashes cannot take the master down.
+"""Slaves in worker processes: a model that crashes cannot take the master down.
 
 pythonfmu FMUs run Python inside the host's interpreter, so a segfault, an
 ``abort()``, an ``exit(7)`` or the pythonfmu teardown abort in one of them ends
 the master, and everything not yet flushed with it. An :class:`IsolatedSlave`
-is an :class:`~cosim.slaves.base.FMUSlave` whose FMU is loaded by the same class in
-a worker process of its own; the master keeps the model description (ports,
-variables, checks) and talks to the worker through two pipes.
+wraps any slave that can be reopened elsewhere (its
+:meth:`~cosim.slaves.base.Slave.reopen_spec`: an FMI 2.0
+:class:`~cosim.slaves.fmi2.FMUSlave` or an FMI 3.0
+:class:`~cosim.slaves.fmi3.FMU3Slave`): a worker process of its own opens the same
+slave again from that spec and runs it; the master keeps the wrapped object,
+never set up (its metadata, ports, feedthrough and checks; the FMU's binary is
+never loaded in the master), and talks to the worker through two pipes.
+:func:`isolated` wraps what can be wrapped and leaves in-process slaves alone.
 
 Protocol: length-prefixed pickled tuples (both ends are this module). The
 per-step traffic is *one request and one reply per slave and step*: the
@@ -13,13 +18,15 @@ inputs set since the last request travel with the ``step`` request, and the
 reply carries every output any reader of the master asked for, which the
 readers then serve from memory. A read that must see inputs just set (an
 input, a local, or an output with direct feedthrough) sends a ``get`` with
-the pending inputs first, so values are exactly those of an in-process FMU.
+the pending inputs first, so values are exactly those of the slave in process.
 
-Under a parallel Jacobi (:class:`cosim.algorithms.base.Jacobi` with ``parallel=True``)
-:attr:`IsolatedSlave.overlap` is set: ``do_step`` only sends its request, so
-every due worker steps at the same time, and :meth:`IsolatedSlave.finish_step`
-reads the reply (any request that waits reads it too, so no read ever sees
-values older than the step).
+An isolated slave overlaps its steps (:attr:`IsolatedSlave.overlaps_steps`, the
+slave contract's rule 7): :meth:`IsolatedSlave.begin_step` only sends the step,
+:meth:`IsolatedSlave.finish_step` reads its reply, and ``do_step`` does both. A
+parallel Jacobi (:class:`cosim.algorithms.base.Jacobi` with ``parallel=True``)
+begins every due worker's step, then finishes each, so the workers step at the
+same time; any request that waits reads the outstanding replies first, so no
+read ever sees values older than the step.
 
 When the worker dies, the next request sees the pipe close; the master
 raises :class:`SlaveDied` (a :class:`~cosim.errors.SlaveStepError`) naming
@@ -31,14 +38,16 @@ Workers run in their own session (a Ctrl-C on the terminal reaches only the
 master, which ends the run between steps and then the workers), ignore
 SIGINT/SIGTERM/SIGHUP, and die with the master (``PR_SET_PDEATHSIG`` on Linux;
 elsewhere they leave at the end of their input). A worker leaves with
-``os._exit`` after ``fmi2Terminate``/``fmi2FreeInstance``, so pythonfmu's
-teardown never runs. While the master waits for a worker, a second signal
-(Ctrl-C twice) abandons it: the worker is killed and the run ends as
-interrupted, so a step that never returns cannot hold the master.
+``os._exit`` after terminating its slave (``fmi2Terminate``/``fmi3Terminate``
+and freeing the instance), so pythonfmu's teardown never runs. While the master
+waits for a worker, a second signal (Ctrl-C twice) abandons it: the worker is
+killed and the run ends as interrupted, so a step that never returns cannot hold
+the master.
 """
 
 from __future__ import annotations
 
+import importlib
 import os
 import pickle
 import select
@@ -55,7 +64,8 @@ from components.errors import ComponentError, CosimError, PortError
 
 from cosim.errors import FMUError, Interrupted, NonFiniteError, SlaveStepError, TerminationRequested
 from cosim.core.signals import deferral, signal_name
-from cosim.slaves.fmi2 import FMUSlave
+from cosim.slaves.base import Slave
+from cosim.slaves.inprocess import InProcessSlave
 
 __all__ = ["IsolatedSlave", "SlaveDied", "isolated"]
 
@@ -114,12 +124,24 @@ def _error_reply(exc: BaseException) -> tuple:
     return ("err", kind, msg, getattr(exc, "slave", ""), getattr(exc, "time", float("nan")))
 
 
+def _open(cls_path: str, args: Sequence[Any]) -> Slave:
+    """The slave a :meth:`~cosim.slaves.base.Slave.reopen_spec` describes: ``cls_path(*args)``."""
+    module, _, qual = cls_path.rpartition(".")
+    try:
+        cls = getattr(importlib.import_module(module), qual)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise FMUError(f"isolated worker: cannot import the slave class {cls_path!r}: {exc}") from None
+    if not (isinstance(cls, type) and issubclass(cls, Slave)):
+        raise FMUError(f"isolated worker: {cls_path!r} is not a Slave class")
+    return cls(*args)
+
+
 def _worker_main(rfd: int, wfd: int, parent: int) -> None:
-    """The worker: load the FMU with :class:`FMUSlave`, answer requests until ``terminate`` or EOF."""
+    """The worker: open the slave from its reopen spec, answer requests until ``terminate`` or EOF."""
     _die_with_parent()
     if os.getppid() != parent:  # the master died before prctl
         os._exit(0)
-    slave: FMUSlave | None = None
+    slave: Slave | None = None
     read_all: Callable[[], np.ndarray] = lambda: np.zeros(0)  # noqa: E731
     writers: list[Callable] = []
     treaders: list[Callable] = []
@@ -137,8 +159,8 @@ def _worker_main(rfd: int, wfd: int, parent: int) -> None:
         op = req[0]
         try:
             if op == "open":
-                _, name, path = req
-                slave = FMUSlave(name, path)
+                _, cls_path, args = req
+                slave = _open(cls_path, args)
                 out: Any = None
             elif op == "access":  # the master's readers and writers, by index
                 _, reads, writes, treads, twrites = req
@@ -213,38 +235,49 @@ _WORKER_CODE = (
 
 
 # ------------------------------------------------------------------------------ master side
-class IsolatedSlave(FMUSlave):
-    """An FMU slave whose FMU runs in a worker process (see module docstring).
+class IsolatedSlave(Slave):
+    """A slave run in a worker process of its own (see the module docstring).
 
     Parameters
     ----------
-    name : str
-        Instance name in the system.
-    path : path
-        The ``.fmu`` file.
+    inner : Slave
+        The slave to isolate, not yet set up, whose
+        :meth:`~cosim.slaves.base.Slave.reopen_spec` is not None: the worker opens
+        the same slave from that spec. The master keeps ``inner`` (:attr:`inner`)
+        for the metadata, which the wrapper shares (``name``, ``kind``,
+        ``model_name``, ``variables``, ``ports``, ``path`` if it has one), for
+        feedthrough and state capability, and to check readers and writers when
+        they are made; it never sets it up.
+
+    Raises
+    ------
+    FMUError
+        ``inner`` cannot be reopened, or the worker process cannot be started.
     """
 
-    kind = "fmu"
     #: seconds the master waits for a worker to terminate before killing it
     terminate_timeout = 10.0
-    #: :meth:`do_step` only sends its request and returns, so that the steps of several
-    #: workers overlap; :meth:`finish_step` (or the next request that waits) reads the reply.
-    #: Set by the parallel Jacobi algorithm (:class:`cosim.algorithms.base.Jacobi`, ``parallel=True``).
-    overlap = False
+    #: :meth:`begin_step` only sends its request, so that the steps of several workers overlap;
+    #: :meth:`finish_step` (or the next request that waits) reads the reply
+    overlaps_steps = True
 
-    def __init__(self, name: str, path: str | Path) -> None:
-        super().__init__(name, path)
-        self._start_worker()
+    def __init__(self, inner: Slave) -> None:
+        spec = inner.reopen_spec() if isinstance(inner, Slave) else None
+        if spec is None:
+            raise FMUError(f"slave {getattr(inner, 'name', '?')!r}: a {type(inner).__name__} cannot be reopened "
+                           "in a worker process (its reopen_spec() is None)")
+        self.inner = inner
+        self.name = inner.name
+        self.kind = inner.kind
+        self.model_name = inner.model_name
+        self.variables = inner.variables
+        self.ports = inner.ports
+        #: the slave's file (an FMU's), or None
+        self.path = getattr(inner, "path", None)
+        self._what = "the FMU" if self.kind == "fmu" else "the slave"
+        self._start_worker(spec)
 
-    @classmethod
-    def from_slave(cls, slave: FMUSlave) -> "IsolatedSlave":
-        """The isolated twin of a (not yet set up) :class:`FMUSlave`, sharing its model description."""
-        twin = cls.__new__(cls)
-        twin.__dict__.update(slave.__dict__)
-        twin._start_worker()
-        return twin
-
-    def _start_worker(self) -> None:
+    def _start_worker(self, spec: tuple[str, tuple]) -> None:
         import cosim
 
         self._reads: list[str] = []
@@ -277,7 +310,8 @@ class IsolatedSlave(FMUSlave):
         os.close(c2w_r)
         os.close(w2c_w)
         self._wfd, self._rfd = c2w_w, w2c_r
-        self._request(("open", self.name, str(self.path)), "loading the FMU", wait=False)
+        self._in_init = False
+        self._request(("open", spec[0], tuple(spec[1])), f"loading {self._what}", wait=False)
 
     @property
     def worker_pid(self) -> int | None:
@@ -391,46 +425,76 @@ class IsolatedSlave(FMUSlave):
                           "preparing its variables", wait=False)
             self._sent_access = known
 
+    # -- metadata (the master-side slave's) ---------------------------------------------
+    @property
+    def can_get_set_state(self) -> bool:
+        """Whether the wrapped slave can get and set its state."""
+        return self.inner.can_get_set_state
+
+    def no_feedthrough(self, scalars: Sequence[str]) -> bool:
+        """As the wrapped slave says."""
+        return self.inner.no_feedthrough(scalars)
+
+    def direct_inputs(self, scalar: str) -> frozenset[str] | None:
+        """As the wrapped slave says."""
+        return self.inner.direct_inputs(scalar)
+
+    def reopen_spec(self) -> tuple[str, tuple] | None:
+        """The wrapped slave's (an isolated slave is reopened as what it wraps)."""
+        return self.inner.reopen_spec()
+
     # -- life cycle -------------------------------------------------------------------
     # set-up requests do not wait for their replies (the workers of a system instantiate their
     # FMUs at the same time); an error among them is raised by the next request that waits
     def setup(self, start_time: float, stop_time: float) -> None:
+        """Send the set-up (the reply is read by the next request that waits)."""
         self._t = float(start_time)
-        self._request(("setup", float(start_time), float(stop_time)), "instantiating the FMU", wait=False)
+        self._request(("setup", float(start_time), float(stop_time)), f"instantiating {self._what}", wait=False)
         self._in_init = False
 
     def enter_initialization(self) -> None:
+        """Send the inputs set so far and enter initialisation mode (not waiting), once."""
         if not self._in_init:
             self._access()
             self._request(("enter", self._writes_out()), "entering initialisation", wait=False)
             self._in_init = True
 
     def set_parameters(self, values: dict[str, Any]) -> None:
+        """Send the parameters (not waiting: an error is raised by the next request that waits)."""
         if values:
             self._request(("params", dict(values)), "setting parameters", wait=False)
 
     def initialize(self) -> None:
+        """Leave initialisation mode in the worker and take the outputs read (waits)."""
         self._access()
         if not self._in_init:
             self.enter_initialization()
         self._set_out(self._request(("init", self._writes_out()), "initialising"))
 
-    def do_step(self, t: float, h: float) -> None:
+    def begin_step(self, t: float, h: float) -> None:
+        """Send the step from ``t`` over ``h`` with the inputs set since the last request; do not wait.
+
+        :meth:`finish_step`, or any later request that waits, reads the reply (the
+        outputs, or the step's error).
+        """
         self._t = t
         self._fresh = False
-        if self.overlap:  # the reply (outputs or error) is read by finish_step or the next request
-            self._request(("step", self._writes_out(), t, h), "stepping", wait=False, keep=self._set_out)
-        else:
-            self._set_out(self._request(("step", self._writes_out(), t, h), "stepping"))
+        self._access()
+        self._request(("step", self._writes_out(), t, h), "stepping", wait=False, keep=self._set_out)
 
     def finish_step(self) -> None:
-        """Wait for a step sent by :meth:`do_step` under :attr:`overlap`: take its outputs or raise its error.
+        """Wait for the step sent by :meth:`begin_step`: take its outputs or raise its error.
 
         Nothing to do when no request is outstanding. A worker that died while
         stepping raises :class:`SlaveDied` naming the slave and the step's time.
         """
         if self._outstanding:
             self._wait()
+
+    def do_step(self, t: float, h: float) -> None:
+        """The whole step: :meth:`begin_step`, then wait for its reply."""
+        self.begin_step(t, h)
+        self._wait()
 
     def _set_out(self, out: Any) -> None:
         self._out = np.asarray(out, dtype=float)
@@ -441,6 +505,8 @@ class IsolatedSlave(FMUSlave):
         self._set_out(self._request(("get", self._writes_out()), "reading its variables"))
 
     def terminate(self) -> None:
+        """Terminate the worker's slave and end the worker (killed when it does not answer)."""
+        self.inner.terminate()  # never set up: frees nothing but what its constructor made
         proc = getattr(self, "_proc", None)
         if proc is None:
             return
@@ -471,13 +537,18 @@ class IsolatedSlave(FMUSlave):
         self._proc = None
 
     # -- values -------------------------------------------------------------------------
+    # Each accessor is first made on the master-side slave, never called: its checks (names,
+    # types) and their one-line errors are those of the slave in process.
     def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """A function returning ``scalars`` as a new float array, served from the last reply.
+
+        A read that must see inputs set since (an input, a local, an output with
+        direct feedthrough), or the first read after a new reader was made, asks
+        the worker first.
+        """
         if not scalars:
             return lambda: np.zeros(0)
-        for s in scalars:
-            if self.variables[s].type not in ("Real", "Integer", "Boolean", "Enumeration"):
-                raise PortError(f"slave {self.name!r}: {self.variables[s].type} variables cannot be recorded "
-                                "or connected numerically")
+        self.inner.reader(scalars)
         for s in scalars:
             if s not in self._read_index:
                 self._read_index[s] = len(self._reads)
@@ -498,9 +569,8 @@ class IsolatedSlave(FMUSlave):
         return self.reader(scalars)
 
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
-        _, typ = self._refs(scalars)
-        if typ not in ("Real", "Integer", "Enumeration", "Boolean"):
-            raise PortError(f"slave {self.name!r}: cannot connect {typ} inputs")
+        """A function keeping ``scalars``' values for the next request (a step, a read that needs them)."""
+        self.inner.writer(scalars)
         i = len(self._writes)
         self._writes.append(list(scalars))
         pending = self._pending
@@ -510,9 +580,8 @@ class IsolatedSlave(FMUSlave):
         return write
 
     def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
-        _, typ = self._refs(scalars)
-        if typ != "String":
-            raise PortError(f"slave {self.name!r}: {typ} variables are not text")
+        """A function asking the worker for String variables ``scalars`` (after any pending inputs)."""
+        self.inner.text_reader(scalars)
         i = len(self._treads)
         self._treads.append(list(scalars))
 
@@ -524,9 +593,8 @@ class IsolatedSlave(FMUSlave):
         return read
 
     def text_writer(self, scalars: Sequence[str]) -> Callable[[Sequence[str]], None]:
-        _, typ = self._refs(scalars)
-        if typ != "String":
-            raise PortError(f"slave {self.name!r}: {typ} inputs are not text")
+        """A function setting String inputs ``scalars`` in the worker (waits)."""
+        self.inner.text_writer(scalars)
         i = len(self._twrites)
         self._twrites.append(list(scalars))
 
@@ -538,19 +606,45 @@ class IsolatedSlave(FMUSlave):
 
     # -- state --------------------------------------------------------------------------
     def get_state(self) -> Any:
-        if not self.can_get_set_state:
-            raise ComponentError(f"slave {self.name!r}: the FMU cannot get/set its state (canGetAndSetFMUstate=false)")
+        """The worker's slave's state (after any pending inputs); its errors come back as they are."""
         self._access()
         return self._request(("getstate", self._writes_out()), "saving its state")
 
     def set_state(self, state: Any) -> None:
+        """Restore a state from :meth:`get_state` in the worker and take the outputs read."""
         self._access()
         self._pending.clear()
         self._set_out(self._request(("setstate", state), "restoring its state"))
 
 
-def isolated(slave: Any) -> Any:
-    """``slave`` moved into a worker process if it is an FMU slave not yet isolated, else itself."""
-    if isinstance(slave, FMUSlave) and not isinstance(slave, IsolatedSlave):
-        return IsolatedSlave.from_slave(slave)
+def isolated(slave: Slave, explicit: bool = False) -> Slave:
+    """``slave`` moved into a worker process when it can be reopened there, else ``slave`` itself.
+
+    FMU slaves of either FMI version are moved (:class:`IsolatedSlave`); an
+    in-process slave (:class:`~cosim.slaves.inprocess.InProcessSlave`: a component
+    object, the table source) always stays in the master, as does a slave already
+    isolated.
+
+    Parameters
+    ----------
+    slave : Slave
+        A slave not yet set up.
+    explicit : bool
+        Isolation was asked for this member itself (its own ``isolate = true``), not
+        for every FMU slave of the system. Another kind of slave that cannot be
+        reopened (:meth:`~cosim.slaves.base.Slave.reopen_spec` None) is then refused
+        with a one-line error instead of staying in the master.
+
+    Returns
+    -------
+    Slave
+        The isolated slave, or ``slave``.
+    """
+    if isinstance(slave, IsolatedSlave) or isinstance(slave, InProcessSlave):
+        return slave
+    if slave.reopen_spec() is not None:
+        return IsolatedSlave(slave)
+    if explicit:
+        raise ComponentError(f"{slave.name}: isolate = true, but its slave ({type(slave).__name__}) cannot run in "
+                             "a worker process: its reopen_spec() is None (give it one, or isolate = false)")
     return slave

@@ -116,8 +116,10 @@ class System:
         Run a loop of direct-feedthrough connections anyway (default: refuse it
         when the system is built; see :func:`algebraic_loops`).
     isolate : bool
-        Run every FMU slave in its own worker process (:mod:`cosim.slaves.isolation`); a
-        member's own ``isolate`` overrides it.
+        Run every FMU slave (FMI 2.0 or 3.0) in its own worker process
+        (:mod:`cosim.slaves.isolation`); in-process members stay in the master. A
+        member's own ``isolate`` overrides it; a member's own ``isolate = true`` on a
+        slave that cannot run in a worker (neither in process nor reopenable) is refused.
     parallel : bool
         Overlap the steps of the FMU slaves under Jacobi: each in its own worker
         process (``isolate`` is then the default), every due worker sent its step
@@ -414,8 +416,9 @@ class System:
         resolvers : sequence of Resolver
             How members become slaves (default :data:`cosim.system.resolve.DEFAULT_RESOLVERS`).
         isolate : bool, optional
-            Run every FMU slave in its own worker process (:mod:`cosim.slaves.isolation`);
-            ``None``: as the system and its members say (with ``parallel``: isolated).
+            Run every FMU slave (FMI 2.0 or 3.0) in its own worker process
+            (:mod:`cosim.slaves.isolation`); ``None``: as the system and its members
+            say (with ``parallel``: isolated).
         """
         self._default_times()
         problems = self._check_settings()
@@ -444,8 +447,8 @@ class System:
             if want:
                 from cosim.slaves.isolation import isolated
 
-                try:
-                    members[spec.name].slave = isolated(members[spec.name].slave)
+                try:  # a member's own isolate = true refuses a slave that cannot be isolated
+                    members[spec.name].slave = isolated(members[spec.name].slave, explicit=spec.isolate is True)
                 except CosimError as exc:
                     problems.append(str(exc))
         if problems:
