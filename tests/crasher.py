@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -156,30 +157,30 @@ class HeldSlave(Slave):
     def terminate(self) -> None:
         pass
 
-    def reader(self, scalars):
+    def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
         return lambda: np.full(len(scalars), self.value + self.t)
 
-    def writer(self, scalars):
+    def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
         raise PortError(f"slave {self.name!r}: no inputs")
 
-    def get_state(self):
+    def get_state(self) -> float:
         return self.t
 
-    def set_state(self, state) -> None:
+    def set_state(self, state: float) -> None:
         self.t = state
 
 
 class ReopenableHeldSlave(HeldSlave):
     """:class:`HeldSlave` that a worker process can open again (``reopen_spec``)."""
 
-    def reopen_spec(self):
+    def reopen_spec(self) -> tuple[str, tuple]:
         return f"{type(self).__module__}.{type(self).__qualname__}", (self.name, self.value)
 
 
 class HeldResolver:
     """Members of model ``Held`` / ``ReopenableHeld`` as those slaves (a user's resolver)."""
 
-    def resolve(self, spec, master, fmu_dir):
+    def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Any:
         from cosim.core.execution import Member
 
         cls = {"Held": HeldSlave, "ReopenableHeld": ReopenableHeldSlave}.get(spec.model)

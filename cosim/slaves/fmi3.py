@@ -60,7 +60,18 @@ _INT_RANGE = {"Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1), "Int16": (-2**1
 
 
 def fmi_version(path: str | Path) -> str:
-    """The ``fmiVersion`` attribute of an FMU's modelDescription.xml (``""`` if unreadable)."""
+    """The ``fmiVersion`` attribute of an FMU's modelDescription.xml (``""`` if unreadable).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fmu`` file; only the start of its model description is read.
+
+    Returns
+    -------
+    str
+        ``"2.0"``, ``"3.0"``, ..., or ``""`` when the archive or the attribute cannot be read.
+    """
     try:
         with zipfile.ZipFile(path) as z:
             head = z.read("modelDescription.xml")[:4000].decode("utf-8", "replace")
@@ -91,7 +102,20 @@ def open_fmu(name: str, path: str | Path) -> Slave:
 
 
 def element_names(name: str, shape: Sequence[int]) -> list[str]:
-    """Scalar names of an array variable: ``x[1]..x[n]``; ``A[1,1], A[1,2], ..`` (row-major) for more dimensions."""
+    """Scalar names of an array variable: ``x[1]..x[n]``; ``A[1,1], A[1,2], ..`` (row-major) for more dimensions.
+
+    Parameters
+    ----------
+    name : str
+        The variable's name.
+    shape : sequence of int
+        Its shape (``()`` for a scalar).
+
+    Returns
+    -------
+    list of str
+        ``[name]`` for a scalar, else one 1-based name per element in FMI 3's order.
+    """
     if not shape:
         return [name]
     return [f"{name}[{','.join(str(i + 1) for i in idx)}]" for idx in np.ndindex(*shape)]

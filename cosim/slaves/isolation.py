@@ -76,7 +76,19 @@ _ERRORS: dict[str, type] = {c.__name__: c for c in (FMUError, SlaveStepError, No
 
 
 class SlaveDied(SlaveStepError):
-    """The worker process of an isolated slave died (``exitcode``: its status, negative for a signal)."""
+    """The worker process of an isolated slave died (or was abandoned after a repeated signal).
+
+    Parameters
+    ----------
+    message : str
+        One line naming the slave, what it was doing, the time and the cause.
+    slave : str
+        The slave's name.
+    time : float
+        The master time of the request that found the worker gone (NaN before the first step).
+    exitcode : int, optional
+        The worker's exit status, negative for a signal (``-9``: SIGKILL).
+    """
 
     def __init__(self, message: str, slave: str = "", time: float = float("nan"), exitcode: int | None = None) -> None:
         super().__init__(message, slave=slave, time=time)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from components.base import Choice, Component, output_port, parameter
+from components.base import Choice, Component, Port, output_port, parameter
 from components.errors import ComponentError
 
 __all__ = ["TableSource", "read_table"]
@@ -69,7 +69,7 @@ class TableSource(Component):
     #: parameters that are paths, resolved against the system file's folder
     path_parameters = ("file",)
 
-    def declare_ports(self):
+    def declare_ports(self) -> list[Port]:
         ports = [
             parameter("file", "", "", "CSV file: time, then one column per output (header = output names)",
                       type="String", structural=True),
