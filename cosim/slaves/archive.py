@@ -1,6 +1,6 @@
 """Safe handling of FMU archives: extraction limits and model-description checks.
 
-An FMU is a zip archive from anywhere; :class:`cosim.slaves.base.FMUSlave` opens it
+An FMU is a zip archive from anywhere; :class:`cosim.slaves.fmi2.FMUSlave` opens it
 only through these functions:
 
 * :func:`safe_extract` unpacks it into a fresh temporary folder, refusing

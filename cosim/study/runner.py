@@ -93,7 +93,7 @@ def stop_run_process(timeout: float = 30.0) -> int | None:
 
 def _runner_main(rfd: int, wfd: int) -> None:
     """The run process: points in on ``rfd``, rows out on ``wfd`` (pickles this package wrote), until EOF."""
-    from cosim.slaves.base import exit_without_teardown
+    from cosim.slaves.fmu import exit_without_teardown
 
     sys.stdout = sys.stderr  # what a model prints goes to the worker's stderr, as it always did
     while True:

@@ -13,7 +13,7 @@ bytes and the workers never build. The workers must run the same component
 code as the client: each run checks the code hash of every model it uses
 (:func:`model_code_hashes`) and fails with a message if it differs. A worker
 process that loaded FMUs leaves through
-:func:`cosim.slaves.base.exit_without_teardown` (pythonfmu 0.7.0's teardown abort).
+:func:`cosim.slaves.fmu.exit_without_teardown` (pythonfmu 0.7.0's teardown abort).
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ class _ShippedResolver:
             return None
         from cosim.core.execution import Member
         from cosim.registry import registry
-        from cosim.slaves.base import FMUSlave
+        from cosim.slaves.fmi2 import FMUSlave
 
         entry = registry.model(spec.model)
         structural, rest = entry.load().split_structural(spec.parameters)
@@ -131,7 +131,7 @@ def _install_exit_hook() -> None:
     import atexit
     import multiprocessing
 
-    from cosim.slaves.base import exit_without_teardown, fmus_loaded
+    from cosim.slaves.fmu import exit_without_teardown, fmus_loaded
 
     try:
         from distributed import get_worker

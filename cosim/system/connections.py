@@ -10,7 +10,7 @@ from components.errors import CosimError
 from components.units import parse_unit
 
 from cosim.core.exchange import Link
-from cosim.slaves.base import FMUSlave, Slave
+from cosim.slaves.base import Slave
 
 __all__ = ["resolve_connections", "parse_ref", "algebraic_loops", "CONVERSIONS"]
 
@@ -97,18 +97,6 @@ def resolve_connections(connections: Sequence[Any], slaves: Mapping[str, Slave])
     return links, problems
 
 
-def _direct_inputs(slave: Slave, scalar: str) -> frozenset[str] | None:
-    """The inputs output ``scalar`` depends on directly (FMI ModelStructure), None for all of them."""
-    if isinstance(slave, FMUSlave):
-        for u in slave.md.outputs:
-            if u.variable.name == scalar:
-                if u.dependencies is None:
-                    return None
-                return frozenset(v.name for v in u.dependencies if v.causality == "input")
-        return None  # not listed in <Outputs>: assume the worst
-    return frozenset() if slave.no_feedthrough([scalar]) else None
-
-
 def algebraic_loops(slaves: dict[str, Slave], links: Sequence[Link]) -> list[str]:
     """Cycles of connections along which every value passes an output that depends directly on the input
     before it: ``a.y -> b.u, b.y -> a.u`` when ``a.y`` depends on ``a.u`` and ``b.y`` on ``b.u``.
@@ -136,7 +124,7 @@ def algebraic_loops(slaves: dict[str, Slave], links: Sequence[Link]) -> list[str
             for sc in m.source_scalars:
                 key = (m.source, sc)
                 if key not in deps:
-                    deps[key] = _direct_inputs(slaves[m.source], sc)
+                    deps[key] = slaves[m.source].direct_inputs(sc)
                 d = deps[key]
                 if d is None or d & set(link.target_scalars):
                     succ.append(j)
