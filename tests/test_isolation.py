@@ -285,7 +285,9 @@ def test_an_isolated_fmi3_fmu_runs_in_its_worker_with_the_same_values(fmi3_mass)
 
 @needs_pythonfmu3
 def test_a_killed_fmi3_worker_is_a_one_line_slave_died_with_the_rows_before_kept(fmi3_mass):
-    with _fmi3_oscillator(fmi3_mass, True).build(master="fmu", observers=[KillWorkerAt("mass2", 100)]) as ex:
+    killer = KillWorkerAt("mass2", 100)
+    with _fmi3_oscillator(fmi3_mass, True).build(master="fmu", observers=[killer]) as ex:
+        killer.execution = ex
         r = ex.run(raise_errors=False)
     assert isinstance(r.error, SlaveDied) and r.error.slave == "mass2" and r.error.exitcode == -signal.SIGKILL
     assert "\n" not in str(r.error)
