@@ -34,7 +34,7 @@ from components.errors import CosimError
 
 from cosim.slaves.base import Slave
 
-__all__ = ["Exchange", "Link"]
+__all__ = ["Exchange", "Link", "Coupling"]
 
 
 @dataclass(frozen=True)
@@ -178,6 +178,29 @@ def _no_publish(n: int) -> None:
     """The publish of a system without multi-rate slaves that something reads."""
 
 
+@dataclass(frozen=True)
+class Coupling:
+    """One numeric link as an iterating algorithm sees it: read the source, write the target.
+
+    Attributes
+    ----------
+    link : Link
+    size : int
+        Number of scalars moved.
+    read : callable
+        ``read()``: the source's published outputs of this link (a new float array).
+    write : callable
+        ``write(values)``: set the target's inputs of this link (the link's conversion applied).
+        The exchange's transfers do not know of such a write: an algorithm that writes
+        through couplings and also uses transfers calls :meth:`Exchange.invalidate` first.
+    """
+
+    link: Link
+    size: int
+    read: Callable[[], np.ndarray]
+    write: Callable[[np.ndarray], None]
+
+
 class Exchange:
     """The compiled links, the publishing and the versions of one execution.
 
@@ -242,6 +265,11 @@ class Exchange:
         self._init_transfers = {n: list(trs) for n, trs in self._transfers.items()}
         self._combined_seen: list[list[int | None]] = []
         self._combine_writes(kept)
+        #: every numeric link as a read and a write of its own (for algorithms that iterate)
+        self.couplings: tuple[Coupling, ...] = tuple(
+            Coupling(link, len(link.source_scalars), self.reader(link.source, link.source_scalars),
+                     _converted(self.slaves[link.target].writer(link.target_scalars), link.convert))
+            for link in self.links if not link.text)
         # the multi-rate slaves something reads, listed by finish() once the recorder has
         # made its readers too
         self._publishing: list[tuple[str, int, Callable[[], None]]] = []

@@ -240,7 +240,7 @@ class Execution:
                                       self._calls, ex.version, ex.transfer_function(name)) for name in order)
         return StepPlan(planned, self.grid, self._exchange,
                         self._exchange.publish_function(), self._snapshot_function(cannot), self._restore_snapshot,
-                        not cannot)
+                        not cannot, ex.couplings)
 
     def _snapshot_function(self, cannot: list[str]) -> Callable[[], Any]:
         def save() -> Any:

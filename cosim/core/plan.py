@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, MutableMapping
 
-from cosim.core.exchange import Exchange
+from cosim.core.exchange import Coupling, Exchange
 from cosim.core.timegrid import TimeGrid
 from cosim.slaves.base import Slave
 
@@ -84,6 +84,9 @@ class StepPlan:
     can_save : bool
         Whether every slave can save and restore its state (else :attr:`save`
         raises :class:`~cosim.errors.ConfigurationError`).
+    couplings : tuple of Coupling
+        Every numeric link with a read and a write of its own, for algorithms
+        that iterate on the coupled values (:class:`~cosim.core.exchange.Coupling`).
     """
 
     slaves: tuple[PlannedSlave, ...]
@@ -93,6 +96,7 @@ class StepPlan:
     save: Callable[[], Snapshot]
     restore: Callable[[Snapshot], None]
     can_save: bool
+    couplings: tuple[Coupling, ...] = ()
 
     def transfer_all(self) -> None:
         """Move every connected input of every slave (in plan order)."""
