@@ -15,8 +15,11 @@ each build we:
    are rewritten to the private name), so an FMU carries the exact code it
    runs and two FMUs never share modules in one process;
 3. write the slave script ``cosim_<Model>_<build id>.py`` from the template
-   (its own module name per FMU), with the unit definitions computed here;
-4. let pythonfmu pack script, package and its binary into ``<Model>.fmu``.
+   (its own module name per FMU), with the unit definitions computed here,
+   and private copies of the modules every template imports
+   (:data:`SHARED`: the life cycle in ``slave_common.py``, the FMU state layout
+   in ``statecodec.py``) as ``fmu_<module>_<build id>``;
+4. let pythonfmu pack script, modules, package and its binary into ``<Model>.fmu``.
 
 Components must import the rest of their package with relative imports for
 step 2 to work (checked here), and must subclass
@@ -43,7 +46,7 @@ from components.errors import ComponentError
 from components.units import parse_unit
 
 __all__ = ["build_fmu", "code_files", "code_hash", "resolve_class", "pythonfmu_builder", "PROTOCOL",
-           "TEMPLATES"]
+           "TEMPLATES", "SHARED"]
 
 _HERE = Path(__file__).resolve().parent
 #: The package of the component protocol (ports, units, errors) every component builds on.
@@ -184,6 +187,10 @@ def code_files(target: type | str) -> dict[str, tuple[Path, list[Path]]]:
 
 #: The slave template and the pythonfmu builder module for each FMI version ``build_fmu`` writes.
 TEMPLATES = {2: ("slave_template.py", "pythonfmu.builder"), 3: ("slave_template3.py", "pythonfmu3.builder")}
+#: Modules of this folder that both templates import, by the template's marker of their private
+#: name: each FMU carries a copy named ``fmu_<module>_<build id>`` (imports: the standard library
+#: and numpy only).
+SHARED = {"@CODEC@": "statecodec.py", "@COMMON@": "slave_common.py"}
 
 
 def code_hash(target: type | str, extra: str = "", fmi: int = 2) -> str:
@@ -197,7 +204,8 @@ def code_hash(target: type | str, extra: str = "", fmi: int = 2) -> str:
             h.update(f"{top}/{p.relative_to(root)}".encode())
             h.update(p.read_bytes())
     h.update((_HERE / TEMPLATES[_fmi_version(fmi)][0]).read_bytes())
-    h.update((_HERE / "statecodec.py").read_bytes())
+    for shared in SHARED.values():
+        h.update((_HERE / shared).read_bytes())
     h.update(Path(__file__).read_bytes())
     h.update(extra.encode())
     return h.hexdigest()[:12]
@@ -292,7 +300,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     pkg = f"fmu_{top}_{build_id}"
     private = {t: f"fmu_{t}_{build_id}" for t in packages}
     script_module = f"cosim_{model}_{build_id}"
-    codec_module = f"fmu_statecodec_{build_id}"
+    shared = {marker: f"fmu_{Path(file).stem}_{build_id}" for marker, file in SHARED.items()}
     # every serialised state carries this key; a state of another model, code or structure is refused
     state_key = f"{model}:{code_hash(cls, fmi=fmi)}:{hashlib.sha256(structural_json.encode()).hexdigest()[:12]}"
     rel_module = cls.__module__[len(top) + 1:]
@@ -300,10 +308,12 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     template = (_HERE / template_file).read_text()
     version = _version()
     units_json = json.dumps(_unit_definitions(cls, probe.structural), sort_keys=True)
+    for marker, module in shared.items():
+        template = template.replace(marker, module)
     script = (template.replace("SlaveTemplate", model)
               .replace("@PKG@", pkg).replace("@MODULE@", rel_module).replace("@CLASS@", cls.__name__)
               .replace("'@STRUCTURAL@'", repr(structural_json)).replace("'@UNITS@'", repr(units_json))
-              .replace("@CODEC@", codec_module).replace("@STATEKEY@", state_key)
+              .replace("@STATEKEY@", state_key)
               .replace("'@PRIVATE@'", repr(json.dumps({q: t for t, q in private.items()}, sort_keys=True)))
               .replace("@VERSION@", version).replace("@GENERATOR@", f"hooptruss-cosim {version}"))
     out_dir = Path(out_dir)
@@ -313,8 +323,10 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
         tmp = Path(tmp)
         script_path = tmp / f"{script_module}.py"
         script_path.write_text(script)
-        codec_path = tmp / f"{codec_module}.py"
-        codec_path.write_text((_HERE / "statecodec.py").read_text())
+        shared_paths = []
+        for marker, file in SHARED.items():
+            shared_paths.append(tmp / f"{shared[marker]}.py")
+            shared_paths[-1].write_text((_HERE / file).read_text())
         for t, (root, files) in packages.items():
             for p in files:
                 target_path = tmp / private[t] / p.relative_to(root)
@@ -328,7 +340,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
                      {"canGetAndSetFMUState": True, "canSerializeFMUState": True})
             built = FmuBuilder.build_FMU(
                 script_path, dest=tmp / "out" if fmi == 3 else dest,
-                project_files=[codec_path, *(tmp / private[t] for t in packages)],
+                project_files=[*shared_paths, *(tmp / private[t] for t in packages)],
                 canHandleVariableCommunicationStepSize=True, **state,
             )
             if fmi == 3:  # pythonfmu3 writes <model>.fmu into a folder
@@ -336,7 +348,8 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
         finally:
             # the builder imported our script and private package: forget them
             for name in list(sys.modules):
-                if name in (script_module, codec_module) or any(name == q or name.startswith(q + ".") for q in private.values()):
+                if name == script_module or name in shared.values() \
+                        or any(name == q or name.startswith(q + ".") for q in private.values()):
                     del sys.modules[name]
             while str(tmp) in sys.path:
                 sys.path.remove(str(tmp))

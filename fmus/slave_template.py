@@ -6,13 +6,15 @@ private copy of the modules the component needs (package ``@PKG@``) into the
 FMU's resources.
 It maps a :class:`components.base.Component`'s typed ports onto FMI 2.0 scalar
 variables (vector ports as ``name[1]`` .. ``name[n]``) and its complete
-internal state onto the FMU state.
+internal state onto the FMU state. The life cycle, the failure rule and the FMU
+state are those of every template, in fmus/slave_common.py (private copy
+@COMMON@); this file has what is FMI 2.0's: the variables, the vectorised
+get/set and the model description.
 """
 
 import importlib
 import json
-import traceback
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import SubElement
 
 import numpy as np
 from pythonfmu import Fmi2Slave
@@ -25,44 +27,34 @@ _MODULE = "@MODULE@"
 _CLASS = "@CLASS@"
 _STRUCTURAL = json.loads('@STRUCTURAL@')
 _GENERATOR = "@GENERATOR@"
-#: <BaseUnit> attributes per unit string, computed at build time (fmus.adapter)
-_UNITS = json.loads('@UNITS@')
-#: FMU states: the binary layout of fmus/statecodec.py (never pickle), private copy @CODEC@
-_CODEC = importlib.import_module("@CODEC@")
-#: written into every serialised state and checked on reading it: model, code and structure
-_STATE_KEY = "@STATEKEY@"
-#: private package name -> the package it copies (dataclass names in states use the latter)
-_PRIVATE = json.loads('@PRIVATE@')
+#: what every template shares (fmus/slave_common.py), private copy @COMMON@
+_COMMON = importlib.import_module("@COMMON@")
 
 _VARTYPE = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
-_PYTYPE = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+_PYTYPE = _COMMON.PYTYPE
 _VARIABILITY = {"Real": Fmi2Variability.continuous, "Integer": Fmi2Variability.discrete,
              "Boolean": Fmi2Variability.discrete, "String": Fmi2Variability.discrete}
 
 
-def _component_class():
-    return getattr(importlib.import_module(_PKG + "." + _MODULE), _CLASS)
-
-
-class SlaveTemplate(Fmi2Slave):
+class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
     """FMI 2.0 co-simulation slave wrapping one component."""
 
     author = "hooptruss-cosim"
     license = "MIT"
     version = "@VERSION@"
+    # what fmus/slave_common.py needs to know of FMI 2.0 and of this FMU
+    _ERROR = Fmi2Status.error
+    _DESERIALIZE = "fmi2DeSerializeFMUstate"
+    _STATE_HAS_TIME = False
+    #: FMU states: the binary layout of fmus/statecodec.py (never pickle), private copy @CODEC@
+    _CODEC = importlib.import_module("@CODEC@")
+    _STATE_KEY = "@STATEKEY@"
+    _PRIVATE = json.loads('@PRIVATE@')
+    _BASE_UNITS = json.loads('@UNITS@')
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        cls = _component_class()
-        self.description = cls.model_description or cls.model_name
-        self.default_experiment = DefaultExperiment(*cls.default_experiment)
-        self._c = cls(instance_name=self.instance_name, **_STRUCTURAL)
-        self._t0 = float(cls.default_experiment[0])
-        self._failed = None
-        # FMI mode: outputs are InitialUnknowns, readable in Initialization Mode
-        self._init_mode = False
-        self._dirty = True  # a parameter or input changed since the last initialize
-        self._units = {}
+        self._start(_COMMON.component_class(_PKG, _MODULE, _CLASS), _STRUCTURAL, DefaultExperiment)
         #: by value reference: (name, port, element index or None, FMI type, causality)
         self._table = []
         self._plans = {False: {}, True: {}}  # set? -> type -> {VRs: how to move them} (see _plan)
@@ -77,40 +69,18 @@ class SlaveTemplate(Fmi2Slave):
         pname = port.name
         pytype = _PYTYPE[port.type]
         # closures read self._c.values at call time: set_state replaces the mapping, put an entry
-        if port.causality == "output":
-            # in Initialization Mode an output is computed from the parameters and
-            # inputs set so far (initialize on demand), as a master reading the
-            # InitialUnknowns there (libcosim) expects
-            if idx is None:
-                def getter():
-                    if self._init_mode:
-                        self._initialize_now()
-                    return self._c.values[pname]
-            else:
-                def getter():
-                    if self._init_mode:
-                        self._initialize_now()
-                    return self._c.values[pname][idx]
-        elif idx is None:
+        if idx is None:
             def getter():
                 return self._c.values[pname]
         else:
             def getter():
                 return self._c.values[pname][idx]
+        if port.causality == "output":  # computed on demand in Initialization Mode
+            getter = self._output_getter(getter)
 
         if port.causality == "parameter":
             def setter(v):
-                # never let an exception cross into pythonfmu (see _fail)
-                self._dirty = True
-                try:
-                    if idx is None:
-                        self._c.set(pname, v)
-                    else:
-                        arr = self._c.get(pname)
-                        arr[idx] = v
-                        self._c.set(pname, arr)
-                except Exception as exc:
-                    self._fail(str(exc) or f"setting {name} failed")
+                self._set_parameter(name, pname, v, idx)  # validated, never raising into pythonfmu
             kw = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                       initial=Fmi2Initial.exact)
         elif port.causality == "input":
@@ -357,14 +327,7 @@ class SlaveTemplate(Fmi2Slave):
             unit = self._units.get(sv.get("name"))
             if unit:
                 sv.find("Real").set("unit", unit)
-        # <UnitDefinitions> right after <CoSimulation> (FMI 2.0 element order)
-        if self._units:
-            ud = Element("UnitDefinitions")
-            for u in sorted(set(self._units.values())):
-                el = SubElement(ud, "Unit", name=u)
-                SubElement(el, "BaseUnit", _UNITS[u])
-            children = list(root)
-            root.insert(children.index(root.find("CoSimulation")) + 1, ud)
+        self._add_unit_definitions(root)
         # <InitialUnknowns>: every output (initial="calculated"), in index order
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")
@@ -377,101 +340,3 @@ class SlaveTemplate(Fmi2Slave):
             for u in outputs.findall("Unknown"):
                 SubElement(iu, "Unknown", index=u.get("index"))
         return root
-
-    # -- life cycle ----------------------------------------------------------------
-    # pythonfmu 0.7.0 turns a Python exception escaping into it into a C++ exception
-    # whose clean-up corrupts the interpreter (a segfault at a later garbage
-    # collection). So nothing here raises: a failure is logged with status error
-    # (the host sees the message at once) and the next doStep returns fmi2Error.
-    def _fail(self, message):
-        self._failed = message
-        self.log(message, Fmi2Status.error)
-
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._t0 = float(start_time)
-
-    def enter_initialization_mode(self):
-        self._init_mode = True
-        self._dirty = True
-
-    def _initialize_now(self):
-        """Initialise the component from the current parameters and inputs, unless done already."""
-        if self._failed or not self._dirty:
-            return
-        self._dirty = False
-        try:
-            self._c.initialize(self._t0)
-        except Exception as exc:
-            self._fail(f"{self.instance_name}: initialisation failed: {exc}")
-
-    def exit_initialization_mode(self):
-        self._init_mode = False
-        if self._failed:
-            self.log(self._failed, Fmi2Status.error)  # again: it may have happened in a getter
-            return
-        self._initialize_now()
-
-    def do_step(self, current_time, step_size):
-        if self._failed:
-            self.log(f"{self.instance_name}: cannot step after an earlier error: {self._failed}",
-                     Fmi2Status.error)
-            return False
-        try:
-            self._c.step(current_time, step_size)
-        except Exception as exc:
-            msg = str(exc) or type(exc).__name__
-            self.log(f"{self.instance_name}: step at t={current_time:.9g} failed: {msg}",
-                     Fmi2Status.error)
-            self.log(traceback.format_exc(), Fmi2Status.error, "logAll")
-            return False
-        return True
-
-    # -- FMU state: the component's whole internal state ------------------------------
-    def _get_fmu_state(self):
-        return {"component": self._c.get_state()}
-
-    def _set_fmu_state(self, state):
-        why = self._state_problem(state)
-        if why:
-            # refused: keep the current state, log the reason with status error, and fail the
-            # next doStep (pythonfmu 0.7.0 cannot return fmi2Error here, only fmi2Fatal by
-            # raising, which destroys the instance), so no host steps on believing it restored
-            self._fail(f"{self.instance_name}: FMU state rejected: {why}")
-            return
-        try:
-            self._c.set_state(state["component"])
-        except Exception as exc:
-            self._fail(f"{self.instance_name}: cannot restore the FMU state: {exc}")
-
-    def _state_problem(self, state):
-        """Why ``state`` (from :meth:`_fmu_state_from_bytes`) is not one of this model's, or None."""
-        why = _CODEC.port_values_problem(state, self._c.values)
-        return why
-
-    # Serialised states are untrusted bytes from the host: fmus/statecodec.py builds
-    # only plain values and this FMU's own dataclasses, never runs code from them.
-    # pythonfmu calls these two on the class; nothing may raise into it (see _fail).
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        try:
-            return _CODEC.encode(state, _STATE_KEY, _type_name)
-        except Exception as exc:  # a component state outside the format: refused on restore
-            return _CODEC.encode({"unsaved": f"the state could not be serialised: {exc}"}, _STATE_KEY)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state):
-        try:
-            return _CODEC.decode(state, _STATE_KEY, _resolve_type)
-        except Exception as exc:
-            return {"rejected": f"fmi2DeSerializeFMUstate: {exc}"}
-
-
-
-def _type_name(t):
-    """``package.module:Qualname`` of a dataclass of this FMU (fmus/statecodec.py)."""
-    return _CODEC.private_type_name(t, _PRIVATE)
-
-
-def _resolve_type(name):
-    """The dataclass ``name`` written by :func:`_type_name`, if this FMU has loaded it (no import)."""
-    return _CODEC.private_type(name, _PRIVATE)

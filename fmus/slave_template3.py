@@ -9,13 +9,14 @@ variables: a scalar port is a scalar variable; a vector port ``x`` of size n is
 one FMI 3 array variable ``x`` with ``<Dimension start="n"/>`` (which
 :class:`cosim.fmi3.FMU3Slave` reads back as the scalars ``x[1]`` .. ``x[n]``, the
 names of the FMI 2.0 FMU); Real is Float64, Integer is Int32. The component's
-complete internal state is the FMU state.
+complete internal state is the FMU state. The life cycle, the failure rule and
+the FMU state are those of every template, in fmus/slave_common.py (private
+copy @COMMON@); this file has what is FMI 3.0's: the variables and the model
+description.
 """
 
 import importlib
 import json
-import traceback
-from xml.etree.ElementTree import Element, SubElement
 
 import numpy as np
 from pythonfmu3 import Fmi3Slave
@@ -28,44 +29,39 @@ _MODULE = "@MODULE@"
 _CLASS = "@CLASS@"
 _STRUCTURAL = json.loads('@STRUCTURAL@')
 _GENERATOR = "@GENERATOR@"
-#: <BaseUnit> attributes per unit string, computed at build time (fmus.adapter)
-_UNITS = json.loads('@UNITS@')
-#: FMU states: the binary layout of fmus/statecodec.py (never pickle), private copy @CODEC@
-_CODEC = importlib.import_module("@CODEC@")
-#: written into every serialised state and checked on reading it: model, code and structure
-_STATE_KEY = "@STATEKEY@"
-#: private package name -> the package it copies (dataclass names in states use the latter)
-_PRIVATE = json.loads('@PRIVATE@')
+#: what every template shares (fmus/slave_common.py), private copy @COMMON@
+_COMMON = importlib.import_module("@COMMON@")
 
 _VARTYPE = {"Real": Float64, "Integer": Int32, "Boolean": Boolean, "String": String}
-_PYTYPE = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+_PYTYPE = _COMMON.PYTYPE
 _VARIABILITY = {"Real": Fmi3Variability.continuous, "Integer": Fmi3Variability.discrete,
                 "Boolean": Fmi3Variability.discrete, "String": Fmi3Variability.discrete}
 
 
-def _component_class():
-    return getattr(importlib.import_module(_PKG + "." + _MODULE), _CLASS)
+def _as_array(v):
+    return np.atleast_1d(np.asarray(v)).copy()
 
 
-class SlaveTemplate(Fmi3Slave):
+class SlaveTemplate(_COMMON.ComponentSlave, Fmi3Slave):
     """FMI 3.0 co-simulation slave wrapping one component."""
+
+    # what fmus/slave_common.py needs to know of FMI 3.0 and of this FMU
+    _ERROR = Fmi3Status.error
+    _DESERIALIZE = "fmi3DeserializeFMUState"
+    _STATE_HAS_TIME = True  # the independent variable time is part of the FMU state
+    #: FMU states: the binary layout of fmus/statecodec.py (never pickle), private copy @CODEC@
+    _CODEC = importlib.import_module("@CODEC@")
+    _STATE_KEY = "@STATEKEY@"
+    _PRIVATE = json.loads('@PRIVATE@')
+    _BASE_UNITS = json.loads('@UNITS@')
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.author = "hooptruss-cosim"
         self.license = "MIT"
         self.version = "@VERSION@"
-        cls = _component_class()
         self.modelName = "SlaveTemplate"
-        self.description = cls.model_description or cls.model_name
-        self.default_experiment = DefaultExperiment(*cls.default_experiment)
-        self._c = cls(instance_name=self.instance_name, **_STRUCTURAL)
-        self._t0 = float(cls.default_experiment[0])
-        self._time = self._t0
-        self._failed = None
-        self._init_mode = False  # outputs are InitialUnknowns, readable in Initialization Mode
-        self._dirty = True  # a parameter or input changed since the last initialize
-        self._units = {}
+        self._start(_COMMON.component_class(_PKG, _MODULE, _CLASS), _STRUCTURAL, DefaultExperiment)
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous,
                                        description="Simulation time", getter=lambda: self._time),
@@ -82,28 +78,16 @@ class SlaveTemplate(Fmi3Slave):
             raise TypeError(f"{pname}: String vector ports cannot be exported to FMI 3 (pythonfmu3 has no "
                             "String arrays)")
 
-        def value():
+        def getter():
             v = self._c.values[pname]  # read at call time: set_state replaces the mapping, put an entry
             return [pytype(x) for x in np.asarray(v).ravel()] if vector else v
 
-        if port.causality == "output":
-            # in Initialization Mode an output is computed from the parameters and inputs set
-            # so far (initialize on demand), as a master reading the InitialUnknowns expects
-            def getter():
-                if self._init_mode:
-                    self._initialize_now()
-                return value()
-        else:
-            getter = value
+        if port.causality == "output":  # computed on demand in Initialization Mode
+            getter = self._output_getter(getter)
 
         if port.causality == "parameter":
-            def setter(v):
-                # never let an exception cross into pythonfmu3 (see _fail)
-                self._dirty = True
-                try:
-                    self._c.set(pname, np.atleast_1d(np.asarray(v)).copy() if vector else v)
-                except Exception as exc:
-                    self._fail(str(exc) or f"setting {pname} failed")
+            def setter(v):  # validated, never raising into pythonfmu3
+                self._set_parameter(pname, pname, v, convert=_as_array if vector else None)
             kw = dict(causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed,
                       initial=Fmi3Initial.exact)
         elif port.causality == "input":
@@ -136,114 +120,9 @@ class SlaveTemplate(Fmi3Slave):
     def to_xml(self, model_options=dict()):
         root = super().to_xml(model_options)
         root.set("generationTool", _GENERATOR)
-        # <UnitDefinitions> right after <CoSimulation> (FMI 3.0 element order)
-        if self._units:
-            ud = Element("UnitDefinitions")
-            for u in sorted(set(self._units.values())):
-                el = SubElement(ud, "Unit", name=u)
-                SubElement(el, "BaseUnit", _UNITS[u])
-            children = list(root)
-            root.insert(children.index(root.find("CoSimulation")) + 1, ud)
+        self._add_unit_definitions(root)
         # A component's outputs change only in initialize/step, never when an input is set:
         # no direct feedthrough (dependencies="")
         for u in root.find("ModelStructure").findall("Output"):
             u.set("dependencies", "")
         return root
-
-    # -- life cycle ----------------------------------------------------------------------
-    # Nothing here raises into the binary: a failure is logged with status error (the
-    # host sees the message at once) and the next doStep fails.
-    def _fail(self, message):
-        self._failed = message
-        self.log(message, Fmi3Status.error)
-
-    def setup_experiment(self, start_time):
-        self._t0 = float(start_time)
-        self._time = self._t0
-
-    def enter_initialization_mode(self):
-        self._init_mode = True
-        self._dirty = True
-
-    def _initialize_now(self):
-        """Initialise the component from the current parameters and inputs, unless done already."""
-        if self._failed or not self._dirty:
-            return
-        self._dirty = False
-        try:
-            self._c.initialize(self._t0)
-        except Exception as exc:
-            self._fail(f"{self.instance_name}: initialisation failed: {exc}")
-
-    def exit_initialization_mode(self):
-        self._init_mode = False
-        if self._failed:
-            self.log(self._failed, Fmi3Status.error)  # again: it may have happened in a getter
-            return
-        self._initialize_now()
-
-    def do_step(self, current_time, step_size):
-        if self._failed:
-            self.log(f"{self.instance_name}: cannot step after an earlier error: {self._failed}",
-                     Fmi3Status.error)
-            return False
-        try:
-            self._c.step(current_time, step_size)
-        except Exception as exc:
-            msg = str(exc) or type(exc).__name__
-            self.log(f"{self.instance_name}: step at t={current_time:.9g} failed: {msg}", Fmi3Status.error)
-            self.log(traceback.format_exc(), Fmi3Status.error, "logAll")
-            return False
-        self._time = current_time + step_size
-        return True
-
-    # -- FMU state: the component's whole internal state ------------------------------------
-    def _get_fmu_state(self):
-        return {"component": self._c.get_state(), "time": self._time}
-
-    def _set_fmu_state(self, state):
-        why = self._state_problem(state)
-        if why:
-            # refused: keep the current state, log the reason with status error and fail the
-            # next doStep (as the FMI 2 template: raising here would make the instance fatal)
-            self._fail(f"{self.instance_name}: FMU state rejected: {why}")
-            return
-        try:
-            self._c.set_state(state["component"])
-            self._time = state["time"]
-        except Exception as exc:
-            self._fail(f"{self.instance_name}: cannot restore the FMU state: {exc}")
-
-    def _state_problem(self, state):
-        """Why ``state`` (from :meth:`_fmu_state_from_bytes`) is not one of this model's, or None."""
-        why = _CODEC.port_values_problem(state, self._c.values)
-        if why is None and not isinstance(state.get("time"), float):
-            return "it holds no time"
-        return why
-
-    # Serialised states are untrusted bytes from the host: fmus/statecodec.py builds
-    # only plain values and this FMU's own dataclasses, never runs code from them.
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        try:
-            return _CODEC.encode(state, _STATE_KEY, _type_name)
-        except Exception as exc:  # a component state outside the format: refused on restore
-            return _CODEC.encode({"unsaved": f"the state could not be serialised: {exc}"}, _STATE_KEY)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state):
-        try:
-            return _CODEC.decode(state, _STATE_KEY, _resolve_type)
-        except Exception as exc:
-            return {"rejected": f"fmi3DeserializeFMUState: {exc}"}
-
-
-
-def _type_name(t):
-    """``package.module:Qualname`` of a dataclass of this FMU (fmus/statecodec.py)."""
-    return _CODEC.private_type_name(t, _PRIVATE)
-
-
-def _resolve_type(name):
-    """The dataclass ``name`` written by :func:`_type_name`, if this FMU has loaded it (no import)."""
-    return _CODEC.private_type(name, _PRIVATE)

@@ -41,6 +41,23 @@ def test_build_writes_valid_fmu(built):
     assert float(md.defaultExperiment.stopTime) == 10.0
 
 
+def test_fmu_carries_its_script_the_shared_modules_and_its_closure_only(built):
+    """Besides pythonfmu: the slave script, private copies of the modules both templates import
+    (fmus.adapter.SHARED) and the component's import closure, all under one build id."""
+    import re
+    import zipfile
+
+    from fmus.adapter import SHARED
+
+    names = sorted(n[len("resources/"):] for n in zipfile.ZipFile(built / "CoupledMass.fmu").namelist()
+                   if n.startswith("resources/") and "pythonfmu" not in n and n != "resources/slavemodule.txt")
+    build_id = re.fullmatch(r"cosim_CoupledMass_([0-9a-f]{12})\.py", names[0]).group(1)
+    shared = [f"fmu_{Path(f).stem}_{build_id}.py" for f in SHARED.values()]
+    package = [f"fmu_components_{build_id}/{f}" for f in ("__init__.py", "base.py", "errors.py", "oscillator.py")]
+    assert sorted(shared) == ["fmu_slave_common_" + build_id + ".py", "fmu_statecodec_" + build_id + ".py"]
+    assert names == sorted([names[0], *shared, *package])
+
+
 def test_fmu_runs_alone_under_fmpy(built, tmp_path):
     """A free mass (neighbour input held at 0): x = x0 cos(w t)."""
     r = simulate_in_subprocess(built / "CoupledMass.fmu", tmp_path, stop_time=2.0, step_size=0.01,

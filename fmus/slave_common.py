@@ -1,0 +1,235 @@
+"""What the two FMU slave templates share: a component's life cycle behind FMI.
+
+``fmus/slave_template.py`` (FMI 2.0, pythonfmu) and ``fmus/slave_template3.py``
+(FMI 3.0, pythonfmu3) each define one slave class whose bases are
+:class:`ComponentSlave` and pythonfmu's (or pythonfmu3's) slave class.
+:class:`ComponentSlave` holds everything that does not depend on the FMI
+version: building the component, the start time, Initialization Mode (outputs
+computed on demand from the parameters and inputs set so far), the step, the
+rule that nothing raises into the FMU's binary, parameter setting through the
+component's validation, the FMU state (the component's whole state) and its
+serialisation with ``fmus/statecodec.py``, and the ``<UnitDefinitions>`` of the
+model description. The templates keep what differs with the FMI version: the
+base class, variable registration and types, the value transfers and the rest
+of the model description.
+
+Like ``statecodec.py``, this file is packed into every FMU as a private module
+``fmu_slave_common_<build id>`` (:func:`fmus.adapter.build_fmu`), so it imports
+the standard library only: what differs per FMU and per FMI version reaches it
+as class attributes of the template's class (see :class:`ComponentSlave`).
+
+Why nothing raises: pythonfmu 0.7.0 turns a Python exception escaping into its
+binary into a C++ exception whose clean-up corrupts the interpreter (a segfault
+at a later garbage collection), and a raise where pythonfmu cannot return an
+error status (restoring a state) makes the instance fatal. So a failure is
+logged with status error (the host sees the message at once) and the next
+``doStep`` fails.
+"""
+
+import importlib
+import traceback
+from xml.etree.ElementTree import Element, SubElement
+
+__all__ = ["ComponentSlave", "PYTYPE", "component_class"]
+
+#: Python type of a value of each port type (what a scalar variable's value is converted to).
+PYTYPE = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+
+
+def component_class(package, module, name):
+    """The component class ``name`` of module ``module`` of the FMU's private package ``package``."""
+    return getattr(importlib.import_module(package + "." + module), name)
+
+
+class ComponentSlave:
+    """The FMI-version-independent part of an FMU slave wrapping one component.
+
+    A template's class lists it before pythonfmu's slave class (so these
+    methods are the ones the binary calls), sets the class attributes below
+    (what differs per FMU and per FMI version), and calls :meth:`_start` in its
+    ``__init__`` right after the base class's.
+    """
+
+    #: the FMI version's error status (``Fmi2Status.error``, ``Fmi3Status.error``)
+    _ERROR = None
+    #: the FMI function named when a serialised state is refused
+    _DESERIALIZE = "fmiDeserializeFMUState"
+    #: whether the FMU state holds the time reached (FMI 3.0: the independent variable ``time``)
+    _STATE_HAS_TIME = False
+    #: the FMU's private copy of fmus/statecodec.py
+    _CODEC = None
+    #: written into every serialised state and checked on reading one: model, code and structure
+    _STATE_KEY = ""
+    #: private package name -> the package it copies (dataclass names in states use the latter)
+    _PRIVATE = {}
+    #: <BaseUnit> attributes per unit string, computed at build time (fmus.adapter)
+    _BASE_UNITS = {}
+
+    def _start(self, cls, structural, default_experiment):
+        """Build the component with the FMU's structural parameters; the life cycle starts before initialisation.
+
+        ``default_experiment`` is pythonfmu's (or pythonfmu3's) ``DefaultExperiment`` class.
+        """
+        self.description = cls.model_description or cls.model_name
+        self.default_experiment = default_experiment(*cls.default_experiment)
+        self._c = cls(instance_name=self.instance_name, **structural)
+        self._t0 = float(cls.default_experiment[0])
+        self._time = self._t0  # the time reached (FMI 3.0: the variable time)
+        self._failed = None
+        # FMI mode: outputs are InitialUnknowns, readable in Initialization Mode
+        self._init_mode = False
+        self._dirty = True  # a parameter or input changed since the last initialize
+        self._units = {}  # variable name -> unit, for the Real variables with a unit
+
+    # -- failures, parameters, outputs in Initialization Mode ---------------------------
+    def _fail(self, message):
+        """Log ``message`` with status error and fail the next doStep (never raises)."""
+        self._failed = message
+        self.log(message, self._ERROR)
+
+    def _set_parameter(self, label, pname, value, idx=None, convert=None):
+        """Set parameter ``pname`` through the component, which validates it; a failure goes to :meth:`_fail`.
+
+        ``idx``: the element of a vector parameter that ``value`` is; ``convert``: applied
+        to ``value`` first (inside the guard); ``label`` names the variable in the message.
+        """
+        self._dirty = True
+        try:
+            if convert is not None:
+                value = convert(value)
+            if idx is not None:
+                arr = self._c.get(pname)
+                arr[idx] = value
+                value = arr
+            self._c.set(pname, value)
+        except Exception as exc:
+            self._fail(str(exc) or f"setting {label} failed")
+
+    def _output_getter(self, read):
+        """The getter of an output variable: ``read()``, the component initialised first in Initialization Mode.
+
+        There an output is computed from the parameters and inputs set so far
+        (initialise on demand), as a master reading the InitialUnknowns (libcosim) expects.
+        """
+        def getter():
+            if self._init_mode:
+                self._initialize_now()
+            return read()
+        return getter
+
+    # -- life cycle --------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """The start time (fmi2SetupExperiment; FMI 3.0: that of fmi3EnterInitializationMode)."""
+        self._t0 = float(start_time)
+        self._time = self._t0
+
+    def enter_initialization_mode(self):
+        """Enter Initialization Mode: outputs read there are computed on demand."""
+        self._init_mode = True
+        self._dirty = True
+
+    def _initialize_now(self):
+        """Initialise the component from the current parameters and inputs, unless done already."""
+        if self._failed or not self._dirty:
+            return
+        self._dirty = False
+        try:
+            self._c.initialize(self._t0)
+        except Exception as exc:
+            self._fail(f"{self.instance_name}: initialisation failed: {exc}")
+
+    def exit_initialization_mode(self):
+        """Leave Initialization Mode with the component initialised (or the failure logged again)."""
+        self._init_mode = False
+        if self._failed:
+            self.log(self._failed, self._ERROR)  # again: it may have happened in a getter
+            return
+        self._initialize_now()
+
+    def do_step(self, current_time, step_size):
+        """Step the component from ``current_time`` by ``step_size``; False (status error) on a failure."""
+        if self._failed:
+            self.log(f"{self.instance_name}: cannot step after an earlier error: {self._failed}", self._ERROR)
+            return False
+        try:
+            self._c.step(current_time, step_size)
+        except Exception as exc:
+            msg = str(exc) or type(exc).__name__
+            self.log(f"{self.instance_name}: step at t={current_time:.9g} failed: {msg}", self._ERROR)
+            self.log(traceback.format_exc(), self._ERROR, "logAll")
+            return False
+        self._time = current_time + step_size
+        return True
+
+    # -- FMU state: the component's whole internal state -----------------------------------
+    def _get_fmu_state(self):
+        state = {"component": self._c.get_state()}
+        if self._STATE_HAS_TIME:
+            state["time"] = self._time
+        return state
+
+    def _set_fmu_state(self, state):
+        why = self._state_problem(state)
+        if why:
+            # refused: keep the current state, log the reason with status error, and fail the
+            # next doStep (pythonfmu 0.7.0 and pythonfmu3 cannot return an error status here,
+            # only a fatal one by raising, which destroys the instance), so no host steps on
+            # believing it restored
+            self._fail(f"{self.instance_name}: FMU state rejected: {why}")
+            return
+        try:
+            self._c.set_state(state["component"])
+            if self._STATE_HAS_TIME:
+                self._time = state["time"]
+        except Exception as exc:
+            self._fail(f"{self.instance_name}: cannot restore the FMU state: {exc}")
+
+    def _state_problem(self, state):
+        """Why ``state`` (from :meth:`_fmu_state_from_bytes`) is not one of this model's, or None."""
+        why = self._CODEC.port_values_problem(state, self._c.values)
+        if why is None and self._STATE_HAS_TIME and not isinstance(state.get("time"), float):
+            return "it holds no time"
+        return why
+
+    # Serialised states are untrusted bytes from the host: statecodec builds only plain
+    # values and this FMU's own dataclasses, never runs code from them. pythonfmu and
+    # pythonfmu3 call these two on the class; nothing may raise into them.
+    @classmethod
+    def _fmu_state_to_bytes(cls, state):
+        try:
+            return cls._CODEC.encode(state, cls._STATE_KEY, cls._type_name)
+        except Exception as exc:  # a component state outside the format: refused on restore
+            return cls._CODEC.encode({"unsaved": f"the state could not be serialised: {exc}"}, cls._STATE_KEY)
+
+    @classmethod
+    def _fmu_state_from_bytes(cls, state):
+        try:
+            return cls._CODEC.decode(state, cls._STATE_KEY, cls._resolve_type)
+        except Exception as exc:
+            return {"rejected": f"{cls._DESERIALIZE}: {exc}"}
+
+    @classmethod
+    def _type_name(cls, t):
+        """``package.module:Qualname`` of a dataclass of this FMU (fmus/statecodec.py)."""
+        return cls._CODEC.private_type_name(t, cls._PRIVATE)
+
+    @classmethod
+    def _resolve_type(cls, name):
+        """The dataclass ``name`` written by :meth:`_type_name`, if this FMU has loaded it (no import)."""
+        return cls._CODEC.private_type(name, cls._PRIVATE)
+
+    # -- model description -----------------------------------------------------------------
+    def _add_unit_definitions(self, root):
+        """``<UnitDefinitions>`` of the units of the Real variables, right after ``<CoSimulation>``.
+
+        One ``<Unit>`` per unit string with its ``<BaseUnit>``; the element order
+        of FMI 2.0 and FMI 3.0 alike.
+        """
+        if not self._units:
+            return
+        ud = Element("UnitDefinitions")
+        for u in sorted(set(self._units.values())):
+            el = SubElement(ud, "Unit", name=u)
+            SubElement(el, "BaseUnit", self._BASE_UNITS[u])
+        children = list(root)
+        root.insert(children.index(root.find("CoSimulation")) + 1, ud)
