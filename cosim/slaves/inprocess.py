@@ -203,6 +203,7 @@ class InProcessSlave(Slave):
                 b.values[q][d] = a.values[p][s]
             return move_one
         plan = [(p, s, q, d, w) for (p, s, q, d), w in zip(moves, whole)]
+        put = b.put
 
         def move() -> None:
             sv, tv = a.values, b.values  # looked up per call: set_state replaces the dicts
@@ -210,7 +211,7 @@ class InProcessSlave(Slave):
                 if w:
                     tv[q][:] = sv[p]
                 elif s is None:
-                    tv[q] = float(sv[p])
+                    put(q, float(sv[p]))
                 else:
                     tv[q][d] = sv[p][s]
         return move
@@ -228,12 +229,13 @@ class InProcessSlave(Slave):
         conv = {p: {"Real": float, "Integer": int, "Boolean": bool}.get(ports[p].type, float)
                 for p, _, dst in segs if dst is None}
         plan = [(p, sl.start if dst is None else sl, dst, conv.get(p)) for p, sl, dst in segs]
+        put = comp.put
 
         def write(a: np.ndarray) -> None:
             v = comp.values
             for p, sl, dst, cv in plan:
                 if dst is None:
-                    v[p] = cv(a[sl])
+                    put(p, cv(a[sl]))
                 else:
                     v[p][dst] = a[sl]
         return write
@@ -250,10 +252,11 @@ class InProcessSlave(Slave):
         loc = self._locate(scalars)
 
         def write(a: Sequence[str]) -> None:
-            v = self.component.values
+            c = self.component
+            v = c.values
             for (p, i), x in zip(loc, a):
                 if i is None:
-                    v[p] = str(x)
+                    c.put(p, str(x))
                 else:
                     v[p][i] = str(x)
         return write
