@@ -199,6 +199,23 @@ class Coupling:
     size: int
     read: Callable[[], np.ndarray]
     write: Callable[[np.ndarray], None]
+    #: ``write_derivative(order, values)``: set the target inputs' ``order``-th time
+    #: derivative for the next step (None: the target takes no input derivatives)
+    write_derivative: Callable[[int, np.ndarray], None] | None = None
+
+
+def _derivative_writer(target: Slave, link: Link) -> Callable[[int, np.ndarray], None] | None:
+    """``write(order, values)`` of the input derivatives of a link's target, None when it takes none."""
+    if not target.can_interpolate_inputs or link.convert is not None or link.text:
+        return None
+    writers: dict[int, Callable[[np.ndarray], None]] = {}
+
+    def write(order: int, values: np.ndarray) -> None:
+        w = writers.get(order)
+        if w is None:
+            w = writers[order] = target.derivative_writer(link.target_scalars, order)
+        w(values)
+    return write
 
 
 class Exchange:
@@ -268,7 +285,8 @@ class Exchange:
         #: every numeric link as a read and a write of its own (for algorithms that iterate)
         self.couplings: tuple[Coupling, ...] = tuple(
             Coupling(link, len(link.source_scalars), self.reader(link.source, link.source_scalars),
-                     _converted(self.slaves[link.target].writer(link.target_scalars), link.convert))
+                     _converted(self.slaves[link.target].writer(link.target_scalars), link.convert),
+                     _derivative_writer(self.slaves[link.target], link))
             for link in self.links if not link.text)
         # the multi-rate slaves something reads, listed by finish() once the recorder has
         # made its readers too

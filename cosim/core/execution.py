@@ -139,6 +139,7 @@ class Execution:
         self._exchange.finish()
         self.n = 0
         self._macro: MacroStep | None = None
+        self._stats: dict[str, Any] = {}
         self._closed = False
         self._started_observers: list[Observer] = []
         self._recorded = -1  # the base step of the last recorded row
@@ -231,7 +232,9 @@ class Execution:
             raise ConfigurationError(problems, what=f"{self.name} initialisation")
         self._exchange.publish_all()
         order = self.algorithm.order_for(list(self.members), self.links)
-        self._macro = self.algorithm.start(self._plan(order))
+        plan = self._plan(order)
+        self._stats = plan.stats
+        self._macro = self.algorithm.start(plan)
 
     def _plan(self, order: Sequence[str]) -> StepPlan:
         cannot = [n for n, s in self._slaves.items() if not s.can_get_set_state]
@@ -317,7 +320,7 @@ class Execution:
             keep = Table()
         result = RunResult(self.columns, keep.times(), keep.values(len(self._recorder.columns)),
                            _time.perf_counter() - t_wall, self.n, error, dict(self._calls),
-                           self._terminated, self.text_columns, keep.text())
+                           self._terminated, self.text_columns, keep.text(), dict(self._stats))
         if error is not None and raise_errors:
             self.terminate()
             raise error
@@ -358,9 +361,11 @@ class Execution:
                         self._exchange.publish_function()(self.n)
                         self._record(observers, self.n, t=req.time)
                         break
-                    self.n = n
+                    before, self.n = self.n, n
                     stepping = False
-                    if n % every == 0 or n >= last:
+                    # a row at every record point reached or passed (every step taken, for a step
+                    # of several base steps when record_every is 1) and at the end
+                    if n // every != before // every or n >= last:
                         record(observers, n)
             except KeyboardInterrupt as exc:
                 signum = getattr(exc, "signum", 2)

@@ -10,7 +10,7 @@ why an algorithm steps slaves only through them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, MutableMapping
 
 from cosim.core.exchange import Coupling, Exchange
@@ -41,6 +41,10 @@ class PlannedSlave:
         ``finish`` does nothing.
     finish : callable
         ``finish()``: complete the step begun.
+    advance : callable
+        ``advance(n, k)``: one step of the slave from base step ``n`` over ``k``
+        base steps (clipped at the stop time), for algorithms that choose the
+        step length; counted as :attr:`step` is.
     transfer : callable or None
         ``transfer()``: move every connected input of the slave from the
         published outputs of its sources (None: it has no connected input).
@@ -53,6 +57,7 @@ class PlannedSlave:
     begin: Callable[[int], None]
     finish: Callable[[], None]
     transfer: Callable[[], None] | None
+    advance: Callable[[int, int], None] | None = None
 
 
 #: An opaque snapshot from :meth:`StepPlan.save`.
@@ -87,6 +92,10 @@ class StepPlan:
     couplings : tuple of Coupling
         Every numeric link with a read and a write of its own, for algorithms
         that iterate on the coupled values (:class:`~cosim.core.exchange.Coupling`).
+    stats : dict
+        What the algorithm reports of the run (iterations, rejected steps,
+        non-converged steps...): the execution returns it in
+        :attr:`cosim.core.result.RunResult.stats`.
     """
 
     slaves: tuple[PlannedSlave, ...]
@@ -97,6 +106,7 @@ class StepPlan:
     restore: Callable[[Snapshot], None]
     can_save: bool
     couplings: tuple[Coupling, ...] = ()
+    stats: dict[str, Any] = field(default_factory=dict)
 
     def transfer_all(self) -> None:
         """Move every connected input of every slave (in plan order)."""
@@ -128,8 +138,14 @@ def planned_slave(name: str, slave: Slave, m: int, grid: TimeGrid, calls: Mutabl
         def step(n: int) -> None:
             do_step(t0 + n * h, min(m, last - n) * h)
             calls[name] += 1
+
+    def advance(n: int, k: int) -> None:
+        do_step(t0 + n * h, min(k, last - n) * h)
+        calls[name] += 1
+        version[name] += 1
+
     if not slave.overlaps_steps:
-        return PlannedSlave(name, slave, m, step, step, _nothing, transfer)
+        return PlannedSlave(name, slave, m, step, step, _nothing, transfer, advance)
     begin_step, finish_step = slave.begin_step, slave.finish_step
 
     def begin(n: int) -> None:
@@ -140,4 +156,4 @@ def planned_slave(name: str, slave: Slave, m: int, grid: TimeGrid, calls: Mutabl
         calls[name] += 1
         if m == 1:
             version[name] += 1
-    return PlannedSlave(name, slave, m, step, begin, finish, transfer)
+    return PlannedSlave(name, slave, m, step, begin, finish, transfer, advance)

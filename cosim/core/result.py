@@ -27,6 +27,8 @@ class RunResult:
     #: String columns (``component.variable``) and their values, one tuple per recorded row
     text_columns: list[str] = field(default_factory=list)
     text: list[tuple[str, ...]] = field(default_factory=list)
+    #: what the algorithm reported of the run (:attr:`cosim.core.plan.StepPlan.stats`)
+    stats: dict = field(default_factory=dict)
 
     def text_column(self, name: str) -> list[str]:
         """Values of one recorded String column."""

@@ -235,6 +235,11 @@ class Slave(ABC):
     #: slaves before finishing any, so they overlap. False: :meth:`begin_step` is the whole step.
     overlaps_steps: bool = False
 
+    #: True when the slave takes time derivatives of its Real inputs
+    #: (:meth:`derivative_writer`; FMI ``canInterpolateInputs``): over the next step it then
+    #: sees ``u(t) = u + du (t - t_n) + d2u (t - t_n)^2 / 2 ...`` instead of a held ``u``.
+    can_interpolate_inputs: bool = False
+
     # life cycle ------------------------------------------------------------
     @abstractmethod
     def setup(self, start_time: float, stop_time: float) -> None:
@@ -279,6 +284,12 @@ class Slave(ABC):
     @abstractmethod
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
         """A function setting ``scalars`` (inputs) from an array."""
+
+    def derivative_writer(self, scalars: Sequence[str], order: int) -> Callable[[np.ndarray], None]:
+        """A function setting the ``order``-th time derivative of Real inputs ``scalars`` (FMI
+        ``fmi2SetRealInputDerivatives``), valid for the next step only; setting an input again
+        resets its derivatives to zero. Only for a slave with :attr:`can_interpolate_inputs`."""
+        raise PortError(f"slave {self.name!r}: its inputs take no time derivatives")
 
     def transfer_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
         """As :meth:`reader`, for a caller that uses the result at once and keeps no reference.
