@@ -120,7 +120,11 @@ class Registry:
             self.aliases[a] = name
 
     def add_algorithm(self, name: str, factory: Callable[..., Any]) -> None:
-        """Register an algorithm factory ``factory(order=None) -> Algorithm`` under ``name``."""
+        """Register an algorithm factory ``factory(order=None, **options) -> Algorithm`` under ``name``.
+
+        The options are the keys of a system file's ``[algorithm]`` table (and
+        ``--set algorithm.KEY=VALUE``), given as keyword arguments.
+        """
         self.algorithms[name] = factory
 
     def add_command(self, name: str, help: str, add_arguments: Callable[[Any], None],
@@ -176,15 +180,30 @@ class Registry:
         """Import and return the class of model ``name``."""
         return self.model(name).load()
 
-    def algorithm(self, name: str, order: Any = None) -> Any:
-        """A new algorithm object for ``name``."""
+    def algorithm(self, name: str, order: Any = None, **options: Any) -> Any:
+        """A new algorithm object for ``name`` with keyword ``options``.
+
+        Raises
+        ------
+        ComponentError
+            An unknown algorithm, an option it does not take (the ones it takes
+            are listed) or a value it refuses, in one line.
+        """
         self.load_plugins()
         try:
             factory = self.algorithms[name]
         except (KeyError, TypeError):
             raise ComponentError(f"algorithm {name!r} is unknown; algorithms are: "
                                  f"{', '.join(self.algorithms)}") from None
-        return factory(order=order)
+        takes = algorithm_options(factory)
+        unknown = sorted(k for k in options if k not in takes)
+        if unknown:
+            raise ComponentError(f"algorithm {name!r} has no option {', '.join(map(repr, unknown))}; its options "
+                                 f"are: {', '.join(sorted(takes)) or '(none)'}")
+        try:
+            return factory(order=order, **options)
+        except (TypeError, ValueError) as exc:
+            raise ComponentError(f"algorithm {name!r}: {' '.join(str(exc).split())}") from None
 
     def extras_for(self, system: Any) -> list:
         """Every registered recording extra that fits ``system``."""
@@ -197,3 +216,15 @@ class Registry:
 
 #: The process-wide registry.
 registry = Registry()
+
+
+def algorithm_options(factory: Callable[..., Any]) -> list[str]:
+    """The keyword options an algorithm factory takes besides ``order`` (from its signature)."""
+    import inspect
+
+    try:
+        params = inspect.signature(factory).parameters
+    except (TypeError, ValueError):
+        return []
+    return [n for n, p in params.items() if n not in ("self", "order")
+            and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]

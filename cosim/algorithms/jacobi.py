@@ -35,7 +35,9 @@ class Jacobi(Algorithm):
 
     def __init__(self, order: Sequence[str] | None = None, parallel: bool = False) -> None:
         super().__init__(order)
-        self.parallel = bool(parallel)
+        if not isinstance(parallel, bool):
+            raise ValueError(f"parallel must be true or false, got {parallel!r}")
+        self.parallel = parallel
 
     def default_order(self, names, links) -> list[str]:
         """Declaration order (the values do not depend on it)."""

@@ -143,10 +143,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
         system_text = system.source_text or ""
     overrides = _parse_sets(args.set or [], system)
     for comp, key, value in overrides:
-        system.components[comp].parameters[key] = value
+        if comp in system.components:
+            system.components[comp].parameters[key] = value
+        elif comp == "algorithm":
+            system.algorithm_options[key] = value
+        else:  # step_control
+            system.step_control = {**(system.step_control or {}), key: value}
+            if args.algorithm is None and system.algorithm != "step-control":
+                system.algorithm = "step-control"
     if overrides:
         system_text += "\n# command-line overrides (--set)\n" + "".join(
-            f"# components.{c}.parameters.{k} = {v!r}\n" for c, k, v in overrides)
+            f"# {c if c in ('algorithm', 'step_control') else 'components.' + c + '.parameters'}.{k} = {v!r}\n"
+            for c, k, v in overrides)
     if args.record:
         system.record = [r.strip() for item in args.record for r in item.split(",") if r.strip()]
     if args.macro_step is not None:
@@ -298,8 +306,9 @@ def _parse_sets(items: Sequence[str], system) -> list[tuple[str, str, object]]:
         comp, dot, key = ref.strip().partition(".")
         if not eq or not dot or not comp or not key or not text.strip():
             raise CosimError(f"--set {item!r}: expected COMPONENT.PARAMETER=VALUE, e.g. thermal.T0=300")
-        if comp not in system.components:
-            raise CosimError(f"--set {item!r}: no component {comp!r}; components are: {', '.join(system.components)}")
+        if comp not in system.components and comp not in ("algorithm", "step_control"):
+            raise CosimError(f"--set {item!r}: no component {comp!r}; components are: {', '.join(system.components)} "
+                             "(or algorithm.OPTION, step_control.OPTION)")
         text = text.strip()
         try:
             value = tomllib.loads(f"v = {text}")["v"]
@@ -514,7 +523,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "gauss-seidel (in order, each from the newest outputs); overrides the system file")
     r.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE",
                    help="set a parameter (repeatable); VALUE is a TOML number, boolean, string or array, "
-                        "e.g. --set thermal.T0=300 --set structure.n_modes=6")
+                        "e.g. --set thermal.T0=300 --set structure.n_modes=6; algorithm.OPTION=VALUE and "
+                        "step_control.OPTION=VALUE set the algorithm's options ([algorithm], [step_control])")
     r.add_argument("--record", action="append", metavar="COMP.VAR,...",
                    help="record only these ports or scalars (comma-separated, repeatable), "
                         "e.g. --record attitude.euler,controller.Tc")

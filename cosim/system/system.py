@@ -112,6 +112,12 @@ class System:
         (:mod:`cosim.slaves.isolation`); in-process members stay in the master. A
         member's own ``isolate`` overrides it; a member's own ``isolate = true`` on a
         slave that cannot run in a worker (neither in process nor reopenable) is refused.
+    algorithm_options : dict, optional
+        Keyword options of the algorithm named by ``algorithm`` (a system file's
+        ``[algorithm]`` table, ``--set algorithm.KEY=VALUE``).
+    step_control : dict, optional
+        The options of the step-control algorithm (a system file's
+        ``[step_control]`` table); given, the algorithm is ``"step-control"``.
     parallel : bool
         Overlap the steps of the FMU slaves under Jacobi: each in its own worker
         process (``isolate`` is then the default), every due worker sent its step
@@ -127,8 +133,12 @@ class System:
                  algorithm: str | Algorithm = "jacobi", order: Sequence[str] | None = None,
                  record: str | Sequence[str] = "outputs", record_every: int = 1,
                  name: str = "system", max_steps: int = DEFAULT_MAX_STEPS,
-                 allow_algebraic_loops: bool = False, isolate: bool = False, parallel: bool = False) -> None:
+                 allow_algebraic_loops: bool = False, isolate: bool = False, parallel: bool = False,
+                 algorithm_options: Mapping[str, Any] | None = None,
+                 step_control: Mapping[str, Any] | None = None) -> None:
         self.isolate = isolate
+        self.algorithm_options: dict[str, Any] = dict(algorithm_options or {})
+        self.step_control: dict[str, Any] | None = dict(step_control) if step_control is not None else None
         self.parallel = parallel
         self.name = name
         self.max_steps = max_steps
@@ -261,6 +271,11 @@ class System:
         if not isinstance(self.algorithm, Algorithm) and (not isinstance(self.algorithm, str)
                                                            or self.algorithm not in registry.algorithms):
             p.append(f"algorithm {self.algorithm!r} is unknown; algorithms are: {', '.join(registry.algorithms)}")
+        elif self.algorithm_options or self.step_control is not None:
+            try:  # the algorithm's options, checked with the other settings (one message)
+                self._algorithm()
+            except CosimError as exc:
+                p.append(str(exc))
         if not _integer(self.record_every) or self.record_every < 1:
             p.append(f"record_every must be an integer >= 1, got {self.record_every!r}")
         rec = self.record
@@ -317,8 +332,17 @@ class System:
             if self.order is not None:
                 raise ConfigurationError(["give the order to the algorithm object, not to the system"],
                                          what=self.name)
+            if self.algorithm_options or self.step_control is not None:
+                raise ConfigurationError(["give the options to the algorithm object, not to the system "
+                                          "(algorithm_options, step_control)"], what=self.name)
             return self.algorithm
-        alg = registry.algorithm(self.algorithm, order=self.order)
+        options = dict(self.algorithm_options)
+        if self.step_control is not None:
+            if self.algorithm != "step-control":
+                raise ConfigurationError([f"[step_control] holds the options of algorithm 'step-control'; "
+                                          f"the algorithm is {self.algorithm!r}"], what=self.name)
+            options.update(self.step_control)
+        alg = registry.algorithm(self.algorithm, order=self.order, **options)
         if self.parallel is True:
             if not isinstance(alg, Jacobi):
                 raise ConfigurationError([f"parallel = true: the algorithm registered as {self.algorithm!r} is "
