@@ -149,7 +149,7 @@ class HeldSlave(Slave):
         if values:
             raise PortError(f"slave {self.name!r}: no parameters")
 
-    def initialize(self) -> None:
+    def exit_initialization(self) -> None:
         self.pid = os.getpid()
 
     def do_step(self, t: float, h: float) -> None:

@@ -30,7 +30,7 @@ def test_outputs_are_computed_in_initialization_mode(mass_fmu):
         np.testing.assert_allclose(read(), [0.1, 1.0], rtol=1e-15)
         s.writer(["x_other"])(np.array([0.5]))  # an input set again in Initialization Mode
         np.testing.assert_allclose(read(), [0.1, 2.0], rtol=1e-15)
-        s.initialize()
+        s.exit_initialization()
         np.testing.assert_allclose(read(), [0.1, 2.0], rtol=1e-15)
         s.do_step(0.0, 0.01)
         assert read()[0] != 0.1

@@ -281,7 +281,7 @@ def test_a_failing_step_names_the_fmu_and_time(lib, tmp_path):
     s = FMU3Slave("m", pack(lib, tmp_path / "AllTypes3.fmu"))
     s.setup(0.0, 1.0)
     s.set_parameters({})
-    s.initialize()
+    s.exit_initialization()
     from cosim.errors import SlaveStepError
 
     with pytest.raises(SlaveStepError, match=r"slave 'm': step at t=0 s failed: step size must be > 0"):
@@ -514,7 +514,7 @@ def test_a_failing_get_or_set_is_a_one_line_error_naming_the_variables(fmu):
     s = FMU3Slave("m", fmu)
     s.setup(0.0, 1.0)
     s.set_parameters({})
-    s.initialize()
+    s.exit_initialization()
     # value reference 99 is unknown to the FMU: its own message comes back, with our names
     s._vars_by_vr[99] = "ghost"
     s._where["ghost"] = (type(s._where["x"][0])("ghost", 99, "Float64", 1, ["ghost"], None), 0)
@@ -542,7 +542,7 @@ def test_an_error_logged_by_a_get_or_set_that_returned_ok_fails_it(fmu):
     s = FMU3Slave("m", fmu)
     s.setup(0.0, 1.0)
     s.set_parameters({})
-    s.initialize()
+    s.exit_initialization()
     _with_logging_vr(s)
     read, write = s.reader(["noisy"]), s.writer(["noisy"])
     with pytest.raises(FMUError, match=r"^slave 'm': fmi3GetFloat64 of noisy failed: fmi3GetFloat64 logged an "

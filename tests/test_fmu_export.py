@@ -91,7 +91,7 @@ def test_two_of_our_fmus_in_one_process(built, tmp_path):
         a.set_parameters({"x0": 0.1})
         c.set_parameters({"x0": 0.3})
         for s in (a, b, c):
-            s.initialize()
+            s.exit_initialization()
         for k in range(10):
             for s in (a, b, c):
                 s.do_step(0.1 * k, 0.1)
@@ -107,7 +107,7 @@ def test_fmu_state_round_trip(built):
     s = FMUSlave("m", built / "CoupledMass.fmu")
     s.setup(0.0, 10.0)
     s.set_parameters({"x0": 0.1, "c": 0.3})
-    s.initialize()
+    s.exit_initialization()
     write = s.writer(["x_other"])
     read = s.reader(["x", "v", "F_coupling"])
     t = 0.0
@@ -187,7 +187,7 @@ def test_fmus_run_without_our_package(built, tmp_path):
 def test_fmu_step_failure_reports_component_message(built):
     s = FMUSlave("m", built / "CoupledMass.fmu")
     s.setup(0.0, 1.0)
-    s.initialize()
+    s.exit_initialization()
     from cosim.errors import SlaveStepError
 
     with pytest.raises(SlaveStepError, match=r"slave 'm': step at t=0 s failed: .*step size must be > 0"):

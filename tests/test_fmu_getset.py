@@ -287,7 +287,7 @@ def test_master_errors_name_the_slave_the_call_and_the_status(c_fmu, mixed_fmu):
     with pytest.raises(FMUError, match=r"slave 'lag': .*not instantiated"):
         write(np.array([1.0]))
     lag.setup(0.0, 1.0)
-    lag.initialize()
+    lag.exit_initialization()
     with pytest.raises(FMUError, match=r"^slave 'lag': fmi2SetReal of y failed: fmi2SetReal failed with status 3 \(error\)"):
         write(np.array([1.0]))
     assert lag.reader(["u", "y"])().shape == (2,)  # the slave still answers
@@ -298,7 +298,7 @@ def test_master_errors_name_the_slave_the_call_and_the_status(c_fmu, mixed_fmu):
     fmu, _ = mixed_fmu
     m = FMUSlave("m", fmu)
     m.setup(0.0, 1.0)
-    m.initialize()
+    m.exit_initialization()
     with pytest.raises(FMUError, match=r"^slave 'm': fmi2SetReal of y\[2\] failed: fmi2SetReal logged an error: "
                                        r"m: y\[2\] \(value reference \d+\) is an output and cannot be set"):
         m.writer(["y[2]"])(np.array([1.0]))
@@ -313,7 +313,7 @@ def test_an_fmi2_step_that_logs_an_error_but_returns_ok_fails(c_fmu):
 
     lag = FMUSlave("lag", c_fmu)
     lag.setup(0.0, 1.0)
-    lag.initialize()
+    lag.exit_initialization()
     real_step = lag._raw.doStep
 
     def step_logging(level: int, text: bytes):

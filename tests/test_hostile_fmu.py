@@ -408,7 +408,7 @@ def _slave_after_steps(model, structural, inputs, steps=4, h=0.05):
 
     s = FMUSlave("s", fmu_for(model, structural))
     s.setup(0.0, 10.0)
-    s.initialize()
+    s.exit_initialization()
     for k, v in inputs.items():
         s.writer([k])(np.array([v]))
     for n in range(steps):

@@ -223,7 +223,7 @@ class Execution:
                 try:
                     for move in self._exchange.initial_transfers(name):
                         move(done)
-                    self._slaves[name].initialize()
+                    self._slaves[name].exit_initialization()
                     done.add(name)
                 except CosimError as exc:
                     problems.append(str(exc))

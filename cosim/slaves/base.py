@@ -165,12 +165,12 @@ class Slave(ABC):
        binary (the master may only read the metadata, or hand the slave to
        :func:`cosim.slaves.isolation.isolated`).
     2. **Calling order.** ``setup`` -> ``set_parameters`` (once or more) ->
-       ``enter_initialization`` (optional) -> ``initialize`` -> any number of
+       ``enter_initialization`` (optional) -> ``exit_initialization`` -> any number of
        macro steps (``do_step``, or ``begin_step`` then ``finish_step``), readers
        and writers called, ``get_state`` / ``set_state`` -> ``terminate``.
        Readers and writers may be *made* from construction on; they are *called*
        only between ``setup`` and ``terminate`` (writers of inputs also before
-       ``initialize``: start values). A slave called outside that order raises a
+       ``exit_initialization``: start values). A slave called outside that order raises a
        one-line error; it never calls into freed or unloaded code.
     3. **Errors.** Every failure is one line naming the slave (``slave 'x': ...``),
        a :class:`~components.errors.CosimError`: a failed step a
@@ -253,7 +253,7 @@ class Slave(ABC):
         """Enter initialisation mode (after the start values are set; default: nothing)."""
 
     @abstractmethod
-    def initialize(self) -> None:
+    def exit_initialization(self) -> None:
         """Leave initialisation mode (entering it first if :meth:`enter_initialization` was not called)."""
 
     @abstractmethod

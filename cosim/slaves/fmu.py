@@ -470,7 +470,7 @@ class FMUBase(Slave):
             raise FMUError(f"slave {self.name!r}: parameter {key} = {val!r}: expected {n} values (shape {shape})")
         return list(zip(scalars, arr.ravel()))
 
-    def initialize(self) -> None:
+    def exit_initialization(self) -> None:
         """Leave initialisation mode (entering it first if needed)."""
         self.enter_initialization()
         fmu = self._live()

@@ -79,7 +79,7 @@ class InProcessSlave(Slave):
             else:
                 c.set(key, val)
 
-    def initialize(self) -> None:
+    def exit_initialization(self) -> None:
         self.component.initialize(self._t0)
 
     def do_step(self, t: float, h: float) -> None:

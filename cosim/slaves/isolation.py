@@ -174,7 +174,7 @@ def _worker_main(rfd: int, wfd: int, parent: int) -> None:
                 out = None
             elif op == "init":
                 apply(req[1])
-                slave.initialize()
+                slave.exit_initialization()
                 out = read_all()
             elif op == "tget":
                 out = treaders[req[1]]()
@@ -449,7 +449,7 @@ class IsolatedSlave(Slave):
         if values:
             self._request(("params", dict(values)), "setting parameters", wait=False)
 
-    def initialize(self) -> None:
+    def exit_initialization(self) -> None:
         """Leave initialisation mode in the worker and take the outputs read (waits)."""
         self._access()
         if not self._in_init:
