@@ -31,11 +31,14 @@ import importlib
 import threading
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
-from typing import Any, Callable, Iterable
+from typing import TYPE_CHECKING, Any, Callable, Iterable
 
 from components.errors import ComponentError
 
 from cosim.algorithms import ALGORITHMS
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from cosim.observers.rerun import RecordingExtra
 
 __all__ = ["ModelEntry", "CommandEntry", "Registry", "registry", "PLUGIN_GROUP"]
 
@@ -132,8 +135,9 @@ class Registry:
         """Register a ``cosim NAME`` sub-command."""
         self.commands[name] = CommandEntry(name, help, add_arguments, run)
 
-    def add_recording_extras(self, fn: Callable[[Any], list]) -> None:
-        """Register ``fn(system) -> list`` of Rerun extras for the systems it recognises."""
+    def add_recording_extras(self, fn: Callable[[Any], list["RecordingExtra"]]) -> None:
+        """Register ``fn(system) -> list`` of Rerun extras for the systems it recognises
+        (:class:`cosim.observers.rerun.RecordingExtra`; ``system`` is a :class:`cosim.system.System`)."""
         self.recording_extras.append(fn)
 
     # ------------------------------------------------------------ plugins

@@ -36,7 +36,7 @@ import os
 import re
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Protocol, Sequence
 
 import numpy as np
 
@@ -86,6 +86,26 @@ def rerun_enabled() -> bool:
     return os.environ.get("RERUN", "on").strip().lower() not in ("off", "0", "false", "no")
 
 
+class RecordingExtra(Protocol):
+    """Extra content of a recording (a 3D view, converted copies of signals), given to :class:`RerunRecorder`.
+
+    ``setup`` is called once the recorder has logged the run's entities (``recorder.rec``
+    is the :class:`rerun.RecordingStream`), ``rows`` with every batch of recorded rows
+    (times in integer nanoseconds, the rows in ``run.columns`` order), ``views`` for
+    the blueprint. An extra may also have ``layout(recorder, run)`` returning a whole
+    blueprint container, which then replaces the default one.
+    """
+
+    def setup(self, recorder: Any, run: RunDescription) -> None:
+        """Log the static content and find the columns it needs."""
+
+    def rows(self, times_ns: np.ndarray, block: np.ndarray) -> None:
+        """Log a batch of rows."""
+
+    def views(self) -> list:
+        """Its blueprint views."""
+
+
 class RerunRecorder(Observer):
     """Records a run into a ``.rrd`` file or streams it to a viewer.
 
@@ -117,7 +137,7 @@ class RerunRecorder(Observer):
 
     def __init__(self, path: str | Path | None = None, address: str | None = None,
                  application_id: str = "hooptruss-cosim", batch: int = 2000,
-                 extras: Sequence[Any] = (), recording_name: str | None = None,
+                 extras: Sequence["RecordingExtra"] = (), recording_name: str | None = None,
                  system_text: str | None = None, system_label: str | None = None,
                  flush_seconds: float = 2.0, flush_timeout: float = 10.0) -> None:
         if (path is None) == (address is None):

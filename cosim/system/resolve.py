@@ -33,20 +33,31 @@ from cosim.registry import Registry, registry as _default_registry
 from cosim.slaves.inprocess import InProcessSlave
 
 __all__ = ["Resolver", "ComponentResolver", "FMUFileResolver", "ModelResolver", "DEFAULT_RESOLVERS",
-           "resolve_member"]
+           "resolve_member", "MemberSpec"]
+
+
+class MemberSpec(Protocol):
+    """What a resolver reads of a system member (:class:`cosim.system.ComponentSpec`)."""
+
+    name: str
+    model: str | None
+    fmu: Any
+    instance: Any
+    parameters: dict[str, Any]
+    step_multiple: int
 
 
 class Resolver(Protocol):
     """Turns a member description into a :class:`Member`, or ``None`` if it is not its kind."""
 
-    def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
+    def resolve(self, spec: MemberSpec, master: str, fmu_dir: Path | None) -> Member | None:
         """``spec`` has ``name``, ``model``, ``fmu``, ``instance``, ``parameters``, ``step_multiple``."""
 
 
 class ComponentResolver:
     """A component object given to the system: always an in-process slave."""
 
-    def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
+    def resolve(self, spec: MemberSpec, master: str, fmu_dir: Path | None) -> Member | None:
         """An :class:`InProcessSlave` of ``spec.instance``; structural values must match it."""
         if spec.instance is None:
             return None
@@ -62,7 +73,7 @@ class ComponentResolver:
 class FMUFileResolver:
     """An FMU file: every parameter is set through FMI."""
 
-    def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
+    def resolve(self, spec: MemberSpec, master: str, fmu_dir: Path | None) -> Member | None:
         """A :class:`cosim.slaves.fmi2.FMUSlave` (FMI 2.0) or :class:`cosim.slaves.fmi3.FMU3Slave` (FMI 3.0) of ``spec.fmu``."""
         if spec.fmu is None:
             return None
@@ -81,7 +92,7 @@ class ModelResolver:
     def __init__(self, models: Registry | None = None) -> None:
         self.models = models or _default_registry
 
-    def resolve(self, spec: Any, master: str, fmu_dir: Path | None) -> Member | None:
+    def resolve(self, spec: MemberSpec, master: str, fmu_dir: Path | None) -> Member | None:
         """In process or as a cached FMU, by ``master``."""
         if spec.model is None:
             return None
@@ -109,7 +120,7 @@ class ModelResolver:
 DEFAULT_RESOLVERS: tuple[Resolver, ...] = (ComponentResolver(), FMUFileResolver(), ModelResolver())
 
 
-def resolve_member(spec: Any, master: str, fmu_dir: Path | None,
+def resolve_member(spec: MemberSpec, master: str, fmu_dir: Path | None,
                    resolvers: Sequence[Resolver] = DEFAULT_RESOLVERS) -> Member:
     """The first resolver's answer for ``spec``; an error naming the member if none has one."""
     for r in resolvers:

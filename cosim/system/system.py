@@ -37,6 +37,7 @@ from cosim.algorithms import Algorithm, Jacobi, order_problems
 from cosim.errors import ArgumentTypeError, ConfigurationError
 from cosim.core.execution import Execution, Member
 from cosim.core.timegrid import DEFAULT_MAX_STEPS, step_count
+from cosim.observers.base import Observer
 from cosim.registry import registry
 from cosim.system.connections import CONVERSIONS, algebraic_loops, resolve_connections
 from cosim.system.files import MAX_SYSTEM_FILE_BYTES
@@ -351,7 +352,7 @@ class System:
         return alg
 
     def build(self, master: str = "inprocess", fmu_dir: str | Path | None = None,
-              observers: Sequence[Any] = (), resolvers: Sequence[Resolver] = DEFAULT_RESOLVERS,
+              observers: Sequence[Observer] = (), resolvers: Sequence[Resolver] = DEFAULT_RESOLVERS,
               isolate: bool | None = None) -> Execution:
         """Check everything, create the slaves and return a ready :class:`~cosim.core.execution.Execution`.
 
