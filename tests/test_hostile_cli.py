@@ -475,7 +475,7 @@ def test_run_after_terminate_is_a_clear_error(master):
     ex = _pair().build(master)
     ex.run()
     ex.terminate()
-    for call in (ex.run, ex.initialize, ex.save_state):
+    for call in (ex.run, ex.start, ex.save_state):
         with pytest.raises(ExecutionClosed, match=r"execution 'system' is terminated .* build the system again"):
             call()
 
