@@ -52,7 +52,6 @@ import os
 import select
 import signal
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -64,7 +63,7 @@ from cosim.errors import FMUError, Interrupted, NonFiniteError, SlaveStepError, 
 from cosim.core.signals import deferral, signal_name
 from cosim.slaves.base import Slave
 from cosim.slaves.inprocess import InProcessSlave
-from cosim.util.pipes import recv as _recv, send as _send
+from cosim.util.pipes import recv as _recv, send as _send, start_worker
 
 __all__ = ["IsolatedSlave", "SlaveDied", "isolated"]
 
@@ -279,22 +278,14 @@ class IsolatedSlave(Slave):
         self._dead: SlaveDied | None = None
         # what each request not yet answered does, and who takes its value, oldest first
         self._outstanding: list[tuple[str, Callable[[Any], None] | None]] = []
-        c2w_r, c2w_w = os.pipe()
-        w2c_r, w2c_w = os.pipe()
         env = dict(os.environ)
         root = str(Path(cosim.__file__).resolve().parent.parent)  # the worker imports this very cosim
         env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
         try:
-            self._proc = subprocess.Popen(
-                [sys.executable, "-c", _WORKER_CODE, str(c2w_r), str(w2c_w), str(os.getpid())],
-                pass_fds=(c2w_r, w2c_w), stdin=subprocess.DEVNULL, env=env, start_new_session=True)
+            self._proc, self._wfd, self._rfd = start_worker(_WORKER_CODE, str(os.getpid()), env=env,
+                                                            start_new_session=True)
         except OSError as exc:
-            for fd in (c2w_r, c2w_w, w2c_r, w2c_w):
-                os.close(fd)
             raise FMUError(f"slave {self.name!r}: cannot start its worker process: {exc}") from None
-        os.close(c2w_r)
-        os.close(w2c_w)
-        self._wfd, self._rfd = c2w_w, w2c_r
         self._in_init = False
         self._request(("open", spec[0], tuple(spec[1])), f"loading {self._what}", wait=False)
 
