@@ -13,7 +13,7 @@ import argparse
 import numpy as np
 
 from components.oscillator import two_mass_exact
-from cosim.system.system import System
+from cosim import System
 
 M1 = dict(m=1.0, k=10.0, c=0.1, kc=5.0, x0=0.1, v0=0.0)
 M2 = dict(m=2.0, k=20.0, c=0.2, kc=5.0, x0=0.0, v0=0.0)
