@@ -333,3 +333,42 @@ def test_a_user_slave_with_a_reopen_spec_runs_in_a_worker_with_the_same_values()
         assert isinstance(h, IsolatedSlave) and h.kind == "user" and h.worker_pid != os.getpid()
         got = ex.run()
     np.testing.assert_array_equal(got.values, ref.values)
+
+
+def _zombie(pid: int, timeout: float = 10.0) -> None:
+    """Wait until process ``pid`` has died (a zombie: its pipes are closed, it is not yet reaped)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        with open(f"/proc/{pid}/stat") as f:
+            if f.read().rsplit(")", 1)[1].split()[0] == "Z":
+                return
+        time.sleep(0.01)
+    raise AssertionError(f"process {pid} did not die")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_step_begun_on_a_dead_worker_and_its_finish_both_say_slave_died():
+    """The worker dies between two steps and is gone before the next is sent: the send fails (broken pipe),
+    and the finish of that step, which parallel Jacobi used to call anyway, must not touch the closed pipe
+    (it once raised ``ValueError: file descriptor cannot be a negative integer``)."""
+    from cosim.slaves.cache import fmu_for
+    from cosim.slaves.fmi2 import FMUSlave
+    from cosim.slaves.isolation import isolated
+
+    s = isolated(FMUSlave("m", fmu_for("CoupledMass")))
+    assert isinstance(s, IsolatedSlave)
+    try:
+        s.setup(0.0, 1.0)
+        s.set_parameters({})
+        s.exit_initialization()
+        s.do_step(0.0, 1e-3)
+        os.kill(s.worker_pid, signal.SIGKILL)
+        _zombie(s.worker_pid)
+        with pytest.raises(SlaveDied, match=r"slave 'm': its worker process died while .* \(killed by SIGKILL\)"):
+            s.begin_step(1e-3, 1e-3)
+        for again in (s.finish_step, lambda: s.do_step(2e-3, 1e-3), lambda: s.reader(["x"])()):
+            with pytest.raises(SlaveDied):
+                again()
+    finally:
+        s.terminate()
+    assert s.worker_pid is None

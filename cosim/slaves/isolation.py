@@ -321,6 +321,8 @@ class IsolatedSlave(Slave):
         The replies are answered in order: the first error among them is raised,
         after every reply was read.
         """
+        if self._dead is not None:  # its pipes are closed: nothing more will come
+            raise self._dead
         replies = []
         while self._outstanding:
             self._doing = self._outstanding[0][0]
@@ -364,6 +366,7 @@ class IsolatedSlave(Slave):
         how = f"killed by {signal_name(-code)}" if code < 0 else f"exit status {code}"
         at = f" at t={self._t:.9g} s" if self._t == self._t else ""
         self._close()
+        self._outstanding.clear()  # no reply of a dead worker will ever be read
         self._dead = SlaveDied(f"slave {self.name!r}: its worker process died while {self._doing}{at} ({how})",
                                slave=self.name, time=self._t, exitcode=code)
         raise self._dead
@@ -464,7 +467,7 @@ class IsolatedSlave(Slave):
         Nothing to do when no request is outstanding. A worker that died while
         stepping raises :class:`SlaveDied` naming the slave and the step's time.
         """
-        if self._outstanding:
+        if self._outstanding or self._dead is not None:
             self._wait()
 
     def do_step(self, t: float, h: float) -> None:
