@@ -9,7 +9,7 @@ from components.errors import ComponentError, CosimError, ParameterError, PortEr
 __all__ = [
     "CosimError", "ComponentError", "ParameterError", "PortError", "StepError",
     "ConfigurationError", "FMUError", "SlaveStepError", "NonFiniteError", "Interrupted",
-    "TerminationRequested", "ExecutionClosed", "OutputError", "ArgumentTypeError", "one_line",
+    "TerminationRequested", "ExecutionClosed", "OutputError", "ArgumentTypeError", "ObserverError", "one_line",
 ]
 
 
@@ -69,6 +69,10 @@ class ExecutionClosed(CosimError, RuntimeError):
 
 class OutputError(CosimError, OSError):
     """An output file (CSV, recording) cannot be written: names the file and what was saved."""
+
+
+class ObserverError(CosimError, RuntimeError):
+    """An observer failed (not a file it writes: that is an :class:`OutputError`): names it, the call and the time."""
 
 
 class ArgumentTypeError(CosimError, TypeError):

@@ -197,3 +197,44 @@ def test_example_master_script_runs_and_prints_its_numbers():
     steps, jac, gs = (np.array(c) for c in zip(*rows))
     assert np.all(gs < jac)
     np.testing.assert_allclose(jac[:-1] / jac[1:], 2.0, rtol=0.05)  # first order
+
+
+def test_a_stop_time_beyond_double_range_is_a_one_line_configuration_error():
+    from cosim.errors import ConfigurationError
+
+    s = System(stop_time=10**400, macro_step=1e-3)
+    s.add("a", model="CoupledMass")
+    with pytest.raises(ConfigurationError, match="start and stop time must be finite numbers"):
+        s.build("inprocess")
+
+
+@pytest.mark.parametrize("where", ["start", "record", "finish"])
+def test_a_failing_observer_is_named_and_the_rows_before_are_kept(tmp_path, where):
+    """An observer's own bug (not a file it writes) ends the run as an ObserverError naming it and the
+    time; the table and the CSV keep every row recorded before."""
+    from cosim.errors import ObserverError
+    from cosim.observers.base import CSVWriter, Observer
+
+    class Broken(Observer):
+        def start(self, run):
+            if where == "start":
+                raise KeyError("no such column")
+
+        def record(self, n, t, row, text=()):
+            if where == "record" and n == 5:
+                raise ValueError("bad row")
+
+        def finish(self, run, error):
+            if where == "finish":
+                raise ZeroDivisionError("division by zero")
+
+    s = System(stop_time=0.01, macro_step=1e-3)
+    s.add("a", model="CoupledMass", parameters={"x0": 0.1})
+    csv = CSVWriter(tmp_path / "a.csv", flush_every=1)
+    with s.build("inprocess", observers=[csv, Broken()]) as ex:
+        r = ex.run(raise_errors=False)
+    assert isinstance(r.error, ObserverError) and "observer Broken failed" in str(r.error)
+    rows = {"start": 0, "record": 6, "finish": 11}[where]
+    assert len(r.time) == rows and (tmp_path / "a.csv").read_text().count("\n") == 1 + rows
+    if where == "record":
+        assert "recording t=0.005 s: ValueError: bad row" in str(r.error)

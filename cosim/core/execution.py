@@ -40,7 +40,7 @@ from cosim.core.recorder import Recorder
 from cosim.core.result import RunResult
 from cosim.core.signals import deferred, signal_name
 from cosim.core.timegrid import DEFAULT_MAX_STEPS, TimeGrid, seconds, step_count
-from cosim.errors import ConfigurationError, ExecutionClosed, Interrupted, TerminationRequested
+from cosim.errors import ConfigurationError, ExecutionClosed, Interrupted, ObserverError, TerminationRequested, one_line
 from cosim.observers.base import Observer, Table
 from cosim.slaves.base import Slave
 
@@ -342,7 +342,7 @@ class Execution:
                 sig.check()  # a signal during start-up: stop before any file is opened
                 description = self.description()
                 for ob in observers:
-                    ob.start(description)
+                    _observe(ob, "start", self.grid.time_of(self.n), ob.start, description)
                     started.append(ob)
                 self._record(observers, self.n)
                 check, record, macro = sig.check, self._record, self._macro
@@ -386,7 +386,7 @@ class Execution:
             finally:
                 for ob in started:
                     try:
-                        ob.finish(description, error)
+                        _observe(ob, "finish", self.grid.time_of(self.n), ob.finish, description, error)
                     except Exception as exc:  # an observer failing must not hide the run's error
                         if error is None:
                             error = exc
@@ -400,7 +400,13 @@ class Execution:
         text = rec.read_text()
         rec.check_finite(row, t)
         for ob in observers:
-            ob.record(n, t, row, text)
+            try:
+                ob.record(n, t, row, text)
+            except CosimError:
+                raise
+            except Exception as exc:
+                raise ObserverError(f"observer {type(ob).__name__} failed recording t={t:.9g} s: "
+                                    f"{one_line(exc, with_type=True)}") from exc
 
     # ------------------------------------------------------------ state
     def save_state(self) -> dict[str, Any]:
@@ -455,3 +461,13 @@ class Execution:
     def __exit__(self, *exc: Any) -> None:
         self.terminate()
 
+
+def _observe(ob: Observer, call: str, t: float, fn: Callable[..., None], *args: Any) -> None:
+    """``fn(*args)`` (an observer's ``start`` or ``finish``), an unexpected failure as an ObserverError naming it."""
+    try:
+        fn(*args)
+    except CosimError:
+        raise
+    except Exception as exc:
+        raise ObserverError(f"observer {type(ob).__name__} failed in {call} at t={t:.9g} s: "
+                            f"{one_line(exc, with_type=True)}") from exc

@@ -33,7 +33,10 @@ def seconds(x: Any) -> float | None:
         return None
     if isinstance(x, np.floating) and np.finfo(type(x)).bits < 64:
         return float(str(x))
-    return float(x)
+    try:
+        return float(x)
+    except OverflowError:  # an integer beyond double range (10**400): as far as an infinity
+        return math.inf if x > 0 else -math.inf  # type: ignore[operator]  # an integer here
 
 
 def step_count(start_time: float, stop_time: float, macro_step: float,
