@@ -175,7 +175,7 @@ class IQNILS(Acceleration):
         filter, which keeps at most the dimension of ``x``).
     """
 
-    def __init__(self, reuse: int = 8, filter_eps: float = 1e-2, initial_omega: float = 0.5,
+    def __init__(self, reuse: int = 8, filter_eps: float = 1e-6, initial_omega: float = 0.5,
                  max_columns: int | None = None) -> None:
         super().__init__()
         if isinstance(reuse, bool) or not isinstance(reuse, (int, np.integer)) or reuse < 0:
@@ -304,7 +304,7 @@ ACCELERATIONS = ("none", "constant", "aitken", "iqn-ils")
 
 
 def make_acceleration(name: str, *, initial_omega: float = 0.5, reuse: int = 8,
-                      filter_eps: float = 1e-2) -> Acceleration:
+                      filter_eps: float = 1e-6) -> Acceleration:
     """A new acceleration object of kind ``name`` (:data:`ACCELERATIONS`).
 
     ``"none"``: plain fixed point (``x_new = x~``); ``"constant"``:
