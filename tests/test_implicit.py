@@ -176,6 +176,24 @@ def test_linear_waveform_is_second_order_with_the_step_mean_output_held():
     assert _order(lagged) < 1.3 and lagged[-1] > 10 * held[-1]
 
 
+def test_a_multi_rate_member_steps_only_when_due():
+    """The mode stepping every 2 base steps: it steps in the iterations of the windows where it is
+    due only; in the others its torque is the published (held) value and the window converges in
+    one iteration, so the hub's steps exceed the mode's by the number of those windows."""
+    s = System(stop_time=2.0, macro_step=0.05)
+    s.add("hub", component=Hub(J_eff=J_EFF, w0=W0))
+    s.add("mode", component=Mode(omega=OMEGA, delta=DELTA, eta0=ETA0, eta_dot0=ETA_DOT0), step_multiple=2)
+    s.connect("hub.w_dot", "mode.w_dot")
+    s.connect("mode.D", "hub.D")
+    s.algorithm = Implicit()
+    with s.build("inprocess") as ex:
+        r = ex.run()
+    st = r.stats
+    assert st["macro_steps"] == 40 and st["not_converged"] == 0
+    assert r.calls["hub"] == st["iterations"] and r.calls["hub"] - r.calls["mode"] == 20
+    assert r.calls["mode"] > 20  # the due windows iterate
+
+
 # --------------------------------------------------------------------------- equal to the monolithic step
 def _oscillator(algorithm, stop: float = 2.0, h: float = 0.05, master: str = "inprocess"):
     s = System.from_toml(OSCILLATOR)

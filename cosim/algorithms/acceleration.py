@@ -167,7 +167,10 @@ class IQNILS(Acceleration):
     filter_eps : float
         A column is dropped when its part orthogonal to the newer columns is
         below ``filter_eps`` times its length (QR2 filter; 0 keeps every
-        column that is not exactly dependent).
+        column that is not exactly dependent). The default 1e-2 is the
+        robust choice: on the free spacecraft, 1e-6 kept nearly dependent
+        columns of past windows that sent the iteration astray where a
+        reaction wheel reached its momentum capacity (a kink in the map).
     initial_omega : float
         In (0, 1]: the relaxation used when there is no column.
     max_columns : int, optional
@@ -175,7 +178,7 @@ class IQNILS(Acceleration):
         filter, which keeps at most the dimension of ``x``).
     """
 
-    def __init__(self, reuse: int = 8, filter_eps: float = 1e-6, initial_omega: float = 0.5,
+    def __init__(self, reuse: int = 8, filter_eps: float = 1e-2, initial_omega: float = 0.5,
                  max_columns: int | None = None) -> None:
         super().__init__()
         if isinstance(reuse, bool) or not isinstance(reuse, (int, np.integer)) or reuse < 0:
@@ -304,7 +307,7 @@ ACCELERATIONS = ("none", "constant", "aitken", "iqn-ils")
 
 
 def make_acceleration(name: str, *, initial_omega: float = 0.5, reuse: int = 8,
-                      filter_eps: float = 1e-6) -> Acceleration:
+                      filter_eps: float = 1e-2) -> Acceleration:
     """A new acceleration object of kind ``name`` (:data:`ACCELERATIONS`).
 
     ``"none"``: plain fixed point (``x_new = x~``); ``"constant"``:

@@ -231,7 +231,7 @@ class Implicit(Algorithm):
     def __init__(self, order: Sequence[str] | None = None, coupling_tolerance: float = 1e-10,
                  max_iterations: int = 50, acceleration: str = "iqn-ils", reuse: int = 8,
                  on_nonconvergence: str = "error", waveform: str = "constant", initial_omega: float = 0.5,
-                 filter_eps: float = 1e-6, scale_floor: float = 1e-3, initial_guess: str = "linear",
+                 filter_eps: float = 1e-2, scale_floor: float = 1e-3, initial_guess: str = "linear",
                  scheme: str = "parallel", hold: Sequence[str] = ()) -> None:
         super().__init__(order)
         problems = [p for p in (
