@@ -352,6 +352,17 @@ class Component:
     default_experiment: ClassVar[tuple[float, float, float]] = (0.0, 1.0, 1e-2)
     #: Structural parameters with their defaults (they fix port shapes).
     structural_defaults: ClassVar[Mapping[str, Any]] = {}
+    #: True when :meth:`on_step` uses the time derivatives of its Real inputs
+    #: (:meth:`set_input_derivative`, :meth:`input_derivative`): over a step from ``t`` it then
+    #: integrates the inputs ``u(s) = u + u' (s - t) + u'' (s - t)^2 / 2 ...`` instead of holding
+    #: ``u`` (FMI 2.0 ``canInterpolateInputs``).
+    interpolates_inputs: ClassVar[bool] = False
+    #: The highest input derivative order :meth:`on_step` uses (with :attr:`interpolates_inputs`).
+    input_derivative_order: ClassVar[int] = 1
+    #: Outputs that hold their value over a step by construction (the command of a sampled-data
+    #: law, a mean over the step, a value a neighbour consumes with its mean rate): FMI
+    #: variability ``discrete``, never extrapolated by a master.
+    held_outputs: ClassVar[frozenset[str]] = frozenset()
 
     @classmethod
     def split_structural(cls, params: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -419,6 +430,8 @@ class Component:
                 )
         self._values: dict[str, Any] = {}
         self.values = self._values  # the public name of the same dict (rebound together)
+        #: (input, order) -> its time derivative for the next step (see set_input_derivative)
+        self._input_derivatives: dict[tuple[str, int], Any] = {}
         self.state: dict[str, Any] = {}
         self.initialized = False
         problems = []
@@ -462,7 +475,8 @@ class Component:
         """Compute derived data from parameters, set state and initial outputs."""
 
     def on_step(self, t: float, h: float) -> None:
-        """Advance internal state from ``t`` to ``t + h`` with inputs held."""
+        """Advance internal state from ``t`` to ``t + h`` with inputs held (or, for a component that
+        :attr:`interpolates_inputs`, following their derivatives: :meth:`input_derivative`)."""
         raise NotImplementedError
 
     def on_parameter(self, name: str, value: Any) -> None:
@@ -555,12 +569,95 @@ class Component:
             self.on_parameter(name, v)
         else:
             self._values[name] = v
+            if self._input_derivatives:
+                self.clear_input_derivatives([name])
 
     def _check_parameter(self, p: Port, v: Any) -> None:
         if p.check is not None and not p.check.ok(v):
             raise ParameterError(
                 f"{self.instance_name}.{p.name} = {_short(v)}: expected {p.check.describe()}"
             )
+
+    # ---------------------------------------------------------------- input derivatives
+    # FMI 2.0 fmi2SetRealInputDerivatives: the master gives, with an input's value at the start
+    # of a step, its time derivatives there; a component that interpolates its inputs integrates
+    # the polynomial they define over the step. They hold for the next step only (step() clears
+    # them) and setting the input again (set, or the in-process slave's writers) clears them.
+    def set_input_derivative(self, name: str, order: int, value: Any, index: Any = None) -> None:
+        """Set the ``order``-th time derivative of Real input ``name`` at the start of the next step.
+
+        Parameters
+        ----------
+        name : str
+            A Real input port.
+        order : int
+            ``1 <= order <=`` :attr:`input_derivative_order`.
+        value : float or array
+            The derivative (units of the port per second^order): the whole port, or the
+            elements ``index`` of a vector port.
+        index : int, slice or array of int, optional
+            Elements of a vector port (0-based); None: the whole port.
+
+        Raises
+        ------
+        PortError
+            The component takes no input derivatives, ``name`` is not a Real input, the order
+            is out of range or the value does not fit the port.
+        """
+        p = self.port(name)
+        if not self.interpolates_inputs:
+            raise PortError(f"{self.instance_name}: takes no input derivatives (interpolates_inputs is False)")
+        if p.causality != "input" or p.type != "Real":
+            raise PortError(f"{self.instance_name}.{name}: input derivatives are for Real inputs ({name} is "
+                            f"{'an' if p.causality[0] in 'aeiou' else 'a'} {p.causality} of type {p.type})")
+        if isinstance(order, bool) or not isinstance(order, (int, np.integer)) \
+                or not 1 <= order <= self.input_derivative_order:
+            raise PortError(f"{self.instance_name}.{name}: derivative order {order!r} is out of range; expected "
+                            f"1 .. {self.input_derivative_order}")
+        key = (name, int(order))
+        if p.size is None:
+            try:
+                self._input_derivatives[key] = float(np.asarray(value, dtype=float).reshape(()))
+            except (TypeError, ValueError):
+                raise PortError(f"{self.instance_name}.{name}: derivative must be one number, got "
+                                f"{_short(value)}") from None
+            return
+        if index is None:
+            self._input_derivatives[key] = p.coerce(value, self.instance_name).astype(float)
+            return
+        d = self._input_derivatives.get(key)
+        if d is None:
+            d = self._input_derivatives[key] = np.zeros(p.size)
+        try:
+            d[index] = value
+        except (IndexError, ValueError, TypeError):
+            raise PortError(f"{self.instance_name}.{name}: derivative elements {index!r} do not fit the port "
+                            f"of {p.size} elements") from None
+
+    def input_derivative(self, name: str, order: int = 1) -> Any:
+        """The ``order``-th time derivative of input ``name`` at the start of the step (0 when not set).
+
+        A new float (scalar port) or a new array (vector port): for :meth:`on_step`.
+        """
+        d = self._input_derivatives.get((name, order))
+        if d is None:
+            p = self.port(name)
+            return 0.0 if p.size is None else np.zeros(p.size)
+        return d.copy() if isinstance(d, np.ndarray) else d
+
+    @property
+    def has_input_derivatives(self) -> bool:
+        """Whether any input derivative is set for the next step."""
+        return bool(self._input_derivatives)
+
+    def clear_input_derivatives(self, names: Iterable[str] | None = None) -> None:
+        """Forget the input derivatives (of the inputs ``names`` only, when given)."""
+        if names is None:
+            self._input_derivatives.clear()
+            return
+        drop = set(names)
+        for key in [k for k in self._input_derivatives if k[0] in drop]:
+            del self._input_derivatives[key]
 
     # ---------------------------------------------------------------- scalar (FMI) view
     def scalar_variables(self) -> list[tuple[str, Port, int | None]]:
@@ -581,12 +678,18 @@ class Component:
         self.initialized = True
 
     def step(self, t: float, h: float) -> None:
-        """Advance from ``t`` to ``t + h`` with inputs held (zero-order hold)."""
+        """Advance from ``t`` to ``t + h`` with inputs held (zero-order hold), or following the input
+        derivatives set for this step (a component that :attr:`interpolates_inputs`); the
+        derivatives are forgotten afterwards, whatever happens."""
         if not self.initialized:
             raise ComponentError(f"{self.instance_name}: step() before initialize()")
         if not (h > 0.0) or not math.isfinite(h):
             raise ComponentError(f"{self.instance_name}: step size must be > 0, got {h!r}")
-        self.on_step(float(t), float(h))
+        try:
+            self.on_step(float(t), float(h))
+        finally:
+            if self._input_derivatives:
+                self._input_derivatives.clear()
         self.t = float(t) + float(h)
 
     def get_state(self) -> dict[str, Any]:
@@ -599,7 +702,9 @@ class Component:
         })
 
     def set_state(self, snapshot: Mapping[str, Any]) -> None:
-        """Restore a snapshot taken with :meth:`get_state`."""
+        """Restore a snapshot taken with :meth:`get_state` (input derivatives, which are not part of
+        the state, are forgotten: set them again for the next step)."""
+        self._input_derivatives.clear()
         snap = copy.deepcopy(dict(snapshot))
         self._values = self.values = snap["values"]
         self.state = snap["state"]

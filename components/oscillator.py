@@ -8,6 +8,13 @@ Each mass obeys ``m x'' + c x' + (k + kc) x = kc u`` with ``u`` the
 neighbour's position held over the step; the step is the exact solution of
 that affine ODE (augmented matrix exponential), so all co-simulation error is
 coupling error.
+
+Input derivatives (:attr:`CoupledMass.interpolates_inputs`, up to order 2): with
+``u(s) = u + u' s + u'' s^2 / 2`` over the step the augmented state
+``[x, v, u, u', u'']`` with ``u' = u'``, ``(u')' = u''``, ``(u'')' = 0`` is
+integrated by the exponential of its matrix (Van Loan's block form), exact for
+inputs polynomial of degree 2 in time; ``F_coupling`` at the end of the step uses
+``u(h)``.
 """
 
 from __future__ import annotations
@@ -33,6 +40,8 @@ class CoupledMass(Component):
     model_name = "CoupledMass"
     model_description = "Mass-spring-damper coupled to a neighbour by a spring (exact step, inputs held)"
     default_experiment = (0.0, 10.0, 1e-3)
+    interpolates_inputs = True
+    input_derivative_order = 2
 
     def declare_ports(self):
         pos = Range(0.0, None, lo_open=True)
@@ -60,7 +69,19 @@ class CoupledMass(Component):
         a = np.array([[0.0, 1.0, 0.0], [-(k + kc) / m, -c / m, kc / m], [0.0, 0.0, 0.0]])
         return expm(a * h)
 
+    def _transition_poly(self, h: float) -> np.ndarray:
+        # augmented state [x, v, u, u', u'']: the input a polynomial of degree 2 over the step
+        m, k, c, kc = self["m"], self["k"], self["c"], self["kc"]
+        a = np.zeros((5, 5))
+        a[0, 1] = 1.0
+        a[1, :3] = [-(k + kc) / m, -c / m, kc / m]
+        a[2, 3] = a[3, 4] = 1.0
+        return expm(a * h)[:2]
+
     def on_step(self, t: float, h: float) -> None:
+        if self.has_input_derivatives:
+            self._step_poly(h)
+            return
         if not same_step(h, self.state["h"]):  # t(n+1) - t(n) jitters in its last digits
             self.state["Phi"] = self._transition(h)
             self.state["h"] = h
@@ -68,11 +89,22 @@ class CoupledMass(Component):
         self.state["y"] = y[:2]
         self._outputs()
 
-    def _outputs(self) -> None:
+    def _step_poly(self, h: float) -> None:
+        # not cached in the state (get_state stays what it was): a step with input derivatives
+        # is the exception, the held step the rule
+        cache = getattr(self, "_poly", None)
+        if cache is None or not same_step(h, cache[0]) or cache[1] != (self["m"], self["k"], self["c"], self["kc"]):
+            cache = self._poly = (h, (self["m"], self["k"], self["c"], self["kc"]), self._transition_poly(h))
+        u, du, d2u = self["x_other"], self.input_derivative("x_other", 1), self.input_derivative("x_other", 2)
+        self.state["y"] = cache[2] @ np.array([*self.state["y"], u, du, d2u])
+        self._outputs(u + h * du + 0.5 * h * h * d2u)
+
+    def _outputs(self, u: float | None = None) -> None:
+        # u: the input at the time reached (the held input when not given)
         x, v = self.state["y"]
         self["x"] = x
         self["v"] = v
-        self["F_coupling"] = self["kc"] * (self["x_other"] - x)
+        self["F_coupling"] = self["kc"] * ((self["x_other"] if u is None else u) - x)
 
 
 def two_mass_exact(t: np.ndarray, m1: float, k1: float, c1: float, m2: float, k2: float,

@@ -252,7 +252,7 @@ def test_one_algorithm_object_runs_two_different_systems():
             results.append(ex.run())
     assert results[1].columns[0] == "a.x" and results[1].values.shape[0] == 11
     np.testing.assert_array_equal(results[0].values, results[2].values)
-    assert alg.order is None and vars(alg) == {"order": None, "parallel": False}
+    assert alg.order is None and vars(alg) == vars(Jacobi())  # its settings, nothing of a run
 
 
 def test_algorithm_object_shared_by_two_builds(order):

@@ -7,7 +7,9 @@ from typing import Sequence
 from components.errors import CosimError
 
 from cosim.algorithms.base import Algorithm, MacroStep
+from cosim.algorithms.extrapolation import EXTRAPOLATIONS, InputExtrapolation, extrapolation_problems
 from cosim.core.plan import PlannedSlave, StepPlan
+from cosim.errors import ConfigurationError
 
 __all__ = ["Jacobi"]
 
@@ -29,13 +31,39 @@ class Jacobi(Algorithm):
         one step is raised once every begun step has answered (the first in
         stepping order); a worker's termination request likewise, so the other
         workers of that macro step have stepped.
+    extrapolation : {'constant', 'linear', 'quadratic'}
+        How a slave's coupled inputs behave over its step
+        (:mod:`cosim.algorithms.extrapolation`): ``'constant'`` (default) holds the
+        values at ``t_n`` (zero-order hold, first order); ``'linear'`` and
+        ``'quadratic'`` extrapolate the polynomial through the last 2 or 3
+        published values: as value and derivatives at ``t_n`` for a slave that
+        can interpolate its inputs, else as the polynomial's mean over the step.
+    input_derivatives : bool
+        With extrapolation, give the value and derivatives to slaves that can
+        interpolate their inputs (default); ``False`` gives every slave the held
+        mean (what a slave without input derivatives gets).
+    hold : sequence of str, optional
+        ``component.port`` names (inputs or outputs) whose links are never
+        extrapolated (besides discrete and non-Real ones).
     """
 
     name = "jacobi"
 
-    def __init__(self, order: Sequence[str] | None = None, parallel: bool = False) -> None:
+    def __init__(self, order: Sequence[str] | None = None, parallel: bool = False,
+                 extrapolation: str = "constant", input_derivatives: bool = True,
+                 hold: Sequence[str] | None = None) -> None:
         super().__init__(order)
+        problems = extrapolation_problems(extrapolation, input_derivatives, hold)
+        if problems:
+            raise ConfigurationError(problems, what=self.name)
         self.parallel = bool(parallel)
+        self.extrapolation = extrapolation
+        self.input_derivatives = bool(input_derivatives)
+        self.hold = list(hold) if hold else []
+
+    def problems(self, names: Sequence[str]) -> list[str]:
+        """Order problems, and ``hold`` names of members that are not in the system."""
+        return super().problems(names) + _hold_problems(self.hold, names)
 
     def default_order(self, names, links) -> list[str]:
         """Declaration order (the values do not depend on it)."""
@@ -46,8 +74,15 @@ class Jacobi(Algorithm):
         plan.transfer_all()
         slaves = list(plan.slaves)
         publish = plan.publish
-        moves = [(s.multiple, s.transfer) for s in slaves if s.transfer is not None]
         overlapping = [s for s in slaves if s.slave.overlaps_steps] if self.parallel else []
+        if self.extrapolation != "constant":
+            ext = InputExtrapolation(plan, EXTRAPOLATIONS[self.extrapolation], self.input_derivatives, self.hold)
+            _report(plan, self.extrapolation, ext)
+            if overlapping:
+                return _extrapolating(overlapping + [s for s in slaves if not s.slave.overlaps_steps], publish, ext,
+                                      True)
+            return _extrapolating(slaves, publish, ext, False)
+        moves = [(s.multiple, s.transfer) for s in slaves if s.transfer is not None]
         if overlapping:
             return _overlapped(overlapping + [s for s in slaves if not s.slave.overlaps_steps], moves, publish)
         steps = [(s.multiple, s.step) for s in slaves]
@@ -65,7 +100,61 @@ class Jacobi(Algorithm):
         return macro
 
     def __repr__(self) -> str:
-        return f"Jacobi(order={self.order!r}, parallel={self.parallel!r})"
+        extra = "" if self.extrapolation == "constant" else \
+            f", extrapolation={self.extrapolation!r}, input_derivatives={self.input_derivatives!r}, hold={self.hold!r}"
+        return f"Jacobi(order={self.order!r}, parallel={self.parallel!r}{extra})"
+
+
+def _hold_problems(hold: Sequence[str], names: Sequence[str]) -> list[str]:
+    """The ``hold`` entries whose member is not one of ``names``."""
+    return [f"hold: {h!r} names no member; members are: {', '.join(names)}" for h in hold
+            if h.partition(".")[0] not in names]
+
+
+def _report(plan: StepPlan, extrapolation: str, ext: InputExtrapolation) -> None:
+    """What the run's extrapolation does, in ``plan.stats`` (returned in the run's result)."""
+    plan.stats["extrapolation"] = extrapolation
+    plan.stats["input_derivatives_to"] = list(ext.interpolating)
+    plan.stats["held_links"] = list(ext.held_links)
+
+
+def _extrapolating(ranked: list[PlannedSlave], publish, ext: InputExtrapolation, overlap: bool) -> MacroStep:
+    """The Jacobi macro step with extrapolated inputs: every due slave's inputs set from the samples at or
+    before ``t_n`` first, then the steps (overlapped for slaves in workers with ``overlap``)."""
+    prepare, stepped, published = ext.prepare, ext.stepped, ext.published
+
+    def macro(n: int) -> int:
+        due = [s for s in ranked if s.multiple == 1 or n % s.multiple == 0]
+        for s in due:
+            prepare(s.name, n)
+        if overlap:
+            failed: list[tuple[int, CosimError]] = []
+            begun: list[tuple[int, PlannedSlave]] = []
+            for k, s in enumerate(due):
+                try:
+                    s.begin(n)
+                except CosimError as exc:
+                    failed.append((k, exc))
+                    break
+                if s.slave.overlaps_steps:
+                    begun.append((k, s))
+            for k, s in begun:
+                try:
+                    s.finish()
+                except CosimError as exc:
+                    failed.append((k, exc))
+            if failed:
+                raise min(failed, key=lambda f: f[0])[1]
+        else:
+            for s in due:
+                s.step(n)
+        for s in due:
+            if s.multiple == 1:
+                stepped(s.name, n)
+        publish(n + 1)
+        published(n + 1)
+        return n + 1
+    return macro
 
 
 def _overlapped(ranked: list[PlannedSlave], moves: list, publish) -> MacroStep:

@@ -4,6 +4,14 @@ Running a system with these is the reference master: no FMI boundary, the
 component's port values read and written in place (runs of consecutive elements
 as slices, whole ports assigned without a view), and between two in-process
 components Real values moved port to port (:meth:`InProcessSlave.direct_transfer`).
+
+Input derivatives: a component that :attr:`~components.base.Component.interpolates_inputs`
+makes a slave that :attr:`~InProcessSlave.can_interpolate_inputs`; its
+:meth:`~InProcessSlave.derivative_writer` stores them with
+:meth:`~components.base.Component.set_input_derivative`, and its writers (and the
+port-to-port moves into it) forget the derivatives of the inputs they set, as a new
+value set through FMI does. The component's :attr:`~components.base.Component.held_outputs`
+are reported with variability ``discrete`` (what an FMU of it declares).
 """
 
 from __future__ import annotations
@@ -43,13 +51,20 @@ class InProcessSlave(Slave):
         component.instance_name = name
         self.model_name = component.model_name
         self.variables = {}
+        held = component.held_outputs
         for sname, port, idx in component.scalar_variables():
             start = None
             if port.causality != "output":
                 sv = port.start_value()
                 start = sv if idx is None else sv[idx]
             self.variables[sname] = VarInfo(sname, port.causality, port.type, port.unit, start,
-                                            port.description)
+                                            port.description,
+                                            variability="discrete" if port.name in held else None)
+        #: the component takes input derivatives (:meth:`derivative_writer`)
+        self.can_interpolate_inputs = bool(component.interpolates_inputs)
+        #: the highest input derivative order the component uses (0: none)
+        self.max_input_derivative_order = int(component.input_derivative_order) if self.can_interpolate_inputs \
+            else 0
         self.ports = {p.name: PortInfo(p.name, p.causality, p.type, p.unit, p.scalar_names())
                       for p in component.ports.values()}
         self._t0 = 0.0
@@ -178,6 +193,11 @@ class InProcessSlave(Slave):
         """
         if not isinstance(target, InProcessSlave) or len(scalars) != len(target_scalars) or not scalars:
             return None
+        move = self._direct_transfer(scalars, target, target_scalars)
+        return None if move is None else target._forgetting(move, target_scalars)
+
+    def _direct_transfer(self, scalars: Sequence[str], target: "InProcessSlave",
+                         target_scalars: Sequence[str]) -> Callable[[], None] | None:
         src, dst = self._segments(scalars), target._segments(target_scalars)
         if len(src) != len(dst):
             return None
@@ -216,7 +236,59 @@ class InProcessSlave(Slave):
                     tv[q][d] = sv[p][s]
         return move
 
+    def _forgetting(self, write: Callable, scalars: Sequence[str]) -> Callable:
+        """``write`` followed by forgetting the input derivatives of the ports of ``scalars``
+        (``write`` itself when the component takes none)."""
+        if not self.can_interpolate_inputs:
+            return write
+        comp = self.component
+        ports = list(dict.fromkeys(p for p, _ in self._locate(scalars)))
+
+        def write_and_forget(*a: Any) -> None:
+            write(*a)
+            if comp._input_derivatives:
+                comp.clear_input_derivatives(ports)
+        return write_and_forget
+
+    def derivative_writer(self, scalars: Sequence[str], order: int) -> Callable[[np.ndarray], None]:
+        """A function setting the ``order``-th time derivative of Real inputs ``scalars`` for the next
+        step (:meth:`components.base.Component.set_input_derivative`).
+
+        Raises
+        ------
+        PortError
+            The component takes no input derivatives, a scalar is not a Real input, or the
+            order is above the component's :attr:`~components.base.Component.input_derivative_order`.
+        """
+        comp = self.component
+        if not self.can_interpolate_inputs:
+            raise PortError(f"slave {self.name!r}: its inputs take no time derivatives "
+                            f"({type(comp).__name__} does not interpolate its inputs)")
+        segs = [(p, sl, _as_slice(idx)) for p, sl, idx in self._segments(scalars)]
+        for p, _, _ in segs:
+            port = comp.ports.get(p)
+            if port is None or port.causality != "input" or port.type != "Real":
+                raise PortError(f"slave {self.name!r}: {p} is not a Real input; input derivatives are for "
+                                "Real inputs")
+        if isinstance(order, bool) or not isinstance(order, (int, np.integer)) \
+                or not 1 <= order <= self.max_input_derivative_order:
+            raise PortError(f"slave {self.name!r}: input derivative order {order!r} is out of range; expected "
+                            f"1 .. {self.max_input_derivative_order}")
+        plan = [(p, sl.start if dst is None else sl, dst) for p, sl, dst in segs]
+        k = int(order)
+
+        def write(a: np.ndarray) -> None:
+            for p, sl, dst in plan:
+                if dst is None:
+                    comp.set_input_derivative(p, k, float(a[sl]))
+                else:
+                    comp.set_input_derivative(p, k, a[sl], index=dst)
+        return write
+
     def writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
+        return self._forgetting(self._writer(scalars), scalars)
+
+    def _writer(self, scalars: Sequence[str]) -> Callable[[np.ndarray], None]:
         segs = [(p, sl, _as_slice(idx)) for p, sl, idx in self._segments(scalars)]
         comp = self.component
         ports = comp.ports
