@@ -35,6 +35,16 @@ are outputs only, in the 3-2-1 sequence of :mod:`components.kinematics`.
 Step: classical RK4 over ``ceil(h / max_substep)`` equal sub-steps with the
 inputs ``Tc``, ``D``, ``eta_dot`` held (zero-order hold).
 
+Inputs linear in time (input derivatives, :attr:`Attitude.interpolates_inputs`): when
+the master gives the inputs' first time derivatives at the start of the step, the
+RK4 stages see ``Tc(s) = Tc + Tc' s``, ``D(s)``, ``eta_dot(s)`` and ``T_ext(s)`` likewise
+at their own times ``s`` (:func:`linear_acceleration`, the time-dependent form of the
+one RK4), so the step keeps RK4's order for inputs linear in time instead of the
+``O(h^2)`` local error of holding them; ``theta_res``, ``eta_dot`` and the torques in the
+outputs ``w_dot``, ``H``, ``euler``, ``q`` at the end of the step are the inputs there,
+``u + u' h``. ``h_w`` and ``h_w_dot`` carry their own profile over the step (below) and
+their derivatives are not used.
+
 Outputs and inputs: like every component, the outputs are computed in
 ``initialize`` and at the end of ``step`` only, never when an input is set, so
 the FMU has no direct feedthrough (``dependencies=""``). ``w_dot`` is the
@@ -77,6 +87,7 @@ __all__ = [
     "rk4_attitude_step",
     "rk4_attitude_step_tv",
     "held_acceleration",
+    "linear_acceleration",
     "DEFAULT_SUN_INERTIAL",
     "TRUSS_DEFAULTS",
 ]
@@ -358,6 +369,46 @@ def held_acceleration(Tc: Any, D: Any, eta_dot: Any, J: Any, delta: Any,
     return wdot
 
 
+def linear_acceleration(Tc: Any, dTc: Any, D: Any, dD: Any, eta_dot: Any, deta_dot: Any, J: Any, delta: Any,
+                        J_eff_inv: Any) -> Callable[[float, Sequence[float]], tuple[float, float, float]]:
+    """The right-hand side ``(s, w) -> w'`` of eq. (24) with inputs linear in time, in plain floats.
+
+    Parameters
+    ----------
+    Tc, dTc, D, dD : array (3,)
+        Control and flexible torques (N m) at the start of the step and their rates (N m/s).
+    eta_dot, deta_dot : array (n_modes,)
+        Modal rates at the start of the step and their rates.
+    J, delta, J_eff_inv : arrays (3, 3), (n_modes, 3), (3, 3)
+        As :func:`held_acceleration`.
+
+    Returns
+    -------
+    callable
+        ``f(s, w)``, ``s`` the time since the start of the step:
+        ``(J - delta^T delta)^-1 (Tc(s) + D(s) - w x (J w + delta^T eta'(s)))`` with
+        ``u(s) = u + u' s``; what :func:`rk4_attitude_step_tv` integrates.
+    """
+    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = _rows(J)
+    (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = _rows(J_eff_inv)
+    c0, c1, c2 = _modal_momentum(delta, eta_dot)
+    e0, e1, e2 = _modal_momentum(delta, deta_dot)
+    a0, a1, a2 = (x + y for x, y in zip(_floats(Tc), _floats(D)))
+    b0, b1, b2 = (x + y for x, y in zip(_floats(dTc), _floats(dD)))
+
+    def wdot(s: float, w: Sequence[float]) -> tuple[float, float, float]:
+        w0, w1, w2 = w
+        h0 = j00 * w0 + j01 * w1 + j02 * w2 + c0 + s * e0   # h = J w + delta^T eta'(s)
+        h1 = j10 * w0 + j11 * w1 + j12 * w2 + c1 + s * e1
+        h2 = j20 * w0 + j21 * w1 + j22 * w2 + c2 + s * e2
+        r0 = a0 + s * b0 - (w1 * h2 - w2 * h1)             # Tc(s) + D(s) - w x h
+        r1 = a1 + s * b1 - (w2 * h0 - w0 * h2)
+        r2 = a2 + s * b2 - (w0 * h1 - w1 * h0)
+        return (i00 * r0 + i01 * r1 + i02 * r2, i10 * r0 + i11 * r1 + i12 * r2,
+                i20 * r0 + i21 * r1 + i22 * r2)
+    return wdot
+
+
 def angular_acceleration(w: np.ndarray, Tc: np.ndarray, D: np.ndarray, eta_dot: np.ndarray,
                          J: np.ndarray, delta: np.ndarray, J_eff_inv: np.ndarray) -> np.ndarray:
     """Body angular acceleration from eq. (24) (rad/s^2).
@@ -503,6 +554,11 @@ class Attitude(Component):
                          "antenna (effective-inertia form of eq. 24, Liu et al. 2022), quaternion state")
     default_experiment = (0.0, 10.0, 1e-3)
     structural_defaults = {"n_modes": 3, "n_bays": TRUSS.n_bays}
+    #: the RK4 stages see linear inputs (the module docstring)
+    interpolates_inputs = True
+    input_derivative_order = 1
+    #: the inputs whose derivatives the step uses (h_w, h_w_dot carry their own profile)
+    _LINEAR_INPUTS = ("Tc", "D", "eta_dot", "theta_res", "T_ext")
 
     def declare_ports(self):
         cfg = HUB
@@ -593,6 +649,9 @@ class Attitude(Component):
         self._outputs()
 
     def on_step(self, t: float, h: float) -> None:
+        if self.has_input_derivatives:
+            self._step_linear_inputs(t, h)
+            return
         st = self.state
         Tc = self["Tc"]
         D = self["D"]
@@ -608,6 +667,44 @@ class Attitude(Component):
             raise StepError(f"{self.instance_name}: non-finite attitude state at t = {t + h:.9g} s")
         st["q"], st["w"] = q, w
         self._outputs(wdot)
+
+    def _step_linear_inputs(self, t: float, h: float) -> None:
+        # the RK4 of on_step in its time-dependent form, the inputs u(s) = u + u' s at the stage times
+        st = self.state
+        J, delta, Jinv = self._coefficients()
+        d = {k: self.input_derivative(k) for k in self._LINEAR_INPUTS}
+        ed = self._gyro_eta_dot()
+        ded = d["eta_dot"] if self["torque_model"] != "paper_as_written" else np.zeros_like(d["eta_dot"])
+        n_sub = max(1, math.ceil(h / self["max_substep"] - 1e-9))
+        if self._environment():
+            # components/attitude_ext.py, as _step_environment, with the torques and eta' linear
+            torque = np.asarray(self["Tc"], dtype=float) + self["D"] + self["T_ext"]
+            dtorque = d["Tc"] + d["D"] + d["T_ext"]
+            edv, dedv = np.asarray(ed, dtype=float), np.asarray(ded, dtype=float)
+            hwd = np.asarray(self["h_w_dot"], dtype=float)
+            hw0 = np.asarray(self["h_w"], dtype=float) - h * hwd
+            Ja, da, Ia = st["J"], st["delta"], st["J_eff_inv"]
+            q, w = rk4_attitude_step_tv(st["q"], st["w"], h, n_sub,
+                                        lambda s, w_: angular_acceleration_ext(
+                                            np.asarray(w_, dtype=float), torque + s * dtorque, edv + s * dedv,
+                                            hw0 + s * hwd, Ja, da, Ia).tolist())
+        else:
+            q, w = rk4_attitude_step_tv(st["q"], st["w"], h, n_sub,
+                                        linear_acceleration(self["Tc"], d["Tc"], self["D"], d["D"], ed, ded,
+                                                            J, delta, Jinv))
+        if not math.isfinite(math.fsum(q.tolist()) + math.fsum(w.tolist())):
+            raise StepError(f"{self.instance_name}: non-finite attitude state at t = {t + h:.9g} s")
+        st["q"], st["w"] = q, w
+        # the outputs at the end of the step see the inputs there, u + u' h: put for the outputs,
+        # then the inputs the master set are put back
+        kept = {k: self.values[k] for k in self._LINEAR_INPUTS}
+        try:
+            for k in self._LINEAR_INPUTS:
+                self.put(k, np.asarray(kept[k], dtype=float) + h * d[k])
+            self._outputs()
+        finally:
+            for k, v in kept.items():
+                self.put(k, v)
 
     # ---------------------------------------------------------------- orbit scenario terms
     def _environment(self) -> bool:

@@ -21,6 +21,33 @@ whose matrix exponential (``scipy.linalg.expm``, cached per step size) is the
 zero-order-hold discrete state space. Any macro step is therefore stable and
 exact for held inputs; all co-simulation error is coupling error.
 
+Inputs linear in time (input derivatives, :attr:`StructureModal.interpolates_inputs`).
+When the master gives the inputs' first time derivatives at the start of the step
+(``T_mean' ``, ``T_y'``, ``T_z'``, ``w'``, ``w_dot'``; FMI ``fmi2SetRealInputDerivatives``),
+the inputs over the step are ``u(s) = u + u' s``, ``0 <= s <= h``, and the modal force
+of eq. (23) is a polynomial in ``s``:
+
+    f(s) = f0 + f1 s + f2 s^2,
+    f0 = Q_T (T - T_ref) + C (w w^T) - delta w_dot          (eq. 19-21, 23)
+    f1 = Q_T T'           + C (w w'^T + w' w^T) - delta w_dot'
+    f2 =                    C (w' w'^T)                     (the centrifugal term only)
+
+(``Q_T``: the modal thermal map of eq. 19-21, linear in the temperatures; ``C``: the
+centrifugal map of the quadratic term of eq. 23). With ``x = [eta_i, eta_i']`` of one
+mode, ``x' = A x + b f``, the exact solution is
+
+    x(h) = e^(A h) x(0) + Gamma_0 f0 + Gamma_1 f1 + 2 Gamma_2 f2,
+    Gamma_k = int_0^h e^(A (h - s)) b s^k / k! ds,
+
+the zero-order-hold terms plus the first-order-hold ones (``Gamma_1``: the integral
+of ``e^(A s) s``). All three come from one exponential (Van Loan's block form) of
+the chain ``[x, f, f', f''/2]`` with ``f``'s derivatives constant:
+``expm([[A, b, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0, 0, 0, 0]] h)``, rows of ``x``
+(:func:`discrete_modal_step_polynomial`). The step is then exact for inputs linear
+in time, the centrifugal load included (it is quadratic in ``s``). The outputs at
+the end of the step (``D`` of eq. 24, the static correction, ``theta_res``,
+``x_hub``) use the inputs there, ``u + u' h``.
+
 Nodal displacements: ``Phi eta`` plus, with ``static_correction`` (default),
 the quasi-static response of the truncated modes ``(K^-1 - Phi Lambda^-1 Phi^T) P``
 (mode acceleration); three modes alone miss 92 % of the static thermal
@@ -51,7 +78,7 @@ from .coupling import ModalModel, modal_model
 from .geometry import check_truss_size
 from .reduction import CoupledModes, coupled_modes
 
-__all__ = ["StructureModal", "discrete_modal_step"]
+__all__ = ["StructureModal", "discrete_modal_step", "discrete_modal_step_polynomial"]
 
 
 def discrete_modal_step(omega: np.ndarray, zeta: float, h: float) -> np.ndarray:
@@ -75,6 +102,36 @@ def discrete_modal_step(omega: np.ndarray, zeta: float, h: float) -> np.ndarray:
     out = np.empty((len(omega), 2, 3))
     for i, w in enumerate(np.asarray(omega, dtype=float)):
         a = np.array([[0.0, 1.0, 0.0], [-w * w, -2.0 * zeta * w, 1.0], [0.0, 0.0, 0.0]])
+        out[i] = expm(a * h)[:2]
+    return out
+
+
+def discrete_modal_step_polynomial(omega: np.ndarray, zeta: float, h: float) -> np.ndarray:
+    """The terms of decoupled modal oscillators forced by ``f(s) = f0 + f1 s + f2 s^2`` over a step.
+
+    Parameters
+    ----------
+    omega : array (n,)
+        Circular frequencies (rad/s).
+    zeta : float
+        Modal damping ratio.
+    h : float
+        Step (s).
+
+    Returns
+    -------
+    ndarray (n, 2, 5)
+        For mode ``i``: ``[eta, eta'](t + h) = P[i] @ [eta, eta', f0, f1, 2 f2]``. Columns 0-2
+        are the zero-order hold of :func:`discrete_modal_step` (equal to it but for rounding),
+        columns 3 and 4 ``Gamma_1 = int_0^h e^(A (h - s)) b s ds`` and
+        ``Gamma_2 = int_0^h e^(A (h - s)) b s^2 / 2 ds`` (the module docstring).
+    """
+    out = np.empty((len(omega), 2, 5))
+    for i, w in enumerate(np.asarray(omega, dtype=float)):
+        a = np.zeros((5, 5))
+        a[0, 1] = 1.0
+        a[1, :3] = [-w * w, -2.0 * zeta * w, 1.0]
+        a[2, 3] = a[3, 4] = 1.0
         out[i] = expm(a * h)[:2]
     return out
 
@@ -105,6 +162,9 @@ class StructureModal(Component):
                          "hub eq. 24; exact ZOH step")
     default_experiment = (0.0, 100.0, 0.1)
     structural_defaults = {"n_bays": TRUSS.n_bays, "n_modes": 3, "elements_per_beam": TRUSS.elements_per_beam}
+    #: exact for inputs linear in time (first-order hold, the module docstring)
+    interpolates_inputs = True
+    input_derivative_order = 1
 
     def check_structural(self) -> None:
         """Sizes within :func:`~components.structure.geometry.check_truss_size`, ``1 <= n_modes <= n_free``."""
@@ -228,6 +288,7 @@ class StructureModal(Component):
                 f"E = {self['E']:g} Pa, rho = {self['rho']:g} kg/m3 ({type(exc).__name__}: "
                 f"{' '.join(str(exc).split())[:120]}): degenerate geometry or section") from None
         self._disc: dict[float, np.ndarray] = {}
+        self._poly: dict[float, np.ndarray] = {}    # step size -> discrete_modal_step_polynomial
         self._zeta = float(self["zeta"])
         self._fused: dict[tuple, np.ndarray] = {}   # (step size, flags) -> the fused step matrix
         self._tkey: bytes | None = None             # the temperature inputs of _tterms
@@ -258,15 +319,20 @@ class StructureModal(Component):
         key = b"".join((tm.tobytes(), ty.tobytes(), tz.tobytes(),
                         np.array([self["T_ref"], self["alpha_T"]]).tobytes()))
         if key != self._tkey:
-            if self._tmap is None:
-                self._tmap = self._temperature_map()
-            y = self["alpha_T"] * (self._tmap @ np.concatenate((tm - self["T_ref"], ty, tz)))
-            n, nn3 = self._cm.n_modes, 3 * self._cm.node_dofs.shape[0]
-            i = n + 2 * nn3
-            self._tterms = {"q": y[:n], "u": y[n:n + nn3], "r": y[n + nn3:i], "theta": y[i:i + 3],
-                            "x_res": y[i + 3:]}
+            self._tterms = self._temperature_terms_of(tm, ty, tz)
             self._tkey = key
         return self._tterms
+
+    def _temperature_terms_of(self, tm: np.ndarray, ty: np.ndarray, tz: np.ndarray,
+                              offset: bool = True) -> dict[str, np.ndarray]:
+        """The terms of :meth:`_temperature_terms` for temperatures ``tm, ty, tz`` (not cached);
+        ``offset=False``: of temperature *rates* (no ``T_ref``: the map is linear)."""
+        if self._tmap is None:
+            self._tmap = self._temperature_map()
+        y = self["alpha_T"] * (self._tmap @ np.concatenate((tm - self["T_ref"] if offset else tm, ty, tz)))
+        n, nn3 = self._cm.n_modes, 3 * self._cm.node_dofs.shape[0]
+        i = n + 2 * nn3
+        return {"q": y[:n], "u": y[n:n + nn3], "r": y[n + nn3:i], "theta": y[i:i + 3], "x_res": y[i + 3:]}
 
     def _temperature_map(self) -> np.ndarray:
         """Rows ``[Phi^T P, R P at the nodes (u, rot), theta_res, x_res]`` per unit ``alpha_T``.
@@ -346,7 +412,46 @@ class StructureModal(Component):
         self._fused[(h, flags)] = M
         return M
 
+    def _polynomial(self, h: float) -> np.ndarray:
+        f = self._poly.get(h)
+        if f is None:
+            f = next((v for k, v in self._poly.items() if same_step(k, h)), None)
+        if f is None:
+            if len(self._poly) > 16:
+                self._poly.clear()
+            f = discrete_modal_step_polynomial(self._cm.omega, self._zeta, h)
+            self._poly[h] = f
+        return f
+
+    def _step_linear_inputs(self, h: float) -> None:
+        # eq. (23) with inputs linear over the step (the module docstring): the ZOH terms of
+        # _transition for f0, the first-order-hold terms Gamma_1, Gamma_2 for f1, f2
+        cm = self._cm
+        F, P = self._transition(h), self._polynomial(h)
+        delta = np.asarray(cm.delta)
+        w, dw = np.asarray(self["w"], dtype=float), self.input_derivative("w")
+        wd, dwd = np.asarray(self["w_dot"], dtype=float), self.input_derivative("w_dot")
+        dT = (self.input_derivative("T_mean"), self.input_derivative("T_y"), self.input_derivative("T_z"))
+        f0 = self._temperature_terms()["q"] - delta @ wd
+        f1 = self._temperature_terms_of(*dT, offset=False)["q"] - delta @ dwd
+        f2 = np.zeros_like(f0)
+        if self["centrifugal"]:
+            C = np.asarray(cm.Q_centrifugal).reshape(cm.n_modes, 9)
+            f0 = f0 + C @ np.outer(w, w).ravel()
+            f1 = f1 + C @ (np.outer(w, dw) + np.outer(dw, w)).ravel()
+            f2 = C @ np.outer(dw, dw).ravel()
+        eta, eta_dot = self.state["eta"], self.state["eta_dot"]
+        new = [F[:, r, 0] * eta + F[:, r, 1] * eta_dot + F[:, r, 2] * f0 + P[:, r, 3] * f1 + P[:, r, 4] * (2.0 * f2)
+               for r in (0, 1)]
+        self.state = {"eta": new[0], "eta_dot": new[1]}
+        # the outputs at the end of the step, with the inputs there (u + u' h)
+        ends = [self[k] + h * d for k, d in zip(("T_mean", "T_y", "T_z"), dT)]
+        self._outputs(w + h * dw, self._temperature_terms_of(*ends))
+
     def on_step(self, t: float, h: float) -> None:
+        if self.has_input_derivatives:
+            self._step_linear_inputs(h)
+            return
         # eq. (23) with the inputs held, solved exactly (ZOH), and every output, as one
         # matrix-vector product (_step_matrix); same model as discrete_modal_step applied to
         # Phi^T P - delta w' then eq. (24) and Phi eta, the sums regrouped (1e-14 relative)
@@ -375,14 +480,18 @@ class StructureModal(Component):
         eta, eta_dot = self.state["eta"], self.state["eta_dot"]
         return float(0.5 * np.sum(eta_dot**2 + (self._cm.omega * eta) ** 2))
 
-    def _outputs(self) -> None:
+    def _outputs(self, w_rate: np.ndarray | None = None, tt: dict[str, np.ndarray] | None = None) -> None:
         # outputs of the current state without a step (initialisation, a parameter change);
-        # on_step computes the same quantities fused
+        # on_step computes the same quantities fused. ``w_rate``, ``tt``: the hub rate and the
+        # temperature terms to use instead of the inputs' (a step with linear inputs: at its end)
         cm = self._cm
         eta, eta_dot = self.state["eta"], self.state["eta_dot"]
         w = cm.omega
-        tt = self._temperature_terms()
-        q = self.modal_load()
+        if tt is None:
+            tt = self._temperature_terms()
+            q = self.modal_load()
+        else:
+            q = tt["q"] + cm.modal_centrifugal_force(w_rate) if self["centrifugal"] else tt["q"]
         if self["torque_model"] == "physical":
             # eq. (24): D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')
             self["D"] = -cm.delta.T @ (q - w * w * eta - 2.0 * self._zeta * w * eta_dot)
