@@ -423,6 +423,10 @@ class Component:
         if dup:
             raise ComponentError(f"{self.instance_name}: duplicate port names {sorted(dup)}")
         self._ports: dict[str, Port] = {p.name: p for p in ports}
+        stray = sorted(n for n in self.held_outputs if n not in self._ports or self._ports[n].causality != "output")
+        if stray:
+            raise ComponentError(f"{self.instance_name}: held_outputs {', '.join(map(repr, stray))} "
+                                 f"{'is not an output port' if len(stray) == 1 else 'are not output ports'}")
         for k in self.structural:
             if k not in self._ports:
                 raise ComponentError(

@@ -132,6 +132,10 @@ class Wheels(Component):
     model_description = ("Reaction wheels (3 orthogonal or 4 in a pyramid) with a torque limit, a momentum "
                          "capacity and viscous/Coulomb friction; saturation reported")
     default_experiment = (0.0, 100.0, 0.1)
+    #: the step's profile of the wheels' action: the means over the step (T_body, h_w_dot) and
+    #: h_w, the momentum at the step's end that the attitude takes with its mean rate
+    #: (components/attitude_ext.py); a master holds them, never extrapolates them
+    held_outputs = frozenset({"T_body", "h_w", "h_w_dot", "torque_scale"})
     structural_defaults = {"n_wheels": 3}
 
     def declare_ports(self) -> Iterable[Port]:

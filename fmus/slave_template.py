@@ -93,7 +93,10 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
             kw = dict(causality=Fmi2Causality.input, variability=_VARIABILITY[port.type])
         else:
             setter = None
-            kw = dict(causality=Fmi2Causality.output, variability=_VARIABILITY[port.type],
+            # a held output (a sampled-data command, a mean over the step) is piecewise constant
+            held = pname in self._c.held_outputs
+            kw = dict(causality=Fmi2Causality.output,
+                      variability=Fmi2Variability.discrete if held else _VARIABILITY[port.type],
                       initial=Fmi2Initial.calculated)
         desc = port.description or None
         if idx is not None and desc:

@@ -100,7 +100,10 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi3Slave):
             kw = dict(causality=Fmi3Causality.input, variability=_VARIABILITY[port.type])
         else:
             setter = None
-            kw = dict(causality=Fmi3Causality.output, variability=_VARIABILITY[port.type],
+            # a held output (a sampled-data command, a mean over the step) is piecewise constant
+            held = pname in self._c.held_outputs
+            kw = dict(causality=Fmi3Causality.output,
+                      variability=Fmi3Variability.discrete if held else _VARIABILITY[port.type],
                       initial=Fmi3Initial.calculated)
         extra = {}
         if vector:

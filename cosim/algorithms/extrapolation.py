@@ -141,6 +141,13 @@ def step_mean(samples: Sequence[Sample], steps: float) -> np.ndarray:
     return out
 
 
+def _ports(slaves: dict[str, Any], name: str, scalars: Sequence[str]) -> str:
+    """``member.port`` (ports joined by ``+``) of scalars of a slave, for reports."""
+    want = set(scalars)
+    ports = [p.name for p in slaves[name].ports.values() if want & set(p.scalars)]
+    return f"{name}.{'+'.join(ports) or '+'.join(scalars)}"
+
+
 class _Target:
     """What one slave's inputs need before each of its steps (see :class:`InputExtrapolation`)."""
 
@@ -224,7 +231,8 @@ class InputExtrapolation:
                 tg.derivatives = [slave.derivative_writer(scalars, k) for k in range(1, orders + 1)]
                 if tg.derivatives:
                     self.interpolating.append(name)
-        self.held_links = [f"{c.link.source}.{'/'.join(c.link.source_scalars)} -> {c.link.target}"
+        self.held_links = [f"{_ports(slaves, c.link.source, c.link.source_scalars)} -> "
+                           f"{_ports(slaves, c.link.target, c.link.target_scalars)}"
                            for t in self.targets.values() for c in t.held]
 
     # ------------------------------------------------------------------ set-up
