@@ -169,7 +169,7 @@ def test_a_held_input_sees_the_newest_value():
     """hold = ['mass2.x_other']: mass2's input is the zero-order hold one; mass1's is extrapolated."""
     s = _oscillator(0.01, Jacobi(extrapolation="linear", hold=["mass2.x_other"]), stop=0.3)
     r = _run(s)
-    assert r.stats["held_links"] == ["mass1.x -> mass2"]
+    assert r.stats["held_links"] == ["mass1.x -> mass2.x_other"]
     seen = []
 
     class Spy(CoupledMass):

@@ -186,3 +186,251 @@ def test_oscillator_mass_with_zero_derivatives_is_the_held_step():
     b.step(0.0, 0.1)
     assert a["x"] == pytest.approx(b["x"], rel=1e-14, abs=1e-16)
     assert a["v"] == pytest.approx(b["v"], rel=1e-14, abs=1e-16)
+
+
+# ------------------------------------------------------------------ the structure (first-order hold)
+def _mode_closed_form(t, w, z, f0, f1, f2, e0, v0):
+    """eta'' + 2 z w eta' + w^2 eta = f0 + f1 t + f2 t^2 from (e0, v0): exact, underdamped or undamped."""
+    c = f2 / w**2
+    b = (f1 - 4.0 * z * w * c) / w**2
+    a = (f0 - 2.0 * c - 2.0 * z * w * b) / w**2
+    wd = w * np.sqrt(1.0 - z * z)
+    A = e0 - a
+    B = (v0 - b + z * w * A) / wd
+    ex = np.exp(-z * w * t)
+    eta = a + b * t + c * t * t + ex * (A * np.cos(wd * t) + B * np.sin(wd * t))
+    rate = b + 2.0 * c * t + ex * ((-z * w * A + wd * B) * np.cos(wd * t) + (-z * w * B - wd * A) * np.sin(wd * t))
+    return eta, rate
+
+
+@pytest.fixture(scope="module")
+def structures():
+    from components.structure.component import StructureModal
+
+    out = {}
+    for zeta in (0.0, 0.02):
+        c = StructureModal(alpha_T=1e-3, zeta=zeta, eta0=[1e-3, -2e-3, 5e-4], eta_dot0=[0.0, 1e-3, -1e-3])
+        c.initialize(0.0)
+        out[zeta] = c
+    return out
+
+
+def _ramps(nb):
+    rng = np.random.default_rng(7)
+    u0 = {"T_mean": 330.0 + rng.normal(0, 5, nb), "T_y": rng.normal(0, 2, nb), "T_z": rng.normal(0, 2, nb),
+          "w": np.array([0.01, -0.02, 0.015]), "w_dot": np.array([1e-3, -2e-3, 5e-4])}
+    du = {"T_mean": rng.normal(0, 1, nb), "T_y": rng.normal(0, 0.3, nb), "T_z": rng.normal(0, 0.3, nb),
+          "w": np.array([2e-3, 1e-3, -3e-3]), "w_dot": np.array([-4e-4, 3e-4, 1e-4])}
+    return u0, du
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.02])
+def test_structure_is_exact_for_inputs_linear_in_time(structures, zeta):
+    """Every input a ramp (temperatures, hub rate and acceleration): the modal state at each step equals
+    the closed-form solution of eq. (23) with the forcing quadratic in t (the centrifugal load of a rate
+    ramp), and D at the end of each step is eq. (24) there."""
+    c = structures[zeta]
+    snap = c.get_state()
+    nb = c["T_mean"].shape[0]
+    u0, du = _ramps(nb)
+    cm = c.modes
+    delta = np.asarray(cm.delta)
+
+    def inputs(t):
+        return {k: u0[k] + du[k] * t for k in u0}
+
+    def load(t):  # Phi^T P at the inputs of time t, by the component's own maps (eq. 19-21, 23)
+        for k, v in inputs(t).items():
+            c.set(k, v)
+        return c.modal_load()
+
+    h, T = 0.7, 3.5
+    ts = (0.0, 1.0, 2.0)  # f(t) = Phi^T P(t) - delta w'(t) is quadratic: three points fix it
+    fs = [load(t) - delta @ inputs(t)["w_dot"] for t in ts]
+    f2 = (fs[2] - 2 * fs[1] + fs[0]) / 2.0
+    f1 = fs[1] - fs[0] - f2
+    f0 = fs[0]
+    e0, v0 = np.array(c["eta0"]), np.array(c["eta_dot0"])
+    try:
+        t = 0.0
+        while t < T - 1e-9:
+            for k, v in inputs(t).items():
+                c.set(k, v)
+                c.set_input_derivative(k, 1, du[k])
+            c.step(t, h)
+            t += h
+            eta, rate = _mode_closed_form(t, cm.omega, zeta, f0, f1, f2, e0, v0)
+            scale = np.abs(eta).max() + np.abs(rate).max()
+            assert np.abs(c["eta"] - eta).max() <= 1e-12 * scale
+            assert np.abs(c["eta_dot"] - rate).max() <= 1e-12 * scale
+            w2 = cm.omega**2
+            D = -delta.T @ (load(t) - w2 * eta - 2 * zeta * cm.omega * rate)  # eq. (24) at t, inputs of t
+            assert np.abs(c["D"] - D).max() <= 1e-11 * np.abs(D).max()
+    finally:
+        c.set_state(snap)
+
+
+def test_structure_with_zero_derivatives_is_the_held_step(structures):
+    c = structures[0.02]
+    snap = c.get_state()
+    u0, _ = _ramps(c["T_mean"].shape[0])
+    try:
+        for k, v in u0.items():
+            c.set(k, v)
+        c.step(0.0, 0.5)
+        held = {k: c[k].copy() for k in ("eta", "eta_dot", "D", "u_nodes", "x_hub", "theta_res")}
+        c.set_state(snap)
+        for k, v in u0.items():
+            c.set(k, v)
+        c.set_input_derivative("w", 1, np.zeros(3))
+        c.step(0.0, 0.5)
+        for k, v in held.items():
+            np.testing.assert_allclose(c[k], v, rtol=1e-13, atol=1e-15 * (1 + np.abs(v).max()))
+    finally:
+        c.set_state(snap)
+
+
+# ------------------------------------------------------------------ the attitude (RK4 with linear inputs)
+def test_attitude_rk4_keeps_its_order_with_linear_inputs():
+    """One step (one RK4 sub-step) with Tc, D, eta_dot ramps against a tight solve_ivp of eq. (24) and the
+    quaternion kinematics: local error O(h^5) with the derivatives, O(h^2) when the inputs are held."""
+    from components.attitude import Attitude
+
+    w0 = np.array([0.3, -0.2, 0.25])
+    a = Attitude(w0=w0.tolist(), max_substep=10.0)
+    a.initialize(0.0)
+    J, delta, Jinv = a.state["J"], a.state["delta"], a.state["J_eff_inv"]
+    snap = a.get_state()
+    u0 = {"Tc": np.array([0.5, -0.3, 0.2]), "D": np.array([0.1, 0.2, -0.1]), "eta_dot": np.array([0.3, -0.2, 0.1])}
+    du = {"Tc": np.array([-1.0, 0.8, 0.5]), "D": np.array([0.4, -0.6, 0.3]), "eta_dot": np.array([0.5, 0.2, -0.4])}
+
+    def f(s, y):
+        q, w = y[:4], y[4:]
+        momentum = J @ w + delta.T @ (u0["eta_dot"] + s * du["eta_dot"])
+        wd = Jinv @ (u0["Tc"] + s * du["Tc"] + u0["D"] + s * du["D"] - np.cross(w, momentum))
+        return np.concatenate([0.5 * np.array([-q[1:] @ w, *(q[0] * w + np.cross(q[1:], w))]), wd])
+
+    def errors(derivatives):
+        out = []
+        for h in (0.2, 0.1, 0.05):
+            a.set_state(snap)
+            for k, v in u0.items():
+                a.set(k, v)
+                if derivatives:
+                    a.set_input_derivative(k, 1, du[k])
+            a.step(0.0, h)
+            ref = solve_ivp(f, (0.0, h), np.concatenate([[1.0, 0, 0, 0], w0]), rtol=1e-13, atol=1e-15,
+                            method="DOP853").y[:, -1]
+            out.append(max(np.abs(a["w"] - ref[4:]).max(), np.abs(a["q"] - ref[:4]).max()))
+            if derivatives:  # w_dot: eq. (24) at the new state with the inputs at the end of the step
+                assert np.abs(a["w_dot"] - f(h, np.concatenate([a["q"], a["w"]]))[4:]).max() <= 1e-13
+        return np.array(out)
+    linear, held = errors(True), errors(False)
+    assert np.all(np.log2(linear[:-1] / linear[1:]) > 4.6), linear
+    assert np.all(np.log2(held[:-1] / held[1:]) < 2.4), held
+    assert linear[-1] < held[-1] / 100
+
+
+# ------------------------------------------------------------------ FMU slaves and isolation
+def test_our_fmus_declare_no_input_interpolation_and_pythonfmus_binary_refuses_derivatives(monkeypatch):
+    """pythonfmu 0.7's binary answers fmi2SetRealInputDerivatives with 'FMI function not supported' and
+    fmi2Error, so our FMUs do not declare canInterpolateInputs; declared anyway, the writer's call is
+    refused under the error rule, in one line naming the slave."""
+    from cosim.slaves.cache import fmu_for
+    from cosim.slaves.fmi2 import FMUSlave
+
+    s = FMUSlave("m", fmu_for("CoupledMass"))
+    assert s.md.coSimulation.canInterpolateInputs is False and not s.can_interpolate_inputs
+    with pytest.raises(PortError, match="the FMU does not declare canInterpolateInputs"):
+        s.derivative_writer(["x_other"], 1)
+    monkeypatch.setattr(s.md.coSimulation, "canInterpolateInputs", True)
+    assert s.can_interpolate_inputs
+    with pytest.raises(PortError, match="input derivatives are for Real inputs; x is not"):
+        s.derivative_writer(["x"], 1)
+    from cosim.errors import FMUError
+
+    s.setup(0.0, 1.0)
+    try:
+        s.initialize()
+        write = s.derivative_writer(["x_other"], 1)
+        with pytest.raises(FMUError) as e:
+            write(np.array([1.0]))
+        assert "slave 'm': fmi2SetRealInputDerivatives of x_other failed" in str(e.value)
+        assert "not supported" in str(e.value) and "\n" not in str(e.value)
+    finally:
+        s.terminate()
+
+
+def test_an_isolated_slave_forwards_input_derivatives_to_its_worker():
+    """A user's interpolating slave in a worker process: the run with linear extrapolation and input
+    derivatives equals the same slave in process, bit for bit."""
+    from cosim.algorithms import GaussSeidel
+    from cosim.slaves.isolation import IsolatedSlave
+    from cosim.system.resolve import DEFAULT_RESOLVERS
+    from cosim.system.system import System
+
+    from .interpolating import MassResolver
+
+    def system(isolate: bool) -> System:
+        s = System(stop_time=0.2, macro_step=0.01, algorithm=GaussSeidel(extrapolation="quadratic"))
+        s.add("a", model="ReopenableMass", parameters={"x0": 0.1, "k": 10.0}, isolate=isolate)
+        s.add("b", model="CoupledMass", parameters={"m": 2.0, "k": 20.0})
+        s.connect("a.x", "b.x_other")
+        return s.connect("b.x", "a.x_other")
+    resolvers = (MassResolver(), *DEFAULT_RESOLVERS)
+    with system(False).build("inprocess", resolvers=resolvers) as ex:
+        ref = ex.run()
+    with system(True).build("inprocess", resolvers=resolvers) as ex:
+        assert isinstance(ex.slaves["a"], IsolatedSlave) and ex.slaves["a"].can_interpolate_inputs
+        got = ex.run()
+    assert sorted(got.stats["input_derivatives_to"]) == ["a", "b"] == sorted(ref.stats["input_derivatives_to"])
+    np.testing.assert_array_equal(got.values, ref.values)
+    held = System(stop_time=0.2, macro_step=0.01, algorithm=GaussSeidel(extrapolation="quadratic",
+                                                                         input_derivatives=False))
+    held.add("a", model="CoupledMass", parameters={"x0": 0.1, "k": 10.0})
+    held.add("b", model="CoupledMass", parameters={"m": 2.0, "k": 20.0})
+    held.connect("a.x", "b.x_other")
+    held.connect("b.x", "a.x_other")
+    with held.build("inprocess") as ex:
+        assert not np.array_equal(ex.run().values, got.values)  # the derivatives did reach the worker
+
+
+# ------------------------------------------------------------------ the spacecraft's structure-attitude pair
+def _pair_rates(h: float, algorithm, w_start) -> np.ndarray:
+    from cosim.system.system import System
+
+    s = System(stop_time=2.0, macro_step=h, algorithm=algorithm)
+    sp = {"alpha_T": 0.0, "zeta": 0.005}
+    if w_start is not None:
+        sp["w"] = w_start
+    s.add("structure", model="Structure", parameters=sp)
+    s.add("attitude", model="Attitude", parameters={"w0": [0.001, -0.002, 0.0015], "max_substep": 0.05})
+    for a, b in (("attitude.w", "structure.w"), ("attitude.w_dot", "structure.w_dot"), ("structure.D", "attitude.D"),
+                 ("structure.eta_dot", "attitude.eta_dot")):
+        s.connect(a, b)
+    with s.build("inprocess") as ex:
+        r = ex.run()
+    return np.array([r.column(f"attitude.w[{i}]")[-1] for i in (1, 2, 3)])
+
+
+def _richardson_order(algorithm_of, w_start) -> float:
+    """The order from runs at h, h/2, h/4 (no reference needed): log2 |y_h - y_h/2| / |y_h/2 - y_h/4|."""
+    y = [_pair_rates(h, algorithm_of(), w_start) for h in (0.04, 0.02, 0.01)]
+    return float(np.log2(np.abs(y[0] - y[1]).max() / np.abs(y[1] - y[2]).max()))
+
+
+def test_structure_and_attitude_converge_at_second_order_with_linear_extrapolation_and_derivatives():
+    """The added-mass pair of the spacecraft (w, w_dot one way, D, eta_dot the other), Gauss-Seidel: linear
+    extrapolation with input derivatives is second order once the cycle starts consistent (the structure's
+    start value of w = the attitude's w0); zero-order hold is first order."""
+    from cosim.algorithms import GaussSeidel
+
+    order = ["structure", "attitude"]
+    w0 = [0.001, -0.002, 0.0015]
+    linear = _richardson_order(lambda: GaussSeidel(order=order, extrapolation="linear"), w0)
+    constant = _richardson_order(lambda: GaussSeidel(order=order), w0)
+    assert 1.85 < linear < 2.2, linear
+    assert 0.85 < constant < 1.25, constant
+    # started from the structure's start value w = 0 the first D is wrong by O(1): first order again
+    inconsistent = _richardson_order(lambda: GaussSeidel(order=order, extrapolation="linear"), None)
+    assert inconsistent < 1.3, inconsistent

@@ -79,6 +79,42 @@ class FMUSlave(FMUBase):
         self._raw: RawFMI2 | None = None  # the hot path's raw functions, while instantiated
         self._callbacks: Any = None
 
+    @property
+    def can_interpolate_inputs(self) -> bool:  # type: ignore[override]
+        """Whether the FMU declares ``canInterpolateInputs`` (FMI 2.0): :meth:`derivative_writer` then
+        sets its Real inputs' time derivatives (``fmi2SetRealInputDerivatives``)."""
+        return bool(getattr(self.md.coSimulation, "canInterpolateInputs", False))
+
+    def derivative_writer(self, scalars: Sequence[str], order: int) -> Callable[[np.ndarray], None]:
+        """A function setting the ``order``-th time derivative of Real inputs ``scalars``
+        (``fmi2SetRealInputDerivatives``, under the error rule), for the next step.
+
+        Raises
+        ------
+        PortError
+            The FMU does not declare ``canInterpolateInputs``, a scalar is not a Real input, or
+            ``order`` is not an integer >= 1.
+        """
+        if not self.can_interpolate_inputs:
+            raise PortError(f"slave {self.name!r}: its inputs take no time derivatives (the FMU does not declare "
+                            "canInterpolateInputs)")
+        bad = [s for s in scalars if s not in self.variables or self.variables[s].type != "Real"
+               or self.variables[s].causality != "input"]
+        if bad:
+            raise PortError(f"slave {self.name!r}: input derivatives are for Real inputs; "
+                            f"{', '.join(bad[:3])} {'is' if len(bad) == 1 else 'are'} not")
+        if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
+            raise PortError(f"slave {self.name!r}: input derivative order {order!r}: expected an integer >= 1")
+        vrs = [self.variables[s].vr for s in scalars]
+        orders = [int(order)] * len(vrs)
+        names = list(scalars)
+
+        def write(a: np.ndarray) -> None:
+            fmu = self._live()
+            self._value_call("fmi2SetRealInputDerivatives", names, fmu.setRealInputDerivatives, vrs, orders,
+                             [float(x) for x in a])
+        return write
+
     def direct_inputs(self, scalar: str) -> frozenset[str] | None:
         """The inputs output ``scalar`` depends on directly (``<ModelStructure>``), None for all of them."""
         for u in self.md.outputs:

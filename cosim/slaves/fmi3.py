@@ -174,6 +174,11 @@ class FMU3Slave(FMUBase):
 
     fmi_major = 3
     _SCAN = False  # the FMI 2 raw scan does not apply
+    #: FMI 3.0 has no input derivatives for co-simulation: ``fmi2SetRealInputDerivatives`` was
+    #: removed, replaced by setting inputs in Intermediate Update Mode (the importer evaluates the
+    #: input polynomial at the FMU's intermediate points), which this slave does not drive; the
+    #: explicit algorithms give it the held mean of their extrapolation instead
+    can_interpolate_inputs = False
     _INTERFACES = (("model exchange", "modelExchange"), ("scheduled execution", "scheduledExecution"))
     _STATE_FLAGS = ("canGetAndSetFMUstate", "canSerializeFMUstate")
     _STATE_CALLS = (("fmi3GetFMUState", "getFMUState"), ("fmi3SerializeFMUState", "serializeFMUState"),

@@ -19,6 +19,8 @@ reply carries every output any reader of the master asked for, which the
 readers then serve from memory. A read that must see inputs just set (an
 input, a local, or an output with direct feedthrough) sends a ``get`` with
 the pending inputs first, so values are exactly those of the slave in process.
+Input derivatives (a wrapped slave that :attr:`~cosim.slaves.base.Slave.can_interpolate_inputs`)
+travel the same way, after the values they belong to.
 
 An isolated slave overlaps its steps (:attr:`IsolatedSlave.overlaps_steps`, the
 slave contract's rule 7): :meth:`IsolatedSlave.begin_step` only sends the step,
@@ -150,7 +152,9 @@ def _worker_main(rfd: int, wfd: int, parent: int) -> None:
             elif op == "access":  # the master's readers and writers, by index
                 _, reads, writes, treads, twrites = req
                 read_all = slave.reader(reads)
-                writers = [slave.writer(s) for s in writes]
+                # a writer of values (a list of scalars) or of input derivatives ((order, scalars))
+                writers = [slave.writer(s) if isinstance(s, list) else slave.derivative_writer(s[1], s[0])
+                           for s in writes]
                 treaders = [slave.text_reader(s) for s in treads]
                 twriters = [slave.text_writer(s) for s in twrites]
                 out = None
@@ -271,6 +275,7 @@ class IsolatedSlave(Slave):
         self._treads: list[list[str]] = []
         self._twrites: list[list[str]] = []
         self._pending: dict[int, Any] = {}
+        self._dpending: dict[int, Any] = {}  # input derivatives, sent after the values
         self._out = np.zeros(0)
         self._fresh = False
         self._sent_access: tuple[int, ...] = ()  # how many accessors of each kind the worker knows
@@ -398,8 +403,9 @@ class IsolatedSlave(Slave):
         self._wfd = self._rfd = -1
 
     def _writes_out(self) -> list[tuple[int, Any]]:
-        w = list(self._pending.items())
+        w = list(self._pending.items()) + list(self._dpending.items())
         self._pending.clear()
+        self._dpending.clear()
         return w
 
     def _access(self) -> None:
@@ -411,6 +417,16 @@ class IsolatedSlave(Slave):
             self._sent_access = known
 
     # -- metadata (the master-side slave's) ---------------------------------------------
+    @property
+    def can_interpolate_inputs(self) -> bool:  # type: ignore[override]
+        """Whether the wrapped slave takes input derivatives (forwarded to the worker)."""
+        return bool(self.inner.can_interpolate_inputs)
+
+    @property
+    def max_input_derivative_order(self) -> int | None:
+        """The wrapped slave's highest input derivative order, if it says (None: it does not)."""
+        return getattr(self.inner, "max_input_derivative_order", None)
+
     @property
     def can_get_set_state(self) -> bool:
         """Whether the wrapped slave can get and set its state."""
@@ -564,6 +580,17 @@ class IsolatedSlave(Slave):
             pending[i] = np.array(a, dtype=float)
         return write
 
+    def derivative_writer(self, scalars: Sequence[str], order: int) -> Callable[[np.ndarray], None]:
+        """A function keeping input derivatives for the next request, applied after the pending values."""
+        self.inner.derivative_writer(scalars, order)
+        i = len(self._writes)
+        self._writes.append((int(order), list(scalars)))  # type: ignore[arg-type]  # a derivative writer
+        pending = self._dpending
+
+        def write(a: np.ndarray) -> None:
+            pending[i] = np.array(a, dtype=float)
+        return write
+
     def text_reader(self, scalars: Sequence[str]) -> Callable[[], list[str]]:
         """A function asking the worker for String variables ``scalars`` (after any pending inputs)."""
         self.inner.text_reader(scalars)
@@ -599,6 +626,7 @@ class IsolatedSlave(Slave):
         """Restore a state from :meth:`get_state` in the worker and take the outputs read."""
         self._access()
         self._pending.clear()
+        self._dpending.clear()
         self._set_out(self._request(("setstate", state), "restoring its state"))
 
 
