@@ -229,3 +229,49 @@ def test_an_extrapolating_object_holds_configuration_only(cls):
     assert np.array_equal(first.values, second.values)
     assert np.array_equal(np.vstack(rows["a"]), first.values) and np.array_equal(np.vstack(rows["b"]), first.values)
     assert vars(alg) == before
+
+
+# ------------------------------------------------------------------ the paper's system
+def _paper(algorithm, stop: float = 0.03) -> System:
+    from pathlib import Path
+
+    s = System.from_toml(Path(__file__).resolve().parent.parent / "examples" / "paper" / "paper.toml")
+    s.stop_time, s.algorithm, s.order = stop, algorithm, None
+    return s
+
+
+@pytest.mark.parametrize("cls", [Jacobi, GaussSeidel])
+def test_paper_fmu_master_equals_inprocess_held_means_and_the_sampled_torque_is_held(cls):
+    """The paper's four FMUs with linear extrapolation: the in-process master with held means, bit for bit;
+    the controller's torque (a sampled-data law, variability discrete) is never extrapolated."""
+    order = {"order": ["controller", "thermal", "structure", "attitude"]} if cls is GaussSeidel else {}
+    fmu = _run(_paper(cls(extrapolation="linear", **order)), "fmu")
+    ref = _run(_paper(cls(extrapolation="linear", input_derivatives=False, **order)))
+    assert np.array_equal(fmu.values, ref.values) and fmu.columns == ref.columns
+    assert fmu.stats["held_links"] == ["controller.Tc -> attitude.Tc"] == ref.stats["held_links"]
+    with_d = _run(_paper(cls(extrapolation="linear", **order)))
+    assert sorted(with_d.stats["input_derivatives_to"]) == ["attitude", "structure"]
+
+
+def test_held_outputs_are_discrete_in_process_as_in_the_fmu():
+    from cosim.slaves.cache import fmu_for
+    from cosim.slaves.fmi2 import FMUSlave
+    from cosim.slaves.inprocess import InProcessSlave
+    from components.controller import SlidingModeController
+
+    fmu = FMUSlave("c", fmu_for("SlidingModeController"))
+    inp = InProcessSlave("c", SlidingModeController())
+    for name, v in fmu.variables.items():
+        if v.causality == "output":
+            assert inp.variables[name].variability == ("discrete" if v.variability == "discrete" else None)
+    assert fmu.variables["Tc[1]"].variability == "discrete" and fmu.variables["w_cmd[2]"].variability == "discrete"
+
+
+def test_a_held_output_that_is_no_output_is_refused():
+    from components.errors import ComponentError
+
+    class Odd(CoupledMass):
+        held_outputs = frozenset({"x_other", "nope"})
+    with pytest.raises(ComponentError) as e:
+        Odd()
+    assert "held_outputs 'nope', 'x_other' are not output ports" in str(e.value)

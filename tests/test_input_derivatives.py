@@ -113,10 +113,10 @@ def test_inprocess_slave_writes_derivatives_and_its_writers_forget_them():
     s.derivative_writer(["v[3]", "u", "v[1]"], 1)(np.array([3.0, 1.0, 4.0]))
     c = s.component
     assert c.input_derivative("u") == 1.0 and list(c.input_derivative("v")) == [4.0, 0.0, 3.0]
-    s.writer(["v[1]"])(np.array([2.0]))  # setting v again forgets v's derivatives, not u's
-    assert c.input_derivative("u") == 1.0 and not c.input_derivative("v").any()
-    s.writer(["u"])(np.array([2.0]))
-    assert not c.has_input_derivatives
+    s.writer(["v[1]"])(np.array([2.0]))  # setting v[1] again forgets its derivative, not the others'
+    assert c.input_derivative("u") == 1.0 and list(c.input_derivative("v")) == [0.0, 0.0, 3.0]
+    s.writer(["u", "v[3]"])(np.array([2.0, 1.0]))
+    assert c.input_derivative("u") == 0.0 and not c.input_derivative("v").any()
 
 
 def test_a_direct_transfer_into_an_interpolating_component_forgets_its_derivatives():
@@ -434,3 +434,17 @@ def test_structure_and_attitude_converge_at_second_order_with_linear_extrapolati
     # started from the structure's start value w = 0 the first D is wrong by O(1): first order again
     inconsistent = _richardson_order(lambda: GaussSeidel(order=order, extrapolation="linear"), None)
     assert inconsistent < 1.3, inconsistent
+
+
+def test_writing_part_of_a_vector_input_forgets_the_derivatives_of_those_elements_only():
+    """Two links into one port (elements 1 and 3, element 2): setting one does not undo the other's."""
+    s = InProcessSlave("r", Ramp())
+    s.setup(0.0, 1.0)
+    s.initialize()
+    c = s.component
+    s.derivative_writer(["v[1]", "v[3]"], 1)(np.array([1.0, 3.0]))
+    s.derivative_writer(["v[2]"], 1)(np.array([2.0]))
+    s.writer(["v[2]"])(np.array([5.0]))
+    assert list(c.input_derivative("v")) == [1.0, 0.0, 3.0]
+    s.writer(["v[3]", "v[1]", "v[2]"])(np.array([0.0, 0.0, 0.0]))  # every element: the port's are forgotten
+    assert not c.has_input_derivatives

@@ -237,17 +237,29 @@ class InProcessSlave(Slave):
         return move
 
     def _forgetting(self, write: Callable, scalars: Sequence[str]) -> Callable:
-        """``write`` followed by forgetting the input derivatives of the ports of ``scalars``
-        (``write`` itself when the component takes none)."""
+        """``write`` followed by forgetting the input derivatives of ``scalars`` (of those elements only,
+        for part of a vector port); ``write`` itself when the component takes none."""
         if not self.can_interpolate_inputs:
             return write
         comp = self.component
-        ports = list(dict.fromkeys(p for p, _ in self._locate(scalars)))
+        parts = []
+        for p, _, idx in self._segments(scalars):
+            size = comp.ports[p].size if p in comp.ports else None
+            whole = idx is None or (size is not None and sorted(idx.tolist()) == list(range(size)))
+            parts.append((p, None if whole else idx))
 
         def write_and_forget(*a: Any) -> None:
             write(*a)
-            if comp._input_derivatives:
-                comp.clear_input_derivatives(ports)
+            d = comp._input_derivatives
+            if d:
+                for key in [k for k in d if any(k[0] == p for p, _ in parts)]:
+                    for p, idx in parts:
+                        if key[0] != p or key not in d:
+                            continue
+                        if idx is None:
+                            del d[key]
+                        else:
+                            d[key][idx] = 0.0
         return write_and_forget
 
     def derivative_writer(self, scalars: Sequence[str], order: int) -> Callable[[np.ndarray], None]:
