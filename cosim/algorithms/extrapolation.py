@@ -59,8 +59,8 @@ from cosim.core.exchange import Coupling
 from cosim.core.plan import StepPlan
 from cosim.errors import ConfigurationError
 
-__all__ = ["EXTRAPOLATIONS", "extrapolation_problems", "newton_coefficients", "taylor_at_start",
-           "step_mean", "InputExtrapolation"]
+__all__ = ["EXTRAPOLATIONS", "extrapolation_problems", "hold_problems", "report_extrapolation",
+           "newton_coefficients", "taylor_at_start", "step_mean", "InputExtrapolation"]
 
 #: The extrapolation options and the polynomial degree of each.
 EXTRAPOLATIONS: dict[str, int] = {"constant": 0, "linear": 1, "quadratic": 2}
@@ -80,6 +80,20 @@ def extrapolation_problems(extrapolation: Any, input_derivatives: Any, hold: Any
     if hold is not None and (isinstance(hold, str) or not all(isinstance(h, str) and "." in h for h in hold)):
         p.append(f"hold = {hold!r}: expected a list of 'component.port' names")
     return p
+
+
+def hold_problems(hold: Sequence[str], names: Sequence[str]) -> list[str]:
+    """The ``hold`` entries whose member is not one of ``names`` (the system's members)."""
+    return [f"hold: {h!r} names no member; members are: {', '.join(names)}" for h in hold
+            if h.partition(".")[0] not in names]
+
+
+def report_extrapolation(plan: StepPlan, extrapolation: str, ext: "InputExtrapolation") -> None:
+    """What a run's extrapolation does, in ``plan.stats`` (returned in the run's result): the option,
+    the members given input derivatives (``input_derivatives_to``) and the links held (``held_links``)."""
+    plan.stats["extrapolation"] = extrapolation
+    plan.stats["input_derivatives_to"] = list(ext.interpolating)
+    plan.stats["held_links"] = list(ext.held_links)
 
 
 def newton_coefficients(samples: Sequence[Sample]) -> tuple[list[np.ndarray], list[float]]:

@@ -5,8 +5,8 @@ from __future__ import annotations
 from typing import Sequence
 
 from cosim.algorithms.base import Algorithm, MacroStep
-from cosim.algorithms.extrapolation import EXTRAPOLATIONS, InputExtrapolation, extrapolation_problems
-from cosim.algorithms.jacobi import _hold_problems, _report
+from cosim.algorithms.extrapolation import (EXTRAPOLATIONS, InputExtrapolation, extrapolation_problems, hold_problems,
+                                            report_extrapolation)
 from cosim.core.plan import StepPlan
 from cosim.errors import ConfigurationError
 
@@ -58,7 +58,7 @@ class GaussSeidel(Algorithm):
 
     def problems(self, names: Sequence[str]) -> list[str]:
         """Order problems, and ``hold`` names of members that are not in the system."""
-        return super().problems(names) + _hold_problems(self.hold, names)
+        return super().problems(names) + hold_problems(self.hold, names)
 
     def start(self, plan: StepPlan) -> MacroStep:
         """Move every input, then return the Gauss-Seidel macro step over ``plan``."""
@@ -80,7 +80,7 @@ class GaussSeidel(Algorithm):
     def _extrapolating(self, plan: StepPlan) -> MacroStep:
         """The Gauss-Seidel macro step with each slave's inputs set from the newest samples just before it steps."""
         ext = InputExtrapolation(plan, EXTRAPOLATIONS[self.extrapolation], self.input_derivatives, self.hold)
-        _report(plan, self.extrapolation, ext)
+        report_extrapolation(plan, self.extrapolation, ext)
         steps = [(s.multiple, s.name, s.step) for s in plan.slaves]
         prepare, stepped, published, publish = ext.prepare, ext.stepped, ext.published, plan.publish
 

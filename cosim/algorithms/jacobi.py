@@ -7,7 +7,8 @@ from typing import Sequence
 from components.errors import CosimError
 
 from cosim.algorithms.base import Algorithm, MacroStep
-from cosim.algorithms.extrapolation import EXTRAPOLATIONS, InputExtrapolation, extrapolation_problems
+from cosim.algorithms.extrapolation import (EXTRAPOLATIONS, InputExtrapolation, extrapolation_problems, hold_problems,
+                                            report_extrapolation)
 from cosim.core.plan import PlannedSlave, StepPlan
 from cosim.errors import ConfigurationError
 
@@ -63,7 +64,7 @@ class Jacobi(Algorithm):
 
     def problems(self, names: Sequence[str]) -> list[str]:
         """Order problems, and ``hold`` names of members that are not in the system."""
-        return super().problems(names) + _hold_problems(self.hold, names)
+        return super().problems(names) + hold_problems(self.hold, names)
 
     def default_order(self, names, links) -> list[str]:
         """Declaration order (the values do not depend on it)."""
@@ -77,7 +78,7 @@ class Jacobi(Algorithm):
         overlapping = [s for s in slaves if s.slave.overlaps_steps] if self.parallel else []
         if self.extrapolation != "constant":
             ext = InputExtrapolation(plan, EXTRAPOLATIONS[self.extrapolation], self.input_derivatives, self.hold)
-            _report(plan, self.extrapolation, ext)
+            report_extrapolation(plan, self.extrapolation, ext)
             if overlapping:
                 return _extrapolating(overlapping + [s for s in slaves if not s.slave.overlaps_steps], publish, ext,
                                       True)
@@ -103,19 +104,6 @@ class Jacobi(Algorithm):
         extra = "" if self.extrapolation == "constant" else \
             f", extrapolation={self.extrapolation!r}, input_derivatives={self.input_derivatives!r}, hold={self.hold!r}"
         return f"Jacobi(order={self.order!r}, parallel={self.parallel!r}{extra})"
-
-
-def _hold_problems(hold: Sequence[str], names: Sequence[str]) -> list[str]:
-    """The ``hold`` entries whose member is not one of ``names``."""
-    return [f"hold: {h!r} names no member; members are: {', '.join(names)}" for h in hold
-            if h.partition(".")[0] not in names]
-
-
-def _report(plan: StepPlan, extrapolation: str, ext: InputExtrapolation) -> None:
-    """What the run's extrapolation does, in ``plan.stats`` (returned in the run's result)."""
-    plan.stats["extrapolation"] = extrapolation
-    plan.stats["input_derivatives_to"] = list(ext.interpolating)
-    plan.stats["held_links"] = list(ext.held_links)
 
 
 def _extrapolating(ranked: list[PlannedSlave], publish, ext: InputExtrapolation, overlap: bool) -> MacroStep:

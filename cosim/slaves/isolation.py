@@ -263,6 +263,9 @@ class IsolatedSlave(Slave):
         self.ports = inner.ports
         #: the slave's file (an FMU's), or None
         self.path = getattr(inner, "path", None)
+        #: the wrapped slave's input derivatives (forwarded to the worker) and highest order (None: not said)
+        self.can_interpolate_inputs = bool(inner.can_interpolate_inputs)
+        self.max_input_derivative_order: int | None = getattr(inner, "max_input_derivative_order", None)
         self._what = "the FMU" if self.kind == "fmu" else "the slave"
         self._start_worker(spec)
 
@@ -417,16 +420,6 @@ class IsolatedSlave(Slave):
             self._sent_access = known
 
     # -- metadata (the master-side slave's) ---------------------------------------------
-    @property
-    def can_interpolate_inputs(self) -> bool:  # type: ignore[override]
-        """Whether the wrapped slave takes input derivatives (forwarded to the worker)."""
-        return bool(self.inner.can_interpolate_inputs)
-
-    @property
-    def max_input_derivative_order(self) -> int | None:
-        """The wrapped slave's highest input derivative order, if it says (None: it does not)."""
-        return getattr(self.inner, "max_input_derivative_order", None)
-
     @property
     def can_get_set_state(self) -> bool:
         """Whether the wrapped slave can get and set its state."""
