@@ -51,7 +51,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_the_registry_lists_and_passes_the_constructor_options():
-    assert algorithm_options(Jacobi) == ["parallel"]
+    assert algorithm_options(Jacobi) == ["parallel", "extrapolation", "input_derivatives", "hold"]
     assert algorithm_options(GaussSeidel) == []
     alg = registry.algorithm("jacobi", order=None, parallel=True)
     assert isinstance(alg, Jacobi) and alg.parallel is True
@@ -67,7 +67,7 @@ def test_the_algorithm_table_names_the_algorithm_and_gives_its_options(tmp_path)
 
 @pytest.mark.parametrize("tables, system, needle", [
     ('[algorithm]\nname = "jacobi"\nparalel = true', "",
-     "algorithm 'jacobi' has no option 'paralel'; its options are: parallel"),
+     "algorithm 'jacobi' has no option 'paralel'; its options are: extrapolation, hold, input_derivatives, parallel"),
     ('[algorithm]\nname = "jacobi"\nparallel = "yes"', "", "parallel must be true or false, got 'yes'"),
     ('[algorithm]\nname = "jacobi"', 'algorithm = "gauss-seidel"',
      "[algorithm] name = 'jacobi' but [system] algorithm = 'gauss-seidel'"),

@@ -241,7 +241,8 @@ def test_converged_implicit_step_equals_the_monolithic_step_of_the_same_discreti
     1e-12 relative at every communication point, while both differ from the continuous solution by
     the coupling's discretisation error (first order held, second order linear), far above that."""
     h, stop = 0.05, 2.0
-    r = _oscillator(Implicit(coupling_tolerance=1e-14, waveform=waveform), stop, h)
+    # the recursion holds the step-midpoint value under the linear waveform: no input derivatives
+    r = _oscillator(Implicit(coupling_tolerance=1e-14, waveform=waveform, input_derivatives=False), stop, h)
     col = {c: i for i, c in enumerate(r.columns)}
     got = r.values[:, [col["mass1.x"], col["mass1.v"], col["mass2.x"], col["mass2.v"]]]
     ref = _oscillator_recursion(h, round(stop / h), waveform)
@@ -268,7 +269,8 @@ def test_observed_orders_on_the_oscillator():
 
 
 # --------------------------------------------------------------------------- FMU = in process
-@pytest.mark.parametrize("options", [{}, {"waveform": "linear"}, {"scheme": "serial", "acceleration": "aitken"}],
+@pytest.mark.parametrize("options", [{}, {"waveform": "linear", "input_derivatives": False},
+                                     {"scheme": "serial", "acceleration": "aitken"}],
                          ids=["iqn-ils", "linear", "serial-aitken"])
 def test_fmu_master_equals_in_process_on_the_oscillator(options):
     """examples/oscillator.toml for 1 s: FMU states saved and restored every macro step, every

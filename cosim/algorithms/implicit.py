@@ -189,6 +189,10 @@ class Implicit(Algorithm):
         After ``max_iterations`` without convergence: raise a one-line
         :class:`NotConvergedError` naming the worst coupling, or keep the last
         iterate and count the step in the run's stats (``not_converged``).
+    input_derivatives : bool
+        Under ``waveform = "linear"``, give the slope as an input derivative to the
+        targets that take them (default); ``False``: every target gets the held
+        step-midpoint value, as a target without derivatives does.
     waveform : {'constant', 'linear'}
         The coupled inputs over the step: held at the guess, or linear from the
         value at ``t_n`` to the guess (second order).
@@ -232,7 +236,7 @@ class Implicit(Algorithm):
                  max_iterations: int = 50, acceleration: str = "iqn-ils", reuse: int = 8,
                  on_nonconvergence: str = "error", waveform: str = "constant", initial_omega: float = 0.5,
                  filter_eps: float = 1e-2, scale_floor: float = 1e-3, initial_guess: str = "linear",
-                 scheme: str = "parallel", hold: Sequence[str] = ()) -> None:
+                 scheme: str = "parallel", hold: Sequence[str] = (), input_derivatives: bool = True) -> None:
         super().__init__(order)
         problems = [p for p in (
             _number(coupling_tolerance, "coupling_tolerance", 0.0, 1.0),
@@ -248,6 +252,8 @@ class Implicit(Algorithm):
             _choice(initial_guess, "initial_guess", _GUESSES),
             _choice(scheme, "scheme", _SCHEMES),
             _hold_problem(hold),
+            None if isinstance(input_derivatives, bool) else
+            f"input_derivatives must be true or false, got {input_derivatives!r}",
         ) if p]
         if problems:
             raise ConfigurationError(problems, what="algorithm 'implicit'")
@@ -257,6 +263,7 @@ class Implicit(Algorithm):
         self.reuse = int(reuse)
         self.on_nonconvergence = str(on_nonconvergence)
         self.waveform = str(waveform)
+        self.input_derivatives = input_derivatives
         self.initial_omega = float(initial_omega)
         self.filter_eps = float(filter_eps)
         self.scale_floor = float(scale_floor)
@@ -305,6 +312,7 @@ class _ImplicitRun:
     """The per-run state of one implicit run (the algorithm object holds configuration only)."""
 
     def __init__(self, alg: Implicit, plan: StepPlan) -> None:
+        self.derivatives = alg.input_derivatives
         self.alg = alg
         self.plan = plan
         self.h = plan.grid.h
@@ -398,7 +406,7 @@ class _ImplicitRun:
             value = x[sl] if sl is not None else c.read()
             if not linear:
                 c.write(value)
-            elif c.write_derivative is not None:
+            elif c.write_derivative is not None and self.derivatives:
                 # u(t) = x_n + (x - x_n)(t - t_n)/h: the value at t_n, then its slope
                 start = x_n[sl_n]
                 c.write(start)
