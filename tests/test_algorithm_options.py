@@ -52,7 +52,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
 
 def test_the_registry_lists_and_passes_the_constructor_options():
     assert algorithm_options(Jacobi) == ["parallel", "extrapolation", "input_derivatives", "hold"]
-    assert algorithm_options(GaussSeidel) == []
+    assert algorithm_options(GaussSeidel) == ["extrapolation", "input_derivatives", "hold"]
     alg = registry.algorithm("jacobi", order=None, parallel=True)
     assert isinstance(alg, Jacobi) and alg.parallel is True
 

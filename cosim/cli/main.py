@@ -430,7 +430,7 @@ def _cmd_ports(args: argparse.Namespace) -> int:
     from cosim.cli.portdoc import ports_markdown, sync_readme
 
     if args.update_readme:
-        current = sync_readme(Path(__file__).resolve().parent.parent / "README.md")
+        current = sync_readme(Path(__file__).resolve().parents[2] / "README.md")
         print("README.md port tables " + ("were current" if current else "updated"))
         return 0
     print(ports_markdown(args.model or None))
