@@ -478,28 +478,44 @@ PID_BANDWIDTH = 1.0
 
 
 def pid_sample(euler: np.ndarray, w: np.ndarray, euler_cmd: np.ndarray, integ: np.ndarray, dt: float,
-               g: PIDGains) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """One sample of the PID law ``Tc = Kp e + Ki int e - Kd w`` (saturated, anti-windup).
+               g: PIDGains, rate_cmd: np.ndarray | None = None,
+               torque_ff: np.ndarray | None = None) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """One sample of the PID law ``Tc = Kp e + Ki int e - Kd (w - w_c) + T_ff`` (saturated, anti-windup).
 
     ``e = theta_c - theta`` (wrapped). The integral is frozen on axes whose
     torque is saturated in the direction that would grow it (conditional
-    integration), so a long saturation does not wind it up.
+    integration), so a long saturation does not wind it up. ``rate_cmd``
+    (``w_c``, the commanded rate) and ``torque_ff`` (a feedforward torque) track
+    a moving command (:class:`components.guidance.SlewCommand`); both default to
+    zero, the regulator ``Tc = Kp e + Ki int e - Kd w``, with the same
+    floating-point operations.
 
     Returns
     -------
     out : dict
-        ``Tc``, ``Tc_unsat``, ``w_cmd`` (``(Kp e + Ki int e) / Kd``, the rate the
-        loop drives towards).
+        ``Tc``, ``Tc_unsat``, ``w_cmd`` (``w_c + (Kp e + Ki int e + T_ff) / Kd``,
+        the rate at which the law's torque vanishes).
     integ : ndarray (3,)
         Updated integral of the angle error (rad s).
     """
     e = wrap_angle(np.asarray(euler_cmd, float) - np.asarray(euler, float))
+    w = np.asarray(w, float)
+    w_err = w if rate_cmd is None else w - np.asarray(rate_cmd, float)
+    ff = None if torque_ff is None or not np.any(torque_ff) else np.asarray(torque_ff, float)
     trial = integ + dt * e
-    T = g.Kp * e + g.Ki * trial - g.Kd * np.asarray(w, float)
+    T = g.Kp * e + g.Ki * trial - g.Kd * w_err
+    if ff is not None:
+        T = T + ff
     windup = (np.abs(T) > g.torque_limit) & (np.sign(T) == np.sign(e))
     integ = np.where(windup, integ, trial)
-    T = g.Kp * e + g.Ki * integ - g.Kd * np.asarray(w, float)
-    w_cmd = (g.Kp * e + g.Ki * integ) / g.Kd
+    T = g.Kp * e + g.Ki * integ - g.Kd * w_err
+    if ff is not None:
+        T = T + ff
+        w_cmd = (g.Kp * e + g.Ki * integ + ff) / g.Kd
+    else:
+        w_cmd = (g.Kp * e + g.Ki * integ) / g.Kd
+    if rate_cmd is not None:
+        w_cmd = w_cmd + np.asarray(rate_cmd, float)
     return {"Tc": np.clip(T, -g.torque_limit, g.torque_limit), "Tc_unsat": T, "w_cmd": w_cmd}, integ
 
 
@@ -518,7 +534,9 @@ class PDController(Component):
         ``Kp`` (3, N.m/rad), ``Kd`` (3, N.m.s/rad), ``Ki`` (3, N.m/(rad.s)),
         ``torque_limit`` (N.m), ``sample_time`` (s).
     inputs
-        ``euler`` (3, rad), ``w`` (3, rad/s), ``euler_cmd`` (3, rad).
+        ``euler`` (3, rad), ``w`` (3, rad/s), ``euler_cmd`` (3, rad); to track a
+        moving command, ``rate_cmd`` (3, rad/s) and ``torque_ff`` (3, N.m), both
+        0 by default (:class:`components.guidance.SlewCommand` gives them).
     outputs
         ``Tc`` (3, N.m), ``w_cmd`` (3, rad/s).
     """
@@ -539,6 +557,10 @@ class PDController(Component):
             parameter("torque_limit", 0.03, "N.m", "per-axis wheel torque limit", check=pos),
             parameter("sample_time", 1e-3, "s", "controller sample period (zero-order hold)", check=pos),
             *_measurement_ports(),
+            input_port("rate_cmd", "rad/s", "commanded body rate (rate feedback on w - rate_cmd; 0: a regulator)",
+                       size=3),
+            input_port("torque_ff", "N.m", "feedforward torque added to the law before the limit (0: none)",
+                       size=3),
             output_port("w_cmd", "rad/s", "rate the loop drives towards", size=3),
         ]
 
@@ -559,8 +581,9 @@ class PDController(Component):
         if not _Sampler.due(t, h, st["next_k"], ts):
             return
         dt = (t - st["t_last"]) if st["started"] else 0.0
+        rc, ff = self["rate_cmd"], self["torque_ff"]
         out, st["integ"] = pid_sample(self["euler"], self["w"], self["euler_cmd"], st["integ"], dt,
-                                      self.gains())
+                                      self.gains(), rc if np.any(rc) else None, ff if np.any(ff) else None)
         st["t_last"], st["started"] = t, True
         st["next_k"] = max(st["next_k"] + 1, _Sampler.next_index(t, ts))
         self["Tc"] = out["Tc"]

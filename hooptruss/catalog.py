@@ -18,6 +18,7 @@ CATALOG: dict[str, str] = {
     "PDController": "components.controller:PDController",
     "Orbit": "components.orbit:Orbit",
     "Wheels": "components.wheels:Wheels",
+    "SlewCommand": "components.guidance:SlewCommand",
 }
 
 #: Older names still accepted in system files.
