@@ -29,7 +29,19 @@ same instant (no held inputs, no coupling delay). The state is
 * **controller**: the PID's *continuous* law ``Tc = sat(Kp e + Ki int e - Kd w)``,
   ``e = wrap(theta_c - theta)``, ``(int e)' = e`` (the limit of the sampled
   :func:`components.controller.pid_sample` as the sample time, which the
-  scenario ties to the macro step, goes to zero).
+  scenario ties to the macro step, goes to zero); or, with ``sampled = True``,
+  the sampled law itself, exactly as the controller component runs it: at
+  ``t_k = k * sample_time`` the state is sampled, :func:`pid_sample` computes the
+  torque (and its rectangle-rule integral), held until ``t_k+1`` (what a master
+  stepping the controller first produces at any macro step dividing the sample
+  time);
+* **command** (optional, key ``command``): a
+  :class:`components.guidance.SlewCommand` whose ``euler_cmd``, ``rate_cmd`` and
+  ``torque_ff`` the controller tracks (``Tc = Kp e + Ki int e - Kd (w - w_c) + T_ff``);
+  without it the controller's own ``euler_cmd`` is held;
+* **thermal** (optional with ``structure.alpha_T = 0``): without the key the
+  temperatures load nothing, so they are not integrated (a system without the
+  thermal component, the structure's temperature inputs held).
 
 **Non-smooth parts, handled by checking the operating range.** The torque
 limits (the controller's per-axis clip, the wheels' scaling), the integral's
@@ -39,7 +51,9 @@ smooth range (peak command ~7e-4 N m against 0.03 N m, wheel momentum far from
 12 N m s, no Coulomb friction): :meth:`OrbitReference.run` records the largest
 command, torque scale and wheel momentum, and raises :class:`StepError` if a
 limit is reached or :class:`ParameterError` for Coulomb friction, rather than
-integrating through a kink the accuracy claim would not cover. The shadow
+integrating through a kink the accuracy claim would not cover. (With the sampled
+controller the torque limits act at the samples only, on a torque then held: no
+kink inside an integration, so they are allowed there; the momentum capacity is not.) The shadow
 factor has kinks at the penumbra's ends (continuous, not differentiable): the
 adaptive step shortens there; the integration is restarted at every recording
 instant (default every second), which also renormalises the quaternion.
@@ -55,7 +69,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from components.attitude_ext import angular_acceleration_ext
-from components.controller import PDController, wrap_angle
+from components.controller import PDController, pid_sample, wrap_angle
 from components.errors import ParameterError, StepError
 from components.kinematics import quat_derivative, quat_to_dcm, quat_to_euler
 from components.orbit import AU, MU_EARTH, R_EARTH, R_SUN, Orbit, earth_fluxes, gravity_gradient_torque, \
@@ -135,16 +149,27 @@ class OrbitReference(MonolithicReference):
         The scenario's parameters per component, as
         :func:`hooptruss.orbit_scenario.scenario_parameters` returns them (keys
         ``orbit``, ``thermal``, ``structure``, ``attitude``, ``controller``, ``wheels``).
+        Optional: ``command`` (a :class:`~components.guidance.SlewCommand`'s), and
+        ``thermal`` may be left out when ``structure.alpha_T`` is 0 (module docstring).
     rtol, atol : float
         solve_ivp tolerances (``atol`` scaled per state block, as the base class).
+    sampled : bool
+        The controller sampled at its ``sample_time`` with the torque held
+        (default False: its continuous limit).
     """
 
-    def __init__(self, params: Mapping[str, Mapping[str, Any]], rtol: float = 1e-10, atol: float = 1e-15) -> None:
-        missing = {"orbit", "thermal", "structure", "attitude", "controller", "wheels"} - set(params)
+    def __init__(self, params: Mapping[str, Mapping[str, Any]], rtol: float = 1e-10, atol: float = 1e-15,
+                 sampled: bool = False) -> None:
+        missing = {"orbit", "structure", "attitude", "controller", "wheels"} - set(params)
         if missing:
             raise ParameterError(f"OrbitReference: params lack the components {', '.join(sorted(missing))}")
-        super().__init__(attitude=params["attitude"], structure=params["structure"], thermal=params["thermal"],
+        self.thermal_on = "thermal" in params
+        super().__init__(attitude=params["attitude"], structure=params["structure"],
+                         thermal=params["thermal"] if self.thermal_on else {"mode": "geometric"},
                          controller=None, rtol=rtol, atol=atol)
+        if not self.thermal_on and self.alpha_T != 0.0:
+            raise ParameterError(f"OrbitReference: without a thermal component structure.alpha_T must be 0 "
+                                 f"(got {self.alpha_T!r}: the held temperature inputs would load the structure)")
         if self.therm["mode"] != "geometric":
             raise ParameterError("OrbitReference: thermal.mode must be 'geometric' (the orbit's sun direction)")
         if self.paper_as_written:
@@ -160,6 +185,15 @@ class OrbitReference(MonolithicReference):
         ctrl.initialize(0.0)
         self.gains = ctrl.gains()
         self.euler_cmd = np.asarray(ctrl["euler_cmd"], dtype=float)
+        self.sampled = bool(sampled)
+        self.sample_time = float(ctrl["sample_time"])
+        self.command = None
+        if "command" in params:
+            from components.guidance import SlewCommand
+
+            self.command = SlewCommand("command", **dict(params["command"]))
+            self.command.initialize(0.0)
+        self._held = np.zeros(3)
         wh = Wheels("wheels", **dict(params["wheels"]))
         wh.initialize(0.0)
         if wh["coulomb"] > 0.0:
@@ -208,11 +242,23 @@ class OrbitReference(MonolithicReference):
                 "shadow": shadow_factor(r, self.sun_i, o["shadow_model"]), "q_ir": q_ir, "q_albedo": q_alb,
                 "T_gg": gravity_gradient_torque(r_b, self.J_gg) if self.gg else np.zeros(3)}
 
-    def control(self, euler: np.ndarray, w: np.ndarray, integ: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Continuous PID: ``(Tc, (int e)')``; raises :class:`StepError` if the command reaches the limit."""
+    def commanded(self, t: float) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """``(euler_cmd, rate_cmd, torque_ff)`` at ``t``: the command's, else the controller's held angles."""
+        if self.command is None:
+            return self.euler_cmd, None, None
+        e, r, f, _ = self.command.command(t)
+        return e, r, f
+
+    def control(self, euler: np.ndarray, w: np.ndarray, integ: np.ndarray,
+                t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Continuous PID at ``t``: ``(Tc, (int e)')``; raises :class:`StepError` if the command reaches the limit."""
         g = self.gains
-        e = wrap_angle(self.euler_cmd - euler)
-        T = g.Kp * e + g.Ki * integ - g.Kd * w
+        cmd, rate, ff = self.commanded(t)
+        e = wrap_angle(cmd - euler)
+        if rate is None:
+            T = g.Kp * e + g.Ki * integ - g.Kd * w
+        else:
+            T = g.Kp * e + g.Ki * integ - g.Kd * (w - rate) + ff
         peak = float(np.abs(T).max())
         self._peak["cmd"] = max(self._peak["cmd"], peak)
         if peak > g.torque_limit:
@@ -221,24 +267,40 @@ class OrbitReference(MonolithicReference):
                             f"reference's range)")
         return T, e
 
+    def gravity_gradient(self, t: float, q_hub: np.ndarray) -> np.ndarray:
+        """The orbit's gravity-gradient torque at ``t`` on the hub attitude ``q_hub`` (zero when off)."""
+        if not self.gg:
+            return np.zeros(3)
+        r_b = quat_to_dcm(q_hub).T @ self.orbit.position(t)
+        return gravity_gradient_torque(r_b, self.J_gg)
+
     def rhs(self, t: float, y: np.ndarray, Tc: np.ndarray | None = None) -> np.ndarray:
         """Right-hand side of the coupled orbit-scenario ODE (``Tc`` unused: the PID is part of it)."""
         q, w, eta, eta_dot, x = self._split(y)
         m = self._base_size()
         h = y[m:m + self.nw]
         integ = y[m + self.nw:]
-        q_hub, _ = self.hub_attitude(q, x)
-        env = self.environment(t, q_hub)
-        A, _ = lighting_forcing(self.th["frames"] @ env["sun"], self.th["aS"])
-        E = earth_forcing(self.th["frames"], env["nadir"], env["q_ir"], env["q_albedo"], self.eps, self.alpha_s,
-                          self.C)
-        dx = tube_rhs(x, 1.0, env["shadow"] * A, self.th["b"], self.th["kc"]) + E     # eq. (18) + environment
+        if self.thermal_on:
+            q_hub, _ = self.hub_attitude(q, x)
+            env = self.environment(t, q_hub)
+            A, _ = lighting_forcing(self.th["frames"] @ env["sun"], self.th["aS"])
+            E = earth_forcing(self.th["frames"], env["nadir"], env["q_ir"], env["q_albedo"], self.eps,
+                              self.alpha_s, self.C)
+            dx = tube_rhs(x, 1.0, env["shadow"] * A, self.th["b"], self.th["kc"]) + E  # eq. (18) + environment
+            T_gg = env["T_gg"]
+        else:   # alpha_T = 0: no static correction, no thermal load; only the gravity gradient is needed
+            q_hub = q
+            dx = np.zeros_like(x)
+            T_gg = self.gravity_gradient(t, q)
         F = self.modal_load(x, w)                                                      # eq. (19-21, 23)
         D = self.flexible_torque(eta, eta_dot, F, x)                                   # eq. (24)
-        euler, _ = quat_to_euler(q_hub)
-        Tcmd, de = self.control(euler, w, integ)
+        if self.sampled:
+            Tcmd, de = self._held, np.zeros(3)
+        else:
+            euler, _ = quat_to_euler(q_hub)
+            Tcmd, de = self.control(euler, w, integ, t)
         tau, scale = distribute(Tcmd, self.A_w, self.A_w_pinv, self.torque_max)
-        if scale < 1.0:
+        if scale < 1.0 and not self.sampled:
             raise StepError(f"OrbitReference: a wheel torque reaches wheels.torque_max = {self.torque_max!r} at "
                             f"t = {t:.6g} s (outside the reference's smooth range)")
         if np.abs(h).max() >= self.h_max:
@@ -246,7 +308,7 @@ class OrbitReference(MonolithicReference):
                             f"(outside the reference's smooth range)")
         hd = tau - self.k_visc * h                                                     # wheels
         T_body = -(self.A_w @ hd)
-        wd = angular_acceleration_ext(w, T_body + D + env["T_gg"], eta_dot, self.A_w @ h, self.J, self.delta,
+        wd = angular_acceleration_ext(w, T_body + D + T_gg, eta_dot, self.A_w @ h, self.J, self.delta,
                                       self.J_eff_inv)                                  # eq. (24) + wheels, T_gg
         om = self.omega
         edd = F - om * om * eta - 2.0 * self.zeta * om * eta_dot - self.delta @ wd    # eq. (23)
@@ -263,7 +325,8 @@ class OrbitReference(MonolithicReference):
         t_end : float
             Final time (s), a whole multiple of ``record_interval``.
         record_interval : float
-            Recording (and restart) interval (s).
+            Recording (and restart) interval (s); with the sampled controller its
+            sample time must be a whole multiple of it.
 
         Returns
         -------
@@ -273,6 +336,12 @@ class OrbitReference(MonolithicReference):
         if n_seg < 1 or abs(n_seg * record_interval - t_end) > 1e-9 * t_end:
             raise ParameterError(f"OrbitReference.run: t_end = {t_end} is not a multiple of record_interval = "
                                  f"{record_interval}")
+        every = 0
+        if self.sampled:
+            every = int(round(self.sample_time / record_interval))
+            if every < 1 or abs(every * record_interval - self.sample_time) > 1e-9 * self.sample_time:
+                raise ParameterError(f"OrbitReference.run: controller.sample_time = {self.sample_time} is not a "
+                                     f"multiple of record_interval = {record_interval}")
         y = self.initial_state()
         atol = self._atol()
         m = self._base_size()
@@ -286,6 +355,16 @@ class OrbitReference(MonolithicReference):
             h, integ = y[m:m + self.nw], y[m + self.nw:]
             q_hub, _ = self.hub_attitude(q, x)
             euler, _ = quat_to_euler(q_hub)
+            if self.sampled and k % every == 0:
+                # the controller component's sample at t_k (components/controller.py, PDController.on_step)
+                cmd, rate, ff = self.commanded(t)
+                out, integ = pid_sample(euler, w, cmd, integ, self.sample_time if k > 0 else 0.0, self.gains,
+                                        rate, ff)
+                y[m + self.nw:] = integ
+                self._held = np.asarray(out["Tc"], dtype=float)
+                self._peak["cmd"] = max(self._peak["cmd"], float(np.abs(out["Tc_unsat"]).max()))
+                _, scale = distribute(self._held, self.A_w, self.A_w_pinv, self.torque_max)
+                self._peak["scale"] = min(self._peak["scale"], scale)
             rec["t"].append(t)
             rec["euler"].append(euler)
             rec["w"].append(w.copy())
@@ -294,7 +373,7 @@ class OrbitReference(MonolithicReference):
             rec["T_mean"].append(x[0].copy())
             rec["h"].append(h.copy())
             rec["integ"].append(integ.copy())
-            rec["Tc"].append(self.control(euler, w, integ)[0])
+            rec["Tc"].append(self._held.copy() if self.sampled else self.control(euler, w, integ, t)[0])
             rec["shadow"].append(self.environment(t, q_hub)["shadow"])
             rec["H"].append(quat_to_dcm(q) @ (self.J @ w + self.delta.T @ eta_dot + self.A_w @ h))
             if k == n_seg:
@@ -307,7 +386,7 @@ class OrbitReference(MonolithicReference):
             y[0:4] /= np.linalg.norm(y[0:4])
             h_try = float(np.diff(sol.t).max()) if sol.t.size > 1 else record_interval
         res = OrbitReferenceResult(**{k: np.array(v) for k, v in rec.items()})
-        res.extra = {"max_command_Nm": self._peak["cmd"],
+        res.extra = {"max_command_Nm": self._peak["cmd"], "min_torque_scale": self._peak["scale"],
                      "max_wheel_momentum_Nms": float(np.abs(res.h).max()),
                      "torque_limit_Nm": self.gains.torque_limit, "h_max_Nms": self.h_max}
         return res
