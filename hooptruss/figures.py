@@ -8,7 +8,9 @@ error, rates, control torque; Figures 15-18) and the same system without the
 controller (Figure 14). :func:`plot_all` draws them; :func:`write_figures`
 does both and returns the files by reproduce section, which
 ``cosim reproduce --figures DIR`` embeds in the markdown report beside each
-section.
+section. Figures drawn from a section's own results (the coupling study's
+error against cost, :func:`plot_coupling_pareto`) are written by that section's
+``figures`` function from its JSON.
 
 Figures are written at a fixed size and dpi with no ``Software`` metadata, so
 the same data give the same bytes.
@@ -26,7 +28,7 @@ from components.thermal import Thermal, paper_class_betas
 
 from .truss_view import AXIS_COLORS, CLASS_COLORS, NAMED_NODES
 
-__all__ = ["compute_series", "plot_all", "write_figures", "FIGURES", "DEFAULT_DIR"]
+__all__ = ["compute_series", "plot_all", "write_figures", "plot_coupling_pareto", "FIGURES", "DEFAULT_DIR"]
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_DIR = ROOT / "docs" / "figures"
@@ -42,7 +44,11 @@ FIGURES: dict[str, tuple[str, str]] = {
     "fig15_16_controlled_attitude.png": ("controlled", "Figures 15-16: attitude error under control (deg)"),
     "fig17_angular_rate.png": ("controlled", "Figure 17: angular rate under control (deg/s)"),
     "fig18_control_torque.png": ("controlled", "Figure 18: control torque (N m)"),
+    "coupling_pareto.png": ("coupling", "Coupling: error against the monolithic reference and cost, every "
+                                        "algorithm and macro step (slew)"),
 }
+#: The figures :func:`plot_all` draws from :func:`compute_series` (the others come from a section's JSON).
+SERIES_FIGURES = [name for name in FIGURES if not name.startswith("coupling_")]
 
 _AX = ("roll", "pitch", "yaw")
 
@@ -253,9 +259,68 @@ def plot_all(series: dict[str, Any], out_dir: str | Path) -> dict[str, list[Path
     paths["fig18_control_torque.png"] = _save(plt, fig, out / "fig18_control_torque.png")
 
     by_section: dict[str, list[Path]] = {}
-    for name, (section, _) in FIGURES.items():
-        by_section.setdefault(section, []).append(paths[name])
+    for name in SERIES_FIGURES:
+        by_section.setdefault(FIGURES[name][0], []).append(paths[name])
     return by_section
+
+
+#: Line colours and markers of the coupling labels (fixed, so a label looks the same in every figure).
+_LABEL_STYLE = {
+    "gauss-seidel": ("#1f77b4", "o"), "jacobi": ("#ff7f0e", "s"), "gauss-seidel+linear": ("#2ca02c", "^"),
+    "implicit+aitken": ("#d62728", "v"), "implicit+iqn-ils": ("#9467bd", "D"),
+    "implicit+iqn-ils+waveform": ("#8c564b", "P"), "step-control": ("#e377c2", "*"),
+}
+
+
+def plot_coupling_pareto(result: dict[str, Any], out_dir: str | Path = DEFAULT_DIR) -> Path:
+    """Error against cost for every label and macro step of the ``coupling`` section (Pareto style).
+
+    x: do_step calls per simulated second (the cost, the same with FMUs); y: the
+    slew's error against the monolithic reference (the largest relative error of
+    attitude, rates, modal coordinates and wheel momenta). A run that failed or
+    whose error exceeds 1 is drawn at the top edge with an open marker. The top
+    axis reads the cost of an explicit scheme (one call per member and step) as its
+    macro step.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    name = "coupling_pareto.png"
+    plt, fig, ax = _fig(1, 1, 4.6)
+    fig.set_size_inches(9.0, 4.6)
+    a = ax[0, 0]
+    ceiling = 1.0
+    members = None
+    for label, rows in result["sweep"].items():
+        color, marker = _LABEL_STYLE.get(label, ("0.3", "o"))
+        pts = [(r["calls_per_s"], r["error"], r["h"]) for r in rows["slew"]]
+        good = [(x, y) for x, y, _ in pts if y is not None and y <= ceiling]
+        bad = [x for x, y, _ in pts if y is None or y > ceiling]
+        if good:
+            xs, ys = zip(*sorted(good))
+            a.plot(xs, ys, "-", color=color, marker=marker, ms=5, lw=1.2, label=label)
+        else:
+            a.plot([], [], "-", color=color, marker=marker, ms=5, lw=1.2, label=label)
+        if bad:
+            a.plot(bad, [ceiling] * len(bad), linestyle="none", marker=marker, ms=6, mfc="none", color=color)
+        if label in ("gauss-seidel", "jacobi") and members is None:
+            members = rows["slew"][0]["calls_per_s"] * rows["slew"][0]["h"]
+    a.set_xscale("log")
+    a.set_yscale("log")
+    a.set_xlabel("cost: do_step calls of all members per simulated second (1/s)")
+    a.set_ylabel("largest relative error vs monolithic reference (1)")
+    a.axhline(ceiling, color="0.6", lw=0.8, ls="--")
+    a.annotate("failed, or error above 1", xy=(0.01, ceiling), xycoords=("axes fraction", "data"),
+               xytext=(0, -11), textcoords="offset points", fontsize=7, color="0.4")
+    a.grid(True, which="both", alpha=0.25)
+    if members:
+        top = a.secondary_xaxis("top", functions=(lambda x: members / np.maximum(x, 1e-30),
+                                                  lambda h: members / np.maximum(h, 1e-30)))
+        top.set_xlabel("macro step of an explicit scheme (s)")
+    a.set_title("Slew: error against cost, every algorithm and macro step",
+                fontsize=10)
+    a.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, title="algorithm",
+             title_fontsize=8)
+    return _save(plt, fig, out / name)
 
 
 def write_figures(out_dir: str | Path = DEFAULT_DIR, **kw: Any) -> dict[str, list[Path]]:

@@ -22,7 +22,8 @@ Entries of a numeric list are compared against the list's largest entry (``|a - 
 max|list|``): a small component of a vector (a mode's 3e-6 share, a 5e-9 deg roll peak beside
 an 8e-6 deg pitch peak) is only as accurate as the vector. Leaves that are round-off by
 construction (momentum drift at 1e-15, a class spread of 6e-14 K) are compared with an
-absolute bound instead. Wall times (keys containing ``wall``) are not results and are skipped.
+absolute bound instead. Wall times (keys containing ``wall``) are not results and are skipped,
+as is the coupling section's measured speed-up (:data:`MEASURED`).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from hooptruss.reproduce import SECTIONS
 from hooptruss.reproduce.driver import DEFAULT_JSON, render_markdown, run_sections
 
 FAST_SECTIONS = ["modal", "thermal", "vibration", "uncontrolled"]
-SLOW_SECTIONS = ["controlled", "cosim", "reduction", "orbit"]
+SLOW_SECTIONS = ["controlled", "cosim", "reduction", "orbit", "coupling"]
 
 RTOL = {
     "modal": 1e-9,
@@ -50,7 +51,13 @@ RTOL = {
     "controlled": 1e-6,
     "cosim": 1e-6,
     "orbit": 1e-6,       # a fixed-step co-simulation (deterministic) after a relaxation to 1e-6 K
+    # errors are differences from a DOP853 reference (rtol 1e-10): the smallest (~1e-8 relative)
+    # carry the reference's ~1e-12 of the state
+    "coupling": 1e-4,
 }
+
+#: Measured, not computed: an elapsed-time ratio (like the ``wall`` keys, skipped).
+MEASURED = {"coupling/orbit_speedup_vs_gs_0.1s"}
 
 #: Leaves that are round-off: compared as |a - b| <= this (absolute, in the leaf's unit).
 ROUND_OFF = {
@@ -96,7 +103,7 @@ def compare(new: Any, ref: Any, path: str, problems: list[str], scale: float | N
         for k in sorted(set(new) - set(ref)):
             problems.append(f"{path}/{k}: regenerated, not in the committed JSON")
         return sum(compare(new[k], ref[k], f"{path}/{k}", problems)
-                   for k in sorted(set(ref) & set(new)) if "wall" not in k)
+                   for k in sorted(set(ref) & set(new)) if "wall" not in k and f"{path}/{k}" not in MEASURED)
     if isinstance(ref, list) or isinstance(new, list):
         if not (isinstance(ref, list) and isinstance(new, list)) or len(ref) != len(new):
             problems.append(f"{path}: {new!r:.80} vs committed {ref!r:.80}")

@@ -19,4 +19,5 @@ SECTIONS: dict[str, str] = {
     "cosim": "hooptruss.reproduce.cosim_study",
     "reduction": "hooptruss.reproduce.reduction",
     "orbit": "hooptruss.reproduce.orbit",
+    "coupling": "hooptruss.reproduce.coupling",
 }

@@ -14,7 +14,8 @@ from components.errors import CosimError
 
 from . import SECTIONS
 
-__all__ = ["run_sections", "render_markdown", "committed_figures", "main", "DEFAULT_REPORT", "DEFAULT_JSON"]
+__all__ = ["run_sections", "render_markdown", "committed_figures", "write_section_figures", "main", "DEFAULT_REPORT",
+           "DEFAULT_JSON"]
 
 DEFAULT_REPORT = Path(__file__).resolve().parents[2] / "docs" / "reproduction.md"
 #: The JSON that the default report is rendered from (committed beside it).
@@ -68,6 +69,29 @@ def committed_figures(report: Path = DEFAULT_REPORT) -> dict[str, list[str]]:
     return out
 
 
+def write_section_figures(results: dict[str, Any], fig_dir: str | Path) -> dict[str, list[Path]]:
+    """Write the figures of the sections in ``results``: ``{section: [paths]}``.
+
+    The paper's figures (:func:`hooptruss.figures.write_figures`, computed from their
+    own runs) when a section they belong to is there; then every section module's own
+    ``figures(section, result, out_dir)``, drawn from its results (the coupling study).
+    """
+    from hooptruss.figures import FIGURES, SERIES_FIGURES, write_figures
+
+    written: dict[str, list[Path]] = {}
+    if any(FIGURES[name][0] in results for name in SERIES_FIGURES):
+        written.update(write_figures(fig_dir))
+    for s in results:
+        if s.startswith("_") or s not in SECTIONS:
+            continue
+        draw = getattr(_module(s), "figures", None)
+        if draw is not None:
+            paths = draw(s, results[s], fig_dir)
+            if paths:
+                written.setdefault(s, []).extend(Path(x) for x in paths)
+    return written
+
+
 def render_markdown(results: dict[str, Any], figures: dict[str, list[str]] | None = None) -> str:
     """The markdown report: a pure function of the JSON results.
 
@@ -119,10 +143,8 @@ def main(args: argparse.Namespace) -> int:
     if fig_dir:
         import os
 
-        from hooptruss.figures import write_figures
-
         t = time.perf_counter()
-        written = write_figures(fig_dir)
+        written = write_section_figures(results, fig_dir)
         print(f"[figures: {time.perf_counter() - t:.2f} s]", file=sys.stderr)
         base = Path(report).resolve().parent if report else Path.cwd()
         figures = {sec: [Path(os.path.relpath(Path(p).resolve(), base)).as_posix() for p in ps]
