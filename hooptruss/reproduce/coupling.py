@@ -269,7 +269,7 @@ def sweep(labels: Sequence[str], steps: Sequence[float] = STEPS, slew_window: fl
     ref = _reference(slew_window) if any(a["available"] for a in avail.values()) else None
     rows: dict[str, Any] = {}
     for label in labels:
-        if not avail[label]["available"]:
+        if ref is None or not avail[label]["available"]:
             continue
         t0 = time.perf_counter()
         rows[label] = {"tumble": [run_tumble(label, h, tumble_window) for h in steps],
@@ -309,8 +309,13 @@ def _orbit_speedup(available: bool) -> dict[str, Any] | None:
     params = scenario_parameters()
     stop = scenario_system(params).stop_time
     ref = OrbitReference(params).run(stop, record_interval=10.0)
+    from cosim.registry import registry
+
+    # the scenario's own grid: 0.1 s base steps, steps up to the thermal component's 10 s
+    control = registry.algorithm(LABELS["step-control"][0], order=None,
+                                 **{"tolerance": STEP_CONTROL["tolerance"], "min_step": 0.1, "max_step": 10.0})
     out: dict[str, Any] = {}
-    for key, alg in (("gauss-seidel_0.1s", None), ("step-control", make_algorithm("step-control", 10.0))):
+    for key, alg in (("gauss-seidel_0.1s", None), ("step-control", control)):
         s = scenario_system(params)
         if alg is not None:
             s.algorithm, s.order = alg, None
@@ -427,7 +432,7 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
         f"(`examples/orbit/slew.toml`: {s['angle_deg']:g} deg about {s['axis']}, {s['duration_s']:g} s, "
         f"{r['windows']['slew_s']:g} s against the monolithic reference every {r['windows']['compared_every_s']:g} "
         "s). Error: the largest over attitude, rates, modal coordinates and wheel momenta of "
-        "max |x - x_ref| / max |x_ref|. Labels not yet available: n/a.",
+        "max |x - x_ref| / max |x_ref|. n/a: the label's algorithm is not registered.",
         "",
         "| label | max stable step (s) | momentum drift at 0.1 s | error at 0.1 s | observed order | "
         "iterations per step | do_step calls per simulated s |",
