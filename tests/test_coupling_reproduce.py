@@ -323,5 +323,8 @@ def test_full_section_with_the_labels_registered_today():
     r = coupling.run(orbit=False)
     gs = r["max_stable_step_s"]["gauss-seidel"]
     assert gs is not None and gs <= 0.02                     # explicit Gauss-Seidel: small steps only
-    assert r["momentum_drift_rel_at_0.1s"]["gauss-seidel"] > 1e-2
+    at = {x["h"]: x for x in r["sweep"]["gauss-seidel"]["tumble"]}
+    assert at[0.1]["outcome"] != "ok" and r["momentum_drift_rel_at_0.1s"]["gauss-seidel"] is None   # blows up
+    assert at[0.005]["drift"] < at[0.01]["drift"] < at[0.02]["drift"] < 1e-2    # and converges below
+    assert r["sweep"]["gauss-seidel"]["slew"][0]["error"] < 1e-2
     assert json.dumps(r, allow_nan=False)
