@@ -40,8 +40,8 @@ class ReopenableMass(Slave):
     def set_parameters(self, values: dict[str, Any]) -> None:
         self._inner.set_parameters(values)
 
-    def initialize(self) -> None:
-        self._inner.initialize()
+    def exit_initialization(self) -> None:
+        self._inner.exit_initialization()
 
     def do_step(self, t: float, h: float) -> None:
         self._inner.do_step(t, h)

@@ -108,7 +108,7 @@ def test_a_component_that_does_not_interpolate_refuses_derivatives():
 def test_inprocess_slave_writes_derivatives_and_its_writers_forget_them():
     s = InProcessSlave("r", Ramp())
     s.setup(0.0, 1.0)
-    s.initialize()
+    s.exit_initialization()
     assert s.can_interpolate_inputs and s.max_input_derivative_order == 1
     s.derivative_writer(["v[3]", "u", "v[1]"], 1)(np.array([3.0, 1.0, 4.0]))
     c = s.component
@@ -123,7 +123,7 @@ def test_a_direct_transfer_into_an_interpolating_component_forgets_its_derivativ
     src, dst = InProcessSlave("a", CoupledMass(x0=0.25)), InProcessSlave("b", CoupledMass())
     for s in (src, dst):
         s.setup(0.0, 1.0)
-        s.initialize()
+        s.exit_initialization()
     move = src.direct_transfer(["x"], dst, ["x_other"])
     assert move is not None
     dst.derivative_writer(["x_other"], 2)(np.array([3.0]))
@@ -351,7 +351,7 @@ def test_our_fmus_declare_no_input_interpolation_and_pythonfmus_binary_refuses_d
 
     s.setup(0.0, 1.0)
     try:
-        s.initialize()
+        s.exit_initialization()
         write = s.derivative_writer(["x_other"], 1)
         with pytest.raises(FMUError) as e:
             write(np.array([1.0]))
@@ -440,7 +440,7 @@ def test_writing_part_of_a_vector_input_forgets_the_derivatives_of_those_element
     """Two links into one port (elements 1 and 3, element 2): setting one does not undo the other's."""
     s = InProcessSlave("r", Ramp())
     s.setup(0.0, 1.0)
-    s.initialize()
+    s.exit_initialization()
     c = s.component
     s.derivative_writer(["v[1]", "v[3]"], 1)(np.array([1.0, 3.0]))
     s.derivative_writer(["v[2]"], 1)(np.array([2.0]))
