@@ -364,8 +364,12 @@ def test_a_step_begun_on_a_dead_worker_and_its_finish_both_say_slave_died():
         s.do_step(0.0, 1e-3)
         os.kill(s.worker_pid, signal.SIGKILL)
         _zombie(s.worker_pid)
+        # the send fails at once (broken pipe) unless another process still holds the pipe's far end
+        # (a fork elsewhere between pipe() and close()); then the finish sees the EOF: either way
+        # SlaveDied, never an error of the closed pipe
         with pytest.raises(SlaveDied, match=r"slave 'm': its worker process died while .* \(killed by SIGKILL\)"):
             s.begin_step(1e-3, 1e-3)
+            s.finish_step()
         for again in (s.finish_step, lambda: s.do_step(2e-3, 1e-3), lambda: s.reader(["x"])()):
             with pytest.raises(SlaveDied):
                 again()

@@ -119,14 +119,14 @@ def test_plot(tmp_path, capsys):
 
 
 def test_figures_written_and_deterministic(tmp_path):
-    from hooptruss.figures import FIGURES, compute_series, plot_all
+    from hooptruss.figures import SERIES_FIGURES, compute_series, plot_all
 
     series = compute_series(thermal_stop=200.0, attitude_stop=0.5, figure14_stop=12.0)
     a = plot_all(series, tmp_path / "a")
     b = plot_all(series, tmp_path / "b")
     assert sorted(p.name for ps in a.values() for p in ps) == sorted(p.name for ps in b.values() for p in ps) \
-        == sorted(FIGURES)
-    for name in FIGURES:
+        == sorted(SERIES_FIGURES)
+    for name in SERIES_FIGURES:
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
 
 

@@ -80,7 +80,8 @@ LABELS: dict[str, tuple[str, dict[str, Any] | Callable[[float], dict[str, Any]]]
     "gauss-seidel": ("gauss-seidel", {}),
     "jacobi": ("jacobi", {}),
     "gauss-seidel+linear": ("gauss-seidel", {"extrapolation": "linear"}),
-    "implicit+aitken": ("implicit", {**IMPLICIT, "acceleration": "aitken"}),
+    # serial: one Aitken factor cannot converge the added-mass loop in the parallel scheme (docs/cosim.md)
+    "implicit+aitken": ("implicit", {**IMPLICIT, "acceleration": "aitken", "scheme": "serial"}),
     "implicit+iqn-ils": ("implicit", {**IMPLICIT, "acceleration": "iqn-ils"}),
     "implicit+iqn-ils+waveform": ("implicit", {**IMPLICIT, "acceleration": "iqn-ils", "waveform": "linear"}),
     "step-control": ("step-control", _step_control_options),
