@@ -28,7 +28,7 @@ from components.thermal import Thermal, paper_class_betas
 
 from .truss_view import AXIS_COLORS, CLASS_COLORS, NAMED_NODES
 
-__all__ = ["compute_series", "plot_all", "write_figures", "plot_coupling_pareto", "FIGURES", "DEFAULT_DIR"]
+__all__ = ["compute_series", "plot_all", "write_figures", "plot_coupling_pareto", "FIGURES", "SERIES_FIGURES", "DEFAULT_DIR"]
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_DIR = ROOT / "docs" / "figures"
