@@ -28,7 +28,7 @@ from cosim.errors import (ConfigurationError, CosimError, ExecutionClosed, FMUEr
                           OutputError, SlaveStepError, TerminationRequested)
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only
-    from cosim.algorithms import Algorithm, GaussSeidel, Jacobi
+    from cosim.algorithms import Algorithm, GaussSeidel, Jacobi, StepControl
     from cosim.core.description import MemberDescription, RunDescription
     from cosim.core.execution import Execution, Member
     from cosim.core.plan import PlannedSlave, StepPlan
@@ -50,6 +50,7 @@ _WHERE = {
     "Algorithm": "cosim.algorithms",
     "Jacobi": "cosim.algorithms",
     "GaussSeidel": "cosim.algorithms",
+    "StepControl": "cosim.algorithms",
     "Observer": "cosim.observers.base",
     "Table": "cosim.observers.base",
     "CSVWriter": "cosim.observers.base",
@@ -61,7 +62,7 @@ __all__ = [
     "Algorithm", "CSVWriter", "ConfigurationError", "CosimError", "Execution", "ExecutionClosed", "FMUError",
     "GaussSeidel", "Interrupted", "Jacobi", "Member", "MemberDescription", "NonFiniteError", "Observer",
     "OutputError", "PlannedSlave", "ProgressBar", "RunDescription", "RunResult", "Slave", "SlaveStepError",
-    "StepPlan", "System", "Table", "TerminationRequested",
+    "StepControl", "StepPlan", "System", "Table", "TerminationRequested",
 ]
 
 

@@ -8,14 +8,19 @@ The contract for implementers is :mod:`cosim.algorithms.base`; the built-ins:
 * :class:`GaussSeidel`: slaves step one after another in a fixed order; each
   takes its inputs just before stepping, so it sees the outputs at ``t_{n+1}``
   of those before it.
+* :class:`StepControl`: Gauss-Seidel steps of a varying whole number of base
+  steps, each accepted or rolled back on a local error estimate.
 """
 
 from cosim.algorithms.base import Algorithm, MacroStep
 from cosim.algorithms.gauss_seidel import GaussSeidel
 from cosim.algorithms.jacobi import Jacobi
 from cosim.algorithms.ordering import graph_order, order_problems
+from cosim.algorithms.step_control import StepControl
 
-__all__ = ["Algorithm", "MacroStep", "Jacobi", "GaussSeidel", "graph_order", "order_problems", "ALGORITHMS"]
+__all__ = ["Algorithm", "MacroStep", "Jacobi", "GaussSeidel", "StepControl", "graph_order", "order_problems",
+           "ALGORITHMS"]
 
 #: The built-in algorithms by name (the registry starts with these).
-ALGORITHMS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
+ALGORITHMS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel,
+                                          "step-control": StepControl}
