@@ -12,6 +12,8 @@ The contract for implementers is :mod:`cosim.algorithms.base`; the built-ins:
   values converge (implicit coupling with rollback), the iteration accelerated
   by Aitken relaxation or interface quasi-Newton
   (:mod:`cosim.algorithms.acceleration`).
+* :class:`StepControl`: Gauss-Seidel steps of a varying whole number of base
+  steps, each accepted or rolled back on a local error estimate.
 """
 
 from cosim.algorithms.base import Algorithm, MacroStep
@@ -19,8 +21,11 @@ from cosim.algorithms.gauss_seidel import GaussSeidel
 from cosim.algorithms.implicit import Implicit
 from cosim.algorithms.jacobi import Jacobi
 from cosim.algorithms.ordering import graph_order, order_problems
+from cosim.algorithms.step_control import StepControl
 
-__all__ = ["Algorithm", "MacroStep", "Jacobi", "GaussSeidel", "Implicit", "graph_order", "order_problems", "ALGORITHMS"]
+__all__ = ["Algorithm", "MacroStep", "Jacobi", "GaussSeidel", "Implicit", "StepControl", "graph_order",
+           "order_problems", "ALGORITHMS"]
 
 #: The built-in algorithms by name (the registry starts with these).
-ALGORITHMS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "implicit": Implicit}
+ALGORITHMS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "implicit": Implicit,
+                                          "step-control": StepControl}
