@@ -8,7 +8,7 @@ local coupling error is estimated, and the step is accepted when the estimate
 is at most the tolerance; otherwise every slave is restored and the step is
 tried again with a smaller ``k``. The next ``k`` comes from the standard
 controller of adaptive integrators (Hairer, Norsett & Wanner, *Solving
-Ordinary Differential Equations I*, 2nd ed., 1993, section II.4, eq. 4.13)::
+Ordinary Differential Equations I*, 2nd ed., 1993, section II.4)::
 
     k_new = k * min(grow_max, max(shrink_min, safety * (tol / err) ** (1 / (p + 1))))
 
@@ -22,7 +22,7 @@ at the far end of the held interval by ``y(t_n+k) - y(t_n) = O(k h)``, the
 defect of the input approximation, which is the classic local error estimate
 of communication step-size control (Schierz, Arnold & Clauss, "Co-simulation
 with communication step size control in an FMI compatible master algorithm",
-9th Int. Modelica Conference, 2012, section 3; Busch, "Continuous
+9th Int. Modelica Conference, 2012; Busch, "Continuous
 approximation techniques for co-simulation methods: analysis of numerical
 stability and local error", ZAMM 96(9), 2016). Per coupling
 (:attr:`~cosim.core.plan.StepPlan.couplings`, one per link) the estimate is the
