@@ -433,7 +433,7 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
         f"(`examples/orbit/slew.toml`: {s['angle_deg']:g} deg about {s['axis']}, {s['duration_s']:g} s, "
         f"{r['windows']['slew_s']:g} s against the monolithic reference every {r['windows']['compared_every_s']:g} "
         "s). Error: the largest over attitude, rates, modal coordinates and wheel momenta of "
-        "max |x - x_ref| / max |x_ref|. n/a: the label's algorithm is not registered.",
+        "max |x - x_ref| / max |x_ref|. n/a: not computed in this report (its JSON entry says why); `cosim reproduce --only coupling` computes every registered label.",
         "",
         "| label | max stable step (s) | momentum drift at 0.1 s | error at 0.1 s | observed order | "
         "iterations per step | do_step calls per simulated s |",
