@@ -96,7 +96,7 @@ from components.errors import CosimError
 from cosim.algorithms.acceleration import ACCELERATIONS, make_acceleration
 from cosim.algorithms.base import Algorithm, MacroStep
 from cosim.core.exchange import Coupling
-from cosim.core.plan import PlannedSlave, StepPlan
+from cosim.core.plan import StepPlan, step_overlapped
 from cosim.errors import ConfigurationError
 
 __all__ = ["Implicit", "NotConvergedError", "coupling_label"]
@@ -461,7 +461,7 @@ class _ImplicitRun:
             else:
                 for s in due_slaves:
                     self.give(s.name, x, x_n)
-                _step_all(due_slaves, n)
+                step_overlapped(due_slaves, n)
             xt = self.read()
             r = self.residuals(x, xt, active)
             worst = int(np.argmax(r)) if len(r) else 0
@@ -495,25 +495,3 @@ class _ImplicitRun:
         self.stats.setdefault("not_converged_first", what)
 
 
-def _step_all(due: list[PlannedSlave], n: int) -> None:
-    """Step every due slave from the inputs written (steps of worker processes overlapped).
-
-    Every begun step is finished before the first failure, in stepping order, is raised.
-    """
-    failed: list[tuple[int, CosimError]] = []
-    begun: list[tuple[int, PlannedSlave]] = []
-    for k, s in enumerate(due):
-        try:
-            s.begin(n)
-        except CosimError as exc:
-            failed.append((k, exc))
-            break
-        if s.slave.overlaps_steps:
-            begun.append((k, s))
-    for k, s in begun:
-        try:
-            s.finish()
-        except CosimError as exc:
-            failed.append((k, exc))
-    if failed:
-        raise min(failed, key=lambda f: f[0])[1]

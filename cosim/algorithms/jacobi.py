@@ -4,12 +4,11 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from components.errors import CosimError
 
 from cosim.algorithms.base import Algorithm, MacroStep
 from cosim.algorithms.extrapolation import (EXTRAPOLATIONS, InputExtrapolation, extrapolation_problems, hold_problems,
                                             report_extrapolation)
-from cosim.core.plan import PlannedSlave, StepPlan
+from cosim.core.plan import PlannedSlave, StepPlan, step_overlapped
 from cosim.errors import ConfigurationError
 
 __all__ = ["Jacobi"]
@@ -118,23 +117,7 @@ def _extrapolating(ranked: list[PlannedSlave], publish, ext: InputExtrapolation,
         for s in due:
             prepare(s.name, n)
         if overlap:
-            failed: list[tuple[int, CosimError]] = []
-            begun: list[tuple[int, PlannedSlave]] = []
-            for k, s in enumerate(due):
-                try:
-                    s.begin(n)
-                except CosimError as exc:
-                    failed.append((k, exc))
-                    break
-                if s.slave.overlaps_steps:
-                    begun.append((k, s))
-            for k, s in begun:
-                try:
-                    s.finish()
-                except CosimError as exc:
-                    failed.append((k, exc))
-            if failed:
-                raise min(failed, key=lambda f: f[0])[1]
+            step_overlapped(due, n)
         else:
             for s in due:
                 s.step(n)
@@ -150,26 +133,7 @@ def _extrapolating(ranked: list[PlannedSlave], publish, ext: InputExtrapolation,
 def _overlapped(ranked: list[PlannedSlave], moves: list, publish) -> MacroStep:
     """The Jacobi macro step with the overlapping slaves begun first, then the others stepped, then all finished."""
     def macro(n: int) -> int:
-        # a failure stops the stepping (as the serial loop does); every step already begun
-        # is finished before the first failure, in stepping order, is raised
-        failed: list[tuple[int, CosimError]] = []
-        begun: list[tuple[int, PlannedSlave]] = []
-        for k, s in enumerate(ranked):
-            if n % s.multiple == 0:
-                try:
-                    s.begin(n)
-                except CosimError as exc:
-                    failed.append((k, exc))
-                    break
-                if s.slave.overlaps_steps:
-                    begun.append((k, s))
-        for k, s in begun:
-            try:
-                s.finish()
-            except CosimError as exc:
-                failed.append((k, exc))
-        if failed:
-            raise min(failed, key=lambda f: f[0])[1]
+        step_overlapped([s for s in ranked if n % s.multiple == 0], n)
         n += 1
         publish(n)
         for m, transfer in moves:

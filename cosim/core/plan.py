@@ -11,13 +11,15 @@ why an algorithm steps slaves only through them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, MutableMapping
+from typing import Any, Callable, MutableMapping, Sequence
+
+from components.errors import CosimError
 
 from cosim.core.exchange import Coupling, Exchange
 from cosim.core.timegrid import TimeGrid
 from cosim.slaves.base import Slave
 
-__all__ = ["PlannedSlave", "StepPlan", "Snapshot", "planned_slave"]
+__all__ = ["PlannedSlave", "StepPlan", "Snapshot", "planned_slave", "step_overlapped"]
 
 
 @dataclass(frozen=True)
@@ -157,3 +159,30 @@ def planned_slave(name: str, slave: Slave, m: int, grid: TimeGrid, calls: Mutabl
         if m == 1:
             version[name] += 1
     return PlannedSlave(name, slave, m, step, begin, finish, transfer, advance)
+
+
+def step_overlapped(due: Sequence[PlannedSlave], n: int) -> None:
+    """Step every slave of ``due`` from base step ``n``, the steps of worker processes overlapped.
+
+    Each is begun in order (for a slave that does not overlap its steps, ``begin``
+    is its whole step); a failure stops the beginning, and every step already begun
+    is finished before the first failure, in stepping order, is raised (rule 7 of
+    :mod:`cosim.algorithms.base`).
+    """
+    failed: list[tuple[int, CosimError]] = []
+    begun: list[tuple[int, PlannedSlave]] = []
+    for k, s in enumerate(due):
+        try:
+            s.begin(n)
+        except CosimError as exc:
+            failed.append((k, exc))
+            break
+        if s.slave.overlaps_steps:
+            begun.append((k, s))
+    for k, s in begun:
+        try:
+            s.finish()
+        except CosimError as exc:
+            failed.append((k, exc))
+    if failed:
+        raise min(failed, key=lambda f: f[0])[1]
