@@ -38,6 +38,7 @@ __all__ = [
     "Choice",
     "Predicate",
     "Component",
+    "state_copy",
     "parameter",
     "input_port",
     "output_port",
@@ -294,6 +295,58 @@ def output_port(name: str, unit: str = "", description: str = "", *, start: Any 
 
 
 # --------------------------------------------------------------------------- component
+
+_IMMUTABLE = (int, float, complex, bool, str, bytes, type(None), np.generic)
+_SCALARS = frozenset((int, float, bool, str, type(None), np.float64))
+
+
+def state_copy(obj: Any, memo: dict[int, Any] | None = None) -> Any:
+    """A deep copy of a component state, fast for what states hold.
+
+    Dicts, lists and tuples are rebuilt, numpy arrays copied, immutable scalars
+    shared; anything else goes to :func:`copy.deepcopy`. Objects reached twice
+    stay shared in the copy, as with :func:`copy.deepcopy` (one memo for both).
+    Saving and restoring states is on the path of every iterated step (implicit
+    coupling, step rejection), where ``copy.deepcopy``'s generality cost a third
+    of the run.
+    """
+    if isinstance(obj, _IMMUTABLE):
+        return obj
+    if memo is None:
+        memo = {}
+    key = id(obj)
+    if key in memo:
+        return memo[key]
+    out: Any
+    if type(obj) is np.ndarray:
+        out = obj.copy() if obj.dtype != object else copy.deepcopy(obj, memo)
+    elif type(obj) is dict:
+        out = {}
+        memo[key] = out
+        for k, v in obj.items():
+            tv = type(v)
+            if tv in _SCALARS:
+                out[k] = v
+            elif tv is np.ndarray and v.dtype != object and id(v) not in memo:
+                out[k] = memo[id(v)] = v.copy()
+            else:
+                out[k] = state_copy(v, memo)
+        return out
+    elif type(obj) is list:
+        if all(type(v) in _SCALARS for v in obj):
+            out = obj.copy()
+        else:
+            out = []
+            memo[key] = out
+            out.extend(state_copy(v, memo) for v in obj)
+            return out
+    elif type(obj) is tuple:
+        out = obj if all(type(v) in _SCALARS for v in obj) else tuple(state_copy(v, memo) for v in obj)
+    else:
+        out = copy.deepcopy(obj, memo)
+    memo[key] = out
+    return out
+
 class Component:
     """Base class of every component model.
 
@@ -698,7 +751,7 @@ class Component:
 
     def get_state(self) -> dict[str, Any]:
         """Complete internal state (deep copy): port values, ``self.state``, time."""
-        return copy.deepcopy({
+        return state_copy({
             "values": self._values,
             "state": self.state,
             "t": getattr(self, "t", 0.0),
@@ -709,7 +762,7 @@ class Component:
         """Restore a snapshot taken with :meth:`get_state` (input derivatives, which are not part of
         the state, are forgotten: set them again for the next step)."""
         self._input_derivatives.clear()
-        snap = copy.deepcopy(dict(snapshot))
+        snap = state_copy(dict(snapshot))
         self._values = self.values = snap["values"]
         self.state = snap["state"]
         self.t = snap["t"]

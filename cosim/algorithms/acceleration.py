@@ -52,6 +52,8 @@ from __future__ import annotations
 from collections import deque
 from typing import Deque
 
+import math
+
 import numpy as np
 
 __all__ = ["Acceleration", "Relaxation", "Aitken", "IQNILS", "ACCELERATIONS", "make_acceleration"]
@@ -244,7 +246,7 @@ class IQNILS(Acceleration):
 def qr_filter(V: np.ndarray, eps: float) -> tuple[list[int], np.ndarray | None, np.ndarray | None]:
     """Thin QR of the columns of ``V`` (in order), dropping each column nearly dependent on those before it.
 
-    Modified Gram-Schmidt with one re-orthogonalisation; column ``j`` is
+    Classical Gram-Schmidt with one re-orthogonalisation (CGS2); column ``j`` is
     dropped when the norm of its part orthogonal to the kept columns is at most
     ``eps`` times its own norm (or zero): preCICE's QR2 filter.
 
@@ -264,33 +266,46 @@ def qr_filter(V: np.ndarray, eps: float) -> tuple[list[int], np.ndarray | None, 
         Upper triangular, ``V[:, keep] = Q R``.
     """
     n, k = V.shape
-    qs: list[np.ndarray] = []
-    rs: list[np.ndarray] = []
+    Q = np.zeros((n, k))
+    R = np.zeros((k, k))
     keep: list[int] = []
-    for j in range(k):
+    first = 0
+    if 0 < k <= n and np.all(np.isfinite(V)):
+        # the leading columns in one Householder QR: up to the first column that fails the
+        # test below, |R_jj| is the norm of its part orthogonal to the (all kept) columns before it
+        Qh, Rh = np.linalg.qr(V)
+        d = np.abs(np.diag(Rh))
+        norms = np.sqrt(np.einsum("ij,ij->j", V, V))
+        bad = np.flatnonzero(~((d > eps * norms) & (d > 1e-14 * norms)))
+        first = int(bad[0]) if len(bad) else k
+        sign = np.where(np.diag(Rh)[:first] < 0.0, -1.0, 1.0)
+        Q[:, :first] = Qh[:, :first] * sign
+        R[:first, :first] = Rh[:first, :first] * sign[:, None]
+        keep = list(range(first))
+    for j in range(first, k):
         v = np.array(V[:, j], dtype=float)
-        norm = float(np.linalg.norm(v))
-        if norm == 0.0 or not np.isfinite(norm):
+        norm = math.sqrt(float(v @ v))
+        if norm == 0.0 or not math.isfinite(norm):
             continue
-        coef = np.zeros(len(qs))
-        for _ in range(2):  # "twice is enough" (Kahan; Giraud et al. 2005)
-            for i, q in enumerate(qs):
-                c = float(q @ v)
-                coef[i] += c
-                v -= c * q
-        rest = float(np.linalg.norm(v))
+        m = len(keep)
+        coef = np.zeros(m)
+        if m:
+            Qm = Q[:, :m]
+            for _ in range(2):  # classical Gram-Schmidt twice: "twice is enough" (Giraud et al. 2005)
+                c = Qm.T @ v
+                coef += c
+                v -= Qm @ c
+        rest = math.sqrt(float(v @ v))
         if rest <= eps * norm or rest <= 1e-14 * norm:
             continue
+        Q[:, m] = v / rest
+        R[:m, m] = coef
+        R[m, m] = rest
         keep.append(j)
-        qs.append(v / rest)
-        rs.append(np.append(coef, rest))
     if not keep:
         return [], None, None
     m = len(keep)
-    R = np.zeros((m, m))
-    for j, col in enumerate(rs):
-        R[:len(col), j] = col
-    return keep, np.column_stack(qs), R
+    return keep, Q[:, :m].copy(), R[:m, :m].copy()
 
 
 def _back_substitute(R: np.ndarray, b: np.ndarray) -> np.ndarray:

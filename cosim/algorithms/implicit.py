@@ -336,6 +336,8 @@ class _ImplicitRun:
             self.slices.append(slice(start, start + c.size))
             start += c.size
         self.size = start
+        #: where each coupling starts in ``x`` (its slices are consecutive): for :meth:`norms`
+        self.starts = np.array([sl.start for sl in self.slices if sl.stop > sl.start], dtype=np.intp)
         self.labels = [coupling_label(c) for c in self.couplings]
         # Real couplings without conversion are accelerated; the others take what was returned
         self.real = np.zeros(self.size, dtype=bool)
@@ -395,6 +397,8 @@ class _ImplicitRun:
 
     def norms(self, v: np.ndarray) -> np.ndarray:
         """The 2-norm of each iterated coupling's part of ``v``."""
+        if len(self.starts) == len(self.slices) and len(self.starts):
+            return np.sqrt(np.add.reduceat(v * v, self.starts))
         return np.array([math.sqrt(float(v[sl] @ v[sl])) for sl in self.slices])
 
     def give(self, name: str, x: np.ndarray, x_n: np.ndarray) -> None:
