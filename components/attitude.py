@@ -54,6 +54,11 @@ a master that moves new inputs sees them reflected after the next step (a
 coupling delay of one macro step, part of the co-simulation error the
 monolithic reference measures).
 
+``exchange = 'mean'`` makes the output ``w_dot`` the mean over the step just taken,
+``(w(t + h) - w(t)) / h``, instead of eq. (24) at its end: with the structure's mean ``D``
+(``StructureModal.exchange``) the converged exchange conserves the total momentum exactly
+(docs/cosim.md, "Exchanging step means"). At initialisation it is eq. (24) at ``t0``.
+
 Coupling data (``J``, ``delta``, modal frequencies) comes from
 :func:`components.structure.coupling.modal_model`, computed once per parameter
 set (cached), never typed in. ``coupling = 'rigid'`` keeps ``J`` but sets
@@ -593,6 +598,10 @@ class Attitude(Component):
             parameter("coupling", "flexible", "",
                       "'flexible' (FEM delta), 'rigid' (delta = 0, same J), 'hub_only' (J = hub_inertia)",
                       type="String", check=Choice(("flexible", "rigid", "hub_only"))),
+            parameter("exchange", "end", "", "what the output w_dot is after a step: 'end' (eq. 24 at the end of "
+                      "the step) or 'mean' (Delta w / h, its exact mean over the step: the momentum-conserving "
+                      "exchange with a structure publishing its mean D)", type="String",
+                      check=Choice(("end", "mean"))),
             parameter("q0", [1.0, 0.0, 0.0, 0.0], "", "initial quaternion, scalar first, body -> inertial",
                       size=4, check=Predicate(_nonzero_finite, "a non-zero finite quaternion (it is normalised)")),
             parameter("w0", [0.0, 0.0, 0.0], "rad/s", "initial body rate", size=3, check=Range()),
@@ -649,6 +658,16 @@ class Attitude(Component):
         self._outputs()
 
     def on_step(self, t: float, h: float) -> None:
+        if self["exchange"] == "mean":
+            # the mean of w' over the step: the w' the structure must see for the exchanged
+            # momentum to balance (components/structure/component.py, "What D is after a step")
+            w = self.state["w"]
+            self._step(t, h)
+            self.put("w_dot", (self.state["w"] - w) / h)
+        else:
+            self._step(t, h)
+
+    def _step(self, t: float, h: float) -> None:
         if self.has_input_derivatives:
             self._step_linear_inputs(t, h)
             return

@@ -62,6 +62,22 @@ The flexible torque on the hub (paper eq. 24),
 is about the system mass centre in the body (= antenna) axes, so that the
 attitude component integrates ``(J - delta^T delta) w' = -w x (J w + delta^T eta') + Tc + D``
 (the full gyroscopic term of the total momentum, see :mod:`components.attitude`).
+
+What ``D`` is after a step (parameter ``exchange``). ``'end'`` (default): eq. (24) at the
+end of the step, a point value. An attitude holding it over its next step receives the
+impulse ``h D(t + h)`` where the modes exerted ``integral D dt``: a first-order error in
+the exchanged momentum that no coupling iteration removes. ``'mean'``: the exact mean of
+``D`` over the step just taken. Eq. (23) gives ``Phi^T P - Lambda eta - 2 zeta Lambda^1/2
+eta' = eta'' + delta w'``, so
+
+    integral D dt = -delta^T (Delta eta' + delta integral w' dt)
+
+with the exact step's ``Delta eta'``: no quadrature, whatever the frequencies. Paired
+with an attitude publishing its mean ``w_dot = Delta w / h`` (``Attitude.exchange =
+'mean'``), the converged exchange trades exactly the momentum both halves compute, so an
+implicit coupling conserves the total momentum to its tolerance (docs/cosim.md,
+"Exchanging step means"). The mean is a step quantity: hold it (a constant waveform);
+interpolating between successive means makes the torque first order again.
 """
 
 from __future__ import annotations
@@ -148,7 +164,8 @@ class StructureModal(Component):
     row-major about the hub centre), ``boom_length`` (m), ``centrifugal`` (Boolean,
     default true: the centrifugal load of the rate ``w``), ``recoil`` and
     ``static_correction`` (Boolean, default true), ``torque_model``
-    ('physical' or 'paper_as_written'), ``eta0``, ``eta_dot0`` (initial modal state).
+    ('physical' or 'paper_as_written'), ``exchange`` ('end' or 'mean': ``D`` at the end of
+    the step or its mean over it), ``eta0``, ``eta_dot0`` (initial modal state).
     inputs: ``T_mean``, ``T_y``, ``T_z`` (per beam, K), ``w`` (rad/s), ``w_dot`` (rad/s2).
     outputs: ``eta``, ``eta_dot`` (mass-normalised modal coordinates, kg^0.5 m and
     kg^0.5 m/s, declared dimensionless), ``D`` (N.m), ``u_nodes``, ``rot_nodes``
@@ -219,6 +236,10 @@ class StructureModal(Component):
                       "term) or 'paper_as_written' (D = -delta^T Phi^T P, an external torque: "
                       "reproduces the paper's Figure 14 divergence, not physical)", type="String",
                       check=Choice(("physical", "paper_as_written"))),
+            parameter("exchange", "end", "", "what the output D is after a step: 'end' (eq. 24 at the end of "
+                      "the step) or 'mean' (its exact mean over the step, the torque impulse over h: the "
+                      "momentum-conserving exchange with an attitude publishing its mean w_dot)", type="String",
+                      check=Choice(("end", "mean"))),
             parameter("eta0", 0.0, "", "initial modal coordinates (kg^0.5 m)", size=nm, check=Range()),
             parameter("eta_dot0", 0.0, "", "initial modal rates (kg^0.5 m/s)", size=nm, check=Range()),
             input_port("T_mean", "K", "per-beam mean temperature", size=nb, start=T_INITIAL),
@@ -449,6 +470,38 @@ class StructureModal(Component):
         self._outputs(w + h * dw, self._temperature_terms_of(*ends))
 
     def on_step(self, t: float, h: float) -> None:
+        if self["exchange"] == "mean":
+            eta_dot = self.state["eta_dot"]
+            linear = self.has_input_derivatives
+            self._step(t, h)
+            self.put("D", self._mean_torque(eta_dot, h, linear))
+        else:
+            self._step(t, h)
+
+    def _mean_torque(self, eta_dot: np.ndarray, h: float, linear: bool) -> np.ndarray:
+        """The exact mean of ``D`` over the step just taken, from ``eta'`` at its start.
+
+        Eq. (23) reads ``Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta' = eta'' + delta w'``, so
+        the integral of eq. (24)'s ``D`` over the step is ``-delta^T (Delta eta' + delta
+        integral(w'))``: exact for the exact step, whatever the modal frequencies (no
+        quadrature). ``integral(w')`` is ``w' h`` with the input held, ``(w' + w'' h / 2) h``
+        with its derivative given. Under ``torque_model = 'paper_as_written'`` ``D`` depends
+        on the temperatures alone: their mean over the step (the held value, or the
+        mid-step value of a linear input).
+        """
+        cm = self._cm
+        delta = np.asarray(cm.delta)
+        if self["torque_model"] == "physical":
+            wd = np.asarray(self["w_dot"], dtype=float)
+            if linear:
+                wd = wd + 0.5 * h * self.input_derivative("w_dot")
+            return -delta.T @ ((self.state["eta_dot"] - eta_dot) / h + delta @ wd)
+        if linear:
+            mid = [self[k] + 0.5 * h * self.input_derivative(k) for k in ("T_mean", "T_y", "T_z")]
+            return -delta.T @ self._temperature_terms_of(*mid)["q"]
+        return -delta.T @ self._temperature_terms()["q"]
+
+    def _step(self, t: float, h: float) -> None:
         if self.has_input_derivatives:
             self._step_linear_inputs(h)
             return
