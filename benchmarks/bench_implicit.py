@@ -6,11 +6,11 @@ The case: examples/orbit/eclipse.toml in process with ``attitude.w0 = [0.001, -0
 0.0015]``, ``orbit.gravity_gradient = false``, ``structure.alpha_T = 0`` (no external
 torque: the total angular momentum ``attitude.H`` must stay constant), at the scenario's
 0.1 s macro step. For each algorithm: ``max_t |H(t) - H(0)| / |H(0)|``, the mean and
-largest iterations per macro step, steps not converged, wall time. Then the implicit
-run over ``--long`` seconds, the drift's dependence on the macro step (its order), the
-linear waveform (with and without the step-mean outputs held), and a diagnostic: the same exchange with the structure's ``D`` and the attitude's ``w_dot``
-published as their means over the step (subclasses defined here, not the catalogued
-components), which makes the converged momentum exchange conservative.
+largest iterations per macro step, steps not converged, wall time; with the structure
+and attitude exchanging point values (``exchange = 'end'``, the components' default) and
+step means (``'mean'``, docs/cosim.md "Exchanging step means"). Then the implicit run over
+``--long`` seconds with step means (the acceptance figure, 1e-5), and the drift's order in
+the macro step for both waveforms.
 
 Prints a table and writes ``benchmarks/results/bench_implicit.json``.
 """
@@ -29,8 +29,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from components.attitude import Attitude  # noqa: E402
-from components.structure.component import StructureModal  # noqa: E402
 from cosim.algorithms import GaussSeidel, Implicit, Jacobi  # noqa: E402
 from cosim.system.system import System  # noqa: E402
 
@@ -38,35 +36,6 @@ ECLIPSE = ROOT / "examples" / "orbit" / "eclipse.toml"
 OUT = Path(__file__).resolve().parent / "results" / "bench_implicit.json"
 ORDER = ["controller", "wheels", "thermal", "structure", "attitude", "orbit"]  # the scenario's own
 SETTINGS = {"attitude.w0": [0.001, -0.002, 0.0015], "orbit.gravity_gradient": False, "structure.alpha_T": 0.0}
-GAUSS_X, GAUSS_W = np.polynomial.legendre.leggauss(5)
-
-
-class StructureStepMean(StructureModal):
-    """Diagnostic: the structure publishing ``D`` as its mean over the step (5-point Gauss-Legendre
-    on the exact solution of eq. 23 at the nodes), so the attitude receives the torque impulse the
-    modes exert over the step."""
-
-    def on_step(self, t: float, h: float) -> None:
-        tt = self._temperature_terms()
-        w0, w1, w2 = self["w"].tolist()
-        x = np.array([*self.state["eta"].tolist(), *self.state["eta_dot"].tolist(),
-                      w0 * w0, w0 * w1, w0 * w2, w1 * w0, w1 * w1, w1 * w2, w2 * w0, w2 * w1, w2 * w2,
-                      *self["w_dot"].tolist(), *tt["q"].tolist()])
-        n = self._cm.n_modes
-        mean = np.zeros(3)
-        for xi, wi in zip(GAUSS_X, GAUSS_W):
-            mean += 0.5 * wi * (self._step_matrix(0.5 * h * (1.0 + xi)) @ x)[2 * n:2 * n + 3]
-        super().on_step(t, h)
-        self.put("D", mean)
-
-
-class AttitudeStepMean(Attitude):
-    """Diagnostic: the attitude publishing ``w_dot`` as its mean over the step, ``(w(t+h) - w(t)) / h``."""
-
-    def on_step(self, t: float, h: float) -> None:
-        w = self.state["w"].copy()
-        super().on_step(t, h)
-        self.put("w_dot", (self.state["w"] - w) / h)
 
 
 def system(stop: float, h: float, algorithm, step_means: bool = False) -> System:
@@ -78,9 +47,8 @@ def system(stop: float, h: float, algorithm, step_means: bool = False) -> System
     s.stop_time, s.macro_step, s.record_every = stop, h, 1
     s.record = ["attitude.H"]
     if step_means:
-        for name, cls in (("structure", StructureStepMean), ("attitude", AttitudeStepMean)):
-            spec = s.components.pop(name)
-            s.add(name, component=cls(**spec.parameters))
+        for name in ("structure", "attitude"):
+            s.components[name].parameters["exchange"] = "mean"
     s.algorithm, s.order = algorithm, None
     return s
 
@@ -134,31 +102,38 @@ def main() -> None:
     ]:
         rows.append(measure(label, alg, stop))
         show(rows[-1])
-    print("the implicit run the acceptance names (200 s at 0.1 s, default options):")
-    rows.append(measure("implicit (default: parallel, iqn-ils)", Implicit(**accept), long))
-    show(rows[-1])
-    print("order of the drift in the macro step (implicit, serial iqn-ils, constant waveform):")
-    short = 20.0
-    orders = []
-    for h in (0.1, 0.05, 0.025):
-        rows.append(measure("implicit+iqn-ils (serial)", Implicit(order=ORDER, scheme="serial", **accept), short, h))
+    print("the same exchanging step means (exchange = 'mean'):")
+    held = ["attitude.w_dot", "structure.D", "wheels.T_body", "wheels.h_w", "wheels.h_w_dot", "controller.Tc"]
+    for label, alg in [
+        ("gauss-seidel, step means", GaussSeidel(ORDER)),
+        ("implicit+iqn-ils (parallel), step means", Implicit(**accept)),
+        ("implicit+iqn-ils (serial), step means", Implicit(order=ORDER, scheme="serial", **accept)),
+        ("implicit+iqn-ils, linear, means held, step means", Implicit(waveform="linear", hold=held, **accept)),
+    ]:
+        rows.append(measure(label, alg, stop, step_means=True))
         show(rows[-1])
-        orders.append(rows[-1]["momentum_drift_rel"])
-    fitted = [math.log2(a / b) for a, b in zip(orders, orders[1:])]
-    print(f"  fitted orders: {', '.join(f'{o:.2f}' for o in fitted)}")
-    print("linear waveform with today's components (no input derivatives: the ends' mean):")
-    held = ["attitude.w_dot", "wheels.T_body", "wheels.h_w", "wheels.h_w_dot", "controller.Tc"]
-    for label, opts in (("implicit+iqn-ils (serial), linear", {}),
-                        ("implicit+iqn-ils (serial), linear, step means held", {"hold": held})):
-        rows.append(measure(label, Implicit(order=ORDER, scheme="serial", waveform="linear", **opts, **accept), stop))
-        show(rows[-1])
-    print("diagnostic: D and w_dot exchanged as means over the step (subclasses in this script):")
-    rows.append(measure("implicit+iqn-ils (serial), step means", Implicit(order=ORDER, scheme="serial", **accept),
-                        long, step_means=True))
+    print("the implicit run the acceptance names (200 s at 0.1 s, default options, step means):")
+    rows.append(measure("implicit (default), step means", Implicit(**accept), long, step_means=True))
     show(rows[-1])
-    verdict = {"implicit_default_drift_at_0.1s_over_long": rows[6]["momentum_drift_rel"],
-               "conserves_to_1e-5": rows[6]["momentum_drift_rel"] <= 1e-5,
-               "step_means_drift_at_0.1s_over_long": rows[-1]["momentum_drift_rel"],
+    long_row = rows[-1]
+    rows.append(measure("implicit (default), point values", Implicit(**accept), long))
+    show(rows[-1])
+    point_row = rows[-1]
+    fitted = {}
+    for key, alg, means in (("point values, constant", Implicit(**accept), False),
+                            ("step means, constant", Implicit(**accept), True),
+                            ("step means, linear + means held", Implicit(waveform="linear", hold=held, **accept), True)):
+        print(f"order of the drift in the macro step ({key}):")
+        drifts = []
+        for h in (0.1, 0.05, 0.025):
+            rows.append(measure(f"implicit, {key}", alg, 20.0, h, step_means=means))
+            show(rows[-1])
+            drifts.append(rows[-1]["momentum_drift_rel"])
+        fitted[key] = [math.log2(a / b) for a, b in zip(drifts, drifts[1:])]
+        print(f"  fitted orders: {', '.join(f'{o:.2f}' for o in fitted[key])}")
+    verdict = {"implicit_default_step_means_drift_at_0.1s_over_long": long_row["momentum_drift_rel"],
+               "conserves_to_1e-5": long_row["momentum_drift_rel"] <= 1e-5,
+               "implicit_default_point_values_drift_at_0.1s_over_long": point_row["momentum_drift_rel"],
                "drift_orders_in_h": fitted}
     print(json.dumps(verdict))
     OUT.parent.mkdir(parents=True, exist_ok=True)

@@ -251,7 +251,7 @@ def slew_system(params: dict[str, dict[str, Any]] | None = None, macro_step: flo
 
 
 def tumble_system(macro_step: float = 0.1, stop_time: float | None = None, record_every: int = 1,
-                  algorithm: Any = "gauss-seidel") -> System:
+                  algorithm: Any = None) -> System:
     """The no-external-torque case: ``examples/orbit/tumble.toml`` at another macro step.
 
     The eclipse scenario (``examples/orbit/eclipse.toml``) with ``attitude.w0 =``
@@ -268,9 +268,10 @@ def tumble_system(macro_step: float = 0.1, stop_time: float | None = None, recor
     s.record_every = record_every
     s.components["orbit"].step_multiple = max(1, round(1.0 / macro_step))
     s.components["thermal"].step_multiple = max(1, round(10.0 / macro_step))
-    if not isinstance(algorithm, str):
-        s.order = None
-    s.algorithm = algorithm
+    if algorithm is not None:  # None: the file's (implicit)
+        if not isinstance(algorithm, str):
+            s.order = None
+        s.algorithm = algorithm
     return s
 
 
@@ -316,6 +317,10 @@ def _tumble_from_eclipse() -> System:
     s.components["attitude"].parameters["w0"] = list(TUMBLE_RATE)
     s.components["orbit"].parameters["gravity_gradient"] = False
     s.components["structure"].parameters["alpha_T"] = 0.0
+    # strong coupling: implicit, with the exchange of step means it makes conservative
+    s.algorithm = "implicit"
+    for comp in ("structure", "attitude"):
+        s.components[comp].parameters["exchange"] = "mean"
     return s
 
 
@@ -337,8 +342,15 @@ def system_files() -> dict[str, str]:
             "The eclipse scenario with a body rate and no external torque: attitude.w0 = "
             f"{list(TUMBLE_RATE)}, orbit.gravity_gradient = false,",
             "structure.alpha_T = 0. The total angular momentum attitude.H must stay constant (docs/orbit.md, "
-            "'The slew scenario').", _GENERATED, "a test keeps it equal to examples/orbit/eclipse.toml with those three "
-            "changes.", "", "  cosim run examples/orbit/tumble.toml --csv tumble.csv"]),
+            "'The slew scenario').",
+            "Implicit coupling with the structure and attitude exchanging step means (exchange = \"mean\"): "
+            "momentum conserved to 8e-6",
+            "over 200 s at 0.1 s (docs/cosim.md, 'Exchanging step means'). The explicit coupling diverges "
+            "at 0.1 s (t = 82 s):", "",
+            "  cosim run examples/orbit/tumble.toml --algorithm gauss-seidel --set structure.exchange=end "
+            "--set attitude.exchange=end", "",
+            _GENERATED, "a test keeps it equal to examples/orbit/eclipse.toml with those changes.", "",
+            "  cosim run examples/orbit/tumble.toml --csv tumble.csv"]),
     }
 
 

@@ -203,8 +203,10 @@ def test_tumble_file_is_the_eclipse_scenario_without_external_torque():
     for name, spec in a.components.items():
         extra = {k: v for k, v in b.components[name].parameters.items() if k not in spec.parameters}
         assert {k: b.components[name].parameters[k] for k in spec.parameters} == spec.parameters
-        assert extra == {"attitude": {"w0": [0.001, -0.002, 0.0015]}, "orbit": {"gravity_gradient": False},
-                         "structure": {"alpha_T": 0.0}}.get(name, {})
+        assert extra == {"attitude": {"w0": [0.001, -0.002, 0.0015], "exchange": "mean"},
+                         "orbit": {"gravity_gradient": False},
+                         "structure": {"alpha_T": 0.0, "exchange": "mean"}}.get(name, {})
+    assert a.algorithm == "gauss-seidel" and b.algorithm == "implicit" and b.order == a.order
     assert [(c.source, c.target) for c in a.connections] == [(c.source, c.target) for c in b.connections]
 
 

@@ -34,6 +34,11 @@ Definitions (also in the JSON, key ``definitions``):
   of the run (:attr:`RunResult.stats`), 1 for an algorithm that reports none (one
   pass per step), on the slew at 0.1 s.
 
+The structure/attitude exchange is part of a label (:data:`EXCHANGE`, JSON key
+``exchange``): the implicit labels exchange step means (the structure's mean ``D``, the
+attitude's mean ``w_dot``), the others point values. The implicit labels' slews run
+from :data:`ITERATED_SLEW_MIN_S` up (their tumbles at every step).
+
 Each label maps to an algorithm registered by name in :data:`cosim.registry.registry`
 with keyword options (:data:`LABELS`); a label whose algorithm is not registered, or
 that refuses its options, is reported as ``{"available": false, "reason": ...}``.
@@ -75,6 +80,19 @@ def _step_control_options(h: float) -> dict[str, Any]:
     return {"tolerance": STEP_CONTROL["tolerance"], "min_step": STEP_CONTROL["base_step"], "max_step": h}
 
 
+#: The structure/attitude exchange of each label (``StructureModal.exchange`` and
+#: ``Attitude.exchange``; default ``'end'``). The implicit labels exchange step means,
+#: which their converged iteration makes conservative (docs/cosim.md, "Exchanging step
+#: means"); the explicit ones keep the point values, with which they are more stable
+#: (a step mean lags its point value by half a step).
+EXCHANGE: dict[str, str] = {"implicit+aitken": "mean", "implicit+iqn-ils": "mean",
+                            "implicit+iqn-ils+waveform": "mean"}
+#: The step-mean outputs of both cases, held under a linear waveform (cosim/algorithms/implicit.py).
+MEANS = ["attitude.w_dot", "structure.D", "wheels.T_body", "wheels.h_w", "wheels.h_w_dot", "controller.Tc"]
+#: The smallest slew step of the iterated labels (each of their steps costs several passes;
+#: the measures need the slew at 0.05, 0.1 and 0.2 s only); the tumble runs every step.
+ITERATED_SLEW_MIN_S = 0.05
+
 #: label -> (registered algorithm name, keyword options or a function of the step returning them)
 LABELS: dict[str, tuple[str, dict[str, Any] | Callable[[float], dict[str, Any]]]] = {
     "gauss-seidel": ("gauss-seidel", {}),
@@ -83,7 +101,8 @@ LABELS: dict[str, tuple[str, dict[str, Any] | Callable[[float], dict[str, Any]]]
     # serial: one Aitken factor cannot converge the added-mass loop in the parallel scheme (docs/cosim.md)
     "implicit+aitken": ("implicit", {**IMPLICIT, "acceleration": "aitken", "scheme": "serial"}),
     "implicit+iqn-ils": ("implicit", {**IMPLICIT, "acceleration": "iqn-ils"}),
-    "implicit+iqn-ils+waveform": ("implicit", {**IMPLICIT, "acceleration": "iqn-ils", "waveform": "linear"}),
+    "implicit+iqn-ils+waveform": ("implicit", {**IMPLICIT, "acceleration": "iqn-ils", "waveform": "linear",
+                                               "hold": list(MEANS)}),
     "step-control": ("step-control", _step_control_options),
 }
 
@@ -98,6 +117,18 @@ def _options(label: str, h: float) -> dict[str, Any]:
 def _base_step(label: str, h: float) -> float:
     """The system's macro step for ``label`` at sweep step ``h`` (step control: its base step)."""
     return min(h, STEP_CONTROL["base_step"]) if LABELS[label][0] == "step-control" else h
+
+
+def _exchange(system: Any, label: str) -> None:
+    """Set the structure/attitude exchange of ``label`` (:data:`EXCHANGE`) on ``system``."""
+    for comp in ("structure", "attitude"):
+        system.components[comp].parameters["exchange"] = EXCHANGE.get(label, "end")
+
+
+def _slew_steps(label: str, steps: Sequence[float]) -> list[float]:
+    if LABELS[label][0] == "implicit":
+        return [h for h in steps if h >= ITERATED_SLEW_MIN_S - 1e-12]
+    return list(steps)
 
 
 def _check_labels(labels: Sequence[str]) -> None:
@@ -211,6 +242,7 @@ def run_tumble(label: str, h: float, window: float = TUMBLE_WINDOW_S) -> dict[st
     s.algorithm = make_algorithm(label, h, order=s.order)
     s.order = None
     s.record = ["attitude.H"]
+    _exchange(s, label)
     r, outcome = _execute(s)
     reached = float(r.time[-1]) if len(r.time) else 0.0
     drift = momentum_drift(_cols(r, "attitude.H")) if len(r.time) > 1 else math.inf
@@ -238,6 +270,7 @@ def run_slew(label: str, h: float, ref: dict[str, Any], window: float = SLEW_WIN
     s = slew_system(slew_parameters(), macro_step=base, stop_time=window, record_every=round(RECORD_S / base),
                     algorithm=make_algorithm(label, h, order=ORDER))
     s.record = list(QUANTITIES.values())
+    _exchange(s, label)
     r, outcome = _execute(s)
     reached = float(r.time[-1]) if len(r.time) else 0.0
     out: dict[str, Any] = {"h": h, "outcome": outcome, "reached_s": reached,
@@ -274,7 +307,7 @@ def sweep(labels: Sequence[str], steps: Sequence[float] = STEPS, slew_window: fl
             continue
         t0 = time.perf_counter()
         rows[label] = {"tumble": [run_tumble(label, h, tumble_window) for h in steps],
-                       "slew": [run_slew(label, h, ref, slew_window) for h in steps]}
+                       "slew": [run_slew(label, h, ref, slew_window) for h in _slew_steps(label, steps)]}
         if echo:
             print(f"[coupling {label}: {time.perf_counter() - t0:.0f} s]", file=sys.stderr)
     return {"available": avail, "rows": rows, "reference": ref}
@@ -373,6 +406,7 @@ def run(section: str = "coupling", labels: Sequence[str] | None = None, steps: S
     result: dict[str, Any] = {
         "labels": labels,
         "algorithms": {x: avail[x] for x in labels},
+        "exchange": {x: EXCHANGE.get(x, "end") for x in labels},
         "steps_s": list(steps),
         "windows": {"slew_s": slew_window, "tumble_s": tumble_window, "compared_every_s": RECORD_S},
         "definitions": {
