@@ -1,10 +1,10 @@
-"""Stepping orders: the connection graph's order and the check of a given order."""
+"""Stepping orders: the connection graph's order, its cycles, and the check of a given order."""
 
 from __future__ import annotations
 
 from typing import Iterable, Sequence
 
-__all__ = ["graph_order", "order_problems"]
+__all__ = ["graph_order", "order_problems", "cycle_groups"]
 
 
 def order_problems(order: Sequence[str] | None, names: Sequence[str]) -> list[str]:
@@ -66,3 +66,63 @@ def graph_order(names: Sequence[str], links: Iterable) -> list[str]:
         done_set.add(nxt)
         left.remove(nxt)
     return done
+
+
+def cycle_groups(names: Sequence[str], links: Iterable) -> list[list[str]]:
+    """The slaves grouped by the cycles of the connection graph, sources first.
+
+    Each group is a strongly connected component of "source feeds target": a
+    cycle's members together (with every slave on a path from one of them back
+    to it), any other slave alone. Groups come in an order where every source
+    of a group is in the group or before it; ties (and the members inside a
+    group) keep the order of :func:`graph_order`, so an acyclic graph gives
+    :func:`graph_order`'s order one slave per group.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The slaves, in declaration order.
+    links : iterable
+        Objects with ``source`` and ``target`` slave names; links naming other
+        slaves, and a slave's links to itself, are ignored.
+
+    Returns
+    -------
+    list of list of str
+        The groups; together a permutation of ``names``.
+    """
+    links = list(links)
+    order = graph_order(names, links)
+    feeds: dict[str, set[str]] = {n: set() for n in names}
+    for link in links:
+        if link.source != link.target and link.source in feeds and link.target in feeds:
+            feeds[link.source].add(link.target)
+    reach = {n: _reachable(n, feeds) for n in names}
+    group_of: dict[str, tuple[str, ...]] = {}
+    for n in order:
+        if n not in group_of:
+            members = tuple(m for m in order if m == n or (m in reach[n] and n in reach[m]))
+            for m in members:
+                group_of[m] = members
+    groups = list(dict.fromkeys(group_of[n] for n in order))
+    sources = {g: {s for s in names for m in g if m in feeds[s] and s not in g} for g in groups}
+    out: list[list[str]] = []
+    placed: set[str] = set()
+    while groups:  # Kahn's sort of the groups (their graph has no cycle), ties in graph order
+        g = next(g for g in groups if sources[g] <= placed)
+        groups.remove(g)
+        out.append(list(g))
+        placed.update(g)
+    return out
+
+
+def _reachable(start: str, feeds: dict[str, set[str]]) -> set[str]:
+    """The slaves reachable from ``start`` along one link or more (``start`` itself only through a cycle)."""
+    seen: set[str] = set()
+    stack = list(feeds[start])
+    while stack:
+        n = stack.pop()
+        if n not in seen:
+            seen.add(n)
+            stack.extend(feeds[n])
+    return seen

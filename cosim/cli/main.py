@@ -147,13 +147,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
             system.components[comp].parameters[key] = value
         elif comp == "algorithm":
             system.algorithm_options[key] = value
+        elif comp == "initialization":
+            system.initialization = {**(system.initialization or {}), key: value}
         else:  # step_control
             system.step_control = {**(system.step_control or {}), key: value}
             if args.algorithm is None and system.algorithm != "step-control":
                 system.algorithm = "step-control"
     if overrides:
         system_text += "\n# command-line overrides (--set)\n" + "".join(
-            f"# {c if c in ('algorithm', 'step_control') else 'components.' + c + '.parameters'}.{k} = {v!r}\n"
+            f"# {c if c in _OPTION_TABLES else 'components.' + c + '.parameters'}.{k} = {v!r}\n"
             for c, k, v in overrides)
     if args.record:
         system.record = [r.strip() for item in args.record for r in item.split(",") if r.strip()]
@@ -292,6 +294,10 @@ def _report_run(args: argparse.Namespace, system, ex, result, files: list, defau
 _FAULTS = (None, errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG)
 
 
+#: the option tables ``--set TABLE.OPTION=VALUE`` reaches besides the components' parameters
+_OPTION_TABLES = ("algorithm", "step_control", "initialization")
+
+
 def _parse_sets(items: Sequence[str], system) -> list[tuple[str, str, object]]:
     """``--set comp.param=value`` items as ``(comp, param, value)``; the value is a TOML scalar or array.
 
@@ -306,9 +312,9 @@ def _parse_sets(items: Sequence[str], system) -> list[tuple[str, str, object]]:
         comp, dot, key = ref.strip().partition(".")
         if not eq or not dot or not comp or not key or not text.strip():
             raise CosimError(f"--set {item!r}: expected COMPONENT.PARAMETER=VALUE, e.g. thermal.T0=300")
-        if comp not in system.components and comp not in ("algorithm", "step_control"):
+        if comp not in system.components and comp not in _OPTION_TABLES:
             raise CosimError(f"--set {item!r}: no component {comp!r}; components are: {', '.join(system.components)} "
-                             "(or algorithm.OPTION, step_control.OPTION)")
+                             "(or algorithm.OPTION, step_control.OPTION, initialization.OPTION)")
         text = text.strip()
         try:
             value = tomllib.loads(f"v = {text}")["v"]
@@ -523,8 +529,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "gauss-seidel (in order, each from the newest outputs); overrides the system file")
     r.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE",
                    help="set a parameter (repeatable); VALUE is a TOML number, boolean, string or array, "
-                        "e.g. --set thermal.T0=300 --set structure.n_modes=6; algorithm.OPTION=VALUE and "
-                        "step_control.OPTION=VALUE set the algorithm's options ([algorithm], [step_control])")
+                        "e.g. --set thermal.T0=300 --set structure.n_modes=6; algorithm.OPTION=VALUE, "
+                        "step_control.OPTION=VALUE and initialization.OPTION=VALUE set the options of "
+                        "[algorithm], [step_control], [initialization] (initialization.cycles=sweep)")
     r.add_argument("--record", action="append", metavar="COMP.VAR,...",
                    help="record only these ports or scalars (comma-separated, repeatable), "
                         "e.g. --record attitude.euler,controller.Tc")

@@ -34,7 +34,7 @@ from components.errors import CosimError
 
 from cosim.slaves.base import Slave
 
-__all__ = ["Exchange", "Link", "Coupling"]
+__all__ = ["Exchange", "Link", "Coupling", "converted"]
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,8 @@ class Link:
     text: bool = False
 
 
-def _converted(write: Callable[[np.ndarray], None], convert: str | None) -> Callable[[np.ndarray], None]:
+def converted(write: Callable[[np.ndarray], None], convert: str | None) -> Callable[[np.ndarray], None]:
+    """``write`` with a link's conversion (``"integer"``: rounded, ``"boolean"``: ``x != 0``, None: as is)."""
     if convert == "integer":
         return lambda a: write(np.rint(a))
     if convert == "boolean":
@@ -271,7 +272,7 @@ class Exchange:
                 continue
             dst = self.slaves[link.target]
             write = (dst.text_writer(link.target_scalars) if link.text
-                     else _converted(dst.writer(link.target_scalars), link.convert))
+                     else converted(dst.writer(link.target_scalars), link.convert))
             read = shared.get(id(link)) or self.reader(link.source, link.source_scalars, link.text, transfer=True)
             self._transfers[link.target].append(_Transfer(
                 link.source, read, write,
@@ -285,7 +286,7 @@ class Exchange:
         #: every numeric link as a read and a write of its own (for algorithms that iterate)
         self.couplings: tuple[Coupling, ...] = tuple(
             Coupling(link, len(link.source_scalars), self.reader(link.source, link.source_scalars),
-                     _converted(self.slaves[link.target].writer(link.target_scalars), link.convert),
+                     converted(self.slaves[link.target].writer(link.target_scalars), link.convert),
                      _derivative_writer(self.slaves[link.target], link))
             for link in self.links if not link.text)
         # the multi-rate slaves something reads, listed by finish() once the recorder has

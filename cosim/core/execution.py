@@ -32,9 +32,9 @@ import numpy as np
 from components.errors import CosimError
 
 from cosim.algorithms.base import Algorithm, MacroStep
-from cosim.algorithms.ordering import graph_order
 from cosim.core.description import MemberDescription, RunDescription
 from cosim.core.exchange import Exchange, Link
+from cosim.core.initialisation import Initialization, initialise
 from cosim.core.plan import StepPlan, planned_slave
 from cosim.core.recorder import Recorder
 from cosim.core.result import RunResult
@@ -90,6 +90,9 @@ class Execution:
     max_steps : int
         The most base steps the run may have (:data:`DEFAULT_MAX_STEPS`); more is
         a :class:`~cosim.errors.ConfigurationError`.
+    initialization : Initialization, optional
+        How the slaves are initialised (:mod:`cosim.core.initialisation`; default:
+        one after another in the connection graph's order).
 
     Attributes
     ----------
@@ -115,8 +118,10 @@ class Execution:
     def __init__(self, members: Mapping[str, Member], links: Sequence[Link], algorithm: Algorithm, *,
                  start_time: float = 0.0, stop_time: float = 1.0, macro_step: float = 1e-3,
                  record: str | Sequence[str] = "outputs", record_every: int = 1, name: str = "system",
-                 observers: Sequence[Observer] = (), max_steps: int = DEFAULT_MAX_STEPS) -> None:
+                 observers: Sequence[Observer] = (), max_steps: int = DEFAULT_MAX_STEPS,
+                 initialization: Initialization | None = None) -> None:
         self.name = name
+        self.initialization = Initialization.of(initialization)
         self.members: Mapping[str, Member] = MappingProxyType(dict(members))
         self.links = tuple(links)
         self.algorithm = algorithm
@@ -192,7 +197,9 @@ class Execution:
         Slaves leave initialisation one after another in the connection
         graph's order, each after its connected inputs were set from the
         outputs of those already initialised, so initial outputs are computed
-        from connected values wherever the graph allows (not from start values).
+        from connected values wherever the graph allows (not from start values);
+        with ``initialization.cycles = "sweep"`` the inputs of each cycle's
+        members are first swept to a fixed point (:mod:`cosim.core.initialisation`).
 
         Raises
         ------
@@ -217,16 +224,9 @@ class Execution:
                 ready.append(name)
             except CosimError as exc:
                 problems.append(str(exc))
+        started: dict[str, Any] = {}
         if not problems:
-            done: set[str] = set()
-            for name in graph_order(ready, self.links):
-                try:
-                    for move in self._exchange.initial_transfers(name):
-                        move(done)
-                    self._slaves[name].exit_initialization()
-                    done.add(name)
-                except CosimError as exc:
-                    problems.append(str(exc))
+            problems = initialise(self._slaves, self.links, self._exchange, ready, self.initialization, started)
         if problems:
             self.terminate()
             raise ConfigurationError(problems, what=f"{self.name} initialisation")
@@ -234,6 +234,7 @@ class Execution:
         order = self.algorithm.order_for(list(self.members), self.links)
         plan = self._plan(order)
         self._stats = plan.stats
+        self._stats.update(started)
         self._macro = self.algorithm.start(plan)
 
     def _plan(self, order: Sequence[str]) -> StepPlan:

@@ -205,7 +205,15 @@ class Slave(ABC):
        change by a step alone, never by setting an input; :meth:`direct_inputs`
        names the inputs one output depends on directly. False and None (all
        inputs) are always safe answers.
-    10. **Worker processes.** :meth:`reopen_spec` says how to open the same slave
+    10. **Initialization Mode.** Between :meth:`enter_initialization` and
+        :meth:`exit_initialization`, :meth:`initial_reader` returns outputs
+        computed from the parameters and the inputs set so far, where the slave
+        can (FMI 2.0 section 3.2.3, FMI 3.0 Initialization Mode: outputs read
+        after inputs are set reflect them); a slave that cannot returns what it
+        has (its start values). Computing them again any number of times gives
+        what computing them once from the same inputs gives. Outside
+        Initialization Mode it reads as :meth:`reader`.
+    11. **Worker processes.** :meth:`reopen_spec` says how to open the same slave
         in another process (``(dotted class path, constructor arguments)``, all
         picklable), or returns None (the default) when it cannot be reopened
         there; isolation (:mod:`cosim.slaves.isolation`) needs it.
@@ -290,6 +298,14 @@ class Slave(ABC):
         ``fmi2SetRealInputDerivatives``), valid for the next step only; setting an input again
         resets its derivatives to zero. Only for a slave with :attr:`can_interpolate_inputs`."""
         raise PortError(f"slave {self.name!r}: its inputs take no time derivatives")
+
+    def initial_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """As :meth:`reader`, for outputs read in Initialization Mode (rule 10): computed from the inputs set.
+
+        The default is :meth:`reader`: an FMU computes its outputs itself when
+        they are read in Initialization Mode (or keeps what it has).
+        """
+        return self.reader(scalars)
 
     def transfer_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
         """As :meth:`reader`, for a caller that uses the result at once and keeps no reference.

@@ -12,6 +12,13 @@ makes a slave that :attr:`~InProcessSlave.can_interpolate_inputs`; its
 port-to-port moves into it) forget the derivatives of the inputs they set, as a new
 value set through FMI does. The component's :attr:`~components.base.Component.held_outputs`
 are reported with variability ``discrete`` (what an FMU of it declares).
+
+Initialization Mode: between :meth:`~InProcessSlave.enter_initialization` and
+:meth:`~InProcessSlave.exit_initialization`, an output read through
+:meth:`~InProcessSlave.initial_reader` initialises the component again
+(:meth:`~components.base.Component.initialize`, idempotent from the parameters and
+inputs) when an input or parameter changed since it last did, as our FMUs do
+on a get in Initialization Mode; leaving initialises it once more, as it always has.
 """
 
 from __future__ import annotations
@@ -68,9 +75,39 @@ class InProcessSlave(Slave):
         self.ports = {p.name: PortInfo(p.name, p.causality, p.type, p.unit, p.scalar_names())
                       for p in component.ports.values()}
         self._t0 = 0.0
+        self._initializing = False
+        #: the inputs the component was last initialised from in Initialization Mode (None: not yet)
+        self._initialized_from: dict[str, Any] | None = None
+        self._inputs = [p.name for p in component.ports.values() if p.causality == "input"]
 
     def setup(self, start_time: float, stop_time: float) -> None:
         self._t0 = float(start_time)
+
+    def enter_initialization(self) -> None:
+        """Enter Initialization Mode: outputs read through :meth:`initial_reader` follow the inputs set."""
+        self._initializing = True
+        self._initialized_from = None
+
+    def initial_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """As :meth:`reader`; in Initialization Mode the component is first initialised again if an input
+        or a parameter changed since it last was (FMI 2.0 section 3.2.3)."""
+        read = self.reader(scalars)
+
+        def read_initial() -> np.ndarray:
+            if self._initializing:
+                self._initialize_on_demand()
+            return read()
+        return read_initial
+
+    def _initialize_on_demand(self) -> None:
+        values = self.component.values
+        now = {n: _copy(values[n]) for n in self._inputs}
+        seen = self._initialized_from
+        if seen is not None and all(_same(now[n], seen[n]) for n in self._inputs):
+            return
+        self._initialized_from = None  # a failure leaves it to be tried again
+        self.component.initialize(self._t0)
+        self._initialized_from = now
 
     def no_feedthrough(self, scalars: Sequence[str]) -> bool:
         # components compute outputs in initialize/step only; inputs are written
@@ -93,8 +130,10 @@ class InProcessSlave(Slave):
                 c.set(base, arr)
             else:
                 c.set(key, val)
+        self._initialized_from = None
 
     def exit_initialization(self) -> None:
+        self._initializing = False
         self.component.initialize(self._t0)
 
     def do_step(self, t: float, h: float) -> None:
@@ -360,3 +399,16 @@ def _as_slice(idx: np.ndarray | None) -> slice | np.ndarray | None:
     if np.array_equal(idx, np.arange(a, a + len(idx))):
         return slice(a, a + len(idx))
     return idx
+
+
+def _copy(v: Any) -> Any:
+    """A port value kept for comparison (arrays copied; scalars are immutable)."""
+    return v.copy() if isinstance(v, np.ndarray) else v
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Whether two port values are the same (arrays element by element; NaN never is)."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.shape == b.shape \
+            and bool(np.all(a == b))
+    return bool(a == b)

@@ -39,7 +39,7 @@ def system_from_toml(cls: Any, path: str | Path) -> Any:
     except tomllib.TOMLDecodeError as exc:
         raise ConfigurationError([f"{path}: not valid TOML: {exc}"]) from None
     problems = []
-    known_top = {"system", "components", "connections", "algorithm", "step_control"}
+    known_top = {"system", "components", "connections", "algorithm", "step_control", "initialization"}
     for k in data:
         if k not in known_top:
             problems.append(f"{path.name}: unknown table [{k}]; expected {sorted(known_top)}")
@@ -54,7 +54,7 @@ def system_from_toml(cls: Any, path: str | Path) -> Any:
         if k not in known_sys:
             problems.append(f"[system]: unknown key {k!r}; keys are {sorted(known_sys)}")
             s.pop(k)
-    for table in ("algorithm", "step_control"):
+    for table in ("algorithm", "step_control", "initialization"):
         t = data.get(table)
         if t is not None and not isinstance(t, dict):
             problems.append(f"{path.name}: '{table}' must be a table [{table}], got {type(t).__name__}")
@@ -69,6 +69,8 @@ def system_from_toml(cls: Any, path: str | Path) -> Any:
         s.setdefault("algorithm", "step-control")
         s["step_control"] = data["step_control"]
     s["algorithm_options"] = options
+    if "initialization" in data:
+        s["initialization"] = dict(data["initialization"])
     system = cls(**s)
     system.base_dir = path.parent.resolve()
     system.source_text, system.source_path = text, path

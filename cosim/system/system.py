@@ -36,6 +36,7 @@ from components.errors import CosimError
 from cosim.algorithms import Algorithm, Jacobi, order_problems
 from cosim.errors import ArgumentTypeError, ConfigurationError
 from cosim.core.execution import Execution, Member
+from cosim.core.initialisation import Initialization, initialization_problems
 from cosim.core.timegrid import DEFAULT_MAX_STEPS, step_count
 from cosim.observers.base import Observer
 from cosim.registry import registry
@@ -124,6 +125,9 @@ class System:
         process (``isolate`` is then the default), every due worker sent its step
         before any reply is awaited (:class:`cosim.algorithms.base.Jacobi`). Same
         values as the serial run, bit for bit; refused under Gauss-Seidel.
+    initialization : dict or Initialization, optional
+        How slaves are initialised (``[initialization]``, :mod:`cosim.core.initialisation`):
+        ``{"cycles": "sweep"}`` sweeps each cycle's inputs to a fixed point; default one by one.
     """
 
     #: The master's times when neither the system nor (single-FMU system) the FMU gives them.
@@ -136,8 +140,10 @@ class System:
                  name: str = "system", max_steps: int = DEFAULT_MAX_STEPS,
                  allow_algebraic_loops: bool = False, isolate: bool = False, parallel: bool = False,
                  algorithm_options: Mapping[str, Any] | None = None,
-                 step_control: Mapping[str, Any] | None = None) -> None:
+                 step_control: Mapping[str, Any] | None = None,
+                 initialization: Mapping[str, Any] | Initialization | None = None) -> None:
         self.isolate = isolate
+        self.initialization = initialization
         self.algorithm_options: dict[str, Any] = dict(algorithm_options or {})
         self.step_control: dict[str, Any] | None = dict(step_control) if step_control is not None else None
         self.parallel = parallel
@@ -277,6 +283,7 @@ class System:
                 self._algorithm()
             except CosimError as exc:
                 p.append(str(exc))
+        p += initialization_problems(self.initialization)
         if not _integer(self.record_every) or self.record_every < 1:
             p.append(f"record_every must be an integer >= 1, got {self.record_every!r}")
         rec = self.record
@@ -422,7 +429,8 @@ class System:
             return Execution(members, links, self._algorithm(), start_time=self.start_time,
                              stop_time=self.stop_time, macro_step=self.macro_step,
                              record=self.record, record_every=int(self.record_every), name=self.name,
-                             observers=list(observers), max_steps=int(self.max_steps))
+                             observers=list(observers), max_steps=int(self.max_steps),
+                             initialization=Initialization.of(self.initialization))
         except CosimError:
             for m in members.values():
                 m.slave.terminate()
