@@ -476,7 +476,13 @@ class Component:
         return ()
 
     def on_initialize(self, t0: float) -> None:
-        """Compute derived data from parameters, set state and initial outputs."""
+        """Compute derived data from parameters, set state and initial outputs.
+
+        A function of the parameters, the inputs and ``t0`` alone: a master may
+        initialise again in Initialization Mode after setting other inputs (to
+        read the initial outputs they give), and the result must then be what
+        one call with those inputs gives.
+        """
 
     def on_step(self, t: float, h: float) -> None:
         """Advance internal state from ``t`` to ``t + h`` with inputs held (or, for a component that

@@ -146,20 +146,22 @@ def scenario_parameters(beta_deg: float = 0.0, altitude: float = 685e3, u0_deg: 
 
 def scenario_system(params: dict[str, dict[str, Any]] | None = None, macro_step: float = MACRO_STEP,
                     stop_time: float | None = None, record_every: int = 10,
-                    step_multiples: tuple[int, int] | None = None) -> System:
+                    step_multiples: tuple[int, int] | None = None, initialization: str = "sweep") -> System:
     """The eclipse scenario as a :class:`~cosim.system.system.System` (default: one orbit, rounded to 10 s steps).
 
     ``step_multiples = (orbit, thermal)``: the two slow components' step multiples of
     ``macro_step`` (default: orbit every 1 s, thermal every 10 s whatever the base step;
     ``(1, 1)`` steps every component at ``macro_step``, the convergence study of
-    ``tests/test_reference_orbit.py``).
+    ``tests/test_reference_orbit.py``). ``initialization``: how the cycle of the six
+    components starts (:mod:`cosim.core.initialisation`; default ``"sweep"``: every
+    initial output from the others' initial outputs, ``"sequential"`` as before).
     """
     params = params or scenario_parameters()
     o = Orbit(**{k: v for k, v in params["orbit"].items() if k != "q"})
     if stop_time is None:
         stop_time = 10.0 * round(o.period() / 10.0)
     s = System(stop_time=stop_time, macro_step=macro_step, algorithm="gauss-seidel", order=ORDER,
-               record_every=record_every, name="eclipse")
+               record_every=record_every, name="eclipse", initialization={"cycles": initialization})
     if step_multiples is None:
         m_orbit = max(1, round(1.0 / macro_step))
         m_thermal = max(1, round(10.0 / macro_step))

@@ -230,10 +230,12 @@ def slew_parameters(variant: str = "nominal") -> dict[str, dict[str, Any]]:
 
 def slew_system(params: dict[str, dict[str, Any]] | None = None, macro_step: float = MACRO_STEP,
                 stop_time: float | None = None, record_every: int | None = None,
-                algorithm: Any = "gauss-seidel", name: str = "slew") -> System:
+                algorithm: Any = "gauss-seidel", name: str = "slew", initialization: str = "sweep") -> System:
     """The slew scenario as a :class:`~cosim.system.system.System` (default: the slew and :data:`SETTLE_S`).
 
-    ``record_every`` defaults to one row per second (per step above 1 s).
+    ``record_every`` defaults to one row per second (per step above 1 s). ``initialization``:
+    how the cycle of the components starts (:mod:`cosim.core.initialisation`; default
+    ``"sweep"``, so the attitude's initial ``H`` holds the wheels' initial momentum).
     """
     params = params or slew_parameters()
     if stop_time is None:
@@ -241,7 +243,8 @@ def slew_system(params: dict[str, dict[str, Any]] | None = None, macro_step: flo
     if record_every is None:
         record_every = max(1, round(1.0 / macro_step))
     s = System(stop_time=stop_time, macro_step=macro_step, algorithm=algorithm,
-               order=ORDER if isinstance(algorithm, str) else None, record_every=record_every, name=name)
+               order=ORDER if isinstance(algorithm, str) else None, record_every=record_every, name=name,
+               initialization={"cycles": initialization})
     for comp, model in (("orbit", "Orbit"), ("structure", "Structure"), ("attitude", "Attitude"),
                         ("controller", "PDController"), ("wheels", "Wheels"), ("command", "SlewCommand")):
         s.add(comp, model=model, parameters=params[comp])
@@ -294,6 +297,8 @@ def system_toml(s: System, header: list[str]) -> str:
     if s.order:
         lines.append(f"order = {_value(s.order)}")
     lines += [f"record_every = {s.record_every}", ""]
+    if s.initialization:
+        lines += ["[initialization]", *(f"{k} = {_value(v)}" for k, v in dict(s.initialization).items()), ""]
     for name, spec in s.components.items():
         lines += [f"[components.{name}]", f'model = "{spec.model}"']
         if spec.step_multiple != 1:

@@ -30,8 +30,9 @@ def params():
 def test_the_system_file_is_the_scenario(params):
     a = System.from_toml(ROOT / "examples" / "orbit" / "eclipse.toml")
     b = scenario_system(params)
-    assert (a.stop_time, a.macro_step, a.algorithm, a.order, a.record_every) == \
-        (b.stop_time, b.macro_step, b.algorithm, b.order, b.record_every)
+    assert (a.stop_time, a.macro_step, a.algorithm, a.order, a.record_every, a.initialization) == \
+        (b.stop_time, b.macro_step, b.algorithm, b.order, b.record_every, b.initialization)
+    assert a.initialization == {"cycles": "sweep"}
     assert [(c.source, c.target) for c in a.connections] == [(c.source, c.target) for c in b.connections]
     assert list(a.components) == list(b.components)
     for name, spec in b.components.items():

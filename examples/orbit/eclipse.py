@@ -41,7 +41,8 @@ def write_toml(path: Path = TOML) -> Path:
              "# a test keeps it equal to hooptruss.orbit_scenario.scenario_system().",
              "#", "#   cosim run examples/orbit/eclipse.toml --rrd eclipse.rrd", "",
              "[system]", f'name = "{s.name}"', f"stop_time = {s.stop_time!r}", f"macro_step = {s.macro_step!r}",
-             f'algorithm = "{s.algorithm}"', f"order = {_value(ORDER)}", f"record_every = {s.record_every}", ""]
+             f'algorithm = "{s.algorithm}"', f"order = {_value(ORDER)}", f"record_every = {s.record_every}", "",
+             "[initialization]", *(f"{k} = {_value(v)}" for k, v in dict(s.initialization or {}).items()), ""]
     for name, spec in s.components.items():
         lines += [f"[components.{name}]", f'model = "{spec.model}"']
         if spec.step_multiple != 1:
