@@ -183,9 +183,15 @@ def test_saturating_variant_reaches_both_wheel_limits_and_conserves_momentum():
         assert r.column("wheels.torque_saturated").any() and r.column("wheels.momentum_saturated").any()
         assert np.abs(_cols(r, "wheels.h")).max() == 12.0                   # held at the capacity
         H = _cols(r, "attitude.H")
-        # from the first step: at t = 0 the attitude's H predates the wheels' momentum input
+        # the initialisation sweep (slew_system's default) starts H with the wheels' momentum
+        assert np.linalg.norm(H[0]) == pytest.approx(11.0, rel=1e-12)
         assert np.linalg.norm(H[1]) == pytest.approx(11.0, rel=1e-6)
         drifts.append(coupling.momentum_drift(H[1:]))
+    s = slew_system(p, macro_step=0.02, stop_time=0.02, record_every=1, initialization="sequential")
+    s.record = ["attitude.H"]
+    with s.build("inprocess") as ex:
+        H = _cols(ex.run(), "attitude.H")
+    assert np.linalg.norm(H[0]) == 0.0 and np.linalg.norm(H[1]) == pytest.approx(11.0, rel=1e-6)  # as before
     assert drifts[0] < 2e-3
     assert 1.8 < drifts[0] / drifts[1] < 2.2       # the coupling's first-order error, no leak at the limits
 

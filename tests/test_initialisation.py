@@ -104,7 +104,8 @@ def test_two_member_algebraic_cycle_is_initialised_to_its_fixed_point(affine):
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_the_sweep_through_fmus_equals_in_process_bit_for_bit(affine, tmp_path, fmi):
     """The same cycle with both members FMUs (FMI 2.0 or 3.0) of the same component: outputs computed
-    on a get in Initialization Mode, identical values; and a mixed pair (one FMU, one in process)."""
+    on a get in Initialization Mode, identical values; also a mixed pair (one FMU, one in process) and
+    the FMUs in worker processes."""
     from fmus.adapter import build_fmu
 
     fmu = build_fmu(affine, tmp_path, fmi=fmi)
@@ -118,8 +119,11 @@ def test_the_sweep_through_fmus_equals_in_process_bit_for_bit(affine, tmp_path, 
     mixed = _pair([("one", "fmu", fmu), ("two", "component", affine(**params[1]))], cycles="sweep")
     mixed.components["one"].parameters.update(params[0])
     half, _ = _initial_outputs(mixed)
+    s.isolate = True  # each FMU in a worker process: its reads in Initialization Mode forwarded there
+    isolated, _ = _initial_outputs(s)
     np.testing.assert_array_equal(both, inproc)
     np.testing.assert_array_equal(half, inproc)
+    np.testing.assert_array_equal(isolated, inproc)
 
 
 def test_a_cycle_that_does_not_converge_is_one_line_naming_it_or_a_warning(affine):

@@ -458,6 +458,7 @@ class IsolatedSlave(Slave):
         if not self._in_init:
             self.enter_initialization()
         self._set_out(self._request(("init", self._writes_out()), "initialising"))
+        self._in_init = False  # left: outputs change by steps alone again
 
     def begin_step(self, t: float, h: float) -> None:
         """Send the step from ``t`` over ``h`` with the inputs set since the last request; do not wait.
@@ -551,6 +552,10 @@ class IsolatedSlave(Slave):
                 self._refresh()
             return self._out[idx]
         return read
+
+    def initial_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """As :meth:`reader`; in Initialization Mode inputs set since are sent first (rule 10)."""
+        return _following_inputs(self, self.reader(scalars))
 
     def transfer_reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
         """As :meth:`reader` (the values live in the master: no FMU buffer to lend)."""
@@ -648,3 +653,13 @@ def isolated(slave: Slave, explicit: bool = False) -> Slave:
         raise ComponentError(f"{slave.name}: isolate = true, but its slave ({type(slave).__name__}) cannot run in "
                              "a worker process: its reopen_spec() is None (give it one, or isolate = false)")
     return slave
+
+
+def _following_inputs(slave: IsolatedSlave, read: Callable[[], np.ndarray]) -> Callable[[], np.ndarray]:
+    """``read`` of an isolated slave that, in Initialization Mode, first sends the inputs set since the
+    last request and reads the outputs again (there they follow the inputs)."""
+    def read_initial() -> np.ndarray:
+        if slave._in_init and slave._pending:
+            slave._refresh()
+        return read()
+    return read_initial
