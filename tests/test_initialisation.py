@@ -214,6 +214,9 @@ def _tumble(h: float = 0.1, stop: float = 0.2, cycles: str | None = None, free: 
     s.stop_time, s.macro_step, s.record_every = stop, h, 1
     s.initialization = None if cycles is None else {"cycles": cycles}
     assert s.components["attitude"].parameters["w0"] == W0
+    # point values (the file exchanges step means, which a linear waveform must hold: docs/cosim.md)
+    for comp in ("structure", "attitude"):
+        s.components[comp].parameters["exchange"] = "end"
     if free:  # the controller's gains at 1e-12: no sampled torque steps (they cap the order at 1)
         s.components["controller"].parameters.update(Kp=[1e-12] * 3, Kd=[1e-12] * 3, Ki=[1e-12] * 3)
     if structure_w is not None:
