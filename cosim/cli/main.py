@@ -120,6 +120,7 @@ def _input_files(system_path: str, system, ex) -> list[tuple[str, Path]]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from cosim.cli.terminal import announce_builds
     from cosim.observers.base import CSVWriter, ProgressBar
     from cosim.observers.rerun import rerun_enabled
     from cosim.system.system import System
@@ -205,6 +206,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     observers += files
     if not args.quiet:
         observers.append(ProgressBar())
+        announce_builds()
     ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers,
                       isolate=True if args.isolate else None)
     from cosim.core.signals import deferral
@@ -444,6 +446,7 @@ def _cmd_ports(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from cosim.cli.terminal import announce_builds
     from cosim.study import Study, StudyError, connect, dashboard_link, plot_results
 
     study = Study.from_toml(args.study, system=args.system)
@@ -463,6 +466,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         print(f"{study.name}: {len(study.points())} runs on {n} worker(s) at {client.scheduler.address}"
               + (f"; dashboard {link}" if link else ""), file=sys.stderr)
 
+    if not args.quiet:
+        announce_builds()
     client = connect(args.scheduler, args.connect_timeout) if args.scheduler else None
     try:
         df = study.run(client=client, workers=args.workers, out=args.out, csv=args.csv, resume=args.resume,

@@ -7,6 +7,10 @@ match; otherwise the FMU is built once into ``$COSIM_FMU_CACHE`` (default
 the code the FMU carries (:func:`fmus.adapter.code_hash`) and the structural
 parameters, so it is never stale, and editing a module the component does not
 import rebuilds nothing.
+
+Each build is announced on the ``cosim.slaves.cache`` logger (level INFO, one
+line before the build starts): silent unless a handler is installed, as
+``cosim run`` and ``cosim sweep`` do on a terminal (:func:`cosim.cli.terminal.announce_builds`).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import contextlib
 import errno
 import hashlib
 import json
+import logging
 import os
 import sys
 import threading
@@ -27,6 +32,8 @@ from components.errors import ComponentError
 __all__ = ["fmu_for", "cache_dir", "structural_key", "verify_entry"]
 
 _LOCK = threading.Lock()
+#: One INFO line per FMU build ("building Thermal.fmu ..."); no handler: silent.
+log = logging.getLogger(__name__)
 #: Entries verified in this process (path -> sizes and times of archive and record): hash each once.
 _VERIFIED: dict[str, tuple[int, int, int]] = {}
 
@@ -133,6 +140,13 @@ def _build(cls: type, folder: Path, path: Path, model: str, structural: Mapping[
 
     tmp_name = f".{path.stem}.{os.getpid()}.{threading.get_ident()}.fmu"
     tmp = folder / tmp_name
+    changed = {k: v for k, v in structural.items() if cls.canonical_structural({}).get(k) != v}
+    where = str(cache_dir())
+    home = str(Path.home())
+    if where.startswith(home + os.sep):
+        where = "~" + where[len(home):]
+    log.info("building %s.fmu%s into the FMU cache %s (once for this code) ...", model,
+             f" ({', '.join(f'{k}={v}' for k, v in changed.items())})" if changed else "", where)
     try:
         build_fmu(cls, folder, structural, fmu_name=tmp_name, model_name=model, fmi=fmi)
         _write_atomically(path.with_name(path.name + ".sha256"), f"{_digest(tmp)}  {path.name}\n".encode())
