@@ -293,7 +293,8 @@ def _value(v: Any) -> str:
 def system_toml(s: System, header: list[str]) -> str:
     """The text of a system file for ``s`` (named algorithm, parameters, connections), ``header`` as comments."""
     lines = [f"# {h}" if h else "#" for h in header] + [
-        "", "[system]", f'name = "{s.name}"', f"stop_time = {s.stop_time!r}", f"macro_step = {s.macro_step!r}",
+        "", "[system]", f'name = "{s.name}"', f"start_time = {s.start_time!r}", f"stop_time = {s.stop_time!r}",
+        f"macro_step = {s.macro_step!r}",
         f'algorithm = "{s.algorithm}"']
     if s.order:
         lines.append(f"order = {_value(s.order)}")

@@ -99,7 +99,37 @@ def simulate_in_subprocess(fmu: Path, tmp: Path, input_csv: Path | None = None, 
     return np.load(out)
 
 
+#: Paths the tools themselves keep in the repository (caches), not outputs of a test.
+_TOOL_PATHS = (".venv/", ".hypothesis/", ".pytest_cache/", ".mypy_cache/", ".ruff_cache/", "build/")
+
+
+def _repository_outputs() -> set[str] | None:
+    """Untracked and ignored files of the repository (``git status``), tools' caches left out."""
+    if not (ROOT / ".git").exists():
+        return None
+    p = subprocess.run(["git", "status", "--porcelain", "--ignored", "--untracked-files=all"], cwd=ROOT,
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        return None
+    paths = {line[3:] for line in p.stdout.splitlines() if line[:2] in ("??", "!!")}
+    return {q for q in paths if not q.startswith(_TOOL_PATHS) and "__pycache__/" not in q and ".egg-info/" not in q}
+
+
+def pytest_sessionstart(session):
+    session.config._cosim_outputs_before = _repository_outputs()
+
+
 def pytest_sessionfinish(session, exitstatus):
+    """No test writes into the repository: a file that appeared in it during the session fails the run."""
+    before = getattr(session.config, "_cosim_outputs_before", None)
+    after = _repository_outputs() if before is not None else None
+    new = sorted(after - before) if after is not None else []
+    if new:
+        tr = session.config.pluginmanager.get_plugin("terminalreporter")
+        if tr is not None:
+            tr.write("\n")
+            tr.write_line(f"tests wrote into the repository (write into tmp_path instead): {', '.join(new)}", red=True)
+        session.exitstatus = exitstatus = 1
     session.config._cosim_exitstatus = int(exitstatus)
 
 

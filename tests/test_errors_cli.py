@@ -330,7 +330,8 @@ def test_malformed_system_files(tmp_path, capsys, text, message):
     assert code == 2 and message in one_line(err), err
 
 
-def test_fmu_dir_must_hold_the_fmus(oscillator_toml, tmp_path, capsys):
+def test_fmu_dir_must_hold_the_fmus(oscillator_toml, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the last run writes the default oscillator.csv in the current folder
     code, err = run_cli(["run", str(oscillator_toml), "--quiet", "--fmu-dir", str(tmp_path / "none")], capsys)
     assert code == 2 and "--fmu-dir" in one_line(err) and "no such folder" in err
     code, err = run_cli(["run", str(oscillator_toml), "--quiet", "--fmu-dir", str(tmp_path)], capsys)

@@ -100,8 +100,8 @@ def test_system_members_connections_units_and_steps(tmp_path, capsys):
     assert cosim_main(["inspect", str(toml)]) == 0
     out = capsys.readouterr().out
     assert "| base macro step | 0.001 s (10000 base steps) |" in out
-    assert "| mass1 | model | CoupledMass (CoupledMass) | 2 | 5000 of 0.002 s |" in out
-    assert "| mass2 | model | CoupledMass (CoupledMass) | 1 | 10000 of 0.001 s |" in out
+    assert "| mass1 | model | CoupledMass | 2 | 5000 of 0.002 s |" in out  # the model named once
+    assert "| mass2 | model | CoupledMass | 1 | 10000 of 0.001 s |" in out
     assert "| `mass1.x` | m | Real | `mass2.x_other` | m | Real | 1 | - |" in out
 
 

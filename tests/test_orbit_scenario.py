@@ -30,8 +30,8 @@ def params():
 def test_the_system_file_is_the_scenario(params):
     a = System.from_toml(ROOT / "examples" / "orbit" / "eclipse.toml")
     b = scenario_system(params)
-    assert (a.stop_time, a.macro_step, a.algorithm, a.order, a.record_every, a.initialization) == \
-        (b.stop_time, b.macro_step, b.algorithm, b.order, b.record_every, b.initialization)
+    assert (a.start_time, a.stop_time, a.macro_step, a.algorithm, a.order, a.record_every, a.initialization) == \
+        (b.start_time, b.stop_time, b.macro_step, b.algorithm, b.order, b.record_every, b.initialization)
     assert a.initialization == {"cycles": "sweep"}
     assert [(c.source, c.target) for c in a.connections] == [(c.source, c.target) for c in b.connections]
     assert list(a.components) == list(b.components)

@@ -192,7 +192,9 @@ def describe_system(path: str | Path, fmu_dir: str | Path | None = None) -> str:
             mult = ex.members[name].step_multiple
             n = -(-ex.grid.n_steps // mult)
             params = ", ".join(f"{k}={_cell(v, 30)}" for k, v in spec.parameters.items()) or "-"
-            out.append(f"| {name} | {kind} | {_cell(what, 80)} ({s.model_name}) | {mult} | {n} of {mult * ex.grid.h:g} s | "
+            if s.model_name != what:  # an FMU file, or a model whose FMU is named otherwise: both
+                what = f"{_cell(what, 80)} ({s.model_name})"
+            out.append(f"| {name} | {kind} | {_cell(what, 120)} | {mult} | {n} of {mult * ex.grid.h:g} s | "
                        f"{_cell(params, 120)} |")
         out.append(f"\nConnections ({len(system.connections)}):\n")
         if system.connections:
