@@ -222,10 +222,41 @@ def test_plots_or_a_one_line_error_without_matplotlib(tmp_path, capsys, monkeypa
     st = _study([0.5, 1.0], master="inprocess")
     df = st.run_serial(progress=False)
     if pytest.importorskip("matplotlib"):
+        from matplotlib.figure import Figure
+
+        labels, save = {}, Figure.savefig
+
+        def keep_labels(fig, path, *a, **kw):  # the axes' labels of each file, as drawn
+            labels[Path(path).name] = (fig.axes[0].get_xlabel(), fig.axes[0].get_ylabel())
+            return save(fig, path, *a, **kw)
+
+        monkeypatch.setattr(Figure, "savefig", keep_labels)
         files = plot_results(df, st, tmp_path / "plots")
+        monkeypatch.undo()
         assert sorted(f.name for f in files) == sorted(f"{m}_vs_mass1.m.png" for m in METRICS)
+        # every axis carries its unit: the parameter's port (kg), the metric's variable (m), s for time_above
+        assert st.units == {"mass1.m": "kg", "x1_max": "m", "x2_rms": "m", "x2_final": "m", "t_hot": "s"}
+        assert {xl for xl, _ in labels.values()} == {"mass1.m (kg)"}
+        for m in ("x1_max", "x2_rms", "x2_final"):
+            unit = labels[f"{m}_vs_mass1.m.png"][1].removeprefix(f"{m} (").removesuffix(")")
+            assert unit in ("m", "mm", "µm"), labels  # the oscillator's 0.1 m swing: m or a prefix of it
+        assert labels["t_hot_vs_mass1.m.png"][1] in ("t_hot (s)", "t_hot (ms)")
     monkeypatch.setitem(sys.modules, "matplotlib", None)
     s = _write_study(tmp_path / "s.toml", '[parameters]\n"mass1.m" = [1.0]\n[metrics]\nx = "max(mass1.x)"\n')
     assert main(["sweep", str(OSC), "--study", str(s), "--out", str(tmp_path / "r.parquet"),
                  "--plot", str(tmp_path / "p")]) == 2
     assert "--plot needs matplotlib" in capsys.readouterr().err
+
+
+def test_the_progress_line_ends_on_every_run_done():
+    import io
+
+    from cosim.study.results import Progress
+
+    out = io.StringIO()
+    bar = Progress(8, stream=out, enabled=True)
+    for k in range(1, 9):  # faster than the redraw interval: the 8th would have been skipped
+        bar.update(k, 0, 8 - k)
+    bar.close()
+    frames = out.getvalue().split("\r")
+    assert frames[-1].startswith("[" + "#" * 30 + "] 8/8 completed (0 failed), 0 running"), frames

@@ -111,7 +111,7 @@ def test_plot(tmp_path, capsys):
     assert main(["plot", str(csv), "a.x", "b.y", "--out", str(tmp_path / "f.png")]) == 0
     assert (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
     assert main(["plot", str(csv), "a.nope"]) == 2
-    assert "no column(s) ['a.nope']" in capsys.readouterr().err
+    assert "no column a.nope in" in capsys.readouterr().err
     assert main(["plot", str(tmp_path / "missing.csv"), "a.x"]) == 2
     assert "no such file" in capsys.readouterr().err
     assert main(["plot", str(tmp_path), "a.x"]) == 2

@@ -344,66 +344,9 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    import numpy as np
+    from cosim.cli.plot import plot_csv
 
-    path = Path(args.csv)
-    if not path.exists():
-        raise CosimError(f"plot: no such file: {path}")
-    if path.is_dir():
-        raise CosimError(f"plot: {path} is a directory; give a results CSV (cosim run ... --csv FILE)")
-    try:
-        import csv
-
-        with path.open(newline="") as f:
-            header = next(csv.reader(f), [])
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CosimError(f"plot: cannot read {path}: {exc}") from None
-    if not header or header[0] != "time":
-        raise CosimError(f"plot: {path} is not a results CSV (its first column is not 'time')")
-    from components.base import split_element
-
-    picked: list[str] = []
-    unknown = []
-    for want in args.columns:
-        if want in header[1:]:
-            picked.append(want)
-            continue
-        elems = [c for c in header[1:] if split_element(c.partition(".")[2])[0] == want.partition(".")[2]
-                 and c.partition(".")[0] == want.partition(".")[0]]
-        if elems:
-            picked += elems
-        else:
-            unknown.append(want)
-    if unknown:
-        ports = sorted({c.partition(".")[0] + "." + split_element(c.partition(".")[2])[0] for c in header[1:]})
-        shown = ", ".join(ports[:30]) + (" ..." if len(ports) > 30 else "")
-        raise CosimError(f"plot: no column(s) {unknown} in {path}; columns (ports) are: {shown}")
-    try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except ValueError as exc:
-        raise CosimError(f"plot: {path}: not a numeric results table: {exc}") from None
-    if data.shape[0] == 0:
-        raise CosimError(f"plot: {path} has no rows")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
-    t = data[:, 0]
-    for c in picked:
-        ax.plot(t, data[:, header.index(c)], label=c, lw=1.2)
-    ax.set_xlabel("time (s)")
-    ax.grid(True, alpha=0.3)
-    if len(picked) <= 12:
-        ax.legend(fontsize=8)
-    ax.set_title(f"{path.name}")
-    out = Path(args.out) if args.out else path.with_suffix(".png")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(out, metadata={"Software": None})
-    plt.close(fig)
-    print(f"wrote {out}")
+    print(f"wrote {plot_csv(args.csv, args.columns, args.out, system=args.system, fmu_dir=args.fmu_dir)}")
     return 0
 
 
@@ -573,6 +516,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("columns", nargs="+", metavar="COMP.VAR",
                     help="columns to plot: a scalar (attitude.euler[2]) or a whole port (attitude.euler)")
     pl.add_argument("--out", help="PNG file to write (default: the CSV's name with .png)")
+    pl.add_argument("--system", help="the system file that wrote the table: units from its members' ports "
+                                     "(default: from the registered models)")
+    pl.add_argument("--fmu-dir", help="with --system: prebuilt FMUs, as for cosim run")
     pl.set_defaults(func=_cmd_plot)
 
     ins = sub.add_parser("inspect", help="describe an FMU file (FMI 2.0/3.0), a system file or a registered model")

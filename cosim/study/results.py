@@ -179,7 +179,7 @@ class Progress:
         self._last = 0.0
 
     def update(self, ok: int, failed: int, running: int, force: bool = False) -> None:
-        """Redraw the line (at most every 0.2 s unless ``force``).
+        """Redraw the line (at most every 0.2 s unless ``force`` or every run is done).
 
         Parameters
         ----------
@@ -188,10 +188,11 @@ class Progress:
         force : bool
             Redraw even if the last one is recent.
         """
-        if not self.enabled or (not force and time.monotonic() - self._last < 0.2):
+        done = ok + failed
+        # the last run is always drawn (a throttled last update left the line at 7/8)
+        if not self.enabled or (not force and done < self.total and time.monotonic() - self._last < 0.2):
             return
         self._last = time.monotonic()
-        done = ok + failed
         width = 30
         fill = int(width * done / self.total) if self.total else width
         self.stream.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {done}/{self.total} completed "

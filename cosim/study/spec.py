@@ -368,7 +368,8 @@ def sample_points(parameters: Sequence[Axis | Distribution], sampling: str, samp
 
 
 # --------------------------------------------------------------------------- names against the system
-def check_names(system: System, parameters: Sequence[Axis | Distribution], metrics: Sequence[Any]) -> None:
+def check_names(system: System, parameters: Sequence[Axis | Distribution],
+                metrics: Sequence[Any]) -> dict[str, str]:
     """Check every parameter and metric name against the system, built in process once.
 
     Parameters
@@ -381,6 +382,13 @@ def check_names(system: System, parameters: Sequence[Axis | Distribution], metri
     metrics : sequence of Metric
         Every ``of`` must be a variable of a component; a function must import.
 
+    Returns
+    -------
+    dict
+        The unit of each parameter and metric by name (the port's unit; ``s`` for a
+        ``time_above`` and the time settings; ``""`` when none is known: a function,
+        a port declared without one).
+
     Raises
     ------
     StudyError
@@ -388,6 +396,7 @@ def check_names(system: System, parameters: Sequence[Axis | Distribution], metri
         system does not build.
     """
     s = system
+    units: dict[str, str] = {}
     for p in parameters:
         for target in p.targets or (p.name,):
             comp, _, key = target.partition(".")
@@ -407,6 +416,7 @@ def check_names(system: System, parameters: Sequence[Axis | Distribution], metri
             for target in p.targets or (p.name,):
                 comp, _, key = target.partition(".")
                 if comp == "system":
+                    units.setdefault(p.name, "s" if key.endswith(("_time", "_step")) else "")
                     continue
                 slave = ex.slaves[comp]
                 params = [n for n, port in slave.ports.items() if port.causality == "parameter"]
@@ -415,6 +425,8 @@ def check_names(system: System, parameters: Sequence[Axis | Distribution], metri
                 if not ok:
                     raise StudyError(f"parameter {target!r}: unknown parameter {key!r} of {comp}; its parameters "
                                      f"are: {', '.join(params) or '(none)'}")
+                port_info = slave.ports.get(split_element(key)[0])
+                units.setdefault(p.name, (port_info.unit or "") if port_info is not None else "")
         for m in metrics:
             if m.function:
                 m.load()
@@ -428,5 +440,8 @@ def check_names(system: System, parameters: Sequence[Axis | Distribution], metri
             if port not in slave.ports and var not in slave.variables:
                 raise StudyError(f"metric {m.name!r}: {comp} has no variable {var!r}; its outputs are: "
                                  f"{', '.join(n for n, pi in slave.ports.items() if pi.causality == 'output')}")
+            port_info = slave.ports.get(port)
+            units[m.name] = "s" if m.stat == "time_above" else (port_info.unit or "") if port_info is not None else ""
     finally:
         ex.terminate()
+    return units

@@ -128,6 +128,8 @@ class Study:
         self.fmu_dir = Path(fmu_dir) if fmu_dir else None
         self.summary: dict[str, Any] = {}
         self._checked = False
+        #: the unit of each parameter and metric by name ("" when none is known), set by :meth:`check`
+        self.units: dict[str, str] = {}
 
     # ---------------------------------------------------------------- reading
     @classmethod
@@ -209,7 +211,7 @@ class Study:
         """
         if self._checked:
             return
-        check_names(self.system, self.parameters, self.metrics)
+        self.units = check_names(self.system, self.parameters, self.metrics)
         if self.keep == "none" and not any(m.function for m in self.metrics):
             # record only what the metrics read (the results are the same; recording is read-only)
             self.system.record = sorted({m.of for m in self.metrics})
