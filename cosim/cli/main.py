@@ -378,11 +378,11 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def _cmd_ports(args: argparse.Namespace) -> int:
-    from cosim.cli.portdoc import ports_markdown, sync_readme
+    from cosim.cli.portdoc import PORTS_DOC, ports_markdown, sync_port_tables
 
-    if args.update_readme:
-        current = sync_readme(Path(__file__).resolve().parents[2] / "README.md")
-        print("README.md port tables " + ("were current" if current else "updated"))
+    if args.update_docs:
+        current = sync_port_tables(PORTS_DOC)
+        print(f"{PORTS_DOC.parent.name}/{PORTS_DOC.name} port tables " + ("were current" if current else "updated"))
         return 0
     print(ports_markdown(args.model or None))
     return 0
@@ -508,7 +508,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     po = sub.add_parser("ports", help="print the port table of the components (markdown)")
     po.add_argument("--model", action="append", help="only this model (repeatable)")
-    po.add_argument("--update-readme", action="store_true", help="regenerate the tables in README.md")
+    po.add_argument("--update-docs", "--update-readme", dest="update_docs", action="store_true",
+                    help="regenerate the tables in docs/components.md")
     po.set_defaults(func=_cmd_ports)
 
     pl = sub.add_parser("plot", help="plot columns of a results CSV into a PNG (matplotlib)")

@@ -1,4 +1,4 @@
-"""Port tables generated from the registered components' declarations (README, docs) and of FMU files."""
+"""Port tables generated from the registered components' declarations (docs/components.md) and of FMU files."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Sequence
 
 from cosim.registry import registry
 
-__all__ = ["ports_markdown", "fmu_markdown", "sync_readme"]
+__all__ = ["ports_markdown", "fmu_markdown", "sync_port_tables", "PORTS_DOC"]
 
 
 def ports_markdown(models: Sequence[str] | None = None) -> str:
@@ -57,13 +57,34 @@ def fmu_markdown(path: Path) -> str:
 _BLOCK = re.compile(r"(<!-- ports:begin[^\n]*-->\n).*?(<!-- ports:end -->)", re.S)
 
 
-def sync_readme(path: str | Path, write: bool = True) -> bool:
-    """Regenerate the port tables between the README's ``ports:begin/end`` markers.
+#: The page that holds the generated port tables (``cosim ports --update-docs`` keeps it current).
+PORTS_DOC = Path(__file__).resolve().parents[2] / "docs" / "components.md"
 
-    Returns True when the file already was current. With ``write=False`` only checks.
+
+def sync_port_tables(path: str | Path = PORTS_DOC, write: bool = True) -> bool:
+    """Regenerate the port tables between the ``ports:begin/end`` markers of a markdown file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (default :data:`PORTS_DOC`, docs/components.md).
+    write : bool
+        Rewrite the file when its tables are not current (``False``: only check).
+
+    Returns
+    -------
+    bool
+        True when the file already was current.
+
+    Raises
+    ------
+    ValueError
+        The file has no ``ports:begin`` / ``ports:end`` markers.
     """
     path = Path(path)
     text = path.read_text()
+    if not _BLOCK.search(text):
+        raise ValueError(f"{path} has no <!-- ports:begin --> ... <!-- ports:end --> block")
     new = _BLOCK.sub(lambda m: m.group(1) + ports_markdown() + "\n" + m.group(2), text)
     if write and new != text:
         path.write_text(new)
