@@ -497,7 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--parallel", action="store_true",
                    help="jacobi only: each FMU in its own worker process (as --isolate), their steps "
                         "overlapping; the same values as the serial run (also `parallel = true` in [system])")
-    r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    r.add_argument("--quiet", action="store_true", help="no progress bar, FMU build lines or summary")
     r.set_defaults(func=_cmd_run)
 
     x = sub.add_parser("export-ssp", help="write a system file as an SSP 1.0 archive with its FMUs")
@@ -545,7 +545,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--plot", metavar="DIR", help="write PNG plots of each metric here (needs matplotlib)")
     sw.add_argument("--master", choices=["fmu", "inprocess"], help="override the study's master")
     sw.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to reach --scheduler")
-    sw.add_argument("--quiet", action="store_true", help="no progress line")
+    sw.add_argument("--quiet", action="store_true", help="no progress line or FMU build lines")
     sw.set_defaults(func=_cmd_sweep)
     return p
 
