@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -20,10 +22,17 @@ def test_the_notebook_is_committed_without_outputs():
     assert all(c.outputs == [] and c.execution_count is None for c in code), "commit it without outputs (Jupyter: Edit > Clear Outputs of All Cells)"
 
 
-def test_the_notebook_runs_and_shows_its_table_plots_and_study():
+def test_the_notebook_runs_and_shows_its_table_plots_and_study(tmp_path, monkeypatch):
     nb = nbformat.read(NOTEBOOK, as_version=4)
+    # a kernel of this interpreter (not whatever "python3" kernel a machine has registered)
+    spec = tmp_path / "jupyter" / "kernels" / "cosim-test"
+    spec.mkdir(parents=True)
+    (spec / "kernel.json").write_text(json.dumps({
+        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+        "display_name": "cosim tests", "language": "python"}))
+    monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
     # run where it lives, as a user opening it would; it writes no file
-    nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+    nbclient.NotebookClient(nb, timeout=300, kernel_name="cosim-test",
                             resources={"metadata": {"path": str(NOTEBOOK.parent)}}).execute()
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     assert not [o for o in outputs if o.output_type == "error"]
