@@ -273,6 +273,7 @@ def test_harness_on_a_short_window(short_section):
         assert set(r[k]) == {"gauss-seidel", "jacobi"}, k
     assert r["windows"] == {"slew_s": 4.0, "tumble_s": 2.0, "compared_every_s": 2.0}
     assert "orbit_speedup_vs_gs_0.1s" in r and r["orbit_speedup_vs_gs_0.1s"] is None
+    assert r["orbit_speedup_detail"] == {"skipped": "the section was run with orbit = False"}
     for label in ("gauss-seidel", "jacobi"):
         rows = r["sweep"][label]
         assert [x["h"] for x in rows["slew"]] == [0.05, 0.1] == [x["h"] for x in rows["tumble"]]
@@ -298,6 +299,20 @@ def test_harness_report_and_figure(short_section, tmp_path):
     assert "wall" not in md.lower()
     paths = coupling.figures("coupling", short_section, tmp_path)
     assert [p.name for p in paths] == ["coupling_pareto.png"] and paths[0].stat().st_size > 10_000
+
+
+def test_a_failing_orbit_comparison_is_reported_and_the_sweep_kept(monkeypatch):
+    from hooptruss.reproduce.driver import render_markdown
+
+    def fail(available):
+        raise ValueError("OrbitReference: the PID command exceeds controller.torque_limit")
+
+    monkeypatch.setattr(coupling, "_orbit_speedup", fail)
+    r = coupling.run(labels=["gauss-seidel"], steps=(0.1,), slew_window=4.0, tumble_window=2.0, orbit=True)
+    assert r["orbit_speedup_vs_gs_0.1s"] is None and "torque_limit" in r["orbit_speedup_detail"]["error"]
+    assert r["sweep"]["gauss-seidel"]["tumble"][0]["outcome"] == "ok"
+    md = render_markdown({"coupling": r, "_meta": {"sections": ["coupling"]}})
+    assert "not measured: OrbitReference: the PID command exceeds" in md
 
 
 def test_unavailable_labels_appear_as_unavailable(monkeypatch):

@@ -402,7 +402,13 @@ def run(section: str = "coupling", labels: Sequence[str] | None = None, steps: S
     p = slew_parameters()
     g = slew_gains()
     ref = sw["reference"]
-    speed = _orbit_speedup(orbit and bool(avail.get("step-control", {}).get("available")))
+    try:
+        speed = _orbit_speedup(bool(avail.get("step-control", {}).get("available"))) if orbit else \
+            {"skipped": "the section was run with orbit = False"}
+    except Exception as exc:  # noqa: BLE001 - reported in the section, the sweep's results kept
+        from cosim.errors import one_line
+
+        speed = {"error": one_line(exc, limit=300)}
     result: dict[str, Any] = {
         "labels": labels,
         "algorithms": {x: avail[x] for x in labels},
@@ -427,7 +433,7 @@ def run(section: str = "coupling", labels: Sequence[str] | None = None, steps: S
         "observed_order": per_label(order),
         "iterations_per_step_at_0.1s": per_label(lambda r: slew_at(r, AT, "iterations_per_step")),
         "fmi_calls_per_simulated_s": per_label(lambda r: slew_at(r, AT, "calls_per_s")),
-        "orbit_speedup_vs_gs_0.1s": None if speed is None else speed["wall_ratio"],
+        "orbit_speedup_vs_gs_0.1s": None if speed is None else speed.get("wall_ratio"),
         "orbit_speedup_detail": speed,
         "sweep": rows,
         "slew": {
@@ -483,10 +489,17 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
                      f"{_fmt(r['observed_order'][x], '.2f')} | {_fmt(r['iterations_per_step_at_0.1s'][x], '.2f')} | "
                      f"{_fmt(r['fmi_calls_per_simulated_s'][x], '.0f')} |")
     sp = r.get("orbit_speedup_vs_gs_0.1s")
-    lines += ["", "One orbit with FMUs, step control against fixed 0.1 s Gauss-Seidel: "
-              + ("not measured (step control not available)." if sp is None else
-                 f"{sp:.2f} times faster (no worse error: "
-                 f"{'yes' if r['orbit_speedup_detail']['no_worse_than_gs'] else 'no'}).")]
+    detail = r.get("orbit_speedup_detail") or {}
+    if sp is not None:
+        speed_text = (f"{sp:.2f} times faster (no worse error: "
+                      f"{'yes' if detail['no_worse_than_gs'] else 'no'}).")
+    elif "error" in detail:
+        speed_text = f"not measured: {detail['error']}"
+    elif detail.get("skipped"):
+        speed_text = f"not measured in this report: {detail['skipped']}"
+    else:
+        speed_text = "not measured (step control not available)."
+    lines += ["", "One orbit with FMUs, step control against fixed 0.1 s Gauss-Seidel: " + speed_text]
     inertia = s["inertia_kg_m2"]
     lines += [
         "",
