@@ -59,18 +59,21 @@ Coupling data (``J``, ``delta``, modal frequencies) comes from
 set (cached), never typed in. ``coupling = 'rigid'`` keeps ``J`` but sets
 ``delta = 0`` (a rigid antenna); ``'hub_only'`` uses the hub alone
 (``J = hub_inertia``, ``delta = 0``): the rigid-body limit used in the tests.
+In both a system refuses a connection into ``D`` (:meth:`Attitude.unused_inputs`):
+the structure's flexible torque has no deformation to come from on a rigid
+antenna, and applied anyway it changes the momentum of a free body.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from .attitude_ext import angular_acceleration_ext
-from .base import Choice, Component, Predicate, Range, input_port, output_port, parameter
+from .base import Choice, Component, Predicate, Range, input_port, output_port, parameter, substep_count
 from .errors import ParameterError, StepError
 from .kinematics import quat_from_rotation_vector, quat_multiply, quat_to_euler
 from .spacecraft import HUB, STEEL, TRUSS, TUBE
@@ -623,6 +626,19 @@ class Attitude(Component):
                         size=3),
         ]
 
+    @classmethod
+    def unused_inputs(cls, parameters: Mapping[str, Any]) -> dict[str, str]:
+        """``D`` with ``coupling`` 'rigid' or 'hub_only': a rigid antenna exerts no flexible torque.
+
+        The structure's ``D`` (eq. 24) comes from the antenna's deformation; with ``delta = 0``
+        applying it to a rigid body breaks the conservation of its angular momentum.
+        """
+        coupling = parameters.get("coupling", "flexible")
+        if coupling in ("rigid", "hub_only"):
+            return {"D": f"coupling = {coupling!r} models a rigid antenna (delta = 0), which exerts no flexible "
+                         "torque; remove the connection into D or use coupling = 'flexible'"}
+        return {}
+
     # ---------------------------------------------------------------- life cycle
     def coupling(self) -> CouplingData:
         """Coupling data for the current parameters (from the structural FEM, cached)."""
@@ -658,7 +674,7 @@ class Attitude(Component):
         ed = self._gyro_eta_dot()
         J, delta, Jinv = self._coefficients()
         wdot = held_acceleration(Tc, D, ed, J, delta, Jinv)
-        n_sub = max(1, math.ceil(h / self["max_substep"] - 1e-9))
+        n_sub = substep_count(h, self["max_substep"], self.instance_name, "max_substep is too small")
         if self._environment():
             q, w = self._step_environment(h, n_sub, np.asarray(Tc, dtype=float) + D, np.asarray(ed, dtype=float))
         else:
@@ -675,7 +691,7 @@ class Attitude(Component):
         d = {k: self.input_derivative(k) for k in self._LINEAR_INPUTS}
         ed = self._gyro_eta_dot()
         ded = d["eta_dot"] if self["torque_model"] != "paper_as_written" else np.zeros_like(d["eta_dot"])
-        n_sub = max(1, math.ceil(h / self["max_substep"] - 1e-9))
+        n_sub = substep_count(h, self["max_substep"], self.instance_name, "max_substep is too small")
         if self._environment():
             # components/attitude_ext.py, as _step_environment, with the torques and eta' linear
             torque = np.asarray(self["Tc"], dtype=float) + self["D"] + self["T_ext"]

@@ -30,7 +30,7 @@ from typing import Any, Callable, ClassVar, Iterable, Mapping
 
 import numpy as np
 
-from .errors import ComponentError, ParameterError, PortError
+from .errors import ComponentError, ParameterError, PortError, StepError
 
 __all__ = [
     "Port",
@@ -47,6 +47,12 @@ __all__ = [
     "split_element",
     "STEP_RTOL",
     "same_step",
+    "typed_scalar",
+    "substep_count",
+    "MAX_SUBSTEPS",
+    "TypeRule",
+    "short_repr",
+    "INT_MAX",
 ]
 
 CAUSALITIES = ("parameter", "input", "output")
@@ -82,7 +88,146 @@ def same_step(a: float, b: float, rtol: float = STEP_RTOL) -> bool:
 
 TYPES = ("Real", "Integer", "Boolean", "String")
 _FLOAT = np.dtype(float)
+#: numpy dtype kinds whose arrays need no element-wise type check for a vector port of each type
+_NATIVE = {"Real": "fiu", "Integer": "iu", "Boolean": "b"}
 _PY_TYPES: dict[str, type] = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+
+
+#: The largest magnitude of an Integer port: FMI's Integer is a 32-bit int (both masters refuse more).
+INT_MAX = 2**31 - 1
+
+
+class TypeRule(ValueError):
+    """A value that breaks :func:`typed_scalar`'s type rule: ``expected`` and what was ``got``."""
+
+    def __init__(self, expected: str, got: str) -> None:
+        super().__init__(f"{expected}, got {got}")
+        self.expected = expected
+        self.got = got
+
+
+def typed_scalar(type_name: str, x: Any, int_max: int | None = INT_MAX) -> Any:
+    """``x`` as a scalar of FMI type ``type_name``: the one type rule of both masters.
+
+    The in-process master (:meth:`Port.coerce`) and the FMU master
+    (:func:`cosim.slaves.fmu.start_value`) both go through it, so a value is
+    refused by both or by neither:
+
+    * ``Real``: a Python or numpy number, not a Boolean and not a text
+      (``True`` is not 1.0, ``"1.0"`` is not parsed);
+    * ``Integer`` (and FMI ``Enumeration``): an integer, or an integral finite
+      float, within the 32-bit range of FMI's Integer;
+    * ``Boolean``: ``True``/``False`` or the integers 0 and 1 (FMI's fmi2Boolean);
+    * ``String``: a ``str``.
+
+    Parameters
+    ----------
+    type_name : {'Real', 'Integer', 'Enumeration', 'Boolean', 'String'}
+    x : Any
+        The value given.
+    int_max : int, optional
+        The largest magnitude of an Integer (default: FMI 2.0's 32-bit Integer; ``None``: no
+        bound, for FMI 3.0's sized integers, which the FMU checks itself).
+
+    Returns
+    -------
+    float, int, bool or str
+        The value in storage form.
+
+    Raises
+    ------
+    TypeRule
+        A ``ValueError`` whose text is ``"expected a Real, got the Boolean True"``; its
+        ``expected`` and ``got`` attributes hold the two halves.
+    """
+    if type_name == "String":
+        if isinstance(x, str):
+            return x
+        raise TypeRule("expected a String", f"{type(x).__name__}")
+    art = "an" if type_name[0] in "IE" else "a"
+    if isinstance(x, (str, bytes)):
+        raise TypeRule(f"expected {art} {type_name}", f"the text {_short(x)}")
+    if type_name == "Boolean":
+        if isinstance(x, (bool, np.bool_)):
+            return bool(x)
+        if isinstance(x, (int, np.integer)) and x in (0, 1):
+            return bool(x)
+        raise TypeRule("expected a Boolean (true or false)", f"{_short(x)}")
+    if isinstance(x, (bool, np.bool_)):
+        raise TypeRule(f"expected {art} {type_name}", f"the Boolean {x!r} (a Boolean is not a number)")
+    if not isinstance(x, (int, float, np.integer, np.floating)):
+        raise TypeRule(f"expected {art} {type_name}", f"{_short(x)}")
+    if type_name == "Real":
+        try:
+            return float(x)
+        except OverflowError:  # an int beyond the float range
+            raise TypeRule("expected a Real", f"{_short(int(x))} (beyond the float range)") from None
+    if isinstance(x, (float, np.floating)) and not (math.isfinite(x) and float(x).is_integer()):
+        raise TypeRule(f"expected {art} {type_name}", f"{_short(x)}")
+    if int_max is not None and abs(int(x)) > int_max:
+        raise TypeRule(f"expected {art} {type_name} of at most {int_max} in magnitude", f"{_short(x)}")
+    return int(x)
+
+
+# --------------------------------------------------------------------------- sub-steps
+#: The most internal sub-steps a component takes in one step. A parameter out of scale (a
+#: conductivity of 1e306, a max_substep of 1e-300) would otherwise make one step run for ever.
+MAX_SUBSTEPS = 10**6
+
+
+def substep_count(span: float, dt_max: float, owner: str, hint: str) -> int:
+    """``max(1, ceil(span / dt_max - 1e-9))`` equal sub-steps for a step of ``span`` seconds.
+
+    Parameters
+    ----------
+    span, dt_max : float
+        The step (s) and the largest sub-step (s).
+    owner : str
+        The component, named in the message.
+    hint : str
+        Which parameters set ``dt_max`` (the message's advice).
+
+    Raises
+    ------
+    StepError
+        More than :data:`MAX_SUBSTEPS` sub-steps (or a non-finite count): one line naming the
+        component, the counts and ``hint``.
+    """
+    n = span / dt_max - 1e-9
+    if not n <= MAX_SUBSTEPS:  # also NaN
+        raise StepError(f"{owner}: a step of {span:.9g} s would take {n:.3g} internal sub-steps of at most "
+                        f"{dt_max:.3g} s (more than {MAX_SUBSTEPS}); {hint}")
+    return max(1, math.ceil(n))
+
+
+# --------------------------------------------------------------------------- floating point
+# A step and an initialisation run with numpy's floating-point errors raised (overflow, invalid
+# operation, division by zero; underflow stays silent): a diverging run ends in the one-line
+# StepError naming the component and the time, not in RuntimeWarning lines on stderr. numpy keeps
+# its error state in a context variable; setting it directly costs a fraction of np.errstate's
+# few microseconds, which would be paid on every step.
+try:
+    from numpy._core._ufunc_config import _extobj_contextvar as _FP_VAR
+
+    with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
+        _FP_RAISE = _FP_VAR.get()
+except (ImportError, AttributeError):  # another numpy: the public, slower way
+    _FP_VAR = None
+
+
+def _fp_raise() -> Any:
+    """Make numpy raise FloatingPointError in this context; returns what :func:`_fp_restore` takes."""
+    if _FP_VAR is not None:
+        return _FP_VAR.set(_FP_RAISE)
+    return np.seterr(over="raise", invalid="raise", divide="raise", under="ignore")
+
+
+def _fp_restore(token: Any) -> None:
+    """Undo :func:`_fp_raise`."""
+    if _FP_VAR is not None:
+        _FP_VAR.reset(token)
+    else:
+        np.seterr(**token)
 
 
 # --------------------------------------------------------------------------- validators
@@ -224,31 +369,23 @@ class Port:
 
     def coerce(self, value: Any, owner: str = "component") -> Any:
         """Convert ``value`` to this port's storage form or raise :class:`PortError`."""
-        pytype = _PY_TYPES[self.type]
         if self.size is None:
             if isinstance(value, np.ndarray) and value.size == 1:
                 value = value.reshape(()).item()
-            if self.type == "String":
-                if not isinstance(value, str):
-                    raise PortError(f"{owner}.{self.name}: expected a String, got {type(value).__name__}")
-                return value
             if isinstance(value, (list, tuple, np.ndarray)):
+                if self.type == "String":
+                    raise PortError(f"{owner}.{self.name}: expected a String, got {type(value).__name__}")
                 raise PortError(f"{owner}.{self.name}: expected a scalar {self.type}, got a sequence")
-            if isinstance(value, (str, bytes)) and self.type != "String":
-                # bool("False") is True and float("1e3") a silent parse: a text is not a number
-                raise PortError(f"{owner}.{self.name}: expected a {self.type}, got the text {value!r}")
             try:
-                if self.type == "Integer" and isinstance(value, float) and not float(value).is_integer():
-                    raise ValueError
-                return pytype(value)
-            except (TypeError, ValueError, OverflowError):
-                raise PortError(f"{owner}.{self.name}: expected a {self.type}, got {_short(value)}") from None
+                return typed_scalar(self.type, value)
+            except ValueError as exc:
+                raise PortError(f"{owner}.{self.name}: {exc}") from None
         dtype = {"Real": float, "Integer": np.int64, "Boolean": bool, "String": object}[self.type]
         bad = PortError(f"{owner}.{self.name}: expected {self.size} values of type {self.type}")
         try:
             if self.type == "Integer":
                 f = np.array(value, dtype=float)  # fractions must not be truncated
-                if not np.all(np.isfinite(f)) or np.any(f != np.round(f)) or np.any(np.abs(f) >= 2.0**63):
+                if not np.all(np.isfinite(f)) or np.any(f != np.round(f)) or np.any(np.abs(f) > INT_MAX):
                     raise bad
                 a = np.array(value, dtype=dtype)
             else:
@@ -257,8 +394,16 @@ class Port:
             raise bad from None
         if self.type == "String" and not all(isinstance(x, str) for x in a.ravel()):
             raise bad  # an object array takes anything
-        if self.type == "Boolean" and any(isinstance(x, (str, bytes)) for x in np.ravel(np.array(value, dtype=object))):
-            raise bad  # np.array("False", dtype=bool) is True
+        if self.type != "String" and not (isinstance(value, np.ndarray) and value.dtype.kind in _NATIVE[self.type]):
+            # one rule with the scalars (typed_scalar): a Boolean is no number, a text no Boolean
+            # (np.array("False", dtype=bool) is True), a Boolean element takes only 0 and 1 besides
+            try:
+                elements = np.ravel(np.array(value, dtype=object))
+                for x in elements:
+                    typed_scalar(self.type, x)
+            except ValueError as exc:
+                raise PortError(f"{owner}.{self.name}: expected {self.size} values of type {self.type} ({exc})") \
+                    from None
         if a.ndim == 0:
             # a list, not np.full: np.full goes through numpy's string type for a str, which drops
             # trailing NUL characters ('\x00' became '')
@@ -475,6 +620,21 @@ class Component:
         """Return every port; may depend on ``self.structural``."""
         return ()
 
+    @classmethod
+    def unused_inputs(cls, parameters: Mapping[str, Any]) -> dict[str, str]:
+        """Inputs that the model does not use with these parameter values, each with the reason.
+
+        A system refuses, at build, a connection into one of them (one line naming the input
+        and the reason): a value the model would silently not apply, or apply against its own
+        assumptions, is a configuration mistake. Default: none.
+
+        Parameters
+        ----------
+        parameters : Mapping[str, Any]
+            The parameter values the system gives the member (absent ones take their start).
+        """
+        return {}
+
     def on_initialize(self, t0: float) -> None:
         """Compute derived data from parameters, set state and initial outputs."""
 
@@ -678,7 +838,14 @@ class Component:
     def initialize(self, t0: float = 0.0) -> None:
         """Validate the parameters as a whole and initialise state and outputs."""
         self.t = float(t0)
-        self.on_initialize(float(t0))
+        token = _fp_raise()
+        try:
+            self.on_initialize(float(t0))
+        except FloatingPointError as exc:
+            raise ParameterError(f"{self.instance_name}: numerical failure in the initialisation: {exc} "
+                                 "(a parameter is out of scale)") from None
+        finally:
+            _fp_restore(token)
         self.initialized = True
 
     def step(self, t: float, h: float) -> None:
@@ -689,9 +856,14 @@ class Component:
             raise ComponentError(f"{self.instance_name}: step() before initialize()")
         if not (h > 0.0) or not math.isfinite(h):
             raise ComponentError(f"{self.instance_name}: step size must be > 0, got {h!r}")
+        token = _fp_raise()
         try:
             self.on_step(float(t), float(h))
+        except FloatingPointError as exc:
+            raise StepError(f"{self.instance_name}: numerical failure in the step from t={float(t):.9g} s "
+                            f"(h={float(h):.9g} s): {exc} (the run diverged, or a value is out of scale)") from None
         finally:
+            _fp_restore(token)
             if self._input_derivatives:
                 self._input_derivatives.clear()
         self.t = float(t) + float(h)
@@ -753,7 +925,14 @@ def _equal(a: Any, b: Any) -> bool:
     return bool(np.array_equal(np.asarray(a), np.asarray(b)))
 
 
-def _short(v: Any) -> str:
+def short_repr(v: Any, limit: int = 80) -> str:
+    """``repr(v)`` for a message, cut to about ``limit`` characters (a huge text or number stays short)."""
     if isinstance(v, np.ndarray):
         return np.array2string(v, threshold=6, precision=4)
-    return repr(v)
+    if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 4 * limit:
+        return f"an integer of about {int(v.bit_length() * 0.30103)} digits"
+    r = repr(v)
+    return r if len(r) <= limit else r[:limit - 3] + "..."
+
+
+_short = short_repr

@@ -71,7 +71,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from .base import Choice, Component, Port, Predicate, Range, input_port, output_port, parameter
+from .base import Choice, Component, Port, Predicate, Range, input_port, output_port, parameter, substep_count
 from .errors import ParameterError, StepError
 from .spacecraft import STEEL, SURFACE, T_INITIAL, TRUSS, TUBE
 from .structure.geometry import BEAM_CLASSES, MAX_BAYS, HoopTruss, hoop_truss
@@ -98,6 +98,9 @@ SIGMA = 5.670374419e-8
 _DT_TAU = 0.1
 # below this fraction a sub-step uses Heun's 2nd-order scheme (global error < (dt/tau)^2 / 6 < 2e-7)
 _DT_TAU_HEUN = 1e-3
+#: the advice of the sub-step limit: the fastest thermal time constant sets the sub-step
+_SUBSTEP_HINT = ("the fastest thermal time constant C / (G + 4 sigma eps T^3) is too short: check k_phi, c, rho, "
+                 "r_outer, r_inner, bay_width, height and max_substep")
 
 
 # --------------------------------------------------------------------------- material
@@ -484,7 +487,7 @@ class Thermal(Component):
         dt_max = min(self["max_substep"], _DT_TAU / lam) if lam > 0.0 else self["max_substep"]
         for lo, hi, f0, df in _pieces(t, t + h, self["t_eclipse_exit"], self["penumbra_s"]):
             span = hi - lo
-            n = max(1, math.ceil(span / dt_max - 1e-9))
+            n = substep_count(span, dt_max, self.instance_name, _SUBSTEP_HINT)
             dt = span / n
             if lam * dt <= _DT_TAU_HEUN:
                 for i in range(n):
@@ -528,7 +531,7 @@ class Thermal(Component):
         dt_max = min(self["max_substep"], _DT_TAU / lam) if lam > 0.0 else self["max_substep"]
         for lo, hi, f0, df in _pieces(t, t + h, self["t_eclipse_exit"], self["penumbra_s"]):
             span = hi - lo
-            n = max(1, math.ceil(span / dt_max - 1e-9))
+            n = substep_count(span, dt_max, self.instance_name, _SUBSTEP_HINT)
             dt = span / n
             for i in range(n):
                 fa = f0 + df * (i * dt)

@@ -40,7 +40,7 @@ from typing import Iterable
 
 import numpy as np
 
-from .base import Component, Port, Predicate, Range, input_port, output_port, parameter
+from .base import Component, Port, Predicate, Range, input_port, output_port, parameter, substep_count
 from .errors import ParameterError
 
 __all__ = ["Wheels", "wheel_axes", "distribute", "advance_wheel"]
@@ -187,7 +187,7 @@ class Wheels(Component):
         tau, scale = distribute(self["T_cmd"], A, st["A_pinv"], self["torque_max"])
         hmax, cc = self["h_max"], self["coulomb"]
         k = self["viscous"] / self["wheel_inertia"]
-        n_sub = max(1, math.ceil(h / self["max_substep"] - 1e-9))
+        n_sub = substep_count(h, self["max_substep"], self.instance_name, "max_substep is too small")
         dt = h / n_sub
         new = hw.copy()
         msat = False

@@ -619,8 +619,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"cosim: {exc}" if str(exc) else "cosim: interrupted", file=sys.stderr)
             return 128 + signum
         except BrokenPipeError:  # `cosim ports | head`: the reader left; not an error of ours
-            import os
-
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 0
         except CosimError as exc:

@@ -18,6 +18,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from components.base import short_repr
 from components.errors import PortError
 
 from cosim.errors import FMUError, TerminationRequested
@@ -179,7 +180,7 @@ class FMUSlave(FMUBase):
         for n, x, conv in items:
             v = self.variables[n]
             what = "parameter" if v.causality == "parameter" else "start value"
-            self._call(f"setting {what} {n} = {x!r}", setters[v.type], [v.vr], [conv])
+            self._call(f"setting {what} {n} = {short_repr(x)}", setters[v.type], [v.vr], [conv])
 
     def do_step(self, t: float, h: float) -> None:
         """One raw fmi2DoStep under the error rule; fmi2Discard with fmi2Terminated is a termination request."""

@@ -40,6 +40,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from components.base import short_repr
 from components.errors import PortError
 
 from cosim.errors import FMUError, TerminationRequested
@@ -298,15 +299,15 @@ class FMU3Slave(FMUBase):
                 try:
                     return bytes.fromhex(x)
                 except ValueError:
-                    raise FMUError(f"slave {self.name!r}: parameter {scalar} = {x!r}: expected bytes or a hex "
+                    raise FMUError(f"slave {self.name!r}: parameter {scalar} = {short_repr(x)}: expected bytes or a hex "
                                    "string") from None
-            raise FMUError(f"slave {self.name!r}: parameter {scalar} = {x!r}: expected a Binary")
+            raise FMUError(f"slave {self.name!r}: parameter {scalar} = {short_repr(x)}: expected a Binary")
         kind = FMI3_KIND[ftype]
         x = start_value(f"slave {self.name!r}", scalar, kind, ftype, x)
         if kind in ("Integer", "Enumeration") and ftype in _INT_RANGE \
                 and not _INT_RANGE[ftype][0] <= x <= _INT_RANGE[ftype][1]:
             lo, hi = _INT_RANGE[ftype]
-            raise FMUError(f"slave {self.name!r}: parameter {scalar} = {x!r} does not fit {ftype} [{lo}, {hi}]")
+            raise FMUError(f"slave {self.name!r}: parameter {scalar} = {short_repr(x)} does not fit {ftype} [{lo}, {hi}]")
         return x
 
     def _set_start(self, key: str, value: Any, items: list[tuple[str, Any, Any]]) -> None:
@@ -328,7 +329,7 @@ class FMU3Slave(FMUBase):
             if arr.vr in self._structural:
                 continue
             what = "parameter" if self.variables[arr.scalars[0]].causality == "parameter" else "start value"
-            self._call(f"setting {what} {key} = {value!r}", getattr(fmu, self._method("set", arr.ftype)),
+            self._call(f"setting {what} {key} = {short_repr(value)}", getattr(fmu, self._method("set", arr.ftype)),
                        [arr.vr], list(arr.value))
 
     def _current(self, arr: _Array) -> list[Any]:

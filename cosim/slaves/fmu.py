@@ -47,7 +47,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from components.base import split_element
+from components.base import INT_MAX, TypeRule, short_repr, split_element, typed_scalar
 from components.errors import ComponentError
 
 from cosim.errors import FMUError, SlaveStepError, one_line
@@ -141,24 +141,16 @@ def start_value(who: str, name: str, kind: str, type_name: str, x: Any) -> Any:
     float, int, bool or str
         The value as the FMI type wants it (an integral float as ``int``, bytes decoded).
     """
-    bad = FMUError(f"{who}: parameter {name} = {x!r}: expected {'an' if type_name[0] in 'IUE' else 'a'} {type_name}")
-    if kind == "String":
-        if isinstance(x, bytes):
-            return x.decode("utf-8")
-        if not isinstance(x, str):
-            raise bad
-        return x
-    if kind == "Boolean":
-        if isinstance(x, (bool, np.bool_)) or (isinstance(x, (int, np.integer)) and x in (0, 1)):
-            return bool(x)
-        raise bad
-    if isinstance(x, (str, bytes, bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
-        raise bad
-    if kind in ("Integer", "Enumeration"):
-        if float(x) != int(x):
-            raise bad
-        return int(x)
-    return float(x)
+    if kind == "String" and isinstance(x, bytes):
+        x = x.decode("utf-8", errors="replace")
+    base = "Integer" if kind == "Enumeration" else kind
+    try:  # the type rule of the in-process master too (components.base.typed_scalar)
+        value = typed_scalar(base, x, int_max=INT_MAX if type_name in ("Integer", "Enumeration") else None)
+    except TypeRule as exc:
+        why = exc.expected if type_name == base else f"expected {'an' if type_name[0] in 'IUE' else 'a'} {type_name}"
+        hint = " (a Boolean is not a number)" if isinstance(x, (bool, np.bool_)) and base != "Boolean" else ""
+        raise FMUError(f"{who}: parameter {name} = {short_repr(x)}: {why}{hint}") from None
+    return value
 
 
 def _num(x: Any) -> float | int | None:
@@ -467,7 +459,7 @@ class FMUBase(Slave):
         if arr is not None and arr.ndim == 0:
             return [(s, val) for s in scalars]
         if arr is None or arr.shape not in ((n,), shape):
-            raise FMUError(f"slave {self.name!r}: parameter {key} = {val!r}: expected {n} values (shape {shape})")
+            raise FMUError(f"slave {self.name!r}: parameter {key} = {short_repr(val)}: expected {n} values (shape {shape})")
         return list(zip(scalars, arr.ravel()))
 
     def exit_initialization(self) -> None:

@@ -12,7 +12,7 @@ from components.units import parse_unit
 from cosim.core.exchange import Link
 from cosim.slaves.base import Slave
 
-__all__ = ["resolve_connections", "parse_ref", "algebraic_loops", "CONVERSIONS"]
+__all__ = ["resolve_connections", "parse_ref", "algebraic_loops", "CONVERSIONS", "unused_input_problems"]
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 #: ``convert`` values of a connection and the input type each gives.
@@ -208,3 +208,30 @@ def _units_agree(a: str, b: str) -> bool:
         return parse_unit(a).same_as(parse_unit(b))
     except CosimError:
         return False
+
+
+def unused_input_problems(links: Sequence[Any], models: Mapping[str, tuple[type, Mapping[str, Any]]]) -> list[str]:
+    """One problem per connection into an input its model does not use with its parameters.
+
+    Parameters
+    ----------
+    links : sequence of Link
+        The resolved connections (``target``, ``target_scalars``).
+    models : Mapping[str, (type, Mapping)]
+        Member name -> its component class and the parameter values the system gives it
+        (members that are plain FMUs are absent).
+
+    Returns
+    -------
+    list of str
+        ``"attitude.D is connected, but coupling = 'rigid' ..."`` (see
+        :meth:`components.base.Component.unused_inputs`).
+    """
+    problems = []
+    for name, (cls, params) in models.items():
+        unused = cls.unused_inputs(params)
+        if not unused:
+            continue
+        hit = {split_element(sc)[0] for link in links if link.target == name for sc in link.target_scalars}
+        problems += [f"{name}.{port} is connected, but {why}" for port, why in unused.items() if port in hit]
+    return problems

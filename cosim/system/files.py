@@ -7,7 +7,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from cosim.errors import ConfigurationError
+from cosim.errors import ConfigurationError, one_line
 
 
 __all__ = ["read_system_file", "system_from_toml", "MAX_SYSTEM_FILE_BYTES"]
@@ -38,6 +38,11 @@ def system_from_toml(cls: Any, path: str | Path) -> Any:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigurationError([f"{path}: not valid TOML: {exc}"]) from None
+    except RecursionError:  # arrays or inline tables nested thousands deep: Python's parser recursion
+        raise ConfigurationError([f"{path}: arrays or tables nested too deep to read (a system file "
+                                  "needs a few levels)"]) from None
+    except ValueError as exc:  # an integer of thousands of digits (int's string conversion limit)
+        raise ConfigurationError([f"{path}: a value cannot be read: {one_line(exc)}"]) from None
     problems = []
     known_top = {"system", "components", "connections", "algorithm", "step_control"}
     for k in data:

@@ -39,7 +39,7 @@ from cosim.core.execution import Execution, Member
 from cosim.core.timegrid import DEFAULT_MAX_STEPS, step_count
 from cosim.observers.base import Observer
 from cosim.registry import registry
-from cosim.system.connections import CONVERSIONS, algebraic_loops, resolve_connections
+from cosim.system.connections import CONVERSIONS, algebraic_loops, resolve_connections, unused_input_problems
 from cosim.system.files import MAX_SYSTEM_FILE_BYTES
 from cosim.system.resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
 from cosim.slaves.inprocess import InProcessSlave
@@ -408,7 +408,7 @@ class System:
             give_up()
         problems += self._check_parameters(members)
         links, p2 = resolve_connections(self.connections, {n: m.slave for n, m in members.items()})
-        problems += p2
+        problems += p2 + unused_input_problems(links, _model_classes(self.components.values()))
         if problems:
             give_up()
         if not self.allow_algebraic_loops:
@@ -472,6 +472,20 @@ class System:
                 except CosimError as exc:
                     p.append(str(exc))
         return p
+
+
+def _model_classes(specs: Any) -> dict[str, tuple[type, dict[str, Any]]]:
+    """Member name -> (component class, parameters) for the members that are models or components."""
+    out: dict[str, tuple[type, dict[str, Any]]] = {}
+    for spec in specs:
+        if spec.instance is not None:
+            out[spec.name] = (type(spec.instance), {**spec.instance.parameters(), **spec.parameters})
+        elif spec.model is not None:
+            try:
+                out[spec.name] = (registry.model(spec.model).load(), dict(spec.parameters))
+            except CosimError:
+                continue  # reported by the resolver
+    return out
 
 
 def _number(x: Any) -> bool:

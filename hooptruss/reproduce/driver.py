@@ -122,9 +122,34 @@ def render_markdown(results: dict[str, Any], figures: dict[str, list[str]] | Non
     return "\n".join(lines).rstrip() + "\n"
 
 
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse, in one line, a ``--json`` or ``--report`` path that is a folder (or below a file).
+
+    Raises
+    ------
+    ConfigurationError
+        Naming each option and its path.
+    """
+    from cosim.errors import ConfigurationError
+
+    problems = []
+    for option in ("json", "report"):
+        target = getattr(args, option, None)
+        if not target:
+            continue
+        path = Path(target)
+        if path.is_dir():
+            problems.append(f"--{option} {target}: is a folder; give a file name (e.g. {path / ('report.md' if option == 'report' else 'results.json')})")
+        elif any(parent.exists() and not parent.is_dir() for parent in path.parents):
+            problems.append(f"--{option} {target}: a parent of it is a file, not a folder")
+    if problems:
+        raise ConfigurationError(problems, what="cosim reproduce")
+
+
 def main(args: argparse.Namespace) -> int:
     """``cosim reproduce [--only SECTION ...] [--json FILE] [--report FILE]``."""
     sections = list(dict.fromkeys(args.only)) if args.only else list(SECTIONS)
+    check_outputs(args)  # before the sections' minutes of work
     results = run_sections(sections)
     targets = [args.json] if args.json else []
     if not args.only and not args.report:
