@@ -177,6 +177,10 @@ class RerunRecorder(Observer):
 
     def _error(self, exc: BaseException) -> OutputError:
         self.failed = exc
+        if self.path is not None and self.path.exists():
+            from cosim.observers.rrd import cut_torn_tail
+
+            cut_torn_tail(self.path)  # a reader then sees every whole message written before the fault
         out = OutputError(f"cannot write the recording to {self.target}: {_reason(exc)} ({self.held()})")
         code = getattr(exc, "errno", None)
         if code is None:  # rerun's RuntimeError says "(os error 28)"
