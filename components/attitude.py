@@ -626,6 +626,18 @@ class Attitude(Component):
                         size=3),
         ]
 
+    def check_structural(self) -> None:
+        """``n_bays`` within the truss bounds, ``1 <= n_modes <=`` the free DOFs of the finest truss."""
+        from .structure.geometry import MAX_ELEMENTS_PER_BEAM, check_truss_size
+
+        n = self.structural["n_bays"]
+        check_truss_size(n, 1, self.instance_name)
+        n_free = 6 * (2 * n + 4 * n * (MAX_ELEMENTS_PER_BEAM - 1)) - 12
+        nm = self.structural["n_modes"]
+        if not 1 <= nm <= n_free:
+            raise ParameterError(f"{self.instance_name}.n_modes = {nm}: expected at least 1 and at most {n_free} "
+                                 f"(the free DOFs of a truss of {n} bays)")
+
     @classmethod
     def unused_inputs(cls, parameters: Mapping[str, Any]) -> dict[str, str]:
         """``D`` with ``coupling`` 'rigid' or 'hub_only': a rigid antenna exerts no flexible torque.

@@ -30,7 +30,7 @@ from typing import Any, Callable, ClassVar, Iterable, Mapping
 
 import numpy as np
 
-from .errors import ComponentError, ParameterError, PortError, StepError
+from .errors import ComponentError, CosimError, ParameterError, PortError, StepError
 
 __all__ = [
     "Port",
@@ -222,6 +222,14 @@ def _fp_raise() -> Any:
     return np.seterr(over="raise", invalid="raise", divide="raise", under="ignore")
 
 
+def _numerical(exc: BaseException) -> str:
+    """A numerical exception's text on one line (``math.exp``'s OverflowError says ``(34, '...')``)."""
+    if isinstance(exc, OverflowError) and len(exc.args) == 2:
+        return f"overflow ({exc.args[1]})"
+    text = " ".join(str(exc).split())
+    return text if isinstance(exc, FloatingPointError) else f"{type(exc).__name__}: {text}"
+
+
 def _fp_restore(token: Any) -> None:
     """Undo :func:`_fp_raise`."""
     if _FP_VAR is not None:
@@ -293,11 +301,14 @@ class Predicate:
     text: str
 
     def ok(self, value: Any) -> bool:
-        """Whether the predicate holds for ``value`` (False if it cannot be evaluated)."""
+        """Whether the predicate holds for ``value`` (False if it cannot be evaluated, or overflows)."""
+        token = _fp_raise()  # a norm of 1e306 overflows: not valid, and no RuntimeWarning
         try:
             return bool(self.fn(value))
         except Exception:  # a predicate that cannot evaluate means "not valid"
             return False
+        finally:
+            _fp_restore(token)
 
     def describe(self) -> str:
         """What is expected, for error messages."""
@@ -841,9 +852,13 @@ class Component:
         token = _fp_raise()
         try:
             self.on_initialize(float(t0))
-        except FloatingPointError as exc:
-            raise ParameterError(f"{self.instance_name}: numerical failure in the initialisation: {exc} "
-                                 "(a parameter is out of scale)") from None
+        except CosimError:
+            raise
+        except (FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError, ValueError) as exc:
+            # derived data from parameters out of scale (an overflow in math, a factorisation or
+            # an eigensolve that fails on infinities): one line naming the component
+            raise ParameterError(f"{self.instance_name}: numerical failure in the initialisation: "
+                                 f"{_numerical(exc)} (a parameter is out of scale)") from None
         finally:
             _fp_restore(token)
         self.initialized = True
@@ -859,9 +874,10 @@ class Component:
         token = _fp_raise()
         try:
             self.on_step(float(t), float(h))
-        except FloatingPointError as exc:
+        except (FloatingPointError, OverflowError) as exc:
             raise StepError(f"{self.instance_name}: numerical failure in the step from t={float(t):.9g} s "
-                            f"(h={float(h):.9g} s): {exc} (the run diverged, or a value is out of scale)") from None
+                            f"(h={float(h):.9g} s): {_numerical(exc)} (the run diverged, or a value is out of "
+                            "scale)") from None
         finally:
             _fp_restore(token)
             if self._input_derivatives:
@@ -927,8 +943,8 @@ def _equal(a: Any, b: Any) -> bool:
 
 def short_repr(v: Any, limit: int = 80) -> str:
     """``repr(v)`` for a message, cut to about ``limit`` characters (a huge text or number stays short)."""
-    if isinstance(v, np.ndarray):
-        return np.array2string(v, threshold=6, precision=4)
+    if isinstance(v, np.ndarray):  # on one line, whatever its length (numpy wraps at 75 characters)
+        return " ".join(np.array2string(v, threshold=6, precision=4, max_line_width=10**6).split())
     if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 4 * limit:
         return f"an integer of about {int(v.bit_length() * 0.30103)} digits"
     r = repr(v)

@@ -204,7 +204,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.quiet:
         observers.append(ProgressBar())
     ex = system.build(master=args.master, fmu_dir=args.fmu_dir, observers=observers,
-                      isolate=True if args.isolate else None)
+                      isolate=True if args.isolate else False if args.no_isolate else None)
     from cosim.core.signals import deferral
 
     try:
@@ -535,10 +535,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--fmu-dir", help="use prebuilt FMUs from this folder (default: build into the cache)")
     r.add_argument("--max-steps", type=int, metavar="N",
                    help="refuse runs of more than N base macro steps (default: max_steps in [system], else 1e8)")
-    r.add_argument("--isolate", action="store_true",
-                   help="run each FMU in its own worker process: an FMU that crashes, aborts or exits "
-                        "ends the run with a message naming it, results up to then saved "
-                        "(also `isolate = true` in [system] or a component's table)")
+    iso = r.add_mutually_exclusive_group()
+    iso.add_argument("--isolate", action="store_true",
+                     help="run each FMU in its own worker process: an FMU that crashes, aborts or exits "
+                          "ends the run with a message naming it, results up to then saved (the default "
+                          "for FMUs not built by this project; also `isolate = true` in [system] or a "
+                          "component's table)")
+    iso.add_argument("--no-isolate", action="store_true",
+                     help="run every FMU in this process, other tools' FMUs too (faster per step; their crash "
+                          "ends cosim run; also `isolate = false`)")
     r.add_argument("--parallel", action="store_true",
                    help="jacobi only: each FMU in its own worker process (as --isolate), their steps "
                         "overlapping; the same values as the serial run (also `parallel = true` in [system])")

@@ -112,6 +112,7 @@ class ModelResolver:
                           spec.step_multiple, rest)
         from cosim.slaves.cache import fmu_for
 
+        cls.canonical_structural(structural, spec.name)  # refused naming the member, as in process
         return Member(open_fmu(spec.name, fmu_for(entry.name, structural, fmu_dir, cls=cls)),
                       spec.step_multiple, rest)
 

@@ -44,7 +44,8 @@ from cosim.system.files import MAX_SYSTEM_FILE_BYTES
 from cosim.system.resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
 from cosim.slaves.inprocess import InProcessSlave
 
-__all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "MAX_SYSTEM_FILE_BYTES", "algebraic_loops"]
+__all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "MAX_SYSTEM_FILE_BYTES", "algebraic_loops", "foreign_fmu",
+           "PROJECT_AUTHOR"]
 
 MASTERS = ("fmu", "inprocess")
 
@@ -108,11 +109,14 @@ class System:
     allow_algebraic_loops : bool
         Run a loop of direct-feedthrough connections anyway (default: refuse it
         when the system is built; see :func:`algebraic_loops`).
-    isolate : bool
-        Run every FMU slave (FMI 2.0 or 3.0) in its own worker process
-        (:mod:`cosim.slaves.isolation`); in-process members stay in the master. A
-        member's own ``isolate`` overrides it; a member's own ``isolate = true`` on a
-        slave that cannot run in a worker (neither in process nor reopenable) is refused.
+    isolate : bool, optional
+        ``True``: run every FMU slave (FMI 2.0 or 3.0) in its own worker process
+        (:mod:`cosim.slaves.isolation`); in-process members stay in the master.
+        ``None`` (the default): only FMUs not built by this project (:func:`foreign_fmu`:
+        compiled code whose segfault, abort() or exit() would end the master), the
+        project's own run in process. ``False``: none. A member's own ``isolate``
+        overrides it; a member's own ``isolate = true`` on a slave that cannot run in a
+        worker (neither in process nor reopenable) is refused.
     algorithm_options : dict, optional
         Keyword options of the algorithm named by ``algorithm`` (a system file's
         ``[algorithm]`` table, ``--set algorithm.KEY=VALUE``).
@@ -134,7 +138,7 @@ class System:
                  algorithm: str | Algorithm = "jacobi", order: Sequence[str] | None = None,
                  record: str | Sequence[str] = "outputs", record_every: int = 1,
                  name: str = "system", max_steps: int = DEFAULT_MAX_STEPS,
-                 allow_algebraic_loops: bool = False, isolate: bool = False, parallel: bool = False,
+                 allow_algebraic_loops: bool = False, isolate: bool | None = None, parallel: bool = False,
                  algorithm_options: Mapping[str, Any] | None = None,
                  step_control: Mapping[str, Any] | None = None) -> None:
         self.isolate = isolate
@@ -290,7 +294,7 @@ class System:
             self.order = None
         for d in self._duplicates:
             p.append(f"component name {d!r} is used twice")
-        if not isinstance(self.isolate, bool):
+        if self.isolate is not None and not isinstance(self.isolate, bool):
             p.append(f"isolate must be true or false, got {self.isolate!r}")
         p += self._parallel_problems()
         p += [f"{s.name}: isolate must be true or false, got {s.isolate!r}" for s in self.components.values()
@@ -370,8 +374,9 @@ class System:
             How members become slaves (default :data:`cosim.system.resolve.DEFAULT_RESOLVERS`).
         isolate : bool, optional
             Run every FMU slave (FMI 2.0 or 3.0) in its own worker process
-            (:mod:`cosim.slaves.isolation`); ``None``: as the system and its members
-            say (with ``parallel``: isolated).
+            (:mod:`cosim.slaves.isolation`), or none (``False``); ``None``: as the system
+            and its members say (with ``parallel``: isolated; by default the FMUs not
+            built by this project).
         """
         self._default_times()
         problems = self._check_settings()
@@ -396,7 +401,8 @@ class System:
             give_up()
         for spec in self.components.values():  # FMU slaves into worker processes, where asked
             want = (isolate if isolate is not None else spec.isolate if spec.isolate is not None
-                    else self.isolate or self._parallel())
+                    else self.isolate or self._parallel()
+                    or (self.isolate is None and foreign_fmu(members[spec.name].slave)))
             if want:
                 from cosim.slaves.isolation import isolated
 
@@ -472,6 +478,23 @@ class System:
                 except CosimError as exc:
                     p.append(str(exc))
         return p
+
+
+#: The ``author`` this project's FMU builder writes into every model description (fmus/).
+PROJECT_AUTHOR = "hooptruss-cosim"
+
+
+def foreign_fmu(slave: Any) -> bool:
+    """Whether ``slave`` is an FMU not built by this project (isolated by default).
+
+    This project's FMUs (built by :mod:`fmus`) run Python, whose failures come back as
+    FMI errors; another tool's FMU is compiled code that can segfault, abort() or exit()
+    and take the master with it. Told apart by the model description's ``author``.
+    """
+    if getattr(slave, "kind", None) != "fmu":
+        return False
+    md = getattr(slave, "md", None)
+    return md is not None and getattr(md, "author", None) != PROJECT_AUTHOR
 
 
 def _model_classes(specs: Any) -> dict[str, tuple[type, dict[str, Any]]]:
