@@ -22,10 +22,11 @@ left in :attr:`Member.parameters` is set before initialisation.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any, Protocol, Sequence
 
-from components.errors import ComponentError
+from components.errors import ComponentError, ParameterError, PortError
 
 from cosim.core.execution import Member
 from cosim.slaves.fmi3 import open_fmu
@@ -113,8 +114,11 @@ class ModelResolver:
         from cosim.slaves.cache import fmu_for
 
         cls.canonical_structural(structural, spec.name)  # refused naming the member, as in process
-        return Member(open_fmu(spec.name, fmu_for(entry.name, structural, fmu_dir, cls=cls)),
-                      spec.step_multiple, rest)
+        try:
+            path = fmu_for(entry.name, structural, fmu_dir, cls=cls)
+        except (ParameterError, PortError) as exc:  # the build's checks name the model: name the member
+            raise type(exc)(re.sub(rf"(^|; ){re.escape(cls.model_name)}\.", rf"\g<1>{spec.name}.", str(exc))) from None
+        return Member(open_fmu(spec.name, path), spec.step_multiple, rest)
 
 
 #: The resolvers a system uses unless told otherwise, asked in this order.
