@@ -211,7 +211,7 @@ def test_values_the_fmi3_type_cannot_hold_are_one_line_errors(fmu, params, expec
 def test_binary_and_structural_start_values_that_fit_are_set(fmu):
     s = System(macro_step=0.1, stop_time=0.2, name="ok")
     s.add("m", fmu=fmu, parameters={"bin_in": "0a0b0c", "n": 3, "A[2,3]": 10.0})
-    ex = s.build(master="fmu")
+    ex = s.build(master="fmu", isolate=False)  # in process: the test reads the FMU's Binary directly
     with ex:
         r = ex.run()
         m = ex.slaves["m"]

@@ -130,11 +130,12 @@ def _port(type_, size=None):
     return Port("p", "input", type_, size, "", "", None)
 
 
+#: FMI 2.0's Integer is 32-bit: both masters refuse more (components.base.INT_MAX)
+INT32 = 2**31 - 1
 SCALARS = {
-    "Real": st.one_of(st.floats(allow_nan=False), st.integers(-2**53, 2**53), st.booleans(),
+    "Real": st.one_of(st.floats(allow_nan=False), st.integers(-2**53, 2**53),
                       st.floats(allow_nan=False).map(lambda x: np.array([x]))),
-    "Integer": st.one_of(st.integers(-2**62, 2**62), st.integers(-2**52, 2**52).map(float),
-                         st.booleans()),
+    "Integer": st.one_of(st.integers(-INT32, INT32), st.integers(-INT32, INT32).map(float)),
     "Boolean": st.one_of(st.booleans(), st.integers(0, 1), st.sampled_from([np.True_, np.False_])),
     "String": st.one_of(st.text(max_size=20), st.text(max_size=5).map(lambda s: np.array([s]))),
 }
@@ -159,9 +160,18 @@ def test_scalar_coerce_is_idempotent_and_typed(data, type_):
 
 
 @FAST
+@given(b=st.booleans(), type_=st.sampled_from(["Real", "Integer"]), n=st.sampled_from([None, 1, 3]))
+def test_a_boolean_is_not_a_number(b, type_, n):
+    """The one type rule of both masters (components.base.typed_scalar): True is not 1.0."""
+    p = _port(type_, n)
+    with pytest.raises(PortError, match=r"expected .*(Real|Integer)"):
+        p.coerce(b if n is None else [b] * n)
+
+
+@FAST
 @given(data=st.data(), type_=st.sampled_from(list(SCALARS)), n=st.integers(1, 6))
 def test_vector_coerce_is_idempotent_shaped_and_broadcasts(data, type_, n):
-    elem = {"Real": st.floats(allow_nan=False), "Integer": st.integers(-2**62, 2**62),
+    elem = {"Real": st.floats(allow_nan=False), "Integer": st.integers(-INT32, INT32),
             "Boolean": st.booleans(), "String": st.text(max_size=8)}[type_]
     v = data.draw(st.lists(elem, min_size=n, max_size=n))
     p = _port(type_, n)
