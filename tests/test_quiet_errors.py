@@ -82,7 +82,7 @@ def test_a_diverging_run_prints_only_the_one_line_error(tmp_path, master):
     assert p.returncode == 1, p.stderr
     assert len(lines) == 1, lines
     assert "Warning" not in p.stderr and "Traceback" not in p.stderr
-    assert lines[0].startswith("cosim: error:") and "attitude" in lines[0] and "t=82" in lines[0], lines[0]
+    assert lines[0].startswith("cosim: error: slave 'attitude': step at t=82"), lines[0]
     assert "numerical failure" in lines[0]
     assert csv.exists() and len(csv.read_text().splitlines()) > 10
 
@@ -115,3 +115,20 @@ def test_reproduce_report_into_a_folder_is_one_line_before_any_work(tmp_path):
     assert lines == [f"cosim: error: cosim reproduce: --report {tmp_path}: is a folder; give a file name "
                      f"(e.g. {tmp_path / 'report.md'})"], lines
     assert p.stdout == ""  # no section ran
+
+
+def test_a_failed_fmu_step_is_reported_by_its_own_slave():
+    """fmpy's logger proxy keeps one callback per process (the last FMU instantiated): the
+    failing FMU's message must still reach its own slave, not the next FMI call of another."""
+    from cosim import System
+    from cosim.errors import SlaveStepError
+
+    s = System(start_time=0.0, stop_time=0.05, macro_step=0.01, name="route")
+    s.add("thermal", model="Thermal", parameters={"max_substep": 1e-300})
+    s.add("mass", model="CoupledMass")  # instantiated after the thermal FMU
+    ex = s.build(master="fmu")
+    try:
+        with pytest.raises(SlaveStepError, match=r"^slave 'thermal': step at t=0 s failed: .*internal sub-steps"):
+            ex.run()
+    finally:
+        ex.terminate()

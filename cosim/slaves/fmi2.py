@@ -145,6 +145,7 @@ class FMUSlave(FMUBase):
 
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+        cb.componentEnvironment = self._log_route()  # the log reaches this slave (see FMUSlaveBase._logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:

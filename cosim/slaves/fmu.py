@@ -39,9 +39,11 @@ interpreter was finalised).
 from __future__ import annotations
 
 import atexit
+import itertools
 import os
 import re
 import shutil
+import weakref
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -118,6 +120,11 @@ def _remove_extracted() -> None:
     for d in _EXTRACTED:
         shutil.rmtree(d, ignore_errors=True)
     _EXTRACTED.clear()
+
+
+#: route number -> the FMI 2.0 slave whose FMU logs with it as environment (FMUSlaveBase._log_route)
+_LOGGERS: dict[int, "weakref.ReferenceType[Any]"] = {}
+_ROUTES = itertools.count(1)
 
 
 def start_value(who: str, name: str, kind: str, type_name: str, x: Any) -> Any:
@@ -323,18 +330,35 @@ class FMUBase(Slave):
         return unit, lo, hi
 
     # -- the FMU's log and the error rule ------------------------------------------------
+    def _log_route(self) -> int:
+        """A number unique to this slave, given to the FMU as its environment pointer.
+
+        fmpy's logger proxy (which formats the C ``printf`` arguments of a message) keeps one
+        callback per process, the last one registered: every FMU's messages then came to the
+        last instantiated slave, and a failure was reported by the next FMI call of another
+        slave. The FMU passes its environment back with each message, so :meth:`_logger` hands
+        the message to the slave it belongs to.
+        """
+        route = next(_ROUTES)
+        _LOGGERS[route] = weakref.ref(self)
+        return route
+
     def _logger(self, *args: Any) -> None:
         """The logger callback of both versions: ``(..., status, category, message)``.
 
-        FMI 2.0 passes ``(component, instanceName, status, category, message)``,
+        FMI 2.0 passes ``(componentEnvironment, instanceName, status, category, message)``,
         FMI 3.0 ``(instanceEnvironment, status, category, message)``.
         """
         status, message = args[-3], args[-1]
+        target = self
+        if len(args) == 5 and args[0]:
+            owner = _LOGGERS.get(int(args[0]))
+            target = (owner() if owner is not None else None) or self
         text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
         if status >= 1:  # warning and worse
-            self._log.append(text.strip())
+            target._log.append(text.strip())
         if status >= 3:
-            self._errors += 1
+            target._errors += 1
 
     def _detail(self) -> str:
         return "; ".join(m for m in self._log if "Traceback" not in m)[-400:]
