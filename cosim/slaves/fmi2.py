@@ -18,6 +18,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from components.base import short_repr
 from components.errors import PortError
 
 from cosim.errors import FMUError, TerminationRequested
@@ -144,6 +145,7 @@ class FMUSlave(FMUBase):
 
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+        cb.componentEnvironment = self._log_route()  # the log reaches this slave (see FMUSlaveBase._logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:
@@ -179,7 +181,7 @@ class FMUSlave(FMUBase):
         for n, x, conv in items:
             v = self.variables[n]
             what = "parameter" if v.causality == "parameter" else "start value"
-            self._call(f"setting {what} {n} = {x!r}", setters[v.type], [v.vr], [conv])
+            self._call(f"setting {what} {n} = {short_repr(x)}", setters[v.type], [v.vr], [conv])
 
     def do_step(self, t: float, h: float) -> None:
         """One raw fmi2DoStep under the error rule; fmi2Discard with fmi2Terminated is a termination request."""

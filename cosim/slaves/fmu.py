@@ -39,15 +39,17 @@ interpreter was finalised).
 from __future__ import annotations
 
 import atexit
+import itertools
 import os
 import re
 import shutil
+import weakref
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from components.base import split_element
+from components.base import INT_MAX, TypeRule, short_repr, split_element, typed_scalar
 from components.errors import ComponentError
 
 from cosim.errors import FMUError, SlaveStepError, one_line
@@ -120,6 +122,11 @@ def _remove_extracted() -> None:
     _EXTRACTED.clear()
 
 
+#: route number -> the FMI 2.0 slave whose FMU logs with it as environment (FMUSlaveBase._log_route)
+_LOGGERS: dict[int, "weakref.ReferenceType[Any]"] = {}
+_ROUTES = itertools.count(1)
+
+
 def start_value(who: str, name: str, kind: str, type_name: str, x: Any) -> Any:
     """``x`` as a start value of an FMU variable, or a one-line :class:`~cosim.errors.FMUError`.
 
@@ -141,24 +148,16 @@ def start_value(who: str, name: str, kind: str, type_name: str, x: Any) -> Any:
     float, int, bool or str
         The value as the FMI type wants it (an integral float as ``int``, bytes decoded).
     """
-    bad = FMUError(f"{who}: parameter {name} = {x!r}: expected {'an' if type_name[0] in 'IUE' else 'a'} {type_name}")
-    if kind == "String":
-        if isinstance(x, bytes):
-            return x.decode("utf-8")
-        if not isinstance(x, str):
-            raise bad
-        return x
-    if kind == "Boolean":
-        if isinstance(x, (bool, np.bool_)) or (isinstance(x, (int, np.integer)) and x in (0, 1)):
-            return bool(x)
-        raise bad
-    if isinstance(x, (str, bytes, bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
-        raise bad
-    if kind in ("Integer", "Enumeration"):
-        if float(x) != int(x):
-            raise bad
-        return int(x)
-    return float(x)
+    if kind == "String" and isinstance(x, bytes):
+        x = x.decode("utf-8", errors="replace")
+    base = "Integer" if kind == "Enumeration" else kind
+    try:  # the type rule of the in-process master too (components.base.typed_scalar)
+        value = typed_scalar(base, x, int_max=INT_MAX if type_name in ("Integer", "Enumeration") else None)
+    except TypeRule as exc:
+        why = exc.expected if type_name == base else f"expected {'an' if type_name[0] in 'IUE' else 'a'} {type_name}"
+        hint = " (a Boolean is not a number)" if isinstance(x, (bool, np.bool_)) and base != "Boolean" else ""
+        raise FMUError(f"{who}: parameter {name} = {short_repr(x)}: {why}{hint}") from None
+    return value
 
 
 def _num(x: Any) -> float | int | None:
@@ -331,18 +330,35 @@ class FMUBase(Slave):
         return unit, lo, hi
 
     # -- the FMU's log and the error rule ------------------------------------------------
+    def _log_route(self) -> int:
+        """A number unique to this slave, given to the FMU as its environment pointer.
+
+        fmpy's logger proxy (which formats the C ``printf`` arguments of a message) keeps one
+        callback per process, the last one registered: every FMU's messages then came to the
+        last instantiated slave, and a failure was reported by the next FMI call of another
+        slave. The FMU passes its environment back with each message, so :meth:`_logger` hands
+        the message to the slave it belongs to.
+        """
+        route = next(_ROUTES)
+        _LOGGERS[route] = weakref.ref(self)
+        return route
+
     def _logger(self, *args: Any) -> None:
         """The logger callback of both versions: ``(..., status, category, message)``.
 
-        FMI 2.0 passes ``(component, instanceName, status, category, message)``,
+        FMI 2.0 passes ``(componentEnvironment, instanceName, status, category, message)``,
         FMI 3.0 ``(instanceEnvironment, status, category, message)``.
         """
         status, message = args[-3], args[-1]
+        target = self
+        if len(args) == 5 and args[0]:
+            owner = _LOGGERS.get(int(args[0]))
+            target = (owner() if owner is not None else None) or self
         text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
         if status >= 1:  # warning and worse
-            self._log.append(text.strip())
+            target._log.append(text.strip())
         if status >= 3:
-            self._errors += 1
+            target._errors += 1
 
     def _detail(self) -> str:
         return "; ".join(m for m in self._log if "Traceback" not in m)[-400:]
@@ -467,7 +483,7 @@ class FMUBase(Slave):
         if arr is not None and arr.ndim == 0:
             return [(s, val) for s in scalars]
         if arr is None or arr.shape not in ((n,), shape):
-            raise FMUError(f"slave {self.name!r}: parameter {key} = {val!r}: expected {n} values (shape {shape})")
+            raise FMUError(f"slave {self.name!r}: parameter {key} = {short_repr(val)}: expected {n} values (shape {shape})")
         return list(zip(scalars, arr.ravel()))
 
     def exit_initialization(self) -> None:
