@@ -84,6 +84,23 @@ class Connection:
     convert: str | None = None
 
 
+def _component_problems(specs: Sequence[ComponentSpec]) -> list[str]:
+    """What is wrong with the members' specifications (names, steps, model or FMU, isolation)."""
+    p = [f"{s.name}: isolate must be true or false, got {s.isolate!r}" for s in specs
+         if s.isolate is not None and not isinstance(s.isolate, bool)]
+    for spec in specs:
+        if not spec.name.isidentifier():
+            p.append(f"component name {spec.name!r} is not an identifier")
+        if not _integer(spec.step_multiple) or spec.step_multiple < 1:
+            p.append(f"{spec.name}: step_multiple must be an integer >= 1, got {spec.step_multiple!r}")
+        if sum(x is not None for x in (spec.model, spec.fmu, spec.instance)) != 1:
+            p.append(f"{spec.name}: give exactly one of 'model' (one of "
+                     f"{', '.join(registry.model_names())}) or 'fmu' (a file)")
+        elif spec.model is not None and not isinstance(spec.model, str):
+            p.append(f"{spec.name}: 'model' must be a model name string, got {spec.model!r}")
+    return p
+
+
 class System:
     """A co-simulation system (see module docstring).
 
@@ -304,18 +321,7 @@ class System:
         if self.isolate is not None and not isinstance(self.isolate, bool):
             p.append(f"isolate must be true or false, got {self.isolate!r}")
         p += self._parallel_problems()
-        p += [f"{s.name}: isolate must be true or false, got {s.isolate!r}" for s in self.components.values()
-              if s.isolate is not None and not isinstance(s.isolate, bool)]
-        for spec in self.components.values():
-            if not spec.name.isidentifier():
-                p.append(f"component name {spec.name!r} is not an identifier")
-            if not _integer(spec.step_multiple) or spec.step_multiple < 1:
-                p.append(f"{spec.name}: step_multiple must be an integer >= 1, got {spec.step_multiple!r}")
-            if sum(x is not None for x in (spec.model, spec.fmu, spec.instance)) != 1:
-                p.append(f"{spec.name}: give exactly one of 'model' (one of "
-                         f"{', '.join(registry.model_names())}) or 'fmu' (a file)")
-            elif spec.model is not None and not isinstance(spec.model, str):
-                p.append(f"{spec.name}: 'model' must be a model name string, got {spec.model!r}")
+        p += _component_problems(list(self.components.values()))
         if self.order is not None:
             p += order_problems(self.order, list(self.components))
         return p
