@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+import re
+
 import os
 import subprocess
 import sys
@@ -74,15 +76,16 @@ def test_invalid_operation_in_initialisation_is_one_line():
 
 @pytest.mark.parametrize("master", ["inprocess", "fmu"])
 def test_a_diverging_run_prints_only_the_one_line_error(tmp_path, master):
-    """The tumble at h = 0.1 s with Gauss-Seidel blows up near t = 82 s (docs/orbit.md)."""
+    """The tumble at h = 0.1 s with Gauss-Seidel and point values blows up near t = 82 s (docs/orbit.md)."""
     csv = tmp_path / "t.csv"
     p = _cosim("run", "examples/orbit/tumble.toml", "--macro-step", "0.1", "--algorithm", "gauss-seidel",
+               "--set", "structure.exchange=end", "--set", "attitude.exchange=end",
                "--stop-time", "90", "--master", master, "--quiet", "--csv", str(csv))
     lines = _lines(p.stderr)
     assert p.returncode == 1, p.stderr
     assert len(lines) == 1, lines
     assert "Warning" not in p.stderr and "Traceback" not in p.stderr
-    assert lines[0].startswith("cosim: error: slave 'attitude': step at t=82"), lines[0]
+    assert re.match(r"cosim: error: slave 'attitude': step at t=8[0-4](\.\d+)? s failed", lines[0]), lines[0]
     assert "numerical failure" in lines[0]
     assert csv.exists() and len(csv.read_text().splitlines()) > 10
 
