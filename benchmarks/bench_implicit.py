@@ -67,7 +67,7 @@ def measure(label: str, algorithm, stop: float, h: float = 0.1, step_means: bool
     row = {"label": label, "macro_step_s": h, "stop_time_s": stop, "reached_s": float(r.time[-1]),
            "momentum_drift_rel": float(drift.max()), "error": None if r.error is None else str(r.error),
            "wall_s": round(wall, 2)}
-    if st:
+    if st and "iterations" in st:
         row.update(iterations_per_step=st["iterations"] / st["macro_steps"], max_iterations=st["max_iterations_in_a_step"],
                    not_converged=st["not_converged"], worst_residual=st["worst_residual"])
     return row

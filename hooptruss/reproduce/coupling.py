@@ -243,6 +243,9 @@ def run_tumble(label: str, h: float, window: float = TUMBLE_WINDOW_S) -> dict[st
     s.order = None
     s.record = ["attitude.H"]
     _exchange(s, label)
+    if LABELS[label][0] == "step-control":  # it steps every member over the step it chooses
+        for spec in s.components.values():
+            spec.step_multiple = 1
     r, outcome = _execute(s)
     reached = float(r.time[-1]) if len(r.time) else 0.0
     drift = momentum_drift(_cols(r, "attitude.H")) if len(r.time) > 1 else math.inf
@@ -475,6 +478,11 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
         "s). Error: the largest over attitude, rates, modal coordinates and wheel momenta of "
         "max |x - x_ref| / max |x_ref|. n/a: not computed in this report (its JSON entry says why); `cosim reproduce --only coupling` computes every registered label.",
         "",
+        "Structure/attitude exchange: " + "; ".join(
+            f"{kind} for {', '.join(x for x in r['labels'] if r.get('exchange', {}).get(x, 'end') == key)}"
+            for key, kind in (("end", "point values"), ("mean", "step means"))
+            if any(r.get("exchange", {}).get(x, "end") == key for x in r["labels"])) + ".",
+        "",
         "| label | max stable step (s) | momentum drift at 0.1 s | error at 0.1 s | observed order | "
         "iterations per step | do_step calls per simulated s |",
         "|---|---|---|---|---|---|---|",
@@ -483,7 +491,7 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
         rows = r["sweep"].get(x, {})
         tu, sl = _at(rows.get("tumble", []), AT), _at(rows.get("slew", []), AT)
         drift = _fmt(r["momentum_drift_rel_at_0.1s"][x]) if tu is None or tu["outcome"] == "ok" else \
-            f"diverged ({_short(tu)})"
+            f"{'not converged' if 'did not converge' in tu['outcome'] else 'diverged'} ({_short(tu)})"
         err = _fmt(r["error_vs_monolithic_at_0.1s"][x]) if sl is None or sl["outcome"] == "ok" else _short(sl)
         lines.append(f"| {x} | {_fmt(r['max_stable_step_s'][x], 'g')} | {drift} | {err} | "
                      f"{_fmt(r['observed_order'][x], '.2f')} | {_fmt(r['iterations_per_step_at_0.1s'][x], '.2f')} | "
