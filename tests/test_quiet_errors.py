@@ -86,7 +86,7 @@ def test_a_diverging_run_prints_only_the_one_line_error(tmp_path, master):
     assert len(lines) == 1, lines
     assert "Warning" not in p.stderr and "Traceback" not in p.stderr
     assert re.match(r"cosim: error: slave 'attitude': step at t=8[0-4](\.\d+)? s failed", lines[0]), lines[0]
-    assert "numerical failure" in lines[0]
+    assert "numerical failure" in lines[0] and lines[0].count("step at t=") == 1, lines[0]
     assert csv.exists() and len(csv.read_text().splitlines()) > 10
 
 

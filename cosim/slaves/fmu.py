@@ -61,6 +61,9 @@ __all__ = ["FMUBase", "start_value", "mark_fmu_loaded", "fmus_loaded", "exit_wit
 
 _EXTRACTED: list[str] = []  # folders of extracted FMUs, removed at exit
 _KEPT: list[Any] = []  # fmpy FMU objects of terminated slaves: their libraries stay loaded until exit
+
+#: the step-failure prefix our own FMUs log (fmus/slave_common.py), dropped from the master's line
+_OWN_STEP_PREFIX = re.compile(r"^[A-Za-z_][\w.]*: step at t=\S+ failed: ")
 _STATE = {"loaded": False}
 
 
@@ -411,6 +414,8 @@ class FMUBase(Slave):
             or (one_line(cause) if cause is not None and not hasattr(cause, "status")
                 else _status_text(function, status))
         self._errors = 0
+        # our FMUs log "<instance>: step at t=... failed: <reason>" for any host; said once here
+        detail = _OWN_STEP_PREFIX.sub("", detail, count=1)
         return SlaveStepError(f"slave {self.name!r}: step at t={t:.9g} s failed: {detail}", slave=self.name, time=t)
 
     def _not_instantiated(self) -> FMUError:
