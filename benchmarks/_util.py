@@ -77,3 +77,18 @@ def save_json(name: str, data: dict) -> Path:
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
     return out
+
+
+def best_interleaved(timed, make, keys, repeat: int) -> dict:
+    """Per key, the best (start-up, wall) of ``timed(make, key)`` over ``repeat`` interleaved rounds, with the last call count.
+
+    ``timed`` returns ``(start_up_s, wall_s, calls)``; the keys alternate within each round so a
+    change of machine load hits them alike.
+    """
+    best = {k: (1e9, 1e9, 0) for k in keys}
+    for _ in range(repeat):
+        for k in keys:
+            got = timed(make, k)
+            b = best[k]
+            best[k] = (min(b[0], got[0]), min(b[1], got[1]), got[2])
+    return best

@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(ROOT))
 
-from _util import machine, save_json, update_section  # noqa: E402
+from _util import best_interleaved, machine, save_json, update_section  # noqa: E402
 
 from cosim import System  # noqa: E402
 from hooptruss.paper import paper_system  # noqa: E402
@@ -106,12 +106,7 @@ def main() -> None:
     ]
     data: dict = {"machine": machine(), "args": vars(a), "cases": {}}
     for name, (make, n) in cases.items():
-        best = {False: (1e9, 1e9, 0), None: (1e9, 1e9, 0)}
-        for _ in range(a.repeat):
-            for iso in (False, None):
-                got = timed(make, iso)
-                b = best[iso]
-                best[iso] = (min(b[0], got[0]), min(b[1], got[1]), got[2])
+        best = best_interleaved(timed, make, (False, None), a.repeat)
         (s0, w0, calls), (s1, w1, _) = best[False], best[None]
         added = (w1 - w0) / calls * 1e6
         data["cases"][name] = {"macro_steps": n, "inprocess_us_per_step": w0 / n * 1e6,

@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "examples"))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from _util import machine, update_section  # noqa: E402
+from _util import best_interleaved, machine, update_section  # noqa: E402
 
 import oscillator as osc  # noqa: E402
 from hooptruss.paper import paper_system  # noqa: E402
@@ -102,12 +102,7 @@ def main() -> None:
         "|---|---|---|---|---|---|---|",
     ]
     for name, (make, n) in cases.items():
-        best = {False: (1e9, 1e9, 0), True: (1e9, 1e9, 0)}
-        for _ in range(args.repeat):
-            for iso in (False, True):
-                got = timed(make, iso)
-                b = best[iso]
-                best[iso] = (min(b[0], got[0]), min(b[1], got[1]), got[2])
+        best = best_interleaved(timed, make, (False, True), args.repeat)
         (s0, w0, calls), (s1, w1, _) = best[False], best[True]
         added = (w1 - w0) / calls * 1e6
         row = (f"| {name} | {n} | {w0 / n * 1e6:.0f} | {w1 / n * 1e6:.0f} | {w1 / w0:.2f} | {added:.0f} "
