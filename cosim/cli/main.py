@@ -473,8 +473,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--macro-step", type=float, help="base macro step (s); overrides the system file")
     r.add_argument("--stop-time", type=float, help="stop time (s); overrides the system file")
     r.add_argument("--algorithm", choices=sorted(registry.algorithms),
-                   help="co-simulation algorithm: jacobi (all slaves from the same inputs) or "
-                        "gauss-seidel (in order, each from the newest outputs); overrides the system file")
+                   help="co-simulation algorithm: jacobi (all slaves from the same inputs), "
+                        "gauss-seidel (in order, each from the newest outputs), implicit (each step "
+                        "repeated from saved states until the coupled inputs converge) or step-control "
+                        "(gauss-seidel with an adaptive macro step); overrides the system file; "
+                        "docs/cosim.md")
     r.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE",
                    help="set a parameter (repeatable); VALUE is a TOML number, boolean, string or array, "
                         "e.g. --set thermal.T0=300 --set structure.n_modes=6; algorithm.OPTION=VALUE, "
