@@ -209,12 +209,20 @@ class Registry:
         except (TypeError, ValueError) as exc:
             raise ComponentError(f"algorithm {name!r}: {' '.join(str(exc).split())}") from None
 
-    def extras_for(self, system: Any) -> list:
-        """Every registered recording extra that fits ``system``."""
+    def extras_for(self, system: Any, **options: Any) -> list:
+        """Every registered recording extra that fits ``system``.
+
+        ``options`` (e.g. ``deformation_scale``) go to the providers that take
+        them by name; others are called with the system alone.
+        """
+        import inspect
+
         self.load_plugins()
         out: list = []
         for fn in self.recording_extras:
-            out.extend(fn(system))
+            params = inspect.signature(fn).parameters
+            given = {k: v for k, v in options.items() if v is not None and k in params}
+            out.extend(fn(system, **given))
         return out
 
 

@@ -62,7 +62,7 @@ def _reproduce_run(args: Any) -> int:
     return int(main(args) or 0)
 
 
-def _extras(system: Any) -> list:
-    from .truss_view import extras_for
+def _extras(system: Any, deformation_scale: float | None = None) -> list:
+    from .layouts import extras_for
 
-    return extras_for(system)
+    return extras_for(system, deformation_scale=deformation_scale)

@@ -2,55 +2,65 @@
 
 :class:`TrussView` draws the spacecraft in a ``/world`` 3D view: the hub (a box),
 the boom, and the truss (its beams as line strips, its nodes as points) with the
-nodal displacements of the structure scaled by a stated factor, the whole body
-rotating with the attitude quaternion. :class:`ClassTemperatures` logs the
-thermal component's temperatures averaged over each beam class
-(``/thermal_classes``), the paper's Figures 8-9 signals.
+nodal displacements of the structure magnified by a factor chosen from the run
+(:func:`nice_scale`) or given (``cosim run --deformation-scale``) and stated in
+the view's title, the whole body rotating with the attitude quaternion.
+:class:`ClassTemperatures` logs the thermal component's temperatures averaged
+over each beam class (``/thermal_classes``), the paper's Figures 8-9 signals.
 
-:class:`PaperPanels` lays out the blueprint per quantity, not per component:
-attitude angles (deg) and rates (deg/s) one view per axis (converted copies
-under ``/attitude_deg``; the raw rad ports stay logged), control torque (N m)
-per axis and against the wheel limit (``/torque``), modal coordinates, class
-mean and perturbation temperatures (K) in separate views, the displacement of
-nodes 5, 9 and 25 in mm (``/nodes_mm``), the 3D view, a legend of the beam
-class colours (:data:`CLASS_COLORS`, the same in the 3D view, the plots and the
-legend) and the recording's description documents. Per-beam and per-node
-vectors stay logged but are not in the default views.
+:class:`PaperPanels` lays out the paper's system per quantity, not per
+component: attitude (mdeg) and rate (mdeg/s) one view per axis, control torque
+(mN m) per axis and against the wheel limit, class mean and perturbation
+temperatures (K), modal coordinates, the displacement of nodes 5, 9 and 25
+(µm), all converted copies under ``/panels`` (:mod:`hooptruss.panels`; the raw
+SI ports stay logged), the 3D view, a legend of the beam class colours
+(:data:`CLASS_COLORS`, the same in the 3D view, the plots and the legend) and
+the recording's description documents.
 
 All are ``extras`` of :class:`cosim.observers.rerun.RerunRecorder`;
-:func:`extras_for` picks them for a system from its components' models.
+:func:`hooptruss.layouts.extras_for` picks them for a system from its
+components' models.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-from components.attitude import Attitude
 from components.spacecraft import SpacecraftConfig
-from components.structure.component import StructureModal
 from components.structure.geometry import BEAM_CLASSES, hoop_truss
-from components.thermal import Thermal
 from cosim.registry import registry
-from cosim.observers.rerun import whole_run_axis
+from .panels import AXIS_COLORS, AXIS_KEY, Panels, columns, member_with
 
-__all__ = ["TrussView", "ClassTemperatures", "PaperPanels", "extras_for", "DEFAULT_SCALE", "CLASS_COLORS",
+__all__ = ["TrussView", "ClassTemperatures", "PaperPanels", "DRAWN_FRACTION", "nice_scale", "CLASS_COLORS",
            "AXIS_COLORS", "NAMED_NODES"]
 
 #: One colour per beam class (order of BEAM_CLASSES), used by the 3D view, the class plots and the legend.
 CLASS_COLORS = np.array([[230, 120, 30], [40, 130, 230], [60, 175, 80], [200, 60, 170]], dtype=np.uint8)
 #: Colour names of CLASS_COLORS for the text legend.
 CLASS_COLOR_NAMES = ("orange", "blue", "green", "magenta")
-#: Per-axis colours (x/roll, y/pitch, z/yaw).
-AXIS_COLORS = np.array([[220, 60, 60], [60, 170, 60], [60, 110, 230]], dtype=np.uint8)
 #: Nodes whose displacement the default views show (the paper's numbering, Figures 10-12).
 NAMED_NODES = (5, 9, 25)
 
-#: Default deformation magnification of the 3D view. With the paper's Table 4
-#: expansion coefficient (1e-8 1/K) the truss moves by micrometres, so the
-#: drawn displacement is 1e6 times the computed one (stated in the view's name).
-DEFAULT_SCALE = 1e6
+#: Fraction of the truss's span at which the auto-scaled 3D view draws the largest displacement.
+DRAWN_FRACTION = 0.1
+#: Frames kept for the final re-drawing at the auto scale (older ones are thinned beyond this).
+MAX_KEPT_FRAMES = 20000
+
+
+def nice_scale(largest: float, span: float, fraction: float = DRAWN_FRACTION) -> float | None:
+    """The magnification (1, 2 or 5 times a power of ten) that draws ``largest`` at most at
+    ``fraction`` of ``span`` and at least at two fifths of that; None for no displacement."""
+    if not (math.isfinite(largest) and largest > 0.0):
+        return None
+    want = fraction * span / largest
+    e = math.floor(math.log10(want))
+    for m in (5.0, 2.0, 1.0):
+        if m * 10.0 ** e <= want:
+            return m * 10.0 ** e
+    return 10.0 ** e
 
 
 def _params(system: Any, name: str) -> dict[str, Any]:
@@ -74,29 +84,46 @@ def _find(system: Any, cls: type) -> str | None:
 class TrussView:
     """3D view of the deforming truss on the rotating spacecraft.
 
+    The nodal displacements are drawn magnified. With ``scale=None`` (the default)
+    the magnification is chosen from the displacements themselves
+    (:func:`nice_scale`: the largest displacement of the run drawn at about
+    :data:`DRAWN_FRACTION` of the truss's span): while the run goes on, the
+    largest so far; at its end every frame is drawn again at the final factor,
+    which the view's title states.
+
     Parameters
     ----------
     structure, attitude : str
         Component names in the system (``attitude`` may be ``None``: no rotation).
     params : dict
         The structure's parameter values (geometry, boom).
-    scale : float
-        Deformation magnification.
+    scale : float, optional
+        Deformation magnification; None: automatic.
     frame_dt : float
         Sim-time spacing of the 3D frames (s).
     """
 
+    #: a 3D view (the layouts put these on the left)
+    spatial = True
+
     def __init__(self, structure: str, attitude: str | None, params: dict[str, Any],
-                 scale: float = DEFAULT_SCALE, frame_dt: float = 0.05) -> None:
+                 scale: float | None = None, frame_dt: float = 0.05) -> None:
         self.structure = structure
         self.attitude = attitude
-        self.scale = float(scale)
+        self.fixed = scale is not None
+        if self.fixed and not (math.isfinite(float(scale)) and float(scale) > 0.0):  # type: ignore[arg-type]
+            raise ValueError(f"deformation scale: expected a finite number > 0, got {scale!r}")
+        self.scale: float | None = float(scale) if scale is not None else None
         self.frame_ns = int(round(frame_dt * 1e9))
         self.truss = hoop_truss(int(params.get("n_bays", 16)), float(params.get("bay_width", 2.0)),
                                 float(params.get("height", 2.0)))
         cfg = SpacecraftConfig(boom_length=float(params.get("boom_length", 2.5)))
         self.hub = cfg.hub_position(self.truss.radius, self.truss.height)
         self.base = self.truss.nodes - self.hub  # node positions in the body frame (origin: hub CM)
+        self.span = 2.0 * self.truss.radius
+        self.largest = 0.0
+        self.frames: list[tuple[int, np.ndarray, np.ndarray, float | None]] = []
+        self.redrawn = False
 
     def setup(self, rec: Any, run: Any) -> None:
         """Log the static geometry (hub, boom, undeformed truss) and the first frame."""
@@ -123,15 +150,16 @@ class TrussView:
             rr.AnnotationInfo(id=c, label=BEAM_CLASSES[c], color=CLASS_COLORS[c]) for c in range(len(BEAM_CLASSES))]),
             static=True)
         self._last_frame = -1
+        self.largest, self.frames, self.redrawn = 0.0, [], False
         self._frame(0, np.zeros(3 * n), np.array([1.0, 0.0, 0.0, 0.0]))
 
     def _strips(self, pos: np.ndarray) -> np.ndarray:
         return pos[self.truss.beams]
 
-    def _frame(self, t_ns: int, u: np.ndarray, q: np.ndarray) -> None:
+    def _frame(self, t_ns: int, u: np.ndarray, q: np.ndarray, keep: bool = True) -> None:
         rr = self.rr
         self.rec.set_time("sim_time", duration=np.timedelta64(int(t_ns), "ns"))
-        pos = self.base + self.scale * u.reshape(-1, 3)
+        pos = self.base + (self.scale or 0.0) * u.reshape(-1, 3)
         self.rec.log("world/spacecraft/truss/beams",
                      rr.LineStrips3D(self._strips(pos), colors=CLASS_COLORS[self.truss.beam_class],
                                      class_ids=self.truss.beam_class, radii=0.02))
@@ -140,12 +168,24 @@ class TrussView:
         # body -> world rotation; rerun wants xyzw, our quaternions are scalar first
         self.rec.log("world/spacecraft", rr.Transform3D(quaternion=rr.Quaternion(xyzw=[q[1], q[2], q[3], q[0]])))
         self._last_frame = t_ns
+        if keep and not self.fixed:
+            self.frames.append((int(t_ns), u, q, self.scale))
+            if len(self.frames) > MAX_KEPT_FRAMES:
+                self.frames = self.frames[::2]
 
     def rows(self, times_ns: np.ndarray, block: np.ndarray) -> None:
         """Log a 3D frame for every ``frame_dt`` of sim time in a block of recorded rows."""
         if self.u_idx is None and self.q_idx is None:
             return
         t = times_ns.astype(np.int64)
+        if self.u_idx is not None and not self.fixed:
+            d = np.linalg.norm(block[:, self.u_idx].reshape(len(t), -1, 3), axis=2)
+            big = float(np.max(d[np.isfinite(d)], initial=0.0))
+            if big > self.largest:
+                self.largest = big
+                s = nice_scale(big, self.span)
+                if self.scale is None or (s is not None and s < self.scale):
+                    self.scale = s  # the largest so far; the end draws every frame at the final one
         for k in range(len(t)):
             if self._last_frame >= 0 and t[k] - self._last_frame < self.frame_ns:
                 continue
@@ -153,11 +193,39 @@ class TrussView:
             q = block[k, self.q_idx] if self.q_idx is not None else np.array([1.0, 0.0, 0.0, 0.0])
             self._frame(int(t[k]), u, q)
 
+    def finish(self) -> bool:
+        """Draw every kept frame again at the final automatic scale; True when the title changes."""
+        if self.fixed:
+            return False
+        for t, u, q, drawn in self.frames:
+            if drawn != self.scale:  # drawn while the largest displacement was not yet known
+                self._frame(t, u, q, keep=False)
+        self.redrawn = True
+        return True
+
+    def title(self) -> str:
+        """The 3D view's name, with the magnification."""
+        if self.fixed:
+            return f"spacecraft (deformation x{self.scale:g}, as given)"
+        if not self.redrawn:
+            return "spacecraft (deformation auto-scaled while running)"
+        if self.scale is None:
+            return "spacecraft (no deformation)"
+        return (f"spacecraft (deformation x{self.scale:g}: largest {_length(self.largest)} drawn at "
+                f"{100 * self.scale * self.largest / self.span:.0f} % of the {self.span:.3g} m span)")
+
     def views(self) -> list:
         """The blueprint views this extra adds."""
         import rerun.blueprint as rrb
 
-        return [rrb.Spatial3DView(origin="/world", name=f"spacecraft (deformation x{self.scale:g})")]
+        return [rrb.Spatial3DView(origin="/world", name=self.title())]
+
+
+def _length(x: float) -> str:
+    for f, u in ((1.0, "m"), (1e3, "mm"), (1e6, "µm"), (1e9, "nm")):
+        if f * x >= 1.0:
+            return f"{f * x:.3g} {u}"
+    return f"{x:.3g} m"
 
 
 class ClassTemperatures:
@@ -205,82 +273,64 @@ class ClassTemperatures:
 
     def views(self) -> list:
         """The blueprint views this extra adds."""
-        import rerun.blueprint as rrb
 
-        return [rrb.TimeSeriesView(origin="/thermal_classes/T_mean", name="class mean temperature (K)"),
-                rrb.TimeSeriesView(origin="/thermal_classes/T_pert", name="class perturbation temperature (K)")]
-
-
-def _cols(cols: list[str], names: list[str]) -> np.ndarray | None:
-    return np.array([cols.index(c) for c in names]) if names and all(c in cols for c in names) else None
+        return [Panels.view("/thermal_classes/T_mean", "class mean temperature (K)"),
+                Panels.view("/thermal_classes/T_pert", "class perturbation temperature (K)")]
 
 
-def _member_with(run: Any, output: str, parameter: str | None = None) -> str | None:
-    """The first member of a run (:class:`cosim.core.description.RunDescription`) with output port ``output``
-    (and parameter ``parameter``)."""
-    for n, s in run.members.items():
-        p = s.ports.get(output)
-        if p is not None and p.causality == "output" and (parameter is None or parameter in s.ports):
-            return n
-    return None
-
-
-class PaperPanels:
+class PaperPanels(Panels):
     """The blueprint of the paper's system, per quantity (see the module docstring).
 
-    Logs converted copies of the attitude (deg, deg/s, per axis), the control
-    torque per axis with the wheel limit and the displacement of
-    :data:`NAMED_NODES` (mm), and sends a ``/legend`` text document. Its
-    :meth:`layout` replaces the recorder's per-component default.
+    Logs converted copies under ``/panels``: the attitude per axis (mdeg) and
+    its rate (mdeg/s), the control torque (mN m) with the wheel limit, the modal
+    coordinates and the displacement of :data:`NAMED_NODES` (µm), and sends a
+    ``/legend`` text document. Its :meth:`layout` replaces the recorder's
+    per-component default.
     """
 
     def __init__(self, structure: str | None, attitude: str | None, params: dict[str, Any] | None = None) -> None:
+        super().__init__()
         self.structure = structure
         self.attitude = attitude
         p = params or {}
         self.truss = hoop_truss(int(p.get("n_bays", 16)), float(p.get("bay_width", 2.0)), float(p.get("height", 2.0)))
 
     def setup(self, rec: Any, run: Any) -> None:
-        import rerun as rr
-
-        self.rr = rr
-        self.rec = rec.rec
+        """Declare the converted copies from the run's columns and log the legend."""
+        self.start(rec)
+        rr = self.rr
         cols = run.columns
         a, st = self.attitude, self.structure
-        self.ctrl = _member_with(run, "Tc", "torque_limit") or _member_with(run, "Tc")
+        self.ctrl = member_with(run, "Tc", "torque_limit") or member_with(run, "Tc")
         self.limit = None
         if self.ctrl is not None and "torque_limit" in run.members[self.ctrl].ports:
             self.limit = float(run.members[self.ctrl].start_of("torque_limit"))
-        self.i_euler = _cols(cols, [f"{a}.euler[{i}]" for i in (1, 2, 3)]) if a else None
-        self.i_w = _cols(cols, [f"{a}.w[{i}]" for i in (1, 2, 3)]) if a else None
-        self.i_tc = _cols(cols, [f"{self.ctrl}.Tc[{i}]" for i in (1, 2, 3)]) if self.ctrl else None
-        self.i_eta = None
+        mdeg = 1e3 * 180.0 / np.pi
+        axes = ("roll", "pitch", "yaw")
+        self.add_axes("panels/attitude", columns(cols, [f"{a}.euler[{i}]" for i in (1, 2, 3)]) if a else None,
+                      "", "mdeg", mdeg, axes=axes)
+        self.add_axes("panels/rate", columns(cols, [f"{a}.w[{i}]" for i in (1, 2, 3)]) if a else None,
+                      "rate", "mdeg/s", mdeg, axes=axes)
+        i_tc = columns(cols, [f"{self.ctrl}.Tc[{i}]" for i in (1, 2, 3)]) if self.ctrl else None
+        if self.add_axes("panels/torque", i_tc, "Tc", "mN m", 1e3) and self.limit:
+            lim = 1e3 * self.limit
+            self.add("panels/torque_limit/limit", ["+limit (mN m)", "-limit (mN m)"],
+                     lambda b: np.tile([lim, -lim], (len(b), 1)), [[120, 120, 120]] * 2)
+            self.add("panels/torque_limit/Tc", [f"Tc {c} (mN m)" for c in "xyz"], lambda b, i=i_tc: 1e3 * b[:, i],
+                     AXIS_COLORS)
         if st and f"{st}.eta[1]" in cols:
-            k = sum(1 for c in cols if c.startswith(f"{st}.eta[") )
-            self.i_eta = _cols(cols, [f"{st}.eta[{i + 1}]" for i in range(k)])
-        self.nodes = [n for n in NAMED_NODES if n <= self.truss.n_nodes]
-        self.i_nodes = {n: _cols(cols, [f"{st}.u_nodes[{3 * (n - 1) + j + 1}]" for j in range(3)])
-                        for n in self.nodes} if st else {}
-        self.i_nodes = {n: i for n, i in self.i_nodes.items() if i is not None}
-        r = self.rec
-        for j, ax in enumerate(("roll", "pitch", "yaw")):
-            r.log(f"attitude_deg/{ax}", rr.SeriesLines(names=[f"{ax} (deg)"], colors=[AXIS_COLORS[j]], widths=2.0),
-                  static=True)
-            r.log(f"attitude_deg/{ax}_rate", rr.SeriesLines(names=[f"{ax} rate (deg/s)"], colors=[AXIS_COLORS[j]],
-                                                            widths=2.0), static=True)
-            r.log(f"torque/{'xyz'[j]}", rr.SeriesLines(names=[f"Tc {'xyz'[j]} (N m)"], colors=[AXIS_COLORS[j]],
-                                                       widths=2.0), static=True)
-        r.log("torque/limit", rr.SeriesLines(names=[f"+limit {self.limit:g} N m" if self.limit else "+limit",
-                                                    "-limit"], colors=[[120, 120, 120], [120, 120, 120]],
-                                             widths=1.5), static=True)
-        for n in self.i_nodes:
-            r.log(f"nodes_mm/node{n}", rr.SeriesLines(names=[f"node {n} {c} (mm)" for c in "xyz"], colors=AXIS_COLORS,
-                                                      widths=2.0), static=True)
-        if self.i_eta is not None:
-            r.log("modal/eta", rr.SeriesLines(names=[f"eta {i + 1} (kg^0.5 m)" for i in range(len(self.i_eta))],
-                                              widths=2.0), static=True)
+            k = sum(1 for c in cols if c.startswith(f"{st}.eta["))
+            i_eta = columns(cols, [f"{st}.eta[{i + 1}]" for i in range(k)])
+            self.add("panels/eta", [f"eta {i + 1} (1e-6 kg^0.5 m)" for i in range(k)], lambda b, i=i_eta: 1e6 * b[:, i])
+        self.nodes = []
+        for n in (n for n in NAMED_NODES if n <= self.truss.n_nodes and st):
+            idx = columns(cols, [f"{st}.u_nodes[{3 * (n - 1) + j + 1}]" for j in range(3)])
+            if idx is not None:
+                self.nodes.append(n)
+                self.add(f"panels/node{n}", [f"node {n} {c} (µm)" for c in "xyz"], lambda b, i=idx: 1e6 * b[:, i],
+                         AXIS_COLORS)
         betas = {}
-        th = _member_with(run, "T_mean", "beta0_deg")
+        th = member_with(run, "T_mean", "beta0_deg")
         if th is not None:
             from components.thermal import paper_class_betas
 
@@ -292,90 +342,38 @@ class PaperPanels:
             rgb = "#%02x%02x%02x" % tuple(int(x) for x in CLASS_COLORS[c])
             beta = f"{betas[name]:g} deg" if name in betas else ""
             lines.append(f"| {CLASS_COLOR_NAMES[c]} ({rgb}) | {name} | {beta} |")
-        lines += ["", "Axes: red = x / roll, green = y / pitch, blue = z / yaw.",
-                  "", "Converted copies: /attitude_deg (deg, deg/s), /torque (N m, per axis), /nodes_mm (mm). "
-                  "Raw ports (rad, m, per-beam and per-node vectors) are in the entity tree."]
+        lines += ["", f"Per-axis colours: {AXIS_KEY} (roll, pitch, yaw likewise).",
+                  "", "Plotted values are converted copies under /panels, in the unit each title names "
+                  "(mdeg, mdeg/s, mN m, µm). Raw ports (rad, m, per-beam and per-node vectors) are in the entity tree."]
         if self.limit:
-            lines.append(f"Wheel torque limit: +-{self.limit:g} N m (grey, in 'torque vs wheel limit').")
-        r.log("legend", rr.TextDocument("\n".join(lines), media_type="text/markdown"), static=True)
-
-    def rows(self, times_ns: np.ndarray, block: np.ndarray) -> None:
-        rr = self.rr
-        index = [rr.TimeColumn("sim_time", duration=times_ns)]
-
-        def send(entity: str, values: np.ndarray) -> None:
-            self.rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(
-                scalars=np.asarray(values, float).reshape(len(times_ns), -1)))
-
-        if self.i_euler is not None:
-            deg = np.degrees(block[:, self.i_euler])
-            for j, ax in enumerate(("roll", "pitch", "yaw")):
-                send(f"attitude_deg/{ax}", deg[:, j])
-        if self.i_w is not None:
-            deg = np.degrees(block[:, self.i_w])
-            for j, ax in enumerate(("roll", "pitch", "yaw")):
-                send(f"attitude_deg/{ax}_rate", deg[:, j])
-        if self.i_tc is not None:
-            tc = block[:, self.i_tc]
-            for j in range(3):
-                send(f"torque/{'xyz'[j]}", tc[:, j])
-            if self.limit:
-                send("torque/limit", np.tile([self.limit, -self.limit], (len(times_ns), 1)))
-        for n, idx in self.i_nodes.items():
-            send(f"nodes_mm/node{n}", 1e3 * block[:, idx])
-        if self.i_eta is not None:
-            send("modal/eta", block[:, self.i_eta])
-
-    def views(self) -> list:
-        return []
+            lines.append(f"Wheel torque limit: +-{self.limit:g} N m (grey, in 'torque against the wheel limit').")
+        self.rec.log("legend", rr.TextDocument("\n".join(lines), media_type="text/markdown"), static=True)
 
     def layout(self, recorder: Any, run: Any) -> Any:
         """The whole blueprint: 3D view and legend on the left, the per-quantity plots on the right."""
         import rerun.blueprint as rrb
 
-        def TS(origin: str, name: str, legend: bool = True) -> Any:
-            return rrb.TimeSeriesView(origin=origin, name=name, axis_x=whole_run_axis(),
-                                      plot_legend=rrb.PlotLegend(corner="LeftTop", visible=legend))
-        rows = []
-        if self.i_euler is not None:
-            rows.append(rrb.Horizontal(*[TS(f"/attitude_deg/{ax}", f"{ax} (deg)", False)
-                                         for ax in ("roll", "pitch", "yaw")], name="attitude (deg)"))
-        if self.i_w is not None:
-            rows.append(rrb.Horizontal(*[TS(f"/attitude_deg/{ax}_rate", f"{ax} rate (deg/s)", False)
-                                         for ax in ("roll", "pitch", "yaw")], name="rate (deg/s)"))
-        if self.i_tc is not None:
-            tv = [TS(f"/torque/{c}", f"control torque {c} (N m)", False) for c in "xyz"]
-            if self.limit:
-                tv.append(TS(origin="/torque", name=f"torque vs wheel limit +-{self.limit:g} N m"))
-            rows.append(rrb.Horizontal(*tv, name="control torque (N m)"))
-        bottom = []
-        if any(isinstance(e, ClassTemperatures) for e in recorder.extras):
-            bottom += [TS(origin="/thermal_classes/T_mean", name="class mean temperature (K)"),
-                       TS(origin="/thermal_classes/T_pert", name="class perturbation temperature (K)")]
-        if self.i_eta is not None:
-            bottom.append(TS(origin="/modal/eta", name="modal coordinates eta (kg^0.5 m)"))
+        v, rows = self.view, []
+        axes = ("roll", "pitch", "yaw")
+        if self.has("panels/attitude"):
+            rows.append(rrb.Horizontal(*self.per_axis("panels/attitude", "attitude (mdeg):", axes)))
+        if self.has("panels/rate"):
+            rows.append(rrb.Horizontal(*self.per_axis("panels/rate", "rate (mdeg/s):", axes)))
+        if self.has("panels/torque"):
+            tv = self.per_axis("panels/torque", "control torque (mN m):")
+            if self.has("panels/torque_limit"):
+                tv.append(v("/panels/torque_limit", f"Tc against the limit {1e3 * self.limit:g} (mN m)"))
+            rows.append(rrb.Horizontal(*tv))
+        bottom = [w for e in recorder.extras if isinstance(e, ClassTemperatures) for w in e.views()]
+        if self.has("panels/eta"):
+            bottom.append(v("/panels/eta", "modal coordinates (1e-6 kg^0.5 m)"))
         if bottom:
-            rows.append(rrb.Horizontal(*bottom, name="thermal and modal"))
-        if self.i_nodes:
-            rows.append(rrb.Horizontal(*[TS(f"/nodes_mm/node{n}", f"displacement of node {n} (mm)")
-                                         for n in self.i_nodes], name="nodal displacement (mm)"))
-        left = [v for e in recorder.extras if isinstance(e, TrussView) for v in e.views()]
+            rows.append(rrb.Horizontal(*bottom))
+        if self.nodes:
+            rows.append(rrb.Horizontal(*[v(f"/panels/node{n}", f"node {n} displacement (µm)")
+                                         for n in self.nodes]))
+        left = [w for e in recorder.extras if isinstance(e, TrussView) for w in e.views()]
         docs = rrb.Tabs(rrb.TextDocumentView(origin="/legend", name="legend"), *recorder.description_views(),
                         name="legend and description")
         left_col = rrb.Vertical(*left, docs, row_shares=[3, 2] if left else None)
         return rrb.Horizontal(left_col, rrb.Vertical(*rows), column_shares=[1, 3])
-
-
-def extras_for(system: Any, scale: float = DEFAULT_SCALE) -> list:
-    """The Rerun extras that fit ``system`` (3D truss view, class temperatures)."""
-    out: list = []
-    st = _find(system, StructureModal)
-    if st is not None:
-        out.append(TrussView(st, _find(system, Attitude), _params(system, st), scale=scale))
-    th = _find(system, Thermal)
-    if th is not None:
-        out.append(ClassTemperatures(th, _params(system, th)))
-    at = _find(system, Attitude)
-    if st is not None or at is not None:
-        out.append(PaperPanels(st, at, _params(system, st) if st is not None else None))
-    return out

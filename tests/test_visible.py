@@ -30,9 +30,9 @@ def paper_rrd(tmp_path_factory):
 
 def test_recording_has_per_quantity_entities_and_description(paper_rrd):
     ents = read_entities(paper_rrd)
-    for e in ("/attitude_deg/roll", "/attitude_deg/pitch_rate", "/torque/y", "/torque/limit", "/modal/eta",
-              "/thermal_classes/T_mean", "/thermal_classes/T_pert", "/nodes_mm/node5", "/nodes_mm/node9",
-              "/nodes_mm/node25", "/legend", "/description/system", "/description/parameters",
+    for e in ("/panels/attitude/roll", "/panels/rate/pitch", "/panels/torque/y", "/panels/torque_limit/limit",
+              "/panels/eta", "/thermal_classes/T_mean", "/thermal_classes/T_pert", "/panels/node5", "/panels/node9",
+              "/panels/node25", "/legend", "/description/system", "/description/parameters",
               "/description/units", "/description/execution", "/attitude/euler", "/thermal/T_mean"):
         assert e in ents, e
     assert "[components.thermal]" in _text(ents["/description/system"])
@@ -40,11 +40,11 @@ def test_recording_has_per_quantity_entities_and_description(paper_rrd):
     units = _text(ents["/description/units"])
     assert "| /attitude/euler | 3 | rad |" in units and "| /thermal/T_mean | 64 | K |" in units
     sc = read_scalars(paper_rrd)
-    t, roll = sc["attitude_deg/roll"]
+    t, roll = sc["panels/attitude/roll"]
     _, raw = sc["attitude/euler"]
-    assert np.allclose(roll[:, 0], np.degrees(raw[:, 0]))
-    _, lim = sc["torque/limit"]
-    assert np.allclose(lim, [0.03, -0.03])
+    assert np.allclose(roll[:, 0], 1e3 * np.degrees(raw[:, 0]))  # mdeg
+    _, lim = sc["panels/torque_limit/limit"]
+    assert np.allclose(lim, [30.0, -30.0])  # mN m
 
 
 def test_series_names_carry_units(paper_rrd):
@@ -58,8 +58,8 @@ def test_series_names_carry_units(paper_rrd):
 
     assert names("/attitude/euler")[0] == "euler[1] (rad)"
     assert names("/thermal_classes/T_mean")[0] == "horizontal mean (K)"
-    assert names("/attitude_deg/roll") == ["roll (deg)"]
-    assert names("/nodes_mm/node9")[2] == "node 9 z (mm)"
+    assert names("/panels/attitude/roll") == ["roll (mdeg)"]
+    assert names("/panels/node9")[2] == "node 9 z (µm)"
 
 
 def test_generic_blueprint_one_view_per_port_hides_large_vectors():

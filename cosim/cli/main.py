@@ -43,6 +43,19 @@ def _cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return v
+
+
 def _same_file(a: Path, b: Path) -> bool:
     try:
         if a.exists() and b.exists():
@@ -199,7 +212,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from cosim.registry import registry
         from cosim.observers.rerun import RerunRecorder
 
-        extras = registry.extras_for(system)
+        extras = registry.extras_for(system, deformation_scale=args.deformation_scale)
         files.append(RerunRecorder(path=args.rrd, address=args.connect, extras=extras,
                                    recording_name=system.name, system_text=system_text,
                                    system_label=str(args.system)))
@@ -490,6 +503,9 @@ def build_parser() -> argparse.ArgumentParser:
                                  "NAME.csv in the current folder, NAME the system's name)")
     r.add_argument("--rrd", help="write a Rerun recording here")
     r.add_argument("--connect", help="stream to a Rerun viewer at this gRPC address instead")
+    r.add_argument("--deformation-scale", type=_positive_float, metavar="FACTOR",
+                   help="magnification of the 3D view's deformation (default: automatic, the largest "
+                        "displacement drawn at a tenth of the structure's span)")
     r.add_argument("--fmu-dir", help="use prebuilt FMUs from this folder (default: build into the cache)")
     r.add_argument("--max-steps", type=int, metavar="N",
                    help="refuse runs of more than N base macro steps (default: max_steps in [system], else 1e8)")

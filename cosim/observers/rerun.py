@@ -93,7 +93,9 @@ class RecordingExtra(Protocol):
     is the :class:`rerun.RecordingStream`), ``rows`` with every batch of recorded rows
     (times in integer nanoseconds, the rows in ``run.columns`` order), ``views`` for
     the blueprint. An extra may also have ``layout(recorder, run)`` returning a whole
-    blueprint container, which then replaces the default one.
+    blueprint container, which then replaces the default one, and ``finish()``, called
+    after the last rows: it may log more (say, frames drawn again at a scale known only
+    at the end) and returns True when its views changed, so the blueprint is sent again.
     """
 
     def setup(self, recorder: Any, run: RunDescription) -> None:
@@ -416,6 +418,9 @@ class RerunRecorder(Observer):
             return
         try:
             self._send()
+            redraw = [fn() for e in self.extras if (fn := getattr(e, "finish", None)) is not None]
+            if any(redraw) and run is not None:
+                self._send_blueprint(run)  # the extras' titles now say what the whole run drew
             self.rec.flush(timeout_sec=self.flush_timeout)
             self.rec.disconnect()
             self.rec = None

@@ -1,0 +1,394 @@
+"""Rerun layouts of the orbit scenarios and of the slew, declared by the spacecraft application.
+
+:class:`OrbitScene` draws the orbit in a 3D view (``/orbit3d``, lengths in Mm):
+the Earth, the orbit path coloured by its lit fraction (yellow in sunlight, grey
+in the umbra, shades between in the penumbra, from
+:func:`components.orbit.shadow_factor`), the sun direction, the umbra cone
+behind the Earth and the spacecraft with its body axes (x red, y green, z blue;
+arrows 1.2 Mm long, not to scale), moving along the orbit with the attitude.
+
+:class:`OrbitPanels` is the blueprint of the orbit scenarios
+(``examples/orbit/eclipse.toml``, ``tumble.toml``): attitude error against
+the command per axis (mdeg), body rate (µrad/s), control torque against the
+wheel limit (mN m), wheel momentum per wheel against its capacity (N m s),
+gravity-gradient torque (mN m), the lit fraction, the extremes of the 64 beam
+temperatures (K), modal coordinates and the displacement of nodes 5, 9 and 25
+(µm). :class:`SlewPanels` is the slew's (``examples/orbit/slew.toml``):
+commanded against actual attitude per axis (deg), tracking error (mdeg), body
+rate against the commanded rate (deg/s), the slew's progress, modal
+coordinates, wheel torque against the limit (mN m) and wheel momentum.
+
+Every plotted value is a converted copy under ``/panels`` (the raw SI ports
+stay logged as they are); the unit is in each series name and view title.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from components.kinematics import quat_to_dcm
+from components.orbit import AU, R_EARTH, R_SUN, Orbit, shadow_factor
+from components.structure.geometry import BEAM_CLASSES
+from .panels import AXIS_COLORS, GREY, Panels, columns, member_with, wrap_angle
+
+__all__ = ["OrbitScene", "OrbitPanels", "SlewPanels", "MM"]
+
+#: Length unit of the 3D orbit view (m): 1 Mm = 1000 km.
+MM = 1e6
+#: Length of the drawn body axes (Mm), far larger than the spacecraft, so they are visible.
+AXIS_LENGTH = 1.2
+#: Node displacements shown (the paper's numbering).
+NODES = (5, 9, 25)
+_SUN = np.array([250, 200, 40], dtype=np.uint8)
+_EARTH = np.array([40, 90, 170], dtype=np.uint8)
+_WHEELS = np.array([[220, 60, 60], [60, 170, 60], [60, 110, 230], [200, 140, 30]], dtype=np.uint8)
+
+
+class OrbitScene:
+    """3D view of the Earth, the orbit, the sun, the umbra and the spacecraft's axes.
+
+    Parameters
+    ----------
+    orbit : str
+        The orbit member's name (its outputs ``r_inertial`` place the spacecraft).
+    attitude : str or None
+        The attitude member (its ``q`` turns the body axes; None: axes fixed).
+    model : Orbit
+        An orbit component with the member's parameters (for the path and the sun).
+    frame_dt : float
+        Sim-time spacing of the spacecraft's 3D frames (s).
+    """
+
+    #: a 3D view (the layouts put these on the left)
+    spatial = True
+
+    def __init__(self, orbit: str, attitude: str | None, model: Orbit, frame_dt: float = 10.0) -> None:
+        self.orbit, self.attitude, self.frame_ns = orbit, attitude, int(round(frame_dt * 1e9))
+        model.initialize(0.0)
+        self.a = model.radius()
+        self.sun = model.sun_inertial()
+        t = np.linspace(0.0, model.period(), 361)
+        self.path = np.array([model.position(float(x)) for x in t])
+        self.lit = np.array([shadow_factor(r, self.sun, str(model["shadow_model"])) for r in self.path])
+
+    def setup(self, rec: Any, run: Any) -> None:
+        """Log the static scene (Earth, path, sun, umbra) and find the spacecraft's columns."""
+        import rerun as rr
+
+        self.rr, self.rec = rr, rec.rec
+        cols = run.columns
+        self.i_r = columns(cols, [f"{self.orbit}.r_inertial[{i}]" for i in (1, 2, 3)])
+        self.i_q = columns(cols, [f"{self.attitude}.q[{i}]" for i in (1, 2, 3, 4)]) if self.attitude else None
+        r = self.rec
+        r.log("orbit3d", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        re = R_EARTH / MM
+        r.log("orbit3d/earth", rr.Ellipsoids3D(half_sizes=[[re, re, re]], colors=[_EARTH], fill_mode="solid"),
+              static=True)
+        p = self.path / MM
+        seg = np.stack([p[:-1], p[1:]], axis=1)
+        lit = 0.5 * (self.lit[:-1] + self.lit[1:])
+        colours = (np.outer(lit, _SUN) + np.outer(1.0 - lit, [70, 70, 70])).astype(np.uint8)
+        r.log("orbit3d/path", rr.LineStrips3D(seg, colors=colours, radii=0.03), static=True)
+        tip = 1.5 * self.a / MM * self.sun
+        r.log("orbit3d/sun", rr.Arrows3D(origins=[[0.0, 0.0, 0.0]], vectors=[tip], colors=[_SUN], radii=0.05),
+              static=True)
+        r.log("orbit3d/sun_label", rr.Points3D([1.05 * tip], radii=0.01, colors=[_SUN], labels=["to the sun"]),
+              static=True)
+        r.log("orbit3d/umbra", rr.LineStrips3D(self._umbra(), colors=[[110, 110, 110]], radii=0.015), static=True)
+        self._last = -1
+
+    def _umbra(self) -> list[np.ndarray]:
+        """Rings and generators of the umbra cone behind the Earth, out to 1.6 orbit radii (Mm)."""
+        alpha = math.asin((R_SUN - R_EARTH) / AU)  # the cone's half-angle, 0.26 deg
+        s = self.sun
+        e1 = np.cross(s, [0.0, 0.0, 1.0] if abs(s[2]) < 0.9 else [1.0, 0.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(s, e1)
+        phi = np.linspace(0.0, 2.0 * np.pi, 73)
+        strips = []
+        dists = np.linspace(0.0, 1.6 * self.a, 5)
+        for d in dists:
+            rad = R_EARTH - d * math.tan(alpha)
+            strips.append((-d * s + rad * (np.outer(np.cos(phi), e1) + np.outer(np.sin(phi), e2))) / MM)
+        for f in phi[:-1:9]:
+            ends = [-d * s + (R_EARTH - d * math.tan(alpha)) * (math.cos(f) * e1 + math.sin(f) * e2)
+                    for d in (dists[0], dists[-1])]
+            strips.append(np.array(ends) / MM)
+        return strips
+
+    def rows(self, times_ns: np.ndarray, block: np.ndarray) -> None:
+        """Move the spacecraft and its axes every ``frame_dt`` of sim time."""
+        if self.i_r is None:
+            return
+        rr = self.rr
+        for k, t in enumerate(times_ns.astype(np.int64)):
+            if self._last >= 0 and t - self._last < self.frame_ns:
+                continue
+            q = block[k, self.i_q] if self.i_q is not None else np.array([1.0, 0.0, 0.0, 0.0])
+            axes = AXIS_LENGTH * quat_to_dcm(q).T  # rows: the body axes in inertial components
+            self.rec.set_time("sim_time", duration=np.timedelta64(int(t), "ns"))
+            self.rec.log("orbit3d/spacecraft", rr.Arrows3D(
+                origins=np.tile(block[k, self.i_r] / MM, (3, 1)), vectors=axes, colors=AXIS_COLORS, radii=0.04,
+                labels=["x", "y", "z"]))
+            self.rec.log("orbit3d/spacecraft_position", rr.Points3D([block[k, self.i_r] / MM], radii=0.12,
+                                                                    colors=[[240, 240, 240]], labels=["spacecraft"]))
+            self._last = int(t)
+
+    def views(self) -> list:
+        """The 3D orbit view."""
+        import rerun.blueprint as rrb
+
+        n = np.cross(self.path[0], self.path[90])
+        n /= np.linalg.norm(n)  # the orbit's normal
+        e = np.cross(n, self.sun)
+        e = e / np.linalg.norm(e) if np.linalg.norm(e) > 1e-9 else np.cross(n, [1.0, 0.0, 0.0])
+        # seen from 35 deg above the orbit plane, across the sun line: sun to one side, umbra to the other
+        eye = 3.0 * self.a / MM * (math.cos(math.radians(35.0)) * -e + math.sin(math.radians(35.0)) * n)
+        return [rrb.Spatial3DView(origin="/orbit3d", name="orbit (Mm)", line_grid=rrb.LineGrid3D(visible=False),
+                                  eye_controls=rrb.EyeControls3D(position=eye, look_target=[0.0, 0.0, 0.0],
+                                                                 eye_up=n))]
+
+
+def _limit(value: float) -> Any:
+    return lambda block: np.tile([value, -value], (len(block), 1))
+
+
+class _Scenario(Panels):
+    """What the orbit and slew layouts share: columns, the command, wheels, structure."""
+
+    def __init__(self, attitude: str, structure: str | None) -> None:
+        super().__init__()
+        self.attitude, self.structure = attitude, structure
+
+    def _find(self, run: Any) -> None:
+        cols, a = run.columns, self.attitude
+        self.cols = cols
+        self.i_euler = columns(cols, [f"{a}.euler[{i}]" for i in (1, 2, 3)])
+        self.i_w = columns(cols, [f"{a}.w[{i}]" for i in (1, 2, 3)])
+        self.ctrl = member_with(run, "Tc", "torque_limit")
+        self.limit = float(run.members[self.ctrl].start_of("torque_limit")) if self.ctrl else None
+        self.i_tc = columns(cols, [f"{self.ctrl}.Tc[{i}]" for i in (1, 2, 3)]) if self.ctrl else None
+        self.cmd_idx, self.cmd_const = self._command(run, "euler_cmd")
+        self.rate_idx, _ = self._command(run, "rate_cmd")
+        self.wheels = member_with(run, "h", "h_max")
+        self.i_h = None
+        if self.wheels:
+            n = sum(1 for c in cols if c.startswith(f"{self.wheels}.h["))
+            self.i_h = columns(cols, [f"{self.wheels}.h[{i + 1}]" for i in range(n)])
+            self.h_max = float(run.members[self.wheels].start_of("h_max"))
+            self.i_tw = columns(cols, [f"{self.wheels}.T_body[{i}]" for i in (1, 2, 3)])
+            self.wheel_limit = float(run.members[self.wheels].start_of("torque_max"))
+        st = self.structure
+        self.i_eta = None
+        if st:
+            k = sum(1 for c in cols if c.startswith(f"{st}.eta["))
+            self.i_eta = columns(cols, [f"{st}.eta[{i + 1}]" for i in range(k)])
+        self.i_nodes = {n: columns(cols, [f"{st}.u_nodes[{3 * (n - 1) + j + 1}]" for j in range(3)])
+                        for n in NODES} if st else {}
+        self.i_nodes = {n: i for n, i in self.i_nodes.items() if i is not None}
+
+    def _command(self, run: Any, port: str) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """Columns of the signal driving the controller's ``port``, else its start value."""
+        if self.ctrl is None:
+            return None, None
+        names = [f"{port}[{i}]" for i in (1, 2, 3)]
+        for link in run.links:
+            if link.target == self.ctrl and set(names) <= set(link.target_scalars):
+                src = [link.source_scalars[link.target_scalars.index(n)] for n in names]
+                return columns(self.cols, [f"{link.source}.{s}" for s in src]), None
+        m = run.members[self.ctrl]
+        if port in m.parameters:
+            return None, np.asarray(m.parameters[port], float).reshape(3)
+        if all(n in m.variables for n in names):
+            return None, np.array([float(m.variables[n].start) for n in names])
+        return None, None
+
+    def _error(self, block: np.ndarray) -> np.ndarray:
+        """Attitude minus command (rad), folded into [-pi, pi)."""
+        cmd = block[:, self.cmd_idx] if self.cmd_idx is not None else self.cmd_const
+        return wrap_angle(block[:, self.i_euler] - cmd)
+
+    def _common(self, eta_factor: float, eta_unit: str, node_factor: float, node_unit: str) -> None:
+        """Modal coordinates, wheel momentum and node displacements."""
+        if self.i_eta is not None:
+            i = self.i_eta
+            self.add("panels/eta", [f"eta {k + 1} ({eta_unit})" for k in range(len(i))],
+                     lambda b, i=i: eta_factor * b[:, i], _WHEELS[:len(i)] if len(i) <= len(_WHEELS) else None)
+        if self.i_h is not None:
+            i, n = self.i_h, len(self.i_h)
+            self.add("panels/wheel_h/h", [f"wheel {k + 1} (N m s)" for k in range(n)], lambda b, i=i: b[:, i],
+                     _WHEELS[:n])
+            self.add("panels/wheel_h/capacity", ["+capacity (N m s)", "-capacity (N m s)"], _limit(self.h_max),
+                     [GREY, GREY])
+        for n, i in self.i_nodes.items():
+            self.add(f"panels/node{n}", [f"node {n} {c} ({node_unit})" for c in "xyz"],
+                     lambda b, i=i: node_factor * b[:, i], AXIS_COLORS)
+
+    def _legend(self, lines: list[str]) -> None:
+        rr = self.rr
+        text = ["# legend", "", *lines, "", "| colour | in the plots |", "|---|---|",
+                "| red, green, blue | x, y, z (roll, pitch, yaw); wheels 1, 2, 3 (4 orange); modes 1, 2, 3 |",
+                "| grey | limits, capacities and commands |",
+                "| red, grey, blue | beam temperatures: max, mean, min |", "",
+                "3D orbit view (Mm): the Earth (blue), the orbit path (yellow where lit, grey in the umbra), "
+                "the sun direction (yellow arrow), the umbra cone (grey wire) and the spacecraft's body axes "
+                "(x red, y green, z blue; 1.2 Mm long, not to scale).", "",
+                "Plotted values are converted copies under /panels (units in each title); the raw ports, "
+                "in SI units, are in the entity tree."]
+        self.rec.log("legend", rr.TextDocument("\n".join(text), media_type="text/markdown"), static=True)
+
+    def _left(self, recorder: Any) -> Any:
+        import rerun.blueprint as rrb
+
+        views = [v for e in recorder.extras if getattr(e, "spatial", False) for v in e.views()]
+        docs = rrb.Tabs(rrb.TextDocumentView(origin="/legend", name="legend"), *recorder.description_views(),
+                        name="legend and description")
+        return rrb.Vertical(*views, docs, row_shares=[3] * len(views) + [2])
+
+
+class OrbitPanels(_Scenario):
+    """The blueprint of the orbit scenarios (see the module docstring)."""
+
+    def setup(self, rec: Any, run: Any) -> None:
+        """Declare the series of the orbit layout from the run's columns."""
+        self.start(rec)
+        self._find(run)
+        cols = run.columns
+        if self.i_euler is not None and (self.cmd_idx is not None or self.cmd_const is not None):
+            mdeg = 1e3 * 180.0 / np.pi
+            for j, ax in enumerate(("roll", "pitch", "yaw")):
+                self.add(f"panels/att_err/{ax}", [f"{ax} error (mdeg)"], lambda b, j=j: mdeg * self._error(b)[:, j],
+                         [AXIS_COLORS[j]])
+        if self.i_w is not None:
+            i = self.i_w
+            self.add("panels/rate", [f"w {c} (µrad/s)" for c in "xyz"], lambda b, i=i: 1e6 * b[:, i], AXIS_COLORS)
+        if self.i_tc is not None:
+            i = self.i_tc
+            self.add("panels/torque/Tc", [f"Tc {c} (mN m)" for c in "xyz"], lambda b, i=i: 1e3 * b[:, i], AXIS_COLORS)
+            self.add("panels/torque/limit", ["+limit (mN m)", "-limit (mN m)"], _limit(1e3 * self.limit),
+                     [GREY, GREY])
+        orb = member_with(run, "T_gg")
+        i = columns(cols, [f"{orb}.T_gg[{k}]" for k in (1, 2, 3)]) if orb else None
+        if i is not None:
+            self.add("panels/T_gg", [f"T_gg {c} (mN m)" for c in "xyz"], lambda b, i=i: 1e3 * b[:, i], AXIS_COLORS)
+        i = columns(cols, [f"{orb}.shadow"]) if orb else None
+        if i is not None:
+            self.add("panels/lit", ["lit fraction (1)"], lambda b, i=i: b[:, i], [_SUN])
+        th = member_with(run, "T_mean")
+        nb = sum(1 for c in cols if c.startswith(f"{th}.T_mean[")) if th else 0
+        i = columns(cols, [f"{th}.T_mean[{k + 1}]" for k in range(nb)]) if nb else None
+        if i is not None:
+            self.add("panels/T_beams", ["max (K)", "mean (K)", "min (K)"],
+                     lambda b, i=i: np.column_stack([b[:, i].max(1), b[:, i].mean(1), b[:, i].min(1)]),
+                     [[220, 60, 60], GREY, [60, 110, 230]])
+        self._common(1e6, "1e-6 kg^0.5 m", 1e6, "µm")
+        self._legend(["Orbit scenario. Attitude error: the Euler angles minus the controller's command "
+                      "(folded into +-180 deg). Beam temperatures: the extremes and the mean over the "
+                      f"{nb} beams ({', '.join(BEAM_CLASSES)})." if nb else "Orbit scenario."])
+
+    def layout(self, recorder: Any, run: Any) -> Any:
+        """3D views and legend on the left, the plots on the right."""
+        import rerun.blueprint as rrb
+
+        v, rows = self.view, []
+        if self.has("panels/att_err"):
+            rows.append(rrb.Horizontal(*self.per_axis("panels/att_err", "attitude error (mdeg):",
+                                                      ("roll", "pitch", "yaw"))))
+        mid = []
+        if self.has("panels/rate"):
+            mid.append(v("/panels/rate", "body rate (µrad/s)"))
+        if self.has("panels/torque"):
+            mid.append(v("/panels/torque", f"control torque (mN m), limit {1e3 * self.limit:g}"))
+        if self.has("panels/wheel_h"):
+            mid.append(v("/panels/wheel_h", f"wheel momentum (N m s), capacity {self.h_max:g}"))
+        if self.has("panels/T_gg"):
+            mid.append(v("/panels/T_gg", "gravity-gradient torque (mN m)"))
+        rows.append(rrb.Horizontal(*mid))
+        low = []
+        if self.has("panels/lit"):
+            low.append(v("/panels/lit", "lit fraction of the sun (1)"))
+        if self.has("panels/T_beams"):
+            low.append(v("/panels/T_beams", "beam temperatures (K): max, mean, min"))
+        if self.has("panels/eta"):
+            low.append(v("/panels/eta", "modal coordinates (1e-6 kg^0.5 m)"))
+        rows.append(rrb.Horizontal(*low))
+        if self.i_nodes:
+            rows.append(rrb.Horizontal(*[v(f"/panels/node{n}", f"node {n} displacement (µm)")
+                                         for n in self.i_nodes]))
+        return rrb.Horizontal(self._left(recorder), rrb.Vertical(*rows), column_shares=[1, 2])
+
+
+class SlewPanels(_Scenario):
+    """The blueprint of the slew (see the module docstring)."""
+
+    def setup(self, rec: Any, run: Any) -> None:
+        """Declare the series of the slew layout from the run's columns."""
+        self.start(rec)
+        self._find(run)
+        deg = 180.0 / np.pi
+        if self.i_euler is not None:
+            for j, ax in enumerate(("roll", "pitch", "yaw")):
+                ie = self.i_euler[j]
+                self.add(f"panels/track_{ax}/spacecraft", [f"{ax} (deg)"], lambda b, ie=ie: deg * b[:, ie],
+                         [AXIS_COLORS[j]])
+                if self.cmd_idx is not None:
+                    ic = self.cmd_idx[j]
+                    self.add(f"panels/track_{ax}/command", [f"{ax} command (deg)"],
+                             lambda b, ic=ic: deg * wrap_angle(b[:, ic]), [GREY])
+            if self.cmd_idx is not None or self.cmd_const is not None:
+                self.add("panels/track_err", [f"{ax} error (mdeg)" for ax in ("roll", "pitch", "yaw")],
+                         lambda b: 1e3 * deg * self._error(b), AXIS_COLORS)
+        if self.i_w is not None:
+            i = self.i_w
+            self.add("panels/rate/spacecraft", [f"w {c} (deg/s)" for c in "xyz"], lambda b, i=i: deg * b[:, i], AXIS_COLORS)
+            if self.rate_idx is not None:
+                ir = self.rate_idx
+                self.add("panels/rate/command", [f"Euler-rate command {c} (deg/s)" for c in "123"],
+                         lambda b, ir=ir: deg * b[:, ir], [GREY, GREY, GREY])
+        prog = member_with(run, "progress")
+        if prog is not None and f"{prog}.progress" in self.cols:
+            i = self.cols.index(f"{prog}.progress")
+            self.add("panels/progress", ["slew progress (1)"], lambda b, i=i: b[:, [i]], [_SUN])
+        if self.i_h is not None and self.i_tw is not None:
+            i = self.i_tw
+            self.add("panels/wheel_T/T", [f"wheel torque {c} (mN m)" for c in "xyz"], lambda b, i=i: 1e3 * b[:, i],
+                     AXIS_COLORS)
+            self.add("panels/wheel_T/limit", ["+limit (mN m)", "-limit (mN m)"], _limit(1e3 * self.wheel_limit),
+                     [GREY, GREY])
+        self._common(1e3, "1e-3 kg^0.5 m", 1e3, "mm")
+        self._legend(["Slew: the guidance's commanded Euler angles (grey, drawn under) against the attitude (colour); "
+                      "tracking error = attitude minus command. Rate panel: body rates (colour) and the "
+                      "rates of the commanded Euler angles (grey)."])
+
+    def layout(self, recorder: Any, run: Any) -> Any:
+        """3D views and legend on the left, the plots on the right."""
+        import rerun.blueprint as rrb
+
+        v, rows = self.view, []
+        track = [v(f"/panels/track_{ax}", f"{ax} (deg), command grey")
+                 for ax in ("roll", "pitch", "yaw") if self.has(f"panels/track_{ax}")]
+        if track:
+            rows.append(rrb.Horizontal(*track))
+        mid = []
+        if self.has("panels/track_err"):
+            mid.append(v("/panels/track_err", "tracking error (mdeg)"))
+        if self.has("panels/rate"):
+            mid.append(v("/panels/rate", "body rate (deg/s), command grey"))
+        if self.has("panels/progress"):
+            mid.append(v("/panels/progress", "slew progress (1)"))
+        rows.append(rrb.Horizontal(*mid))
+        low = []
+        if self.has("panels/eta"):
+            low.append(v("/panels/eta", "modal coordinates (1e-3 kg^0.5 m)"))
+        if self.has("panels/wheel_T"):
+            low.append(v("/panels/wheel_T", f"wheel torque (mN m), limit {1e3 * self.wheel_limit:g}"))
+        if self.has("panels/wheel_h"):
+            low.append(v("/panels/wheel_h", f"wheel momentum (N m s), capacity {self.h_max:g}"))
+        rows.append(rrb.Horizontal(*low))
+        if self.i_nodes:
+            rows.append(rrb.Horizontal(*[v(f"/panels/node{n}", f"node {n} displacement (mm)")
+                                         for n in self.i_nodes]))
+        return rrb.Horizontal(self._left(recorder), rrb.Vertical(*rows), column_shares=[1, 2])

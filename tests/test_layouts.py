@@ -1,0 +1,172 @@
+"""The application's Rerun layouts: orbit, slew and paper views, display units, deformation scale.
+
+Checks are against the raw ports the same recording holds (the converted copies must be
+the raw values in the stated unit), against geometry (the umbra on the orbit path), and
+against the definition of the automatic deformation scale.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+
+from cosim.cli.main import main
+from cosim.observers.rrd import read_entities, read_scalars
+from cosim.registry import registry
+from cosim.system.system import System
+from hooptruss.orbit_view import OrbitScene
+from hooptruss.panels import wrap_angle
+from hooptruss.truss_view import DRAWN_FRACTION, TrussView, nice_scale
+
+ROOT = Path(__file__).resolve().parent.parent
+EX = ROOT / "examples"
+
+
+def _run(tmp_path: Path, system: Path, stop: float, *extra: str) -> Path:
+    out = tmp_path / f"{system.stem}.rrd"
+    assert main(["run", str(system), "--master", "inprocess", "--stop-time", repr(stop), "--quiet",
+                 "--rrd", str(out), *extra]) == 0
+    return out
+
+
+def _at(sc: dict, entity: str, t: np.ndarray) -> np.ndarray:
+    """Values of a scalar entity at the times ``t`` (ns)."""
+    tt, v = sc[entity]
+    idx = np.searchsorted(tt, t)
+    assert np.array_equal(tt[idx], t), entity
+    return v[idx]
+
+
+@given(st.floats(1e-12, 1e3), st.floats(1e-2, 1e3))
+def test_nice_scale_draws_the_largest_displacement_near_the_stated_fraction(largest, span):
+    s = nice_scale(largest, span)
+    assert s is not None
+    mantissa = s / 10.0 ** math.floor(math.log10(s) + 1e-12)
+    assert min(abs(mantissa - m) for m in (1.0, 2.0, 5.0)) < 1e-9
+    drawn = s * largest / span
+    assert 0.4 * DRAWN_FRACTION * (1 - 1e-12) <= drawn <= DRAWN_FRACTION * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf])
+def test_nice_scale_of_no_or_bad_displacement_is_none(bad):
+    assert nice_scale(bad, 10.0) is None
+
+
+def test_the_application_declares_a_layout_per_scenario():
+    def kinds(path: Path) -> set[str]:
+        return {type(e).__name__ for e in registry.extras_for(System.from_toml(path))}
+
+    assert {"OrbitScene", "TrussView", "ClassTemperatures", "OrbitPanels"} <= kinds(EX / "orbit" / "eclipse.toml")
+    assert {"OrbitScene", "TrussView", "SlewPanels"} <= kinds(EX / "orbit" / "slew.toml")
+    assert "OrbitPanels" not in kinds(EX / "orbit" / "slew.toml")
+    assert {"TrussView", "ClassTemperatures", "PaperPanels"} <= kinds(EX / "paper" / "paper.toml")
+    # a system the application does not know keeps the recorder's default (a view per port)
+    assert kinds(EX / "oscillator.toml") == set()
+
+
+def test_orbit_panels_are_the_raw_ports_in_display_units(tmp_path):
+    rrd = _run(tmp_path, EX / "orbit" / "eclipse.toml", 60.0)
+    sc = read_scalars(rrd)
+    ents = read_entities(rrd)
+    for e in ("/orbit3d/earth", "/orbit3d/path", "/orbit3d/sun", "/orbit3d/umbra", "/orbit3d/spacecraft",
+              "/world/spacecraft/truss/beams", "/legend"):
+        assert e in ents, e
+    t, err = sc["panels/att_err/pitch"]
+    euler = _at(sc, "attitude/euler", t)
+    cmd = np.array(System.from_toml(EX / "orbit" / "eclipse.toml").components["controller"].parameters["euler_cmd"])
+    assert np.allclose(err[:, 0], 1e3 * np.degrees(wrap_angle(euler[:, 1] - cmd[1])), rtol=1e-12, atol=1e-12)
+    assert np.allclose(sc["panels/rate"][1], 1e6 * _at(sc, "attitude/w", sc["panels/rate"][0]))
+    assert np.allclose(sc["panels/T_gg"][1], 1e3 * _at(sc, "orbit/T_gg", sc["panels/T_gg"][0]))
+    tb, beams = sc["panels/T_beams"]
+    raw = _at(sc, "thermal/T_mean", tb)
+    assert np.allclose(beams, np.column_stack([raw.max(1), raw.mean(1), raw.min(1)]))
+    assert np.allclose(sc["panels/wheel_h/capacity"][1], [12.0, -12.0])
+    assert np.allclose(sc["panels/node25"][1], 1e6 * _at(sc, "structure/u_nodes", sc["panels/node25"][0])[:, 72:75])
+
+
+def test_orbit_scene_path_is_the_orbit_and_crosses_the_umbra():
+    s = System.from_toml(EX / "orbit" / "eclipse.toml")
+    scene = next(e for e in registry.extras_for(s) if isinstance(e, OrbitScene))
+    r = np.linalg.norm(scene.path, axis=1)
+    assert np.allclose(r, 6378137.0 + 685e3, rtol=1e-12)
+    # beta = 0: the orbit passes behind the Earth; the umbra is the points on the night side
+    # within one Earth radius of the sun line
+    behind = (scene.path @ scene.sun < 0) & (np.linalg.norm(np.cross(scene.path, scene.sun), axis=1) < 6.3e6)
+    assert behind.any() and np.all(scene.lit[behind] < 1e-9)
+    assert np.all(scene.lit[scene.path @ scene.sun > 0] == 1.0)
+
+
+def test_slew_panels_track_the_guidance_command(tmp_path):
+    rrd = _run(tmp_path, EX / "orbit" / "slew.toml", 20.0)
+    sc = read_scalars(rrd)
+    t, cmd = sc["panels/track_yaw/command"]
+    raw_cmd = _at(sc, "command/euler_cmd", t)
+    assert np.allclose(cmd[:, 0], np.degrees(wrap_angle(raw_cmd[:, 2])))
+    te, err = sc["panels/track_err"]
+    exp = 1e3 * np.degrees(wrap_angle(_at(sc, "attitude/euler", te) - _at(sc, "command/euler_cmd", te)))
+    assert np.allclose(err, exp, atol=1e-12)
+    assert np.ptp(cmd) > 0  # the command moves within 20 s
+    assert np.allclose(sc["panels/wheel_T/T"][1], 1e3 * _at(sc, "wheels/T_body", sc["panels/wheel_T/T"][0]))
+
+
+def _last_positions(ents: dict, entity: str) -> dict[int, np.ndarray]:
+    """The positions logged last at each time (a later log at the same time replaces an earlier one)."""
+    out: dict[int, np.ndarray] = {}
+    for b in ents[entity]:
+        if "sim_time" not in b.schema.names:
+            continue
+        ts = b.column("sim_time").cast("int64").to_numpy()
+        pos = b.column("Points3D:positions").to_pylist()
+        for t, p in zip(ts, pos):
+            out[int(t)] = np.array(p, dtype=float)
+    return out
+
+
+def test_deformation_is_drawn_at_the_final_automatic_scale(tmp_path):
+    rrd = _run(tmp_path, EX / "paper" / "paper.toml", 0.3)
+    ents, sc = read_entities(rrd), read_scalars(rrd)
+    t, u = sc["structure/u_nodes"]
+    tv = TrussView("structure", "attitude", {})
+    largest = float(np.linalg.norm(u.reshape(len(t), -1, 3), axis=2).max())
+    scale = nice_scale(largest, tv.span)
+    pos = _last_positions(ents, "/world/spacecraft/truss/nodes")
+    frames = sorted(k for k in pos if k > 0)
+    assert len(frames) >= 5
+    for k in frames:
+        uk = u[np.searchsorted(t, k)].reshape(-1, 3)
+        assert np.allclose(pos[k], tv.base + scale * uk, rtol=0, atol=1e-5), k
+    drawn = scale * largest / tv.span
+    assert 0.4 * DRAWN_FRACTION <= drawn <= DRAWN_FRACTION
+
+
+def test_a_given_deformation_scale_is_used_and_bad_ones_are_refused(tmp_path, capsys):
+    rrd = _run(tmp_path, EX / "paper" / "paper.toml", 0.1, "--deformation-scale", "1e3")
+    ents, sc = read_entities(rrd), read_scalars(rrd)
+    t, u = sc["structure/u_nodes"]
+    base = TrussView("structure", "attitude", {}).base
+    pos = _last_positions(ents, "/world/spacecraft/truss/nodes")
+    k = max(pos)
+    assert np.allclose(pos[k], base + 1e3 * u[np.searchsorted(t, k)].reshape(-1, 3), atol=1e-5)
+    for bad in ("0", "-2", "nan", "inf", "x"):
+        with pytest.raises(SystemExit):
+            main(["run", str(EX / "paper" / "paper.toml"), "--deformation-scale", bad, "--rrd",
+                  str(tmp_path / "b.rrd")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--deformation-scale" in err[0] and "finite number > 0" in err[0], err
+
+
+def test_paper_panels_units(tmp_path):
+    rrd = _run(tmp_path, EX / "paper" / "paper.toml", 0.05)
+    sc = read_scalars(rrd)
+    t, roll = sc["panels/attitude/roll"]
+    assert np.allclose(roll[:, 0], 1e3 * np.degrees(_at(sc, "attitude/euler", t)[:, 0]))
+    t, tc = sc["panels/torque/y"]
+    assert np.allclose(tc[:, 0], 1e3 * _at(sc, "controller/Tc", t)[:, 1])
+    assert np.allclose(sc["panels/torque_limit/limit"][1], [30.0, -30.0])
+    t, n9 = sc["panels/node9"]
+    assert np.allclose(n9, 1e6 * _at(sc, "structure/u_nodes", t)[:, 24:27])
+
