@@ -9,17 +9,18 @@ arrows 1.2 Mm long, not to scale), moving along the orbit with the attitude.
 
 :class:`OrbitPanels` is the blueprint of the orbit scenarios
 (``examples/orbit/eclipse.toml``, ``tumble.toml``): attitude error against
-the command per axis (mdeg), body rate (µrad/s), control torque against the
-wheel limit (mN m), wheel momentum per wheel against its capacity (N m s),
-gravity-gradient torque (mN m), the lit fraction, the extremes of the 64 beam
-temperatures (K), modal coordinates and the displacement of nodes 5, 9 and 25
-(µm). :class:`SlewPanels` is the slew's (``examples/orbit/slew.toml``):
-commanded against actual attitude per axis (deg), tracking error (mdeg), body
-rate against the commanded rate (deg/s), the slew's progress, modal
-coordinates, wheel torque against the limit (mN m) and wheel momentum.
+the command per axis, body rate, control torque against the wheel limit, wheel
+momentum per wheel against its capacity, gravity-gradient torque, the lit
+fraction, the extremes of the 64 beam temperatures, modal coordinates and the
+displacement of nodes 5, 9 and 25. :class:`SlewPanels` is the slew's
+(``examples/orbit/slew.toml``): commanded against actual attitude per axis,
+tracking error, body rate against the commanded rate, the slew's progress,
+modal coordinates, wheel torque against the limit and wheel momentum.
 
-Every plotted value is a converted copy under ``/panels`` (the raw SI ports
-stay logged as they are); the unit is in each series name and view title.
+Every plotted value is a converted copy under ``/panels`` in a display unit
+chosen from the run's values (mdeg, µrad/s, mN m, µm ...:
+:mod:`hooptruss.panels`); the raw SI ports stay logged as they are. The unit is
+in each series name and view title.
 """
 
 from __future__ import annotations
@@ -211,21 +212,21 @@ class _Scenario(Panels):
         cmd = block[:, self.cmd_idx] if self.cmd_idx is not None else self.cmd_const
         return wrap_angle(block[:, self.i_euler] - cmd)
 
-    def _common(self, eta_factor: float, eta_unit: str, node_factor: float, node_unit: str) -> None:
+    def _common(self) -> None:
         """Modal coordinates, wheel momentum and node displacements."""
         if self.i_eta is not None:
             i = self.i_eta
-            self.add("panels/eta", [f"eta {k + 1} ({eta_unit})" for k in range(len(i))],
-                     lambda b, i=i: eta_factor * b[:, i], _WHEELS[:len(i)] if len(i) <= len(_WHEELS) else None)
+            self.add("panels/eta", [f"eta {k + 1} ({{u}})" for k in range(len(i))], lambda b, i=i: b[:, i],
+                     _WHEELS[:len(i)] if len(i) <= len(_WHEELS) else None, unit="kg^0.5 m")
         if self.i_h is not None:
-            i, n = self.i_h, len(self.i_h)
-            self.add("panels/wheel_h/h", [f"wheel {k + 1} (N m s)" for k in range(n)], lambda b, i=i: b[:, i],
-                     _WHEELS[:n])
-            self.add("panels/wheel_h/capacity", ["+capacity (N m s)", "-capacity (N m s)"], _limit(self.h_max),
-                     [GREY, GREY])
+            i, n, g = self.i_h, len(self.i_h), "panels/wheel_h"
+            self.add(f"{g}/h", [f"wheel {k + 1} ({{u}})" for k in range(n)], lambda b, i=i: b[:, i], _WHEELS[:n],
+                     unit="N m s", group=g)
+            self.add(f"{g}/capacity", ["+capacity ({u})", "-capacity ({u})"], _limit(self.h_max), [GREY, GREY],
+                     unit="N m s", group=g)
         for n, i in self.i_nodes.items():
-            self.add(f"panels/node{n}", [f"node {n} {c} ({node_unit})" for c in "xyz"],
-                     lambda b, i=i: node_factor * b[:, i], AXIS_COLORS)
+            self.add(f"panels/node{n}", [f"node {n} {c} ({{u}})" for c in "xyz"], lambda b, i=i: b[:, i],
+                     AXIS_COLORS, unit="m")
 
     def _legend(self, lines: list[str]) -> None:
         rr = self.rr
@@ -258,33 +259,36 @@ class OrbitPanels(_Scenario):
         self._find(run)
         cols = run.columns
         if self.i_euler is not None and (self.cmd_idx is not None or self.cmd_const is not None):
-            mdeg = 1e3 * 180.0 / np.pi
+            deg = 180.0 / np.pi
             for j, ax in enumerate(("roll", "pitch", "yaw")):
-                self.add(f"panels/att_err/{ax}", [f"{ax} error (mdeg)"], lambda b, j=j: mdeg * self._error(b)[:, j],
-                         [AXIS_COLORS[j]])
+                self.add(f"panels/att_err/{ax}", [f"{ax} error ({{u}})"], lambda b, j=j: deg * self._error(b)[:, j],
+                         [AXIS_COLORS[j]], unit="deg", group="panels/att_err")
         if self.i_w is not None:
             i = self.i_w
-            self.add("panels/rate", [f"w {c} (µrad/s)" for c in "xyz"], lambda b, i=i: 1e6 * b[:, i], AXIS_COLORS)
+            self.add("panels/rate", [f"w {c} ({{u}})" for c in "xyz"], lambda b, i=i: b[:, i], AXIS_COLORS,
+                     unit="rad/s")
         if self.i_tc is not None:
-            i = self.i_tc
-            self.add("panels/torque/Tc", [f"Tc {c} (mN m)" for c in "xyz"], lambda b, i=i: 1e3 * b[:, i], AXIS_COLORS)
-            self.add("panels/torque/limit", ["+limit (mN m)", "-limit (mN m)"], _limit(1e3 * self.limit),
-                     [GREY, GREY])
+            i, g = self.i_tc, "panels/torque"
+            self.add(f"{g}/Tc", [f"Tc {c} ({{u}})" for c in "xyz"], lambda b, i=i: b[:, i], AXIS_COLORS,
+                     unit="N m", group=g)
+            self.add(f"{g}/limit", ["+limit ({u})", "-limit ({u})"], _limit(self.limit), [GREY, GREY],
+                     unit="N m", group=g)
         orb = member_with(run, "T_gg")
         i = columns(cols, [f"{orb}.T_gg[{k}]" for k in (1, 2, 3)]) if orb else None
         if i is not None:
-            self.add("panels/T_gg", [f"T_gg {c} (mN m)" for c in "xyz"], lambda b, i=i: 1e3 * b[:, i], AXIS_COLORS)
+            self.add("panels/T_gg", [f"T_gg {c} ({{u}})" for c in "xyz"], lambda b, i=i: b[:, i], AXIS_COLORS,
+                     unit="N m")
         i = columns(cols, [f"{orb}.shadow"]) if orb else None
         if i is not None:
-            self.add("panels/lit", ["lit fraction (1)"], lambda b, i=i: b[:, i], [_SUN])
+            self.add("panels/lit", ["lit fraction ({u})"], lambda b, i=i: b[:, i], [_SUN], unit="1")
         th = member_with(run, "T_mean")
         nb = sum(1 for c in cols if c.startswith(f"{th}.T_mean[")) if th else 0
         i = columns(cols, [f"{th}.T_mean[{k + 1}]" for k in range(nb)]) if nb else None
         if i is not None:
-            self.add("panels/T_beams", ["max (K)", "mean (K)", "min (K)"],
+            self.add("panels/T_beams", ["max ({u})", "mean ({u})", "min ({u})"],
                      lambda b, i=i: np.column_stack([b[:, i].max(1), b[:, i].mean(1), b[:, i].min(1)]),
-                     [[220, 60, 60], GREY, [60, 110, 230]])
-        self._common(1e6, "1e-6 kg^0.5 m", 1e6, "µm")
+                     [[220, 60, 60], GREY, [60, 110, 230]], unit="K")
+        self._common()
         self._legend(["Orbit scenario. Attitude error: the Euler angles minus the controller's command "
                       "(folded into +-180 deg). Beam temperatures: the extremes and the mean over the "
                       f"{nb} beams ({', '.join(BEAM_CLASSES)})." if nb else "Orbit scenario."])
@@ -293,30 +297,30 @@ class OrbitPanels(_Scenario):
         """3D views and legend on the left, the plots on the right."""
         import rerun.blueprint as rrb
 
-        v, rows = self.view, []
+        rows: list = []
         if self.has("panels/att_err"):
-            rows.append(rrb.Horizontal(*self.per_axis("panels/att_err", "attitude error (mdeg):",
+            rows.append(rrb.Horizontal(*self.per_axis("panels/att_err", "attitude error ({u}):",
                                                       ("roll", "pitch", "yaw"))))
         mid = []
         if self.has("panels/rate"):
-            mid.append(v("/panels/rate", "body rate (µrad/s)"))
+            mid.append(self.view_of("panels/rate", "body rate ({u})"))
         if self.has("panels/torque"):
-            mid.append(v("/panels/torque", f"control torque (mN m), limit {1e3 * self.limit:g}"))
+            mid.append(self.view_of("panels/torque", "control torque ({u}), grey: limit"))
         if self.has("panels/wheel_h"):
-            mid.append(v("/panels/wheel_h", f"wheel momentum (N m s), capacity {self.h_max:g}"))
+            mid.append(self.view_of("panels/wheel_h", "wheel momentum ({u}), grey: capacity"))
         if self.has("panels/T_gg"):
-            mid.append(v("/panels/T_gg", "gravity-gradient torque (mN m)"))
+            mid.append(self.view_of("panels/T_gg", "gravity-gradient torque ({u})"))
         rows.append(rrb.Horizontal(*mid))
         low = []
         if self.has("panels/lit"):
-            low.append(v("/panels/lit", "lit fraction of the sun (1)"))
+            low.append(self.view_of("panels/lit", "lit fraction of the sun ({u})"))
         if self.has("panels/T_beams"):
-            low.append(v("/panels/T_beams", "beam temperatures (K): max, mean, min"))
+            low.append(self.view_of("panels/T_beams", "beam temperatures ({u}): max, mean, min"))
         if self.has("panels/eta"):
-            low.append(v("/panels/eta", "modal coordinates (1e-6 kg^0.5 m)"))
+            low.append(self.view_of("panels/eta", "modal coordinates ({u})"))
         rows.append(rrb.Horizontal(*low))
         if self.i_nodes:
-            rows.append(rrb.Horizontal(*[v(f"/panels/node{n}", f"node {n} displacement (µm)")
+            rows.append(rrb.Horizontal(*[self.view_of(f"panels/node{n}", f"node {n} displacement ({{u}})")
                                          for n in self.i_nodes]))
         return rrb.Horizontal(self._left(recorder), rrb.Vertical(*rows), column_shares=[1, 2])
 
@@ -332,33 +336,35 @@ class SlewPanels(_Scenario):
         if self.i_euler is not None:
             for j, ax in enumerate(("roll", "pitch", "yaw")):
                 ie = self.i_euler[j]
-                self.add(f"panels/track_{ax}/spacecraft", [f"{ax} (deg)"], lambda b, ie=ie: deg * b[:, ie],
-                         [AXIS_COLORS[j]])
+                g = f"panels/track_{ax}"
+                self.add(f"{g}/spacecraft", [f"{ax} ({{u}})"], lambda b, ie=ie: deg * b[:, ie], [AXIS_COLORS[j]],
+                         unit="deg", group=g)
                 if self.cmd_idx is not None:
                     ic = self.cmd_idx[j]
-                    self.add(f"panels/track_{ax}/command", [f"{ax} command (deg)"],
-                             lambda b, ic=ic: deg * wrap_angle(b[:, ic]), [GREY])
+                    self.add(f"{g}/command", [f"{ax} command ({{u}})"], lambda b, ic=ic: deg * wrap_angle(b[:, ic]),
+                             [GREY], unit="deg", group=g)
             if self.cmd_idx is not None or self.cmd_const is not None:
-                self.add("panels/track_err", [f"{ax} error (mdeg)" for ax in ("roll", "pitch", "yaw")],
-                         lambda b: 1e3 * deg * self._error(b), AXIS_COLORS)
+                self.add("panels/track_err", [f"{ax} error ({{u}})" for ax in ("roll", "pitch", "yaw")],
+                         lambda b: deg * self._error(b), AXIS_COLORS, unit="deg")
         if self.i_w is not None:
-            i = self.i_w
-            self.add("panels/rate/spacecraft", [f"w {c} (deg/s)" for c in "xyz"], lambda b, i=i: deg * b[:, i], AXIS_COLORS)
+            i, g = self.i_w, "panels/rate"
+            self.add(f"{g}/spacecraft", [f"w {c} ({{u}})" for c in "xyz"], lambda b, i=i: deg * b[:, i], AXIS_COLORS,
+                     unit="deg/s", group=g)
             if self.rate_idx is not None:
                 ir = self.rate_idx
-                self.add("panels/rate/command", [f"Euler-rate command {c} (deg/s)" for c in "123"],
-                         lambda b, ir=ir: deg * b[:, ir], [GREY, GREY, GREY])
+                self.add(f"{g}/command", [f"Euler-rate command {c} ({{u}})" for c in "123"],
+                         lambda b, ir=ir: deg * b[:, ir], [GREY, GREY, GREY], unit="deg/s", group=g)
         prog = member_with(run, "progress")
         if prog is not None and f"{prog}.progress" in self.cols:
             i = self.cols.index(f"{prog}.progress")
-            self.add("panels/progress", ["slew progress (1)"], lambda b, i=i: b[:, [i]], [_SUN])
+            self.add("panels/progress", ["slew progress ({u})"], lambda b, i=i: b[:, [i]], [_SUN], unit="1")
         if self.i_h is not None and self.i_tw is not None:
-            i = self.i_tw
-            self.add("panels/wheel_T/T", [f"wheel torque {c} (mN m)" for c in "xyz"], lambda b, i=i: 1e3 * b[:, i],
-                     AXIS_COLORS)
-            self.add("panels/wheel_T/limit", ["+limit (mN m)", "-limit (mN m)"], _limit(1e3 * self.wheel_limit),
-                     [GREY, GREY])
-        self._common(1e3, "1e-3 kg^0.5 m", 1e3, "mm")
+            i, g = self.i_tw, "panels/wheel_T"
+            self.add(f"{g}/T", [f"wheel torque {c} ({{u}})" for c in "xyz"], lambda b, i=i: b[:, i], AXIS_COLORS,
+                     unit="N m", group=g)
+            self.add(f"{g}/limit", ["+limit ({u})", "-limit ({u})"], _limit(self.wheel_limit), [GREY, GREY],
+                     unit="N m", group=g)
+        self._common()
         self._legend(["Slew: the guidance's commanded Euler angles (grey, drawn under) against the attitude (colour); "
                       "tracking error = attitude minus command. Rate panel: body rates (colour) and the "
                       "rates of the commanded Euler angles (grey)."])
@@ -367,28 +373,28 @@ class SlewPanels(_Scenario):
         """3D views and legend on the left, the plots on the right."""
         import rerun.blueprint as rrb
 
-        v, rows = self.view, []
-        track = [v(f"/panels/track_{ax}", f"{ax} (deg), command grey")
+        rows: list = []
+        track = [self.view_of(f"panels/track_{ax}", f"{ax} ({{u}}), grey: command")
                  for ax in ("roll", "pitch", "yaw") if self.has(f"panels/track_{ax}")]
         if track:
             rows.append(rrb.Horizontal(*track))
         mid = []
         if self.has("panels/track_err"):
-            mid.append(v("/panels/track_err", "tracking error (mdeg)"))
+            mid.append(self.view_of("panels/track_err", "tracking error ({u})"))
         if self.has("panels/rate"):
-            mid.append(v("/panels/rate", "body rate (deg/s), command grey"))
+            mid.append(self.view_of("panels/rate", "body rate ({u}), grey: command"))
         if self.has("panels/progress"):
-            mid.append(v("/panels/progress", "slew progress (1)"))
+            mid.append(self.view_of("panels/progress", "slew progress ({u})"))
         rows.append(rrb.Horizontal(*mid))
         low = []
         if self.has("panels/eta"):
-            low.append(v("/panels/eta", "modal coordinates (1e-3 kg^0.5 m)"))
+            low.append(self.view_of("panels/eta", "modal coordinates ({u})"))
         if self.has("panels/wheel_T"):
-            low.append(v("/panels/wheel_T", f"wheel torque (mN m), limit {1e3 * self.wheel_limit:g}"))
+            low.append(self.view_of("panels/wheel_T", "wheel torque ({u}), grey: limit"))
         if self.has("panels/wheel_h"):
-            low.append(v("/panels/wheel_h", f"wheel momentum (N m s), capacity {self.h_max:g}"))
+            low.append(self.view_of("panels/wheel_h", "wheel momentum ({u}), grey: capacity"))
         rows.append(rrb.Horizontal(*low))
         if self.i_nodes:
-            rows.append(rrb.Horizontal(*[v(f"/panels/node{n}", f"node {n} displacement (mm)")
+            rows.append(rrb.Horizontal(*[self.view_of(f"panels/node{n}", f"node {n} displacement ({{u}})")
                                          for n in self.i_nodes]))
         return rrb.Horizontal(self._left(recorder), rrb.Vertical(*rows), column_shares=[1, 2])

@@ -305,30 +305,31 @@ class PaperPanels(Panels):
         self.limit = None
         if self.ctrl is not None and "torque_limit" in run.members[self.ctrl].ports:
             self.limit = float(run.members[self.ctrl].start_of("torque_limit"))
-        mdeg = 1e3 * 180.0 / np.pi
+        deg = 180.0 / np.pi
         axes = ("roll", "pitch", "yaw")
         self.add_axes("panels/attitude", columns(cols, [f"{a}.euler[{i}]" for i in (1, 2, 3)]) if a else None,
-                      "", "mdeg", mdeg, axes=axes)
+                      "", "deg", deg, axes=axes)
         self.add_axes("panels/rate", columns(cols, [f"{a}.w[{i}]" for i in (1, 2, 3)]) if a else None,
-                      "rate", "mdeg/s", mdeg, axes=axes)
+                      "rate", "deg/s", deg, axes=axes)
         i_tc = columns(cols, [f"{self.ctrl}.Tc[{i}]" for i in (1, 2, 3)]) if self.ctrl else None
-        if self.add_axes("panels/torque", i_tc, "Tc", "mN m", 1e3) and self.limit:
-            lim = 1e3 * self.limit
-            self.add("panels/torque_limit/limit", ["+limit (mN m)", "-limit (mN m)"],
-                     lambda b: np.tile([lim, -lim], (len(b), 1)), [[120, 120, 120]] * 2)
-            self.add("panels/torque_limit/Tc", [f"Tc {c} (mN m)" for c in "xyz"], lambda b, i=i_tc: 1e3 * b[:, i],
-                     AXIS_COLORS)
+        if self.add_axes("panels/torque", i_tc, "Tc", "N m") and self.limit:
+            lim, g = self.limit, "panels/torque_limit"
+            self.add(f"{g}/limit", ["+limit ({u})", "-limit ({u})"],
+                     lambda b: np.tile([lim, -lim], (len(b), 1)), [[120, 120, 120]] * 2, unit="N m", group=g)
+            self.add(f"{g}/Tc", [f"Tc {c} ({{u}})" for c in "xyz"], lambda b, i=i_tc: b[:, i], AXIS_COLORS,
+                     unit="N m", group=g)
         if st and f"{st}.eta[1]" in cols:
             k = sum(1 for c in cols if c.startswith(f"{st}.eta["))
             i_eta = columns(cols, [f"{st}.eta[{i + 1}]" for i in range(k)])
-            self.add("panels/eta", [f"eta {i + 1} (1e-6 kg^0.5 m)" for i in range(k)], lambda b, i=i_eta: 1e6 * b[:, i])
+            self.add("panels/eta", [f"eta {i + 1} ({{u}})" for i in range(k)], lambda b, i=i_eta: b[:, i],
+                     unit="kg^0.5 m")
         self.nodes = []
         for n in (n for n in NAMED_NODES if n <= self.truss.n_nodes and st):
             idx = columns(cols, [f"{st}.u_nodes[{3 * (n - 1) + j + 1}]" for j in range(3)])
             if idx is not None:
                 self.nodes.append(n)
-                self.add(f"panels/node{n}", [f"node {n} {c} (µm)" for c in "xyz"], lambda b, i=idx: 1e6 * b[:, i],
-                         AXIS_COLORS)
+                self.add(f"panels/node{n}", [f"node {n} {c} ({{u}})" for c in "xyz"], lambda b, i=idx: b[:, i],
+                         AXIS_COLORS, unit="m")
         betas = {}
         th = member_with(run, "T_mean", "beta0_deg")
         if th is not None:
@@ -343,8 +344,8 @@ class PaperPanels(Panels):
             beta = f"{betas[name]:g} deg" if name in betas else ""
             lines.append(f"| {CLASS_COLOR_NAMES[c]} ({rgb}) | {name} | {beta} |")
         lines += ["", f"Per-axis colours: {AXIS_KEY} (roll, pitch, yaw likewise).",
-                  "", "Plotted values are converted copies under /panels, in the unit each title names "
-                  "(mdeg, mdeg/s, mN m, µm). Raw ports (rad, m, per-beam and per-node vectors) are in the entity tree."]
+                  "", "Plotted values are converted copies under /panels, in the unit each title names, "
+                  "chosen from the run's values. Raw ports (rad, m, per-beam and per-node vectors) are in the entity tree."]
         if self.limit:
             lines.append(f"Wheel torque limit: +-{self.limit:g} N m (grey, in 'torque against the wheel limit').")
         self.rec.log("legend", rr.TextDocument("\n".join(lines), media_type="text/markdown"), static=True)
@@ -353,24 +354,24 @@ class PaperPanels(Panels):
         """The whole blueprint: 3D view and legend on the left, the per-quantity plots on the right."""
         import rerun.blueprint as rrb
 
-        v, rows = self.view, []
+        rows: list = []
         axes = ("roll", "pitch", "yaw")
         if self.has("panels/attitude"):
-            rows.append(rrb.Horizontal(*self.per_axis("panels/attitude", "attitude (mdeg):", axes)))
+            rows.append(rrb.Horizontal(*self.per_axis("panels/attitude", "attitude ({u}):", axes)))
         if self.has("panels/rate"):
-            rows.append(rrb.Horizontal(*self.per_axis("panels/rate", "rate (mdeg/s):", axes)))
+            rows.append(rrb.Horizontal(*self.per_axis("panels/rate", "rate ({u}):", axes)))
         if self.has("panels/torque"):
-            tv = self.per_axis("panels/torque", "control torque (mN m):")
+            tv = self.per_axis("panels/torque", "control torque ({u}):")
             if self.has("panels/torque_limit"):
-                tv.append(v("/panels/torque_limit", f"Tc against the limit {1e3 * self.limit:g} (mN m)"))
+                tv.append(self.view_of("panels/torque_limit", "Tc against the wheel limit ({u})"))
             rows.append(rrb.Horizontal(*tv))
         bottom = [w for e in recorder.extras if isinstance(e, ClassTemperatures) for w in e.views()]
         if self.has("panels/eta"):
-            bottom.append(v("/panels/eta", "modal coordinates (1e-6 kg^0.5 m)"))
+            bottom.append(self.view_of("panels/eta", "modal coordinates ({u})"))
         if bottom:
             rows.append(rrb.Horizontal(*bottom))
         if self.nodes:
-            rows.append(rrb.Horizontal(*[v(f"/panels/node{n}", f"node {n} displacement (µm)")
+            rows.append(rrb.Horizontal(*[self.view_of(f"panels/node{n}", f"node {n} displacement ({{u}})")
                                          for n in self.nodes]))
         left = [w for e in recorder.extras if isinstance(e, TrussView) for w in e.views()]
         docs = rrb.Tabs(rrb.TextDocumentView(origin="/legend", name="legend"), *recorder.description_views(),

@@ -33,6 +33,33 @@ def _run(tmp_path: Path, system: Path, stop: float, *extra: str) -> Path:
     return out
 
 
+PREFIX = {"": 1.0, "m": 1e3, "µ": 1e6, "n": 1e9, "p": 1e12}
+
+
+def _names(ents: dict, entity: str) -> list[str]:
+    for b in ents[entity]:
+        if "SeriesLines:names" in b.schema.names:
+            return b.column("SeriesLines:names").to_pylist()[0]
+    raise AssertionError(f"{entity}: no series names")
+
+
+def _factor(ents: dict, entity: str, base: str) -> float:
+    """The factor from ``base`` to the unit the series names state (``roll (µdeg)`` -> 1e6)."""
+    units = {n[n.rindex("(") + 1:-1] for n in _names(ents, entity)}
+    assert len(units) == 1, units
+    unit = units.pop()
+    if unit.startswith("×1e"):  # a unit that takes no prefix: a power of ten
+        return 10.0 ** -int(unit[2:].split()[0][1:])
+    assert unit.endswith(base) and unit[:-len(base)] in PREFIX, (entity, unit, base)
+    return PREFIX[unit[:-len(base)]]
+
+
+def _readable(values: np.ndarray) -> bool:
+    """The display rule: the largest magnitude in [1, 1000), or above it in the base unit."""
+    big = float(np.max(np.abs(values)))
+    return big == 0.0 or big >= 1.0 - 1e-12
+
+
 def _at(sc: dict, entity: str, t: np.ndarray) -> np.ndarray:
     """Values of a scalar entity at the times ``t`` (ns)."""
     tt, v = sc[entity]
@@ -78,14 +105,22 @@ def test_orbit_panels_are_the_raw_ports_in_display_units(tmp_path):
     t, err = sc["panels/att_err/pitch"]
     euler = _at(sc, "attitude/euler", t)
     cmd = np.array(System.from_toml(EX / "orbit" / "eclipse.toml").components["controller"].parameters["euler_cmd"])
-    assert np.allclose(err[:, 0], 1e3 * np.degrees(wrap_angle(euler[:, 1] - cmd[1])), rtol=1e-12, atol=1e-12)
-    assert np.allclose(sc["panels/rate"][1], 1e6 * _at(sc, "attitude/w", sc["panels/rate"][0]))
-    assert np.allclose(sc["panels/T_gg"][1], 1e3 * _at(sc, "orbit/T_gg", sc["panels/T_gg"][0]))
+    f = _factor(ents, "/panels/att_err/pitch", "deg")
+    assert np.allclose(err[:, 0], f * np.degrees(wrap_angle(euler[:, 1] - cmd[1])), rtol=1e-12, atol=1e-12)
+    for entity, raw, base, cut in (("rate", "attitude/w", "rad/s", slice(None)),
+                                   ("T_gg", "orbit/T_gg", "N m", slice(None)),
+                                   ("node25", "structure/u_nodes", "m", slice(72, 75)),
+                                   ("torque/Tc", "controller/Tc", "N m", slice(None))):
+        t, v = sc[f"panels/{entity}"]
+        assert np.allclose(v, _factor(ents, f"/panels/{entity}", base) * _at(sc, raw, t)[:, cut]), entity
+    assert _factor(ents, "/panels/rate", "rad/s") == 1e6  # body rates of micro-radians per second
+    assert _factor(ents, "/panels/node25", "m") == 1e6   # displacements of micrometres
     tb, beams = sc["panels/T_beams"]
     raw = _at(sc, "thermal/T_mean", tb)
     assert np.allclose(beams, np.column_stack([raw.max(1), raw.mean(1), raw.min(1)]))
-    assert np.allclose(sc["panels/wheel_h/capacity"][1], [12.0, -12.0])
-    assert np.allclose(sc["panels/node25"][1], 1e6 * _at(sc, "structure/u_nodes", sc["panels/node25"][0])[:, 72:75])
+    assert _names(ents, "/panels/T_beams") == ["max (K)", "mean (K)", "min (K)"]
+    assert np.allclose(sc["panels/wheel_h/capacity"][1], [12.0, -12.0])  # shares the wheels' unit, N m s
+    assert _names(ents, "/panels/wheel_h/capacity") == ["+capacity (N m s)", "-capacity (N m s)"]
 
 
 def test_orbit_scene_path_is_the_orbit_and_crosses_the_umbra():
@@ -105,12 +140,19 @@ def test_slew_panels_track_the_guidance_command(tmp_path):
     sc = read_scalars(rrd)
     t, cmd = sc["panels/track_yaw/command"]
     raw_cmd = _at(sc, "command/euler_cmd", t)
-    assert np.allclose(cmd[:, 0], np.degrees(wrap_angle(raw_cmd[:, 2])))
+    ents0 = read_entities(rrd)
+    f0 = _factor(ents0, "/panels/track_yaw/command", "deg")
+    assert np.allclose(cmd[:, 0], f0 * np.degrees(wrap_angle(raw_cmd[:, 2])))
+    ents = read_entities(rrd)
+    assert _factor(ents, "/panels/track_yaw/command", "deg") == _factor(ents, "/panels/track_yaw/spacecraft", "deg")
+    cmd = cmd / _factor(ents, "/panels/track_yaw/command", "deg")
     te, err = sc["panels/track_err"]
-    exp = 1e3 * np.degrees(wrap_angle(_at(sc, "attitude/euler", te) - _at(sc, "command/euler_cmd", te)))
-    assert np.allclose(err, exp, atol=1e-12)
+    exp = np.degrees(wrap_angle(_at(sc, "attitude/euler", te) - _at(sc, "command/euler_cmd", te)))
+    assert np.allclose(err, _factor(ents, "/panels/track_err", "deg") * exp, atol=1e-12)
+    assert _readable(err)
     assert np.ptp(cmd) > 0  # the command moves within 20 s
-    assert np.allclose(sc["panels/wheel_T/T"][1], 1e3 * _at(sc, "wheels/T_body", sc["panels/wheel_T/T"][0]))
+    f = _factor(ents, "/panels/wheel_T/T", "N m")
+    assert np.allclose(sc["panels/wheel_T/T"][1], f * _at(sc, "wheels/T_body", sc["panels/wheel_T/T"][0]))
 
 
 def _last_positions(ents: dict, entity: str) -> dict[int, np.ndarray]:
@@ -159,14 +201,21 @@ def test_a_given_deformation_scale_is_used_and_bad_ones_are_refused(tmp_path, ca
         assert len(err) == 1 and "--deformation-scale" in err[0] and "finite number > 0" in err[0], err
 
 
-def test_paper_panels_units(tmp_path):
+def test_paper_panels_are_in_units_that_make_the_numbers_readable(tmp_path):
+    """The paper's physical model turns the hub by nano-degrees: the display unit follows the values."""
     rrd = _run(tmp_path, EX / "paper" / "paper.toml", 0.05)
-    sc = read_scalars(rrd)
-    t, roll = sc["panels/attitude/roll"]
-    assert np.allclose(roll[:, 0], 1e3 * np.degrees(_at(sc, "attitude/euler", t)[:, 0]))
+    sc, ents = read_scalars(rrd), read_entities(rrd)
+    factors = {ax: _factor(ents, f"/panels/attitude/{ax}", "deg") for ax in ("roll", "pitch", "yaw")}
+    assert len(set(factors.values())) == 1  # one unit for the three axes
+    for j, ax in enumerate(("roll", "pitch", "yaw")):
+        t, v = sc[f"panels/attitude/{ax}"]
+        assert np.allclose(v[:, 0], factors[ax] * np.degrees(_at(sc, "attitude/euler", t)[:, j]))
+    big = max(np.abs(sc[f"panels/attitude/{ax}"][1]).max() for ax in factors)
+    assert 1.0 <= big < 1000.0
     t, tc = sc["panels/torque/y"]
-    assert np.allclose(tc[:, 0], 1e3 * _at(sc, "controller/Tc", t)[:, 1])
-    assert np.allclose(sc["panels/torque_limit/limit"][1], [30.0, -30.0])
+    assert np.allclose(tc[:, 0], _factor(ents, "/panels/torque/y", "N m") * _at(sc, "controller/Tc", t)[:, 1])
+    assert np.allclose(sc["panels/torque_limit/limit"][1], [30.0, -30.0])  # the limit is in mN m
     t, n9 = sc["panels/node9"]
-    assert np.allclose(n9, 1e6 * _at(sc, "structure/u_nodes", t)[:, 24:27])
+    assert np.allclose(n9, _factor(ents, "/panels/node9", "m") * _at(sc, "structure/u_nodes", t)[:, 24:27])
+    assert 1.0 <= np.abs(n9).max() < 1000.0
 

@@ -42,7 +42,7 @@ def test_recording_has_per_quantity_entities_and_description(paper_rrd):
     sc = read_scalars(paper_rrd)
     t, roll = sc["panels/attitude/roll"]
     _, raw = sc["attitude/euler"]
-    assert np.allclose(roll[:, 0], 1e3 * np.degrees(raw[:, 0]))  # mdeg
+    assert np.allclose(roll[:, 0], 1e12 * np.degrees(raw[:, 0]))  # pico-degrees after 0.05 s: tests/test_layouts.py
     _, lim = sc["panels/torque_limit/limit"]
     assert np.allclose(lim, [30.0, -30.0])  # mN m
 
@@ -58,8 +58,8 @@ def test_series_names_carry_units(paper_rrd):
 
     assert names("/attitude/euler")[0] == "euler[1] (rad)"
     assert names("/thermal_classes/T_mean")[0] == "horizontal mean (K)"
-    assert names("/panels/attitude/roll") == ["roll (mdeg)"]
-    assert names("/panels/node9")[2] == "node 9 z (µm)"
+    assert names("/panels/attitude/roll") == ["roll (pdeg)"]
+    assert names("/panels/node9")[2] == "node 9 z (pm)"  # 0.05 s into the flux shock
 
 
 def test_generic_blueprint_one_view_per_port_hides_large_vectors():

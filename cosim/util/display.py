@@ -10,7 +10,7 @@ __all__ = ["display_scale", "PREFIXES", "PREFIXABLE"]
 PREFIXES = {0: "", -3: "m", -6: "µ", -9: "n", -12: "p"}
 #: Units a prefix can go before (written as the ports write them); others get a power of ten.
 PREFIXABLE = frozenset({"m", "rad", "s", "N", "N.m", "N.m.s", "K", "W", "J", "Pa", "m/s", "m/s2", "rad/s",
-                        "rad/s2", "W/m2", "N/m"})
+                        "rad/s2", "W/m2", "N/m", "deg", "deg/s", "N m", "N m s"})
 
 
 def display_scale(largest: float, unit: str) -> tuple[float, str]:
