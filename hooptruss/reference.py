@@ -86,6 +86,11 @@ class ReferenceResult:
         Hub rotation of the static correction (rad), included in ``q`` and ``euler``.
     extra : dict
         ``J``, ``delta``, ``omega``, ``P_t``, ``mass`` used.
+    nodes : dict
+        ``{node: (u (m, 3) in m, rot (m, 3) in rad)}``: translations and rotations of the
+        truss nodes asked for by :meth:`MonolithicReference.run`'s ``nodes`` (1-based,
+        the paper's numbering), ``Phi eta (+ R P)`` as the structure's ``u_nodes`` and
+        ``rot_nodes``; empty unless asked for.
     """
 
     t: np.ndarray
@@ -107,6 +112,7 @@ class ReferenceResult:
     p: np.ndarray
     theta_res: np.ndarray
     extra: dict = field(default_factory=dict)
+    nodes: dict = field(default_factory=dict)
 
     def momentum_drift(self) -> tuple[float, float]:
         """``max |H(t) - H(0)|`` (N m s) and that relative to the momentum scale.
@@ -319,7 +325,8 @@ class MonolithicReference:
         return a
 
     # ---------------------------------------------------------------- run
-    def run(self, t_end: float, record_every: int = 1, t_segment: float | None = None) -> ReferenceResult:
+    def run(self, t_end: float, record_every: int = 1, t_segment: float | None = None,
+            nodes: tuple[int, ...] = ()) -> ReferenceResult:
         """Integrate from 0 to ``t_end``.
 
         Parameters
@@ -330,6 +337,9 @@ class MonolithicReference:
             Record every this many controller samples (1: every sample).
         t_segment : float, optional
             Recording interval without a controller (default ``t_end / 1000``).
+        nodes : tuple of int
+            Truss nodes (1-based) whose translations and rotations are recorded
+            (:attr:`ReferenceResult.nodes`); recording them changes nothing else.
 
         Returns
         -------
@@ -349,6 +359,7 @@ class MonolithicReference:
                                                  "H", "Tc", "Tc_unsat", "w_cmd", "s_w", "s_n", "T_mean",
                                                  "x_hub", "p", "theta_res")}
         h_try = ts           # first step of the next segment: the largest step of the previous one
+        node_rec: dict[int, tuple[list, list]] = {int(n): ([], []) for n in nodes}
         smc_state = SMCState.zero()
         integ = np.zeros(3)
         pending = np.zeros(3)
@@ -389,6 +400,11 @@ class MonolithicReference:
                 for key in ("Tc", "Tc_unsat", "w_cmd", "s_w", "s_n"):
                     rec[key].append(np.asarray(out.get(key, zero), dtype=float).copy())
                 rec["T_mean"].append(float(x[0].mean()))
+                if node_rec:
+                    u, r = self.mm.node_displacements(eta, x[0], x[1], x[2], self.T_ref, self.alpha_T)
+                    for n, (un, rn) in node_rec.items():
+                        un.append(u[n - 1].copy())
+                        rn.append(r[n - 1].copy())
             if k == n_seg:
                 break
             sol = solve_ivp(self.rhs, (t, t + ts), y, method="DOP853", rtol=self.rtol, atol=atol,
@@ -400,6 +416,7 @@ class MonolithicReference:
             h_try = float(np.diff(sol.t).max()) if sol.t.size > 1 else ts
         res = ReferenceResult(**{k: np.array(v) for k, v in rec.items()})
         res.extra = {"J": self.J, "delta": self.delta, "omega": self.omega, "P_t": self.P_t, "mass": self.mass}
+        res.nodes = {n: (np.array(un), np.array(rn)) for n, (un, rn) in node_rec.items()}
         return res
 
 
@@ -414,7 +431,7 @@ def run_reference(t_end: float, controller: str | None = "smc", **kw: Any) -> Re
     **kw
         ``attitude``, ``structure``, ``thermal``, ``controller_params``,
         ``delay_samples``, ``rtol``, ``atol`` (constructor) and
-        ``record_every``, ``t_segment`` (:meth:`MonolithicReference.run`).
+        ``record_every``, ``t_segment``, ``nodes`` (:meth:`MonolithicReference.run`).
     """
-    run_kw = {k: kw.pop(k) for k in ("record_every", "t_segment") if k in kw}
+    run_kw = {k: kw.pop(k) for k in ("record_every", "t_segment", "nodes") if k in kw}
     return MonolithicReference(controller=controller, **kw).run(t_end, **run_kw)

@@ -50,3 +50,19 @@ def test_controlled_section():
     assert np.isfinite(r["settling_time_s"])
     lines = rep.report("controlled", r)
     assert any("Table 5" in s for s in lines) and any("Table 6" in s for s in lines)
+
+
+def test_reference_records_nodes_without_changing_the_run():
+    """Asking for node histories changes no other output, bit for bit; at t = 0 (T = T_ref, eta = 0) they are 0."""
+    import numpy as np
+
+    from hooptruss.reference import run_reference
+
+    a = run_reference(4.0, None, t_segment=1.0)
+    b = run_reference(4.0, None, t_segment=1.0, nodes=(9, 25))
+    assert a.nodes == {} and set(b.nodes) == {9, 25}
+    for key in ("euler", "w", "eta", "eta_dot", "H"):
+        assert np.array_equal(getattr(a, key), getattr(b, key)), key
+    u, rot = b.nodes[25]
+    assert u.shape == rot.shape == (5, 3)
+    assert not u[0].any() and not rot[0].any() and np.abs(u[-1]).max() > 0
