@@ -139,7 +139,7 @@ def test_report_embeds_figures_only_when_given():
     plain = render_markdown(results)
     assert "![" not in plain
     with_figs = render_markdown(results, {"thermal": ["figures/fig08_mean_temperature.png"]})
-    assert "![Figure 8: mean temperature of each beam class (K)](figures/fig08_mean_temperature.png)" in with_figs
+    assert "![Figure 8: average temperature of each beam class (K)](figures/fig08_mean_temperature.png)" in with_figs
 
 
 def test_mode_view(tmp_path):

@@ -374,7 +374,11 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
                      f"{_fmt(r['alpha_T_1.2e-5']['rate_bias_deg_s'][k])} | {_fmt(p['rate_bias_deg_s'][k])} |")
     lines += [
         "",
-        "Torque bound and settling agree with the paper; the biases do not, by many orders of magnitude. "
+        "The torque bound holds (ours is far inside it). "
+        + (f"Settling does not compare: ours is 0 s because our error never reaches {r['settling_level_deg']:g} "
+           "deg, the paper's is about 1 s from errors of several 1e-3 deg. " if r["settling_time_s"] == 0 else
+           f"Settling to {r['settling_level_deg']:g} deg: ours {_s(r['settling_time_s'])} s, the paper's about 1 s. ")
+        + "The biases differ by many orders of magnitude. "
         f"With Table 4's alpha_T = 1e-8 1/K the thermal torque on the hub is only "
         f"{max(r['disturbance_max_per_axis_Nm']):.2g} N m, and the 1 kHz loop with the paper's gains (rate-loop "
         f"crossover ~300 rad/s) holds the hub to {r['max_error_after_1s_deg']:.1g} deg after 1 s, most of it "

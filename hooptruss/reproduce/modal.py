@@ -19,17 +19,32 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run", "report", "convergence", "PAPER_HZ", "PAPER_LABELS", "PAPER_MASS_KG", "CONVERGENCE_MODES"]
+__all__ = ["run", "report", "figures", "convergence", "PAPER_HZ", "PAPER_FEA_HZ", "PAPER_LABELS", "PAPER_MASS_KG",
+           "PAPER_TABLE3", "TABLE3_NODES", "CONVERGENCE_MODES"]
 
-#: Table 2 (Hz), "Equation (15)" column.
+#: Table 2 (Hz), "Results by Equation (15)" row.
 PAPER_HZ = (0.0956, 0.1450, 0.2656, 0.5135, 0.5621, 0.9534)
+#: Table 2 (Hz), "Multiphysics FEA" row.
+PAPER_FEA_HZ = (0.0945, 0.1453, 0.2660, 0.5151, 0.5632, 0.9541)
 #: Table 2 mode descriptions.
 PAPER_LABELS = ("roll", "bend", "respiration", "torsion", "respiration", "respiration")
 #: The paper's antenna mass Ma (kg): 128 m of tube, i.e. 64 beams of 2 m.
 PAPER_MASS_KG = 12.3595
-#: Table 3, first printed row of node 2 (the extracted table lost its layout: which
-#: component each row is, is not recoverable; this row compares with our x at node 2).
-PAPER_TABLE3_NODE2_ROW1 = (-0.0675, 0.0487, 0.1634, 0.1483, -0.3308, 0.4136)
+#: Table 3, the three printed rows (modes 1-6 each) of nodes 2 and 32 (node 1's are zero: clamped).
+#: The extracted table lost its layout: which component each row is, is not printed (read
+#: here as x, y, z). Node 32's third row is printed "0.0648-0.03360.1410.10310.23960.3014"
+#: (read as 0.141 and 0.1031) and its second row ends in a stray "0".
+PAPER_TABLE3: dict[str, tuple[tuple[float, ...], ...]] = {
+    "2": ((-0.0675, 0.0487, 0.1634, 0.1483, -0.3308, 0.4136),
+          (-3.3781e-7, -6.9022e-8, -9.9813e-7, -6.1993e-5, 1.2884e-5, -1.1044e-5),
+          (-2.0289e-7, -1.0936e-5, -1.4794e-6, 1.1054e-4, 1.9173e-5, -7.9880e-6)),
+    "32": ((-6.2998e-5, -0.0212, 6.7216e-5, 0.0650, -0.0055, 0.0047),
+           (0.0001, -0.0488, 0.0005, 0.1555, -0.0128, 0.0115),
+           (0.0648, -0.0336, 0.141, 0.1031, 0.2396, 0.3014)),
+}
+#: Our nodes compared with Table 3: the four neighbours of the clamped post (nodes 1 and 17),
+#: 2 and 16 on the top ring, 18 and 32 on the bottom one.
+TABLE3_NODES = (2, 16, 18, 32)
 #: Numbers of retained clamped modes of the convergence study.
 CONVERGENCE_MODES = (3, 6, 10, 20, 30, 50, 100)
 #: Load case of the convergence study: Table 4's alpha_T, stress-free 330 K, the thermal
@@ -104,6 +119,29 @@ def convergence(n_modes: tuple[int, ...] = CONVERGENCE_MODES) -> dict[str, Any]:
     }
 
 
+def _table3_match(shapes: np.ndarray) -> dict[str, Any]:
+    """Which of our nodes matches each Table 3 node, by the per-mode size of the nodal translation.
+
+    ``shapes``: (n_nodes, 3, n_modes) translations, unit largest translation per mode. For
+    each paper node: per our node, the largest over the modes of ``|our size / paper size
+    - 1|`` (sizes are Euclidean norms over x, y, z: independent of the axes and of the sign
+    of the mode), the best node and its error, and the largest axial (z) entry of the
+    clamped post's four neighbours.
+    """
+    sizes = np.linalg.norm(shapes, axis=1)
+    out: dict[str, Any] = {}
+    for key, rows in PAPER_TABLE3.items():
+        paper = np.linalg.norm(np.array(rows), axis=0)
+        err = np.abs(sizes / paper - 1.0).max(axis=1)
+        err[[0, sizes.shape[0] // 2]] = np.inf  # the clamped nodes 1 and N + 1
+        best = int(np.argmin(err))
+        out[key] = {"max_size_error": {str(k): float(err[k - 1]) for k in TABLE3_NODES},
+                    "best_node": best + 1, "best_max_size_error": float(err[best]),
+                    "paper_sizes": [float(x) for x in paper]}
+    out["neighbours_max_abs_z"] = float(np.abs(shapes[[k - 1 for k in TABLE3_NODES], 2, :]).max())
+    return out
+
+
 def run(section: str = "modal") -> dict[str, Any]:
     """Modal analysis of the paper's truss; returns the ``modal`` JSON object.
 
@@ -124,10 +162,10 @@ def run(section: str = "modal") -> dict[str, Any]:
     f = mm.frequencies_hz
     paper = np.array(PAPER_HZ)
     # Table 3's normalisation is not stated; unit largest nodal translation per mode
-    # reproduces its magnitudes (signs of modes are arbitrary)
+    # (signs of modes are arbitrary)
     trans = mm.Phi[mm.node_dofs[:, :3].ravel()]
     scale = np.abs(trans).max(axis=0)
-    table3 = {str(k): (mm.Phi[mm.node_dofs[k - 1, :3]] / scale).tolist() for k in (2, 32)}
+    table3 = {str(k): (mm.Phi[mm.node_dofs[k - 1, :3]] / scale).tolist() for k in TABLE3_NODES}
     rel = f / paper - 1.0
     return {
         "frequencies_hz": [float(x) for x in f],
@@ -141,7 +179,10 @@ def run(section: str = "modal") -> dict[str, Any]:
         "label_shares": [[float(x) for x in row] for row in mm.label_shares],
         "frequencies_hz_4_elements_per_beam": [float(x) for x in fine.frequencies_hz],
         "table3_unit_max_translation": table3,
-        "paper_table3_node2_row1": list(PAPER_TABLE3_NODE2_ROW1),
+        "paper_table3": {k: [list(r) for r in v] for k, v in PAPER_TABLE3.items()},
+        "table3_match": _table3_match(mm.Phi[mm.node_dofs[:, :3].ravel()].reshape(-1, 3, n) / scale),
+        "paper_fea_hz": list(PAPER_FEA_HZ),
+        "relative_error_fea": [float(x) for x in f / np.array(PAPER_FEA_HZ) - 1.0],
         "convergence": convergence(),
     }
 
@@ -151,13 +192,18 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
     lines = [
         "### Modal analysis (Table 2)",
         "",
-        "| mode | ours (Hz) | paper (Hz) | error | ours, 4 el./beam (Hz) | our label | paper label |",
-        "|---|---|---|---|---|---|---|",
+        "| mode | ours (Hz) | paper, eq. (15) (Hz) | error | paper, FEA (Hz) | error | ours, 4 el./beam (Hz) "
+        "| our label | paper label |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    for i, (f, p, e, f4, lab, plab) in enumerate(zip(
-            result["frequencies_hz"], result["paper_hz"], result["relative_error"],
+    n = len(result["frequencies_hz"])
+    fea = result.get("paper_fea_hz", [float("nan")] * n)
+    efea = result.get("relative_error_fea", [float("nan")] * n)
+    for i, (f, p, e, pf, ef, f4, lab, plab) in enumerate(zip(
+            result["frequencies_hz"], result["paper_hz"], result["relative_error"], fea, efea,
             result["frequencies_hz_4_elements_per_beam"], result["labels"], result["paper_labels"])):
-        lines.append(f"| {i + 1} | {f:.4f} | {p:.4f} | {100 * e:+.2f} % | {f4:.4f} | {lab} | {plab} |")
+        lines.append(f"| {i + 1} | {f:.4f} | {p:.4f} | {100 * e:+.2f} % | {pf:.4f} | {100 * ef:+.2f} % | {f4:.4f} "
+                     f"| {lab} | {plab} |")
     lines += [
         "",
         f"Antenna mass: ours {result['mass_kg']:.3f} kg (diagonals 2*sqrt(2) m), paper "
@@ -166,21 +212,71 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
         "radial in phase = respiration, axial or section rotation about the radius = bend, "
         "tangential in phase = roll, radial in anti-phase (section twist) = torsion.",
     ]
-    if "table3_unit_max_translation" in result:
-        ours = result["table3_unit_max_translation"]["2"][0]
-        lines += [
-            "",
-            "Table 3 (normalisation not stated; with the largest nodal translation of each mode set to 1):",
-            "",
-            "| mode | 1 | 2 | 3 | 4 | 5 | 6 |",
-            "|---|---|---|---|---|---|---|",
-            "| node 2 x, ours | " + " | ".join(f"{v:+.4f}" for v in ours) + " |",
-            "| node 2 first row, paper | " + " | ".join(f"{v:+.4f}" for v in result["paper_table3_node2_row1"]) + " |",
-            "",
-            "The extracted Table 3 lost its row layout, so only magnitudes are compared; mode signs are arbitrary.",
-        ]
+    if "table3_match" in result:
+        lines += _table3_report(result)
     if "convergence" in result:
         lines += _convergence_report(result["convergence"])
+    return lines
+
+
+def _abs4(row: list[float]) -> str:
+    return ", ".join(f"{abs(v):.2g}" for v in row[:4])
+
+
+def _table3_report(result: dict[str, Any]) -> list[str]:
+    """Table 3 against our nodes, and what it says about the node numbering."""
+    ours, paper, m = result["table3_unit_max_translation"], result["paper_table3"], result["table3_match"]
+    n = len(paper["2"][0])
+    hdr = "| node, row | " + " | ".join(str(i + 1) for i in range(n)) + " |"
+    lines = [
+        "",
+        "Table 3 (mode shapes at nodes 1, 2, 32; normalisation not stated, here the largest nodal translation "
+        "of each mode is 1; the extracted table does not say which row is which component, read as x, y, z):",
+        "",
+        hdr,
+        "|---" * (n + 1) + "|",
+    ]
+    for k in ("2", "32"):
+        for j, row in enumerate(paper[k]):
+            lines.append(f"| paper {k}, row {j + 1} | " + " | ".join(f"{v:+.4g}" for v in row) + " |")
+    for k in ours:
+        for j, row in enumerate(ours[k]):
+            lines.append(f"| ours {k}, {'xyz'[j]} | " + " | ".join(f"{v:+.4g}" for v in row) + " |")
+    e2, e32 = m["2"]["max_size_error"], m["32"]["max_size_error"]
+    lines += [
+        "",
+        "Largest over the six modes of |our size / paper size - 1|, size = length of the nodal translation "
+        "(independent of the axes and of the mode's sign):",
+        "",
+        "| paper node | " + " | ".join(f"our {k}" for k in e2) + " | best of all 30 free nodes |",
+        "|---" * (len(e2) + 2) + "|",
+        "| 2 | " + " | ".join(f"{100 * v:.0f} %" for v in e2.values())
+        + f" | {m['2']['best_node']} ({100 * m['2']['best_max_size_error']:.0f} %) |",
+        "| 32 | " + " | ".join(f"{100 * v:.0f} %" for v in e32.values())
+        + f" | {m['32']['best_node']} ({100 * m['32']['best_max_size_error']:.0f} %) |",
+        "",
+        "What matches and what does not:",
+        "",
+        "- The paper's node 2 has one large row and two below 2e-4: it moves in one direction only. So do the "
+        "four neighbours of our clamped post (2, 16, 18, 32): in the ring plane, normal to their chord, with |z| "
+        f"at most {m['neighbours_max_abs_z']:.2g}; and the sizes of our z entries at node 2 match the paper's "
+        f"third row of node 2 ({_abs4(ours['2'][2])} for modes 1-4 against {_abs4(paper['2'][2])}). "
+        "Our in-plane motion has x and y parts (y = 0.2 x at node 2), the paper's second row is about 1e-7: "
+        "its horizontal axes are not ours (they are not stated), or its rows are not x, y, z.",
+        f"- Sizes: our node 18 (and its mirror image 32) matches the paper's node 2 within "
+        f"{100 * e2['18']:.0f} % on all six modes; our node 2 (and its mirror image 16) is off by up to "
+        f"{100 * e2['2']:.0f} %. Our 2 and 18 differ by the diagonal of the first bay: ours runs from node 1 "
+        "(top ring) to node 18, which holds node 18 by two beams to the clamped post. The paper's sizes fit "
+        "the other phase of the alternating diagonals (node 17 to node 2), i.e. its rings are ours swapped "
+        "top for bottom. Under that relabelling the paper's nodes 5, 9, 25 of Figures 10-12 are our nodes "
+        "21, 25, 9 (node k <-> k + 16). We keep our numbering in every table and figure: its diagonal phase "
+        "is the one whose frequencies are checked against Table 2 above (the phase does not change them).",
+        f"- The paper's node 32 is not reproduced by any node of ours: its third row is 0.065-0.30 in every "
+        f"mode and mode 1 moves along it alone, while every neighbour of our clamped post moves in the ring "
+        f"plane; the best size match, node {m['32']['best_node']}, is off by "
+        f"{100 * m['32']['best_max_size_error']:.0f} %. Either those rows are garbled in the extracted text "
+        "or the paper's node 32 is not the neighbour of node 17 that the numbering of Section 3.1 makes it.",
+    ]
     return lines
 
 
@@ -222,3 +318,14 @@ def _convergence_report(c: dict[str, Any]) -> list[str]:
         "the static limit for every n (to round-off).",
     ]
     return lines
+
+
+def figures(section: str, result: dict[str, Any], out_dir: Any) -> list[Any]:
+    """Table 2 drawn from the section's JSON (:func:`hooptruss.figures_json.plot_frequencies`)."""
+    from pathlib import Path
+
+    from hooptruss.figures_json import plot_frequencies
+
+    if "paper_fea_hz" not in result:
+        return []
+    return [plot_frequencies(result, Path(out_dir))]

@@ -41,7 +41,7 @@ import scipy.sparse.linalg as spla
 
 from components.spacecraft import T_INITIAL
 
-__all__ = ["run", "report", "PAPER", "STEEL_ALPHA_T"]
+__all__ = ["run", "report", "figures", "PAPER", "STEEL_ALPHA_T"]
 
 #: Paper, Section 3.2 text for Figures 10 and 11 (node 25: Figure 12 only, no numbers in the text).
 PAPER: dict[str, dict[str, list[float]] | None] = {
@@ -231,6 +231,10 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
         f"over peak quasi-static displacement): {ratios}. As the paper says, the thermal deformation dominates "
         "and the vibration it excites is small: the loads rise over tens of seconds, slower than the antenna's "
         "first period (10.6 s).",
+        "- Node numbering: ours is the one of the paper's Section 3.1 (top ring 1-16, bottom ring 17-32, node "
+        "k + 16 below node k, nodes 1 and 17 clamped). The mode shapes of Table 3 fit our truss with the rings "
+        "swapped (see the modal section above), under which the paper's nodes 5, 9, 25 would be our nodes "
+        "21, 25, 9; this table and Figures 10-12 use our numbering.",
     ]
     if "static_correction" in r:
         sc, qa = r["static_correction"], r["quasi_static_attitude_deg"]
@@ -253,3 +257,12 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
             "R P restores both (the full FE attitude: hub + rigid boom + truss, free).",
         ]
     return lines
+
+
+def figures(section: str, result: dict[str, Any], out_dir: Any) -> list[Any]:
+    """The steady deformation against the paper's text (:func:`hooptruss.figures_json.plot_steady_deformation`)."""
+    from pathlib import Path
+
+    from hooptruss.figures_json import plot_steady_deformation
+
+    return [plot_steady_deformation(result, Path(out_dir))]
