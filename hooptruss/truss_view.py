@@ -211,7 +211,7 @@ class TrussView:
             return "spacecraft (deformation auto-scaled while running)"
         if self.scale is None:
             return "spacecraft (no deformation)"
-        return (f"spacecraft (deformation x{self.scale:g}: largest {_length(self.largest)} drawn at "
+        return (f"spacecraft, deformation x{self.scale:g} (largest {_length(self.largest)}, drawn at "
                 f"{100 * self.scale * self.largest / self.span:.0f} % of the {self.span:.3g} m span)")
 
     def views(self) -> list:
