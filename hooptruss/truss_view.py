@@ -34,7 +34,7 @@ from components.structure.geometry import BEAM_CLASSES, hoop_truss
 from cosim.registry import registry
 from .panels import AXIS_COLORS, AXIS_KEY, Panels, columns, member_with
 
-__all__ = ["TrussView", "ClassTemperatures", "PaperPanels", "DRAWN_FRACTION", "nice_scale", "CLASS_COLORS",
+__all__ = ["TrussView", "ClassTemperatures", "PaperPanels", "DRAWN_FRACTION", "MAX_SCALE", "nice_scale", "CLASS_COLORS",
            "AXIS_COLORS", "NAMED_NODES"]
 
 #: One colour per beam class (order of BEAM_CLASSES), used by the 3D view, the class plots and the legend.
@@ -46,6 +46,8 @@ NAMED_NODES = (5, 9, 25)
 
 #: Fraction of the truss's span at which the auto-scaled 3D view draws the largest displacement.
 DRAWN_FRACTION = 0.1
+#: The largest magnification (draws 1e-14 m at a tenth of a 10 m span).
+MAX_SCALE = 1e15
 #: Frames kept for the final re-drawing at the auto scale (older ones are thinned beyond this).
 MAX_KEPT_FRAMES = 20000
 
@@ -111,8 +113,9 @@ class TrussView:
         self.structure = structure
         self.attitude = attitude
         self.fixed = scale is not None
-        if self.fixed and not (math.isfinite(float(scale)) and float(scale) > 0.0):  # type: ignore[arg-type]
-            raise ValueError(f"deformation scale: expected a finite number > 0, got {scale!r}")
+        if self.fixed and not (0.0 < float(scale) <= MAX_SCALE):  # type: ignore[arg-type]
+            raise ValueError(f"deformation scale: expected a finite number > 0 and at most {MAX_SCALE:g}, "
+                             f"got {scale!r}")
         self.scale: float | None = float(scale) if scale is not None else None
         self.frame_ns = int(round(frame_dt * 1e9))
         self.truss = hoop_truss(int(params.get("n_bays", 16)), float(params.get("bay_width", 2.0)),
@@ -159,7 +162,8 @@ class TrussView:
     def _frame(self, t_ns: int, u: np.ndarray, q: np.ndarray, keep: bool = True) -> None:
         rr = self.rr
         self.rec.set_time("sim_time", duration=np.timedelta64(int(t_ns), "ns"))
-        pos = self.base + (self.scale or 0.0) * u.reshape(-1, 3)
+        # a diverging run's displacements stay drawable (rerun keeps float32 positions)
+        pos = np.clip(self.base + (self.scale or 0.0) * u.reshape(-1, 3), -1e30, 1e30)
         self.rec.log("world/spacecraft/truss/beams",
                      rr.LineStrips3D(self._strips(pos), colors=CLASS_COLORS[self.truss.beam_class],
                                      class_ids=self.truss.beam_class, radii=0.02))
@@ -184,6 +188,7 @@ class TrussView:
             if big > self.largest:
                 self.largest = big
                 s = nice_scale(big, self.span)
+                s = None if s is None else min(s, MAX_SCALE)
                 if self.scale is None or (s is not None and s < self.scale):
                     self.scale = s  # the largest so far; the end draws every frame at the final one
         for k in range(len(t)):

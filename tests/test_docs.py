@@ -83,3 +83,16 @@ def test_python_dash_m_cosim_is_the_cli():
     assert p.returncode == 0
     for cmd in ("build", "run", "modal", "reproduce", "ports"):
         assert cmd in p.stdout
+
+
+def test_every_docs_link_and_figure_exists_and_every_recording_has_a_screenshot():
+    docs = ROOT / "docs"
+    for md in docs.glob("*.md"):
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", md.read_text()):
+            if "://" in target:
+                continue
+            assert (md.parent / target).exists(), f"{md.name}: {target}"
+    shots = set(re.findall(r"figures/(rerun_\w+\.png)", (docs / "recordings.md").read_text()))
+    assert shots == {p.name for p in (docs / "figures").glob("rerun_*.png")}
+    assert {"rerun_paper.png", "rerun_thermal_transient.png", "rerun_orbit_eclipse.png", "rerun_slew.png",
+            "rerun_modes.png"} <= shots

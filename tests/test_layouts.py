@@ -193,12 +193,12 @@ def test_a_given_deformation_scale_is_used_and_bad_ones_are_refused(tmp_path, ca
     pos = _last_positions(ents, "/world/spacecraft/truss/nodes")
     k = max(pos)
     assert np.allclose(pos[k], base + 1e3 * u[np.searchsorted(t, k)].reshape(-1, 3), atol=1e-5)
-    for bad in ("0", "-2", "nan", "inf", "x"):
+    for bad in ("0", "-2", "nan", "inf", "x", "1e306"):
         with pytest.raises(SystemExit):
             main(["run", str(EX / "paper" / "paper.toml"), "--deformation-scale", bad, "--rrd",
                   str(tmp_path / "b.rrd")])
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and "--deformation-scale" in err[0] and "finite number > 0" in err[0], err
+        assert len(err) == 1 and "--deformation-scale" in err[0] and "finite number > 0 and at most 1e+15" in err[0], err
 
 
 def test_paper_panels_are_in_units_that_make_the_numbers_readable(tmp_path):

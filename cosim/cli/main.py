@@ -43,16 +43,16 @@ def _cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
+def _positive_float(text: str, largest: float = 1e15) -> float:
+    """argparse type: a finite number > 0 and at most ``largest``."""
     import math
 
     try:
         v = float(text)
     except ValueError:
         v = math.nan
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    if not (math.isfinite(v) and 0 < v <= largest):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0 and at most {largest:g}, got {text!r}")
     return v
 
 
