@@ -175,7 +175,7 @@ class _Scenario(Panels):
         self.cmd_idx, self.cmd_const = self._command(run, "euler_cmd")
         self.rate_idx, _ = self._command(run, "rate_cmd")
         self.wheels = member_with(run, "h", "h_max")
-        self.i_h = None
+        self.i_h = self.i_tw = None
         if self.wheels:
             n = sum(1 for c in cols if c.startswith(f"{self.wheels}.h["))
             self.i_h = columns(cols, [f"{self.wheels}.h[{i + 1}]" for i in range(n)])
