@@ -5,16 +5,14 @@ from __future__ import annotations
 import os
 import platform
 import re
-from datetime import date
 from pathlib import Path
 
 README = Path(__file__).resolve().parent / "README.md"
 
 
 def machine() -> str:
-    """One line describing where the figures were measured."""
-    return (f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"{date.today().isoformat()}")
+    """One line describing where the figures were measured (the commit dates them: git log)."""
+    return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
 def run_wall(system, master: str, observers=()) -> float:

@@ -20,7 +20,7 @@ own process; best of ``--repeat``. Besides the wall time, each measurement
 reports the CPU time of the thread that steps (``time.thread_time``; every
 component, FMU or not, runs in it) over the same span: on a machine shared
 with other jobs a process descheduled for a while loses wall time but no CPU
-time, so the CPU ratios are the steadier ones. (Until 2026-12-15 this column
+time, so the CPU ratios are the steadier ones. (This column once
 was the process's CPU time, ``time.process_time``: it also counted the spin of
 OpenBLAS's idle worker threads for a while after the modal analysis, 0.1-0.2 s
 per run, which is not stepping work; stepping itself makes no threaded BLAS
