@@ -193,11 +193,14 @@ TEMPLATES = {2: ("slave_template.py", "pythonfmu.builder"), 3: ("slave_template3
 SHARED = {"@CODEC@": "statecodec.py", "@COMMON@": "slave_common.py"}
 
 
-def code_hash(target: type | str, extra: str = "", fmi: int = 2) -> str:
+def code_hash(target: type | str, extra: str = "", fmi: int = 2, arrays: bool = False) -> str:
     """Short content hash of what an FMU of this component carries (code, template, adapter).
 
-    ``fmi=2`` gives the hash FMI 2.0 FMUs always had; ``fmi=3`` hashes the FMI 3.0 template instead.
+    ``fmi=2`` gives the hash FMI 2.0 FMUs always had; ``fmi=3`` hashes the FMI 3.0 template instead,
+    and ``arrays=True`` (FMI 3 only: vector ports as FMI 3 arrays) gives another hash than the
+    default scalars, so the two forms never share a cache entry or a state key.
     """
+    _check_arrays(fmi, arrays)
     h = hashlib.sha256()
     for top, (root, files) in code_files(target).items():
         for p in files:
@@ -208,7 +211,16 @@ def code_hash(target: type | str, extra: str = "", fmi: int = 2) -> str:
         h.update((_HERE / shared).read_bytes())
     h.update(Path(__file__).read_bytes())
     h.update(extra.encode())
+    if arrays:
+        h.update(b"\0fmi3-arrays")
     return h.hexdigest()[:12]
+
+
+def _check_arrays(fmi: Any, arrays: bool) -> None:
+    """A one-line ComponentError when arrays are asked of an FMI version without them."""
+    if arrays and _fmi_version(fmi) != 3:
+        raise ComponentError(f"vector ports as arrays are an FMI 3 form; FMI {fmi} FMUs always have "
+                             "scalars x[1]..x[n] (build with fmi=3, or without arrays)")
 
 
 def _rewrite_protocol_imports(text: str, private: str) -> str:
@@ -240,7 +252,8 @@ def _fmi_version(fmi: Any) -> int:
 
 
 def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mapping[str, Any] | None = None,
-              fmu_name: str | None = None, model_name: str | None = None, fmi: int = 2) -> Path:
+              fmu_name: str | None = None, model_name: str | None = None, fmi: int = 2,
+              arrays: bool = False) -> Path:
     """Build the FMU of one component class.
 
     Parameters
@@ -256,9 +269,11 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     model_name : str, optional
         The FMU's model name and identifier (default: the class's ``model_name``).
     fmi : {2, 3}
-        FMI version: 2.0 with pythonfmu (vector ports as ``x[1]`` .. ``x[n]`` scalars) or 3.0
-        with pythonfmu3 (vector ports as FMI 3 arrays ``x`` of shape ``(n,)``; String vector
-        ports are refused).
+        FMI version: 2.0 with pythonfmu or 3.0 with pythonfmu3; both write vector ports as the
+        scalars ``x[1]`` .. ``x[n]`` (what every host reads).
+    arrays : bool
+        FMI 3 only: vector ports as FMI 3 arrays ``x`` of shape ``(n,)`` instead (String vector
+        ports are then refused: pythonfmu3 has no String arrays).
 
     Returns
     -------
@@ -266,6 +281,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
         The written FMU.
     """
     fmi = _fmi_version(fmi)
+    _check_arrays(fmi, arrays)
     template_file, builder = TEMPLATES[fmi]
     if fmi == 2:
         FmuBuilder = pythonfmu_builder()
@@ -288,11 +304,11 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
             f"{', '.join(cls.structural_defaults) or '(none)'}"
         )
     probe = cls(**structural)  # fail early, with the component's own message
-    if fmi == 3:
+    if arrays:
         strings = [p.name for p in probe.ports.values() if p.type == "String" and p.size is not None]
         if strings:
             raise ComponentError(f"{model}: String vector port(s) {strings} cannot be exported to FMI 3 "
-                                 "(pythonfmu3 has no String arrays); export with FMI 2")
+                                 "as arrays (pythonfmu3 has no String arrays); export them as scalars")
     structural_json = json.dumps({k: _jsonable(v) for k, v in probe.structural.items()}, sort_keys=True)
     packages = code_files(cls)
     top = next(iter(packages))
@@ -302,7 +318,8 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     script_module = f"cosim_{model}_{build_id}"
     shared = {marker: f"fmu_{Path(file).stem}_{build_id}" for marker, file in SHARED.items()}
     # every serialised state carries this key; a state of another model, code or structure is refused
-    state_key = f"{model}:{code_hash(cls, fmi=fmi)}:{hashlib.sha256(structural_json.encode()).hexdigest()[:12]}"
+    state_key = (f"{model}:{code_hash(cls, fmi=fmi, arrays=arrays)}:"
+                 f"{hashlib.sha256(structural_json.encode()).hexdigest()[:12]}")
     rel_module = cls.__module__[len(top) + 1:]
 
     template = (_HERE / template_file).read_text()
@@ -313,7 +330,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     script = (template.replace("SlaveTemplate", model)
               .replace("@PKG@", pkg).replace("@MODULE@", rel_module).replace("@CLASS@", cls.__name__)
               .replace("'@STRUCTURAL@'", repr(structural_json)).replace("'@UNITS@'", repr(units_json))
-              .replace("@STATEKEY@", state_key)
+              .replace("@STATEKEY@", state_key).replace("@ARRAYS@", str(bool(arrays)))
               .replace("'@PRIVATE@'", repr(json.dumps({q: t for t, q in private.items()}, sort_keys=True)))
               .replace("@VERSION@", version).replace("@GENERATOR@", f"hooptruss-cosim {version}"))
     out_dir = Path(out_dir)

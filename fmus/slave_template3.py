@@ -5,10 +5,13 @@ This file is a template: :mod:`fmus.adapter` replaces the class name
 private copy of the modules the component needs (package ``@PKG@``) into the
 FMU's resources.
 It maps a :class:`components.base.Component`'s typed ports onto FMI 3.0
-variables: a scalar port is a scalar variable; a vector port ``x`` of size n is
-one FMI 3 array variable ``x`` with ``<Dimension start="n"/>`` (which
-:class:`cosim.fmi3.FMU3Slave` reads back as the scalars ``x[1]`` .. ``x[n]``, the
-names of the FMI 2.0 FMU); Real is Float64, Integer is Int32. The component's
+variables: a scalar port is a scalar variable; a vector port ``x`` of size n is,
+by default, n scalar variables ``x[1]`` .. ``x[n]`` (the names of the FMI 2.0
+FMU, structured naming convention: what every FMI 3 host reads), or, built with
+arrays (``_ARRAYS``, ``cosim build --fmi 3 --fmi3-arrays``), one FMI 3 array
+variable ``x`` with ``<Dimension start="n"/>``. :class:`cosim.slaves.fmi3.FMU3Slave`
+reads both forms as the vector port ``x`` with scalars ``x[1]`` .. ``x[n]``.
+Real is Float64, Integer is Int32. The component's
 complete internal state is the FMU state. The life cycle, the failure rule and
 the FMU state are those of every template, in fmus/slave_common.py (private
 copy @COMMON@); this file has what is FMI 3.0's: the variables and the model
@@ -29,6 +32,8 @@ _MODULE = "@MODULE@"
 _CLASS = "@CLASS@"
 _STRUCTURAL = json.loads('@STRUCTURAL@')
 _GENERATOR = "@GENERATOR@"
+#: vector ports as FMI 3 arrays (True) or as scalars x[1]..x[n] (False), set by fmus.adapter
+_ARRAYS = "@ARRAYS@" == "True"
 #: what every template shares (fmus/slave_common.py), private copy @COMMON@
 _COMMON = importlib.import_module("@COMMON@")
 
@@ -66,11 +71,64 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi3Slave):
                                        variability=Fmi3Variability.continuous,
                                        description="Simulation time", getter=lambda: self._time),
                                nested=False)
-        for port in self._c.ports.values():
-            self._register(port)
+        if _ARRAYS:
+            for port in self._c.ports.values():
+                self._register_array(port)
+        else:
+            for name, port, idx in self._c.scalar_variables():
+                self._register_scalar(name, port, idx)
 
-    # -- variables: one per port ------------------------------------------------------
-    def _register(self, port):
+    # -- variables: one per element (the default) -------------------------------------
+    def _register_scalar(self, name, port, idx):
+        pname = port.name
+        pytype = _PYTYPE[port.type]
+        # closures read self._c.values at call time: set_state replaces the mapping, put an entry
+        if idx is None:
+            def getter():
+                return self._c.values[pname]
+        else:
+            def getter():
+                return pytype(self._c.values[pname][idx])
+        if port.causality == "output":  # computed on demand in Initialization Mode
+            getter = self._output_getter(getter)
+
+        if port.causality == "parameter":
+            def setter(v):
+                self._set_parameter(name, pname, v, idx)  # validated, never raising into pythonfmu3
+            kw = dict(causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed,
+                      initial=Fmi3Initial.exact)
+        elif port.causality == "input":
+            def setter(v):
+                self._dirty = True
+                if idx is None:
+                    self._c.put(pname, pytype(v))
+                else:
+                    self._c.values[pname][idx] = v
+            kw = dict(causality=Fmi3Causality.input, variability=_VARIABILITY[port.type])
+        else:
+            setter = None
+            # a held output (a sampled-data command, a mean over the step) is piecewise constant
+            held = pname in self._c.held_outputs
+            kw = dict(causality=Fmi3Causality.output,
+                      variability=Fmi3Variability.discrete if held else _VARIABILITY[port.type],
+                      initial=Fmi3Initial.calculated)
+        desc = port.description or None
+        if idx is not None and desc:
+            desc = f"{desc} (element {idx + 1} of {port.size})"
+        extra = {}
+        if port.type == "Real" and port.unit:
+            extra["unit"] = port.unit
+            self._units[name] = port.unit
+        start = None
+        if port.causality != "output":
+            sv = port.start_value()
+            start = pytype(sv if idx is None else sv[idx])
+        var = _VARTYPE[port.type](name, start=start, description=desc, getter=getter, setter=setter,
+                                  **kw, **extra)
+        self.register_variable(var, nested=False)
+
+    # -- variables: one per port, vector ports as FMI 3 arrays (on request) ---------------
+    def _register_array(self, port):
         pname = port.name
         pytype = _PYTYPE[port.type]
         vector = port.size is not None

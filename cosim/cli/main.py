@@ -28,6 +28,8 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
     from cosim.registry import registry
 
+    if args.fmi3_arrays and args.fmi != 3:
+        raise CosimError(f"--fmi3-arrays is for FMI 3 FMUs (--fmi 3); FMI {args.fmi} FMUs always have scalars")
     names = registry.model_names(fmu=True)
     models = args.model or names
     unknown = [m for m in models if not registry.has_model(m)]
@@ -38,7 +40,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
         raise CosimError(f"model(s) {inproc} run in process only (no FMU); models with FMUs are: {', '.join(names)}")
     for m in models:
         entry = registry.model(m)
-        p = build_fmu(entry.load(), args.out, model_name=entry.name, fmi=args.fmi)
+        p = build_fmu(entry.load(), args.out, model_name=entry.name, fmi=args.fmi, arrays=args.fmi3_arrays)
         print(f"wrote {p}")
     return 0
 
@@ -473,8 +475,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="fmus", help="folder for the .fmu files (default: ./fmus)")
     b.add_argument("--model", action="append", help="build only this model (repeatable)")
     b.add_argument("--fmi", type=int, choices=[2, 3], default=2,
-                   help="FMI version: 2 (pythonfmu; vector ports as x[1]..x[n] scalars) or 3 (pythonfmu3; "
-                        "vector ports as FMI 3 arrays) (default: 2)")
+                   help="FMI version: 2 (pythonfmu) or 3 (pythonfmu3); vector ports as x[1]..x[n] scalars "
+                        "(default: 2)")
+    b.add_argument("--fmi3-arrays", action="store_true",
+                   help="with --fmi 3: vector ports as FMI 3 arrays x with <Dimension> (few hosts read them)")
     b.set_defaults(func=_cmd_build)
 
     r = sub.add_parser("run", help="run a system file")

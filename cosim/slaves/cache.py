@@ -134,7 +134,7 @@ def _write_atomically(path: Path, data: bytes) -> None:
 
 
 def _build(cls: type, folder: Path, path: Path, model: str, structural: Mapping[str, Any],
-           fmi: int = 2) -> None:
+           fmi: int = 2, arrays: bool = False) -> None:
     """Build into a temporary name beside ``path``, record its SHA-256, then rename into place."""
     from fmus.adapter import build_fmu
 
@@ -148,7 +148,7 @@ def _build(cls: type, folder: Path, path: Path, model: str, structural: Mapping[
     log.info("building %s.fmu%s into the FMU cache %s (once for this code) ...", model,
              f" ({', '.join(f'{k}={v}' for k, v in changed.items())})" if changed else "", where)
     try:
-        build_fmu(cls, folder, structural, fmu_name=tmp_name, model_name=model, fmi=fmi)
+        build_fmu(cls, folder, structural, fmu_name=tmp_name, model_name=model, fmi=fmi, arrays=arrays)
         _write_atomically(path.with_name(path.name + ".sha256"), f"{_digest(tmp)}  {path.name}\n".encode())
         os.replace(tmp, path)
     except OSError as exc:
@@ -160,7 +160,7 @@ def _build(cls: type, folder: Path, path: Path, model: str, structural: Mapping[
 
 
 def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Path | None = None,
-            cls: type | None = None, fmi: int = 2) -> Path:
+            cls: type | None = None, fmi: int = 2, arrays: bool = False) -> Path:
     """Path of an up-to-date FMU of ``model`` with these structural parameters.
 
     Parameters
@@ -176,6 +176,10 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
         The component class (default: the registry's for ``model``).
     fmi : {2, 3}
         FMI version of the FMU (3: built with pythonfmu3; cached under its own key).
+    arrays : bool
+        FMI 3 only: vector ports as FMI 3 arrays instead of scalars ``x[1]`` .. ``x[n]``. Part of
+        the entry's identity (its code hash and file name): an FMU of one form is never served
+        for the other.
 
     Raises
     ------
@@ -209,8 +213,8 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
     canonical = structural_key(cls, structural)
     key = json.dumps(canonical, sort_keys=True)
     tag = hashlib.sha256(key.encode()).hexdigest()[:8]
-    folder = cache_dir() / code_hash(cls, fmi=fmi)
-    path = folder / (f"{model}_{tag}.fmu" if fmi == 2 else f"{model}_{tag}_fmi{fmi}.fmu")
+    folder = cache_dir() / code_hash(cls, fmi=fmi, arrays=arrays)
+    path = folder / (f"{model}_{tag}.fmu" if fmi == 2 else f"{model}_{tag}_fmi{fmi}{'arrays' if arrays else ''}.fmu")
     with _LOCK:
         if path.exists() and verify_entry(path) is None:
             return path
@@ -221,7 +225,7 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
                 if why is None:
                     return path
                 print(f"cosim: cached FMU {path} is unusable: {why}; rebuilding it", file=sys.stderr)
-            _build(cls, folder, path, model, canonical, fmi)
+            _build(cls, folder, path, model, canonical, fmi, arrays)
             why = verify_entry(path)
             if why is not None:
                 raise ComponentError(f"FMU cache: the FMU just built at {path} is unusable: {why}")

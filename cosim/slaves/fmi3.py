@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import re
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -44,7 +45,7 @@ from components.base import short_repr
 from components.errors import PortError
 
 from cosim.errors import FMUError, TerminationRequested
-from cosim.slaves.base import PortInfo, Slave, VarInfo
+from cosim.slaves.base import group_ports, PortInfo, Slave, VarInfo
 from cosim.slaves.fmi2 import FMUSlave
 from cosim.slaves.fmu import FMUBase, start_value
 
@@ -205,6 +206,17 @@ class FMU3Slave(FMUBase):
             vr = v.valueReference
             if not isinstance(vr, int) or not 0 <= vr < 2**32:
                 problems.append(f"variable {v.name!r}: valueReference {vr} is outside 0..{2**32 - 1}")
+        # an array's elements are named x[1].. here: a scalar variable of such a name would be hidden
+        elements = {}
+        for v in md.modelVariables:
+            if v.shape and isinstance(v.name, str) and getattr(v, "alias", None) is None:
+                try:
+                    shape = tuple(int(k) for k in v.shape)
+                except (TypeError, ValueError):
+                    continue
+                elements.update((e, v.name) for e in element_names(v.name, shape))
+        for name in sorted(seen & set(elements)):
+            problems.append(f"variable {name!r} has the name of an element of array {elements[name]!r}")
         return problems
 
     def _declare(self, md: Any) -> None:
@@ -222,10 +234,37 @@ class FMU3Slave(FMUBase):
         self._structural = {v.valueReference: v.name for v in md.modelVariables
                             if v.causality == "structuralParameter"}
         self._step_out: tuple | None = None
+        #: the ports in declaration order: an array's port, or a scalar variable to group
+        self._pending: list[PortInfo | VarInfo] = []
         for v in md.modelVariables:
             if getattr(v, "alias", None) is not None:  # an <Alias> of another variable
                 continue
             self._add(v)
+        self.ports = self._group(self._pending)
+        del self._pending
+
+    @staticmethod
+    def _group(pending: list[PortInfo | VarInfo]) -> dict[str, PortInfo]:
+        """The ports: each array's, and the scalar variables grouped by the structured naming
+        convention (``x[1]`` .. ``x[n]`` into the vector port ``x``, as FMI 2 FMUs are read, see
+        :func:`cosim.slaves.base.group_ports`), in the order of their first variable. A group whose
+        name is an array's keeps its elements as scalar ports."""
+        arrays = {p.name for p in pending if isinstance(p, PortInfo)}
+        scalars = [v for v in pending if isinstance(v, VarInfo)]
+        grouped = group_ports(scalars)
+        for key in [k for k, port in grouped.items() if k in arrays and port.scalars != [k]]:
+            for sc in grouped.pop(key).scalars:
+                v = next(x for x in scalars if x.name == sc)
+                grouped[sc] = PortInfo(sc, v.causality, v.type, v.unit, [sc])
+        first = {}
+        for k, port in grouped.items():
+            first[port.scalars[0]] = port
+        out: dict[str, PortInfo] = {}
+        for item in pending:
+            port = item if isinstance(item, PortInfo) else first.get(item.name)
+            if port is not None:
+                out[port.name] = port
+        return out
 
     def _add(self, v: Any) -> None:
         ftype = v.type
@@ -253,7 +292,10 @@ class FMU3Slave(FMUBase):
             self._where[sc] = (arr, i)
         causality = "parameter" if v.causality == "structuralParameter" else v.causality
         if causality in ("parameter", "input", "output") and kind != "Binary":
-            self.ports[v.name] = PortInfo(v.name, causality, kind, unit, list(scalars))
+            if shape:
+                self._pending.append(PortInfo(v.name, causality, kind, unit, list(scalars)))
+            else:  # a scalar variable: grouped with its siblings x[1]..x[n] (see _group)
+                self._pending.append(replace(self.variables[v.name], causality=causality))
 
     def _declared_name(self, scalar: str) -> str | None:
         return self._where[scalar][0].name if scalar in self._where else None
@@ -287,6 +329,9 @@ class FMU3Slave(FMUBase):
         arr = self._vars.get(key)
         if arr is not None and (arr.size > 1 or arr.scalars != [key]):
             return arr.scalars, self.md_shape(key)
+        port = self.ports.get(key)
+        if arr is None and port is not None and port.size:  # scalars x[1]..x[n] grouped into port x
+            return list(port.scalars), (len(port.scalars),)
         return None
 
     def _convert(self, scalar: str, x: Any) -> Any:
