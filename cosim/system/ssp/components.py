@@ -11,7 +11,7 @@ from cosim.system.ssp.elements import Element
 from cosim.system.ssp.schema import FMU_MIME, SSD_NAME, annotation
 from cosim.system.ssp.units import base_unit, unit_text
 
-__all__ = ["CONNECTOR_KINDS", "load_component", "variable_unit"]
+__all__ = ["CONNECTOR_KINDS", "load_component", "variable_unit", "ssp_type"]
 
 #: The causalities of the FMU variable each connector kind may name.
 CONNECTOR_KINDS = {"input": ("input",), "output": ("output",), "parameter": ("parameter", "input"),
@@ -32,6 +32,29 @@ def variable_unit(v: Any) -> str | None:
         The unit's name.
     """
     return v.unit or (getattr(v.declaredType, "unit", None) if v.declaredType is not None else None)
+
+
+def ssp_type(v: Any) -> str:
+    """The SSP 1.0 type (``ssc:Real``, ``ssc:Integer``, ...) of an fmpy variable's values.
+
+    SSP 1.0 knows the FMI 2.0 types Real, Integer, Boolean, String and Enumeration (and
+    Binary); an FMI 3.0 variable maps onto them as our FMI 3 import reads it
+    (:data:`cosim.slaves.fmi3.FMI3_KIND`): ``Float32``/``Float64`` are Real, ``Int8`` ..
+    ``UInt64`` are Integer.
+
+    Parameters
+    ----------
+    v : fmpy ModelVariable
+        The variable (FMI 2.0 or 3.0).
+
+    Returns
+    -------
+    str
+        The SSP type name.
+    """
+    from cosim.slaves.fmi3 import FMI3_KIND
+
+    return FMI3_KIND.get(v.type, v.type)
 
 
 def load_component(ssp: SSPArchive, el: Element, units: dict[str, tuple[int, tuple]]) -> None:
@@ -90,8 +113,9 @@ def load_component(ssp: SSPArchive, el: Element, units: dict[str, tuple[int, tup
             ssp.fail(f"{cw}: kind 'inout' is not supported")
         if v.causality not in CONNECTOR_KINDS.get(c.kind, ()):
             ssp.fail(f"{cw}: kind {c.kind!r} but the FMU variable is {v.causality!r}")
-        if c.type is not None and c.type != v.type:
-            ssp.fail(f"{cw}: declared {c.type} but the FMU variable is {v.type}")
+        if c.type is not None and c.type != ssp_type(v):
+            shown = v.type if ssp_type(v) == v.type else f"{v.type} (SSP {ssp_type(v)})"
+            ssp.fail(f"{cw}: declared {c.type} but the FMU variable is {shown}")
         unit = variable_unit(v)
         if c.unit and unit and c.unit != unit:
             ssp.fail(f"{cw}: unit {c.unit!r} but the FMU variable's unit is {unit!r} "

@@ -7,7 +7,7 @@ import posixpath
 from typing import Any
 
 from cosim.system.ssp.archive import SSPArchive
-from cosim.system.ssp.components import variable_unit
+from cosim.system.ssp.components import ssp_type, variable_unit
 from cosim.system.ssp.elements import Element, levels, unsupported
 from cosim.system.ssp.schema import SSD_NAME, SSV_MIME, parse_xml, q, type_of, validate
 
@@ -95,7 +95,8 @@ def value(ssp: SSPArchive, el: Element, var: str, typ: str, text: str, unit: str
         Another type or unit than the variable's, or text that does not parse.
     """
     v = el.variables[var]
-    ok = typ == v.type or {typ, v.type} <= {"Integer", "Enumeration"}
+    vtype = ssp_type(v)  # an FMI 3 Float64 takes a Real, an Int32 an Integer
+    ok = typ == vtype or {typ, vtype} <= {"Integer", "Enumeration"}
     if not ok:
         ssp.fail(f"{where}: {typ} value for {el.label} variable {var!r}, which is {v.type}")
     vunit = variable_unit(v)

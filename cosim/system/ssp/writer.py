@@ -145,10 +145,27 @@ def _fmu_files(ex: Any) -> tuple[dict[str, str], dict[str, Path], dict[str, Any]
                 arc, i = f"resources/{stem}_{i}.fmu", i + 1
             files[sha] = arc
             paths[arc] = p
-            for u in read_model_description(str(p), validate=False).unitDefinitions or []:
+            md = read_model_description(str(p), validate=False)
+            _no_array_ports(name, p, md)
+            for u in md.unitDefinitions or []:
                 unit_defs.setdefault(u.name, u)
         sources[name] = files[sha]
     return sources, paths, unit_defs
+
+
+def _no_array_ports(name: str, path: Path, md: Any) -> None:
+    """A one-line SSPError when an FMI 3 FMU's parameters, inputs or outputs are arrays.
+
+    SSP 1.0 connectors and parameters name FMU variables, which are scalars: an array ``x``
+    has no variable ``x[1]`` to connect or set (FMI 3 FMUs of ours are scalars unless built
+    with arrays).
+    """
+    arrays = [v.name for v in md.modelVariables if getattr(v, "shape", None)
+              and v.causality in ("parameter", "structuralParameter", "input", "output")]
+    if arrays:
+        raise SSPError(f"{name}: {path.name} declares FMI 3 array variable(s) {', '.join(arrays[:3])}"
+                       f"{' ...' if len(arrays) > 3 else ''}; SSP 1.0 connectors and parameters are scalar "
+                       "variables (build the FMU with scalars: cosim build --fmi 3 without --fmi3-arrays)")
 
 
 def _parameter_sets(ex: Any, unit_defs: dict[str, Any], E: Callable, S: Callable) -> tuple[dict[str, Any], int]:
