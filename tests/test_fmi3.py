@@ -363,6 +363,7 @@ def exported(tmp_path_factory, mixed_cls):
 
     out = tmp_path_factory.mktemp("fmi3fmus")
     return {"CoupledMass": build_fmu(CoupledMass, out, fmi=3), "Mixed": build_fmu(mixed_cls, out, fmi=3),
+            "MixedArrays": build_fmu(mixed_cls, out, fmi=3, arrays=True, fmu_name="Mixed_arrays.fmu"),
             "CoupledMass2": build_fmu(CoupledMass, out, fmi=2, fmu_name="CoupledMass_fmi2.fmu")}
 
 
@@ -371,9 +372,9 @@ def test_exported_fmi3_fmus_validate_with_arrays_units_and_state(exported):
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
-    for f in ("CoupledMass", "Mixed"):
+    for f in ("CoupledMass", "Mixed", "MixedArrays"):
         assert validate_fmu(str(exported[f])) == [], f
-    md = read_model_description(str(exported["Mixed"]))
+    md = read_model_description(str(exported["MixedArrays"]))
     assert md.fmiVersion == "3.0" and md.generationTool.startswith("hooptruss-cosim")
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     v = {x.name: x for x in md.modelVariables}
@@ -390,8 +391,9 @@ def test_exported_fmi3_fmus_validate_with_arrays_units_and_state(exported):
     assert isinstance(s3, FMU3Slave) and isinstance(s2, FMUSlave)
     assert {n: (p.causality, p.type, p.unit, p.scalars) for n, p in s3.ports.items()} == \
         {n: (p.causality, p.type, p.unit, p.scalars) for n, p in s2.ports.items()}
-    mixed = open_fmu("m", exported["Mixed"])
-    assert mixed.ports["y"].scalars == ["y[1]", "y[2]", "y[3]"] and mixed.ports["counts"].type == "Integer"
+    for f in ("Mixed", "MixedArrays"):  # the same ports from scalars and from arrays
+        mixed = open_fmu("m", exported[f])
+        assert mixed.ports["y"].scalars == ["y[1]", "y[2]", "y[3]"] and mixed.ports["counts"].type == "Integer"
 
 
 def _oscillator(members: dict, algorithm: str) -> System:
@@ -421,10 +423,11 @@ def test_exported_fmi3_fmus_in_our_master_equal_the_in_process_run_bit_for_bit(e
 
 
 @needs_pythonfmu3
-def test_every_port_type_and_vectors_through_fmi3_equal_in_process(exported, mixed_cls):
+@pytest.mark.parametrize("form", ["Mixed", "MixedArrays"])
+def test_every_port_type_and_vectors_through_fmi3_equal_in_process(exported, mixed_cls, form):
     params = {"gain": [0.5, -1.0, 2.0], "label": "run", "every": 3, "u": [1.0, 2.0, 4.0], "flag": True, "n_in": 7}
     runs = {}
-    for label, spec in (("fmi3", {"fmu": exported["Mixed"]}), ("inprocess", {"component": mixed_cls()})):
+    for label, spec in (("fmi3", {"fmu": exported[form]}), ("inprocess", {"component": mixed_cls()})):
         s = System(macro_step=0.1, stop_time=1.0, name="mixed")
         s.add("m", parameters=params, **spec)
         with s.build(master="inprocess") as ex:
@@ -495,13 +498,17 @@ def test_build_refuses_an_unknown_fmi_version_and_string_vectors(tmp_path):
     if __import__("importlib").util.find_spec("pythonfmu3") is None:
         return
     with pytest.raises(ComponentError, match=r"Words: String vector port\(s\) \['names'\] cannot be exported "
-                                             r"to FMI 3 \(pythonfmu3 has no String arrays\); export with FMI 2"):
-        build_fmu(Words, tmp_path, fmi=3)
+                                             r"to FMI 3 as arrays \(pythonfmu3 has no String arrays\); export "
+                                             r"them as scalars"):
+        build_fmu(Words, tmp_path, fmi=3, arrays=True)
     assert not list(tmp_path.iterdir())
+    # as scalars (the default) they are String variables names[1], names[2]
+    s = open_fmu("w", build_fmu(Words, tmp_path, fmi=3))
+    assert s.ports["names"].scalars == ["names[1]", "names[2]"] and s.variables["names[2]"].start == "b"
 
 
 class Words(Component):
-    """A String vector port (FMI 3 export refuses it)."""
+    """A String vector port (FMI 3 export as arrays refuses it)."""
 
     model_name = "Words"
 
