@@ -143,6 +143,44 @@ def _parse_start(text: Any, ftype: str, n: int) -> list[Any] | None:
     return vals
 
 
+def _element_clashes(md: Any, names: set[str]) -> list[str]:
+    """Variables named as an element of an array (``x[1]`` beside an array ``x``): here an array's
+    elements are named so, and such a variable would be hidden."""
+    elements = {}
+    for v in md.modelVariables:
+        if v.shape and isinstance(v.name, str) and getattr(v, "alias", None) is None:
+            try:
+                shape = tuple(int(k) for k in v.shape)
+            except (TypeError, ValueError):
+                continue
+            elements.update((e, v.name) for e in element_names(v.name, shape))
+    return [f"variable {name!r} has the name of an element of array {elements[name]!r}"
+            for name in sorted(names & set(elements))]
+
+
+def _group_ports(pending: list[PortInfo | VarInfo]) -> dict[str, PortInfo]:
+    """The ports: each array's, and the scalar variables grouped by the structured naming
+    convention (``x[1]`` .. ``x[n]`` into the vector port ``x``, as FMI 2 FMUs are read, see
+    :func:`cosim.slaves.base.group_ports`), in the order of their first variable. A group whose
+    name is an array's keeps its elements as scalar ports."""
+    arrays = {p.name for p in pending if isinstance(p, PortInfo)}
+    scalars = [v for v in pending if isinstance(v, VarInfo)]
+    grouped = group_ports(scalars)
+    for key in [k for k, port in grouped.items() if k in arrays and port.scalars != [k]]:
+        for sc in grouped.pop(key).scalars:
+            v = next(x for x in scalars if x.name == sc)
+            grouped[sc] = PortInfo(sc, v.causality, v.type, v.unit, [sc])
+    first = {}
+    for k, port in grouped.items():
+        first[port.scalars[0]] = port
+    out: dict[str, PortInfo] = {}
+    for item in pending:
+        port = item if isinstance(item, PortInfo) else first.get(item.name)
+        if port is not None:
+            out[port.name] = port
+    return out
+
+
 class _Array:
     """One FMI 3 variable: its value reference, type, shape and (for parameters) its value to set."""
 
@@ -206,18 +244,7 @@ class FMU3Slave(FMUBase):
             vr = v.valueReference
             if not isinstance(vr, int) or not 0 <= vr < 2**32:
                 problems.append(f"variable {v.name!r}: valueReference {vr} is outside 0..{2**32 - 1}")
-        # an array's elements are named x[1].. here: a scalar variable of such a name would be hidden
-        elements = {}
-        for v in md.modelVariables:
-            if v.shape and isinstance(v.name, str) and getattr(v, "alias", None) is None:
-                try:
-                    shape = tuple(int(k) for k in v.shape)
-                except (TypeError, ValueError):
-                    continue
-                elements.update((e, v.name) for e in element_names(v.name, shape))
-        for name in sorted(seen & set(elements)):
-            problems.append(f"variable {name!r} has the name of an element of array {elements[name]!r}")
-        return problems
+        return problems + _element_clashes(md, seen)
 
     def _declare(self, md: Any) -> None:
         clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
@@ -240,31 +267,8 @@ class FMU3Slave(FMUBase):
             if getattr(v, "alias", None) is not None:  # an <Alias> of another variable
                 continue
             self._add(v)
-        self.ports = self._group(self._pending)
+        self.ports = _group_ports(self._pending)
         del self._pending
-
-    @staticmethod
-    def _group(pending: list[PortInfo | VarInfo]) -> dict[str, PortInfo]:
-        """The ports: each array's, and the scalar variables grouped by the structured naming
-        convention (``x[1]`` .. ``x[n]`` into the vector port ``x``, as FMI 2 FMUs are read, see
-        :func:`cosim.slaves.base.group_ports`), in the order of their first variable. A group whose
-        name is an array's keeps its elements as scalar ports."""
-        arrays = {p.name for p in pending if isinstance(p, PortInfo)}
-        scalars = [v for v in pending if isinstance(v, VarInfo)]
-        grouped = group_ports(scalars)
-        for key in [k for k, port in grouped.items() if k in arrays and port.scalars != [k]]:
-            for sc in grouped.pop(key).scalars:
-                v = next(x for x in scalars if x.name == sc)
-                grouped[sc] = PortInfo(sc, v.causality, v.type, v.unit, [sc])
-        first = {}
-        for k, port in grouped.items():
-            first[port.scalars[0]] = port
-        out: dict[str, PortInfo] = {}
-        for item in pending:
-            port = item if isinstance(item, PortInfo) else first.get(item.name)
-            if port is not None:
-                out[port.name] = port
-        return out
 
     def _add(self, v: Any) -> None:
         ftype = v.type
@@ -294,7 +298,7 @@ class FMU3Slave(FMUBase):
         if causality in ("parameter", "input", "output") and kind != "Binary":
             if shape:
                 self._pending.append(PortInfo(v.name, causality, kind, unit, list(scalars)))
-            else:  # a scalar variable: grouped with its siblings x[1]..x[n] (see _group)
+            else:  # a scalar variable: grouped with its siblings x[1]..x[n] (see _group_ports)
                 self._pending.append(replace(self.variables[v.name], causality=causality))
 
     def _declared_name(self, scalar: str) -> str | None:
