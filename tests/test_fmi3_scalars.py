@@ -122,6 +122,26 @@ def test_fmi3_scalars_equal_fmi3_arrays_fmi2_and_in_process_bit_for_bit(built, t
     assert np.ptp(ref.values, axis=0).max() > 0  # something moved
 
 
+def test_element_connections_through_fmi3_scalars_and_arrays(built):
+    """The paper with ``attitude.w -> structure.w`` as three element connections ``attitude.w[i] ->
+    structure.w[i]``: the same run as the whole-port connection, with either FMI 3 form and in process."""
+    runs = {}
+    for form in ("whole", "fmi3", "fmi3arrays", "inprocess"):
+        s = System.from_toml(PAPER)
+        s.stop_time = 0.02
+        if form != "whole":
+            s.connections = [c for c in s.connections if (c.source, c.target) != ("attitude.w", "structure.w")]
+            assert len(s.connections) == len(System.from_toml(PAPER).connections) - 1
+            for i in (1, 2, 3):
+                s.connect(f"attitude.w[{i}]", f"structure.w[{i}]")
+        with s.build(master="inprocess" if form in ("whole", "inprocess") else "fmu",
+                     fmu_dir=built[form] if form.startswith("fmi3") else None) as ex:
+            runs[form] = ex.run()
+    for form in ("fmi3", "fmi3arrays", "inprocess"):
+        assert runs[form].columns == runs["whole"].columns, form
+        np.testing.assert_array_equal(runs[form].values, runs["whole"].values, err_msg=form)
+
+
 def test_fmpy_simulates_our_fmi3_scalar_fmu(built, tmp_path):
     """A host reading scalars only: fmpy sets an element parameter and records element outputs."""
     from .conftest import simulate_in_subprocess
