@@ -33,6 +33,7 @@ import ast
 import hashlib
 import importlib
 import json
+import os
 import re
 import shutil
 import sys
@@ -154,8 +155,91 @@ def _closure(top: str, root: Path, start: list[str]) -> tuple[set[Path], set[str
     return files, protocol
 
 
+#: A JSON file where :func:`code_files` keeps the closures it found, for the next processes
+#: (the FMU cache sets it to ``closures.json`` in its folder); None: this process only.
+CLOSURE_STORE: Path | None = None
+#: The most components the store remembers.
+CLOSURE_STORE_MAX = 256
+_MEMO: dict[str, dict[str, Any]] = {}
+
+
+def _stamp(paths: list[str]) -> list[list[Any]]:
+    """What a closure depends on: each file's ``(path, mtime_ns, size)`` and the ``mtime_ns`` of
+    each folder holding one (a module added or removed beside them changes it)."""
+    out: list[list[Any]] = []
+    for p in sorted(paths):
+        st = os.stat(p)
+        out.append([p, st.st_mtime_ns, st.st_size])
+    for d in sorted({os.path.dirname(p) for p in paths}):
+        out.append([d, os.stat(d).st_mtime_ns, -1])
+    return out
+
+
+def _store_read() -> dict[str, Any]:
+    """The store's entries; {} when there is none or it cannot be read (it is only a cache)."""
+    if CLOSURE_STORE is None:
+        return {}
+    try:
+        if not Path(CLOSURE_STORE).is_file() or Path(CLOSURE_STORE).stat().st_size > 16 << 20:
+            return {}
+        data = json.loads(Path(CLOSURE_STORE).read_text())
+        return data if isinstance(data, dict) else {}
+    except (OSError, ValueError, UnicodeDecodeError, RecursionError):
+        return {}
+
+
+def _recall(key: str) -> dict[str, tuple[Path, list[Path]]] | None:
+    """The remembered closure of ``key`` if none of the files and folders it was found from changed."""
+    entry = _MEMO.get(key) or _store_read().get(key)
+    try:
+        out = {str(top): (Path(root), [Path(f) for f in files]) for top, (root, files) in entry["files"].items()}
+        paths = [str(f) for _, fs in out.values() for f in fs]
+        if _stamp(paths) != entry["stamp"]:
+            return None
+    except (TypeError, KeyError, ValueError, AttributeError, OSError):
+        return None
+    _MEMO[key] = entry
+    return out
+
+
+def _remember(key: str, out: dict[str, tuple[Path, list[Path]]]) -> None:
+    """Keep a closure in this process and, when there is a store, in it (atomically; errors ignored)."""
+    paths = [str(f) for _, fs in out.values() for f in fs]
+    try:
+        entry = {"files": {top: [str(root), [str(f) for f in fs]] for top, (root, fs) in out.items()},
+                 "stamp": _stamp(paths)}
+    except OSError:
+        return
+    _MEMO[key] = entry
+    if CLOSURE_STORE is None:
+        return
+    store = Path(CLOSURE_STORE)
+    data = _store_read()
+    data.pop(key, None)
+    data[key] = entry
+    while len(data) > CLOSURE_STORE_MAX:
+        data.pop(next(iter(data)))
+    tmp = store.with_name(f".{store.name}.{uuid.uuid4().hex}.tmp")
+    try:
+        tmp.write_text(json.dumps(data))
+        os.replace(tmp, store)
+    except OSError:
+        pass
+    finally:
+        if tmp.exists():
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+
+
 def code_files(target: type | str) -> dict[str, tuple[Path, list[Path]]]:
     """The package files an FMU of this component carries, by top-level package.
+
+    Finding them parses every module on the way (the slow part of starting a run with
+    FMUs); the answer is remembered with a stamp of the files and folders it came from
+    (:data:`CLOSURE_STORE` keeps it for the next processes) and found again only when one
+    of them changed. The FMU's code hash is always computed from the files' bytes.
 
     The component's own package contributes every module its module needs
     (transitively, through relative imports) and the ``__init__.py`` of each
@@ -176,12 +260,17 @@ def code_files(target: type | str) -> dict[str, tuple[Path, list[Path]]]:
     """
     cls = resolve_class(target)
     top, root = _package_root(cls.__module__)
+    key = f"{cls.__module__}:{cls.__qualname__}:{root}"
+    hit = _recall(key)
+    if hit is not None:
+        return hit
     files, protocol = _closure(top, root, [cls.__module__])
     out = {top: (root, sorted(files))}
     if protocol:
         proot = _package_root(PROTOCOL)[1]
         pfiles, _ = _closure(PROTOCOL, proot, sorted(protocol))
         out[PROTOCOL] = (proot, sorted(pfiles))
+    _remember(key, out)
     return out
 
 

@@ -187,9 +187,12 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
         Bad structural values, or an unusable cache location (one line each). A
         cached FMU that fails verification is rebuilt, with a notice on stderr.
     """
+    import fmus.adapter as adapter
     from fmus.adapter import code_hash
 
     from cosim.registry import registry
+
+    adapter.CLOSURE_STORE = cache_dir() / "closures.json"  # the module closures found serve the next runs
 
     if cls is None:
         entry = registry.model(model)

@@ -1,0 +1,81 @@
+"""Start-up of `cosim run` with FMUs against in process, and what remembering module closures saves.
+
+Runs ``cosim run examples/paper/paper.toml --stop-time 0.001`` (one macro step: almost all of
+it is start-up) in a fresh interpreter, interleaved: in process, with FMUs (closure store warm,
+the normal case after the first run), and with FMUs while the closure store is unusable (every
+start parses the component modules again, as before the store). Best of ``--repeat``. The FMUs
+are built into the cache first, so no build is timed.
+
+    python benchmarks/bench_startup.py --repeat 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _util import machine, save_json, update_section  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "examples" / "paper" / "paper.toml"
+
+
+def _run(master: str, csv: Path, env: dict) -> float:
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "cosim", "run", str(PAPER), "--stop-time", "0.001", "--master", master,
+                    "--quiet", "--csv", str(csv)], check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args(argv)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    with tempfile.TemporaryDirectory() as tmp:
+        csv = Path(tmp) / "s.csv"
+        _run("fmu", csv, env)  # builds or finds the FMUs, fills the closure store
+        # the store made unusable for the third case: its path taken by a folder in a private cache copy
+        cold = {**env, "COSIM_FMU_CACHE": str(Path(tmp) / "cache")}
+        _run("fmu", csv, cold)  # builds into the private cache
+        store = Path(tmp) / "cache" / "closures.json"
+        if store.exists():
+            store.unlink()
+        store.mkdir()
+        best = {"inprocess": float("inf"), "fmu": float("inf"), "fmu_no_store": float("inf")}
+        for _ in range(args.repeat):
+            best["inprocess"] = min(best["inprocess"], _run("inprocess", csv, env))
+            best["fmu"] = min(best["fmu"], _run("fmu", csv, env))
+            best["fmu_no_store"] = min(best["fmu_no_store"], _run("fmu", csv, cold))
+    extra = best["fmu"] - best["inprocess"]
+    saved = best["fmu_no_store"] - best["fmu"]
+    print(f"in process {best['inprocess']:.2f} s, FMUs {best['fmu']:.2f} s (+{extra:.2f} s), "
+          f"FMUs without the closure store {best['fmu_no_store']:.2f} s (the store saves {saved:.2f} s)")
+    save_json("bench_startup", {"machine": machine(), "repeat": args.repeat, "best_s": best,
+                                "fmu_extra_s": extra, "store_saves_s": saved})
+    update_section("Start-up: FMUs against in process", f"""
+Measured on {machine()} with `python benchmarks/bench_startup.py --repeat {args.repeat}`: `cosim run
+examples/paper/paper.toml --stop-time 0.001` (one macro step, so start-up is nearly all of it) in a
+fresh interpreter, best of {args.repeat} interleaved runs, the FMUs already in the cache.
+
+| run | wall (s) |
+|---|---|
+| in process | {best['inprocess']:.2f} |
+| FMUs (module closures remembered) | {best['fmu']:.2f} |
+| FMUs, closure store unusable (every start parses the modules) | {best['fmu_no_store']:.2f} |
+
+FMUs add {extra:.2f} s to the start; remembering the module closures
+(`fmus.adapter.CLOSURE_STORE`) saves {saved:.2f} s of it. Most of what is left is loading the
+FMUs: extracting them and compiling their private module copies on instantiation.
+""")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
