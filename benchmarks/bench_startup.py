@@ -71,8 +71,9 @@ fresh interpreter, best of {args.repeat} interleaved runs, the FMUs already in t
 | FMUs, closure store unusable (every start parses the modules) | {best['fmu_no_store']:.2f} |
 
 FMUs add {extra:.2f} s to the start; remembering the module closures
-(`fmus.adapter.CLOSURE_STORE`) saves {saved:.2f} s of it. Most of what is left is loading the
-FMUs: extracting them and compiling their private module copies on instantiation.
+(`fmus.adapter.CLOSURE_STORE`) saves {saved:.2f} s of it. The FMUs carry hash-checked `.pyc` files
+of their modules, so loading them compiles nothing on this Python; what is left is extracting
+them, starting pythonfmu's binary and importing the modules.
 """)
     return 0
 

@@ -39,6 +39,7 @@ import shutil
 import sys
 import tempfile
 import uuid
+import zipfile
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -164,14 +165,16 @@ _MEMO: dict[str, dict[str, Any]] = {}
 
 
 def _stamp(paths: list[str]) -> list[list[Any]]:
-    """What a closure depends on: each file's ``(path, mtime_ns, size)`` and the ``mtime_ns`` of
-    each folder holding one (a module added or removed beside them changes it)."""
+    """What a closure depends on: each file's size and content digest, and the names in each
+    folder holding one (a module added or removed beside them changes it). Reading the files
+    is cheap; parsing them is what the store saves."""
     out: list[list[Any]] = []
     for p in sorted(paths):
-        st = os.stat(p)
-        out.append([p, st.st_mtime_ns, st.st_size])
+        data = Path(p).read_bytes()
+        out.append([p, len(data), hashlib.blake2b(data, digest_size=16).hexdigest()])
     for d in sorted({os.path.dirname(p) for p in paths}):
-        out.append([d, os.stat(d).st_mtime_ns, -1])
+        names = sorted(n for n in os.listdir(d) if n.endswith(".py") or os.path.isdir(os.path.join(d, n)))
+        out.append([d, -1, hashlib.blake2b("\0".join(names).encode(), digest_size=16).hexdigest()])
     return out
 
 
@@ -188,11 +191,19 @@ def _store_read() -> dict[str, Any]:
         return {}
 
 
-def _recall(key: str) -> dict[str, tuple[Path, list[Path]]] | None:
-    """The remembered closure of ``key`` if none of the files and folders it was found from changed."""
+def _recall(key: str, roots: dict[str, Path]) -> dict[str, tuple[Path, list[Path]]] | None:
+    """The remembered closure of ``key`` if none of the files and folders it was found from changed.
+
+    An entry must name only the packages of ``roots`` at those roots and ``.py`` files inside
+    them (the store is a cache file: anything else in it is ignored).
+    """
     entry = _MEMO.get(key) or _store_read().get(key)
     try:
         out = {str(top): (Path(root), [Path(f) for f in files]) for top, (root, files) in entry["files"].items()}
+        for top, (root, files) in out.items():
+            if top not in roots or root != roots[top] or not all(
+                    f.suffix == ".py" and f.resolve().is_relative_to(root) for f in files):
+                return None
         paths = [str(f) for _, fs in out.values() for f in fs]
         if _stamp(paths) != entry["stamp"]:
             return None
@@ -260,17 +271,46 @@ def code_files(target: type | str) -> dict[str, tuple[Path, list[Path]]]:
     """
     cls = resolve_class(target)
     top, root = _package_root(cls.__module__)
-    key = f"{cls.__module__}:{cls.__qualname__}:{root}"
-    hit = _recall(key)
+    roots = {top: root, PROTOCOL: _package_root(PROTOCOL)[1]}
+    # the closure's rules are this file's: another adapter finds other closures
+    key = f"{cls.__module__}:{cls.__qualname__}:{root}:{roots[PROTOCOL]}:{_adapter_digest()}"
+    hit = _recall(key, roots)
     if hit is not None:
         return hit
+    stamp_from = _stamp_sources(roots)
     files, protocol = _closure(top, root, [cls.__module__])
     out = {top: (root, sorted(files))}
     if protocol:
         proot = _package_root(PROTOCOL)[1]
         pfiles, _ = _closure(PROTOCOL, proot, sorted(protocol))
         out[PROTOCOL] = (proot, sorted(pfiles))
-    _remember(key, out)
+    if _stamp_sources(roots) == stamp_from:  # nothing changed while the modules were parsed
+        _remember(key, out)
+    return out
+
+
+def _adapter_digest() -> str:
+    """A digest of this module's source: the closure rules a remembered closure was found with."""
+    global _ADAPTER_DIGEST
+    if _ADAPTER_DIGEST is None:
+        _ADAPTER_DIGEST = hashlib.blake2b(Path(__file__).read_bytes(), digest_size=8).hexdigest()
+    return _ADAPTER_DIGEST
+
+
+_ADAPTER_DIGEST: str | None = None
+
+
+def _stamp_sources(roots: dict[str, Path]) -> list[tuple[str, int, int]]:
+    """Size and modification time of every ``.py`` file under ``roots``: taken before and after a
+    closure is found, a file edited meanwhile keeps the closure from being remembered."""
+    out = []
+    for root in roots.values():
+        for p in sorted(root.rglob("*.py")):
+            try:
+                st = p.stat()
+            except OSError:
+                continue
+            out.append((str(p), st.st_size, st.st_mtime_ns))
     return out
 
 
@@ -463,7 +503,36 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     if problem:
         dest.unlink(missing_ok=True)
         raise ComponentError(f"{model}: the FMU {builder.split('.')[0]} built {problem}; nothing was written")
+    _add_bytecode(dest)
     return dest
+
+
+def _add_bytecode(fmu: Path) -> None:
+    """Pack a hash-checked ``.pyc`` beside each Python source of the FMU's resources.
+
+    A host on this Python version then loads the compiled modules instead of compiling
+    every one when it instantiates the FMU (about 2 ms a module); the ``.pyc`` is checked
+    against its source's hash, not its time (extraction sets new times), and other
+    versions ignore it and compile the source as before.
+    """
+    import importlib.util
+    import py_compile
+
+    with tempfile.TemporaryDirectory(prefix="cosim_pyc_") as tmp, \
+            zipfile.ZipFile(fmu, "a", compression=zipfile.ZIP_DEFLATED) as z:
+        names = set(z.namelist())
+        for name in sorted(names):
+            if not (name.startswith("resources/") and name.endswith(".py")):
+                continue
+            src = Path(tmp, *name.split("/"))
+            src.parent.mkdir(parents=True, exist_ok=True)
+            src.write_bytes(z.read(name))
+            cfile = Path(importlib.util.cache_from_source(str(src)))
+            py_compile.compile(str(src), cfile=str(cfile), doraise=True,
+                               invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+            arc = cfile.relative_to(tmp).as_posix()
+            if arc not in names:
+                z.write(cfile, arc)
 
 
 def _real_pythonfmu(folder: Path) -> bool:

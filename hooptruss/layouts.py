@@ -41,7 +41,9 @@ def extras_for(system: Any, deformation_scale: float | None = None) -> list:
         frame_dt = min(10.0, max(0.5, float(system.stop_time or 600.0) / 600.0))
         out.append(OrbitScene(orb, at, model, frame_dt=frame_dt))
     if st is not None:
-        out.append(TrussView(st, at, _params(system, st), scale=deformation_scale))
+        # at most about 10000 3D frames a run (each kept for the redrawing at the final scale)
+        frame_dt = max(0.05, float(system.stop_time or 0.0) / 10000.0)
+        out.append(TrussView(st, at, _params(system, st), scale=deformation_scale, frame_dt=frame_dt))
     if th is not None:
         out.append(ClassTemperatures(th, _params(system, th)))
     if at is not None and slew is not None:

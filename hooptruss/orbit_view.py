@@ -145,7 +145,9 @@ class OrbitScene:
         n = np.cross(self.path[0], self.path[90])
         n /= np.linalg.norm(n)  # the orbit's normal
         e = np.cross(n, self.sun)
-        e = e / np.linalg.norm(e) if np.linalg.norm(e) > 1e-9 else np.cross(n, [1.0, 0.0, 0.0])
+        if np.linalg.norm(e) < 1e-9:  # the sun along the orbit's normal: any direction in the plane
+            e = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e = e / np.linalg.norm(e)
         # seen from 35 deg above the orbit plane, across the sun line: sun to one side, umbra to the other
         eye = 3.0 * self.a / MM * (math.cos(math.radians(35.0)) * -e + math.sin(math.radians(35.0)) * n)
         return [rrb.Spatial3DView(origin="/orbit3d", name="orbit (Mm)", line_grid=rrb.LineGrid3D(visible=False),
@@ -155,6 +157,17 @@ class OrbitScene:
 
 def _limit(value: float) -> Any:
     return lambda block: np.tile([value, -value], (len(block), 1))
+
+
+def _start(run: Any, member: str | None, name: str) -> float | None:
+    """A member's scalar start value of ``name`` as a finite float, None when it has none."""
+    if member is None:
+        return None
+    try:
+        v = float(run.members[member].start_of(name))
+    except (KeyError, TypeError, ValueError):
+        return None
+    return v if np.isfinite(v) else None
 
 
 class _Scenario(Panels):
@@ -170,7 +183,7 @@ class _Scenario(Panels):
         self.i_euler = columns(cols, [f"{a}.euler[{i}]" for i in (1, 2, 3)])
         self.i_w = columns(cols, [f"{a}.w[{i}]" for i in (1, 2, 3)])
         self.ctrl = member_with(run, "Tc", "torque_limit")
-        self.limit = float(run.members[self.ctrl].start_of("torque_limit")) if self.ctrl else None
+        self.limit = _start(run, self.ctrl, "torque_limit")
         self.i_tc = columns(cols, [f"{self.ctrl}.Tc[{i}]" for i in (1, 2, 3)]) if self.ctrl else None
         self.cmd_idx, self.cmd_const = self._command(run, "euler_cmd")
         self.rate_idx, _ = self._command(run, "rate_cmd")
@@ -179,9 +192,9 @@ class _Scenario(Panels):
         if self.wheels:
             n = sum(1 for c in cols if c.startswith(f"{self.wheels}.h["))
             self.i_h = columns(cols, [f"{self.wheels}.h[{i + 1}]" for i in range(n)])
-            self.h_max = float(run.members[self.wheels].start_of("h_max"))
+            self.h_max = _start(run, self.wheels, "h_max")
             self.i_tw = columns(cols, [f"{self.wheels}.T_body[{i}]" for i in (1, 2, 3)])
-            self.wheel_limit = float(run.members[self.wheels].start_of("torque_max"))
+            self.wheel_limit = _start(run, self.wheels, "torque_max")
         st = self.structure
         self.i_eta = None
         if st:
@@ -222,8 +235,9 @@ class _Scenario(Panels):
             i, n, g = self.i_h, len(self.i_h), "panels/wheel_h"
             self.add(f"{g}/h", [f"wheel {k + 1} ({{u}})" for k in range(n)], lambda b, i=i: b[:, i], _WHEELS[:n],
                      unit="N m s", group=g)
-            self.add(f"{g}/capacity", ["+capacity ({u})", "-capacity ({u})"], _limit(self.h_max), [GREY, GREY],
-                     unit="N m s", group=g)
+            if self.h_max is not None:
+                self.add(f"{g}/capacity", ["+capacity ({u})", "-capacity ({u})"], _limit(self.h_max),
+                         [GREY, GREY], unit="N m s", group=g)
         for n, i in self.i_nodes.items():
             self.add(f"panels/node{n}", [f"node {n} {c} ({{u}})" for c in "xyz"], lambda b, i=i: b[:, i],
                      AXIS_COLORS, unit="m")
@@ -271,8 +285,9 @@ class OrbitPanels(_Scenario):
             i, g = self.i_tc, "panels/torque"
             self.add(f"{g}/Tc", [f"Tc {c} ({{u}})" for c in "xyz"], lambda b, i=i: b[:, i], AXIS_COLORS,
                      unit="N m", group=g)
-            self.add(f"{g}/limit", ["+limit ({u})", "-limit ({u})"], _limit(self.limit), [GREY, GREY],
-                     unit="N m", group=g)
+            if self.limit is not None:
+                self.add(f"{g}/limit", ["+limit ({u})", "-limit ({u})"], _limit(self.limit), [GREY, GREY],
+                         unit="N m", group=g)
         orb = member_with(run, "T_gg")
         i = columns(cols, [f"{orb}.T_gg[{k}]" for k in (1, 2, 3)]) if orb else None
         if i is not None:
@@ -362,8 +377,9 @@ class SlewPanels(_Scenario):
             i, g = self.i_tw, "panels/wheel_T"
             self.add(f"{g}/T", [f"wheel torque {c} ({{u}})" for c in "xyz"], lambda b, i=i: b[:, i], AXIS_COLORS,
                      unit="N m", group=g)
-            self.add(f"{g}/limit", ["+limit ({u})", "-limit ({u})"], _limit(self.wheel_limit), [GREY, GREY],
-                     unit="N m", group=g)
+            if self.wheel_limit is not None:
+                self.add(f"{g}/limit", ["+limit ({u})", "-limit ({u})"], _limit(self.wheel_limit),
+                         [GREY, GREY], unit="N m", group=g)
         self._common()
         self._legend(["Slew: the guidance's commanded Euler angles (grey, drawn under) against the attitude (colour); "
                       "tracking error = attitude minus command. Rate panel: body rates (colour) and the "

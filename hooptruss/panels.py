@@ -114,6 +114,8 @@ class Panels:
         self.hold = getattr(rec, "path", None) is not None
         self.series, self.base, self.units = [], {}, {}
         self._held = 0
+        #: set when a live recording's units were fixed: the recorder sends the blueprint again
+        self.views_changed = False
 
     def add(self, entity: str, names: Sequence[str], values: Callable[[np.ndarray], np.ndarray],
             colors: Any = None, unit: str = "", group: str | None = None) -> None:
@@ -140,8 +142,11 @@ class Panels:
     def rows(self, times_ns: np.ndarray, block: np.ndarray) -> None:
         """Compute every series for a block of recorded rows; send them unless held."""
         t = np.asarray(times_ns)
-        for s in self.series:
-            s.held.append((t, np.asarray(s.values(block), float).reshape(len(t), -1)))
+        # computed first, then kept: an interruption in between keeps none of the block, so a
+        # block sent again (the recorder's resumable batches) is never kept twice
+        vals = [np.asarray(s.values(block), float).reshape(len(t), -1) for s in self.series]
+        for s, v in zip(self.series, vals):
+            s.held.append((t, v))
         self._held += len(t)
         if not self.hold or self._held >= MAX_HELD_ROWS:
             self._flush(final=self.hold)
@@ -155,6 +160,7 @@ class Panels:
             if big == 0.0 and not final:
                 continue  # live: wait for a value that says how large the quantity is
             self.units[g] = display_scale(big, self.base[g])
+            self.views_changed = not final  # live: the titles must say the unit now
             for s in self.series:
                 if s.group == g:
                     kw: dict[str, Any] = {"names": [n.format(u=self.units[g][1] or "1") for n in s.names],
@@ -167,9 +173,11 @@ class Panels:
         self._fix_units(final)
         rr = self.rr
         for s in self.series:
-            if s.held and s.group in self.units:
+            zero = not final and s.group not in self.units and all(not np.any(v) for _, v in s.held)
+            if s.held and (s.group in self.units or zero):  # zeros are zeros in any unit: sent at once
                 times = np.concatenate([t for t, _ in s.held])
-                v = self.units[s.group][0] * np.vstack([v for _, v in s.held])
+                factor = self.units[s.group][0] if s.group in self.units else 1.0
+                v = factor * np.vstack([v for _, v in s.held])
                 self.rec.send_columns(s.entity, indexes=[rr.TimeColumn("sim_time", duration=times)],
                                       columns=rr.Scalars.columns(scalars=v))
                 s.held = []

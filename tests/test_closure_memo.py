@@ -59,7 +59,14 @@ def test_a_remembered_closure_equals_a_fresh_one_and_is_not_parsed_again(store, 
     adapter._MEMO.clear()  # from the store alone, as a new process would
     _no_parsing(monkeypatch)
     assert adapter.code_files(cls) == first
-    assert adapter.code_hash(cls) == adapter.code_hash(cls)
+    remembered = adapter.code_hash(cls)
+    monkeypatch.undo()
+    adapter._MEMO.clear()
+    saved, adapter.CLOSURE_STORE = adapter.CLOSURE_STORE, None
+    try:
+        assert remembered == adapter.code_hash(cls)  # the hash of the modules found afresh
+    finally:
+        adapter.CLOSURE_STORE = saved
 
 
 @pytest.fixture
@@ -116,17 +123,43 @@ def test_an_edited_module_changes_the_hash_even_with_its_stamp_kept(store, packa
     assert adapter.code_hash("memopkg.lag:Lag") != before
 
 
-@pytest.mark.parametrize("damage", ["garbage", "list", "wrong shapes", "directory", "deep"])
-def test_a_damaged_store_is_ignored(store, damage):
+@pytest.mark.parametrize("damage", ["garbage", "list", "wrong shapes", "directory", "deep", "outside its root",
+                                    "another package"])
+def test_a_damaged_or_crafted_store_is_ignored(store, damage, tmp_path):
+    adapter.code_files(CoupledMass)
+    good = json.loads(store.read_text())
+    (key, entry), = good.items()
     if damage == "directory":
+        store.unlink()
         store.mkdir()
+    elif damage in ("outside its root", "another package"):
+        evil = tmp_path / "evil.py"
+        evil.write_text("import os\n")
+        files = entry["files"]
+        if damage == "outside its root":
+            root = files["components"][0]
+            files["components"][1].append(os.path.join(root, os.path.relpath(evil, root)))  # root/../../evil.py
+        else:
+            files["evilpkg"] = [str(tmp_path), [str(evil)]]
+        entry["stamp"] = adapter._stamp([f for _, fs in files.values() for f in fs])  # a matching stamp
+        store.write_text(json.dumps({key: entry}))
     else:
         store.write_text({"garbage": "{not json", "list": "[1, 2, 3]", "deep": "[" * 100000 + "]" * 100000,
-                          "wrong shapes": json.dumps({k: {"files": 3, "stamp": None} for k in
-                                                      [f"components.oscillator:CoupledMass:{ROOT / 'components'}"]})
-                          }[damage])
+                          "wrong shapes": json.dumps({key: {"files": 3, "stamp": None}})}[damage])
     adapter._MEMO.clear()
     assert adapter.code_files(CoupledMass) == _fresh(CoupledMass)
+
+
+def test_an_edit_that_keeps_size_and_time_is_seen(store, package):
+    """The stamp is of the files' contents: an import changed within the clock's resolution counts."""
+    (package / "helperz.py").write_text("GAIN = 2.0\n")
+    assert "memopkg/helperz.py" not in _names(adapter.code_files("memopkg.lag:Lag"))
+    lag = package / "lag.py"
+    st = lag.stat()
+    lag.write_text(lag.read_text().replace("from .helpers import", "from .helperz import"))
+    os.utime(lag, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert lag.stat().st_size == st.st_size
+    assert "memopkg/helperz.py" in _names(adapter.code_files("memopkg.lag:Lag"))
 
 
 def test_the_store_serves_another_process(store):

@@ -49,13 +49,23 @@ def test_fmu_carries_its_script_the_shared_modules_and_its_closure_only(built):
 
     from fmus.adapter import SHARED
 
-    names = sorted(n[len("resources/"):] for n in zipfile.ZipFile(built / "CoupledMass.fmu").namelist()
+    z = zipfile.ZipFile(built / "CoupledMass.fmu")
+    every = sorted(n[len("resources/"):] for n in z.namelist()
                    if n.startswith("resources/") and "pythonfmu" not in n and n != "resources/slavemodule.txt")
+    names = [n for n in every if "__pycache__/" not in n]
     build_id = re.fullmatch(r"cosim_CoupledMass_([0-9a-f]{12})\.py", names[0]).group(1)
     shared = [f"fmu_{Path(f).stem}_{build_id}.py" for f in SHARED.values()]
     package = [f"fmu_components_{build_id}/{f}" for f in ("__init__.py", "base.py", "errors.py", "oscillator.py")]
     assert sorted(shared) == ["fmu_slave_common_" + build_id + ".py", "fmu_statecodec_" + build_id + ".py"]
     assert names == sorted([names[0], *shared, *package])
+    # beside each source its compiled module, checked against the source's hash (PEP 552), not its time
+    tag = sys.implementation.cache_tag
+    pycs = sorted(n for n in every if "__pycache__/" in n)
+    assert pycs == sorted(str(Path(n).parent / "__pycache__" / f"{Path(n).stem}.{tag}.pyc").removeprefix("./")
+                          for n in names)
+    for n in pycs:
+        data = z.read(f"resources/{n}")
+        assert int.from_bytes(data[4:8], "little") == 0b11, n  # hash-based and checked
 
 
 def test_fmu_runs_alone_under_fmpy(built, tmp_path):

@@ -19,7 +19,7 @@ from cosim.observers.rrd import read_entities, read_scalars
 from cosim.registry import registry
 from cosim.system.system import System
 from hooptruss.orbit_view import OrbitScene
-from hooptruss.panels import wrap_angle
+from hooptruss.panels import Panels, wrap_angle
 from hooptruss.truss_view import DRAWN_FRACTION, TrussView, nice_scale
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,8 +61,9 @@ def _readable(values: np.ndarray) -> bool:
 
 
 def _at(sc: dict, entity: str, t: np.ndarray) -> np.ndarray:
-    """Values of a scalar entity at the times ``t`` (ns)."""
+    """Values of a scalar entity at the times ``t`` (ns): the recorded rows, each once."""
     tt, v = sc[entity]
+    assert np.all(np.diff(t) > 0) and len(t) == len(tt), f"{entity}: {len(t)} panel rows for {len(tt)} rows"
     idx = np.searchsorted(tt, t)
     assert np.array_equal(tt[idx], t), entity
     return v[idx]
@@ -219,3 +220,112 @@ def test_paper_panels_are_in_units_that_make_the_numbers_readable(tmp_path):
     assert np.allclose(n9, _factor(ents, "/panels/node9", "m") * _at(sc, "structure/u_nodes", t)[:, 24:27])
     assert 1.0 <= np.abs(n9).max() < 1000.0
 
+
+
+class _Stream:
+    """A stand-in for rerun's RecordingStream: what was logged and sent, in order."""
+
+    def __init__(self):
+        self.logged, self.sent = [], []
+
+    def log(self, entity, obj, static=False):
+        self.logged.append((entity, obj))
+
+    def send_columns(self, entity, indexes, columns):
+        self.sent.append((entity, len(self.sent)))
+
+
+class _Recorder:
+    def __init__(self, path):
+        self.path, self.rec = path, _Stream()
+
+
+class _One(Panels):
+    def setup(self, rec, run=None):
+        self.start(rec)
+        self.add("p/x", ["x ({u})"], lambda b: b[:, :1], unit="m")
+
+
+def _names_logged(stream, entity):
+    return [o.names.as_arrow_array().to_pylist() for e, o in stream.logged if e == entity]
+
+
+def test_live_panels_send_zeros_at_once_and_fix_the_unit_at_the_first_value():
+    p, r = _One(), _Recorder(path=None)  # no file: a live viewer
+    p.setup(r)
+    t = np.arange(3, dtype=np.int64)
+    p.rows(t, np.zeros((3, 1)))
+    assert [e for e, _ in r.rec.sent] == ["p/x"] and p.unit("p/x") == "m" and not p.views_changed
+    p.rows(t + 3, np.full((3, 1), 2e-6))
+    assert p.unit("p/x") == "µm" and p.views_changed  # the recorder sends the blueprint again
+    assert len(r.rec.sent) == 2 and _names_logged(r.rec, "p/x")[-1] == ["x (µm)"]
+    p.views_changed = False
+    p.rows(t + 6, np.full((3, 1), 5e-3))  # a later larger value keeps the unit fixed live
+    assert p.unit("p/x") == "µm" and not p.views_changed and len(r.rec.sent) == 3
+
+
+def test_file_panels_hold_to_the_end_or_to_the_row_limit(monkeypatch, tmp_path):
+    import hooptruss.panels as panels
+
+    p, r = _One(), _Recorder(path=tmp_path / "x.rrd")
+    p.setup(r)
+    t = np.arange(4, dtype=np.int64)
+    p.rows(t, np.full((4, 1), 3e-9))
+    p.rows(t + 4, np.full((4, 1), 4e-3))
+    assert r.rec.sent == [] and p.unit("p/x") == "m"
+    assert p.finish() and p.unit("p/x") == "mm" and len(r.rec.sent) == 1  # the whole run's unit, one send
+    monkeypatch.setattr(panels, "MAX_HELD_ROWS", 6)
+    p, r = _One(), _Recorder(path=tmp_path / "y.rrd")
+    p.setup(r)
+    p.rows(t, np.full((4, 1), 3e-9))
+    assert r.rec.sent == []
+    p.rows(t + 4, np.full((4, 1), 3e-9))  # 8 rows held > 6: units fixed from them, all sent
+    assert p.unit("p/x") == "nm" and len(r.rec.sent) == 1
+    p.rows(t + 8, np.full((4, 1), 1.0))
+    p.finish()
+    assert p.unit("p/x") == "nm" and len(r.rec.sent) == 2
+
+
+def test_a_failing_extra_at_the_end_keeps_the_others_and_is_named(tmp_path):
+    from cosim.errors import CosimError
+    from cosim.observers.rerun import RerunRecorder
+
+    class Failing:
+        def setup(self, recorder, run):
+            pass
+
+        def rows(self, times_ns, block):
+            pass
+
+        def views(self):
+            return []
+
+        def finish(self):
+            raise ValueError("boom at the end")
+
+    s = System.from_toml(EX / "paper" / "paper.toml")
+    s.stop_time = 0.02
+    out = tmp_path / "p.rrd"
+    rec = RerunRecorder(path=out, extras=[Failing(), *registry.extras_for(s)])
+    with pytest.raises((CosimError, ValueError), match="boom at the end"):
+        with s.build("inprocess", observers=[rec]) as ex:
+            ex.run()
+    sc = read_scalars(out)
+    assert len(sc["panels/attitude/roll"][0]) == len(sc["attitude/euler"][0])  # the held copies were sent
+
+
+@pytest.mark.parametrize("drop", [("wheels",), ("controller", "wheels"), ("structure",), ("thermal", "structure")])
+def test_orbit_layout_without_some_members_still_records(tmp_path, drop):
+    s = System.from_toml(EX / "orbit" / "eclipse.toml")
+    for name in drop:
+        del s.components[name]
+    s.connections = [c for c in s.connections if c.source.split(".")[0] not in drop
+                     and c.target.split(".")[0] not in drop]
+    s.order = [n for n in (s.order or []) if n not in drop] or None
+    s.stop_time = 2.0
+    from cosim.observers.rerun import RerunRecorder
+
+    out = tmp_path / "o.rrd"
+    with s.build("inprocess", observers=[RerunRecorder(path=out, extras=registry.extras_for(s))]) as ex:
+        ex.run()
+    assert "panels/rate" in read_scalars(out)

@@ -249,6 +249,7 @@ class RerunRecorder(Observer):
             self.rec.log(entity, rr.AnyValues(unit=unit or "1", description=self.description_of(run, comp, port)),
                          static=True)
         self._describe(run)
+        self._run = run
         for extra in self.extras:
             extra.setup(self, run)
         self._send_blueprint(run)
@@ -405,7 +406,11 @@ class RerunRecorder(Observer):
                 entity, idx, _ = self._entities[k]
                 self.rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=block[:, idx]))
             else:
-                self.extras[k - len(self._entities)].rows(times, block)
+                extra = self.extras[k - len(self._entities)]
+                extra.rows(times, block)
+                if getattr(extra, "views_changed", False):  # a live view's title changed (its unit)
+                    extra.views_changed = False
+                    self._send_blueprint(self._run)
             self._sent = k + 1
         last = self._tlast
         self._times, self._rows, self._sent = [], [], 0
@@ -416,10 +421,17 @@ class RerunRecorder(Observer):
     def finish(self, run: RunDescription | None, error: BaseException | None) -> None:
         if self.rec is None:
             return
+        failed: BaseException | None = None
         try:
             self._send()
-            redraw = [fn() for e in self.extras if (fn := getattr(e, "finish", None)) is not None]
-            if any(redraw) and run is not None:
+            redraw = False
+            for e in self.extras:  # each extra finishes, whatever another one did
+                fn = getattr(e, "finish", None)
+                try:
+                    redraw = bool(fn()) or redraw if fn is not None else redraw
+                except Exception as exc:  # noqa: BLE001 - named below, after the rest is written
+                    failed = failed or exc
+            if redraw and run is not None:
                 self._send_blueprint(run)  # the extras' titles now say what the whole run drew
             self.rec.flush(timeout_sec=self.flush_timeout)
             self.rec.disconnect()
@@ -430,6 +442,8 @@ class RerunRecorder(Observer):
         finally:
             if self.rec is not None:  # an interrupt inside: close without waiting
                 self._drop()
+        if failed is not None:  # the recording is whole; the extra that failed is reported now
+            raise failed
 
 
 def _reason(exc: BaseException) -> str:

@@ -192,8 +192,6 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
 
     from cosim.registry import registry
 
-    adapter.CLOSURE_STORE = cache_dir() / "closures.json"  # the module closures found serve the next runs
-
     if cls is None:
         entry = registry.model(model)
         model, cls = entry.name, entry.load()
@@ -213,6 +211,7 @@ def fmu_for(model: str, structural: Mapping[str, Any] | None = None, fmu_dir: Pa
                 f"--fmu-dir {fmu_dir}: {candidate.name} is built with the default structural parameters "
                 f"{defaults}, the system asks for {changed}; drop --fmu-dir to build a matching FMU")
         return candidate
+    adapter.CLOSURE_STORE = cache_dir() / "closures.json"  # the module closures found serve the next runs
     canonical = structural_key(cls, structural)
     key = json.dumps(canonical, sort_keys=True)
     tag = hashlib.sha256(key.encode()).hexdigest()[:8]
