@@ -154,7 +154,9 @@ class TrussView:
             static=True)
         self._last_frame = -1
         self.largest, self.frames, self.redrawn = 0.0, [], False
-        self._frame(0, np.zeros(3 * n), np.array([1.0, 0.0, 0.0, 0.0]))
+        # the undeformed truss until the first row comes; that row (at t = 0 too) replaces it
+        self._frame(0, np.zeros(3 * n), np.array([1.0, 0.0, 0.0, 0.0]), keep=False)
+        self._last_frame = -1
 
     def _strips(self, pos: np.ndarray) -> np.ndarray:
         return pos[self.truss.beams]
