@@ -105,6 +105,61 @@ class ComponentSlave:
         except Exception as exc:
             self._fail(str(exc) or f"setting {label} failed")
 
+    def _variable_kind(self, port):
+        """Causality, variability and initial of a port's variables, in the template's FMI enums
+        (class attributes ``_ENUMS`` = (causality, variability, initial), ``_TYPE_VARIABILITY``)."""
+        causality, variability, initial = self._ENUMS
+        if port.causality == "parameter":
+            return dict(causality=causality.parameter, variability=variability.fixed, initial=initial.exact)
+        if port.causality == "input":
+            return dict(causality=causality.input, variability=self._TYPE_VARIABILITY[port.type])
+        # a held output (a sampled-data command, a mean over the step) is piecewise constant
+        held = port.name in self._c.held_outputs
+        return dict(causality=causality.output,
+                    variability=variability.discrete if held else self._TYPE_VARIABILITY[port.type],
+                    initial=initial.calculated)
+
+    def _scalar_variable(self, name, port, idx):
+        """The keywords of scalar variable ``name``: element ``idx`` of ``port`` (None: a scalar port).
+
+        Its getter and setter (closures reading ``self._c.values`` at call time: set_state
+        replaces the mapping), start value, description and :meth:`_variable_kind`. An
+        element's getter converts to the port's Python type when the template's
+        ``_TYPED_ELEMENTS`` says so.
+        """
+        pname = port.name
+        pytype = PYTYPE[port.type]
+        if idx is None:
+            def getter():
+                return self._c.values[pname]
+        elif self._TYPED_ELEMENTS:
+            def getter():
+                return pytype(self._c.values[pname][idx])
+        else:
+            def getter():
+                return self._c.values[pname][idx]
+        if port.causality == "output":  # computed on demand in Initialization Mode
+            getter = self._output_getter(getter)
+        setter = None
+        if port.causality == "parameter":
+            def setter(v):
+                self._set_parameter(name, pname, v, idx)  # validated, never raising into the binary
+        elif port.causality == "input":
+            def setter(v):
+                self._dirty = True
+                if idx is None:
+                    self._c.put(pname, pytype(v))
+                else:
+                    self._c.values[pname][idx] = v
+        desc = port.description or None
+        if idx is not None and desc:
+            desc = f"{desc} (element {idx + 1} of {port.size})"
+        start = None
+        if port.causality != "output":
+            sv = port.start_value()
+            start = pytype(sv if idx is None else sv[idx])
+        return dict(start=start, description=desc, getter=getter, setter=setter, **self._variable_kind(port))
+
     def _output_getter(self, read):
         """The getter of an output variable: ``read()``, the component initialised first in Initialization Mode.
 

@@ -51,6 +51,9 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
     _STATE_KEY = "@STATEKEY@"
     _PRIVATE = json.loads('@PRIVATE@')
     _BASE_UNITS = json.loads('@UNITS@')
+    _ENUMS = (Fmi2Causality, Fmi2Variability, Fmi2Initial)
+    _TYPE_VARIABILITY = _VARIABILITY
+    _TYPED_ELEMENTS = False  # an element's getter returns the port array's value (the get path converts)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -66,51 +69,10 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
 
     # -- variables -------------------------------------------------------------
     def _register(self, name, port, idx):
-        pname = port.name
-        pytype = _PYTYPE[port.type]
-        # closures read self._c.values at call time: set_state replaces the mapping, put an entry
-        if idx is None:
-            def getter():
-                return self._c.values[pname]
-        else:
-            def getter():
-                return self._c.values[pname][idx]
-        if port.causality == "output":  # computed on demand in Initialization Mode
-            getter = self._output_getter(getter)
-
-        if port.causality == "parameter":
-            def setter(v):
-                self._set_parameter(name, pname, v, idx)  # validated, never raising into pythonfmu
-            kw = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                      initial=Fmi2Initial.exact)
-        elif port.causality == "input":
-            def setter(v):
-                self._dirty = True
-                if idx is None:
-                    self._c.put(pname, pytype(v))
-                else:
-                    self._c.values[pname][idx] = v
-            kw = dict(causality=Fmi2Causality.input, variability=_VARIABILITY[port.type])
-        else:
-            setter = None
-            # a held output (a sampled-data command, a mean over the step) is piecewise constant
-            held = pname in self._c.held_outputs
-            kw = dict(causality=Fmi2Causality.output,
-                      variability=Fmi2Variability.discrete if held else _VARIABILITY[port.type],
-                      initial=Fmi2Initial.calculated)
-        desc = port.description or None
-        if idx is not None and desc:
-            desc = f"{desc} (element {idx + 1} of {port.size})"
-        start = None
-        if port.causality != "output":
-            sv = port.start_value()
-            start = sv if idx is None else sv[idx]
-            start = pytype(start)
-        var = _VARTYPE[port.type](name, start=start, description=desc, getter=getter,
-                                  setter=setter, **kw)
+        var = _VARTYPE[port.type](name, **self._scalar_variable(name, port, idx))
         self.register_variable(var, nested=False)
         assert var.value_reference == len(self._table)
-        self._table.append((name, pname, idx, port.type, port.causality))
+        self._table.append((name, port.name, idx, port.type, port.causality))
         if port.type == "Real" and port.unit:
             self._units[name] = port.unit
 

@@ -59,6 +59,9 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi3Slave):
     _STATE_KEY = "@STATEKEY@"
     _PRIVATE = json.loads('@PRIVATE@')
     _BASE_UNITS = json.loads('@UNITS@')
+    _ENUMS = (Fmi3Causality, Fmi3Variability, Fmi3Initial)
+    _TYPE_VARIABILITY = _VARIABILITY
+    _TYPED_ELEMENTS = True  # pythonfmu3 reads an element's getter value as it is
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -80,51 +83,11 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi3Slave):
 
     # -- variables: one per element (the default) -------------------------------------
     def _register_scalar(self, name, port, idx):
-        pname = port.name
-        pytype = _PYTYPE[port.type]
-        # closures read self._c.values at call time: set_state replaces the mapping, put an entry
-        if idx is None:
-            def getter():
-                return self._c.values[pname]
-        else:
-            def getter():
-                return pytype(self._c.values[pname][idx])
-        if port.causality == "output":  # computed on demand in Initialization Mode
-            getter = self._output_getter(getter)
-
-        if port.causality == "parameter":
-            def setter(v):
-                self._set_parameter(name, pname, v, idx)  # validated, never raising into pythonfmu3
-            kw = dict(causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed,
-                      initial=Fmi3Initial.exact)
-        elif port.causality == "input":
-            def setter(v):
-                self._dirty = True
-                if idx is None:
-                    self._c.put(pname, pytype(v))
-                else:
-                    self._c.values[pname][idx] = v
-            kw = dict(causality=Fmi3Causality.input, variability=_VARIABILITY[port.type])
-        else:
-            setter = None
-            # a held output (a sampled-data command, a mean over the step) is piecewise constant
-            held = pname in self._c.held_outputs
-            kw = dict(causality=Fmi3Causality.output,
-                      variability=Fmi3Variability.discrete if held else _VARIABILITY[port.type],
-                      initial=Fmi3Initial.calculated)
-        desc = port.description or None
-        if idx is not None and desc:
-            desc = f"{desc} (element {idx + 1} of {port.size})"
         extra = {}
         if port.type == "Real" and port.unit:
             extra["unit"] = port.unit
             self._units[name] = port.unit
-        start = None
-        if port.causality != "output":
-            sv = port.start_value()
-            start = pytype(sv if idx is None else sv[idx])
-        var = _VARTYPE[port.type](name, start=start, description=desc, getter=getter, setter=setter,
-                                  **kw, **extra)
+        var = _VARTYPE[port.type](name, **self._scalar_variable(name, port, idx), **extra)
         self.register_variable(var, nested=False)
 
     # -- variables: one per port, vector ports as FMI 3 arrays (on request) ---------------
@@ -143,11 +106,10 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi3Slave):
         if port.causality == "output":  # computed on demand in Initialization Mode
             getter = self._output_getter(getter)
 
+        setter = None
         if port.causality == "parameter":
             def setter(v):  # validated, never raising into pythonfmu3
                 self._set_parameter(pname, pname, v, convert=_as_array if vector else None)
-            kw = dict(causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed,
-                      initial=Fmi3Initial.exact)
         elif port.causality == "input":
             def setter(v):
                 self._dirty = True
@@ -155,14 +117,7 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi3Slave):
                     self._c.values[pname][:] = np.atleast_1d(np.asarray(v, dtype=float))
                 else:
                     self._c.put(pname, pytype(v))
-            kw = dict(causality=Fmi3Causality.input, variability=_VARIABILITY[port.type])
-        else:
-            setter = None
-            # a held output (a sampled-data command, a mean over the step) is piecewise constant
-            held = pname in self._c.held_outputs
-            kw = dict(causality=Fmi3Causality.output,
-                      variability=Fmi3Variability.discrete if held else _VARIABILITY[port.type],
-                      initial=Fmi3Initial.calculated)
+        kw = self._variable_kind(port)
         extra = {}
         if vector:
             extra["dimensions"] = [Dimension(start=str(port.size))]

@@ -255,6 +255,17 @@ class _Scenario(Panels):
                 "in SI units, are in the entity tree."]
         self.rec.log("legend", rr.TextDocument("\n".join(text), media_type="text/markdown"), static=True)
 
+    def _assemble(self, recorder: Any, first: list, mid: list, low: list) -> Any:
+        """3D views and legend on the left; on the right a first row (when it has views), the
+        middle and lower rows and the node displacements."""
+        import rerun.blueprint as rrb
+
+        rows = ([rrb.Horizontal(*first)] if first else []) + [rrb.Horizontal(*mid), rrb.Horizontal(*low)]
+        if self.i_nodes:
+            rows.append(rrb.Horizontal(*self.views_of(*[(f"panels/node{n}", f"node {n} displacement ({{u}})")
+                                                        for n in self.i_nodes])))
+        return rrb.Horizontal(self._left(recorder), rrb.Vertical(*rows), column_shares=[1, 2])
+
     def _left(self, recorder: Any) -> Any:
         import rerun.blueprint as rrb
 
@@ -310,34 +321,16 @@ class OrbitPanels(_Scenario):
 
     def layout(self, recorder: Any, run: Any) -> Any:
         """3D views and legend on the left, the plots on the right."""
-        import rerun.blueprint as rrb
 
-        rows: list = []
-        if self.has("panels/att_err"):
-            rows.append(rrb.Horizontal(*self.per_axis("panels/att_err", "attitude error ({u}):",
-                                                      ("roll", "pitch", "yaw"))))
-        mid = []
-        if self.has("panels/rate"):
-            mid.append(self.view_of("panels/rate", "body rate ({u})"))
-        if self.has("panels/torque"):
-            mid.append(self.view_of("panels/torque", "control torque ({u}), grey: limit"))
-        if self.has("panels/wheel_h"):
-            mid.append(self.view_of("panels/wheel_h", "wheel momentum ({u}), grey: capacity"))
-        if self.has("panels/T_gg"):
-            mid.append(self.view_of("panels/T_gg", "gravity-gradient torque ({u})"))
-        rows.append(rrb.Horizontal(*mid))
-        low = []
-        if self.has("panels/lit"):
-            low.append(self.view_of("panels/lit", "lit fraction of the sun ({u})"))
-        if self.has("panels/T_beams"):
-            low.append(self.view_of("panels/T_beams", "beam temperatures ({u}): max, mean, min"))
-        if self.has("panels/eta"):
-            low.append(self.view_of("panels/eta", "modal coordinates ({u})"))
-        rows.append(rrb.Horizontal(*low))
-        if self.i_nodes:
-            rows.append(rrb.Horizontal(*[self.view_of(f"panels/node{n}", f"node {n} displacement ({{u}})")
-                                         for n in self.i_nodes]))
-        return rrb.Horizontal(self._left(recorder), rrb.Vertical(*rows), column_shares=[1, 2])
+        first = self.per_axis("panels/att_err", "attitude error ({u}):", ("roll", "pitch", "yaw"))
+        mid = self.views_of(("panels/rate", "body rate ({u})"),
+                            ("panels/torque", "control torque ({u}), grey: limit"),
+                            ("panels/wheel_h", "wheel momentum ({u}), grey: capacity"),
+                            ("panels/T_gg", "gravity-gradient torque ({u})"))
+        low = self.views_of(("panels/lit", "lit fraction of the sun ({u})"),
+                            ("panels/T_beams", "beam temperatures ({u}): max, mean, min"),
+                            ("panels/eta", "modal coordinates ({u})"))
+        return self._assemble(recorder, first, mid, low)
 
 
 class SlewPanels(_Scenario):
@@ -387,30 +380,13 @@ class SlewPanels(_Scenario):
 
     def layout(self, recorder: Any, run: Any) -> Any:
         """3D views and legend on the left, the plots on the right."""
-        import rerun.blueprint as rrb
 
-        rows: list = []
-        track = [self.view_of(f"panels/track_{ax}", f"{ax} ({{u}}), grey: command")
-                 for ax in ("roll", "pitch", "yaw") if self.has(f"panels/track_{ax}")]
-        if track:
-            rows.append(rrb.Horizontal(*track))
-        mid = []
-        if self.has("panels/track_err"):
-            mid.append(self.view_of("panels/track_err", "tracking error ({u})"))
-        if self.has("panels/rate"):
-            mid.append(self.view_of("panels/rate", "body rate ({u}), grey: command"))
-        if self.has("panels/progress"):
-            mid.append(self.view_of("panels/progress", "slew progress ({u})"))
-        rows.append(rrb.Horizontal(*mid))
-        low = []
-        if self.has("panels/eta"):
-            low.append(self.view_of("panels/eta", "modal coordinates ({u})"))
-        if self.has("panels/wheel_T"):
-            low.append(self.view_of("panels/wheel_T", "wheel torque ({u}), grey: limit"))
-        if self.has("panels/wheel_h"):
-            low.append(self.view_of("panels/wheel_h", "wheel momentum ({u}), grey: capacity"))
-        rows.append(rrb.Horizontal(*low))
-        if self.i_nodes:
-            rows.append(rrb.Horizontal(*[self.view_of(f"panels/node{n}", f"node {n} displacement ({{u}})")
-                                         for n in self.i_nodes]))
-        return rrb.Horizontal(self._left(recorder), rrb.Vertical(*rows), column_shares=[1, 2])
+        first = self.views_of(*[(f"panels/track_{ax}", f"{ax} ({{u}}), grey: command")
+                                for ax in ("roll", "pitch", "yaw")])
+        mid = self.views_of(("panels/track_err", "tracking error ({u})"),
+                            ("panels/rate", "body rate ({u}), grey: command"),
+                            ("panels/progress", "slew progress ({u})"))
+        low = self.views_of(("panels/eta", "modal coordinates ({u})"),
+                            ("panels/wheel_T", "wheel torque ({u}), grey: limit"),
+                            ("panels/wheel_h", "wheel momentum ({u}), grey: capacity"))
+        return self._assemble(recorder, first, mid, low)

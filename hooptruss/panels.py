@@ -204,6 +204,10 @@ class Panels:
         """:meth:`view` of a group's entity, ``title`` with ``{u}`` for its display unit."""
         return self.view(f"/{group}", title.format(u=self.unit(group)))
 
+    def views_of(self, *pairs: tuple[str, str]) -> list:
+        """:meth:`view_of` of each ``(group, title)`` whose group was declared."""
+        return [self.view_of(g, t) for g, t in pairs if self.has(g)]
+
     def per_axis(self, entity: str, title: str, axes: Sequence[str] = ("x", "y", "z")) -> list:
         """One view per axis of :meth:`add_axes`'s entities, ``title`` with ``{u}`` for the unit."""
         t = title.format(u=self.unit(entity))
