@@ -83,6 +83,10 @@ def describe_fmu(path: str | Path) -> str:
         md = read_model_description(str(path), validate=False)
     except Exception as exc:
         raise CosimError(f"inspect: cannot read modelDescription.xml of {path}: {exc}") from None
+    if md.fmiVersion == "1.0":
+        from cosim.slaves.fmi1 import add_capabilities
+
+        add_capabilities(md, path)
     fmi3 = str(md.fmiVersion).startswith("3.")
     kinds = [k for k, v in (("co-simulation", md.coSimulation), ("model exchange", md.modelExchange),
                             ("scheduled execution", getattr(md, "scheduledExecution", None))) if v is not None]

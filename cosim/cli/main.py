@@ -154,6 +154,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from cosim.system.ssp import read_ssp, ssd_text
 
         system, system_text = read_ssp(args.system), ssd_text(args.system)
+    elif Path(args.system).suffix.lower() == ".fmu":  # one FMU alone, its DefaultExperiment's times
+        system = System.single_fmu(args.system)
+        system_text = f"# one FMU: {args.system}\n"
     else:
         system = System.from_toml(args.system)
         system_text = system.source_text or ""

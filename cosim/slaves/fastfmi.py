@@ -13,12 +13,12 @@ No allocation per call; the status is checked on every call by the caller.
 from __future__ import annotations
 
 import ctypes
-from ctypes import CFUNCTYPE, c_double, c_int, c_size_t, c_uint, c_void_p
+from ctypes import CFUNCTYPE, c_double, c_int, c_size_t, c_ubyte, c_uint, c_void_p
 from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["RawFMI2", "Channel", "STATUS"]
+__all__ = ["RawFMI2", "RawFMI1", "Channel", "STATUS"]
 
 #: FMI 2.0 status names by code
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -27,6 +27,8 @@ STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _GETSET = CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
 # fmi2Status fmi2DoStep(fmi2Component, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 _DOSTEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
+# fmiStatus <id>_fmiDoStep(fmiComponent, fmiReal t, fmiReal h, fmiBoolean newStep): FMI 1.0's Boolean is a char
+_DOSTEP1 = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_ubyte)
 
 #: ctypes element type of each FMI 2.0 numeric type (fmi2Boolean is an int)
 _CTYPE = {"Real": c_double, "Integer": c_int, "Enumeration": c_int, "Boolean": c_int}
@@ -58,6 +60,37 @@ class RawFMI2:
         self.doStep = bind(_DOSTEP, "fmi2DoStep")
 
 
+class RawFMI1:
+    """The raw numeric get/set and doStep functions of one FMI 1.0 co-simulation instance.
+
+    FMI 1.0 prefixes every function with the model identifier
+    (``<id>_fmiGetReal``); the signatures are FMI 2.0's, with ``fmiBoolean`` a
+    ``char`` (its buffers are made with ``Channel(..., boolean=ctypes.c_ubyte)``).
+    The attributes are :class:`RawFMI2`'s.
+
+    Parameters
+    ----------
+    dll : ctypes.CDLL
+        The FMU's loaded shared library (fmpy's ``FMU1Slave.dll``).
+    component : int
+        The ``fmiComponent`` returned by ``fmiInstantiateSlave``.
+    identifier : str
+        The model identifier (the functions' prefix).
+    """
+
+    __slots__ = ("component", "get", "set", "doStep")
+
+    def __init__(self, dll: Any, component: int, identifier: str) -> None:
+        self.component = int(component)
+
+        def bind(proto: Any, name: str) -> Any:
+            return proto(ctypes.cast(getattr(dll, f"{identifier}_{name}"), c_void_p).value)
+
+        self.get = {t: bind(_GETSET, f"fmiGet{t}") for t in ("Real", "Integer", "Boolean")}
+        self.set = {t: bind(_GETSET, f"fmiSet{t}") for t in ("Real", "Integer", "Boolean")}
+        self.doStep = bind(_DOSTEP1, "fmiDoStep")
+
+
 class Channel:
     """Value references of one FMI type and a value buffer for them, with a numpy view.
 
@@ -70,15 +103,17 @@ class Channel:
         ``Real``, ``Integer``, ``Enumeration`` or ``Boolean``.
     vrs : sequence of int
         The value references, in the order of the buffer.
+    boolean : ctypes type
+        The C type of a Boolean (FMI 2.0's ``int``; FMI 1.0's is a ``char``).
     """
 
-    def __init__(self, fmi_type: str, vrs: Sequence[int]) -> None:
+    def __init__(self, fmi_type: str, vrs: Sequence[int], boolean: Any = c_int) -> None:
         n = len(vrs)
         self.fmi_type = fmi_type
         self.function = _FN[fmi_type]
         self.n = n
         self._vr = (c_uint * max(n, 1))(*vrs)
-        self._buf = (_CTYPE[fmi_type] * max(n, 1))()
+        self._buf = ((boolean if fmi_type == "Boolean" else _CTYPE[fmi_type]) * max(n, 1))()
         self.values = np.ctypeslib.as_array(self._buf)[:n]
         self.vr_address = ctypes.addressof(self._vr)
         self.buffer_address = ctypes.addressof(self._buf)

@@ -14,6 +14,7 @@ allocation per call; every call is checked by the error rule of
 
 from __future__ import annotations
 
+from ctypes import c_int
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -60,6 +61,10 @@ class FMUSlave(FMUBase):
                     ("fmi2DeSerializeFMUstate", "deSerializeFMUstate"), ("fmi2SetFMUstate", "setFMUstate"),
                     ("fmi2FreeFMUstate", "freeFMUstate"))
     _FREE_INSTANCE = "fmi2FreeInstance"
+    #: the prefix of the FMI function names in messages (``fmi2GetReal``, ...)
+    _FN = "fmi2"
+    #: the C type of the version's Boolean (FMI 2.0: an int)
+    _BOOLEAN: Any = c_int
 
     # -- the model description ---------------------------------------------------------------
     def _check_version(self, md: Any) -> None:
@@ -112,7 +117,7 @@ class FMUSlave(FMUBase):
 
         def write(a: np.ndarray) -> None:
             fmu = self._live()
-            self._value_call("fmi2SetRealInputDerivatives", names, fmu.setRealInputDerivatives, vrs, orders,
+            self._value_call(self._FN + "SetRealInputDerivatives", names, fmu.setRealInputDerivatives, vrs, orders,
                              [float(x) for x in a])
         return write
 
@@ -198,7 +203,7 @@ class FMUSlave(FMUBase):
         # answers a failed step with fmi2Discard and fmi2Terminated too, but logs the error)
         if status == 2 and not self._errors:
             self._terminated_at(t, h)
-        raise self._step_error(t, "fmi2DoStep", status)
+        raise self._step_error(t, self._FN + "DoStep", status)
 
     def _terminated_at(self, t: float, h: float) -> None:
         """Raise :class:`TerminationRequested` if the FMU says fmi2Terminated (else return)."""
@@ -243,7 +248,7 @@ class FMUSlave(FMUBase):
         for typ, pos in groups.items():
             if typ not in _NUMERIC:
                 raise PortError(f"slave {self.name!r}: {typ} variables cannot be {what} numerically")
-            out.append((np.array(pos), Channel(typ, [self.variables[scalars[p]].vr for p in pos])))
+            out.append((np.array(pos), Channel(typ, [self.variables[scalars[p]].vr for p in pos], self._BOOLEAN)))
         return out
 
     def reader(self, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
@@ -265,7 +270,7 @@ class FMUSlave(FMUBase):
         names = list(scalars)
         if len(parts) == 1:
             ch = parts[0][1]
-            vra, bufa, n, values, fn = ch.vr_address, ch.buffer_address, ch.n, ch.values, "fmi2Get" + ch.function
+            vra, bufa, n, values, fn = ch.vr_address, ch.buffer_address, ch.n, ch.values, self._FN + "Get" + ch.function
             # the positions of a single group are 0..n-1: the buffer is the result
             convert = ch.fmi_type != "Real"
             copy = fresh or convert
@@ -290,7 +295,7 @@ class FMUSlave(FMUBase):
             for pos, f, vra, n, bufa, values, _ in calls:
                 status = raw.get[f](raw.component, vra, n, bufa)
                 if status > 1 or self._errors:
-                    raise self._value_error("fmi2Get" + f, status, [names[p] for p in pos])
+                    raise self._value_error(self._FN + "Get" + f, status, [names[p] for p in pos])
                 out[pos] = values
             return out.copy() if fresh else out
         return read
@@ -305,9 +310,9 @@ class FMUSlave(FMUBase):
         vrs, typ = self._refs(scalars)
         if typ not in _NUMERIC:
             raise PortError(f"slave {self.name!r}: cannot connect {typ} inputs")
-        ch = Channel(typ, vrs)
+        ch = Channel(typ, vrs, self._BOOLEAN)
         vra, bufa, n, values, f = ch.vr_address, ch.buffer_address, ch.n, ch.values, ch.function
-        fn = "fmi2Set" + f
+        fn = self._FN + "Set" + f
         names = list(scalars)
 
         def check(raw: RawFMI2 | None) -> None:
@@ -353,7 +358,7 @@ class FMUSlave(FMUBase):
         def read() -> list[str]:
             fmu = self._live()
             return [x.decode("utf-8", "replace") if isinstance(x, bytes) else ("" if x is None else str(x))
-                    for x in self._value_call("fmi2GetString", names, fmu.getString, vrs)]
+                    for x in self._value_call(self._FN + "GetString", names, fmu.getString, vrs)]
         return read
 
     def text_writer(self, scalars: Sequence[str]) -> Callable[[Sequence[str]], None]:
@@ -365,5 +370,5 @@ class FMUSlave(FMUBase):
 
         def write(a: Sequence[str]) -> None:
             fmu = self._live()
-            self._value_call("fmi2SetString", names, fmu.setString, vrs, [str(x) for x in a])
+            self._value_call(self._FN + "SetString", names, fmu.setString, vrs, [str(x) for x in a])
         return write

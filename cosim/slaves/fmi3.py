@@ -84,7 +84,8 @@ def fmi_version(path: str | Path) -> str:
 
 
 def open_fmu(name: str, path: str | Path) -> Slave:
-    """The slave of an FMU file: :class:`FMU3Slave` for FMI 3.x, else :class:`cosim.slaves.fmi2.FMUSlave`.
+    """The slave of an FMU file: :class:`FMU3Slave` for FMI 3.x, :class:`cosim.slaves.fmi1.FMU1Slave`
+    for FMI 1.0, else :class:`cosim.slaves.fmi2.FMUSlave`.
 
     Parameters
     ----------
@@ -98,8 +99,13 @@ def open_fmu(name: str, path: str | Path) -> Slave:
     Slave
         Not yet set up (nothing loaded).
     """
-    if Path(path).is_file() and fmi_version(path).startswith("3."):
+    version = fmi_version(path) if Path(path).is_file() else ""
+    if version.startswith("3."):
         return FMU3Slave(name, path)
+    if version == "1.0":
+        from cosim.slaves.fmi1 import FMU1Slave
+
+        return FMU1Slave(name, path)
     return FMUSlave(name, path)
 
 

@@ -22,6 +22,8 @@ as a :class:`~cosim.errors.ConfigurationError` before the first step.
 
 from __future__ import annotations
 
+import re
+
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -235,6 +237,14 @@ class System:
             self.times_note = f"{self.times_note}; {note}" if self.times_note else note
 
     # ------------------------------------------------------------------ building
+    @classmethod
+    def single_fmu(cls, path: str | Path) -> "System":
+        """A system of one FMU, named after its file, with the times of its DefaultExperiment
+        (those it leaves out: :attr:`DEFAULT_TIMES`); what ``cosim run model.fmu`` runs."""
+        stem = re.sub(r"\W", "_", Path(path).stem) or "fmu"
+        name = stem if stem[0].isalpha() else f"fmu_{stem}"
+        return cls(name=name).add(name, fmu=path)
+
     def add(self, name: str, model: str | None = None, fmu: str | Path | None = None,
             parameters: dict[str, Any] | None = None, step_multiple: int = 1,
             component: Any = None, isolate: bool | None = None) -> "System":
