@@ -558,6 +558,13 @@ class Attitude(Component):
     """
 
     model_name = "Attitude"
+    #: the hub attitude is turned by the structure's theta_res; w_dot is eq. (24) with the held
+    #: torques, H the momentum with the modal and wheel terms
+    initial_dependencies = {
+        **{o: ("theta_res",) for o in ("euler", "gimbal_lock", "q", "sun_dir")},
+        "w_dot": ("Tc", "D", "eta_dot", "T_ext", "h_w"),
+        "H": ("eta_dot", "h_w"),
+    }
     model_description = ("Rigid-flexible coupled attitude dynamics of a spacecraft with a hoop-truss "
                          "antenna (effective-inertia form of eq. 24, Liu et al. 2022), quaternion state")
     default_experiment = (0.0, 10.0, 1e-3)

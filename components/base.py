@@ -572,6 +572,12 @@ class Component:
     #: law, a mean over the step, a value a neighbour consumes with its mean rate): FMI
     #: variability ``discrete``, never extrapolated by a master.
     held_outputs: ClassVar[frozenset[str]] = frozenset()
+    #: The inputs each output's value in Initialization Mode depends on: output -> input names,
+    #: what :meth:`on_initialize` reads (whatever the parameters; a vector port stands for all its
+    #: elements); an output left out depends on no input. None: every output on every input. An
+    #: FMU writes it into its ``<InitialUnknowns>`` (fmus/model_structure.py). After
+    #: initialisation no output depends on an input directly: outputs change in steps only.
+    initial_dependencies: ClassVar[Mapping[str, tuple[str, ...]] | None] = None
 
     @classmethod
     def split_structural(cls, params: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:

@@ -319,6 +319,8 @@ class SlidingModeController(Component):
     """
 
     model_name = "SlidingModeController"
+    #: a sampled-data law: the first command comes with the first sample (a step)
+    initial_dependencies: dict[str, tuple[str, ...]] = {}
     #: a sampled-data law: every output holds from one sample to the next (zero-order hold)
     held_outputs = frozenset({"Tc", "w_cmd", "s_w", "s_n"})
     model_description = ("Double-loop integral sliding-mode attitude controller (Liu et al. 2022, "
@@ -544,6 +546,8 @@ class PDController(Component):
     """
 
     model_name = "PDController"
+    #: a sampled-data law: the first command comes with the first sample (a step)
+    initial_dependencies: dict[str, tuple[str, ...]] = {}
     #: a sampled-data law: every output holds from one sample to the next (zero-order hold)
     held_outputs = frozenset({"Tc", "w_cmd"})
     model_description = ("Comparison PD attitude controller (PID with Ki > 0), gains from an LQR design, "

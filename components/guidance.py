@@ -104,6 +104,7 @@ class SlewCommand(Component):
     """
 
     model_name = "SlewCommand"
+    initial_dependencies: dict[str, tuple[str, ...]] = {}  # no inputs
     model_description = "Rest-to-rest attitude slew command, cycloidal profile between two Euler attitudes"
     default_experiment = (0.0, 100.0, 0.1)
 

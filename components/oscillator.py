@@ -42,6 +42,8 @@ class CoupledMass(Component):
     default_experiment = (0.0, 10.0, 1e-3)
     interpolates_inputs = True
     input_derivative_order = 2
+    #: F_coupling = kc (x_other - x) from the start: the only initial output an input enters
+    initial_dependencies = {"F_coupling": ("x_other",)}
 
     def declare_ports(self):
         pos = Range(0.0, None, lo_open=True)

@@ -337,6 +337,8 @@ class Thermal(Component):
     """
 
     model_name = "Thermal"
+    #: geometric lighting: S_normal from the sun direction and the eclipse factor at t0
+    initial_dependencies = {"S_normal": ("sun_dir", "shadow")}
     model_description = (
         "Thin-walled hoop-truss beams under a solar flux shock: mean and first circumferential "
         "harmonic temperature per beam (Liu et al. 2022, eq. 17-18)"

@@ -319,7 +319,7 @@ TEMPLATES = {2: ("slave_template.py", "pythonfmu.builder"), 3: ("slave_template3
 #: Modules of this folder that both templates import, by the template's marker of their private
 #: name: each FMU carries a copy named ``fmu_<module>_<build id>`` (imports: the standard library
 #: and numpy only).
-SHARED = {"@CODEC@": "statecodec.py", "@COMMON@": "slave_common.py"}
+SHARED = {"@CODEC@": "statecodec.py", "@COMMON@": "slave_common.py", "@STRUCTURE@": "model_structure.py"}
 
 
 def code_hash(target: type | str, extra: str = "", fmi: int = 2, arrays: bool = False) -> str:
@@ -433,6 +433,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
             f"{', '.join(cls.structural_defaults) or '(none)'}"
         )
     probe = cls(**structural)  # fail early, with the component's own message
+    _check_dependencies(probe, model)
     if arrays:
         strings = [p.name for p in probe.ports.values() if p.type == "String" and p.size is not None]
         if strings:
@@ -505,6 +506,16 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
         raise ComponentError(f"{model}: the FMU {builder.split('.')[0]} built {problem}; nothing was written")
     _add_bytecode(dest)
     return dest
+
+
+def _check_dependencies(probe: Component, model: str) -> None:
+    """A one-line ComponentError when the component's ``initial_dependencies`` names a wrong port."""
+    from .model_structure import input_dependencies
+
+    try:
+        input_dependencies(probe)
+    except ValueError as exc:
+        raise ComponentError(f"{model}: {exc}") from None
 
 
 def _add_bytecode(fmu: Path) -> None:

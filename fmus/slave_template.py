@@ -29,6 +29,8 @@ _STRUCTURAL = json.loads('@STRUCTURAL@')
 _GENERATOR = "@GENERATOR@"
 #: what every template shares (fmus/slave_common.py), private copy @COMMON@
 _COMMON = importlib.import_module("@COMMON@")
+#: the <ModelStructure> of the component's declarations (fmus/model_structure.py), private copy @STRUCTURE@
+_STRUCTURE = importlib.import_module("@STRUCTURE@")
 
 _VARTYPE = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _PYTYPE = _COMMON.PYTYPE
@@ -293,15 +295,6 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
             if unit:
                 sv.find("Real").set("unit", unit)
         self._add_unit_definitions(root)
-        # <InitialUnknowns>: every output (initial="calculated"), in index order
-        structure = root.find("ModelStructure")
-        outputs = structure.find("Outputs")
-        if outputs is not None:
-            # A component's outputs change only in initialize/step, never when an
-            # input is set: no direct feedthrough (dependencies="" in FMI terms).
-            for u in outputs.findall("Unknown"):
-                u.set("dependencies", "")
-            iu = SubElement(structure, "InitialUnknowns")
-            for u in outputs.findall("Unknown"):
-                SubElement(iu, "Unknown", index=u.get("index"))
+        # <Outputs> with no direct feedthrough, <InitialUnknowns> with their knowns
+        _STRUCTURE.write_fmi2(root, self._c, SubElement)
         return root

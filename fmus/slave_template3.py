@@ -20,6 +20,7 @@ description.
 
 import importlib
 import json
+from xml.etree.ElementTree import SubElement
 
 import numpy as np
 from pythonfmu3 import Fmi3Slave
@@ -36,6 +37,8 @@ _GENERATOR = "@GENERATOR@"
 _ARRAYS = "@ARRAYS@" == "True"
 #: what every template shares (fmus/slave_common.py), private copy @COMMON@
 _COMMON = importlib.import_module("@COMMON@")
+#: the <ModelStructure> of the component's declarations (fmus/model_structure.py), private copy @STRUCTURE@
+_STRUCTURE = importlib.import_module("@STRUCTURE@")
 
 _VARTYPE = {"Real": Float64, "Integer": Int32, "Boolean": Boolean, "String": String}
 _PYTYPE = _COMMON.PYTYPE
@@ -137,8 +140,6 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi3Slave):
         root = super().to_xml(model_options)
         root.set("generationTool", _GENERATOR)
         self._add_unit_definitions(root)
-        # A component's outputs change only in initialize/step, never when an input is set:
-        # no direct feedthrough (dependencies="")
-        for u in root.find("ModelStructure").findall("Output"):
-            u.set("dependencies", "")
+        # <Output> with no direct feedthrough, <InitialUnknown> with their knowns
+        _STRUCTURE.write_fmi3(root, self._c, SubElement)
         return root

@@ -56,7 +56,8 @@ def test_fmu_carries_its_script_the_shared_modules_and_its_closure_only(built):
     build_id = re.fullmatch(r"cosim_CoupledMass_([0-9a-f]{12})\.py", names[0]).group(1)
     shared = [f"fmu_{Path(f).stem}_{build_id}.py" for f in SHARED.values()]
     package = [f"fmu_components_{build_id}/{f}" for f in ("__init__.py", "base.py", "errors.py", "oscillator.py")]
-    assert sorted(shared) == ["fmu_slave_common_" + build_id + ".py", "fmu_statecodec_" + build_id + ".py"]
+    assert sorted(shared) == [f"fmu_model_structure_{build_id}.py", f"fmu_slave_common_{build_id}.py",
+                              f"fmu_statecodec_{build_id}.py"]
     assert names == sorted([names[0], *shared, *package])
     # beside each source its compiled module, checked against the source's hash (PEP 552), not its time
     tag = sys.implementation.cache_tag

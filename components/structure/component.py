@@ -174,6 +174,12 @@ class StructureModal(Component):
     """
 
     model_name = "Structure"
+    #: the thermal loads enter every initial output but the modal state; the hub rate enters D
+    #: through the centrifugal load
+    initial_dependencies = {
+        "D": ("T_mean", "T_y", "T_z", "w"),
+        **{o: ("T_mean", "T_y", "T_z") for o in ("u_nodes", "rot_nodes", "theta_res", "x_hub")},
+    }
     model_description = ("Hoop-truss antenna (3D frame FEM) in mass-normalised modal coordinates with hub "
                          "recoil and static correction: thermal loads eq. 19-21, flexible torque on the "
                          "hub eq. 24; exact ZOH step")
