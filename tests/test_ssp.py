@@ -166,6 +166,75 @@ def test_cli_export_then_run(tmp_path, capsys):
     assert not list(tmp_path.glob(".*.part"))
 
 
+def _strip(archive: Path, out: Path, level: str, rename: bool = False) -> Path:
+    """A copy of ``archive`` without the parameter bindings of the system (``level="system"``) or
+    of the components (``"components"``); ``rename``: each component's set named after it."""
+    ssd = _xml(archive, "SystemStructure.ssd")
+    tag = f"{{{NS['ssd']}}}ParameterBindings"
+    for pb in list(ssd.iter(tag)):
+        on_system = pb.getparent().tag == f"{{{NS['ssd']}}}System"
+        if on_system == (level == "system"):
+            pb.getparent().remove(pb)
+    with zipfile.ZipFile(archive) as zin, zipfile.ZipFile(out, "w") as zout:
+        for n in zin.namelist():
+            data = etree.tostring(ssd) if n == "SystemStructure.ssd" else zin.read(n)
+            if rename and n.endswith(".ssv"):
+                x = etree.fromstring(data)
+                x.set("name", Path(n).stem)
+                data = etree.tostring(x)
+            zout.writestr(n, data)
+    return out
+
+
+def test_one_parameter_set_name_bound_on_the_system_and_on_each_component(tmp_path):
+    """Every set of the archive has the system's name (ECOS applies one named set to every
+    component); the system's set is the components' values with qualified names."""
+    out = tmp_path / "osc.ssp"
+    write_ssp(System.from_toml(OSC), out)
+    with zipfile.ZipFile(out) as z:
+        ssvs = sorted(n for n in z.namelist() if n.endswith(".ssv"))
+    assert ssvs == ["resources/mass1.ssv", "resources/mass2.ssv", "resources/oscillator.ssv"]
+    sets = {n: _xml(out, n) for n in ssvs}
+    assert {x.get("name") for x in sets.values()} == {"oscillator"}
+
+    def params(x):
+        return {p.get("name"): p[0].get("value") for p in x.iter(f"{{{NS['ssv']}}}Parameter")}
+
+    qualified = {f"{Path(n).stem}.{k}": v for n in ssvs[:2] for k, v in params(sets[n]).items()}
+    assert params(sets["resources/oscillator.ssv"]) == qualified
+    assert qualified["mass2.m"] == "2.0" and qualified["mass1.x0"] == "0.1"
+    ssd = _xml(out, "SystemStructure.ssd")
+    system = ssd.find(f"{{{NS['ssd']}}}System")
+    assert [c.tag.split("}")[1] for c in system][:2] == ["ParameterBindings", "Elements"]
+    assert system.find(f"{{{NS['ssd']}}}ParameterBindings")[0].get("source") == "resources/oscillator.ssv"
+
+
+def test_a_component_named_like_the_system_keeps_its_own_set(tmp_path):
+    s = System(name="m", stop_time=0.01, macro_step=1e-3)
+    s.add("m", model="CoupledMass", parameters={"x0": 0.2})
+    out = tmp_path / "m.ssp"
+    write_ssp(s, out)
+    with zipfile.ZipFile(out) as z:
+        assert sorted(n for n in z.namelist() if n.endswith(".ssv")) == ["resources/m.ssv", "resources/m_system.ssv"]
+    assert read_ssp(out).components["m"].parameters == {"x0": 0.2}
+
+
+@pytest.mark.parametrize("level,rename", [("system", False), ("system", True), ("components", False)],
+                         ids=["component-sets-only", "old-archive-sets-named-by-component", "omsimulator-system-set"])
+def test_either_binding_alone_gives_the_same_run_bit_for_bit(tmp_path, level, rename):
+    """Our older archives (a set per component, named after it) and OMSimulator's (one system set,
+    qualified names) read to the same values and the same run as the archive with both."""
+    s = _shortened(OSC, 0.5)
+    out = tmp_path / "both.ssp"
+    write_ssp(s, out)
+    ref = _run(read_ssp(out))
+    alone = read_ssp(_strip(out, tmp_path / "alone.ssp", level, rename))
+    assert {n: c.parameters for n, c in alone.components.items()} == \
+        {n: c.parameters for n, c in s.components.items()}
+    got = _run(alone)
+    np.testing.assert_array_equal(got.values, ref.values)
+
+
 @pytest.fixture(scope="module")
 def paper_ssp(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("paper_ssp") / "paper.ssp"
@@ -181,7 +250,8 @@ def _xml(archive: Path, name: str):
 def test_exported_files_valid_against_ssp_schemas(paper_ssp):
     with zipfile.ZipFile(paper_ssp) as z:
         ssvs = sorted(n for n in z.namelist() if n.endswith(".ssv"))
-    assert ssvs == ["resources/controller.ssv", "resources/thermal.ssv"]  # the members with values
+    # the members with values, and the system's set of them all
+    assert ssvs == ["resources/controller.ssv", "resources/paper.ssv", "resources/thermal.ssv"]
     ssd = _xml(paper_ssp, "SystemStructure.ssd")
     assert validate(ssd, "ssd") == []
     for n in ssvs:
@@ -228,7 +298,10 @@ def test_fmpy_reads_exported_paper_system(paper_ssp):
     assert values["controller.sample_time"] == ("Real", "0.001")
     flat = {f"{c}.{k}" for c, spec in toml.components.items() for k in spec.parameters}
     assert set(values) == flat
-    assert not ssd.system.parameterBindings
+    # the same values once more, bound on the system with qualified names
+    (b,) = ssd.system.parameterBindings
+    assert b.source == "resources/paper.ssv"
+    assert {p.name: (p.type, p.value) for p in b.parameterValues[0].parameters} == values
 
 
 def test_osp_annotations_for_libcosim(paper_ssp, tmp_path):

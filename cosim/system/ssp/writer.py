@@ -1,8 +1,12 @@
 """Export: a system written as an SSP 1.0 archive (``cosim export-ssp``).
 
 Its FMUs (ours built into the cache as for ``--master fmu``) go under ``resources/``, every
-parameter value the master would set into ``resources/<component>.ssv`` bound on its component
-(FMI scalar names), start and stop time into the ``DefaultExperiment``; what SSP 1.0 cannot say
+parameter value the master would set into one parameter set named after the system: as
+``resources/<system>.ssv`` bound on the system (names qualified by component, ``mass1.m``:
+OMSimulator's form), and, with the same name, each component's values as
+``resources/<component>.ssv`` bound on the component (FMI scalar names), which is what ECOS
+and libcosim read (neither reads a system's bindings; ECOS applies one named set, libcosim
+a component's first); start and stop time into the ``DefaultExperiment``; what SSP 1.0 cannot say
 (macro step, algorithm, stepping order, recording, per-component step multiples, explicit
 conversions) into annotations of type :data:`~cosim.system.ssp.schema.ANNOTATION_TYPE`, and the
 base step and step multiples also into the Open Simulation Platform's annotations, where libcosim
@@ -168,42 +172,70 @@ def _no_array_ports(name: str, path: Path, md: Any) -> None:
                        "variables (build the FMU with scalars: cosim build --fmi 3 without --fmi3-arrays)")
 
 
-def _parameter_sets(ex: Any, unit_defs: dict[str, Any], E: Callable, S: Callable) -> tuple[dict[str, Any], int]:
-    """Every value set on the FMUs, as scalars, one ``ssv:ParameterSet`` per component that has
-    any (bare variable names: what libcosim, which reads component bindings only, expects too);
-    and the number of values."""
+def _parameter_sets(ex: Any, unit_defs: dict[str, Any], E: Callable, S: Callable,
+                    set_name: str) -> tuple[dict[str, Any], Any, int]:
+    """Every value set on the FMUs, as scalars, in one parameter set named ``set_name``.
+
+    Returns the ``ssv:ParameterSet`` of each component that has values (bare variable names,
+    bound on the component: what ECOS and libcosim read), the same values as one set of the
+    system (names qualified by component, ``mass1.m``, bound on the system: OMSimulator's
+    form), or None when there are none; and the number of values.
+    """
+    def new_set() -> tuple[Any, Any]:
+        pset = E(q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]})
+        pset.set("version", "1.0")
+        pset.set("name", set_name)
+        return pset, S(pset, q("ssv", "Parameters"))
+
     ssvs: dict[str, Any] = {}  # component -> ParameterSet
+    system_set, system_list = new_set()
+    system_units: set[str] = set()
     n_params = 0
     for name, m in ex.members.items():
         s = m.slave
-        pset = E(q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]})
-        pset.set("version", "1.0")
-        pset.set("name", name)
-        plist = S(pset, q("ssv", "Parameters"))
+        pset, plist = new_set()
         ssv_units: set[str] = set()
         for key, val in m.parameters.items():
             for scalar, x in param_scalars(s, key, val):
                 v = s.variables[scalar]
-                p = S(plist, q("ssv", "Parameter"), name=scalar)
                 x = exportable(name, scalar, v.type, x)
-                if v.type == "Real":
-                    e = S(p, q("ssv", "Real"), value=format_double(x))
-                    if v.unit:
-                        e.set("unit", v.unit)
-                        ssv_units.add(v.unit)
-                elif v.type in ("Integer", "Enumeration"):
-                    if not -2**31 <= int(x) < 2**31:
-                        raise SSPError(f"{name}: parameter {scalar} = {x!r} does not fit an SSP Integer (xs:int)")
-                    S(p, q("ssv", "Integer"), value=str(int(x)))
-                elif v.type == "Boolean":
-                    S(p, q("ssv", "Boolean"), value="true" if x else "false")
-                else:
-                    S(p, q("ssv", "String"), value=str(x))
+                for where, qualified in ((plist, scalar), (system_list, f"{name}.{scalar}")):
+                    _value(S(where, q("ssv", "Parameter"), name=qualified), name, scalar, v, x, ssv_units, S)
                 n_params += 1
         if len(plist):
             unit_elements(S(pset, q("ssv", "Units")), ssv_units, unit_defs, S)
             ssvs[name] = pset
-    return ssvs, n_params
+            system_units |= ssv_units
+    if not len(system_list):
+        return ssvs, None, n_params
+    unit_elements(S(system_set, q("ssv", "Units")), system_units, unit_defs, S)
+    return ssvs, system_set, n_params
+
+
+def _value(p: Any, name: str, scalar: str, v: Any, x: Any, units: set[str], S: Callable) -> None:
+    """The typed value element of parameter ``p`` (``scalar`` of component ``name``, FMU variable ``v``)."""
+    if v.type == "Real":
+        e = S(p, q("ssv", "Real"), value=format_double(x))
+        if v.unit:
+            e.set("unit", v.unit)
+            units.add(v.unit)
+    elif v.type in ("Integer", "Enumeration"):
+        if not -2**31 <= int(x) < 2**31:
+            raise SSPError(f"{name}: parameter {scalar} = {x!r} does not fit an SSP Integer (xs:int)")
+        S(p, q("ssv", "Integer"), value=str(int(x)))
+    elif v.type == "Boolean":
+        S(p, q("ssv", "Boolean"), value="true" if x else "false")
+    else:
+        S(p, q("ssv", "String"), value=str(x))
+
+
+def _system_file(system: Any, members: Any) -> str:
+    """The archive name of the system's parameter set: ``resources/<system>.ssv``, unless a
+    component's set has that name."""
+    stem = system.name
+    while stem in members:
+        stem += "_system"
+    return f"resources/{stem}.ssv"
 
 
 def _components(top: Any, system: Any, ex: Any, sources: dict[str, str], ssvs: dict[str, Any],
@@ -296,14 +328,17 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
     top = S(root, q("ssd", "System"), name=system.name)
 
     sources, paths, unit_defs = _fmu_files(ex)
-    ssvs, n_params = _parameter_sets(ex, unit_defs, E, S)
+    ssvs, system_set, n_params = _parameter_sets(ex, unit_defs, E, S, system.name)
+    files_out = {f"resources/{n}.ssv": t for n, t in ssvs.items()}
+    if system_set is not None:  # bound on the system: before its Elements (SSD schema order)
+        files_out[_system_file(system, ssvs)] = system_set
+        S(S(top, q("ssd", "ParameterBindings")), q("ssd", "ParameterBinding"), source=_system_file(system, ssvs))
     used_units = _components(top, system, ex, sources, ssvs, S)
     n_conn = _connections(top, ex, S)
     _settings(top, system, S)
     unit_elements(S(root, q("ssd", "Units")), used_units, unit_defs, S)
     _default_experiment(root, system, S)
 
-    files_out = {f"resources/{n}.ssv": t for n, t in ssvs.items()}
     for tree, what in [(root, SSD_NAME)] + [(t, a) for a, t in files_out.items()]:
         problems = validate(tree, what)
         if problems:  # a bug of ours: never write an invalid archive
