@@ -18,7 +18,8 @@ each build we:
    (its own module name per FMU), with the unit definitions computed here,
    and private copies of the modules every template imports
    (:data:`SHARED`: the life cycle in ``slave_common.py``, the FMU state layout
-   in ``statecodec.py``) as ``fmu_<module>_<build id>``;
+   in ``statecodec.py``, the ``<ModelStructure>`` in ``model_structure.py``) as
+   ``fmu_<module>_<build id>``;
 4. let pythonfmu pack script, modules, package and its binary into ``<Model>.fmu``.
 
 Components must import the rest of their package with relative imports for
