@@ -47,14 +47,18 @@ def input_dependencies(component):
     if declared is None:
         return {o: list(inputs) for o in outputs}
     owner = type(component).__name__
+    if not hasattr(declared, "items"):
+        raise ValueError(f"{owner}.initial_dependencies: expected a mapping of output names to input names "
+                         f"(or None), got {type(declared).__name__}")
     out = {o: [] for o in outputs}
     for o, deps in declared.items():
         if o not in out:
             raise ValueError(f"{owner}.initial_dependencies: {o!r} is not an output port; outputs are: "
                              f"{', '.join(outputs) or '(none)'}")
-        if isinstance(deps, str):
+        if not isinstance(deps, (list, tuple, set, frozenset)):
+            got = f"the text {deps!r}" if isinstance(deps, str) else type(deps).__name__
             raise ValueError(f"{owner}.initial_dependencies[{o!r}]: expected a sequence of input names, "
-                             f"got the text {deps!r}")
+                             f"got {got}")
         for d in deps:
             if d not in inputs:
                 raise ValueError(f"{owner}.initial_dependencies[{o!r}]: {d!r} is not an input port; inputs "

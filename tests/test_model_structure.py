@@ -176,6 +176,9 @@ def test_an_undeclared_component_depends_on_every_input_and_a_declared_one_on_it
     ({"nope": ()}, r"Gain: Gain.initial_dependencies: 'nope' is not an output port; outputs are: y, z"),
     ({"y": ("a",)}, r"Gain.initial_dependencies\['y'\]: 'a' is not an input port; inputs are: u, w"),
     ({"y": "u"}, r"Gain.initial_dependencies\['y'\]: expected a sequence of input names, got the text 'u'"),
+    ({"y": 5}, r"Gain.initial_dependencies\['y'\]: expected a sequence of input names, got int"),
+    ({"y": (float("nan"),)}, r"Gain.initial_dependencies\['y'\]: nan is not an input port"),
+    (["y"], r"Gain.initial_dependencies: expected a mapping of output names to input names \(or None\), got list"),
 ])
 def test_a_wrong_declaration_is_one_line_at_build(gain, tmp_path, bad, match):
     from fmus.adapter import build_fmu
