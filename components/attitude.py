@@ -543,7 +543,8 @@ class Attitude(Component):
         mass centre), ``boom_length`` (m), ``n_modes`` and ``n_bays``
         (structural), truss/material data ``bay_width, height, r_outer,
         r_inner, E, nu, rho, elements_per_beam`` (passed to ``modal_model``),
-        ``coupling`` ('flexible', 'rigid', 'hub_only'), ``q0`` (4, scalar
+        ``coupling`` ('flexible', 'rigid', 'hub_only'), ``eta_init`` ('given',
+        'static': the structure's start, the initial ``w_dot`` rigid), ``q0`` (4, scalar
         first, body -> inertial), ``w0`` (3, rad/s), ``sun_inertial`` (3),
         ``max_substep`` (s).
     inputs
@@ -596,8 +597,13 @@ class Attitude(Component):
             parameter("recoil", True, "", "recoil modes (hub free to translate); false: the paper's "
                       "hub-pinned clamped modes (must match the structure's)", type="Boolean"),
             parameter("torque_model", "physical", "", "'physical' (gyroscopic term of the total momentum) "
-                      "or 'paper_as_written' (w x (J w), with the structure's external-torque D)",
-                      type="String", check=Choice(("physical", "paper_as_written"))),
+                      "or 'external_torque' (the paper's w x (J w), with the structure's torque_model = "
+                      "'external_torque': D without eq. 24's modal restoring term)",
+                      type="String", check=Choice(("physical", "external_torque"))),
+            parameter("eta_init", "given", "", "the structure's initial modal state (must match the structure's "
+                      "eta_init): 'static' (at rest in its quasi-static deformation) makes the initial w_dot the "
+                      "rigid spacecraft's J^-1 (T - w x h), independent of D", type="String",
+                      check=Choice(("given", "static"))),
             parameter("coupling", "flexible", "",
                       "'flexible' (FEM delta), 'rigid' (delta = 0, same J), 'hub_only' (J = hub_inertia)",
                       type="String", check=Choice(("flexible", "rigid", "hub_only"))),
@@ -684,6 +690,20 @@ class Attitude(Component):
             "sun": s / np.linalg.norm(s),
         }
         self._outputs()
+        if self["eta_init"] == "static":
+            self.put("w_dot", self._rigid_acceleration())
+
+    def _rigid_acceleration(self) -> np.ndarray:
+        # the structure at rest in its quasi-static deformation (StructureModal.eta_init = 'static')
+        # moves with the hub: eq. (22) with eta'' = 0, J w' = Tc + T_ext - w x (J w + h_w), and eq. (24)
+        # agrees with it once the structure sees this w' (its D = -delta^T delta w' at rest). Not from
+        # the input D: that loop's fixed-point iteration (the initialisation sweep) has the gain
+        # (J - delta^T delta)^-1 delta^T delta, 17.9 for the paper's spacecraft, and diverges
+        st = self.state
+        torque = np.asarray(self["Tc"], dtype=float) + self["T_ext"]
+        return angular_acceleration_ext(st["w"], torque, np.zeros(st["delta"].shape[0]),
+                                        np.asarray(self["h_w"], dtype=float), st["J"], st["delta"],
+                                        np.linalg.inv(st["J"]))
 
     def on_step(self, t: float, h: float) -> None:
         if self["exchange"] == "mean":
@@ -721,7 +741,7 @@ class Attitude(Component):
         J, delta, Jinv = self._coefficients()
         d = {k: self.input_derivative(k) for k in self._LINEAR_INPUTS}
         ed = self._gyro_eta_dot()
-        ded = d["eta_dot"] if self["torque_model"] != "paper_as_written" else np.zeros_like(d["eta_dot"])
+        ded = d["eta_dot"] if self["torque_model"] != "external_torque" else np.zeros_like(d["eta_dot"])
         n_sub = substep_count(h, self["max_substep"], self.instance_name, "max_substep is too small")
         if self._environment():
             # components/attitude_ext.py, as _step_environment, with the torques and eta' linear
@@ -772,8 +792,8 @@ class Attitude(Component):
 
     # ---------------------------------------------------------------- outputs
     def _gyro_eta_dot(self) -> np.ndarray:
-        # 'paper_as_written' keeps the paper's gyroscopic term w x (J w): no modal momentum in it
-        if self["torque_model"] == "paper_as_written":
+        # 'external_torque' keeps the paper's gyroscopic term w x (J w): no modal momentum in it
+        if self["torque_model"] == "external_torque":
             return np.zeros_like(self["eta_dot"], dtype=float)
         return self["eta_dot"]
 

@@ -534,7 +534,8 @@ class PDController(Component):
     -----
     parameters
         ``Kp`` (3, N.m/rad), ``Kd`` (3, N.m.s/rad), ``Ki`` (3, N.m/(rad.s)),
-        ``torque_limit`` (N.m), ``sample_time`` (s).
+        ``torque_limit`` (N.m), ``sample_time`` (s), ``integral0`` (3, rad s: the initial
+        integral state; 0 by default).
     inputs
         ``euler`` (3, rad), ``w`` (3, rad/s), ``euler_cmd`` (3, rad); to track a
         moving command, ``rate_cmd`` (3, rad/s) and ``torque_ff`` (3, N.m), both
@@ -560,6 +561,9 @@ class PDController(Component):
                       check=Range(0.0, None)),
             parameter("torque_limit", 0.03, "N.m", "per-axis wheel torque limit", check=pos),
             parameter("sample_time", 1e-3, "s", "controller sample period (zero-order hold)", check=pos),
+            parameter("integral0", [0.0] * 3, "rad.s", "initial integral of the angle error; the initial Tc is "
+                      "then the law at rest, Ki integral0 (a loop starting in equilibrium with a constant "
+                      "disturbance torque)", size=3, check=Range()),
             *_measurement_ports(),
             input_port("rate_cmd", "rad/s", "commanded body rate (rate feedback on w - rate_cmd; 0: a regulator)",
                        size=3),
@@ -574,9 +578,11 @@ class PDController(Component):
                         np.asarray(self["Ki"], float), float(self["torque_limit"]))
 
     def on_initialize(self, t0: float) -> None:
-        self.state = {"integ": np.zeros(3), "next_k": int(np.ceil(t0 / self["sample_time"] - 1e-9)),
+        integ0 = np.asarray(self["integral0"], dtype=float).copy()
+        self.state = {"integ": integ0, "next_k": int(np.ceil(t0 / self["sample_time"] - 1e-9)),
                       "t_last": t0, "started": False}
-        self["Tc"] = np.zeros(3)
+        lim = float(self["torque_limit"])
+        self["Tc"] = np.clip(np.asarray(self["Ki"], float) * integ0, -lim, lim) if integ0.any() else np.zeros(3)
         self["w_cmd"] = np.zeros(3)
 
     def on_step(self, t: float, h: float) -> None:

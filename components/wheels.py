@@ -180,6 +180,12 @@ class Wheels(Component):
         self["h_w"] = A @ h0
         self["T_body"] = np.zeros(3)
         self["h_w_dot"] = np.zeros(3)
+        if np.any(self["T_cmd"]):
+            # the torque the initial command gets (a loop starting in equilibrium holds one): the
+            # motor torques of the step without friction, at zero wheel speed
+            tau, _ = distribute(self["T_cmd"], A, self.state["A_pinv"], self["torque_max"])
+            self["h_w_dot"] = A @ tau
+            self["T_body"] = -(A @ tau)
 
     def on_step(self, t: float, h: float) -> None:
         st = self.state

@@ -27,7 +27,7 @@ FIGURES: dict[str, tuple[str, str]] = {
                                                      "text (ours, no paper figure)"),
     "modal_coordinates.png": ("vibration", "Modal coordinates of the thermal transient (ours, no paper figure)"),
     "fig14_uncontrolled_attitude.png": ("uncontrolled", "Figure 14: attitude without control (deg), the physical "
-                                                        "model and the paper_as_written reading"),
+                                                        "model and the external_torque reading"),
     "fig15_node25_coupled.png": ("uncontrolled", "Figure 15: node 25, coupled (attitude free: Figure 14's runs) "
                                                  "against uncoupled (hub held: Figure 12's run)"),
     "fig16_controlled_attitude.png": ("controlled", "Figure 16: attitude under control (deg), paper's Table 5 "

@@ -6,7 +6,7 @@ master: the long thermal scenario (``examples/paper/thermal_transient.toml``,
 coordinates; Figures 8-12 and the uncoupled curve of Figure 15), the paper's
 controlled 10 s run (``examples/paper/paper.toml``: attitude, body rate, the outer
 loop's rate command ``controller.w_cmd``, control torque; Figures 16-18) and the
-monolithic reference without control over 600 s, physical and ``paper_as_written``
+monolithic reference without control over 600 s, physical and ``external_torque``
 (Figure 14 and the coupled curves of Figure 15). :func:`plot_all` draws them
 (:mod:`hooptruss.figures_paper`); :func:`write_figures` does both and returns the
 files by reproduce section, which ``cosim reproduce --figures DIR`` embeds in the
@@ -69,7 +69,7 @@ def compute_series(thermal_stop: float | None = None, attitude_stop: float = 10.
         Stop time of the controlled and uncontrolled runs (s).
     figure14_stop : float
         Stop time of the monolithic-reference runs of Figures 14 and 15, physical and
-        ``paper_as_written`` (s).
+        ``external_torque`` (s).
 
     Returns
     -------
@@ -78,7 +78,7 @@ def compute_series(thermal_stop: float | None = None, attitude_stop: float = 10.
         ``betas``, ``nodes = {node: {"u_um", "rot_mdeg"}}``, ``eta``), ``controlled``
         (``t``, ``euler_deg``, ``w_deg_s``, ``w_cmd_deg_s``, ``Tc``, ``limit``),
         ``uncontrolled`` (the same without control; ``physical`` and
-        ``paper_as_written``: ``t``, ``euler_deg``, ``node`` = Figure 15's node's
+        ``external_torque``: ``t``, ``euler_deg``, ``node`` = Figure 15's node's
         ``u_um``, ``rot_mdeg``).
     """
     from cosim.system.system import System
@@ -127,10 +127,10 @@ def compute_series(thermal_stop: float | None = None, attitude_stop: float = 10.
             d["limit"] = 0.03
             d["switching"] = "sat"
         out[key] = d
-    # Figures 14-15 over the paper's 600 s: the physical model beside the paper_as_written reading
+    # Figures 14-15 over the paper's 600 s: the physical model beside the external_torque reading
     from .reference import run_reference
 
-    for key, tm in (("physical", "physical"), ("paper_as_written", "paper_as_written")):
+    for key, tm in (("physical", "physical"), ("external_torque", "external_torque")):
         ref = run_reference(figure14_stop, None, attitude={"torque_model": tm}, structure={"torque_model": tm},
                             t_segment=figure14_stop / 600.0, nodes=(FIGURE15_NODE,))
         un, rn = ref.nodes[FIGURE15_NODE]

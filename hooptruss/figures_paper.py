@@ -112,13 +112,13 @@ def _modal(th: dict[str, Any], out: Path) -> dict[str, Path]:
 
 def _figure14(unc: dict[str, Any], out: Path) -> dict[str, Path]:
     # |attitude| on a log scale, 600 s, the physical model (bounded: momentum conserved)
-    # beside the paper_as_written reading (the thermal modal force as an external torque: t^2)
+    # beside the external_torque reading (the thermal modal force as an external torque: t^2)
     name = "fig14_uncontrolled_attitude.png"
     plt, fig, ax = new_figure(3, 1, 1.9, width=10.5)
     for j in range(3):
         a = ax[j, 0]
         for key, style, label in (("physical", "-", "physical (momentum conserved)"),
-                                  ("paper_as_written", "--", "paper_as_written (D = -delta^T Phi^T P)")):
+                                  ("external_torque", "--", "external_torque (D = -delta^T Phi^T P)")):
             d = unc[key]
             a.semilogy(d["t"][1:], np.abs(d["euler_deg"][1:, j]) + 1e-30, style, color=rgb(AXIS_COLORS[j]),
                        lw=1.3, label=label)
@@ -141,7 +141,7 @@ def _figure15(unc: dict[str, Any], th: dict[str, Any], out: Path) -> dict[str, P
     uncoupled = {k: v[keep] for k, v in th["nodes"][n].items()}
     plt, fig, ax = new_figure(2, 2, 2.6, width=11.0)
     _node_panels(ax[0, 0], ax[0, 1], th["t"][keep], uncoupled, "-", ", uncoupled", lw=2.2)
-    for key, style, tag in (("physical", "--", ", coupled"), ("paper_as_written", ":", ", coupled as written")):
+    for key, style, tag in (("physical", "--", ", coupled"), ("external_torque", ":", ", coupled as written")):
         d = unc[key]
         m = d["t"] <= t_end + 1e-9
         _node_panels(ax[0, 0], ax[0, 1], d["t"][m], {k: v[m] for k, v in d["node"].items()}, style, tag, lw=1.3)
@@ -164,7 +164,7 @@ def _figure15(unc: dict[str, Any], th: dict[str, Any], out: Path) -> dict[str, P
     for a in ax[0, :]:
         a.legend(fontsize=7, **_OUTSIDE)
     fig.suptitle(f"{FIGURES[name][1]}\nsolid: uncoupled (hub held, co-simulation); dashed: coupled, physical; "
-                 "dotted: coupled, paper_as_written (monolithic reference, no control)", fontsize=9)
+                 "dotted: coupled, external_torque (monolithic reference, no control)", fontsize=9)
     return {name: save_figure(plt, fig, out / name)}
 
 

@@ -21,7 +21,11 @@ in body axes) while the orbit (beta = 0 by default) carries the spacecraft
 through the Earth's shadow. Multi-rate: base step 0.1 s (controller,
 wheels, structure, attitude), orbit every 1 s, thermal every 10 s.
 Gauss-Seidel order controller, wheels, thermal, structure, attitude, orbit.
-The thermal state starts orbit-periodic (:func:`components.thermal_env.periodic_state`).
+The thermal state starts orbit-periodic (:func:`components.thermal_env.periodic_state`),
+the structure at rest in the static deformation of its initial loads (``eta_init =
+'static'`` on the structure and the attitude; the hub on its commanded attitude,
+:func:`static_start_quaternion`) and the wheels balancing the initial gravity gradient
+(:func:`equilibrium_integral`): no start-up kick.
 """
 
 from __future__ import annotations
@@ -43,7 +47,8 @@ from cosim.system.system import System
 from .paper import SPACECRAFT_CONNECTIONS
 
 __all__ = ["ORBIT_BANDWIDTH", "ORBIT_ZETA", "MACRO_STEP", "SETTLED_S", "orbit_controller_gains", "orbit_margins",
-           "sun_pointing_quaternion", "scenario_parameters", "scenario_system", "shadow_transitions",
+           "sun_pointing_quaternion", "static_start_quaternion", "equilibrium_integral",
+           "scenario_parameters", "scenario_system", "shadow_transitions",
            "eclipse_closed_form", "scenario_metrics", "run_scenario", "CONNECTIONS", "ORDER"]
 
 #: Design bandwidth of the orbit controller (rad/s): the LQR PID of ``design_pid_lqr`` on the
@@ -132,16 +137,58 @@ def scenario_parameters(beta_deg: float = 0.0, altitude: float = 685e3, u0_deg: 
         o = Orbit(**orbit)
         thermal_state, _ = periodic_state(Thermal(mode="geometric"), o, macro_step=10.0, tol=1e-6)
     x = np.asarray(thermal_state, float)
+    structure = {"zeta": ORBIT_ZETA, "eta_init": "static"}
     return {
         "orbit": orbit,
         "thermal": {"mode": "geometric", "T_init": "given", "T_mean0": x[0].tolist(), "T_y0": x[1].tolist(),
                     "T_z0": x[2].tolist()},
-        "structure": {"zeta": ORBIT_ZETA},
-        "attitude": {"q0": q0.tolist(), "sun_inertial": sun.tolist(), "max_substep": 0.05},
+        "structure": structure,
+        "attitude": {"q0": static_start_quaternion(q0, x, structure).tolist(), "sun_inertial": sun.tolist(),
+                     "max_substep": 0.05, "eta_init": "static"},
         "controller": {"Kp": g.Kp.tolist(), "Kd": g.Kd.tolist(), "Ki": g.Ki.tolist(), "sample_time": MACRO_STEP,
-                       "euler_cmd": euler0.tolist()},
+                       "euler_cmd": euler0.tolist(), "integral0": equilibrium_integral(orbit, q0, g).tolist()},
         "wheels": {},
     }
+
+
+def static_start_quaternion(q_hub: np.ndarray, thermal_state: np.ndarray,
+                            structure: dict[str, Any] | None = None) -> np.ndarray:
+    """The attitude's ``q0`` for which the hub starts at ``q_hub`` with the structure in its static state.
+
+    The attitude's output ``q`` is its integrated ``q`` turned by the structure's ``theta_res``
+    (:meth:`components.attitude.Attitude.hub_quaternion`): the hub rotation that balances the
+    momentum of the static correction's deformation. Starting deformed
+    (``eta_init = 'static'``), the hub points at ``q_hub`` at ``t = 0`` (the controller's
+    command: no initial pointing error) when ``q0 = q_hub (x) exp(-theta_res(0))``, with
+    ``theta_res(0)`` of the initial temperatures (``thermal_state``: rows ``T_mean``, ``T_y``,
+    ``T_z``, what the thermal component starts with) and the structure's ``parameters``.
+    """
+    from components.kinematics import quat_from_rotation_vector, quat_multiply
+    from components.structure.component import StructureModal
+
+    st = StructureModal("structure", **(structure or {}))
+    x = np.asarray(thermal_state, float)
+    for name, row in zip(("T_mean", "T_y", "T_z"), x):
+        st.set(name, row)
+    st.initialize(0.0)
+    return np.asarray(quat_multiply(np.asarray(q_hub, float), quat_from_rotation_vector(-st["theta_res"])), float)
+
+
+def equilibrium_integral(orbit: dict[str, Any], q_hub: np.ndarray, gains: PIDGains) -> np.ndarray:
+    """The controller's initial integral for which the wheels balance the initial gravity gradient.
+
+    At rest on its commanded attitude (no angle error, no rate) the PID's torque is
+    ``Ki integral``; with ``integral = -T_gg(0) / Ki`` the wheels cancel the gravity-gradient
+    torque at ``t = 0`` (body axes, the orbit's ``T_gg`` at the hub attitude ``q_hub``), so
+    the spacecraft starts in equilibrium: ``w_dot(0) = 0``, and the structure's static state
+    (``eta_init = 'static'``) is that of the thermal load alone. A PD (``Ki = 0`` on an axis)
+    keeps a zero integral there.
+    """
+    o = Orbit(**{**{k: v for k, v in orbit.items() if k != "q"}, "q": np.asarray(q_hub, float).tolist()})
+    o.initialize(0.0)
+    ki = np.asarray(gains.Ki, float)
+    t_gg = np.asarray(o["T_gg"], float)
+    return np.divide(-t_gg, ki, out=np.zeros(3), where=ki > 0.0)
 
 
 def scenario_system(params: dict[str, dict[str, Any]] | None = None, macro_step: float = MACRO_STEP,
@@ -227,7 +274,18 @@ def _cols(r: Any, base: str, n: int) -> np.ndarray:
 
 
 def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """The reproduce section's numbers from a scenario run (eclipse, temperatures, pointing, wheels)."""
+    """The reproduce section's numbers from a scenario run (eclipse, temperatures, pointing, wheels).
+
+    Displacements are the largest vector norm of a truss node's translation relative to the
+    hub (``structure.u_nodes``): ``max_node_disp_m`` over the whole run,
+    ``max_node_disp_after_startup_m`` after ``startup_s``
+    (:func:`hooptruss.orbit_metrics.startup_window_s`), ``max_node_disp_quasi_static_m`` the
+    full FE's static solution over the recorded temperatures
+    (:func:`hooptruss.quasi_static.quasi_static_maximum`, an independent model).
+    ``scenario_momentum_drift_Nms``: the largest ``|H(t) - H(0) - integral R(q) T_gg dt|``
+    (:func:`hooptruss.orbit_metrics.momentum_drift`), relative to
+    ``scenario_momentum_exchanged_Nms`` (the largest wheel momentum).
+    """
     from components.structure.geometry import BEAM_CLASSES, hoop_truss
 
     orbit_p = {k: v for k, v in params["orbit"].items() if k != "q"}
@@ -248,7 +306,14 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
         at_exit[name] = {"T_mean_K": float(T[k_exit, sel].mean()),
                          "T_pert_K": float(np.hypot(Ty[k_exit, sel], Tz[k_exit, sel]).mean())}
     u = _cols(r, "structure.u_nodes", 3 * truss.nodes.shape[0]).reshape(len(t), -1, 3)
-    disp = np.linalg.norm(u, axis=2).max(axis=1)
+    disp = np.linalg.norm(u, axis=2).max(axis=1)   # the largest vector norm of a node's translation
+    from .orbit_metrics import momentum_drift, startup_window_s
+    from .quasi_static import quasi_static_maximum
+
+    startup = startup_window_s(float(params["structure"].get("zeta", 0.0)), SETTLED_S, params["structure"])
+    after = t >= startup
+    drift = momentum_drift(r)
+    qs = quasi_static_maximum(r, params["structure"])
     euler = _cols(r, "attitude.euler", 3)
     cmd = np.asarray(params["controller"]["euler_cmd"], float)
     err = np.degrees(np.linalg.norm(np.angle(np.exp(1j * (euler - cmd))), axis=1))
@@ -266,6 +331,15 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
         "T_mean_max_K": per_class_max,
         "tubes_at_eclipse_exit": at_exit,
         "max_node_disp_m": float(disp.max()),
+        "max_node_disp_time_s": float(t[int(np.argmax(disp))]),
+        "startup_s": startup,
+        "max_node_disp_after_startup_m": float(disp[after].max()) if after.any() else None,
+        "max_node_disp_quasi_static_m": qs["max_node_disp_m"],
+        "max_node_disp_quasi_static_time_s": qs["time_s"],
+        "scenario_momentum_drift_Nms": drift["drift_Nms"],
+        "scenario_momentum_drift_time_s": drift["time_s"],
+        "scenario_momentum_exchanged_Nms": drift["exchanged_Nms"],
+        "scenario_momentum_drift_relative": drift["relative"],
         "max_attitude_error_deg": float(err[k_err]),
         "max_attitude_error_time_from_eclipse_exit_s": float(t[k_err] - exit_t) if exit_t is not None else None,
         "settled_s": SETTLED_S,

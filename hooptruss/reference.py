@@ -190,7 +190,7 @@ class MonolithicReference:
                                  "different spacecraft (J or delta differ: hub, truss or recoil)")
         if self.att["torque_model"] != self.struct["torque_model"]:
             raise ParameterError("MonolithicReference: attitude.torque_model and structure.torque_model differ")
-        self.paper_as_written = self.struct["torque_model"] == "paper_as_written"
+        self.external_torque = self.struct["torque_model"] == "external_torque"
         self.J_eff_inv = np.linalg.inv(effective_inertia(self.J, self.delta))
         self.mm = mm
         self.omega = np.asarray(mm.omega, dtype=float)
@@ -285,16 +285,16 @@ class MonolithicReference:
                         x: np.ndarray | None = None) -> np.ndarray:
         """``D = -delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta')`` (eq. 24).
 
-        With ``torque_model = 'paper_as_written'``: ``D = -delta^T Phi^T P`` (thermal part
+        With ``torque_model = 'external_torque'``: ``D = -delta^T Phi^T P`` (thermal part
         only, no restoring term; needs the temperatures ``x``).
         """
-        if self.paper_as_written:
+        if self.external_torque:
             return -self.delta.T @ self._thermal_force(x)
         w = self.omega
         return -self.delta.T @ (F - w * w * eta - 2.0 * self.zeta * w * eta_dot)
 
     def _gyro(self, eta_dot: np.ndarray) -> np.ndarray:
-        return np.zeros_like(eta_dot) if self.paper_as_written else eta_dot
+        return np.zeros_like(eta_dot) if self.external_torque else eta_dot
 
     def rhs(self, t: float, y: np.ndarray, Tc: np.ndarray) -> np.ndarray:
         """Right-hand side of the coupled ODE with the control torque ``Tc`` held."""

@@ -172,8 +172,8 @@ class OrbitReference(MonolithicReference):
                                  f"(got {self.alpha_T!r}: the held temperature inputs would load the structure)")
         if self.therm["mode"] != "geometric":
             raise ParameterError("OrbitReference: thermal.mode must be 'geometric' (the orbit's sun direction)")
-        if self.paper_as_written:
-            raise ParameterError("OrbitReference: torque_model 'paper_as_written' has no wheel/orbit terms")
+        if self.external_torque:
+            raise ParameterError("OrbitReference: torque_model 'external_torque' has no wheel/orbit terms")
         self.orbit = Orbit("orbit", **{k: v for k, v in params["orbit"].items() if k != "q"})
         self.orbit.initialize(0.0)
         self.sun_i = self.orbit.sun_inertial()

@@ -323,6 +323,11 @@ def _tumble_from_eclipse() -> System:
     s.components["attitude"].parameters["w0"] = list(TUMBLE_RATE)
     s.components["orbit"].parameters["gravity_gradient"] = False
     s.components["structure"].parameters["alpha_T"] = 0.0
+    # no thermal load, no gravity gradient: the eclipse scenario's static start (the structure at
+    # rest under its thermal load, the wheels balancing the gravity gradient) does not apply
+    for comp, key in (("structure", "eta_init"), ("attitude", "eta_init"), ("controller", "integral0")):
+        s.components[comp].parameters.pop(key, None)
+    s.components["attitude"].parameters["q0"] = list(s.components["orbit"].parameters["q"])
     # strong coupling: implicit, with the exchange of step means it makes conservative
     s.algorithm = "implicit"
     for comp in ("structure", "attitude"):

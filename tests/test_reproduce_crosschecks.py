@@ -1,4 +1,4 @@
-"""`cosim reproduce`'s static correction, paper_as_written reading and convergence study, checked
+"""`cosim reproduce`'s static correction, external_torque reading and convergence study, checked
 by independent means.
 
 * vibration: the static correction makes the 3-mode structure component's steady deformation
@@ -6,14 +6,14 @@ by independent means.
   reached here by stepping the StructureModal component itself (damped), not by the section's
   closed form, and the reference is the free-spacecraft FE (hooptruss.spacecraft_fe), a
   different assembly from the section's clamped-antenna solve.
-* uncontrolled: the paper_as_written model's attitude is the double integral of
+* uncontrolled: the external_torque model's attitude is the double integral of
   J_eff^-1 D (D acts as an external torque); its momentum balance; the physical model
   conserves angular and linear momentum to round-off over 600 s.
 * modal: the convergence study's trends, and its full-FE frequencies against a plain dense
   eigensolution of the free-free pencil.
 
 Timings on an idle machine: the whole file ~15 s (the 600 s physical run ~4 s, the 100 s
-paper_as_written run ~1 s, the sections ~1-2 s each).
+external_torque run ~1 s, the sections ~1-2 s each).
 """
 
 from __future__ import annotations
@@ -94,12 +94,12 @@ def test_quasi_static_attitude_corrected_within_2_percent_modal_only_far_off(vib
 def paw100():
     from hooptruss.reference import MonolithicReference
 
-    pa = {"torque_model": "paper_as_written"}
+    pa = {"torque_model": "external_torque"}
     ref = MonolithicReference(attitude=pa, structure=pa, controller=None)
     return ref, ref.run(100.0, t_segment=0.25)
 
 
-def test_paper_as_written_attitude_is_the_double_integral_of_the_external_torque(paw100):
+def test_external_torque_attitude_is_the_double_integral_of_the_torque(paw100):
     ref, r = paw100
     J, de = r.extra["J"], r.extra["delta"]
     acc = np.linalg.solve(J - de.T @ de, r.D.T).T            # J_eff w' = D (linear, w x J w dropped)
@@ -112,7 +112,7 @@ def test_paper_as_written_attitude_is_the_double_integral_of_the_external_torque
     assert pitch[-1] / pitch[i50] > 3.9
 
 
-def test_paper_as_written_momentum_balance(paw100):
+def test_external_torque_momentum_balance(paw100):
     ref, r = paw100
     b = rep_att.momentum_balance(ref, r)
     # exact identity dH/dt = R (D - D_phys + w x delta^T eta'), up to the quadrature at 0.25 s
@@ -134,14 +134,14 @@ def test_physical_model_conserves_momentum_over_600_s():
 
 
 @pytest.mark.slow
-def test_uncontrolled_section_paper_as_written_diverges():
+def test_uncontrolled_section_external_torque_diverges():
     res = rep_att.run("uncontrolled")
-    p = res["paper_as_written"]
+    p = res["external_torque"]
     assert p["peak_pitch_deg_600s"] > 30 * p["peak_pitch_deg_100s"] > 1.0
     assert res["angular_momentum_drift_rel"] < 1e-12 and res["linear_momentum_drift_rel"] < 1e-12
     assert p["H_vs_integral_R_dropped_torque_rel"] < 1e-4
     text = "\n".join(rep_att.report("uncontrolled", res))
-    assert "paper_as_written" in text and "t^2" in text
+    assert "external_torque" in text and "t^2" in text
 
 
 # --------------------------------------------------------------------------- modal convergence

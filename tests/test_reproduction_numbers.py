@@ -69,7 +69,7 @@ ROUND_OFF = {
     "modal/convergence/rows/disp_rel_error_corrected": 1e-8,
     "vibration/static_correction/max_node_disp_error_m/corrected": 1e-13,   # ~6e-16 m
     "uncontrolled/linear_momentum_drift_rel": 1e-12,
-    "uncontrolled/paper_as_written/linear_momentum_drift_rel": 1e-12,
+    "uncontrolled/external_torque/linear_momentum_drift_rel": 1e-12,
     # errors of 1e-6..1e-9 relative against the full FE (100 modes): differences of eigenvalues
     # from two solvers, round-off-limited at the small end
     "modal/convergence/rows/freq_rel_error_recoil": 1e-9,

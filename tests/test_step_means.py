@@ -64,7 +64,7 @@ def _one_step(c: StructureModal, inputs: dict, slopes: dict | None, h: float, n:
     ({}, False),
     ({}, True),
     ({"n_modes": 12}, False),
-    ({"torque_model": "paper_as_written", "alpha_T": 1.2e-5}, True),
+    ({"torque_model": "external_torque", "alpha_T": 1.2e-5}, True),
 ])
 def test_mean_torque_is_the_average_of_the_exact_trajectory(params, linear):
     h = 0.1

@@ -164,8 +164,10 @@ class StructureModal(Component):
     row-major about the hub centre), ``boom_length`` (m), ``centrifugal`` (Boolean,
     default true: the centrifugal load of the rate ``w``), ``recoil`` and
     ``static_correction`` (Boolean, default true), ``torque_model``
-    ('physical' or 'paper_as_written'), ``exchange`` ('end' or 'mean': ``D`` at the end of
-    the step or its mean over it), ``eta0``, ``eta_dot0`` (initial modal state).
+    ('physical' or 'external_torque'), ``exchange`` ('end' or 'mean': ``D`` at the end of
+    the step or its mean over it), ``eta0``, ``eta_dot0`` (initial modal state),
+    ``eta_init`` ('given': ``eta0``, ``eta_dot0``; 'static': at rest under the initial inputs,
+    :meth:`StructureModal.static_modal_state`).
     inputs: ``T_mean``, ``T_y``, ``T_z`` (per beam, K), ``w`` (rad/s), ``w_dot`` (rad/s2).
     outputs: ``eta``, ``eta_dot`` (mass-normalised modal coordinates, kg^0.5 m and
     kg^0.5 m/s, declared dimensionless), ``D`` (N.m), ``u_nodes``, ``rot_nodes``
@@ -232,16 +234,21 @@ class StructureModal(Component):
                       "hub-pinned hybrid coordinates", type="Boolean"),
             parameter("static_correction", True, "", "add the truncated modes' quasi-static response "
                       "(mode acceleration) to displacements and theta_res", type="Boolean"),
-            parameter("torque_model", "physical", "", "'physical' (eq. 24 D with the modal restoring "
-                      "term) or 'paper_as_written' (D = -delta^T Phi^T P, an external torque: "
-                      "reproduces the paper's Figure 14 divergence, not physical)", type="String",
-                      check=Choice(("physical", "paper_as_written"))),
+            parameter("torque_model", "physical", "", "'physical' (the paper's printed eq. 24, D = "
+                      "-delta^T (Phi^T P - Lambda eta - 2 zeta Lambda^1/2 eta'), whose -H_ab P_a (M_a P_a)^-1 K_a "
+                      "eta_a is the modal restoring term) or 'external_torque' (D = -delta^T Phi^T P: that term "
+                      "and the damping term dropped, the modal force applied to the hub as an external torque; "
+                      "not the printed equation, not physical: the momentum is not conserved)", type="String",
+                      check=Choice(("physical", "external_torque"))),
             parameter("exchange", "end", "", "what the output D is after a step: 'end' (eq. 24 at the end of "
                       "the step) or 'mean' (its exact mean over the step, the torque impulse over h: the "
                       "momentum-conserving exchange with an attitude publishing its mean w_dot)", type="String",
                       check=Choice(("end", "mean"))),
             parameter("eta0", 0.0, "", "initial modal coordinates (kg^0.5 m)", size=nm, check=Range()),
             parameter("eta_dot0", 0.0, "", "initial modal rates (kg^0.5 m/s)", size=nm, check=Range()),
+            parameter("eta_init", "given", "", "initial modal state: 'given' (eta0, eta_dot0) or 'static' (at rest "
+                      "under the initial inputs' loads, eta = Lambda^-1 (Phi^T P - delta w_dot), eta_dot = 0; "
+                      "eta0, eta_dot0 unused; the attitude's eta_init to match)", type="String", check=Choice(("given", "static"))),
             input_port("T_mean", "K", "per-beam mean temperature", size=nb, start=T_INITIAL),
             input_port("T_y", "K", "per-beam cos(phi) perturbation amplitude along local ey", size=nb),
             input_port("T_z", "K", "per-beam cos(phi) perturbation amplitude along local ez", size=nb),
@@ -280,9 +287,36 @@ class StructureModal(Component):
 
     def on_initialize(self, t0: float) -> None:
         self._build_model()
-        self.state = {"eta": np.array(self["eta0"], dtype=float),
-                      "eta_dot": np.array(self["eta_dot0"], dtype=float)}
+        if self["eta_init"] == "static":
+            eta, eta_dot = self.static_modal_state(), np.zeros(self._cm.n_modes)
+        else:
+            eta, eta_dot = np.array(self["eta0"], dtype=float), np.array(self["eta_dot0"], dtype=float)
+        self.state = {"eta": eta, "eta_dot": eta_dot}
         self._outputs()
+
+    def static_modal_state(self) -> np.ndarray:
+        """The modal coordinates at rest under the current inputs: ``Lambda^-1 (Phi^T P - delta w_dot)``.
+
+        Eq. (23) with ``eta'' = eta' = 0`` and the loads of the inputs: the thermal load of
+        ``T_mean``, ``T_y``, ``T_z`` (eq. 19-21), the centrifugal load of ``w`` (with
+        ``centrifugal``) and the inertial load ``-delta w_dot`` of the hub's angular
+        acceleration; with recoil the recoil modes' ``Lambda``, ``delta`` (the same form).
+        There eq. (24) gives ``D = -delta^T delta w_dot``: the thermal load is
+        self-equilibrated, and at rest the elastic forces balance it inside the antenna, so
+        the only torque on the hub is the reaction of the modes carried rigidly with it (zero
+        when ``w_dot = 0``). The attitude must then start with the rigid spacecraft's
+        ``w_dot`` (``Attitude.eta_init = 'static'``: the loop ``w_dot -> D -> w_dot`` is not
+        iterated, its gain is above 1). With the static correction the nodal displacements
+        are the full static solution ``K_c^-1 P`` of the thermal load.
+
+        Returns
+        -------
+        ndarray (n_modes,)
+            kg^0.5 m.
+        """
+        cm = self._cm
+        f = self.modal_load() - np.asarray(cm.delta) @ np.asarray(self["w_dot"], dtype=float)
+        return f / (np.asarray(cm.omega) ** 2)
 
     def _build_model(self) -> None:
         if self["r_inner"] >= self["r_outer"]:
@@ -485,7 +519,7 @@ class StructureModal(Component):
         the integral of eq. (24)'s ``D`` over the step is ``-delta^T (Delta eta' + delta
         integral(w'))``: exact for the exact step, whatever the modal frequencies (no
         quadrature). ``integral(w')`` is ``w' h`` with the input held, ``(w' + w'' h / 2) h``
-        with its derivative given. Under ``torque_model = 'paper_as_written'`` ``D`` depends
+        with its derivative given. Under ``torque_model = 'external_torque'`` ``D`` depends
         on the temperatures alone: their mean over the step (the held value, or the
         mid-step value of a linear input).
         """

@@ -15,8 +15,8 @@ damping, the default SMAP-like hub and boom (components/spacecraft.py).
     thermal loads can only shift the attitude by a bounded amount. We report
     the momentum drift (angular and linear), the peak attitude excursion over
     600 s, and the rigid case (delta = 0) for the paper's "single rigid body"
-    curve. Beside it the ``paper_as_written`` reading
-    (:func:`paper_as_written`): ``D = -delta^T Phi^T P`` without the restoring
+    curve. Beside it the ``external_torque`` reading
+    (:func:`external_torque`): ``D = -delta^T Phi^T P`` without the restoring
     ``Lambda eta`` acts on the hub as an external torque, which reproduces the
     divergence of Figure 14.
 ``controlled``
@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run", "report", "PAPER", "TABLE5_TIMES", "TABLE6_TIMES", "margins", "paper_as_written",
+__all__ = ["run", "report", "PAPER", "TABLE5_TIMES", "TABLE6_TIMES", "margins", "external_torque",
            "momentum_balance"]
 
 TABLE5_TIMES = ("0.5", "0.65", "1", "2", "7")
@@ -105,7 +105,7 @@ def _controlled_metrics(r) -> dict[str, Any]:
 
 
 def momentum_balance(ref, r) -> dict[str, float]:
-    """How the inertial angular momentum of a ``paper_as_written`` run changes.
+    """How the inertial angular momentum of an ``external_torque`` run changes.
 
     With ``H = R(q) (J w + delta^T eta')`` and the model's equations
     (``(J - delta^T delta) w' = -w x J w + D``, ``D = -delta^T Phi^T P_thermal``,
@@ -121,7 +121,7 @@ def momentum_balance(ref, r) -> dict[str, float]:
     Parameters
     ----------
     ref : hooptruss.reference.MonolithicReference
-        The model that ran (paper_as_written).
+        The model that ran (external_torque).
     r : hooptruss.reference.ReferenceResult
         Its result (trapezoidal quadrature over the recording instants).
 
@@ -156,8 +156,8 @@ def momentum_balance(ref, r) -> dict[str, float]:
             "H_vs_integral_R_dropped_torque_rel": rel(dH, integral(dropped))}
 
 
-def paper_as_written(t_end: float = 600.0, t_segment: float = 0.5) -> dict[str, Any]:
-    """The ``paper_as_written`` torque model, uncontrolled: Figure 14's divergence.
+def external_torque(t_end: float = 600.0, t_segment: float = 0.5) -> dict[str, Any]:
+    """The ``external_torque`` torque model, uncontrolled: Figure 14's divergence.
 
     Returns
     -------
@@ -169,7 +169,7 @@ def paper_as_written(t_end: float = 600.0, t_segment: float = 0.5) -> dict[str, 
     """
     from hooptruss.reference import MonolithicReference
 
-    pa = {"torque_model": "paper_as_written"}
+    pa = {"torque_model": "external_torque"}
     ref = MonolithicReference(attitude=pa, structure=pa, controller=None)
     r = ref.run(t_end, t_segment=t_segment)
     e = np.degrees(np.abs(r.euler))
@@ -209,7 +209,7 @@ def _run_uncontrolled() -> dict[str, Any]:
         "peak_flexible_torque_Nm": [float(v) for v in np.abs(flex.D).max(axis=0)],
         "rigid_peak_attitude_deg": [float(v) for v in np.degrees(np.abs(rigid.euler)).max(axis=0)],
         "paper": {"figure14": PAPER["figure14"]},
-        "paper_as_written": paper_as_written(600.0),
+        "external_torque": external_torque(600.0),
     }
 
 
@@ -270,10 +270,10 @@ def margins(delay: float = 0.5 * SAMPLE_TIME) -> dict[str, list[dict[str, float]
     return out
 
 
-def _paper_as_written_report(r: dict[str, Any]) -> list[str]:
-    if "paper_as_written" not in r:
+def _external_torque_report(r: dict[str, Any]) -> list[str]:
+    if "external_torque" not in r:
         return []
-    p = r["paper_as_written"]
+    p = r["external_torque"]
     return [
         "",
         "| torque model | peak pitch, first 100 s (deg) | peak pitch, 600 s (deg) | angular momentum drift, "
@@ -282,10 +282,10 @@ def _paper_as_written_report(r: dict[str, Any]) -> list[str]:
         f"| physical (eq. 24 with the restoring term) | {r['peak_attitude_deg_first_100s'][1]:.3g} | "
         f"{r['peak_attitude_deg'][1]:.3g} | {r['angular_momentum_drift_rel']:.2e} | "
         f"{r.get('linear_momentum_drift_rel', float('nan')):.2e} |",
-        f"| paper_as_written (D = -delta^T Phi^T P) | {p['peak_pitch_deg_100s']:.3g} | {p['peak_pitch_deg_600s']:.3g} | "
+        f"| external_torque (D = -delta^T Phi^T P) | {p['peak_pitch_deg_100s']:.3g} | {p['peak_pitch_deg_600s']:.3g} | "
         f"{p['angular_momentum_drift_rel']:.2g} | {p['linear_momentum_drift_rel']:.2e} |",
         "",
-        "The paper_as_written reading takes eq. (24)'s D as the thermal modal force alone, "
+        "The external_torque reading takes eq. (24)'s D as the thermal modal force alone, "
         "D = -delta^T Phi^T P, without the restoring -Lambda eta: the deformation's quasi-static torque then "
         "acts on the hub like an external torque, angular momentum is not conserved (its rate is the dropped "
         "restoring torque, see below), and the uncontrolled attitude diverges like t^2 under the slowly varying D "
@@ -335,7 +335,7 @@ def report(section: str, result: dict[str, Any]) -> list[str]:
             "the bounded amount the antenna's deformation takes up: the attitude stays bounded, far below a "
             "degree. We do not reproduce the divergence of Figure 14; a divergence needs an external torque or "
             "a non-conservative model error.",
-            *_paper_as_written_report(r),
+            *_external_torque_report(r),
         ]
     if section != "controlled":
         raise ValueError(f"hooptruss.reproduce.attitude: unknown section {section!r}")
