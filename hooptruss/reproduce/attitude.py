@@ -156,8 +156,10 @@ def momentum_balance(ref, r) -> dict[str, float]:
             "H_vs_integral_R_dropped_torque_rel": rel(dH, integral(dropped))}
 
 
-def external_torque(t_end: float = 600.0, t_segment: float = 0.5) -> dict[str, Any]:
+def external_torque(t_end: float = 600.0, t_segment: float = 0.5, recoil: bool = True) -> dict[str, Any]:
     """The ``external_torque`` torque model, uncontrolled: Figure 14's divergence.
+
+    ``recoil = False``: with the paper's hub-pinned modes instead of the recoil modes.
 
     Returns
     -------
@@ -169,7 +171,7 @@ def external_torque(t_end: float = 600.0, t_segment: float = 0.5) -> dict[str, A
     """
     from hooptruss.reference import MonolithicReference
 
-    pa = {"torque_model": "external_torque"}
+    pa = {"torque_model": "external_torque", "recoil": bool(recoil)}
     ref = MonolithicReference(attitude=pa, structure=pa, controller=None)
     r = ref.run(t_end, t_segment=t_segment)
     e = np.degrees(np.abs(r.euler))
@@ -210,6 +212,7 @@ def _run_uncontrolled() -> dict[str, Any]:
         "rigid_peak_attitude_deg": [float(v) for v in np.degrees(np.abs(rigid.euler)).max(axis=0)],
         "paper": {"figure14": PAPER["figure14"]},
         "external_torque": external_torque(600.0),
+        "external_torque_hub_pinned": external_torque(600.0, recoil=False),
     }
 
 
@@ -284,6 +287,12 @@ def _external_torque_report(r: dict[str, Any]) -> list[str]:
         f"{r.get('linear_momentum_drift_rel', float('nan')):.2e} |",
         f"| external_torque (D = -delta^T Phi^T P) | {p['peak_pitch_deg_100s']:.3g} | {p['peak_pitch_deg_600s']:.3g} | "
         f"{p['angular_momentum_drift_rel']:.2g} | {p['linear_momentum_drift_rel']:.2e} |",
+        *([f"| external_torque, the paper's hub-pinned modes (recoil = false) | "
+           f"{r['external_torque_hub_pinned']['peak_pitch_deg_100s']:.3g} | "
+           f"{r['external_torque_hub_pinned']['peak_pitch_deg_600s']:.3g} | "
+           f"{r['external_torque_hub_pinned']['angular_momentum_drift_rel']:.2g} | "
+           f"{r['external_torque_hub_pinned']['linear_momentum_drift_rel']:.2e} |"]
+          if "external_torque_hub_pinned" in r else []),
         "",
         "The external_torque reading takes eq. (24)'s D as the thermal modal force alone, "
         "D = -delta^T Phi^T P, without the restoring -Lambda eta: the deformation's quasi-static torque then "
