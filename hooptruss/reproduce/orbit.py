@@ -53,13 +53,14 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
                      f"{ex['T_pert_K']:.3f} |")
     lines += [
         "",
-        f"Largest node displacement (vector norm, relative to the hub) {r['max_node_disp_m']:.3e} m over the "
-        f"whole orbit, {r['max_node_disp_after_startup_m']:.3e} m after the start-up ({r['startup_s']:.0f} s: the "
-        f"kept modes' free vibration decayed to 1 % and the loop settled), {r['max_node_disp_quasi_static_m']:.3e} m "
-        "quasi-static (the full FE's static solution at the recorded temperatures, an independent model); "
-        f"momentum drift {r['scenario_momentum_drift_Nms']:.2e} N m s at {r['scenario_momentum_drift_time_s']:.1f} s "
-        f"({r['scenario_momentum_drift_relative']:.1e} of the {r['scenario_momentum_exchanged_Nms']:.3f} N m s "
-        "the wheels exchange; from the 1 s rows). Largest attitude error "
+        (f"Largest node displacement (vector norm, relative to the hub) {r['max_node_disp_m']:.3e} m over the "
+         f"whole orbit, {r['max_node_disp_after_startup_m']:.3e} m after the start-up ({r['startup_s']:.0f} s: the "
+         f"kept modes' free vibration decayed to 1 % and the loop settled), {r['max_node_disp_quasi_static_m']:.3e} m "
+         "quasi-static (the full FE's static solution at the recorded temperatures, an independent model); "
+         f"momentum drift {r['scenario_momentum_drift_Nms']:.2e} N m s at {r['scenario_momentum_drift_time_s']:.1f} s "
+         f"({r['scenario_momentum_drift_relative']:.1e} of the {r['scenario_momentum_exchanged_Nms']:.3f} N m s "
+         "the wheels exchange; from the 1 s rows). " if "max_node_disp_after_startup_m" in r else
+         f"Largest node displacement {r['max_node_disp_m']:.3e} m; ") + "largest attitude error "
         f"{r['max_attitude_error_deg']:.3e} deg at {r['max_attitude_error_time_from_eclipse_exit_s']:+.0f} s "
         f"from eclipse exit (the start-up transient); after {r['settled_s']:.0f} s the largest is "
         f"{r['max_attitude_error_after_transient_deg']:.3e} deg at "
