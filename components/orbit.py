@@ -23,9 +23,24 @@ Two ways to place the orbit and the sun in the inertial frame
     sin RAAN cos u + cos RAAN sin u cos i, sin u sin i)``; the sun is the
     fixed inertial direction ``sun_inertial``.
 
-The sun direction is **fixed in inertial space** (no seasonal motion: over
-one 98-minute orbit the sun moves 0.07 deg along the ecliptic) at one
-astronomical unit from the Earth.
+*Sun* (``sun_model``). ``'fixed'`` (default): the sun direction is **fixed in
+inertial space** (over one 98-minute orbit the sun moves 0.07 deg along the
+ecliptic) at one astronomical unit from the Earth. ``'ephemeris'`` (needs
+``orbit_spec = 'elements'``, whose inertial frame is then the mean equator and
+equinox of J2000): the low-precision solar position of
+:mod:`components.ephemeris` (Meeus ch. 25, 0.01 deg) at the Julian date (TT)
+``epoch_jd + t / 86400``; the sun moves about 1 deg/day and its distance
+``d`` (0.983-1.017 AU) enters the shadow cone and scales the albedo and SRP
+fluxes by ``(AU / d)^2`` (``S0`` is the flux at 1 AU; the thermal component's
+own solar flux is not scaled). The ``'beta'`` frame is defined by a fixed sun,
+so ``'ephemeris'`` with it is refused.
+
+*Solar radiation pressure* (switch ``srp``, default off): the torque
+:func:`components.srp.srp_force_torque` of the pressure
+``shadow (S0 / c) (AU / d)^2`` on the truss tubes and the hub's faces about the
+system mass centre, body axes, with the optical coefficients
+``srp_tube_optics`` and ``srp_hub_optics`` (specular, diffuse; absorbed the
+rest); ``T_env = T_gg + T_srp`` is the total environmental torque.
 
 *Shadow* (``shadow_model``). ``'conical'``: the lit fraction of the solar disc
 seen from the spacecraft, one minus the overlap area of two discs of angular
@@ -68,9 +83,11 @@ from typing import Any, Iterable
 import numpy as np
 
 from .base import Choice, Component, Port, Predicate, Range, input_port, output_port, parameter
+from .ephemeris import DAY_S, J2000_JD, sun_direction
 from .errors import ParameterError
 from .kinematics import quat_to_dcm
 from .spacecraft import SURFACE
+from .srp import SPEED_OF_LIGHT, check_optics, spacecraft_geometry, srp_force_torque
 
 __all__ = [
     "MU_EARTH",
@@ -167,7 +184,7 @@ def lit_fraction(theta_sun: float, theta_earth: float, separation: float) -> flo
     return min(1.0, max(0.0, f))
 
 
-def shadow_factor(r: np.ndarray, sun: np.ndarray, model: str = "conical") -> float:
+def shadow_factor(r: np.ndarray, sun: np.ndarray, model: str = "conical", distance: float = AU) -> float:
     """Fraction of the solar flux reaching a spacecraft at ``r`` (inertial, m), in [0, 1].
 
     Parameters
@@ -175,9 +192,11 @@ def shadow_factor(r: np.ndarray, sun: np.ndarray, model: str = "conical") -> flo
     r : array (3,)
         Spacecraft position from the Earth's centre (m).
     sun : array (3,)
-        Unit direction from the Earth to the sun (the sun is at ``AU sun``).
+        Unit direction from the Earth to the sun (the sun is at ``distance sun``).
     model : {'conical', 'cylindrical', 'none'}
         See the module docstring.
+    distance : float
+        Earth-sun distance (m).
     """
     if model == "none":
         return 1.0
@@ -192,7 +211,7 @@ def shadow_factor(r: np.ndarray, sun: np.ndarray, model: str = "conical") -> flo
         return 0.0 if float(perp @ perp) < R_EARTH * R_EARTH else 1.0
     if model != "conical":
         raise ParameterError(f"shadow model {model!r}: expected one of {', '.join(SHADOW_MODELS)}")
-    d = AU * sun - r                       # spacecraft -> sun
+    d = distance * sun - r                 # spacecraft -> sun
     dn = math.sqrt(float(d @ d))
     theta_s = math.asin(R_SUN / dn)
     theta_e = math.asin(min(1.0, R_EARTH / rn))
@@ -274,6 +293,18 @@ def _inertia_ok(v: Any) -> bool:
                 and np.linalg.eigvalsh(0.5 * (a + a.T))[0] > 0.0)
 
 
+def _optics_ok(v: Any) -> bool:
+    a = np.asarray(v, dtype=float)
+    check_optics(float(a[0]), float(a[1]))
+    return True
+
+
+#: Default optical coefficients (specular, diffuse) of the tubes and the hub for SRP: the absorbed
+#: fraction is the paper's solar absorptivity alpha_s = 0.6 (Table 4, the thermal model's), the
+#: rest reflected diffusely (Lambertian, as a rough painted or oxidised surface; an assumption).
+SRP_OPTICS = (0.0, 1.0 - SURFACE.alpha_s)
+
+
 def _nonzero_finite(v: Any) -> bool:
     a = np.asarray(v, dtype=float)
     return bool(np.all(np.isfinite(a)) and np.linalg.norm(a) > 0)
@@ -291,14 +322,18 @@ class Orbit(Component):
         ``u0_deg`` (argument of latitude at the start time), ``sun_inertial``
         (3, 'elements' only), ``shadow_model`` ('conical', 'cylindrical',
         'none'), ``S0``, ``earth_ir``, ``albedo``, ``gravity_gradient``
-        (Boolean), ``J`` (9, kg.m2, row-major).
+        (Boolean), ``J`` (9, kg.m2, row-major), ``sun_model`` ('fixed',
+        'ephemeris'), ``epoch_jd`` (TT Julian date at t = 0), ``srp``
+        (Boolean), ``srp_tube_optics``, ``srp_hub_optics`` (2 each: specular,
+        diffuse).
     inputs
         ``q`` (4, attitude quaternion, scalar first, body -> inertial).
     outputs
         ``sun_dir`` (3, body), ``shadow`` (lit fraction), ``nadir`` (3, unit,
         body), ``r_body`` (3, m, position in body axes), ``r_inertial`` (3, m),
         ``u`` (rad, argument of latitude in [0, 2 pi)), ``q_ir``,
-        ``q_albedo`` (W/m2, on a nadir-facing plate), ``T_gg`` (3, N.m, body).
+        ``q_albedo`` (W/m2, on a nadir-facing plate), ``T_gg``, ``T_srp`` and
+        ``T_env = T_gg + T_srp`` (3 each, N.m, body).
     """
 
     model_name = "Orbit"
@@ -329,7 +364,8 @@ class Orbit(Component):
                       check=Predicate(_nonzero_finite, "a non-zero finite direction")),
             parameter("shadow_model", "conical", "", "Earth shadow: 'conical' (umbra and penumbra), "
                       "'cylindrical' or 'none'", type="String", check=Choice(SHADOW_MODELS)),
-            parameter("S0", SURFACE.S0, "W/m2", "solar flux (for the albedo)", check=Range(0.0, None)),
+            parameter("S0", SURFACE.S0, "W/m2", "solar flux at 1 AU (for the albedo and SRP)",
+                      check=Range(0.0, None)),
             parameter("earth_ir", EARTH_IR, "W/m2", "Earth outgoing long-wave flux at the top of the atmosphere",
                       check=Range(0.0, None)),
             parameter("albedo", EARTH_ALBEDO, "1", "Earth Bond albedo", check=Range(0.0, 1.0)),
@@ -339,6 +375,19 @@ class Orbit(Component):
                       "spacecraft inertia about its mass centre, body axes, row-major (default hub + antenna, "
                       "components.attitude.coupling_data)", size=9,
                       check=Predicate(_inertia_ok, "9 finite values of a symmetric positive definite matrix")),
+            parameter("sun_model", "fixed", "", "'fixed' (inertial sun) or 'ephemeris' (Meeus ch. 25 at "
+                      "epoch_jd + t/86400; orbit_spec 'elements', J2000 axes)", type="String",
+                      check=Choice(("fixed", "ephemeris"))),
+            parameter("epoch_jd", J2000_JD, "d", "'ephemeris': Julian date (TT) at simulation time 0 "
+                      "(2451545.0 = J2000.0)", check=Range(J2000_JD - 36525.0 * 30, J2000_JD + 36525.0 * 30)),
+            parameter("srp", False, "", "compute the solar radiation pressure torque (else T_srp = 0)",
+                      type="Boolean"),
+            parameter("srp_tube_optics", list(SRP_OPTICS), "1", "SRP: the truss tubes' specular and diffuse "
+                      "reflection coefficients (absorbed: the rest)", size=2,
+                      check=Predicate(_optics_ok, "two coefficients >= 0 with a sum <= 1")),
+            parameter("srp_hub_optics", list(SRP_OPTICS), "1", "SRP: the hub faces' specular and diffuse "
+                      "reflection coefficients (absorbed: the rest)", size=2,
+                      check=Predicate(_optics_ok, "two coefficients >= 0 with a sum <= 1")),
             input_port("q", "", "attitude quaternion, scalar first, body -> inertial", size=4,
                        start=[1.0, 0.0, 0.0, 0.0]),
             output_port("sun_dir", "", "unit sun direction in body axes", size=3, start=[1.0, 0.0, 0.0]),
@@ -350,6 +399,8 @@ class Orbit(Component):
             output_port("q_ir", "W/m2", "Earth infrared flux on a nadir-facing plate"),
             output_port("q_albedo", "W/m2", "Earth albedo flux on a nadir-facing plate"),
             output_port("T_gg", "N.m", "gravity-gradient torque, body axes", size=3),
+            output_port("T_srp", "N.m", "solar radiation pressure torque about the mass centre, body axes", size=3),
+            output_port("T_env", "N.m", "environmental torque T_gg + T_srp, body axes", size=3),
         ]
 
     # ---------------------------------------------------------------- derived data
@@ -372,6 +423,22 @@ class Orbit(Component):
         s = np.asarray(self["sun_inertial"], dtype=float)
         return s / np.linalg.norm(s)
 
+    def sun_at(self, t: float) -> tuple[np.ndarray, float]:
+        """Unit sun direction (inertial) and Earth-sun distance (m) at time ``t`` (``sun_model``)."""
+        st = self.state
+        if not st["eph"]:
+            return st["sun"], AU
+        s, d_au = sun_direction(st["epoch"] + t / DAY_S)
+        return s, d_au * AU
+
+    def srp_torque(self, sun_body: np.ndarray, shadow: float, distance: float = AU) -> np.ndarray:
+        """SRP torque (N m, body axes, about the mass centre) for the body sun direction and lit fraction."""
+        if not self["srp"]:
+            return np.zeros(3)
+        P = shadow * float(self["S0"]) / SPEED_OF_LIGHT * (AU / distance) ** 2
+        return srp_force_torque(sun_body, spacecraft_geometry(), tuple(self["srp_tube_optics"]),
+                                tuple(self["srp_hub_optics"]), P)[1]
+
     def argument_of_latitude(self, t: float) -> float:
         """``u(t) = u0 + n (t - t0)`` reduced to [0, 2 pi) (rad)."""
         st = self.state
@@ -390,6 +457,9 @@ class Orbit(Component):
 
     def _derive(self, t0: float) -> dict[str, Any]:
         spec = self["orbit_spec"]
+        if self["sun_model"] == "ephemeris" and spec == "beta":
+            raise ParameterError(f"{self.instance_name}.sun_model = 'ephemeris': expected orbit_spec = 'elements' "
+                                 "(the 'beta' frame is defined by a fixed sun)")
         return {
             "t0": t0,
             "a": self.radius(),
@@ -398,6 +468,8 @@ class Orbit(Component):
             "inc": 0.0 if spec == "beta" else math.radians(self["inclination_deg"]),
             "raan": 0.0 if spec == "beta" else math.radians(self["raan_deg"]),
             "sun": self.sun_inertial(),
+            "eph": self["sun_model"] == "ephemeris",
+            "epoch": float(self["epoch_jd"]),
             "J": np.asarray(self["J"], dtype=float).reshape(3, 3),
         }
 
@@ -416,14 +488,16 @@ class Orbit(Component):
         q = np.asarray(self["q"], dtype=float)
         Rt = quat_to_dcm(q).T
         r_b = Rt @ r
-        s = st["sun"]
+        s, dist = self.sun_at(t)
         self["u"] = u
         self["r_inertial"] = r
         self["r_body"] = r_b
         self["nadir"] = -r_b / np.linalg.norm(r_b)
-        self["sun_dir"] = Rt @ s
-        self["shadow"] = shadow_factor(r, s, self["shadow_model"])
-        q_ir, q_alb = earth_fluxes(r, s, self["earth_ir"], self["albedo"], self["S0"])
+        self["sun_dir"] = sun_b = Rt @ s
+        self["shadow"] = lit = shadow_factor(r, s, self["shadow_model"], dist)
+        q_ir, q_alb = earth_fluxes(r, s, self["earth_ir"], self["albedo"], self["S0"] * (AU / dist) ** 2)
         self["q_ir"] = q_ir
         self["q_albedo"] = q_alb
-        self["T_gg"] = gravity_gradient_torque(r_b, st["J"]) if self["gravity_gradient"] else np.zeros(3)
+        self["T_gg"] = T_gg = gravity_gradient_torque(r_b, st["J"]) if self["gravity_gradient"] else np.zeros(3)
+        self["T_srp"] = T_srp = self.srp_torque(sun_b, lit, dist)
+        self["T_env"] = T_gg + T_srp if self["srp"] else T_gg
