@@ -378,7 +378,7 @@ class Orbit(Component):
             parameter("sun_model", "fixed", "", "'fixed' (inertial sun) or 'ephemeris' (Meeus ch. 25 at "
                       "epoch_jd + t/86400; orbit_spec 'elements', J2000 axes)", type="String",
                       check=Choice(("fixed", "ephemeris"))),
-            parameter("epoch_jd", J2000_JD, "d", "'ephemeris': Julian date (TT) at simulation time 0 "
+            parameter("epoch_jd", J2000_JD, "", "'ephemeris': Julian date (TT, days) at simulation time 0 "
                       "(2451545.0 = J2000.0)", check=Range(J2000_JD - 36525.0 * 30, J2000_JD + 36525.0 * 30)),
             parameter("srp", False, "", "compute the solar radiation pressure torque (else T_srp = 0)",
                       type="Boolean"),

@@ -2,14 +2,15 @@
 
 Six components: ``orbit`` (:class:`components.orbit.Orbit`), ``thermal``
 (geometric mode, with the orbit's shadow, Earth IR and albedo), ``structure``,
-``attitude`` (gravity gradient on ``T_ext``, wheel momentum on ``h_w``),
+``attitude`` (the environmental torque, gravity gradient and solar radiation
+pressure, on ``T_ext``, wheel momentum on ``h_w``),
 ``controller`` (:class:`components.controller.PDController` as a PID retuned
 below the first flexible mode, :func:`orbit_controller_gains`) and
 ``wheels`` (:class:`components.wheels.Wheels`)::
 
     attitude.q --> orbit.q
     orbit.sun_dir, shadow, nadir, q_ir, q_albedo --> thermal.sun_dir, shadow, nadir_dir, q_ir, q_albedo
-    orbit.T_gg --> attitude.T_ext
+    orbit.T_env --> attitude.T_ext    (T_gg + T_srp)
     thermal.T_mean/T_y/T_z --> structure;  attitude.w, w_dot --> structure
     structure.D, eta_dot, theta_res --> attitude
     attitude.euler, w --> controller;  controller.Tc --> wheels.T_cmd
@@ -66,7 +67,7 @@ CONNECTIONS: list[tuple[str, str]] = [
     ("orbit.nadir", "thermal.nadir_dir"),
     ("orbit.q_ir", "thermal.q_ir"),
     ("orbit.q_albedo", "thermal.q_albedo"),
-    ("orbit.T_gg", "attitude.T_ext"),
+    ("orbit.T_env", "attitude.T_ext"),
     *SPACECRAFT_CONNECTIONS,
     ("attitude.euler", "controller.euler"),
     ("attitude.w", "controller.w"),
@@ -121,13 +122,19 @@ def sun_pointing_quaternion(sun_inertial: np.ndarray, sun_body: Any = DEFAULT_SU
 
 
 def scenario_parameters(beta_deg: float = 0.0, altitude: float = 685e3, u0_deg: float = 0.0,
-                        thermal_state: np.ndarray | None = None) -> dict[str, dict[str, Any]]:
-    """Parameters of every component; computes the orbit-periodic thermal state unless given."""
+                        thermal_state: np.ndarray | None = None, srp: bool = True) -> dict[str, dict[str, Any]]:
+    """Parameters of every component; computes the orbit-periodic thermal state unless given.
+
+    ``srp``: the orbit's solar radiation pressure torque (on by default: the spacecraft feels
+    it; the default optical coefficients of :class:`components.orbit.Orbit`).
+    """
     sun = beta_frame_sun(math.radians(beta_deg))
     q0 = sun_pointing_quaternion(sun)
     euler0, _ = quat_to_euler(q0)
     g = orbit_controller_gains()
     orbit = {"altitude": altitude, "beta_deg": beta_deg, "u0_deg": u0_deg, "q": q0.tolist()}
+    if srp:
+        orbit["srp"] = True
     if thermal_state is None:
         o = Orbit(**orbit)
         thermal_state, _ = periodic_state(Thermal(mode="geometric"), o, macro_step=10.0, tol=1e-6)
@@ -273,6 +280,7 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
         "max_attitude_error_after_transient_time_from_eclipse_exit_s":
             float(t[k_late] - exit_t) if exit_t is not None else None,
         "max_wheel_momentum_Nms": float(np.abs(h).max()),
+        "srp_torque_max_Nm": float(np.linalg.norm(_cols(r, "orbit.T_srp", 3), axis=1).max()),
         "wheel_momentum_saturated": bool(np.any(r.column("wheels.momentum_saturated"))),
         "stop_time_s": float(t[-1]),
     }

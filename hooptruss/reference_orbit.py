@@ -18,11 +18,14 @@ same instant (no held inputs, no coupling delay). The state is
   directions in body axes, the shadow factor
   (:func:`components.orbit.shadow_factor`), the Earth IR and albedo fluxes
   (:func:`components.orbit.earth_fluxes`) and the gravity-gradient torque
-  ``3 mu / r^3 (rb x J rb)`` (:func:`components.orbit.gravity_gradient_torque`);
+  ``3 mu / r^3 (rb x J rb)`` (:func:`components.orbit.gravity_gradient_torque`),
+  plus, with the orbit's ``srp`` on, the solar radiation pressure torque
+  (:meth:`components.orbit.Orbit.srp_torque`) and with ``sun_model =
+  'ephemeris'`` the moving sun (:meth:`components.orbit.Orbit.sun_at`);
 * **thermal** (eq. 18 with the environment, components/thermal_env.py):
   ``x' = tube_rhs(x, 1, shadow A(s_body)) + E(nadir, q_ir, q_albedo)``;
 * **attitude with wheels and gravity gradient** (components/attitude_ext.py):
-  ``(J - delta^T delta) w' = -w x (J w + delta^T eta' + A h) + T_body + D + T_gg``,
+  ``(J - delta^T delta) w' = -w x (J w + delta^T eta' + A h) + T_body + D + T_gg (+ T_srp)``,
   ``T_body = -A h'``;
 * **wheels**: ``h_i' = tau_i - (c_v / I_w) h_i`` with ``tau`` the command
   distributed and scaled by :func:`components.wheels.distribute`;
@@ -232,15 +235,19 @@ class OrbitReference(MonolithicReference):
 
     # ---------------------------------------------------------------- the environment and the control
     def environment(self, t: float, q_hub: np.ndarray) -> dict[str, Any]:
-        """Orbit outputs at ``t`` for the hub attitude ``q_hub``: body sun/nadir, shadow, fluxes, ``T_gg``."""
+        """Orbit outputs at ``t`` for the hub attitude ``q_hub``: body sun/nadir, shadow, fluxes, ``T_gg``, ``T_env``."""
         o = self.orbit
         r = o.position(t)
+        s, dist = o.sun_at(t)
         Rt = quat_to_dcm(q_hub).T
         r_b = Rt @ r
-        q_ir, q_alb = earth_fluxes(r, self.sun_i, o["earth_ir"], o["albedo"], o["S0"])
-        return {"sun": Rt @ self.sun_i, "nadir": -r_b / np.linalg.norm(r_b),
-                "shadow": shadow_factor(r, self.sun_i, o["shadow_model"]), "q_ir": q_ir, "q_albedo": q_alb,
-                "T_gg": gravity_gradient_torque(r_b, self.J_gg) if self.gg else np.zeros(3)}
+        sun_b = Rt @ s
+        shadow = shadow_factor(r, s, o["shadow_model"], dist)
+        q_ir, q_alb = earth_fluxes(r, s, o["earth_ir"], o["albedo"], o["S0"] * (AU / dist) ** 2)
+        T_gg = gravity_gradient_torque(r_b, self.J_gg) if self.gg else np.zeros(3)
+        return {"sun": sun_b, "nadir": -r_b / np.linalg.norm(r_b), "shadow": shadow, "q_ir": q_ir,
+                "q_albedo": q_alb, "T_gg": T_gg,
+                "T_env": T_gg + o.srp_torque(sun_b, shadow, dist) if o["srp"] else T_gg}   # + SRP (components/srp.py)
 
     def commanded(self, t: float) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         """``(euler_cmd, rate_cmd, torque_ff)`` at ``t``: the command's, else the controller's held angles."""
@@ -287,11 +294,11 @@ class OrbitReference(MonolithicReference):
             E = earth_forcing(self.th["frames"], env["nadir"], env["q_ir"], env["q_albedo"], self.eps,
                               self.alpha_s, self.C)
             dx = tube_rhs(x, 1.0, env["shadow"] * A, self.th["b"], self.th["kc"]) + E  # eq. (18) + environment
-            T_gg = env["T_gg"]
-        else:   # alpha_T = 0: no static correction, no thermal load; only the gravity gradient is needed
+            T_gg = env["T_env"]
+        else:   # alpha_T = 0: no static correction, no thermal load; only the environmental torque is needed
             q_hub = q
             dx = np.zeros_like(x)
-            T_gg = self.gravity_gradient(t, q)
+            T_gg = self.environment(t, q)["T_env"] if self.orbit["srp"] else self.gravity_gradient(t, q)
         F = self.modal_load(x, w)                                                      # eq. (19-21, 23)
         D = self.flexible_torque(eta, eta_dot, F, x)                                   # eq. (24)
         if self.sampled:

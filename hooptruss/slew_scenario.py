@@ -322,6 +322,7 @@ def _tumble_from_eclipse() -> System:
     s.stop_time = 200.0
     s.components["attitude"].parameters["w0"] = list(TUMBLE_RATE)
     s.components["orbit"].parameters["gravity_gradient"] = False
+    s.components["orbit"].parameters["srp"] = False
     s.components["structure"].parameters["alpha_T"] = 0.0
     # strong coupling: implicit, with the exchange of step means it makes conservative
     s.algorithm = "implicit"
@@ -346,7 +347,7 @@ def system_files() -> dict[str, str]:
                 "", "  cosim run examples/orbit/slew_saturating.toml --csv slew_saturating.csv"]),
         "tumble.toml": system_toml(_tumble_from_eclipse(), [
             "The eclipse scenario with a body rate and no external torque: attitude.w0 = "
-            f"{list(TUMBLE_RATE)}, orbit.gravity_gradient = false,",
+            f"{list(TUMBLE_RATE)}, orbit.gravity_gradient = false, orbit.srp = false,",
             "structure.alpha_T = 0. The total angular momentum attitude.H must stay constant (docs/orbit.md, "
             "'The slew scenario').",
             "Implicit coupling with the structure and attitude exchanging step means (exchange = \"mean\"): "

@@ -207,11 +207,12 @@ def test_tumble_file_is_the_eclipse_scenario_without_external_torque():
 
     a, b = System.from_toml(EXAMPLES / "eclipse.toml"), System.from_toml(EXAMPLES / "tumble.toml")
     for name, spec in a.components.items():
-        extra = {k: v for k, v in b.components[name].parameters.items() if k not in spec.parameters}
-        assert {k: b.components[name].parameters[k] for k in spec.parameters} == spec.parameters
-        assert extra == {"attitude": {"w0": [0.001, -0.002, 0.0015], "exchange": "mean"},
-                         "orbit": {"gravity_gradient": False},
-                         "structure": {"alpha_T": 0.0, "exchange": "mean"}}.get(name, {})
+        changed = {k: v for k, v in b.components[name].parameters.items()
+                   if k not in spec.parameters or v != spec.parameters[k]}
+        assert set(spec.parameters) <= set(b.components[name].parameters)
+        assert changed == {"attitude": {"w0": [0.001, -0.002, 0.0015], "exchange": "mean"},
+                           "orbit": {"gravity_gradient": False, "srp": False},
+                           "structure": {"alpha_T": 0.0, "exchange": "mean"}}.get(name, {})
     assert a.algorithm == "gauss-seidel" and b.algorithm == "implicit" and b.order == a.order
     assert [(c.source, c.target) for c in a.connections] == [(c.source, c.target) for c in b.connections]
 

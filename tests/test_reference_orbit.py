@@ -73,9 +73,10 @@ def test_reference_tolerance_is_far_below_the_cosimulation_error(params_30):
 
 
 def test_without_gravity_gradient_the_reference_conserves_total_momentum(params_30):
-    """Body + flexible + wheels: R(q) (J w + delta^T eta' + A h) constant to 1e-9 of the wheels' momentum."""
+    """Without gravity gradient and SRP: R(q) (J w + delta^T eta' + A h) constant to 1e-9 of the wheels' momentum."""
     p = {k: dict(v) for k, v in params_30.items()}
     p["orbit"]["gravity_gradient"] = False
+    p["orbit"]["srp"] = False                   # no external torque at all
     p["attitude"]["w0"] = [5e-5, -5e-5, 5e-5]   # the wheels take the body's momentum
     ref = OrbitReference(p).run(30.0)
     assert ref.extra["max_command_Nm"] < ref.extra["torque_limit_Nm"]
