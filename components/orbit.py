@@ -107,6 +107,7 @@ __all__ = [
     "gravity_gradient_torque",
     "earth_fluxes",
     "default_inertia",
+    "SRP_OPTICS",
 ]
 
 #: Earth's gravitational parameter (m3/s2), EGM96/WGS84.

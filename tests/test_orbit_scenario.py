@@ -86,13 +86,20 @@ def test_reproduce_orbit_section_reports_its_keys():
     for k in ("eclipse_duration_s", "penumbra_duration_s", "eclipse_duration_closed_form_s",
               "penumbra_duration_closed_form_s", "T_mean_min_K", "T_mean_max_K", "tubes_at_eclipse_exit",
               "max_node_disp_m", "max_attitude_error_deg", "max_attitude_error_time_from_eclipse_exit_s",
-              "max_wheel_momentum_Nms", "wall_s"):
+              "max_wheel_momentum_Nms", "srp_torque_max_Nm", "wall_s"):
         assert k in r
     umbra, pen = eclipse_closed_form(685e3, 0.0)
     assert abs(r["eclipse_duration_s"] - umbra) < 1.0 and abs(r["penumbra_duration_s"] - pen) < 1.0
     for c in r["T_mean_min_K"]:
         assert r["T_mean_min_K"][c] < r["tubes_at_eclipse_exit"][c]["T_mean_K"] + 1.0 < r["T_mean_max_K"][c]
     assert 0.0 < r["max_wheel_momentum_Nms"] < 12.0 and not r["wheel_momentum_saturated"]
+    # sun-pointing: the torque of the sun at its held body direction, to the pointing error
+    from components.attitude import DEFAULT_SUN_INERTIAL
+    from components.orbit import SRP_OPTICS
+    from components.srp import spacecraft_geometry, srp_force_torque
+
+    _, T = srp_force_torque(np.asarray(DEFAULT_SUN_INERTIAL, float), spacecraft_geometry(), SRP_OPTICS, SRP_OPTICS)
+    assert r["srp_torque_max_Nm"] == pytest.approx(float(np.linalg.norm(T)), rel=1e-3)
     c = r["convergence_to_reference"]   # against the monolithic reference (tests/test_reference_orbit.py)
     assert len(c["errors"]) == len(c["steps_s"]) == 3
     assert all(0.8 <= v <= 1.3 for o in c["orders"] for v in o.values()), c["orders"]

@@ -85,6 +85,23 @@ def test_without_gravity_gradient_the_reference_conserves_total_momentum(params_
     assert np.abs(ref.H - ref.H[0]).max() < 1e-9 * exchanged
 
 
+def test_with_srp_alone_the_total_momentum_changes_by_its_impulse(params_30):
+    """Gravity gradient off, SRP on (sun-pointing, lit): H(t) - H(0) = R(q0) T_srp t (constant body torque)."""
+    from components.kinematics import quat_to_dcm
+    from components.orbit import Orbit
+
+    p = {k: dict(v) for k, v in params_30.items()}
+    p["orbit"]["gravity_gradient"] = False
+    assert p["orbit"]["srp"] is True
+    ref = OrbitReference(p).run(20.0)                     # lit: the penumbra starts at 30 s
+    o = Orbit(**p["orbit"])
+    o.initialize(0.0)
+    T = np.asarray(o["T_srp"])
+    assert np.linalg.norm(T) > 5e-5 and o["shadow"] == 1.0
+    expected = (quat_to_dcm(np.asarray(p["attitude"]["q0"])) @ T)[None, :] * (ref.t - ref.t[0])[:, None]
+    assert np.abs(ref.H - ref.H[0] - expected).max() < 1e-5 * np.abs(expected).max()
+
+
 def test_convergence_study_matches_the_test_and_refuses_mismatched_records(params_30):
     """The reproduce section's function gives the numbers of the test above (two steps, 20 s)."""
     st = convergence_study(window_s=20.0, steps=(0.2, 0.1), params=params_30)

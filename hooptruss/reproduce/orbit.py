@@ -37,7 +37,8 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
         "## Orbit: one 685 km orbit through the Earth's shadow (not in the paper)",
         "",
         "Sun-pointing spacecraft (the paper's lighting held), beta = 0, orbit-periodic thermal state, "
-        "gravity gradient, reaction wheels, PID below the first flexible mode (docs/orbit.md).",
+        "gravity gradient and solar radiation pressure, reaction wheels, PID below the first flexible mode "
+        "(docs/orbit.md).",
         "",
         "| quantity | simulated | closed form |",
         "|---|---|---|",
@@ -59,7 +60,8 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
         f"{r['max_attitude_error_after_transient_deg']:.3e} deg at "
         f"{r['max_attitude_error_after_transient_time_from_eclipse_exit_s']:+.0f} s from eclipse exit; "
         f"largest wheel momentum {r['max_wheel_momentum_Nms']:.3f} N m s "
-        f"(capacity reached: {'yes' if r['wheel_momentum_saturated'] else 'no'}); run over "
+        f"(capacity reached: {'yes' if r['wheel_momentum_saturated'] else 'no'}); largest solar radiation "
+        f"pressure torque {r.get('srp_torque_max_Nm', 0.0):.3e} N m; run over "
         f"{r['stop_time_s']:.0f} s.",
     ]
     c = r.get("convergence_to_reference")
