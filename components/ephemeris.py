@@ -16,7 +16,7 @@ longitude), with ``T`` the Julian centuries of TT (Meeus's TD) from J2000.0,
 * radius vector ``R = 1.000001018 (1 - e^2) / (1 + e cos nu)`` AU (25.5),
 * apparent longitude ``lambda = L0 + C - 0.00569 - 0.00478 sin Omega``,
   ``Omega = 125.04 - 1934.136 T`` (nutation and aberration),
-* mean obliquity (22.2, Laskar's leading terms)
+* mean obliquity (22.2, the IAU formula)
   ``eps0 = 23 deg 26' 21.448" - 46.8150" T - 0.00059" T^2 + 0.001813" T^3``,
   and the apparent ``eps = eps0 + 0.00256 cos Omega`` (25.8).
 

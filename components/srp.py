@@ -8,7 +8,7 @@ A surface element ``dA`` of outward unit normal ``n``, lit from the unit
 direction ``s`` (spacecraft -> sun) at ``cos theta = n.s > 0``, absorbs a
 fraction ``Ca``, reflects ``Cs`` specularly and ``Cd`` diffusely
 (Lambertian), ``Ca + Cs + Cd = 1``, and feels (Wertz, *Spacecraft Attitude
-Determination and Control*, 1978, sec. 17.2, eq. 17-12; Montenbruck & Gill,
+Determination and Control*, 1978, sec. 17.2; Montenbruck & Gill,
 *Satellite Orbits*, 2000, sec. 3.4.2)::
 
     dF = -P cos(theta) [ (1 - Cs) s + 2 (Cs cos(theta) + Cd / 3) n ] dA.
@@ -24,7 +24,7 @@ lit half (normal ``n = cos(phi) p + sin(phi) (a x p)``, ``p = s_perp /
 
     F = -P D L [ (1 - Cs) sin(gamma) s + (4/3 Cs sin(gamma) + pi/6 Cd) s_perp ]
 
-(Wertz eq. 17-15 for ``Cs, Cd``; projected area ``D L sin(gamma)``). The
+(the cylinder result of Wertz sec. 17.2, derived here; projected area ``D L sin(gamma)``). The
 absorbed and specular part ``-P (1 - Cs) cos(theta) s dA`` acts on the lit
 side, off the axis, so about the cylinder's centre there is also the couple
 ``tau_c = P (1 - Cs) (pi/8) D^2 L (s.a) (a x s)``; the normal parts pass
@@ -76,7 +76,7 @@ def check_optics(Cs: float, Cd: float, owner: str = "srp") -> None:
 
 def plate_force(sun: np.ndarray, normal: np.ndarray, area: float, Cs: float, Cd: float,
                 P: float = P_SUN) -> np.ndarray:
-    """Radiation-pressure force (N) on a flat plate (one lit side), Wertz eq. 17-12.
+    """Radiation-pressure force (N) on a flat plate (one lit side), Wertz sec. 17.2.
 
     Parameters
     ----------
