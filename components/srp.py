@@ -131,6 +131,14 @@ def cylinder_force(sun: np.ndarray, axis: np.ndarray, diameter: float, length: f
     return f[0], c[0]
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (n, 3) arrays (broadcast), numpy.cross's arithmetic without its
+    axis shuffling (this runs in every right-hand side of the orbit reference)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
+
+
 def _cylinders(s: np.ndarray, axes: np.ndarray, D: np.ndarray, L: np.ndarray, Cs: float, Cd: float,
                P: float) -> tuple[np.ndarray, np.ndarray]:
     """Forces and couples (n, 3) of ``n`` cylinders (vectorised :func:`cylinder_force`)."""
@@ -140,7 +148,7 @@ def _cylinders(s: np.ndarray, axes: np.ndarray, D: np.ndarray, L: np.ndarray, Cs
     DL = D * L
     F = -P * DL[:, None] * (((1.0 - Cs) * sin_g)[:, None] * s[None, :]
                             + ((4.0 / 3.0) * Cs * sin_g + (math.pi / 6.0) * Cd)[:, None] * s_perp)
-    couple = (P * (1.0 - Cs) * math.pi / 8.0) * (D * DL * sa)[:, None] * np.cross(axes, s[None, :])
+    couple = (P * (1.0 - Cs) * math.pi / 8.0) * (D * DL * sa)[:, None] * _cross(axes, s[None, :])
     return F, couple
 
 
@@ -194,8 +202,8 @@ def srp_force_torque(sun: np.ndarray, geometry: SrpGeometry, tube_optics: tuple[
     Fp = -P * (g.plate_areas * lit)[:, None] * ((1.0 - Cs) * s[None, :]
                                                 + (2.0 * (Cs * lit + Cd / 3.0))[:, None] * g.plate_normals)
     force = Ft.sum(axis=0) + Fp.sum(axis=0)
-    torque = (np.cross(g.tube_centres, Ft).sum(axis=0) + ct.sum(axis=0)
-              + np.cross(g.plate_centres, Fp).sum(axis=0))
+    torque = (_cross(g.tube_centres, Ft).sum(axis=0) + ct.sum(axis=0)
+              + _cross(g.plate_centres, Fp).sum(axis=0))
     return force, torque
 
 

@@ -8,8 +8,8 @@ over when it has decayed to 1 % and the closed loop has settled (``SETTLED_S``):
 
 Momentum balance. The attitude's output ``H`` is the inertial total angular momentum
 ``R(q) (J w + delta^T eta' + h_w)`` (``q`` the integrated attitude, the hub's turned back by
-the structure's ``theta_res``); the only external torque is the gravity gradient
-``orbit.T_gg`` on ``attitude.T_ext`` (body axes). :func:`momentum_drift` is the largest
+the structure's ``theta_res``); the external torque is what drives ``attitude.T_ext`` (body
+axes): in the scenario ``orbit.T_env``, the gravity gradient plus solar radiation pressure. :func:`momentum_drift` is the largest
 ``|H(t) - H(0) - integral_0^t R(q) T_ext dt|``: the torque of each recorded row held until the
 next one, the hold of a zero-order-hold exchange, so the integral is what the attitude
 received when the rows are every macro step (``record_every = 1``); from coarser rows it is a
@@ -58,14 +58,16 @@ def _cols(r: Any, base: str, n: int) -> np.ndarray:
     return np.column_stack([r.column(f"{base}[{i}]") for i in range(1, n + 1)])
 
 
-def momentum_drift(r: Any) -> dict[str, float]:
+def momentum_drift(r: Any, torque: str = "orbit.T_env") -> dict[str, float]:
     """The largest departure of the inertial momentum from its balance with the external torque.
 
     Parameters
     ----------
     r : RunResult
-        Columns ``attitude.H``, ``attitude.q``, ``structure.theta_res``, ``orbit.T_gg``,
+        Columns ``attitude.H``, ``attitude.q``, ``structure.theta_res``, the torque ``torque``,
         ``wheels.h_w`` (every row; the module docstring says when the integral is exact).
+    torque : str
+        The recorded output that drives ``attitude.T_ext`` (body axes, N m).
 
     Returns
     -------
@@ -79,7 +81,7 @@ def momentum_drift(r: Any) -> dict[str, float]:
     H = _cols(r, "attitude.H", 3)
     q_hub = _cols(r, "attitude.q", 4)
     th = _cols(r, "structure.theta_res", 3)
-    T = _cols(r, "orbit.T_gg", 3)
+    T = _cols(r, torque, 3)
     # the integrated attitude: the hub's output q turned back by theta_res (Attitude.hub_quaternion)
     Ti = np.array([quat_to_dcm(quat_multiply(q_hub[k], quat_from_rotation_vector(-th[k]))) @ T[k]
                    for k in range(len(t))])

@@ -25,7 +25,7 @@ Gauss-Seidel order controller, wheels, thermal, structure, attitude, orbit.
 The thermal state starts orbit-periodic (:func:`components.thermal_env.periodic_state`),
 the structure at rest in the static deformation of its initial loads (``eta_init =
 'static'`` on the structure and the attitude; the hub on its commanded attitude,
-:func:`static_start_quaternion`) and the wheels balancing the initial gravity gradient
+:func:`static_start_quaternion`) and the wheels balancing the initial environmental torque
 (:func:`equilibrium_integral`): no start-up kick.
 """
 
@@ -182,11 +182,12 @@ def static_start_quaternion(q_hub: np.ndarray, thermal_state: np.ndarray,
 
 
 def equilibrium_integral(orbit: dict[str, Any], q_hub: np.ndarray, gains: PIDGains) -> np.ndarray:
-    """The controller's initial integral for which the wheels balance the initial gravity gradient.
+    """The controller's initial integral for which the wheels balance the initial environmental torque.
 
     At rest on its commanded attitude (no angle error, no rate) the PID's torque is
-    ``Ki integral``; with ``integral = -T_gg(0) / Ki`` the wheels cancel the gravity-gradient
-    torque at ``t = 0`` (body axes, the orbit's ``T_gg`` at the hub attitude ``q_hub``), so
+    ``Ki integral``; with ``integral = -T_env(0) / Ki`` the wheels cancel the environmental
+    torque at ``t = 0`` (body axes, the orbit's ``T_env``, gravity gradient plus solar
+    radiation pressure when switched on, at the hub attitude ``q_hub``), so
     the spacecraft starts in equilibrium: ``w_dot(0) = 0``, and the structure's static state
     (``eta_init = 'static'``) is that of the thermal load alone. A PD (``Ki = 0`` on an axis)
     keeps a zero integral there.
@@ -194,8 +195,8 @@ def equilibrium_integral(orbit: dict[str, Any], q_hub: np.ndarray, gains: PIDGai
     o = Orbit(**{**{k: v for k, v in orbit.items() if k != "q"}, "q": np.asarray(q_hub, float).tolist()})
     o.initialize(0.0)
     ki = np.asarray(gains.Ki, float)
-    t_gg = np.asarray(o["T_gg"], float)
-    return np.divide(-t_gg, ki, out=np.zeros(3), where=ki > 0.0)
+    t_env = np.asarray(o["T_env"], float)
+    return np.divide(-t_env, ki, out=np.zeros(3), where=ki > 0.0)
 
 
 def scenario_system(params: dict[str, dict[str, Any]] | None = None, macro_step: float = MACRO_STEP,
@@ -289,7 +290,8 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
     (:func:`hooptruss.orbit_metrics.startup_window_s`), ``max_node_disp_quasi_static_m`` the
     full FE's static solution over the recorded temperatures
     (:func:`hooptruss.quasi_static.quasi_static_maximum`, an independent model).
-    ``scenario_momentum_drift_Nms``: the largest ``|H(t) - H(0) - integral R(q) T_gg dt|``
+    ``scenario_momentum_drift_Nms``: the largest ``|H(t) - H(0) - integral R(q) T_ext dt|``
+    (``T_ext`` what drives ``attitude.T_ext``: ``orbit.T_env``)
     (:func:`hooptruss.orbit_metrics.momentum_drift`), relative to
     ``scenario_momentum_exchanged_Nms`` (the largest wheel momentum).
     """
@@ -319,7 +321,8 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
 
     startup = startup_window_s(float(params["structure"].get("zeta", 0.0)), SETTLED_S, params["structure"])
     after = t >= startup
-    drift = momentum_drift(r)
+    source = next(a for a, b in CONNECTIONS if b == "attitude.T_ext")
+    drift = momentum_drift(r, torque=source)
     qs = quasi_static_maximum(r, params["structure"])
     euler = _cols(r, "attitude.euler", 3)
     cmd = np.asarray(params["controller"]["euler_cmd"], float)

@@ -187,6 +187,7 @@ class OrbitReference(MonolithicReference):
         ctrl = PDController("controller", **dict(params["controller"]))
         ctrl.initialize(0.0)
         self.gains = ctrl.gains()
+        self.integral0 = np.asarray(ctrl["integral0"], dtype=float).copy()
         self.euler_cmd = np.asarray(ctrl["euler_cmd"], dtype=float)
         self.sampled = bool(sampled)
         self.sample_time = float(ctrl["sample_time"])
@@ -216,19 +217,54 @@ class OrbitReference(MonolithicReference):
         return 7 + 2 * self.n + 3 * self.nb + 6
 
     def initial_state(self) -> np.ndarray:
-        """``y(0)``: the base state, the wheels' ``h0`` and a zero integral."""
-        return np.concatenate([super().initial_state(), self.h0, np.zeros(3)])
+        """``y(0)``: the base state, the wheels' ``h0`` and the controller's ``integral0``; with
+        ``structure.eta_init = 'static'`` the modes at rest in their quasi-static deformation."""
+        y = np.concatenate([super().initial_state(), self.h0, self.integral0])
+        if self.struct["eta_init"] == "static":
+            self._at_rest(y)
+        return y
+
+    def _at_rest(self, y: np.ndarray) -> None:
+        """Put the modes of ``y`` at rest in their quasi-static state (as ``Structure.eta_init = 'static'``).
+
+        Eq. (23) with ``eta'' = eta' = 0``: ``eta = Lambda^-1 (Phi^T P - delta w')``, and at
+        that state eq. (24) reduces to the rigid spacecraft's ``J w' = T_body + T_env - w x
+        (J w + A h)`` (``D = -delta^T delta w'``), which gives ``w'(0)``; the hub translation
+        follows the modes. The same start as the co-simulation's structure and attitude.
+        """
+        n, m = self.n, self._base_size()
+        q, w, _, _, x = self._split(y)
+        h, integ = y[m:m + self.nw], y[m + self.nw:]
+        q_hub = self.hub_attitude(q, x)[0] if self.thermal_on else q
+        T_env = self.environment(0.0, q_hub)["T_env"]
+        euler, _ = quat_to_euler(q_hub)
+        Tcmd, _ = self.control(euler, w, integ, 0.0)
+        tau, _ = distribute(Tcmd, self.A_w, self.A_w_pinv, self.torque_max)
+        T_body = -(self.A_w @ (tau - self.k_visc * h))
+        wd = np.linalg.solve(self.J, T_body + T_env - np.cross(w, self.J @ w + self.A_w @ h))
+        eta = (self.modal_load(x, w) - self.delta @ wd) / self.omega ** 2
+        y[7:7 + n] = eta
+        y[7 + n:7 + 2 * n] = 0.0
+        y[m - 6:m - 3] = -(self.P_t.T @ eta) / self.mass
+        y[m - 3:m] = 0.0
 
     def _hub(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         m = self._base_size()
         return y[m - 6:m - 3], y[m - 3:m]
 
     def _atol(self) -> np.ndarray:
-        # the base blocks, then wheel momenta (~1e-2 N m s) and the integral (~1e-5 rad s)
-        m = self._base_size()
+        # Absolute tolerances per block, ~1e-12 of each block's smallest motion in an orbit run
+        # (not the paper reference's 1e-24 for its 1e-14 rad attitude: from the static start the
+        # body rates and modal rates hover around zero, and an absolute tolerance far below
+        # rtol times their size made every zero crossing crawl): q, w (motions >= 1e-6 rad),
+        # the modes (>= 1e-6), the temperatures as the base, the hub (~1e-7 m), wheel momenta
+        # (~1e-2 N m s) and the integral (~1e-5 rad s).
+        m, n = self._base_size(), self.n
         a = np.empty(m + self.nw + 3)
         a[:m - 6] = super()._atol()[:m - 6]
-        a[m - 6:m] = self.atol * 1e-7
+        a[0:7] = self.atol * 1e-3
+        a[7:7 + 2 * n] = self.atol * 1e-3
+        a[m - 6:m] = self.atol * 1e-4
         a[m:m + self.nw] = self.atol * 1e-2
         a[m + self.nw:] = self.atol * 1e-5
         return a

@@ -46,8 +46,9 @@ def _check_window(ref) -> None:
     assert ref.shadow[0] == 1.0 and ref.shadow.min() == 0.0
     assert ref.extra["max_command_Nm"] < 0.5 * ref.extra["torque_limit_Nm"]
     assert ref.extra["max_wheel_momentum_Nms"] < 0.5 * ref.extra["h_max_Nms"]
-    # something happens: the attitude moves, the wheels take momentum, the beams cool in the shadow
-    assert np.abs(ref.euler - ref.euler[0]).max() > 1e-5 and np.abs(ref.h).max() > 1e-2
+    # something happens: the attitude moves (from the static start only the eclipse moves it:
+    # ~8e-6 rad in this window), the wheels take momentum, the beams cool in the shadow
+    assert np.abs(ref.euler - ref.euler[0]).max() > 2e-6 and np.abs(ref.h).max() > 1e-2
     assert np.any(ref.T_mean[-1] < ref.T_mean[0] - 1.0)
 
 
@@ -90,9 +91,14 @@ def test_with_srp_alone_the_total_momentum_changes_by_its_impulse(params_30):
     from components.kinematics import quat_to_dcm
     from components.orbit import Orbit
 
+    from hooptruss.orbit_scenario import equilibrium_integral, orbit_controller_gains
+
     p = {k: dict(v) for k, v in params_30.items()}
     p["orbit"]["gravity_gradient"] = False
     assert p["orbit"]["srp"] is True
+    # the wheels balance this environment's initial torque (SRP alone): the body stays at q0
+    p["controller"]["integral0"] = equilibrium_integral(p["orbit"], p["orbit"]["q"],
+                                                        orbit_controller_gains()).tolist()
     ref = OrbitReference(p).run(20.0)                     # lit: the penumbra starts at 30 s
     o = Orbit(**p["orbit"])
     o.initialize(0.0)
