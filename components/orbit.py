@@ -298,7 +298,8 @@ class Orbit(Component):
         ``sun_dir`` (3, body), ``shadow`` (lit fraction), ``nadir`` (3, unit,
         body), ``r_body`` (3, m, position in body axes), ``r_inertial`` (3, m),
         ``u`` (rad, argument of latitude in [0, 2 pi)), ``q_ir``,
-        ``q_albedo`` (W/m2, on a nadir-facing plate), ``T_gg`` (3, N.m, body).
+        ``q_albedo`` (W/m2, on a nadir-facing plate), ``T_gg`` (3, N.m, body),
+        ``earth_radius_angle`` (rad, ``asin(R_E / r)``, for the tubes' view factors).
     """
 
     model_name = "Orbit"
@@ -350,6 +351,8 @@ class Orbit(Component):
             output_port("q_ir", "W/m2", "Earth infrared flux on a nadir-facing plate"),
             output_port("q_albedo", "W/m2", "Earth albedo flux on a nadir-facing plate"),
             output_port("T_gg", "N.m", "gravity-gradient torque, body axes", size=3),
+            output_port("earth_radius_angle", "rad", "angular radius of the Earth seen from the orbit, "
+                        "asin(R_E / r)"),
         ]
 
     # ---------------------------------------------------------------- derived data
@@ -427,3 +430,4 @@ class Orbit(Component):
         self["q_ir"] = q_ir
         self["q_albedo"] = q_alb
         self["T_gg"] = gravity_gradient_torque(r_b, st["J"]) if self["gravity_gradient"] else np.zeros(3)
+        self["earth_radius_angle"] = math.asin(min(1.0, R_EARTH / st["a"]))

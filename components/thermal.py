@@ -72,7 +72,9 @@ from typing import Any, Iterable
 import numpy as np
 
 from .base import Choice, Component, Port, Predicate, Range, input_port, output_port, parameter, substep_count
+from .coatings import COATING_CHOICES, coating_optics
 from .errors import ParameterError, StepError
+from .orbit import EARTH_ALBEDO
 from .spacecraft import STEEL, SURFACE, T_INITIAL, TRUSS, TUBE
 from .structure.geometry import BEAM_CLASSES, MAX_BAYS, HoopTruss, hoop_truss
 
@@ -323,9 +325,14 @@ class Thermal(Component):
     ``beta0_deg``, Table 4 data ``S0``, ``alpha_s``, ``eps``, ``k_phi``, ``c``,
     ``rho``, ``r_outer``, ``r_inner``, the initial temperature ``T0`` (K),
     ``t_eclipse_exit`` and ``penumbra_s`` (s), and ``max_substep`` (s, the
-    largest internal Runge-Kutta step). Input ``sun_dir`` (3, antenna frame,
-    geometric mode only). Outputs per beam ``T_mean``, ``T_y``, ``T_z`` (K) and
-    ``S_normal`` (W/m2, incident flux normal to the axis, eclipse factor included).
+    largest internal Runge-Kutta step); ``coating`` (named optical properties,
+    :mod:`components.coatings`); in the orbit environment ``earth_model``
+    (``'diffuse'`` or ``'collimated'``) and ``albedo`` (:mod:`components.thermal_env`).
+    Input ``sun_dir`` (3, antenna frame, geometric mode only) and the orbit's
+    ``shadow``, ``nadir_dir``, ``q_ir``, ``q_albedo``, ``earth_radius_angle``; it takes
+    their first time derivatives (input ramps over a step). Outputs per beam
+    ``T_mean``, ``T_y``, ``T_z`` (K) and ``S_normal`` (W/m2, incident flux normal to
+    the axis, eclipse factor included).
 
     Notes
     -----
@@ -343,6 +350,8 @@ class Thermal(Component):
     )
     default_experiment = (0.0, 600.0, 1.0)
     structural_defaults = {"n_bays": TRUSS.n_bays}
+    # geometric mode in the orbit environment integrates its inputs as ramps (thermal_env)
+    interpolates_inputs = True
 
     def declare_ports(self) -> Iterable[Port]:
         n_bays = int(self.structural["n_bays"]) if _n_bays_ok(self.structural["n_bays"]) else 16
@@ -362,8 +371,18 @@ class Thermal(Component):
             parameter("beta0_deg", 60.0, "deg", "paper mode: solar radiation angle of the horizontal beams",
                       check=Range(-90.0, 90.0)),
             parameter("S0", SURFACE.S0, "W/m2", "solar flux", check=Range(0.0, None)),
-            parameter("alpha_s", SURFACE.alpha_s, "1", "solar absorptivity of the tube surface", check=frac),
-            parameter("eps", SURFACE.eps, "1", "infrared emissivity of the tube surface", check=frac),
+            parameter("coating", "table4", "", "optical properties: 'table4' (the paper's), a named coating "
+                      f"({', '.join(COATING_CHOICES[1:-1])}) or 'custom' (alpha_s, eps as given)", type="String",
+                      check=Choice(COATING_CHOICES)),
+            parameter("alpha_s", SURFACE.alpha_s, "1", "coating = 'custom': solar absorptivity of the tube "
+                      "surface", check=frac),
+            parameter("eps", SURFACE.eps, "1", "coating = 'custom': infrared emissivity of the tube surface",
+                      check=frac),
+            parameter("earth_model", "diffuse", "", "geometric mode: Earth IR and albedo from the view factors "
+                      "of each tube to a spherical Earth ('diffuse') or collimated from nadir ('collimated')",
+                      type="String", check=Choice(("diffuse", "collimated"))),
+            parameter("albedo", EARTH_ALBEDO, "1", "earth_model = 'diffuse': Earth Bond albedo (the orbit's)",
+                      check=Range(0.0, 1.0)),
             parameter("k_phi", SURFACE.k_phi, "W/(m.K)", "circumferential thermal conductivity",
                       check=Range(0.0, None)),
             parameter("c", SURFACE.c, "J/(kg.K)", "specific heat", check=pos),
@@ -393,6 +412,8 @@ class Thermal(Component):
                        start=0.0),
             input_port("q_albedo", "W/m2", "geometric mode: Earth albedo flux on a nadir-facing plate "
                        "(Orbit.q_albedo)", start=0.0),
+            input_port("earth_radius_angle", "rad", "earth_model = 'diffuse': the Earth's angular radius "
+                       "asin(R_E / r) (Orbit.earth_radius_angle)", start=0.0),
             output_port("T_mean", "K", "mean temperature of each beam", start=T_INITIAL, size=nb),
             output_port("T_y", "K", "cos(phi) perturbation amplitude along the beam's local ey",
                         start=0.0, size=nb),
@@ -405,7 +426,8 @@ class Thermal(Component):
     # ---------------------------------------------------------------- set-up
     def tube(self) -> TubeThermal:
         """The current material and section data as a :class:`TubeThermal`."""
-        return TubeThermal(self["alpha_s"], self["eps"], self["S0"], self["k_phi"], self["c"],
+        alpha_s, eps = coating_optics(self["coating"], self["alpha_s"], self["eps"], self.instance_name)
+        return TubeThermal(alpha_s, eps, self["S0"], self["k_phi"], self["c"],
                            self["rho"], self["r_outer"], self["r_inner"])
 
     def truss(self) -> HoopTruss:
@@ -471,13 +493,16 @@ class Thermal(Component):
     # ---------------------------------------------------------------- stepping
     def on_step(self, t: float, h: float) -> None:
         st = self.state
+        st.pop("shadow_end", None)
         if st["paper"]:
             g, A, gabs = st["g"], st["A"], st["gabs"]
         else:
             g = self._lighting()
             A, gabs = lighting_forcing(g, st["aS"])
             if self._environment():
-                self._step_environment(t, h, A)
+                from .thermal_env import step_environment  # the orbit environment (module docstring there)
+
+                step_environment(self, t, h, A, _Scheme)
                 self._write_outputs(t + h, gabs)
                 return
         b, kc = st["b"], st["kc"]
@@ -507,42 +532,9 @@ class Thermal(Component):
 
     # ---------------------------------------------------------------- orbit environment
     def _environment(self) -> bool:
-        """Geometric mode with an eclipse or Earth loads on the inputs (else the paper's equations, untouched)."""
+        """Geometric mode with an eclipse, Earth loads or input ramps (else the paper's equations, untouched)."""
         return (not self.state["paper"]) and (self["shadow"] != 1.0 or self["q_ir"] != 0.0
-                                              or self["q_albedo"] != 0.0)
-
-    def _step_environment(self, t: float, h: float, A: np.ndarray) -> None:
-        # components/thermal_env.py: shadow-scaled sun plus the Earth's IR and albedo from nadir
-        from .thermal_env import earth_forcing, heun_env, rk4_env
-
-        st = self.state
-        shadow = float(self["shadow"])
-        if not (0.0 <= shadow <= 1.0):
-            raise StepError(f"{self.instance_name}.shadow = {shadow!r}: expected a lit fraction in [0, 1] "
-                            f"at t = {t:g} s")
-        tube = self.tube()
-        E = earth_forcing(st["frames"], self["nadir_dir"], float(self["q_ir"]), float(self["q_albedo"]),
-                          tube.eps, tube.alpha_s, tube.C)
-        A = shadow * A
-        b, kc = st["b"], st["kc"]
-        x = st["x"]
-        tmax = float(x[0].max())
-        lam = kc + 4.0 * b * tmax * tmax * tmax
-        dt_max = min(self["max_substep"], _DT_TAU / lam) if lam > 0.0 else self["max_substep"]
-        for lo, hi, f0, df in _pieces(t, t + h, self["t_eclipse_exit"], self["penumbra_s"]):
-            span = hi - lo
-            n = substep_count(span, dt_max, self.instance_name, _SUBSTEP_HINT)
-            dt = span / n
-            for i in range(n):
-                fa = f0 + df * (i * dt)
-                if lam * dt <= _DT_TAU_HEUN:
-                    x = heun_env(x, dt, fa, fa + df * dt, A, E, b, kc, tube_rhs)
-                else:
-                    x = rk4_env(x, dt, fa, fa + 0.5 * df * dt, fa + df * dt, A, E, b, kc, tube_rhs)
-            if not (math.isfinite(float(x.sum())) and float(x[0].min()) > 0.0):
-                raise StepError(f"{self.instance_name}: non-finite or non-positive temperature at t = {hi:g} s "
-                                f"(macro step {h:g} s); check the parameters")
-        st["x"] = x
+                                              or self["q_albedo"] != 0.0 or self.has_input_derivatives)
 
     def _write_outputs(self, t: float, gabs: np.ndarray | None) -> None:
         x = self.state["x"]
@@ -555,8 +547,8 @@ class Thermal(Component):
             except StepError:
                 gabs = np.zeros(x.shape[1])
         f = flux_factor_scalar(t, self["t_eclipse_exit"], self["penumbra_s"])
-        if not self.state["paper"] and self["shadow"] != 1.0:
-            f *= float(self["shadow"])  # the orbit's eclipse (components/thermal_env.py)
+        if not self.state["paper"]:
+            f *= float(self.state.get("shadow_end", self["shadow"]))  # the orbit's eclipse (thermal_env)
         self.put("S_normal", (self["S0"] * f) * gabs)  # a fresh float array
 
 
@@ -640,3 +632,14 @@ def _rk4(x: np.ndarray, dt: float, f0: float, fm: float, f1: float, A: np.ndarra
     k2 *= dt / 6.0
     k2 += x
     return k2
+
+
+class _Scheme:
+    """What :func:`components.thermal_env.step_environment` takes from this module (it does not import it)."""
+
+    dt_tau = _DT_TAU
+    dt_tau_heun = _DT_TAU_HEUN
+    hint = _SUBSTEP_HINT
+    pieces = staticmethod(_pieces)
+    rhs = staticmethod(tube_rhs)
+    lighting = staticmethod(lighting_forcing)

@@ -8,7 +8,7 @@ below the first flexible mode, :func:`orbit_controller_gains`) and
 ``wheels`` (:class:`components.wheels.Wheels`)::
 
     attitude.q --> orbit.q
-    orbit.sun_dir, shadow, nadir, q_ir, q_albedo --> thermal.sun_dir, shadow, nadir_dir, q_ir, q_albedo
+    orbit.sun_dir, shadow, nadir, q_ir, q_albedo, earth_radius_angle --> thermal (same names; nadir -> nadir_dir)
     orbit.T_gg --> attitude.T_ext
     thermal.T_mean/T_y/T_z --> structure;  attitude.w, w_dot --> structure
     structure.D, eta_dot, theta_res --> attitude
@@ -19,9 +19,14 @@ Sun-pointing: the attitude holds the paper's lighting (the sun at 60 deg from
 the ring axis in bay 1's face plane, :data:`components.attitude.DEFAULT_SUN_INERTIAL`
 in body axes) while the orbit (beta = 0 by default) carries the spacecraft
 through the Earth's shadow. Multi-rate: base step 0.1 s (controller,
-wheels, structure, attitude), orbit every 1 s, thermal every 10 s.
-Gauss-Seidel order controller, wheels, thermal, structure, attitude, orbit.
-The thermal state starts orbit-periodic (:func:`components.thermal_env.periodic_state`).
+wheels, structure, attitude), orbit and thermal every 1 s
+(:data:`hooptruss.orbit_thermal.THERMAL_STEP`: the eclipse-exit temperature
+converged to 0.01 K there). Gauss-Seidel order controller, wheels, thermal,
+structure, attitude, orbit; the orbit's outputs to the thermal are extrapolated
+linearly and given to it with their slopes (it integrates them as ramps over
+its step, so the 8.7 s penumbra is resolved); every other link is held
+(zero-order hold, as before: :data:`HOLD`). The thermal state starts
+orbit-periodic (:func:`components.thermal_env.periodic_state`).
 """
 
 from __future__ import annotations
@@ -40,11 +45,13 @@ from components.thermal import Thermal
 from components.thermal_env import periodic_state
 from cosim.system.system import System
 
+from .orbit_thermal import ENV_LINKS, THERMAL_STEP
 from .paper import SPACECRAFT_CONNECTIONS
 
 __all__ = ["ORBIT_BANDWIDTH", "ORBIT_ZETA", "MACRO_STEP", "SETTLED_S", "orbit_controller_gains", "orbit_margins",
            "sun_pointing_quaternion", "scenario_parameters", "scenario_system", "shadow_transitions",
-           "eclipse_closed_form", "scenario_metrics", "run_scenario", "CONNECTIONS", "ORDER"]
+           "eclipse_closed_form", "scenario_metrics", "run_scenario", "CONNECTIONS", "ORDER", "HOLD",
+           "ALGORITHM_OPTIONS"]
 
 #: Design bandwidth of the orbit controller (rad/s): the LQR PID of ``design_pid_lqr`` on the
 #: whole-spacecraft inertia; its crossover (0.12 rad/s) sits at 1/5 of the first flexible mode
@@ -61,11 +68,7 @@ SETTLED_S = 1000.0
 ORDER = ["controller", "wheels", "thermal", "structure", "attitude", "orbit"]
 CONNECTIONS: list[tuple[str, str]] = [
     ("attitude.q", "orbit.q"),
-    ("orbit.sun_dir", "thermal.sun_dir"),
-    ("orbit.shadow", "thermal.shadow"),
-    ("orbit.nadir", "thermal.nadir_dir"),
-    ("orbit.q_ir", "thermal.q_ir"),
-    ("orbit.q_albedo", "thermal.q_albedo"),
+    *ENV_LINKS,
     ("orbit.T_gg", "attitude.T_ext"),
     *SPACECRAFT_CONNECTIONS,
     ("attitude.euler", "controller.euler"),
@@ -75,6 +78,11 @@ CONNECTIONS: list[tuple[str, str]] = [
     ("wheels.h_w", "attitude.h_w"),
     ("wheels.h_w_dot", "attitude.h_w_dot"),
 ]
+
+#: The outputs held over a step (zero-order hold): the sources of every link but the orbit's to the thermal.
+HOLD: list[str] = sorted({a for a, _ in CONNECTIONS} - {a for a, _ in ENV_LINKS})
+#: The Gauss-Seidel options: the orbit's outputs to the thermal as ramps, everything else held.
+ALGORITHM_OPTIONS: dict[str, Any] = {"extrapolation": "linear", "hold": HOLD}
 
 
 def orbit_controller_gains(bandwidth: float = ORBIT_BANDWIDTH) -> PIDGains:
@@ -150,7 +158,7 @@ def scenario_system(params: dict[str, dict[str, Any]] | None = None, macro_step:
     """The eclipse scenario as a :class:`~cosim.system.system.System` (default: one orbit, rounded to 10 s steps).
 
     ``step_multiples = (orbit, thermal)``: the two slow components' step multiples of
-    ``macro_step`` (default: orbit every 1 s, thermal every 10 s whatever the base step;
+    ``macro_step`` (default: both every :data:`~hooptruss.orbit_thermal.THERMAL_STEP` = 1 s whatever the base step;
     ``(1, 1)`` steps every component at ``macro_step``, the convergence study of
     ``tests/test_reference_orbit.py``). ``initialization``: how the cycle of the six
     components starts (:mod:`cosim.core.initialisation`; default ``"sweep"``: every
@@ -161,10 +169,10 @@ def scenario_system(params: dict[str, dict[str, Any]] | None = None, macro_step:
     if stop_time is None:
         stop_time = 10.0 * round(o.period() / 10.0)
     s = System(stop_time=stop_time, macro_step=macro_step, algorithm="gauss-seidel", order=ORDER,
-               record_every=record_every, name="eclipse", initialization={"cycles": initialization})
+               record_every=record_every, name="eclipse", initialization={"cycles": initialization},
+               algorithm_options=ALGORITHM_OPTIONS)
     if step_multiples is None:
-        m_orbit = max(1, round(1.0 / macro_step))
-        m_thermal = max(1, round(10.0 / macro_step))
+        m_orbit = m_thermal = max(1, round(THERMAL_STEP / macro_step))
     else:
         m_orbit, m_thermal = (int(m) for m in step_multiples)
     s.add("orbit", model="Orbit", parameters=params["orbit"], step_multiple=m_orbit)

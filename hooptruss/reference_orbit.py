@@ -20,7 +20,8 @@ same instant (no held inputs, no coupling delay). The state is
   (:func:`components.orbit.earth_fluxes`) and the gravity-gradient torque
   ``3 mu / r^3 (rb x J rb)`` (:func:`components.orbit.gravity_gradient_torque`);
 * **thermal** (eq. 18 with the environment, components/thermal_env.py):
-  ``x' = tube_rhs(x, 1, shadow A(s_body)) + E(nadir, q_ir, q_albedo)``;
+  ``x' = tube_rhs(x, 1, shadow A(s_body)) + E(nadir, sun, rho, q_ir, albedo S0)`` (the thermal's
+  ``earth_model``: diffuse view factors, components/earth_view.py, or collimated from nadir);
 * **attitude with wheels and gravity gradient** (components/attitude_ext.py):
   ``(J - delta^T delta) w' = -w x (J w + delta^T eta' + A h) + T_body + D + T_gg``,
   ``T_body = -A h'``;
@@ -75,6 +76,7 @@ from components.kinematics import quat_derivative, quat_to_dcm, quat_to_euler
 from components.orbit import AU, MU_EARTH, R_EARTH, R_SUN, Orbit, earth_fluxes, gravity_gradient_torque, \
     shadow_factor
 from components.thermal import lighting_forcing, tube_rhs
+from components.earth_view import diffuse_earth_forcing
 from components.thermal_env import earth_forcing
 from components.wheels import Wheels, distribute, wheel_axes
 from hooptruss.reference import MonolithicReference
@@ -240,7 +242,17 @@ class OrbitReference(MonolithicReference):
         q_ir, q_alb = earth_fluxes(r, self.sun_i, o["earth_ir"], o["albedo"], o["S0"])
         return {"sun": Rt @ self.sun_i, "nadir": -r_b / np.linalg.norm(r_b),
                 "shadow": shadow_factor(r, self.sun_i, o["shadow_model"]), "q_ir": q_ir, "q_albedo": q_alb,
+                "rho": math.asin(min(1.0, R_EARTH / float(np.linalg.norm(r)))),
                 "T_gg": gravity_gradient_torque(r_b, self.J_gg) if self.gg else np.zeros(3)}
+
+    def earth(self, env: Mapping[str, Any]) -> np.ndarray:
+        """Earth IR and albedo forcing rows (K/s) of the thermal's ``earth_model`` (components/thermal_env.py)."""
+        if self.therm["earth_model"] == "collimated":
+            return earth_forcing(self.th["frames"], env["nadir"], env["q_ir"], env["q_albedo"], self.eps,
+                                 self.alpha_s, self.C)
+        return diffuse_earth_forcing(self.th["frames"], env["nadir"], env["sun"], env["rho"], env["q_ir"],
+                                     float(self.therm["albedo"]) * float(self.therm["S0"]), self.eps, self.alpha_s,
+                                     self.C)
 
     def commanded(self, t: float) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         """``(euler_cmd, rate_cmd, torque_ff)`` at ``t``: the command's, else the controller's held angles."""
@@ -284,8 +296,7 @@ class OrbitReference(MonolithicReference):
             q_hub, _ = self.hub_attitude(q, x)
             env = self.environment(t, q_hub)
             A, _ = lighting_forcing(self.th["frames"] @ env["sun"], self.th["aS"])
-            E = earth_forcing(self.th["frames"], env["nadir"], env["q_ir"], env["q_albedo"], self.eps,
-                              self.alpha_s, self.C)
+            E = self.earth(env)
             dx = tube_rhs(x, 1.0, env["shadow"] * A, self.th["b"], self.th["kc"]) + E  # eq. (18) + environment
             T_gg = env["T_gg"]
         else:   # alpha_T = 0: no static correction, no thermal load; only the gravity gradient is needed

@@ -49,7 +49,10 @@ def test_the_system_file_is_the_scenario(params):
 def test_fmus_give_the_in_process_results_bit_for_bit(params):
     runs = {}
     for master in ("fmu", "inprocess"):
-        with scenario_system(params, stop_time=5.0, record_every=1).build(master) as ex:
+        s = scenario_system(params, stop_time=5.0, record_every=1)
+        if master == "inprocess":   # our FMUs take no input derivatives: the thermal gets the held means
+            s.algorithm_options = {**s.algorithm_options, "input_derivatives": False}
+        with s.build(master) as ex:
             runs[master] = ex.run()
     a, b = runs["fmu"], runs["inprocess"]
     assert a.columns == b.columns and any(c.startswith("orbit.") for c in a.columns) \

@@ -8,7 +8,8 @@ and integrated with scipy's solve_ivp at tight tolerance::
 
 with ``f`` the shadow factor, ``s_perp = (s.ey, s.ez)`` and ``n_perp`` the projections of the sun
 and nadir directions on each beam's cross-section, ``q_e = eps q_ir + alpha_s q_albedo``
-(components/thermal_env.py: the Earth's flux taken as collimated from nadir).
+(components/thermal_env.py, ``earth_model = 'collimated'``: the Earth's flux taken as collimated
+from nadir). The diffuse model and the input ramps: tests/test_thermal_diffuse.py.
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ def _reference(x0: np.ndarray, f: float, q_ir: float, q_alb: float, t_end: float
 
 
 def _run(x0: np.ndarray | None, shadow: float, q_ir: float, q_alb: float, t_end: float, h: float) -> Thermal:
-    kw = {"mode": "geometric"}
+    kw = {"mode": "geometric", "earth_model": "collimated"}
     if x0 is not None:
         kw.update(T_init="given", T_mean0=x0[0], T_y0=x0[1], T_z0=x0[2])
     th = Thermal(**kw)
@@ -118,7 +119,7 @@ def test_after_a_35_minute_eclipse_from_the_sunlit_steady_state_the_temperatures
 
 def test_shadow_scales_the_solar_flux_like_S0_and_albedo_is_absorbed_with_alpha_s():
     a = _run(None, 0.5, 0.0, 0.0, 500.0, 10.0)
-    th = Thermal(mode="geometric", S0=675.0)
+    th = Thermal(mode="geometric", earth_model="collimated", S0=675.0)
     th.initialize(0.0)
     th.set("sun_dir", SUN)
     for k in range(50):
@@ -134,11 +135,12 @@ def test_shadow_scales_the_solar_flux_like_S0_and_albedo_is_absorbed_with_alpha_
 def test_orbit_periodic_state_repeats_after_one_orbit():
     orbit = Orbit(beta_deg=0.0)
     orbit.set("q", [1.0, 0.0, 0.0, 0.0])
-    th = Thermal(mode="geometric")
-    x, n_orbits = periodic_state(th, orbit, macro_step=20.0, tol=1e-6)
+    th = Thermal(mode="geometric", earth_model="collimated")
+    x, n_orbits = periodic_state(th, orbit, macro_step=20.0, tol=1e-6, ramp=False)
     assert 2 <= n_orbits < 40
     # one more orbit from it, stepped independently of periodic_state
-    th2 = Thermal(mode="geometric", T_init="given", T_mean0=x[0], T_y0=x[1], T_z0=x[2])
+    th2 = Thermal(mode="geometric", earth_model="collimated", T_init="given", T_mean0=x[0], T_y0=x[1],
+                  T_z0=x[2])
     th2.initialize(0.0)
     orbit.initialize(0.0)
     n = math.ceil(orbit.period() / 20.0)

@@ -43,7 +43,8 @@ def write_toml(path: Path = TOML) -> Path:
              "[system]", f'name = "{s.name}"', f"start_time = {s.start_time!r}", f"stop_time = {s.stop_time!r}",
              f"macro_step = {s.macro_step!r}",
              f'algorithm = "{s.algorithm}"', f"order = {_value(ORDER)}", f"record_every = {s.record_every}", "",
-             "[initialization]", *(f"{k} = {_value(v)}" for k, v in dict(s.initialization or {}).items()), ""]
+             "[initialization]", *(f"{k} = {_value(v)}" for k, v in dict(s.initialization or {}).items()), "",
+             "[algorithm]", *(f"{k} = {_value(v)}" for k, v in s.algorithm_options.items()), ""]
     for name, spec in s.components.items():
         lines += [f"[components.{name}]", f'model = "{spec.model}"']
         if spec.step_multiple != 1:
