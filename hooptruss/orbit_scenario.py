@@ -234,8 +234,17 @@ def _cols(r: Any, base: str, n: int) -> np.ndarray:
     return np.column_stack([r.column(f"{base}[{i}]") for i in range(1, n + 1)])
 
 
-def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """The reproduce section's numbers from a scenario run (eclipse, temperatures, pointing, wheels)."""
+def scenario_metrics(r: Any, params: dict[str, dict[str, Any]], convergence: bool = True) -> dict[str, Any]:
+    """The reproduce section's numbers from a scenario run (eclipse, temperatures, pointing, wheels).
+
+    ``T_beam_min_K`` / ``T_beam_max_K``: the coldest and hottest beam over the run, of its mean
+    temperature and of its surface (``T_mean -+ |(T_y, T_z)|``), with the beam (1-based) and the
+    time (:func:`hooptruss.orbit_thermal.beam_extremes`). ``T_exit_convergence`` (unless
+    ``convergence`` is False; orbit + thermal runs, about a minute):
+    :func:`hooptruss.orbit_thermal.exit_convergence`.
+    """
+    from .orbit_thermal import beam_extremes, exit_convergence
+
     from components.structure.geometry import BEAM_CLASSES, hoop_truss
 
     orbit_p = {k: v for k, v in params["orbit"].items() if k != "q"}
@@ -264,6 +273,7 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
     late = t >= SETTLED_S   # after the start-up transient: what the eclipse does to the pointing
     k_late = int(np.argmax(np.where(late, err, -1.0)))
     h = _cols(r, "wheels.h", 3)
+    extremes = beam_extremes(t, T, Ty, Tz)
     return {
         "eclipse_duration_s": tr["umbra_exit"] - tr["umbra_entry"],
         "eclipse_duration_closed_form_s": umbra_cf,
@@ -273,6 +283,8 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
         "T_mean_min_K": per_class_min,
         "T_mean_max_K": per_class_max,
         "tubes_at_eclipse_exit": at_exit,
+        **extremes,
+        "T_exit_convergence": exit_convergence(params, exit_t) if convergence and exit_t is not None else None,
         "max_node_disp_m": float(disp.max()),
         "max_attitude_error_deg": float(err[k_err]),
         "max_attitude_error_time_from_eclipse_exit_s": float(t[k_err] - exit_t) if exit_t is not None else None,

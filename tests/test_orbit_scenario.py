@@ -89,8 +89,21 @@ def test_reproduce_orbit_section_reports_its_keys():
     for k in ("eclipse_duration_s", "penumbra_duration_s", "eclipse_duration_closed_form_s",
               "penumbra_duration_closed_form_s", "T_mean_min_K", "T_mean_max_K", "tubes_at_eclipse_exit",
               "max_node_disp_m", "max_attitude_error_deg", "max_attitude_error_time_from_eclipse_exit_s",
-              "max_wheel_momentum_Nms", "wall_s"):
+              "max_wheel_momentum_Nms", "wall_s", "T_beam_min_K", "T_beam_max_K", "T_exit_convergence",
+              "coating_cases"):
         assert k in r
+    # per-beam extremes bound the class means; the surface extremes bound the beam means
+    lo, hi = r["T_beam_min_K"], r["T_beam_max_K"]
+    assert lo["surface"]["K"] <= lo["mean"]["K"] <= min(r["T_mean_min_K"].values())
+    assert hi["surface"]["K"] >= hi["mean"]["K"] >= max(r["T_mean_max_K"].values())
+    # the eclipse exit converges to 0.05 K with the thermal step (input ramps), the default step too
+    cv = r["T_exit_convergence"]
+    assert cv["finest_two_max_beam_diff_K"] < 0.05 and cv["default_max_beam_diff_from_finest_K"] < 0.05
+    assert set(r["coating_cases"]) >= {"table4", "white_silicate"}
+    for case in r["coating_cases"].values():
+        assert set(case) >= {"T_mean_min_K", "T_mean_max_K", "tubes_at_eclipse_exit", "T_beam_min_K", "T_beam_max_K"}
+    # the scenario's own run and the thermal-only table4 case agree (same thermal, same orbit)
+    assert abs(r["coating_cases"]["table4"]["T_beam_max_K"]["mean"]["K"] - hi["mean"]["K"]) < 0.05
     umbra, pen = eclipse_closed_form(685e3, 0.0)
     assert abs(r["eclipse_duration_s"] - umbra) < 1.0 and abs(r["penumbra_duration_s"] - pen) < 1.0
     for c in r["T_mean_min_K"]:
@@ -98,7 +111,8 @@ def test_reproduce_orbit_section_reports_its_keys():
     assert 0.0 < r["max_wheel_momentum_Nms"] < 12.0 and not r["wheel_momentum_saturated"]
     c = r["convergence_to_reference"]   # against the monolithic reference (tests/test_reference_orbit.py)
     assert len(c["errors"]) == len(c["steps_s"]) == 3
-    assert all(0.8 <= v <= 1.3 for o in c["orders"] for v in o.values()), c["orders"]
+    assert all((1.7 <= v <= 2.3) if k == "T_mean" else (0.8 <= v <= 1.3)
+               for o in c["orders"] for k, v in o.items()), c["orders"]
     assert "wall" not in "\n".join(report("orbit", r)).lower()
 
 

@@ -1,4 +1,4 @@
-"""The orbit scenario converges to its monolithic reference (hooptruss/reference_orbit.py) at first order.
+"""The orbit scenario converges to its monolithic reference (hooptruss/reference_orbit.py).
 
 The reference integrates orbit (closed form), environment, thermal, structure, attitude with
 gravity gradient, wheels and the PID's continuous law as one ODE (DOP853, rtol 1e-10). The
@@ -9,9 +9,13 @@ sampled at ``h``, Gauss-Seidel. The window starts from the orbit-periodic therma
 test) or 100 s (slow test) before the penumbra entry, so it holds the start-up transient and the
 eclipse entry (shadow 1 -> 0). Errors: the attitude (hub Euler angles) relative to its motion over
 the window, the wheel momentum relative to its peak, the beam temperatures relative to their change;
-the observed order ``log2(err(2h) / err(h))`` must lie in [0.8, 1.3] for each (first order: the
-zero-order hold of the exchanged signals and of the controller).
+the observed order ``log2(err(2h) / err(h))`` must lie in [0.8, 1.3] for the attitude and the wheels
+(first order: the zero-order hold of the exchanged signals and of the controller) and in [1.7, 2.3]
+for the temperatures (second order: the orbit's outputs reach the thermal as linear ramps with their
+derivatives, and the thermal depends on nothing held; both reference and component use the diffuse
+Earth model).
 """
+
 
 from __future__ import annotations
 
@@ -24,6 +28,10 @@ from components.errors import ParameterError
 from hooptruss.orbit_scenario import scenario_parameters
 from hooptruss.reference_orbit import (OrbitReference, convergence_errors, convergence_study, cosim_histories,
                                        u0_before_eclipse)
+
+
+def _order_ok(k: str, v: float) -> bool:
+    return 1.7 <= v <= 2.3 if k == "T_mean" else 0.8 <= v <= 1.3
 
 
 def _params(lead_s: float) -> dict:
@@ -52,13 +60,13 @@ def _check_window(ref) -> None:
 
 
 def test_cosimulation_converges_to_the_orbit_reference_at_first_order(params_30):
-    """60 s, penumbra entry at 30 s; h = 0.2, 0.1, 0.05 s (measured orders 1.00, 1.00; ~10 s)."""
+    """60 s, penumbra entry at 30 s; h = 0.2, 0.1, 0.05 s (measured orders 1.00, 1.00; T_mean 2.01, ~10 s)."""
     ref = OrbitReference(params_30).run(60.0)
     _check_window(ref)
     errs, orders = _orders(ref, params_30, (0.2, 0.1, 0.05), 60.0)
     for o in orders:
         for k, v in o.items():
-            assert 0.8 <= v <= 1.3, (k, orders, errs)
+            assert _order_ok(k, v), (k, orders, errs)
     assert max(errs[1].values()) < 0.05   # at the scenario's 0.1 s: a few per cent of each motion
 
 
@@ -123,11 +131,11 @@ def test_u0_before_eclipse_places_the_penumbra_entry(params_30):
 
 @pytest.mark.slow
 def test_cosimulation_converges_over_300_s_through_the_eclipse_entry():
-    """300 s, penumbra entry at 100 s; h = 0.2, 0.1, 0.05, 0.025 s (measured orders 1.00 each; ~25 s)."""
+    """300 s, penumbra entry at 100 s; h = 0.2, 0.1, 0.05, 0.025 s (measured orders 1.00 each, T_mean 2; ~25 s)."""
     params = _params(100.0)
     ref = OrbitReference(params).run(300.0)
     _check_window(ref)
     errs, orders = _orders(ref, params, (0.2, 0.1, 0.05, 0.025), 300.0)
     for o in orders:
         for k, v in o.items():
-            assert 0.8 <= v <= 1.3, (k, orders, errs)
+            assert _order_ok(k, v), (k, orders, errs)

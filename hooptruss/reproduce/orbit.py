@@ -24,6 +24,9 @@ def run(section: str = "orbit") -> dict[str, Any]:
     params = scenario_parameters()
     r, wall = run_scenario("inprocess", params)
     out = scenario_metrics(r, params)
+    from hooptruss.orbit_thermal import coating_cases
+
+    out["coating_cases"] = coating_cases(params, out["eclipse_exit_s"])
     from hooptruss.reference_orbit import convergence_study
 
     out["convergence_to_reference"] = convergence_study()
@@ -51,6 +54,7 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
         ex = r["tubes_at_eclipse_exit"][c]
         lines.append(f"| {c} | {r['T_mean_min_K'][c]:.2f} | {r['T_mean_max_K'][c]:.2f} | {ex['T_mean_K']:.2f} | "
                      f"{ex['T_pert_K']:.3f} |")
+    lines += _thermal_lines(r)
     lines += [
         "",
         f"Largest node displacement {r['max_node_disp_m']:.3e} m; largest attitude error "
@@ -76,4 +80,29 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
         for i, (h, e) in enumerate(zip(c["steps_s"], c["errors"])):
             o = "" if i == 0 else ", ".join(f"{c['orders'][i - 1][k]:.3f}" for k in ("euler", "h", "T_mean"))
             lines.append(f"| {h:g} | {e['euler']:.3e} | {e['h']:.3e} | {e['T_mean']:.3e} | {o} |")
+    return lines
+
+
+def _thermal_lines(r: dict[str, Any]) -> list[str]:
+    """Per-beam extremes, the eclipse-exit convergence and the coatings (hooptruss/orbit_thermal.py)."""
+    def ext(d: dict[str, Any]) -> str:
+        return f"{d['K']:.2f} K (beam {d['beam']}, t = {d['t_s']:.0f} s)"
+
+    lines = ["", f"Per beam over the orbit: coldest mean {ext(r['T_beam_min_K']['mean'])}, surface "
+             f"{ext(r['T_beam_min_K']['surface'])}; hottest mean {ext(r['T_beam_max_K']['mean'])}, surface "
+             f"{ext(r['T_beam_max_K']['surface'])}."]
+    cv = r.get("T_exit_convergence")
+    if cv:
+        rows = " ".join(f"{h} s: {v['max_beam_diff_from_finest_K']:.3f} K;" for h, v in cv["ramps"].items())
+        lines += ["", f"T_mean at t = {cv['t_probe_s']:.0f} s (after the penumbra exit), largest beam difference "
+                  f"from the finest thermal step, input ramps: {rows} held inputs: "
+                  + " ".join(f"{h} s: {v['max_beam_diff_from_finest_K']:.3f} K;" for h, v in cv.get("held", {}).items())]
+    cases = r.get("coating_cases")
+    if cases:
+        lines += ["", "| coating | alpha_s / eps | beam T_mean min (K) | beam T_mean max (K) | surface min (K) | "
+                  "surface max (K) |", "|---|---|---|---|---|---|"]
+        for name, c in cases.items():
+            lines.append(f"| {name} | {c['alpha_s']:g} / {c['eps']:g} | {c['T_beam_min_K']['mean']['K']:.1f} | "
+                         f"{c['T_beam_max_K']['mean']['K']:.1f} | {c['T_beam_min_K']['surface']['K']:.1f} | "
+                         f"{c['T_beam_max_K']['surface']['K']:.1f} |")
     return lines
