@@ -47,7 +47,7 @@ def _sphere_grid(n_theta: int, cap_cos: float, zenith: np.ndarray):
 
 
 def _brute(normals: np.ndarray, H: float, zenith: np.ndarray, sun: np.ndarray | None,
-           n_theta: int = 700) -> np.ndarray:
+           n_theta: int = 500) -> np.ndarray:
     """Flux factor on elements of unit normals ``normals`` (k, 3) at ``H`` Earth radii (independent)."""
     P, dA = _sphere_grid(n_theta, 1.0 / H, zenith)
     D = P - H * zenith                    # spacecraft -> point, Earth radii
