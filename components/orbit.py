@@ -334,7 +334,8 @@ class Orbit(Component):
         body), ``r_body`` (3, m, position in body axes), ``r_inertial`` (3, m),
         ``u`` (rad, argument of latitude in [0, 2 pi)), ``q_ir``,
         ``q_albedo`` (W/m2, on a nadir-facing plate), ``T_gg``, ``T_srp`` and
-        ``T_env = T_gg + T_srp`` (3 each, N.m, body).
+        ``T_env = T_gg + T_srp`` (3 each, N.m, body), ``earth_radius_angle`` (rad,
+        ``asin(R_E / r)``, for the tubes' view factors).
     """
 
     model_name = "Orbit"
@@ -404,6 +405,8 @@ class Orbit(Component):
             output_port("T_gg", "N.m", "gravity-gradient torque, body axes", size=3),
             output_port("T_srp", "N.m", "solar radiation pressure torque about the mass centre, body axes", size=3),
             output_port("T_env", "N.m", "environmental torque T_gg + T_srp, body axes", size=3),
+            output_port("earth_radius_angle", "rad", "angular radius of the Earth seen from the orbit, "
+                        "asin(R_E / r)"),
         ]
 
     # ---------------------------------------------------------------- derived data
@@ -504,3 +507,4 @@ class Orbit(Component):
         self["T_gg"] = T_gg = gravity_gradient_torque(r_b, st["J"]) if self["gravity_gradient"] else np.zeros(3)
         self["T_srp"] = T_srp = self.srp_torque(sun_b, lit, dist)
         self["T_env"] = T_gg + T_srp if self["srp"] else T_gg
+        self["earth_radius_angle"] = math.asin(min(1.0, R_EARTH / st["a"]))

@@ -9,7 +9,7 @@ below the first flexible mode, :func:`orbit_controller_gains`) and
 ``wheels`` (:class:`components.wheels.Wheels`)::
 
     attitude.q --> orbit.q
-    orbit.sun_dir, shadow, nadir, q_ir, q_albedo --> thermal.sun_dir, shadow, nadir_dir, q_ir, q_albedo
+    orbit.sun_dir, shadow, nadir, q_ir, q_albedo, earth_radius_angle --> thermal (same names; nadir -> nadir_dir)
     orbit.T_env --> attitude.T_ext    (T_gg + T_srp)
     thermal.T_mean/T_y/T_z --> structure;  attitude.w, w_dot --> structure
     structure.D, eta_dot, theta_res --> attitude
@@ -20,13 +20,18 @@ Sun-pointing: the attitude holds the paper's lighting (the sun at 60 deg from
 the ring axis in bay 1's face plane, :data:`components.attitude.DEFAULT_SUN_INERTIAL`
 in body axes) while the orbit (beta = 0 by default) carries the spacecraft
 through the Earth's shadow. Multi-rate: base step 0.1 s (controller,
-wheels, structure, attitude), orbit every 1 s, thermal every 10 s.
-Gauss-Seidel order controller, wheels, thermal, structure, attitude, orbit.
-The thermal state starts orbit-periodic (:func:`components.thermal_env.periodic_state`),
-the structure at rest in the static deformation of its initial loads (``eta_init =
-'static'`` on the structure and the attitude; the hub on its commanded attitude,
-:func:`static_start_quaternion`) and the wheels balancing the initial environmental torque
-(:func:`equilibrium_integral`): no start-up kick.
+wheels, structure, attitude), orbit and thermal every 1 s
+(:data:`hooptruss.orbit_thermal.THERMAL_STEP`: the eclipse-exit temperature
+converged to 0.01 K there). Gauss-Seidel order controller, wheels, thermal,
+structure, attitude, orbit; the orbit's outputs to the thermal are extrapolated
+linearly and given to it with their slopes (it integrates them as ramps over
+its step, so the 8.7 s penumbra is resolved); every other link is held
+(zero-order hold, as before: :data:`HOLD`). The thermal state starts
+orbit-periodic (:func:`components.thermal_env.periodic_state`), the structure at
+rest in the static deformation of its initial loads (``eta_init = 'static'`` on the
+structure and the attitude; the hub on its commanded attitude,
+:func:`static_start_quaternion`) and the wheels balancing the initial environmental
+torque (:func:`equilibrium_integral`): no start-up kick.
 """
 
 from __future__ import annotations
@@ -45,12 +50,14 @@ from components.thermal import Thermal
 from components.thermal_env import periodic_state
 from cosim.system.system import System
 
+from .orbit_thermal import ENV_LINKS, THERMAL_STEP
 from .paper import SPACECRAFT_CONNECTIONS
 
 __all__ = ["ORBIT_BANDWIDTH", "ORBIT_ZETA", "MACRO_STEP", "SETTLED_S", "orbit_controller_gains", "orbit_margins",
            "sun_pointing_quaternion", "static_start_quaternion", "equilibrium_integral",
            "scenario_parameters", "scenario_system", "shadow_transitions",
-           "eclipse_closed_form", "scenario_metrics", "run_scenario", "CONNECTIONS", "ORDER"]
+           "eclipse_closed_form", "scenario_metrics", "run_scenario", "CONNECTIONS", "ORDER", "HOLD",
+           "ALGORITHM_OPTIONS"]
 
 #: Design bandwidth of the orbit controller (rad/s): the LQR PID of ``design_pid_lqr`` on the
 #: whole-spacecraft inertia; its crossover (0.12 rad/s) sits at 1/5 of the first flexible mode
@@ -67,11 +74,7 @@ SETTLED_S = 1000.0
 ORDER = ["controller", "wheels", "thermal", "structure", "attitude", "orbit"]
 CONNECTIONS: list[tuple[str, str]] = [
     ("attitude.q", "orbit.q"),
-    ("orbit.sun_dir", "thermal.sun_dir"),
-    ("orbit.shadow", "thermal.shadow"),
-    ("orbit.nadir", "thermal.nadir_dir"),
-    ("orbit.q_ir", "thermal.q_ir"),
-    ("orbit.q_albedo", "thermal.q_albedo"),
+    *ENV_LINKS,
     ("orbit.T_env", "attitude.T_ext"),
     *SPACECRAFT_CONNECTIONS,
     ("attitude.euler", "controller.euler"),
@@ -81,6 +84,11 @@ CONNECTIONS: list[tuple[str, str]] = [
     ("wheels.h_w", "attitude.h_w"),
     ("wheels.h_w_dot", "attitude.h_w_dot"),
 ]
+
+#: The outputs held over a step (zero-order hold): the sources of every link but the orbit's to the thermal.
+HOLD: list[str] = sorted({a for a, _ in CONNECTIONS} - {a for a, _ in ENV_LINKS})
+#: The Gauss-Seidel options: the orbit's outputs to the thermal as ramps, everything else held.
+ALGORITHM_OPTIONS: dict[str, Any] = {"extrapolation": "linear", "hold": HOLD}
 
 
 def orbit_controller_gains(bandwidth: float = ORBIT_BANDWIDTH) -> PIDGains:
@@ -205,7 +213,7 @@ def scenario_system(params: dict[str, dict[str, Any]] | None = None, macro_step:
     """The eclipse scenario as a :class:`~cosim.system.system.System` (default: one orbit, rounded to 10 s steps).
 
     ``step_multiples = (orbit, thermal)``: the two slow components' step multiples of
-    ``macro_step`` (default: orbit every 1 s, thermal every 10 s whatever the base step;
+    ``macro_step`` (default: both every :data:`~hooptruss.orbit_thermal.THERMAL_STEP` = 1 s whatever the base step;
     ``(1, 1)`` steps every component at ``macro_step``, the convergence study of
     ``tests/test_reference_orbit.py``). ``initialization``: how the cycle of the six
     components starts (:mod:`cosim.core.initialisation`; default ``"sweep"``: every
@@ -216,10 +224,10 @@ def scenario_system(params: dict[str, dict[str, Any]] | None = None, macro_step:
     if stop_time is None:
         stop_time = 10.0 * round(o.period() / 10.0)
     s = System(stop_time=stop_time, macro_step=macro_step, algorithm="gauss-seidel", order=ORDER,
-               record_every=record_every, name="eclipse", initialization={"cycles": initialization})
+               record_every=record_every, name="eclipse", initialization={"cycles": initialization},
+               algorithm_options=ALGORITHM_OPTIONS)
     if step_multiples is None:
-        m_orbit = max(1, round(1.0 / macro_step))
-        m_thermal = max(1, round(10.0 / macro_step))
+        m_orbit = m_thermal = max(1, round(THERMAL_STEP / macro_step))
     else:
         m_orbit, m_thermal = (int(m) for m in step_multiples)
     s.add("orbit", model="Orbit", parameters=params["orbit"], step_multiple=m_orbit)
@@ -281,7 +289,7 @@ def _cols(r: Any, base: str, n: int) -> np.ndarray:
     return np.column_stack([r.column(f"{base}[{i}]") for i in range(1, n + 1)])
 
 
-def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def scenario_metrics(r: Any, params: dict[str, dict[str, Any]], convergence: bool = True) -> dict[str, Any]:
     """The reproduce section's numbers from a scenario run (eclipse, temperatures, pointing, wheels).
 
     Displacements are the largest vector norm of a truss node's translation relative to the
@@ -294,7 +302,14 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
     (``T_ext`` what drives ``attitude.T_ext``: ``orbit.T_env``)
     (:func:`hooptruss.orbit_metrics.momentum_drift`), relative to
     ``scenario_momentum_exchanged_Nms`` (the largest wheel momentum).
+    ``T_beam_min_K`` / ``T_beam_max_K``: the coldest and hottest beam over the run, of its mean
+    temperature and of its surface (``T_mean -+ |(T_y, T_z)|``), with the beam (1-based) and the
+    time (:func:`hooptruss.orbit_thermal.beam_extremes`). ``T_exit_convergence`` (unless
+    ``convergence`` is False; orbit + thermal runs, about a minute):
+    :func:`hooptruss.orbit_thermal.exit_convergence`.
     """
+    from .orbit_thermal import beam_extremes, exit_convergence
+
     from components.structure.geometry import BEAM_CLASSES, hoop_truss
 
     orbit_p = {k: v for k, v in params["orbit"].items() if k != "q"}
@@ -331,6 +346,7 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
     late = t >= SETTLED_S   # after the start-up transient: what the eclipse does to the pointing
     k_late = int(np.argmax(np.where(late, err, -1.0)))
     h = _cols(r, "wheels.h", 3)
+    extremes = beam_extremes(t, T, Ty, Tz)
     return {
         "eclipse_duration_s": tr["umbra_exit"] - tr["umbra_entry"],
         "eclipse_duration_closed_form_s": umbra_cf,
@@ -340,6 +356,8 @@ def scenario_metrics(r: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any
         "T_mean_min_K": per_class_min,
         "T_mean_max_K": per_class_max,
         "tubes_at_eclipse_exit": at_exit,
+        **extremes,
+        "T_exit_convergence": exit_convergence(params, exit_t) if convergence and exit_t is not None else None,
         "max_node_disp_m": float(disp.max()),
         "max_node_disp_time_s": float(t[int(np.argmax(disp))]),
         "startup_s": startup,

@@ -206,10 +206,15 @@ def test_tumble_file_is_the_eclipse_scenario_without_external_torque():
     from cosim.system.system import System
 
     a, b = System.from_toml(EXAMPLES / "eclipse.toml"), System.from_toml(EXAMPLES / "tumble.toml")
+    # the eclipse's static start (structure at rest under its thermal load, wheels balancing the
+    # environmental torque, the hub turned onto its command) has no load to balance here: dropped
+    dropped = {"structure": {"eta_init"}, "attitude": {"eta_init"}, "controller": {"integral0"}}
+    assert b.components["attitude"].parameters["q0"] == a.components["orbit"].parameters["q"]
     for name, spec in a.components.items():
         changed = {k: v for k, v in b.components[name].parameters.items()
-                   if k not in spec.parameters or v != spec.parameters[k]}
-        assert set(spec.parameters) <= set(b.components[name].parameters)
+                   if (k not in spec.parameters or v != spec.parameters[k]) and k != "q0"}
+        assert set(spec.parameters) - dropped.get(name, set()) <= set(b.components[name].parameters)
+        assert not dropped.get(name, set()) & set(b.components[name].parameters)
         assert changed == {"attitude": {"w0": [0.001, -0.002, 0.0015], "exchange": "mean"},
                            "orbit": {"gravity_gradient": False, "srp": False},
                            "structure": {"alpha_T": 0.0, "exchange": "mean"}}.get(name, {})
