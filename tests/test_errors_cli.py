@@ -78,7 +78,7 @@ def test_file_that_is_not_a_zip(tmp_path, c_fmu, capsys):
     assert code == 2 and "is not an FMU (not a zip archive)" in one_line(err)
 
 
-def test_fmu_without_cosimulation(tmp_path, c_fmu, capsys):
+def test_fmu_without_cosimulation_is_model_exchange_and_its_missing_binary_is_named(tmp_path, c_fmu, capsys):
     me = tmp_path / "me.fmu"
     md = (ROOT / "tests/data/cfmu/modelDescription.xml").read_text()
     md = md.replace('<CoSimulation modelIdentifier="lag"', '<ModelExchange modelIdentifier="lag"')
@@ -86,7 +86,7 @@ def test_fmu_without_cosimulation(tmp_path, c_fmu, capsys):
         z.writestr("modelDescription.xml", md)
     p = write_system(tmp_path, c_fmu, [("src.y", "lag.u")], src_fmu=str(me))
     code, err = run_cli(["run", str(p), "--quiet"], capsys)
-    assert code == 2 and "has no co-simulation interface" in one_line(err)
+    assert code == 2 and "slave 'src': cannot load the binary of" in one_line(err)
 
 
 @pytest.mark.parametrize("conn, message", [

@@ -1,7 +1,7 @@
 """``cosim inspect FMU|SYSTEM``: what an FMU file (FMI 2.0 or 3.0) or a system file declares.
 
 For an FMU (like ``fmpy info``): FMI version, model name, GUID / instantiation token,
-generation tool and date, interfaces and co-simulation capabilities, the default
+generation tool and date, interfaces and co-simulation and model-exchange capabilities, the default
 experiment, whether and how ``cosim run`` can run it, the port table the master sees,
 and every variable with causality, variability, type (FMI 3: with its shape), unit
 (``(none)``: no unit declared, which connects to any unit), start value, min/max and
@@ -40,8 +40,8 @@ def _cell(x: Any, width: int = 60) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
-def _capabilities(md: Any) -> tuple[list[str], list[str]]:
-    cs = md.coSimulation
+def _capabilities(md: Any, iface: Any = None) -> tuple[list[str], list[str]]:
+    cs = md.coSimulation if iface is None else iface
     fmi3 = str(md.fmiVersion).startswith("3.")
     yes, no = [], []
     for a in _CAPABILITIES:
@@ -58,10 +58,10 @@ def _capabilities(md: Any) -> tuple[list[str], list[str]]:
 
 def _runnable(path: Path) -> tuple[Any, str]:
     """The slave ``cosim run`` would make (ports only, no binary loaded), or the one-line reason it cannot."""
-    from cosim.slaves.fmi3 import open_fmu
+    from cosim.slaves.me import open_member
 
     try:
-        return open_fmu(path.stem, path), ""
+        return open_member(path.stem, path), ""
     except CosimError as exc:
         return None, str(exc)
 
@@ -111,6 +111,14 @@ def describe_fmu(path: str | Path) -> str:
         yes, no = _capabilities(md)
         rows += [("model identifier (CS)", md.coSimulation.modelIdentifier),
                  ("capabilities", ", ".join(yes) or "(none)"), ("not declared / false", ", ".join(no) or "-")]
+    if md.modelExchange is not None:
+        yes, no = _capabilities(md, md.modelExchange)
+        rows += [("model identifier (ME)", md.modelExchange.modelIdentifier),
+                 ("model exchange", f"{md.numberOfContinuousStates} continuous states, "
+                                    f"{md.numberOfEventIndicators} event indicators; integrated by the member "
+                                    "(solver options: cosim.slaves.me_solver)"),
+                 ("capabilities (ME)", ", ".join(yes) or "(none)"),
+                 ("not declared / false (ME)", ", ".join(no) or "-")]
     slave, why = _runnable(path)
     rows.append(("cosim run", "supported" if slave is not None else f"not supported: {why}"))
     out.append("| | |\n|---|---|")

@@ -57,7 +57,8 @@ class RawFMI2:
 
         self.get = {t: bind(_GETSET, f"fmi2Get{t}") for t in ("Real", "Integer", "Boolean")}
         self.set = {t: bind(_GETSET, f"fmi2Set{t}") for t in ("Real", "Integer", "Boolean")}
-        self.doStep = bind(_DOSTEP, "fmi2DoStep")
+        # a model-exchange-only library has no fmi2DoStep (the model-exchange slave never steps it)
+        self.doStep = bind(_DOSTEP, "fmi2DoStep") if hasattr(dll, "fmi2DoStep") else None
 
 
 class RawFMI1:

@@ -220,6 +220,8 @@ class FMUBase(Slave):
     fmi_major = 0
     #: whether read_description scans the raw XML first (FMI 2.0's checks)
     _SCAN = True
+    #: the interface this class runs: (label, fmpy attribute of the model description)
+    _INTERFACE = ("co-simulation", "coSimulation")
     #: the other interfaces an FMU may declare instead of co-simulation: (label, fmpy attribute)
     _INTERFACES: tuple[tuple[str, str], ...] = (("model exchange", "modelExchange"),)
     #: the co-simulation capability flags get/set state needs (fmpy attribute names)
@@ -234,12 +236,13 @@ class FMUBase(Slave):
         self.path = Path(path)
         md = read_description(self.path, f"slave {name!r}", scan=self._SCAN)
         self._check_version(md)
-        if md.coSimulation is None:
-            kinds = [label for label, attr in self._INTERFACES if getattr(md, attr, None) is not None]
-            raise FMUError(f"slave {name!r}: {self.path.name} has no co-simulation interface "
-                           f"({' and '.join(kinds) or 'no interface'} only); only FMI {self.fmi_major} "
-                           "co-simulation is supported")
-        ident = md.coSimulation.modelIdentifier
+        label, attr = self._INTERFACE
+        if getattr(md, attr, None) is None:
+            kinds = [lb for lb, at in self._INTERFACES if getattr(md, at, None) is not None]
+            raise FMUError(f"slave {name!r}: {self.path.name} has no {label} interface "
+                           f"({' and '.join(kinds) or 'no interface'} only); this class runs FMI {self.fmi_major} "
+                           f"{label}")
+        ident = getattr(md, attr).modelIdentifier
         if not isinstance(ident, str) or not C_IDENTIFIER.fullmatch(ident):
             # the modelIdentifier is a C identifier that names the shared library; anything
             # else ("../x", "/abs", "C:x", "a\\b", NUL) could open a library outside the archive
@@ -303,8 +306,12 @@ class FMUBase(Slave):
     @property
     def can_get_set_state(self) -> bool:
         """Whether the FMU declares it can get, set and serialise its state (both flags)."""
-        cs = self.md.coSimulation
-        return all(bool(getattr(cs, flag, False)) for flag in self._STATE_FLAGS)
+        return all(bool(getattr(self._iface, flag, False)) for flag in self._STATE_FLAGS)
+
+    @property
+    def _iface(self) -> Any:
+        """fmpy's description of the interface this class runs (``md.coSimulation`` or ``md.modelExchange``)."""
+        return getattr(self.md, self._INTERFACE[1])
 
     def no_feedthrough(self, scalars: Sequence[str]) -> bool:
         """True when every one of these outputs is listed in ``<ModelStructure>`` with no dependencies."""

@@ -85,7 +85,7 @@ def system_from_toml(cls: Any, path: str | Path) -> Any:
         comps = {}
     if not comps:
         problems.append(f"{path.name}: no [components.NAME] tables")
-    known_comp = {"model", "fmu", "parameters", "step_multiple", "isolate"}
+    known_comp = {"model", "fmu", "parameters", "step_multiple", "isolate", "interface", "solver"}
     for name, spec in comps.items():
         if not isinstance(spec, dict):
             problems.append(f"components.{name}: must be a table [components.{name}], got {type(spec).__name__}")
@@ -105,8 +105,13 @@ def system_from_toml(cls: Any, path: str | Path) -> Any:
             fmu = Path(fmu)
             if not fmu.is_absolute():
                 fmu = system.base_dir / fmu
+        solver = spec.get("solver")
+        if solver is not None and not isinstance(solver, dict):
+            problems.append(f"[components.{name}]: 'solver' must be a table (method, rtol, atol, max_step), "
+                            f"got {type(solver).__name__}")
+            solver = None
         system.add(name, spec.get("model"), fmu, params, spec.get("step_multiple", 1),
-                   isolate=spec.get("isolate"))
+                   isolate=spec.get("isolate"), interface=spec.get("interface"), solver=solver)
     conns = data.get("connections", [])
     if not isinstance(conns, list):
         problems.append(f"{path.name}: 'connections' must be an array of tables [[connections]]")

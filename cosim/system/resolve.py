@@ -10,7 +10,8 @@ is not its kind. :class:`cosim.system.system.System` asks its resolvers in turn
 how models are found.
 
 * :class:`ComponentResolver`: a component object, run in process.
-* :class:`FMUFileResolver`: any FMI 2.0 or 3.0 co-simulation FMU file, through fmpy.
+* :class:`FMUFileResolver`: any FMI 1.0, 2.0 or 3.0 co-simulation FMU file, or an FMI 2.0 or 3.0
+  model-exchange one (integrated by the member, :mod:`cosim.slaves.me`), through fmpy.
 * :class:`ModelResolver`: a model name of :data:`cosim.registry.registry`, run
   in process (``master="inprocess"``) or as an FMU built on demand into the
   content-addressed cache (``master="fmu"``, :mod:`cosim.slaves.cache`).
@@ -30,6 +31,7 @@ from components.errors import ComponentError, ParameterError, PortError
 
 from cosim.core.execution import Member
 from cosim.slaves.fmi3 import open_fmu
+from cosim.slaves.me import open_member
 from cosim.registry import Registry, registry as _default_registry
 from cosim.slaves.inprocess import InProcessSlave
 
@@ -75,10 +77,11 @@ class FMUFileResolver:
     """An FMU file: every parameter is set through FMI."""
 
     def resolve(self, spec: MemberSpec, master: str, fmu_dir: Path | None) -> Member | None:
-        """A :class:`cosim.slaves.fmi2.FMUSlave` (FMI 2.0) or :class:`cosim.slaves.fmi3.FMU3Slave` (FMI 3.0) of ``spec.fmu``."""
+        """The slave of ``spec.fmu`` (:func:`cosim.slaves.me.open_member`: its ``interface`` and ``solver``)."""
         if spec.fmu is None:
             return None
-        return Member(open_fmu(spec.name, spec.fmu), spec.step_multiple, dict(spec.parameters))
+        return Member(open_member(spec.name, spec.fmu, getattr(spec, "interface", None), getattr(spec, "solver", None)),
+                      spec.step_multiple, dict(spec.parameters))
 
 
 class ModelResolver:

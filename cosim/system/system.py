@@ -65,6 +65,8 @@ class ComponentSpec:
     instance: Any = None
     base_dir: Path | None = None  # relative paths among the parameters (a Table's file) start here
     isolate: bool | None = None  # None: as the system says (cosim.slaves.isolation)
+    interface: str | None = None  # an FMU's: "model-exchange" or "co-simulation" (None: CS when it has it)
+    solver: dict[str, Any] | None = None  # a model-exchange member's solver options (cosim.slaves.me_solver)
 
 
 #: Explicit type conversions a connection may ask for (``convert = "real"``), by target type.
@@ -247,11 +249,12 @@ class System:
 
     def add(self, name: str, model: str | None = None, fmu: str | Path | None = None,
             parameters: dict[str, Any] | None = None, step_multiple: int = 1,
-            component: Any = None, isolate: bool | None = None) -> "System":
+            component: Any = None, isolate: bool | None = None, interface: str | None = None,
+            solver: dict[str, Any] | None = None) -> "System":
         """Add a member: a catalogued ``model``, an ``fmu`` file, or a ``component`` object.
 
-        A component object (any :class:`components.base.Component`) always runs
-        as an in-process slave, whichever master is chosen.
+        A component object (any :class:`components.base.Component`) always runs as an in-process
+        slave, whichever master is chosen. ``interface``, ``solver``: :func:`cosim.slaves.me.open_member`.
 
         Raises
         ------
@@ -275,7 +278,7 @@ class System:
             self._duplicates.append(name)
         self.components[name] = ComponentSpec(name, model, Path(fmu) if fmu is not None else None,
                                               dict(parameters or {}), step_multiple, component, self.base_dir,
-                                              isolate)
+                                              isolate, interface, None if solver is None else dict(solver))
         return self
 
     def connect(self, source: str, target: str, convert: str | None = None) -> "System":
