@@ -192,6 +192,11 @@ class _Driver:
         self._zv = np.ctypeslib.as_array(self._zbuf)[: self.nz]
         self._end_request: Terminated | None = None
 
+    @property
+    def event_times(self) -> list[float]:
+        """The times of the events handled so far (time, state and step events), in order."""
+        return list(self._integrator.event_times) if self._integrator is not None else []
+
     def reopen_spec(self) -> tuple[str, tuple]:
         """``(this class's dotted path, (name, path, solver options))``."""
         cls = type(self)

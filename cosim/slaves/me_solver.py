@@ -254,6 +254,8 @@ class EventIntegrator:
         self.t = float(t)
         self.next_time: float | None = None
         self.events = 0
+        #: the times of the events handled (time, state and step events; the first iteration not counted)
+        self.event_times: list[float] = []
         self._burst = 0
         self._last_event = -math.inf
         self._x = model.get_states() if model.nx else np.zeros(0)
@@ -322,6 +324,7 @@ class EventIntegrator:
 
     def _count_event(self, t: float) -> None:
         self.events += 1
+        self.event_times.append(t)
         o = self.options
         if t - self._last_event <= 1000 * o.root_tolerance * max(1.0, abs(t)):
             self._burst += 1
