@@ -47,6 +47,8 @@ from components.base import Component
 from components.errors import ComponentError
 from components.units import parse_unit
 
+from . import native_build
+
 __all__ = ["build_fmu", "code_files", "code_hash", "resolve_class", "pythonfmu_builder", "PROTOCOL",
            "TEMPLATES", "SHARED"]
 
@@ -320,6 +322,9 @@ TEMPLATES = {2: ("slave_template.py", "pythonfmu.builder"), 3: ("slave_template3
 #: name: each FMU carries a copy named ``fmu_<module>_<build id>`` (imports: the standard library
 #: and numpy only).
 SHARED = {"@CODEC@": "statecodec.py", "@COMMON@": "slave_common.py"}
+#: FMI versions whose FMUs carry hooptruss-cosim's own binary (fmus/native_build.py) when a C
+#: compiler is there; pythonfmu's binary otherwise.
+NATIVE_FMI = (2,)
 
 
 def code_hash(target: type | str, extra: str = "", fmi: int = 2, arrays: bool = False) -> str:
@@ -339,6 +344,8 @@ def code_hash(target: type | str, extra: str = "", fmi: int = 2, arrays: bool = 
     for shared in SHARED.values():
         h.update((_HERE / shared).read_bytes())
     h.update(Path(__file__).read_bytes())
+    if _fmi_version(fmi) in NATIVE_FMI:
+        h.update(native_build.native_token().encode())  # which binary the FMU carries
     h.update(extra.encode())
     if arrays:
         h.update(b"\0fmi3-arrays")
@@ -503,6 +510,8 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
     if problem:
         dest.unlink(missing_ok=True)
         raise ComponentError(f"{model}: the FMU {builder.split('.')[0]} built {problem}; nothing was written")
+    if fmi in NATIVE_FMI:  # our own binary in place of pythonfmu's (kept where it cannot be compiled)
+        native_build.install(dest, model, fmi, script_module)
     _add_bytecode(dest)
     return dest
 

@@ -80,6 +80,55 @@ class ComponentSlave:
         self._init_mode = False
         self._dirty = True  # a parameter or input changed since the last initialize
         self._units = {}  # variable name -> unit, for the Real variables with a unit
+        self._buffer_moves = ({}, {})  # (kind, VR bytes) -> move, for gets and for sets
+
+    # -- value buffers: what hooptruss-cosim's own FMU binary calls (fmus/native) -------------
+    #: the slave's getter and setter for each kind of buffer of fmus/native/bridge.h
+    #: (0 Float64, 1 Int32, 2 Boolean as int32 (FMI 2), 3 Boolean as a byte (FMI 3))
+    _BUFFER_METHODS = {0: ("get_real", "set_real"), 1: ("get_integer", "set_integer"),
+                       2: ("get_boolean", "set_boolean"), 3: ("get_boolean", "set_boolean")}
+    _BUFFER_DTYPES = {0: "float64", 1: "int32", 2: "int32", 3: "uint8"}
+    _BUFFER_CACHE = 256  # distinct VR lists remembered per instance and direction
+
+    def _get_into(self, kind, vrs, out):
+        """Write the values of value references ``vrs`` (a buffer of uint32) into buffer ``out``.
+
+        The binary binds this method once per instance; a VR list is planned once (the
+        template's getter of that type, the values written through numpy) and its plan reused.
+        """
+        moves = self._buffer_moves[0]
+        move = moves.get((kind, bytes(vrs)))
+        if move is None:
+            move = self._buffer_plan(kind, vrs, False)
+        move(out)
+
+    def _set_from(self, kind, vrs, values):
+        """Set the variables of value references ``vrs`` (a buffer of uint32) from buffer ``values``."""
+        moves = self._buffer_moves[1]
+        move = moves.get((kind, bytes(vrs)))
+        if move is None:
+            move = self._buffer_plan(kind, vrs, True)
+        move(values)
+
+    def _buffer_plan(self, kind, vrs, setting):
+        """The function moving one VR list's values between a buffer and the template's get/set."""
+        import numpy as np
+
+        dtype = np.dtype(self._BUFFER_DTYPES[kind])
+        refs = np.frombuffer(vrs, dtype=np.uint32).tolist()
+        method = getattr(self, self._BUFFER_METHODS[kind][1 if setting else 0])
+        boolean = kind in (2, 3)
+        if setting:
+            def move(buf):
+                values = np.frombuffer(buf, dtype=dtype).tolist()
+                method(refs, [bool(v) for v in values] if boolean else values)
+        else:
+            def move(buf):
+                np.frombuffer(buf, dtype=dtype)[:] = method(refs)
+        moves = self._buffer_moves[1 if setting else 0]
+        if len(moves) < self._BUFFER_CACHE:
+            moves[(kind, bytes(vrs))] = move
+        return move
 
     # -- failures, parameters, outputs in Initialization Mode ---------------------------
     def _fail(self, message):
