@@ -324,7 +324,7 @@ TEMPLATES = {2: ("slave_template.py", "pythonfmu.builder"), 3: ("slave_template3
 SHARED = {"@CODEC@": "statecodec.py", "@COMMON@": "slave_common.py"}
 #: FMI versions whose FMUs carry hooptruss-cosim's own binary (fmus/native_build.py) when a C
 #: compiler is there; pythonfmu's binary otherwise.
-NATIVE_FMI = (2,)
+NATIVE_FMI = (2, 3)
 
 
 def code_hash(target: type | str, extra: str = "", fmi: int = 2, arrays: bool = False) -> str:

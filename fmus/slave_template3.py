@@ -62,6 +62,9 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi3Slave):
     _ENUMS = (Fmi3Causality, Fmi3Variability, Fmi3Initial)
     _TYPE_VARIABILITY = _VARIABILITY
     _TYPED_ELEMENTS = True  # pythonfmu3 reads an element's getter value as it is
+    #: the getters and setters our own binary's buffers go through (fmus/native: Float64, Int32, Boolean)
+    _BUFFER_METHODS = {0: ("get_float64", "set_float64"), 1: ("get_int32", "set_int32"),
+                       3: ("get_boolean", "set_boolean")}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

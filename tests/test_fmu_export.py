@@ -52,7 +52,9 @@ def test_fmu_carries_its_script_the_shared_modules_and_its_closure_only(built):
     z = zipfile.ZipFile(built / "CoupledMass.fmu")
     every = sorted(n[len("resources/"):] for n in z.namelist()
                    if n.startswith("resources/") and "pythonfmu" not in n and n != "resources/slavemodule.txt")
-    names = [n for n in every if "__pycache__/" not in n]
+    native = {"cosim_bridge.so", "cosim_native.txt"}  # our own binary's bridge and record (fmus/native_build.py)
+    assert len(native & set(every)) in (0, 2)
+    names = [n for n in every if "__pycache__/" not in n and n not in native]
     build_id = re.fullmatch(r"cosim_CoupledMass_([0-9a-f]{12})\.py", names[0]).group(1)
     shared = [f"fmu_{Path(f).stem}_{build_id}.py" for f in SHARED.values()]
     package = [f"fmu_components_{build_id}/{f}" for f in ("__init__.py", "base.py", "errors.py", "oscillator.py")]

@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import sys
 import textwrap
+import zipfile
 from ctypes import byref
 
 import numpy as np
@@ -248,14 +249,23 @@ def test_bad_value_references_are_errors_naming_them(mixed_fmu):
     f.enterInitializationMode()
     f.exitInitializationMode()
     n = len(inst.md.modelVariables)
-    got = f.getReal([vr["u[1]"], n + 5])
-    assert np.isnan(got[1])
+    # our own binary returns the error status of the call (pythonfmu's returned OK, NaN values)
+    native = zipfile.ZipFile(fmu).namelist().count("resources/cosim_native.txt") == 1
+
+    def call(fn, *args):
+        if not native:
+            return fn(*args)
+        with pytest.raises(FMICallException, match="status 3"):
+            fn(*args)
+
+    got = call(f.getReal, [vr["u[1]"], n + 5])
+    assert native or np.isnan(got[1])
     assert any(f"unknown value reference {n + 5}" in m for m in inst.errors())
     inst.messages.clear()
-    f.getInteger([vr["u[2]"]])
+    call(f.getInteger, [vr["u[2]"]])
     assert any("u[2]" in m and "is Real, not Integer" in m for m in inst.errors())
     inst.messages.clear()
-    f.setReal([vr["y[2]"]], [1.0])  # an output
+    call(f.setReal, [vr["y[2]"]], [1.0])  # an output
     assert any("y[2]" in m and "is an output and cannot be set" in m for m in inst.errors())
     with pytest.raises(FMICallException):  # and the FMU fails from then on
         f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.1)
@@ -299,8 +309,9 @@ def test_master_errors_name_the_slave_the_call_and_the_status(c_fmu, mixed_fmu):
     m = FMUSlave("m", fmu)
     m.setup(0.0, 1.0)
     m.exit_initialization()
-    with pytest.raises(FMUError, match=r"^slave 'm': fmi2SetReal of y\[2\] failed: fmi2SetReal logged an error: "
-                                       r"m: y\[2\] \(value reference \d+\) is an output and cannot be set"):
+    # our own binary returns the error status; pythonfmu's returned OK with the error logged
+    with pytest.raises(FMUError, match=r"^slave 'm': fmi2SetReal of y\[2\] failed: fmi2SetReal "
+                                       r"(?:logged an error|failed with status 3 \(error\)): m: y\[2\] \(value reference \d+\) is an output and cannot be set"):
         m.writer(["y[2]"])(np.array([1.0]))
     m.terminate()
 
