@@ -264,3 +264,35 @@ def test_without_a_compiler_the_fmu_keeps_pythonfmus_binary(tmp_path, monkeypatc
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("notice: no C compiler found")
 
+
+
+def test_a_python_master_with_our_fmus_exits_normally(built, tmp_path):
+    """No os._exit is needed after our binary (only pythonfmu's has the use-after-free at exit):
+    exit_without_teardown returns, and the interpreter's normal teardown ends with status 0."""
+    fmu = tmp_path / "CoupledMass.fmu"
+    folder = built[2, "CoupledMass"]
+    with zipfile.ZipFile(fmu, "w") as z:
+        for p in sorted(folder.rglob("*")):
+            if p.is_file():
+                z.write(p, p.relative_to(folder).as_posix())
+    script = f"""
+import sys
+from cosim.slaves.fmi2 import FMUSlave
+from cosim.slaves.fmu import exit_without_teardown, fmus_loaded
+for k in range(3):
+    s = FMUSlave("m%d" % k, {str(fmu)!r})
+    s.setup(0.0, 1.0)
+    s.enter_initialization()
+    s.exit_initialization()
+    for n in range(3):
+        s.do_step(n * 0.01, 0.01)
+    s.get_state()
+    s.terminate()
+assert fmus_loaded() and not fmus_loaded(pythonfmu=True)
+exit_without_teardown(5)
+print("returned")
+sys.exit(0)
+"""
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
+                          cwd=str(Path(__file__).parents[1]))
+    assert (proc.returncode, proc.stdout.strip()) == (0, "returned"), proc.stderr

@@ -599,7 +599,11 @@ def test_fmi3_serialised_state_is_the_safe_layout_and_a_pickle_is_refused(export
         assert blob.startswith(statecodec.MAGIC) and statecodec.read_key(blob).startswith("CoupledMass:")
         fmu.freeFMUState(state)
         evil = fmu.deserializeFMUState(pickle.dumps({"component": Evil()}))
-        fmu.setFMUState(evil)  # logged as an error; the instance keeps its state ...
+        if (Path(where) / "resources" / "cosim_native.txt").exists():  # our own binary: the error status now
+            with pytest.raises(Exception, match="fmi3SetFMUState failed with status 3"):
+                fmu.setFMUState(evil)  # logged as an error; the instance keeps its state ...
+        else:  # pythonfmu3's binary returns OK with the error logged
+            fmu.setFMUState(evil)
         assert not marker.exists()
         with pytest.raises(Exception, match="fmi3DoStep"):
             fmu.doStep(0.1, 0.1)  # ... and refuses to step on

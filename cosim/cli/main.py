@@ -630,11 +630,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 def console_main() -> None:
     """The ``cosim`` console script and ``python -m cosim``: :func:`main`, then exit.
 
-    After FMUs were loaded, always after ``cosim run``, and after a recording sink failed
-    (see :func:`cosim.observers.rerun.abandoned_sinks`), the process leaves without
-    interpreter teardown (:func:`cosim.slaves.fmu.exit_without_teardown`); everything is saved
-    by then, and a late signal cannot end it by the default handler that finalisation
-    restores.
+    After FMUs with pythonfmu's binary were loaded (its exit code has a use-after-free that
+    can abort), always after ``cosim run``, and after a recording sink failed (see
+    :func:`cosim.observers.rerun.abandoned_sinks`), the process leaves without interpreter
+    teardown (:func:`cosim.slaves.fmu.exit_without_teardown`); everything is saved by then,
+    and a late signal cannot end it by the default handler that finalisation restores.
     """
     from cosim.core.signals import deferral
 

@@ -31,9 +31,13 @@ keeps fmpy's FMU object referenced until the interpreter exits (a Python FMU's
 objects can outlive its instance, and the garbage collector would otherwise run
 code that is no longer mapped). Extracted folders are removed at exit, not at
 ``terminate`` (another instance of the same FMU may still import its modules).
-Once a binary was loaded, :func:`exit_without_teardown` leaves the process with
-``os._exit`` (pythonfmu 0.7.0's C++ static destructors can abort after the
-interpreter was finalised).
+Once an FMU carrying pythonfmu's binary was loaded (an FMU built without a C
+compiler, or by an older version), :func:`exit_without_teardown` leaves the process
+with ``os._exit``: that binary has a use-after-free at exit (its static
+``shared_ptr`` to the Python state is destroyed, then reset again by its ELF
+destructor), which intermittently aborts the process after all work was done,
+whether Python was finalised or not. Our own binary (fmus/native) has no exit
+code at all, so processes that loaded only it (or C FMUs) exit normally.
 """
 
 from __future__ import annotations
@@ -57,20 +61,32 @@ from cosim.slaves.archive import C_IDENTIFIER, read_description, safe_extract
 from cosim.slaves.base import PortInfo, Slave, VarInfo
 from cosim.slaves.fastfmi import STATUS
 
-__all__ = ["FMUBase", "start_value", "mark_fmu_loaded", "fmus_loaded", "exit_without_teardown"]
+__all__ = ["FMUBase", "start_value", "mark_fmu_loaded", "fmus_loaded", "exit_without_teardown",
+           "carries_pythonfmu_binary"]
 
 _EXTRACTED: list[str] = []  # folders of extracted FMUs, removed at exit
 _KEPT: list[Any] = []  # fmpy FMU objects of terminated slaves: their libraries stay loaded until exit
 
 #: the step-failure prefix our own FMUs log (fmus/slave_common.py), dropped from the master's line
 _OWN_STEP_PREFIX = re.compile(r"^[A-Za-z_][\w.]*: step at t=\S+ failed: ")
-_STATE = {"loaded": False}
+_STATE = {"loaded": False, "pythonfmu": False}
+
+
+def carries_pythonfmu_binary(folder: str | Path) -> bool:
+    """Whether the extracted FMU in ``folder`` runs Python through pythonfmu's binary.
+
+    A pythonfmu FMU names its slave module in ``resources/slavemodule.txt``; ours
+    (fmus/native) also has ``resources/cosim_native.txt``, the record of its own binary.
+    """
+    res = Path(folder) / "resources"
+    return (res / "slavemodule.txt").is_file() and not (res / "cosim_native.txt").is_file()
 
 
 def mark_fmu_loaded(folder: str) -> None:
     """Note that an FMU was extracted to ``folder`` (removed at exit) and that its binary is being loaded.
 
-    From then on :func:`exit_without_teardown` leaves the process with ``os._exit``.
+    If it carries pythonfmu's binary (:func:`carries_pythonfmu_binary`),
+    :func:`exit_without_teardown` leaves the process with ``os._exit`` from then on.
 
     Parameters
     ----------
@@ -79,24 +95,31 @@ def mark_fmu_loaded(folder: str) -> None:
     """
     _EXTRACTED.append(folder)
     _STATE["loaded"] = True
+    if carries_pythonfmu_binary(folder):
+        _STATE["pythonfmu"] = True
 
 
-def fmus_loaded() -> bool:
-    """Whether this process has loaded (or tried to load) any FMU binary (see :func:`exit_without_teardown`)."""
-    return _STATE["loaded"]
+def fmus_loaded(pythonfmu: bool = False) -> bool:
+    """Whether this process has loaded (or tried to load) any FMU binary, or with ``pythonfmu``
+    one carrying pythonfmu's binary (what :func:`exit_without_teardown` leaves for)."""
+    return _STATE["pythonfmu" if pythonfmu else "loaded"]
 
 
 def exit_without_teardown(code: int, force: bool = False) -> None:
-    """Flush and leave the process at once if an FMU was loaded (or ``force``), else return.
+    """Flush and leave the process at once if an FMU with pythonfmu's binary was loaded (or ``force``).
 
-    pythonfmu 0.7.0's binary runs C++ static destructors that touch Python after
-    the interpreter has been finalised; in a process that loaded many of its
-    FMUs this intermittently ends in a heap-corruption abort *after* all work
-    was done and saved. Leaving with ``os._exit`` skips that teardown (files
-    are closed and flushed first by our observers; here we flush stdio and
-    remove the extracted FMU folders). ``cosim run`` forces it: Python's finalisation puts the
-    default signal handlers back, so a late Ctrl-C would otherwise kill a finished run by the
-    signal after its one-line message.
+    pythonfmu 0.7.0's binary has a use-after-free at exit: its static
+    ``shared_ptr`` to the Python state is destroyed, then its ELF destructor
+    (``finalizePythonInterpreter``) resets it again. In a process that loaded its
+    FMUs this intermittently ends in a heap-corruption abort (``corrupted
+    double-linked list``) *after* all work was done and saved, finalised Python
+    or not. Leaving with ``os._exit`` skips the exit handlers (files are closed
+    and flushed first by our observers; here we flush stdio and remove the
+    extracted FMU folders). FMUs carrying our own binary (fmus/native) or C
+    binaries need none of this: the process then returns and exits normally.
+    ``cosim run`` forces it for another reason: Python's finalisation puts the
+    default signal handlers back, so a late Ctrl-C would otherwise kill a finished run
+    by the signal after its one-line message.
 
     Parameters
     ----------
@@ -105,7 +128,7 @@ def exit_without_teardown(code: int, force: bool = False) -> None:
     force : bool
         Leave even if no FMU was loaded.
     """
-    if not (fmus_loaded() or force):
+    if not (fmus_loaded(pythonfmu=True) or force):
         return
     import sys
 

@@ -41,7 +41,8 @@ master, which ends the run between steps and then the workers), ignore
 SIGINT/SIGTERM/SIGHUP, and die with the master (``PR_SET_PDEATHSIG`` on Linux;
 elsewhere they leave at the end of their input). A worker leaves with
 ``os._exit`` after terminating its slave (``fmi2Terminate``/``fmi3Terminate``
-and freeing the instance), so pythonfmu's teardown never runs. While the master
+and freeing the instance), so the exit code of pythonfmu's binary (a use-after-free that
+can abort) never runs. While the master
 waits for a worker, a second signal (Ctrl-C twice) abandons it: the worker is
 killed and the run ends as interrupted, so a step that never returns cannot hold
 the master.
@@ -209,7 +210,7 @@ def _worker_main(rfd: int, wfd: int, parent: int) -> None:
             break
     from cosim.slaves.fmu import exit_without_teardown
 
-    exit_without_teardown(0)  # never run pythonfmu's teardown (it can abort after the work is done)
+    exit_without_teardown(0)  # never run pythonfmu's binary's exit code (a use-after-free: it can abort)
     os._exit(0)
 
 

@@ -102,7 +102,7 @@ def _runner_main(rfd: int, wfd: int) -> None:
         except EOFError:
             break
         send(wfd, run_point(system, point, **kw))
-    exit_without_teardown(0)  # pythonfmu 0.7.0 can abort in interpreter teardown
+    exit_without_teardown(0)  # pythonfmu's binary can abort at exit (a use-after-free)
     sys.exit(0)
 
 

@@ -13,7 +13,7 @@ bytes and the workers never build. The workers must run the same component
 code as the client: each run checks the code hash of every model it uses
 (:func:`model_code_hashes`) and fails with a message if it differs. A worker
 process that loaded FMUs leaves through
-:func:`cosim.slaves.fmu.exit_without_teardown` (pythonfmu 0.7.0's teardown abort).
+:func:`cosim.slaves.fmu.exit_without_teardown` (the use-after-free at exit in pythonfmu's binary).
 """
 
 from __future__ import annotations
@@ -139,7 +139,7 @@ def _install_exit_hook() -> None:
         get_worker()
     except (ImportError, ValueError):
         return  # not a worker (serial runs): the caller leaves the way it always does
-    if multiprocessing.parent_process() is None or not fmus_loaded():
+    if multiprocessing.parent_process() is None or not fmus_loaded(pythonfmu=True):
         return  # a worker in the client's process, or one without a nanny: not ours to end
     _EXIT_HOOK.append(True)
     atexit.register(exit_without_teardown, 0)
