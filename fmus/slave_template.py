@@ -232,6 +232,42 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
                 fail(str(exc) or "setting values failed")
         return set_values
 
+    # our own binary (fmus/native) passes buffers to _get_into/_set_from (fmus/slave_common.py);
+    # a Real VR list planned without error moves its values with numpy, straight between the
+    # buffer and the port arrays (no lists)
+    def _buffer_plan(self, kind, vrs, setting):
+        refs = np.frombuffer(vrs, dtype=np.uint32).tolist()
+        plan = self._plan(refs, "Real", setting) if kind == 0 else None
+        if plan is None or plan[0] is not None:  # another type, or an error to log: the generic path
+            return super()._buffer_plan(kind, vrs, setting)
+        _, segments, outputs, order, whole = plan
+        generic = super()._buffer_plan(kind, vrs, setting)
+        if setting:
+            setter = self._setter(segments, whole, order, "Real")
+
+            def move(buf):
+                setter(np.frombuffer(buf, dtype=np.float64))
+        else:
+            c = self._c
+            moves = [(pname, kind_, idx, sl) for pname, kind_, idx, sl, _ in segments]
+
+            def move(buf):
+                if outputs and self._init_mode:  # outputs computed on demand: the template's path
+                    return generic(buf)
+                out = np.frombuffer(buf, dtype=np.float64)
+                values = c.values  # looked up per call: set_state replaces the mapping
+                for pname, kind_, idx, sl in moves:
+                    if kind_ == 1:
+                        out[sl] = values[pname]
+                    elif kind_ == 0:
+                        out[sl.start] = values[pname]
+                    else:
+                        out[sl] = values[pname][idx]
+        moves_cache = self._buffer_moves[1 if setting else 0]
+        if len(moves_cache) < self._BUFFER_CACHE or (kind, bytes(vrs)) in moves_cache:
+            moves_cache[(kind, bytes(vrs))] = move
+        return move
+
     # get_real / set_real: pythonfmu calls them for every Real get/set; a VR list seen before
     # (every transfer, every recorded row) goes straight to its closure
     def get_real(self, vrs):
