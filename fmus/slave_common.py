@@ -90,28 +90,23 @@ class ComponentSlave:
     _BUFFER_DTYPES = {0: "float64", 1: "int32", 2: "int32", 3: "uint8"}
     _BUFFER_CACHE = 256  # distinct VR lists remembered per instance and direction
 
-    def _get_into(self, kind, vrs, out):
-        """Write the values of value references ``vrs`` (a buffer of uint32) into buffer ``out``.
-
-        The binary binds this method once per instance; a VR list is planned once (the
-        template's getter of that type, the values written through numpy) and its plan reused.
-        """
-        moves = self._buffer_moves[0]
-        move = moves.get((kind, bytes(vrs)))
-        if move is None:
-            move = self._buffer_plan(kind, vrs, False)
-        move(out)
-
-    def _set_from(self, kind, vrs, values):
-        """Set the variables of value references ``vrs`` (a buffer of uint32) from buffer ``values``."""
-        moves = self._buffer_moves[1]
-        move = moves.get((kind, bytes(vrs)))
-        if move is None:
-            move = self._buffer_plan(kind, vrs, True)
-        move(values)
-
     def _buffer_plan(self, kind, vrs, setting):
-        """The function moving one VR list's values between a buffer and the template's get/set."""
+        """The function moving the values of value references ``vrs`` (a buffer of uint32) between
+        a buffer and the variables: ``move(buffer)`` writes them into it (``setting`` False) or
+        sets them from it. The binary asks once per VR list and keeps the function; it is
+        cached here too (by kind and list)."""
+        key = (kind, bytes(vrs))
+        moves = self._buffer_moves[1 if setting else 0]
+        move = moves.get(key)
+        if move is None:
+            move = self._make_buffer_plan(kind, vrs, setting)
+            if len(moves) < self._BUFFER_CACHE:
+                moves[key] = move
+        return move
+
+    def _make_buffer_plan(self, kind, vrs, setting):
+        """:meth:`_buffer_plan`'s function, through the template's getter or setter of the type
+        (values converted with numpy); a template may plan some kinds faster."""
         import numpy as np
 
         dtype = np.dtype(self._BUFFER_DTYPES[kind])
@@ -125,9 +120,6 @@ class ComponentSlave:
         else:
             def move(buf):
                 np.frombuffer(buf, dtype=dtype)[:] = method(refs)
-        moves = self._buffer_moves[1 if setting else 0]
-        if len(moves) < self._BUFFER_CACHE:
-            moves[(kind, bytes(vrs))] = move
         return move
 
     # -- failures, parameters, outputs in Initialization Mode ---------------------------

@@ -232,16 +232,16 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
                 fail(str(exc) or "setting values failed")
         return set_values
 
-    # our own binary (fmus/native) passes buffers to _get_into/_set_from (fmus/slave_common.py);
+    # our own binary (fmus/native) moves values as buffers (_buffer_plan, fmus/slave_common.py);
     # a Real VR list planned without error moves its values with numpy, straight between the
     # buffer and the port arrays (no lists)
-    def _buffer_plan(self, kind, vrs, setting):
+    def _make_buffer_plan(self, kind, vrs, setting):
         refs = np.frombuffer(vrs, dtype=np.uint32).tolist()
         plan = self._plan(refs, "Real", setting) if kind == 0 else None
         if plan is None or plan[0] is not None:  # another type, or an error to log: the generic path
-            return super()._buffer_plan(kind, vrs, setting)
+            return super()._make_buffer_plan(kind, vrs, setting)
         _, segments, outputs, order, whole = plan
-        generic = super()._buffer_plan(kind, vrs, setting)
+        generic = super()._make_buffer_plan(kind, vrs, setting)
         if setting:
             setter = self._setter(segments, whole, order, "Real")
 
@@ -263,9 +263,6 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
                         out[sl.start] = values[pname]
                     else:
                         out[sl] = values[pname][idx]
-        moves_cache = self._buffer_moves[1 if setting else 0]
-        if len(moves_cache) < self._BUFFER_CACHE or (kind, bytes(vrs)) in moves_cache:
-            moves_cache[(kind, bytes(vrs))] = move
         return move
 
     # get_real / set_real: pythonfmu calls them for every Real get/set; a VR list seen before

@@ -5,8 +5,9 @@
  * undefined Py* symbols resolve there. It starts the interpreter when none runs (as the build
  * environment's interpreter, without Python's signal handlers, the host's dispositions kept),
  * never finalises it, and turns every Python exception into an FMI error status whose
- * traceback goes to the FMU's logger. Values move as buffers: the slave's _get_into and
- * _set_from (fmus/slave_common.py) are bound once per instance and receive memoryviews. */
+ * traceback goes to the FMU's logger. Values move as buffers: the slave plans each value
+ * reference list once (_buffer_plan, fmus/slave_common.py); that function, bound once per list
+ * and instance (kept here), then receives a memoryview of the values on every call. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <signal.h>
@@ -18,8 +19,19 @@
 
 #define EXPORT __attribute__((visibility("default")))
 
+/* a value reference list seen before and the slave's function moving its values (bound once) */
+#define MOVES 32
 typedef struct {
-    PyObject *slave, *get_into, *set_from, *queue, *strings;
+    int kind, setting;
+    size_t n;
+    unsigned *vrs;
+    PyObject *move;
+} move_entry;
+
+typedef struct {
+    PyObject *slave, *queue, *strings;
+    move_entry moves[MOVES];
+    int nmoves;
     cb_log_fn log;
     void *ctx;
     int logging, fmi, visible;
@@ -186,8 +198,40 @@ static PyObject *make_slave(inst *I) {
     return slave;
 }
 
+static void drop_moves(inst *I) {
+    for (int i = 0; i < I->nmoves; i++) {
+        Py_CLEAR(I->moves[i].move);
+        free(I->moves[i].vrs);
+    }
+    I->nmoves = 0;
+}
+
+/* The slave's move for this list (borrowed), planned on first sight (its _buffer_plan), or NULL
+ * with the exception set; lists beyond MOVES are planned per call (returned as a new reference
+ * in *owned). */
+static PyObject *move_for(inst *I, int kind, int setting, const unsigned *vrs, size_t n, PyObject **owned) {
+    *owned = NULL;
+    for (int i = 0; i < I->nmoves; i++) {
+        move_entry *e = &I->moves[i];
+        if (e->kind == kind && e->setting == setting && e->n == n && memcmp(e->vrs, vrs, n * sizeof(unsigned)) == 0)
+            return e->move;
+    }
+    PyObject *mv = PyMemoryView_FromMemory((char *)vrs, (Py_ssize_t)(n * sizeof(unsigned)), PyBUF_READ);
+    PyObject *move = mv ? PyObject_CallMethod(I->slave, "_buffer_plan", "iOO", kind, mv, setting ? Py_True : Py_False)
+                        : NULL;
+    Py_XDECREF(mv);
+    if (!move) return NULL;
+    unsigned *copy = I->nmoves < MOVES ? malloc(n * sizeof(unsigned)) : NULL;
+    if (!copy) { *owned = move; return move; }
+    memcpy(copy, vrs, n * sizeof(unsigned));
+    move_entry *e = &I->moves[I->nmoves++];
+    e->kind = kind; e->setting = setting; e->n = n; e->vrs = copy; e->move = move;
+    return move;
+}
+
 static void drop_slave(inst *I) {
-    Py_CLEAR(I->get_into); Py_CLEAR(I->set_from); Py_CLEAR(I->queue); Py_CLEAR(I->slave);
+    drop_moves(I);
+    Py_CLEAR(I->queue); Py_CLEAR(I->slave);
     Py_CLEAR(I->strings);
 }
 
@@ -195,9 +239,9 @@ static int bind_slave(inst *I) {
     I->slave = make_slave(I);
     if (!I->slave) return fail_exc(I, "the FMU's Python slave cannot be created");
     I->queue = PyObject_GetAttrString(I->slave, "log_queue");
-    I->get_into = PyObject_GetAttrString(I->slave, "_get_into");
-    I->set_from = I->get_into ? PyObject_GetAttrString(I->slave, "_set_from") : NULL;
-    if (!I->queue || !I->get_into || !I->set_from) {
+    PyObject *plan = I->queue ? PyObject_GetAttrString(I->slave, "_buffer_plan") : NULL;
+    Py_XDECREF(plan);
+    if (!plan) {
         int s = fail_exc(I, "the FMU's Python slave lacks the buffer methods of this binary");
         drop_slave(I);
         return s;
@@ -293,38 +337,30 @@ static int cb_do_step(void *h, double t, double dt, int *early, double *last) {
     return s;
 }
 
-static int cb_get(void *h, int kind, const unsigned *vrs, size_t n, void *out, size_t nvalues) {
+static int cb_move(void *h, int kind, int setting, const unsigned *vrs, size_t n, void *buf, size_t nvalues) {
     inst *I = h;
     if (n == 0) return CB_OK;
     if (kind < 0 || kind > CB_BOOL8) return CB_ERROR;
     ENTER(I, CB_ERROR);
     int s = CB_OK;
-    PyObject *k = PyLong_FromLong(kind);
-    PyObject *a = PyMemoryView_FromMemory((char *)vrs, (Py_ssize_t)(n * sizeof(unsigned)), PyBUF_READ);
-    PyObject *b = PyMemoryView_FromMemory(out, (Py_ssize_t)(nvalues * ITEMSIZE[kind]), PyBUF_WRITE);
-    PyObject *r = (k && a && b) ? PyObject_CallFunctionObjArgs(I->get_into, k, a, b, NULL) : NULL;
-    if (!r) s = fail_exc(I, "getting values");
-    Py_XDECREF(r); Py_XDECREF(k); Py_XDECREF(a); Py_XDECREF(b);
+    PyObject *owned;
+    PyObject *move = move_for(I, kind, setting, vrs, n, &owned);
+    PyObject *b = move ? PyMemoryView_FromMemory(buf, (Py_ssize_t)(nvalues * ITEMSIZE[kind]),
+                                                 setting ? PyBUF_READ : PyBUF_WRITE) : NULL;
+    PyObject *r = b ? PyObject_CallOneArg(move, b) : NULL;
+    if (!r) s = fail_exc(I, setting ? "setting values" : "getting values");
+    Py_XDECREF(r); Py_XDECREF(b); Py_XDECREF(owned);
     s = finish(I, s);
     LEAVE();
     return s;
 }
 
+static int cb_get(void *h, int kind, const unsigned *vrs, size_t n, void *out, size_t nvalues) {
+    return cb_move(h, kind, 0, vrs, n, out, nvalues);
+}
+
 static int cb_set(void *h, int kind, const unsigned *vrs, size_t n, const void *values, size_t nvalues) {
-    inst *I = h;
-    if (n == 0) return CB_OK;
-    if (kind < 0 || kind > CB_BOOL8) return CB_ERROR;
-    ENTER(I, CB_ERROR);
-    int s = CB_OK;
-    PyObject *k = PyLong_FromLong(kind);
-    PyObject *a = PyMemoryView_FromMemory((char *)vrs, (Py_ssize_t)(n * sizeof(unsigned)), PyBUF_READ);
-    PyObject *b = PyMemoryView_FromMemory((char *)values, (Py_ssize_t)(nvalues * ITEMSIZE[kind]), PyBUF_READ);
-    PyObject *r = (k && a && b) ? PyObject_CallFunctionObjArgs(I->set_from, k, a, b, NULL) : NULL;
-    if (!r) s = fail_exc(I, "setting values");
-    Py_XDECREF(r); Py_XDECREF(k); Py_XDECREF(a); Py_XDECREF(b);
-    s = finish(I, s);
-    LEAVE();
-    return s;
+    return cb_move(h, kind, 1, vrs, n, (void *)values, nvalues);
 }
 
 static PyObject *vr_list(const unsigned *vrs, size_t n) {
