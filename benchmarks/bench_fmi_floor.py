@@ -219,7 +219,7 @@ def main() -> None:
     save_json("bench_fmi_floor", {"command": cmd, "machine": machine(), "calls": costs["rows"],
                                   "fits": fits, "per_step": per, "noop_overhead_us": over,
                                   "glue_per_step_us": floor})
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.fmu.exit_without_teardown)
+    os._exit(0)  # an FMU with pythonfmu's binary can abort at exit (a use-after-free in its exit code) (cosim.slaves.fmu.exit_without_teardown)
 
 
 if __name__ == "__main__":

@@ -191,7 +191,7 @@ def main() -> None:
     update_section("FMU path: a lean glue prototype", body)
     save_json("bench_lean_glue", {"command": cmd, "machine": machine(), "rows": rows, "fit": fit,
                                    "paper_per_step_us": est})
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.fmu.exit_without_teardown)
+    os._exit(0)  # an FMU with pythonfmu's binary can abort at exit (a use-after-free in its exit code) (cosim.slaves.fmu.exit_without_teardown)
 
 
 if __name__ == "__main__":

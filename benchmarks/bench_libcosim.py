@@ -115,7 +115,7 @@ def child(what: str, stop: float, site: str = "") -> None:
     else:
         wall = run_wall(_system(stop, what == "ours"), "fmu")
     print(json.dumps({"wall": wall}), flush=True)
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown
+    os._exit(0)  # an FMU with pythonfmu's binary can abort at exit (a use-after-free in its exit code)
 
 
 def _measure(what: str, stop: float, site: str = "") -> float:

@@ -113,7 +113,7 @@ def child(case: str, master: str, steps: int, site: str) -> None:
     s = (noop_system if case == "noop" else _oscillator_system)(steps * 1e-3)
     wall = run_wall(s, master)
     print(json.dumps({"wall": wall}), flush=True)
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.fmu.exit_without_teardown)
+    os._exit(0)  # an FMU with pythonfmu's binary can abort at exit (a use-after-free in its exit code) (cosim.slaves.fmu.exit_without_teardown)
 
 
 def _measure(tree: Path, case: str, master: str, steps: int, site: str, cache: Path) -> float:

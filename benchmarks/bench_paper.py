@@ -160,7 +160,7 @@ def child(what: str, stop: float) -> None:
     else:
         wall, cpu = run_times(_system(stop), what)
     print(json.dumps({"wall": wall, "cpu": cpu}), flush=True)
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.fmu.exit_without_teardown)
+    os._exit(0)  # an FMU with pythonfmu's binary can abort at exit (a use-after-free in its exit code) (cosim.slaves.fmu.exit_without_teardown)
 
 
 def _measure(tree: Path, what: str, stop: float, cache: Path) -> tuple[float, float]:

@@ -88,7 +88,7 @@ def child(case: str, master: str, steps: int, ts: int, ats: int) -> None:
     assert r.error is None and r.steps == steps
     print(json.dumps({"wall": wall, "cpu": cpu, "worker_cpu": workers, "slave_steps": sum(r.calls.values())}),
           flush=True)
-    os._exit(0)  # pythonfmu's binary can abort at interpreter teardown (cosim.slaves.fmu.exit_without_teardown)
+    os._exit(0)  # an FMU with pythonfmu's binary can abort at exit (a use-after-free in its exit code) (cosim.slaves.fmu.exit_without_teardown)
 
 
 def _measure(case: str, master: str, steps: int, ts: int, ats: int) -> dict:

@@ -53,7 +53,7 @@ for r in range(n_rows):
         rows[r, j] = read(i, [ref])[0]
 np.save(out, rows)
 sys.stdout.flush()
-os._exit(0)  # pythonfmu 0.7.0 can abort in interpreter teardown
+os._exit(0)  # pythonfmu's binary can abort at exit (a use-after-free in its exit code)
 """
 
 

@@ -72,8 +72,8 @@ def simulate_in_subprocess(fmu: Path, tmp: Path, input_csv: Path | None = None, 
     to a Python FMU inside the test process can leave objects whose code is
     unmapped, so other masters' runs happen in their own process, as they would
     in another tool. The child leaves with ``os._exit`` once its result is
-    saved: pythonfmu 0.7.0's binary can abort during interpreter teardown
-    (README, "Using our FMUs in other tools"), after the simulation is done.
+    saved: an FMU with pythonfmu 0.7.0's binary (a fallback) can abort at exit, a use-after-free
+    in its exit code (docs/cosim.md, "Using our FMUs in other tools"), after the simulation is done.
     """
     import json
     import subprocess
@@ -135,8 +135,8 @@ def pytest_sessionfinish(session, exitstatus):
 
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
-    """Leave without interpreter teardown once FMUs were loaded (pythonfmu 0.7.0's binary can
-    abort in its C++ static destructors after Python finalised; see cosim.slaves.fmu)."""
+    """Leave without interpreter teardown once FMUs with pythonfmu 0.7.0's binary were loaded (a
+    use-after-free in its exit code can abort the process; see cosim.slaves.fmu); else a normal exit."""
     from cosim.slaves.fmu import exit_without_teardown
 
     exit_without_teardown(getattr(config, "_cosim_exitstatus", 0))

@@ -182,7 +182,7 @@ def test_fmus_run_without_our_package(built, tmp_path):
         for name, path in {fmus!r}.items():
             simulate_fmu(path, stop_time=0.05, step_size=0.01, validate=False)
             print("ran", name)
-        # skip interpreter teardown, where pythonfmu 0.7.0's binary can abort (README)
+        # skip the exit code of pythonfmu 0.7.0's binary if a fallback FMU carries it (a use-after-free)
         import os
         sys.stdout.flush()
         os._exit(0)

@@ -125,7 +125,8 @@ def worker_name() -> str:
 
 
 def _install_exit_hook() -> None:
-    """In a Dask worker process that loaded FMUs: leave at exit without interpreter teardown."""
+    """In a Dask worker process that loaded FMUs with pythonfmu's binary: leave at exit without
+    interpreter teardown (that binary's exit code has a use-after-free)."""
     if _EXIT_HOOK:
         return
     import atexit
