@@ -80,6 +80,47 @@ class ComponentSlave:
         self._init_mode = False
         self._dirty = True  # a parameter or input changed since the last initialize
         self._units = {}  # variable name -> unit, for the Real variables with a unit
+        self._buffer_moves = ({}, {})  # (kind, VR bytes) -> move, for gets and for sets
+
+    # -- value buffers: what hooptruss-cosim's own FMU binary calls (fmus/native) -------------
+    #: the slave's getter and setter for each kind of buffer of fmus/native/bridge.h
+    #: (0 Float64, 1 Int32, 2 Boolean as int32 (FMI 2), 3 Boolean as a byte (FMI 3))
+    _BUFFER_METHODS = {0: ("get_real", "set_real"), 1: ("get_integer", "set_integer"),
+                       2: ("get_boolean", "set_boolean"), 3: ("get_boolean", "set_boolean")}
+    _BUFFER_DTYPES = {0: "float64", 1: "int32", 2: "int32", 3: "uint8"}
+    _BUFFER_CACHE = 256  # distinct VR lists remembered per instance and direction
+
+    def _buffer_plan(self, kind, vrs, setting):
+        """The function moving the values of value references ``vrs`` (a buffer of uint32) between
+        a buffer and the variables: ``move(buffer)`` writes them into it (``setting`` False) or
+        sets them from it. The binary asks once per VR list and keeps the function; it is
+        cached here too (by kind and list)."""
+        key = (kind, bytes(vrs))
+        moves = self._buffer_moves[1 if setting else 0]
+        move = moves.get(key)
+        if move is None:
+            move = self._make_buffer_plan(kind, vrs, setting)
+            if len(moves) < self._BUFFER_CACHE:
+                moves[key] = move
+        return move
+
+    def _make_buffer_plan(self, kind, vrs, setting):
+        """:meth:`_buffer_plan`'s function, through the template's getter or setter of the type
+        (values converted with numpy); a template may plan some kinds faster."""
+        import numpy as np
+
+        dtype = np.dtype(self._BUFFER_DTYPES[kind])
+        refs = np.frombuffer(vrs, dtype=np.uint32).tolist()
+        method = getattr(self, self._BUFFER_METHODS[kind][1 if setting else 0])
+        boolean = kind in (2, 3)
+        if setting:
+            def move(buf):
+                values = np.frombuffer(buf, dtype=dtype).tolist()
+                method(refs, [bool(v) for v in values] if boolean else values)
+        else:
+            def move(buf):
+                np.frombuffer(buf, dtype=dtype)[:] = method(refs)
+        return move
 
     # -- failures, parameters, outputs in Initialization Mode ---------------------------
     def _fail(self, message):
