@@ -340,7 +340,7 @@ class Orbit(Component):
 
     model_name = "Orbit"
     #: body-frame directions turn with the attitude input q
-    initial_dependencies = {o: ("q",) for o in ("sun_dir", "nadir", "r_body", "T_gg")}
+    initial_dependencies = {o: ("q",) for o in ("sun_dir", "nadir", "r_body", "T_gg", "T_srp", "T_env")}
     model_description = ("Circular Keplerian orbit in closed form with its environment: sun direction and "
                          "nadir in body axes, conical Earth shadow (umbra and penumbra), Earth IR and "
                          "albedo fluxes, gravity-gradient torque")

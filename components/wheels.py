@@ -130,7 +130,8 @@ class Wheels(Component):
 
     model_name = "Wheels"
     #: the initial momentum is h0; the torques start at zero
-    initial_dependencies: dict[str, tuple[str, ...]] = {}
+    #: at t0 the wheels already deliver the torque of their initial command (a start in equilibrium)
+    initial_dependencies = {"T_body": ("T_cmd",), "h_w_dot": ("T_cmd",), "torque_scale": ("T_cmd",)}
     model_description = ("Reaction wheels (3 orthogonal or 4 in a pyramid) with a torque limit, a momentum "
                          "capacity and viscous/Coulomb friction; saturation reported")
     default_experiment = (0.0, 100.0, 0.1)

@@ -179,8 +179,10 @@ class StructureModal(Component):
     #: the thermal loads enter every initial output but the modal state; the hub rate enters D
     #: through the centrifugal load
     initial_dependencies = {
-        "D": ("T_mean", "T_y", "T_z", "w"),
-        **{o: ("T_mean", "T_y", "T_z") for o in ("u_nodes", "rot_nodes", "theta_res", "x_hub")},
+        "D": ("T_mean", "T_y", "T_z", "w", "w_dot"),
+        "theta_res": ("T_mean", "T_y", "T_z"),
+        # eta_init = 'static': the modes at rest under the initial loads (thermal, w, w_dot)
+        **{o: ("T_mean", "T_y", "T_z", "w", "w_dot") for o in ("eta", "u_nodes", "rot_nodes", "x_hub")},
     }
     model_description = ("Hoop-truss antenna (3D frame FEM) in mass-normalised modal coordinates with hub "
                          "recoil and static correction: thermal loads eq. 19-21, flexible torque on the "
