@@ -68,7 +68,8 @@ def convergence(n_modes: tuple[int, ...] = CONVERGENCE_MODES) -> dict[str, Any]:
       :func:`components.structure.reduction.coupled_modes`), the largest nodal
       translation error over the 32 truss nodes relative to the largest nodal
       translation of the static FE solution (hub fixed), modal only and with the
-      static correction ``R P``;
+      static correction ``R P``; translations and errors as vector norms per node
+      (``static_fe_max_node_disp_m``: the vibration section's static FE figure);
     * ``attitude_deg_modal_only`` / ``attitude_deg_corrected``: the quasi-static
       attitude offset (roll, pitch, yaw) ``-J^-1 delta^T eta``, and with the
       residual's ``theta_res`` added; ``attitude_deg_exact`` is the full FE's
@@ -87,7 +88,8 @@ def convergence(n_modes: tuple[int, ...] = CONVERGENCE_MODES) -> dict[str, Any]:
     st = static_thermal_response(*temps, T_ref=T_REF, alpha_T=ALPHA_T, sc=sc)
     nn = sc.fe.mesh.truss.n_nodes
     ref = st.u_rel[:6 * nn].reshape(nn, 6)[:, :3]
-    scale = float(np.abs(ref).max())
+    # displacement: the vector norm of a node's translation (the definition of every reported figure)
+    scale = float(np.linalg.norm(ref, axis=1).max())
     rows = []
     for n in n_modes:
         mm = modal_model(n_modes=n)
@@ -105,8 +107,8 @@ def convergence(n_modes: tuple[int, ...] = CONVERGENCE_MODES) -> dict[str, Any]:
             "n_modes": n,
             "freq_rel_error_recoil": [float(x) for x in e_rec],
             "freq_rel_error_pinned": [float(x) for x in e_pin],
-            "disp_rel_error_modal_only": float(np.abs(u_m - ref).max() / scale),
-            "disp_rel_error_corrected": float(np.abs(u_c - ref).max() / scale),
+            "disp_rel_error_modal_only": float(np.linalg.norm(u_m - ref, axis=1).max() / scale),
+            "disp_rel_error_corrected": float(np.linalg.norm(u_c - ref, axis=1).max() / scale),
             "attitude_deg_modal_only": [float(x) for x in np.degrees(th_m)],
             "attitude_deg_corrected": [float(x) for x in np.degrees(th_m + th_r)],
         })
