@@ -347,6 +347,7 @@ def code_hash(target: type | str, extra: str = "", fmi: int = 2, arrays: bool = 
     h.update(Path(__file__).read_bytes())
     if _fmi_version(fmi) in NATIVE_FMI:
         h.update(native_build.native_token().encode())  # which binary the FMU carries
+        h.update(Path(native_build.__file__).read_bytes())  # and how it is packed
     h.update(extra.encode())
     if arrays:
         h.update(b"\0fmi3-arrays")
@@ -513,7 +514,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
         dest.unlink(missing_ok=True)
         raise ComponentError(f"{model}: the FMU {builder.split('.')[0]} built {problem}; nothing was written")
     if fmi in NATIVE_FMI:  # our own binary in place of pythonfmu's (kept where it cannot be compiled)
-        native_build.install(dest, model, fmi, script_module)
+        native_build.install(dest, model, fmi, script_module, interpolates_inputs=bool(cls.interpolates_inputs))
     _add_bytecode(dest)
     return dest
 

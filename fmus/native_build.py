@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -27,7 +28,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-__all__ = ["SOURCES", "binaries", "cache_dir", "compiler", "install", "native_token", "python_record"]
+__all__ = ["SOURCES", "binaries", "cache_dir", "compiler", "declare_input_derivatives", "install", "native_token",
+           "python_record"]
 
 _NATIVE = Path(__file__).resolve().parent / "native"
 #: The C sources of the binary and the bridge.
@@ -149,8 +151,34 @@ def python_record(module: str, cls: str) -> str:
     return "".join(f"{k}={v}\n" for k, v in fields.items())
 
 
-def install(fmu: Path, model: str, fmi: int, module: str) -> bool:
+def declare_input_derivatives(xml: str) -> str:
+    """``modelDescription.xml`` text with ``canInterpolateInputs="true"`` on ``<CoSimulation>`` (FMI 2.0).
+
+    Only for an FMU carrying our binary, whose ``fmi2SetRealInputDerivatives`` reaches the
+    component (pythonfmu's answers with an error). ``maxOutputDerivativeOrder`` stays 0: no
+    FMU of ours gives output derivatives.
+
+    Raises
+    ------
+    ValueError
+        The text has no ``<CoSimulation>`` element.
+    """
+    head, sep, tail = xml.partition("<CoSimulation")
+    if not sep or not tail[:1].isspace():
+        raise ValueError("modelDescription.xml has no <CoSimulation> element")
+    tag, end, rest = tail.partition(">")
+    tag = re.sub(r'\s+canInterpolateInputs\s*=\s*("[^"]*"|\'[^\']*\')', "", tag)  # pythonfmu writes "false"
+    return f'{head}<CoSimulation canInterpolateInputs="true"{tag}{end}{rest}'
+
+
+def install(fmu: Path, model: str, fmi: int, module: str, interpolates_inputs: bool = False) -> bool:
     """Replace pythonfmu's binary in ``fmu`` by ours (and add the bridge and the record).
+
+    ``interpolates_inputs``: the component takes input derivatives; an FMI 2.0 FMU then
+    declares ``canInterpolateInputs`` (:func:`declare_input_derivatives`), which only our
+    binary implements. FMI 3.0 has no input derivatives for co-simulation
+    (``fmi3SetInputDerivatives`` does not exist; inputs between communication points go
+    through Intermediate Update Mode): nothing is declared there.
 
     Returns False, leaving the FMU as it is, when the binary cannot be had (see :func:`binaries`).
     """
@@ -164,7 +192,10 @@ def install(fmu: Path, model: str, fmi: int, module: str) -> bool:
         for info in src.infolist():
             if info.filename in (binary, f"resources/{BRIDGE}", f"resources/{RECORD}"):
                 continue
-            dst.writestr(info, src.read(info.filename))
+            data = src.read(info.filename)
+            if info.filename == "modelDescription.xml" and interpolates_inputs and fmi == 2:
+                data = declare_input_derivatives(data.decode("utf-8")).encode("utf-8")
+            dst.writestr(info, data)
         dst.write(loader, binary)
         dst.write(bridge, f"resources/{BRIDGE}")
         dst.writestr(f"resources/{RECORD}", python_record(module, model))

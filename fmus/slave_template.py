@@ -196,7 +196,28 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
         move(values)
 
     def _setter(self, segments, whole, order, typ):
-        """The function writing the values of a planned set (never raising into pythonfmu, see _fail)."""
+        """The function writing the values of a planned set (never raising into pythonfmu, see _fail);
+        for a component that interpolates its inputs, it then forgets the input derivatives of the
+        values set (as the component's own ``set`` does)."""
+        move = self._plain_setter(segments, whole, order, typ)
+        if not (typ == "Real" and self._c.interpolates_inputs):
+            return move
+        c = self._c
+        written = [(pname, None if kind != 2 else idx) for pname, kind, idx, _, par in segments if not par]
+
+        def set_and_forget(values):
+            move(values)
+            d = c._input_derivatives
+            if d:
+                for pname, idx in written:
+                    for key in [k for k in d if k[0] == pname]:
+                        if idx is None:
+                            del d[key]
+                        else:
+                            d[key][idx] = 0.0
+        return set_and_forget
+
+    def _plain_setter(self, segments, whole, order, typ):
         c = self._c
         fail = self._fail
         if whole is not None:
@@ -233,6 +254,36 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
             except Exception as exc:
                 fail(str(exc) or "setting values failed")
         return set_values
+
+    # -- input derivatives: fmi2SetRealInputDerivatives (our own binary, fmus/native; pythonfmu's
+    # has no such call, so an FMU carrying it does not declare canInterpolateInputs) -------------
+    def set_real_input_derivatives(self, vrs, orders, values):
+        """Set the ``orders[i]``-th time derivative of Real input ``vrs[i]`` at the start of the next step.
+
+        Maps to the component's ``set_input_derivative`` (an element of a vector port by its
+        index). An unknown value reference, a variable that is not a Real input, an order
+        outside ``1 .. input_derivative_order``, a value that is not finite or a component
+        that does not interpolate its inputs is an error logged with status error (and the
+        next doStep fails, as for any failed set); returns whether all were set.
+        """
+        c = self._c
+        table = self._table
+        try:
+            for vr, order, value in zip(vrs, orders, values):
+                if not 0 <= vr < len(table):
+                    raise ValueError(f"{self.instance_name}: unknown value reference {vr} "
+                                     f"(this FMU has 0..{len(table) - 1})")
+                name, pname, idx, vtype, causality = table[vr]
+                if vtype != "Real" or causality != "input":
+                    raise ValueError(f"{self.instance_name}.{name} (value reference {vr}) is {'an' if causality[0] in 'aeiou' else 'a'} "
+                                     f"{causality} of type {vtype}; input derivatives are for Real inputs")
+                if not np.isfinite(value):
+                    raise ValueError(f"{self.instance_name}.{name}: derivative of order {order} is {value!r}; expected a finite number")
+                c.set_input_derivative(pname, int(order), float(value), idx)
+        except Exception as exc:
+            self._fail(f"fmi2SetRealInputDerivatives: {exc}")
+            return False
+        return True
 
     # our own binary (fmus/native) moves values as buffers (_buffer_plan, fmus/slave_common.py);
     # a Real VR list planned without error moves its values with numpy, straight between the

@@ -18,6 +18,7 @@ import pytest
 from cosim.system.system import System
 from hooptruss.orbit_scenario import (MACRO_STEP, orbit_controller_gains, orbit_margins, scenario_parameters,
                                       scenario_system)
+from hooptruss.reference_orbit import u0_before_eclipse
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -46,18 +47,32 @@ def test_the_system_file_is_the_scenario(params):
                 assert np.allclose(other.parameters[k], v, rtol=1e-12, atol=1e-12), (name, k)
 
 
-def test_fmus_give_the_in_process_results_bit_for_bit(params):
+def test_fmus_give_the_in_process_results_bit_for_bit_across_the_penumbra():
+    """The whole scenario as FMUs, through the penumbra entry: the thermal FMU declares
+    canInterpolateInputs and takes the linear extrapolation's slopes (fmi2SetRealInputDerivatives),
+    so it equals the in-process run bit for bit; with the derivatives withheld the temperatures
+    differ (the slopes do reach the thermal)."""
+    params = scenario_parameters(u0_deg=u0_before_eclipse(2.0))
     runs = {}
-    for master in ("fmu", "inprocess"):
-        s = scenario_system(params, stop_time=5.0, record_every=1)
-        if master == "inprocess":   # our FMUs take no input derivatives: the thermal gets the held means
-            s.algorithm_options = {**s.algorithm_options, "input_derivatives": False}
+    # held (the held means of the extrapolation): over the penumbra only, the mean of the last
+    # ramp overshoots below 0 at the umbra entry (t = 10 s here), a lit fraction the thermal refuses
+    for master, derivatives, stop in (("fmu", True, 12.0), ("inprocess", True, 12.0), ("inprocess", False, 9.0)):
+        s = scenario_system(params, stop_time=stop, record_every=1)
+        assert s.algorithm_options.get("extrapolation") == "linear"
+        s.algorithm_options = {**s.algorithm_options, "input_derivatives": derivatives}
         with s.build(master) as ex:
-            runs[master] = ex.run()
-    a, b = runs["fmu"], runs["inprocess"]
+            runs[master, derivatives] = ex.run()
+    a, b, held = runs["fmu", True], runs["inprocess", True], runs["inprocess", False]
     assert a.columns == b.columns and any(c.startswith("orbit.") for c in a.columns) \
-        and any(c.startswith("wheels.") for c in a.columns)
-    assert np.array_equal(a.values, b.values)
+        and any(c.startswith("thermal.") for c in a.columns)
+    shadow = a.values[:, a.columns.index("orbit.shadow")]
+    assert shadow[0] == 1.0 and shadow[-1] < 1.0  # the window enters the penumbra
+    assert np.array_equal(a.time, b.time) and np.array_equal(a.values, b.values)
+    temps = [k for k, c in enumerate(a.columns) if c.startswith("thermal.T_mean")]
+    assert temps and held.columns == a.columns
+    n = len(held.values)
+    assert np.array_equal(a.time[:n], held.time)  # the same instants
+    assert not np.array_equal(a.values[:n, temps], held.values[:, temps])
 
 
 @pytest.mark.slow

@@ -520,10 +520,35 @@ static int cb_state_deserialize(void *h, const char *bytes, size_t size, void **
     return s;
 }
 
+/* -- input derivatives (fmi2SetRealInputDerivatives) -------------------------------------- */
+static int cb_set_input_derivatives(void *h, const unsigned *vrs, size_t n, const int *orders, const double *values) {
+    inst *I = h;
+    if (n == 0) return CB_OK;
+    ENTER(I, CB_ERROR);
+    int s = CB_OK;
+    PyObject *l = vr_list(vrs, n);
+    PyObject *o = l ? PyList_New((Py_ssize_t)n) : NULL;
+    PyObject *v = o ? PyList_New((Py_ssize_t)n) : NULL;
+    for (size_t i = 0; v && i < n; i++) {
+        PyObject *k = PyLong_FromLong(orders[i]);
+        PyObject *x = k ? PyFloat_FromDouble(values[i]) : NULL;
+        if (!x) { Py_XDECREF(k); Py_CLEAR(v); break; }
+        PyList_SET_ITEM(o, (Py_ssize_t)i, k);
+        PyList_SET_ITEM(v, (Py_ssize_t)i, x);
+    }
+    PyObject *r = v ? PyObject_CallMethod(I->slave, "set_real_input_derivatives", "OOO", l, o, v) : NULL;
+    if (!r) s = fail_exc(I, "setting input derivatives");
+    else if (r == Py_False) s = CB_ERROR;
+    Py_XDECREF(r); Py_XDECREF(v); Py_XDECREF(o); Py_XDECREF(l);
+    s = finish(I, s);
+    LEAVE();
+    return s;
+}
+
 static const cb_api API = {
     COSIM_BRIDGE_ABI, cb_start, cb_instantiate, cb_free, cb_set_logging, cb_call, cb_setup, cb_do_step,
     cb_get, cb_set, cb_get_string, cb_set_string, cb_state_get, cb_state_set, cb_state_free,
-    cb_state_size, cb_state_serialize, cb_state_deserialize, cb_reset,
+    cb_state_size, cb_state_serialize, cb_state_deserialize, cb_reset, cb_set_input_derivatives,
 };
 
 EXPORT const cb_api *cosim_bridge_api(void) { return &API; }

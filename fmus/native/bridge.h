@@ -5,7 +5,7 @@
 #define COSIM_BRIDGE_H
 #include <stddef.h>
 
-#define COSIM_BRIDGE_ABI 1
+#define COSIM_BRIDGE_ABI 2
 
 /* statuses: the numbers of FMI 2 and FMI 3 alike */
 enum { CB_OK = 0, CB_WARNING = 1, CB_DISCARD = 2, CB_ERROR = 3, CB_FATAL = 4 };
@@ -36,6 +36,8 @@ typedef struct cb_api {
     int (*state_serialize)(void *h, void *state, char *out, size_t size);
     int (*state_deserialize)(void *h, const char *bytes, size_t size, void **state);
     int (*reset)(void *h);
+    /* fmi2SetRealInputDerivatives: the orders[i]-th time derivative of Real input vrs[i] */
+    int (*set_input_derivatives)(void *h, const unsigned *vrs, size_t n, const int *orders, const double *values);
 } cb_api;
 
 #endif

@@ -205,8 +205,20 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte in[], 
     return (fmi2Status)C->api->state_deserialize(C->h, in, size, state);
 }
 
-/* -- not declared by these FMUs (providesDirectionalDerivative, canInterpolateInputs and
- *    maxOutputDerivativeOrder are false/0): an error status with a message -------------------- */
+/* -- input derivatives: the model's (the slave checks them: a model that does not interpolate
+ *    its inputs, and so does not declare canInterpolateInputs, answers with an error status) ---- */
+EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                              const fmi2Integer order[], const fmi2Real value[]) {
+    CHECK(c);
+    if (n && (!vr || !order || !value)) {
+        fmu_log(c, CB_ERROR, "logStatusError", "fmi2SetRealInputDerivatives: a NULL array");
+        return fmi2Error;
+    }
+    return (fmi2Status)C->api->set_input_derivatives(C->h, vr, n, order, value);
+}
+
+/* -- not declared by these FMUs (providesDirectionalDerivative false, maxOutputDerivativeOrder
+ *    0): an error status with a message ------------------------------------------------------- */
 static fmi2Status unsupported(fmi2Component c, const char *what) {
     CHECK(c);
     char msg[256];
@@ -222,11 +234,6 @@ EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueR
     return unsupported(c, "fmi2GetDirectionalDerivative");
 }
 
-EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                              const fmi2Integer order[], const fmi2Real value[]) {
-    (void)vr; (void)n; (void)order; (void)value;
-    return unsupported(c, "fmi2SetRealInputDerivatives");
-}
 
 EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                                const fmi2Integer order[], fmi2Real value[]) {
