@@ -514,7 +514,8 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
         dest.unlink(missing_ok=True)
         raise ComponentError(f"{model}: the FMU {builder.split('.')[0]} built {problem}; nothing was written")
     if fmi in NATIVE_FMI:  # our own binary in place of pythonfmu's (kept where it cannot be compiled)
-        native_build.install(dest, model, fmi, script_module, interpolates_inputs=bool(cls.interpolates_inputs))
+        native_build.install(dest, model, fmi, script_module,
+                             input_derivative_order=int(cls.input_derivative_order) if cls.interpolates_inputs else 0)
     _add_bytecode(dest)
     return dest
 

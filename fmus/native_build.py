@@ -28,7 +28,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-__all__ = ["SOURCES", "binaries", "cache_dir", "compiler", "declare_input_derivatives", "install", "native_token",
+__all__ = ["SOURCES", "TOOL", "binaries", "cache_dir", "compiler", "declare_input_derivatives", "install", "native_token",
            "python_record"]
 
 _NATIVE = Path(__file__).resolve().parent / "native"
@@ -151,32 +151,48 @@ def python_record(module: str, cls: str) -> str:
     return "".join(f"{k}={v}\n" for k, v in fields.items())
 
 
-def declare_input_derivatives(xml: str) -> str:
-    """``modelDescription.xml`` text with ``canInterpolateInputs="true"`` on ``<CoSimulation>`` (FMI 2.0).
+#: The tool annotation naming the highest input derivative order an FMU takes (FMI 2.0 has no
+#: attribute for it; cosim.slaves.fmi2 reads it): ``<Tool name=TOOL><InputDerivatives maxOrder=n/>``.
+TOOL = "hooptruss-cosim"
 
-    Only for an FMU carrying our binary, whose ``fmi2SetRealInputDerivatives`` reaches the
-    component (pythonfmu's answers with an error). ``maxOutputDerivativeOrder`` stays 0: no
-    FMU of ours gives output derivatives.
+
+def declare_input_derivatives(xml: str, max_order: int) -> str:
+    """``modelDescription.xml`` text declaring input derivatives up to order ``max_order`` (FMI 2.0).
+
+    ``canInterpolateInputs="true"`` on ``<CoSimulation>`` and, in ``<VendorAnnotations>``,
+    ``<Tool name="hooptruss-cosim"><InputDerivatives maxOrder="n"/></Tool>``. Only for an FMU
+    carrying our binary, whose ``fmi2SetRealInputDerivatives`` reaches the component
+    (pythonfmu's answers with an error). ``maxOutputDerivativeOrder`` stays 0: no FMU of ours
+    gives output derivatives.
 
     Raises
     ------
     ValueError
-        The text has no ``<CoSimulation>`` element.
+        The text has no ``<CoSimulation>`` or ``<ModelVariables>`` element, or ``max_order < 1``.
     """
+    if isinstance(max_order, bool) or not isinstance(max_order, int) or max_order < 1:
+        raise ValueError(f"input derivative order {max_order!r}: expected an integer >= 1")
     head, sep, tail = xml.partition("<CoSimulation")
     if not sep or not tail[:1].isspace():
         raise ValueError("modelDescription.xml has no <CoSimulation> element")
     tag, end, rest = tail.partition(">")
     tag = re.sub(r'\s+canInterpolateInputs\s*=\s*("[^"]*"|\'[^\']*\')', "", tag)  # pythonfmu writes "false"
-    return f'{head}<CoSimulation canInterpolateInputs="true"{tag}{end}{rest}'
+    xml = f'{head}<CoSimulation canInterpolateInputs="true"{tag}{end}{rest}'
+    tool = f'<Tool name="{TOOL}"><InputDerivatives maxOrder="{max_order}"/></Tool>'
+    if "<VendorAnnotations>" in xml:
+        return xml.replace("<VendorAnnotations>", f"<VendorAnnotations>{tool}", 1)
+    head, sep, tail = xml.partition("<ModelVariables")
+    if not sep:
+        raise ValueError("modelDescription.xml has no <ModelVariables> element")
+    return f"{head}<VendorAnnotations>{tool}</VendorAnnotations>\n\t{sep}{tail}"
 
 
-def install(fmu: Path, model: str, fmi: int, module: str, interpolates_inputs: bool = False) -> bool:
+def install(fmu: Path, model: str, fmi: int, module: str, input_derivative_order: int = 0) -> bool:
     """Replace pythonfmu's binary in ``fmu`` by ours (and add the bridge and the record).
 
-    ``interpolates_inputs``: the component takes input derivatives; an FMI 2.0 FMU then
-    declares ``canInterpolateInputs`` (:func:`declare_input_derivatives`), which only our
-    binary implements. FMI 3.0 has no input derivatives for co-simulation
+    ``input_derivative_order``: the highest input derivative order the component takes (0:
+    it takes none); an FMI 2.0 FMU then declares ``canInterpolateInputs`` and the order
+    (:func:`declare_input_derivatives`), which only our binary implements. FMI 3.0 has no input derivatives for co-simulation
     (``fmi3SetInputDerivatives`` does not exist; inputs between communication points go
     through Intermediate Update Mode): nothing is declared there.
 
@@ -193,8 +209,8 @@ def install(fmu: Path, model: str, fmi: int, module: str, interpolates_inputs: b
             if info.filename in (binary, f"resources/{BRIDGE}", f"resources/{RECORD}"):
                 continue
             data = src.read(info.filename)
-            if info.filename == "modelDescription.xml" and interpolates_inputs and fmi == 2:
-                data = declare_input_derivatives(data.decode("utf-8")).encode("utf-8")
+            if info.filename == "modelDescription.xml" and input_derivative_order and fmi == 2:
+                data = declare_input_derivatives(data.decode("utf-8"), input_derivative_order).encode("utf-8")
             dst.writestr(info, data)
         dst.write(loader, binary)
         dst.write(bridge, f"resources/{BRIDGE}")

@@ -332,33 +332,197 @@ def test_attitude_rk4_keeps_its_order_with_linear_inputs():
 
 
 # ------------------------------------------------------------------ FMU slaves and isolation
-def test_our_fmus_declare_no_input_interpolation_and_pythonfmus_binary_refuses_derivatives(monkeypatch):
-    """pythonfmu 0.7's binary answers fmi2SetRealInputDerivatives with 'FMI function not supported' and
-    fmi2Error, so our FMUs do not declare canInterpolateInputs; declared anyway, the writer's call is
-    refused under the error rule, in one line naming the slave."""
+def test_our_binary_declares_input_interpolation_and_pythonfmus_binary_does_not(tmp_path, monkeypatch):
+    """An interpolating component's FMU declares canInterpolateInputs and its order (a tool annotation)
+    only with our binary; one that does not interpolate never declares it; pythonfmu 0.7's binary
+    answers fmi2SetRealInputDerivatives with 'not supported' and fmi2Error, so an FMU carrying it
+    declares nothing, and declared anyway the writer's call is refused in one line naming the slave."""
+    from fmus import native_build
+    from fmus.adapter import build_fmu
+
+    from cosim.errors import FMUError
+    from cosim.registry import registry
     from cosim.slaves.cache import fmu_for
-    from cosim.slaves.fmi2 import FMUSlave
+    from cosim.slaves.fmi2 import FMUSlave, annotated_input_order
 
     s = FMUSlave("m", fmu_for("CoupledMass"))
-    assert s.md.coSimulation.canInterpolateInputs is False and not s.can_interpolate_inputs
-    with pytest.raises(PortError, match="the FMU does not declare canInterpolateInputs"):
-        s.derivative_writer(["x_other"], 1)
-    monkeypatch.setattr(s.md.coSimulation, "canInterpolateInputs", True)
-    assert s.can_interpolate_inputs
+    assert s.md.coSimulation.canInterpolateInputs is True and s.can_interpolate_inputs
+    assert s.max_input_derivative_order == CoupledMass.input_derivative_order == 2
     with pytest.raises(PortError, match="input derivatives are for Real inputs; x is not"):
         s.derivative_writer(["x"], 1)
-    from cosim.errors import FMUError
+    w = FMUSlave("w", fmu_for("Wheels"))
+    assert w.md.coSimulation.canInterpolateInputs is False and w.max_input_derivative_order is None
+    with pytest.raises(PortError, match="the FMU does not declare canInterpolateInputs"):
+        w.derivative_writer(["T_cmd[1]"], 1)
 
-    s.setup(0.0, 1.0)
+    monkeypatch.setattr(native_build, "compiler", lambda: None)
+    monkeypatch.setattr(native_build, "_NOTICED", set())
+    path = build_fmu(registry.model("CoupledMass").load(), tmp_path, model_name="CoupledMass")
+    p = FMUSlave("m", path)
+    assert p.md.coSimulation.canInterpolateInputs is False and not p.can_interpolate_inputs
+    assert annotated_input_order(path) is None
+    monkeypatch.setattr(p.md.coSimulation, "canInterpolateInputs", True)
+    p.setup(0.0, 1.0)
     try:
-        s.exit_initialization()
-        write = s.derivative_writer(["x_other"], 1)
+        p.exit_initialization()
+        write = p.derivative_writer(["x_other"], 1)
         with pytest.raises(FMUError) as e:
             write(np.array([1.0]))
         assert "slave 'm': fmi2SetRealInputDerivatives of x_other failed" in str(e.value)
         assert "not supported" in str(e.value) and "\n" not in str(e.value)
     finally:
+        p.terminate()
+
+
+@pytest.mark.parametrize("order, value, text", [
+    (3, 1.0, "x_other: derivative order 3 is out of range; expected 1 .. 2"),
+    (1, float("nan"), "x_other: derivative of order 1 is nan; expected a finite number"),
+    (1, float("inf"), "expected a finite number"),
+])
+def test_our_fmus_refuse_bad_derivatives_with_an_fmi_error_and_a_message(order, value, text):
+    """An order above the component's input_derivative_order, or a value that is not finite: the call
+    returns fmi2Error with a one-line message naming the variable, and the next step fails."""
+    from cosim.errors import FMUError, SlaveStepError
+    from cosim.slaves.cache import fmu_for
+    from cosim.slaves.fmi2 import FMUSlave
+
+    s = FMUSlave("m", fmu_for("CoupledMass"))
+    s.setup(0.0, 1.0)
+    try:
+        s.exit_initialization()
+        with pytest.raises(FMUError) as e:
+            s.derivative_writer(["x_other"], order)(np.array([value]))
+        msg = str(e.value)
+        assert "slave 'm': fmi2SetRealInputDerivatives of x_other failed" in msg and text in msg, msg
+        with pytest.raises(SlaveStepError, match="cannot step after an earlier error"):
+            s.do_step(0.0, 0.1)
+    finally:
         s.terminate()
+
+
+def test_our_fmus_refuse_derivatives_of_outputs_and_of_components_without_interpolation():
+    """Called on the binary directly (a master that skips the flag): a component that does not
+    interpolate, or a variable that is not a Real input, is an error status."""
+    from cosim.errors import FMUError
+    from cosim.slaves.cache import fmu_for
+    from cosim.slaves.fmi2 import FMUSlave
+
+    for model, scalar, text in (("Wheels", "T_cmd[1]", "takes no input derivatives (interpolates_inputs is False)"),
+                                ("CoupledMass", "x", "s.x (value reference 7) is an output of type Real; input "
+                                 "derivatives are for Real inputs")):
+        s = FMUSlave("s", fmu_for(model))
+        s.setup(0.0, 1.0)
+        try:
+            s.exit_initialization()
+            fmu = s._live()
+            with pytest.raises(FMUError) as e:
+                s._value_call("fmi2SetRealInputDerivatives", [scalar], fmu.setRealInputDerivatives,
+                              [s.variables[scalar].vr], [1], [1.0])
+            assert text in str(e.value) and "\n" not in str(e.value), str(e.value)
+        finally:
+            s.terminate()
+
+
+def test_coupled_masses_as_fmus_with_quadratic_extrapolation_equal_in_process_bit_for_bit():
+    """Two masses coupled by springs, Gauss-Seidel with quadratic extrapolation: as FMUs (first and
+    second input derivatives through fmi2SetRealInputDerivatives) the run equals in-process."""
+    from cosim.algorithms import GaussSeidel
+    from cosim.system.system import System
+
+    def system(derivatives: bool) -> System:
+        s = System(stop_time=0.2, macro_step=0.01,
+                   algorithm=GaussSeidel(extrapolation="quadratic", input_derivatives=derivatives))
+        s.add("a", model="CoupledMass", parameters={"x0": 0.1, "k": 10.0})
+        s.add("b", model="CoupledMass", parameters={"m": 2.0, "k": 20.0})
+        s.connect("a.x", "b.x_other")
+        return s.connect("b.x", "a.x_other")
+    runs = {}
+    for master, derivatives in (("fmu", True), ("inprocess", True), ("fmu", False)):
+        with system(derivatives).build(master) as ex:
+            runs[master, derivatives] = ex.run()
+    got, ref = runs["fmu", True], runs["inprocess", True]
+    assert sorted(got.stats["input_derivatives_to"]) == ["a", "b"] == sorted(ref.stats["input_derivatives_to"])
+    assert np.array_equal(got.time, ref.time) and np.array_equal(got.values, ref.values)
+    assert not np.array_equal(runs["fmu", False].values, got.values)  # the derivatives did reach the FMUs
+
+
+def _thermal_inputs(t: float) -> dict[str, np.ndarray]:
+    """Inputs linear in time: the values at ``t`` (the slopes are ``_THERMAL_SLOPES``)."""
+    return {k: v0 + _THERMAL_SLOPES[k] * t for k, v0 in _THERMAL_START.items()}
+
+
+_THERMAL_START = {"sun_dir": np.array([0.6, 0.0, 0.8]), "shadow": np.array(1.0), "nadir_dir": np.array([0.0, 0.0, -1.0]),
+                  "q_ir": np.array(220.0), "q_albedo": np.array(300.0), "earth_radius_angle": np.array(1.1)}
+_THERMAL_SLOPES = {"sun_dir": np.array([0.0, 0.01, 0.0]), "shadow": np.array(-0.1), "nadir_dir": np.zeros(3),
+                   "q_ir": np.array(-2.0), "q_albedo": np.array(-15.0), "earth_radius_angle": np.array(0.0)}
+
+
+def test_a_thermal_fmu_on_linear_input_ramps_equals_the_component_exactly():
+    """The Thermal FMU (geometric mode, collimated Earth) given its inputs' slopes (a vector port by elements) steps as
+    the component given the same slopes, bit for bit; without them it steps otherwise."""
+    from components.base import element_name
+    from components.thermal import Thermal
+
+    from cosim.slaves.cache import fmu_for
+    from cosim.slaves.fmi2 import FMUSlave
+
+    h, steps = 1.0, 5
+    c = Thermal(instance_name="th")
+    c.set("mode", "geometric")
+    c.set("earth_model", "collimated")  # the inputs need not be one orbit's
+    for k, v in _thermal_inputs(0.0).items():
+        c.set(k, v if v.ndim else float(v))
+    c.initialize(0.0)
+    ref = []
+    for n in range(steps):
+        for k, v in _thermal_inputs(n * h).items():
+            c.set(k, v if v.ndim else float(v))
+        c.set_input_derivative("sun_dir", 1, 0.01, index=1)  # the one element that moves
+        for k in ("shadow", "q_ir", "q_albedo"):
+            c.set_input_derivative(k, 1, float(_THERMAL_SLOPES[k]))
+        c.step(n * h, h)
+        ref.append(np.concatenate([c.values["T_mean"], c.values["T_y"], c.values["T_z"]]))
+
+    def scalars(k: str) -> list[str]:
+        size = c.ports[k].size
+        return [k] if size is None else [element_name(k, i + 1) for i in range(size)]
+    outs = [x for k in ("T_mean", "T_y", "T_z") for x in scalars(k)]
+    runs = {}
+    for derivatives in (True, False):
+        s = FMUSlave("th", fmu_for("Thermal"))
+        s.setup(0.0, steps * h)
+        try:
+            s.set_parameters({"mode": "geometric", "earth_model": "collimated"})
+            s.enter_initialization()
+            writers = {k: s.writer(scalars(k)) for k in _THERMAL_START}
+            for k, v in _thermal_inputs(0.0).items():
+                writers[k](np.atleast_1d(v))
+            s.exit_initialization()
+            slopes = [(s.derivative_writer(["sun_dir[2]"], 1), np.array([0.01]))] + \
+                [(s.derivative_writer([k], 1), np.atleast_1d(_THERMAL_SLOPES[k])) for k in ("shadow", "q_ir", "q_albedo")]
+            read = s.reader(outs)
+            got = []
+            for n in range(steps):
+                for k, v in _thermal_inputs(n * h).items():
+                    writers[k](np.atleast_1d(v))
+                if derivatives:
+                    for write, v in slopes:
+                        write(v)
+                s.do_step(n * h, h)
+                got.append(read())
+            runs[derivatives] = np.array(got)
+        finally:
+            s.terminate()
+    assert np.array_equal(runs[True], np.array(ref))
+    assert not np.array_equal(runs[False], runs[True])
+
+
+def test_a_thermal_fmu_names_its_first_order_so_quadratic_extrapolation_sends_slopes_only():
+    from cosim.slaves.cache import fmu_for
+    from cosim.slaves.fmi2 import FMUSlave
+
+    s = FMUSlave("th", fmu_for("Thermal"))
+    assert s.can_interpolate_inputs and s.max_input_derivative_order == 1
 
 
 def test_an_isolated_slave_forwards_input_derivatives_to_its_worker():

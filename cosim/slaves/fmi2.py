@@ -14,8 +14,11 @@ allocation per call; every call is checked by the error rule of
 
 from __future__ import annotations
 
+import zipfile
 from ctypes import c_int
+from pathlib import Path
 from typing import Any, Callable, Sequence
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -28,9 +31,22 @@ from cosim.slaves.base import group_ports, VarInfo
 from cosim.slaves.fastfmi import Channel, RawFMI2
 from cosim.slaves.fmu import FMUBase, start_value
 
-__all__ = ["FMUSlave"]
+__all__ = ["FMUSlave", "annotated_input_order"]
 
 _NUMERIC = ("Real", "Integer", "Enumeration", "Boolean")
+
+
+def annotated_input_order(path: Path) -> int | None:
+    """``maxOrder`` of ``<VendorAnnotations><Tool name="hooptruss-cosim"><InputDerivatives>`` in the FMU at
+    ``path`` (an integer >= 1), or None when absent or not such an integer."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ElementTree.ParseError):
+        return None
+    el = root.find("VendorAnnotations/Tool[@name='hooptruss-cosim']/InputDerivatives")
+    text = el.get("maxOrder", "") if el is not None else ""
+    return int(text) if text.isdigit() and int(text) >= 1 else None
 
 
 def _import_builder_first() -> None:
@@ -90,6 +106,17 @@ class FMUSlave(FMUBase):
         """Whether the FMU declares ``canInterpolateInputs`` (FMI 2.0): :meth:`derivative_writer` then
         sets its Real inputs' time derivatives (``fmi2SetRealInputDerivatives``)."""
         return bool(getattr(self.md.coSimulation, "canInterpolateInputs", False))
+
+    @property
+    def max_input_derivative_order(self) -> int | None:
+        """The highest input derivative order the FMU takes, or None when it does not say (FMI 2.0 has no
+        attribute for it; hooptruss-cosim's FMUs name it in a tool annotation, :func:`annotated_input_order`):
+        an explicit algorithm's extrapolation sends no higher order."""
+        if not self.can_interpolate_inputs:
+            return None
+        if not hasattr(self, "_max_input_order"):
+            self._max_input_order = annotated_input_order(self.path)
+        return self._max_input_order
 
     def derivative_writer(self, scalars: Sequence[str], order: int) -> Callable[[np.ndarray], None]:
         """A function setting the ``order``-th time derivative of Real inputs ``scalars``
