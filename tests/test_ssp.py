@@ -581,8 +581,8 @@ def _hostile_cases(tmp: Path, c_fmu: Path) -> dict[str, tuple[Path, str]]:
         "schema": (_archive(tmp / "schema.ssp", good.replace('startTime="0"', 'startTime="soon"'), c_fmu),
                    "SystemStructure.ssd line"),
         "version": (_archive(tmp / "version.ssp", good.replace('version="1.0" name="Lag chain"',
-                                                                 'version="2.0" name="Lag chain"'), c_fmu),
-                    "SystemStructure.ssd: version '2.0'; this master reads SSP 1.0"),
+                                                                 'version="3.0" name="Lag chain"'), c_fmu),
+                    "SystemStructure.ssd: version '3.0'; this master reads SSP 1.0 (version 1.x) and SSP 2.0"),
         "missing_fmu": (_archive(tmp / "missing_fmu.ssp", good, None),
                         "component Lag 1: source 'resources/Lag%20FMU.fmu' is not in the archive"),
         "escaping_source": (_archive(tmp / "escaping_source.ssp",
@@ -621,7 +621,7 @@ def _hostile_cases(tmp: Path, c_fmu: Path) -> dict[str, tuple[Path, str]]:
             '<ssd:ParameterBinding source="resources/system%20values.ssv"/>',
             '<ssd:ParameterBinding source="resources/system%20values.ssv">'
             '<ssd:ParameterMapping source="resources/map.ssm"/></ssd:ParameterBinding>'), c_fmu),
-            "<ParameterMapping> is not supported (parameter mappings)"),
+            "ParameterMapping source 'resources/map.ssm' is not in the archive"),
         "signal_dictionary": (_archive(tmp / "signal_dictionary.ssp", good.replace(
             "</ssd:Connections></ssd:System>",
             '</ssd:Connections><ssd:SignalDictionaries><ssd:SignalDictionary name="d" source="d.ssb"/>'

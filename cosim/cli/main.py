@@ -355,7 +355,7 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
 
     system = System.from_toml(args.system)
     out = Path(args.out) if args.out else Path(f"{system.name}.ssp")
-    n = write_ssp(system, out, fmu_dir=args.fmu_dir)
+    n = write_ssp(system, out, fmu_dir=args.fmu_dir, version=f"{args.ssp}.0")
     print(f"wrote {out} ({n['components']} components, {n['fmus']} FMUs, {n['connections']} connections, "
           f"{n['parameters']} parameters)")
     return 0
@@ -531,7 +531,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar, FMU build lines or summary")
     r.set_defaults(func=_cmd_run)
 
-    x = sub.add_parser("export-ssp", help="write a system file as an SSP 1.0 archive with its FMUs")
+    x = sub.add_parser("export-ssp", help="write a system file as an SSP 1.0 (or 2.0) archive with its FMUs")
+    x.add_argument("--ssp", type=int, choices=(1, 2), default=1, help="SSP version of the archive (default: 1)")
     x.add_argument("system", help="system TOML file")
     x.add_argument("-o", "--out", help="the .ssp file (default: NAME.ssp, NAME the system's name)")
     x.add_argument("--fmu-dir", help="use prebuilt FMUs from this folder (default: build into the cache)")

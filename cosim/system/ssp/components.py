@@ -92,6 +92,7 @@ def load_component(ssp: SSPArchive, el: Element, units: dict[str, tuple[int, tup
     el.source = arc
     el.variables = {v.name: v for v in md.modelVariables}
     for u in md.unitDefinitions or []:
+        el.unit_defs[u.name] = base_unit(u.baseUnit)
         if u.name in units:
             line, ours = units[u.name]
             theirs = base_unit(u.baseUnit)

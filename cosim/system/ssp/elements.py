@@ -64,6 +64,8 @@ class Element:
         The FMU's enumeration types: item values by item name.
     annotation : lxml element or None
         Our annotation on the component.
+    unit_defs : dict
+        The FMU's unit definitions: :func:`~cosim.system.ssp.units.base_unit` tuples by name.
     """
 
     path: tuple[str, ...]
@@ -78,6 +80,7 @@ class Element:
     variables: dict[str, Any] = field(default_factory=dict)
     enum_items: dict[str, dict[str, int]] = field(default_factory=dict)
     annotation: Any = None
+    unit_defs: dict[str, tuple] = field(default_factory=dict)
 
     @property
     def label(self) -> str:

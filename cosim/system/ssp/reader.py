@@ -18,8 +18,9 @@ from cosim.system.ssp.components import load_component
 from cosim.system.ssp.connections import connections, merge_vectors
 from cosim.system.ssp.elements import components, element_tree, flatten
 from cosim.system.ssp.experiment import step_multiple, system_settings
-from cosim.system.ssp.parameters import bound_values, value
-from cosim.system.ssp.schema import SSD_NAME, SSPError, parse_xml, q, validate
+from cosim.system.ssp.parameters import bound_value, bound_values
+from cosim.system.ssp.schema import SSD_NAME, SSPError, parse_xml, q
+from cosim.system.ssp.ssp2 import check, is_ssp2, problem_line
 from cosim.system.ssp.units import base_unit
 
 __all__ = ["read_ssp", "read_ssd", "build_system"]
@@ -51,7 +52,8 @@ def read_ssp(path: str | Path) -> Any:
 
 
 def read_ssd(ssp: SSPArchive) -> Any:
-    """An archive's ``SystemStructure.ssd``, parsed and valid against the SSP 1.0 schema.
+    """An archive's ``SystemStructure.ssd``, parsed and valid against the SSP 1.0 schema (an SSP 2.0
+    file: checked as :mod:`~cosim.system.ssp.ssp2` says).
 
     Parameters
     ----------
@@ -66,16 +68,17 @@ def read_ssd(ssp: SSPArchive) -> Any:
     Raises
     ------
     SSPError
-        Not well-formed, a version other than 1.x, or the first schema error.
+        Not well-formed, a version other than 1.x or 2.0, an SSP 2.0 element this master refuses, or
+        the first schema error.
     """
     root = parse_xml(ssp.read(SSD_NAME), f"{ssp.label}: {SSD_NAME}")
     version = root.get("version")
-    if version is not None and not re.fullmatch(r"1[.][0-9]+(-.*)?", version):
-        ssp.fail(f"{SSD_NAME}: version {version!r}; this master reads SSP 1.0 (version 1.x)")
-    problems = validate(root, f"{ssp.label}: {SSD_NAME}")
-    if problems:
-        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise SSPError(problems[0] + more + " [SSP 1.0 schema]")
+    if version is not None and not (re.fullmatch(r"1[.][0-9]+(-.*)?", version) or is_ssp2(root)):
+        ssp.fail(f"{SSD_NAME}: version {version!r}; this master reads SSP 1.0 (version 1.x) and SSP 2.0 "
+                 "(version 2.0)")
+    problem = problem_line(check(root, f"{ssp.label}: {SSD_NAME}"))
+    if problem:
+        raise SSPError(problem)
     return root
 
 
@@ -111,12 +114,12 @@ def build_system(ssp: SSPArchive, root: Any) -> Any:
     system = System(name=name, **system_settings(ssp, root, top_node))
     system.base_dir = ssp.path.parent.resolve()
 
-    values, sysvals = bound_values(ssp, top)
+    values, sysvals = bound_values(ssp, top, {n: u for n, (_, u) in units.items()})
     multiples = {c.flat: step_multiple(ssp, c, system.macro_step) for c in comps}
     # connections (flattened through system connectors), then parameter propagation
     links, fed = connections(ssp, top, flat, sysvals)
-    for (cflat, var), (typ, text, unit, where) in fed.items():
-        values[(cflat, var)] = value(ssp, flat[cflat], var, typ, text, unit, where)
+    for (cflat, var), bound in fed.items():
+        values[(cflat, var)] = bound_value(ssp, flat[cflat], var, *bound)
     for c in comps:
         params = {var: v for (cf, var), v in values.items() if cf == c.flat}
         system.add(c.flat, fmu=c.fmu, parameters=params, step_multiple=multiples[c.flat])

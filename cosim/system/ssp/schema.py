@@ -10,7 +10,7 @@ from typing import Any
 from cosim.errors import ConfigurationError
 
 __all__ = ["NS", "COSIM_NS", "ANNOTATION_TYPE", "OMS_TYPE", "OSP_NS", "OSP_TYPE", "SSD_NAME", "FMU_MIME",
-           "SSV_MIME", "TYPES", "SSPError", "q", "local_name", "schema_dir", "validate", "parse_xml",
+           "SSV_MIME", "SSM_MIME", "TYPES", "TYPES2", "SSPError", "q", "local_name", "schema_dir", "validate", "parse_xml",
            "annotation", "type_of", "format_double"]
 
 #: XML namespaces of SSP 1.0.
@@ -35,8 +35,15 @@ SSD_NAME = "SystemStructure.ssd"
 #: ``type`` of an FMU component and of an SSV parameter binding.
 FMU_MIME = "application/x-fmu-sharedlibrary"
 SSV_MIME = "application/x-ssp-parameter-set"
+#: ``type`` of a parameter mapping (``ssd:ParameterMapping``, an ``.ssm`` file).
+SSM_MIME = "application/x-ssp-parameter-mapping"
 #: The type elements of connectors and parameters.
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
+#: The FMI 3.0 type elements of SSP 2.0, by the SSP 1.0 type they are read as (as our FMI 3
+#: import reads the variables: :data:`cosim.slaves.fmi3.FMI3_KIND`).
+TYPES2 = {"Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer", "Int16": "Integer",
+          "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer", "Int64": "Integer",
+          "UInt64": "Integer"}
 
 
 class SSPError(ConfigurationError):
@@ -111,16 +118,17 @@ def _schema(name: str) -> Any:
 
 
 _SCHEMA_OF = {"SystemStructureDescription": "SystemStructureDescription.xsd",
-              "ParameterSet": "SystemStructureParameterValues.xsd"}
+              "ParameterSet": "SystemStructureParameterValues.xsd",
+              "ParameterMapping": "SystemStructureParameterMapping.xsd"}
 
 
 def validate(root: Any, what: str) -> list[str]:
-    """Problems of an SSD or SSV element tree against its SSP 1.0 schema (empty: valid).
+    """Problems of an SSD, SSV or SSM element tree against its SSP 1.0 schema (empty: valid).
 
     Parameters
     ----------
     root : lxml element
-        ``ssd:SystemStructureDescription`` or ``ssv:ParameterSet``.
+        ``ssd:SystemStructureDescription``, ``ssv:ParameterSet`` or ``ssm:ParameterMapping``.
     what : str
         The file, for the messages.
 
@@ -130,7 +138,8 @@ def validate(root: Any, what: str) -> list[str]:
         One line per problem, with the file and line.
     """
     name = _SCHEMA_OF.get(local_name(root.tag))
-    if name is None or root.tag not in (q("ssd", "SystemStructureDescription"), q("ssv", "ParameterSet")):
+    if name is None or root.tag not in (q("ssd", "SystemStructureDescription"), q("ssv", "ParameterSet"),
+                                        q("ssm", "ParameterMapping")):
         return [f"{what}: root element {root.tag!r} is neither an SSP 1.0 ssd:SystemStructureDescription "
                 "nor an ssv:ParameterSet"]
     schema = _schema(name)
@@ -208,12 +217,17 @@ def type_of(node: Any, prefix: str) -> tuple[str | None, Any]:
     Returns
     -------
     tuple
-        ``(type name, element)`` of the first of :data:`TYPES` present, or ``(None, None)``.
+        ``(type name, element)`` of the first of :data:`TYPES` present, else of the SSP 2.0
+        :data:`TYPES2` (named as the SSP 1.0 type they are read as), or ``(None, None)``.
     """
     for t in TYPES:
         e = node.find(q(prefix, t))
         if e is not None:
             return t, e
+    for t, t1 in TYPES2.items():  # only in SSP 2.0 files (the SSP 1.0 schema has none)
+        e = node.find(q(prefix, t))
+        if e is not None:
+            return t1, e
     return None, None
 
 

@@ -23,7 +23,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 from cosim.system.ssp.schema import ANNOTATION_TYPE, COSIM_NS, FMU_MIME, NS, OSP_NS, OSP_TYPE, SSD_NAME, SSPError, \
-    format_double, q, validate
+    format_double, q
+from cosim.system.ssp.ssp2 import check
 from cosim.system.ssp.units import unit_elements
 
 __all__ = ["write_ssp", "param_scalars", "exportable"]
@@ -90,8 +91,9 @@ def exportable(comp: str, scalar: str, typ: str, x: Any) -> Any:
     return x
 
 
-def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None) -> dict[str, int]:
-    """Write ``system`` as an SSP 1.0 archive.
+def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None,
+              version: str = "1.0") -> dict[str, int]:
+    """Write ``system`` as an SSP 1.0 archive (or SSP 2.0 on request).
 
     Parameters
     ----------
@@ -101,6 +103,10 @@ def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None) -
         The ``.ssp`` file to write (replaced atomically).
     fmu_dir : path, optional
         Prebuilt FMUs, as for ``cosim run --fmu-dir``.
+    version : {"1.0", "2.0"}
+        The SSP version of the SSD and the SSV files. SSP 2.0 keeps 1.0's namespaces and
+        elements (``ssc:Real`` stays valid in 2.0): the files are the same but for their
+        ``version``, checked as :func:`cosim.system.ssp.ssp2.check` says.
 
     Returns
     -------
@@ -111,6 +117,8 @@ def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None) -
 
     from cosim.slaves.fmi2 import FMUSlave
 
+    if version not in ("1.0", "2.0"):
+        raise SSPError(f"{system.name}: SSP version {version!r}; export writes SSP '1.0' or '2.0'")
     out = Path(out)
     ex = system.build(master="fmu", fmu_dir=fmu_dir)  # every check of the system, FMUs built
     try:
@@ -124,7 +132,7 @@ def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None) -
         if not isinstance(system.algorithm, str):
             raise SSPError(f"{system.name}: algorithm {system.algorithm!r} is an object; SSP export stores "
                            "a registered algorithm name")
-        return _write(system, ex, out, etree)
+        return _write(system, ex, out, etree, version)
     finally:
         for m in ex.members.values():
             m.slave.terminate()
@@ -173,7 +181,7 @@ def _no_array_ports(name: str, path: Path, md: Any) -> None:
 
 
 def _parameter_sets(ex: Any, unit_defs: dict[str, Any], E: Callable, S: Callable,
-                    set_name: str) -> tuple[dict[str, Any], Any, int]:
+                    set_name: str, version: str = "1.0") -> tuple[dict[str, Any], Any, int]:
     """Every value set on the FMUs, as scalars, in one parameter set named ``set_name``.
 
     Returns the ``ssv:ParameterSet`` of each component that has values (bare variable names,
@@ -183,7 +191,7 @@ def _parameter_sets(ex: Any, unit_defs: dict[str, Any], E: Callable, S: Callable
     """
     def new_set() -> tuple[Any, Any]:
         pset = E(q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]})
-        pset.set("version", "1.0")
+        pset.set("version", version)
         pset.set("name", set_name)
         return pset, S(pset, q("ssv", "Parameters"))
 
@@ -315,20 +323,20 @@ def _default_experiment(root: Any, system: Any, S: Callable) -> None:
       baseStepSize=format_double(system.macro_step))
 
 
-def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
+def _write(system: Any, ex: Any, out: Path, etree: Any, version: str = "1.0") -> dict[str, int]:
     E = etree.Element
     S = etree.SubElement
     # every namespace declared on the root: libcosim's parser (Boost property tree) sees an
     # xmlns attribute on osp:Algorithm as one more child and stops there
     nsmap = {"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"], "osp": OSP_NS, "cosim": COSIM_NS}
     root = E(q("ssd", "SystemStructureDescription"), nsmap=nsmap)
-    root.set("version", "1.0")
+    root.set("version", version)
     root.set("name", system.name)
     root.set("generationTool", "hooptruss-cosim")
     top = S(root, q("ssd", "System"), name=system.name)
 
     sources, paths, unit_defs = _fmu_files(ex)
-    ssvs, system_set, n_params = _parameter_sets(ex, unit_defs, E, S, system.name)
+    ssvs, system_set, n_params = _parameter_sets(ex, unit_defs, E, S, system.name, version)
     files_out = {f"resources/{n}.ssv": t for n, t in ssvs.items()}
     if system_set is not None:  # bound on the system: before its Elements (SSD schema order)
         files_out[_system_file(system, ssvs)] = system_set
@@ -340,7 +348,7 @@ def _write(system: Any, ex: Any, out: Path, etree: Any) -> dict[str, int]:
     _default_experiment(root, system, S)
 
     for tree, what in [(root, SSD_NAME)] + [(t, a) for a, t in files_out.items()]:
-        problems = validate(tree, what)
+        problems = check(tree, what)  # SSP 1.0: its schema; 2.0: ssp2's checks
         if problems:  # a bug of ours: never write an invalid archive
             raise SSPError(f"export of {system.name}: {problems[0]}")
     ssd = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
