@@ -1,4 +1,5 @@
-"""SSP 1.0 archives: import (``cosim run system.ssp``) and export (``cosim export-ssp``).
+"""SSP 1.0 and 2.0 archives: import (``cosim run system.ssp``) and export (``cosim export-ssp``,
+``--ssp 2`` for SSP 2.0: :mod:`~cosim.system.ssp.ssp2`).
 
 An SSP (System Structure and Parameterization, Modelica Association, 1.0) archive is
 a zip holding ``SystemStructure.ssd`` (the system: components, connectors,
@@ -13,10 +14,11 @@ connections, parameter bindings, units, default experiment), the component FMUs
   SSD and SSV against the SSP 1.0 XML schemas that fmpy ships, and the SSD's
   references (components, connectors, connector kinds and types, parameter names).
   Nested systems are flattened (component ``B.C`` becomes ``B_C``); names that are
-  not identifiers (``"Lag 1"``) become identifiers (``Lag_1``). What is not supported
-  (signal dictionaries, parameter mappings, connection transformations, unit
-  conversions, model-exchange or non-FMU components) is refused with one line naming
-  the element.
+  not identifiers (``"Lag 1"``) become identifiers (``Lag_1``). Parameter mappings
+  (inline or ``.ssm``) and unit conversions of bound values are applied
+  (:mod:`~cosim.system.ssp.mapping`). What is not supported (signal dictionaries,
+  connection transformations, connector unit conversions, model-exchange or non-FMU
+  components) is refused with one line naming the element.
 * :func:`write_ssp` writes a system as an archive: its FMUs (ours built into the
   cache as for ``--master fmu``) under ``resources/``, every parameter value the
   master would set in ``resources/<component>.ssv`` bound on its component (FMI scalar
