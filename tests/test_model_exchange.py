@@ -228,9 +228,11 @@ def test_a_feedthrough_member_in_a_loop_with_a_cosimulation_fmu_converges_at_ord
     assert all(0.85 < o < 1.15 for o in orders), (errors, orders)
 
 
-def test_state_round_trip_repeats_the_run_bit_for_bit(fmus):
+@pytest.mark.parametrize("method", METHODS)
+def test_state_round_trip_repeats_the_run_bit_for_bit(fmus, method):
+    """The solver continued over macro steps is restarted after a saved state, restored or not."""
     s = System(stop_time=2.0, macro_step=0.05, isolate=False)
-    s.add("m", fmu=fmus["ball"], solver={"method": "Radau"})
+    s.add("m", fmu=fmus["ball"], solver={"method": method})
     with s.build("fmu") as ex:
         ex.start()
         ex.run(until_step=10)

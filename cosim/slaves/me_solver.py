@@ -268,7 +268,13 @@ class EventIntegrator:
 
     # -- state (rollback) --------------------------------------------------------------------
     def snapshot(self) -> tuple:
-        """What the integrator adds to the FMU's state: the time, the next time event, the event counters."""
+        """What the integrator adds to the FMU's state: the time, the next time event, the event counters.
+
+        The solver's continuation ends here: the step after a saved state starts the solver afresh,
+        whether or not the state is restored before it, so a re-stepped macro step repeats the
+        first attempt bit for bit (the implicit algorithm's rollback).
+        """
+        self._solver = None
         return (self.t, self.next_time, self.events, self._burst, self._last_event)
 
     def restore(self, snap: tuple) -> None:
