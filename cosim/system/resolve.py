@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any, Protocol, Sequence
 
 from components.errors import ComponentError, ParameterError, PortError
+from cosim.errors import ConfigurationError
 
 from cosim.core.execution import Member
 from cosim.slaves.fmi3 import open_fmu
@@ -57,6 +58,15 @@ class Resolver(Protocol):
         """``spec`` has ``name``, ``model``, ``fmu``, ``instance``, ``parameters``, ``step_multiple``."""
 
 
+def _no_fmu_keys(spec: MemberSpec, kind: str) -> None:
+    """Refuse the FMU-file keys ``interface`` and ``solver`` on a member that is not an FMU file (one line)."""
+    given = [k for k in ("interface", "solver") if getattr(spec, k, None) is not None]
+    if given:
+        raise ConfigurationError([f"{spec.name}: {' and '.join(repr(k) for k in given)} "
+                                  f"{'are' if len(given) > 1 else 'is'} for members given as an FMU file "
+                                  f"('fmu'); this member is {kind}"])
+
+
 class ComponentResolver:
     """A component object given to the system: always an in-process slave."""
 
@@ -64,6 +74,7 @@ class ComponentResolver:
         """An :class:`InProcessSlave` of ``spec.instance``; structural values must match it."""
         if spec.instance is None:
             return None
+        _no_fmu_keys(spec, "a component object")
         comp = spec.instance
         structural, rest = type(comp).split_structural(spec.parameters)
         differ = {k: v for k, v in structural.items() if comp.structural.get(k) != v}
@@ -100,6 +111,7 @@ class ModelResolver:
         """In process or as a cached FMU, by ``master``."""
         if spec.model is None:
             return None
+        _no_fmu_keys(spec, f"the model {spec.model!r}")
         try:
             entry = self.models.model(spec.model)
             cls = entry.load()
