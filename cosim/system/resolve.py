@@ -34,6 +34,7 @@ from cosim.core.execution import Member
 from cosim.slaves.fmi3 import open_fmu
 from cosim.slaves.me import open_member
 from cosim.registry import Registry, registry as _default_registry
+from cosim.slaves.base import Slave
 from cosim.slaves.inprocess import InProcessSlave
 
 __all__ = ["Resolver", "ComponentResolver", "FMUFileResolver", "ModelResolver", "DEFAULT_RESOLVERS",
@@ -68,13 +69,15 @@ def _no_fmu_keys(spec: MemberSpec, kind: str) -> None:
 
 
 class ComponentResolver:
-    """A component object given to the system: always an in-process slave."""
+    """A component object given to the system: an in-process slave (a :class:`~cosim.slaves.base.Slave` object: itself)."""
 
     def resolve(self, spec: MemberSpec, master: str, fmu_dir: Path | None) -> Member | None:
         """An :class:`InProcessSlave` of ``spec.instance``; structural values must match it."""
         if spec.instance is None:
             return None
         _no_fmu_keys(spec, "a component object")
+        if isinstance(spec.instance, Slave):  # a slave object (a model-exchange group) runs as itself
+            return Member(spec.instance, spec.step_multiple, dict(spec.parameters))
         comp = spec.instance
         structural, rest = type(comp).split_structural(spec.parameters)
         differ = {k: v for k, v in structural.items() if comp.structural.get(k) != v}

@@ -45,6 +45,7 @@ from cosim.registry import registry
 from cosim.system.connections import CONVERSIONS, algebraic_loops, resolve_connections, unused_input_problems
 from cosim.system.files import MAX_SYSTEM_FILE_BYTES
 from cosim.system.resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
+from cosim.slaves.base import Slave
 from cosim.slaves.inprocess import InProcessSlave
 
 __all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "MAX_SYSTEM_FILE_BYTES", "algebraic_loops", "foreign_fmu",
@@ -528,7 +529,7 @@ def _model_classes(specs: Any) -> dict[str, tuple[type, dict[str, Any]]]:
     """Member name -> (component class, parameters) for the members that are models or components."""
     out: dict[str, tuple[type, dict[str, Any]]] = {}
     for spec in specs:
-        if spec.instance is not None:
+        if spec.instance is not None and not isinstance(spec.instance, Slave):  # a slave object is no model
             out[spec.name] = (type(spec.instance), {**spec.instance.parameters(), **spec.parameters})
         elif spec.model is not None:
             try:
