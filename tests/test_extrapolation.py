@@ -242,15 +242,18 @@ def _paper(algorithm, stop: float = 0.03) -> System:
 
 @pytest.mark.parametrize("cls", [Jacobi, GaussSeidel])
 def test_paper_fmu_master_equals_inprocess_held_means_and_the_sampled_torque_is_held(cls):
-    """The paper's four FMUs with linear extrapolation: the in-process master with held means, bit for bit;
-    the controller's torque (a sampled-data law, variability discrete) is never extrapolated."""
+    """The paper's four FMUs with linear extrapolation equal the in-process master bit for bit, the input
+    derivatives included (our FMUs declare canInterpolateInputs, fmi2SetRealInputDerivatives); the
+    controller's torque (a sampled-data law, variability discrete) is never extrapolated."""
     order = {"order": ["controller", "thermal", "structure", "attitude"]} if cls is GaussSeidel else {}
     fmu = _run(_paper(cls(extrapolation="linear", **order)), "fmu")
-    ref = _run(_paper(cls(extrapolation="linear", input_derivatives=False, **order)))
+    ref = _run(_paper(cls(extrapolation="linear", **order)))
     assert np.array_equal(fmu.values, ref.values) and fmu.columns == ref.columns
     assert fmu.stats["held_links"] == ["controller.Tc -> attitude.Tc"] == ref.stats["held_links"]
-    with_d = _run(_paper(cls(extrapolation="linear", **order)))
-    assert sorted(with_d.stats["input_derivatives_to"]) == ["attitude", "structure"]
+    assert sorted(fmu.stats["input_derivatives_to"]) == sorted(ref.stats["input_derivatives_to"]) \
+        == ["attitude", "structure", "thermal"]
+    held = _run(_paper(cls(extrapolation="linear", input_derivatives=False, **order)))
+    assert not np.array_equal(held.values, ref.values)   # the derivatives reach the components
 
 
 def test_held_outputs_are_discrete_in_process_as_in_the_fmu():

@@ -114,7 +114,7 @@ def test_orbit_panels_are_the_raw_ports_in_display_units(tmp_path):
                                    ("torque/Tc", "controller/Tc", "N m", slice(None))):
         t, v = sc[f"panels/{entity}"]
         assert np.allclose(v, _factor(ents, f"/panels/{entity}", base) * _at(sc, raw, t)[:, cut]), entity
-    assert _factor(ents, "/panels/rate", "rad/s") == 1e6  # body rates of micro-radians per second
+    assert _factor(ents, "/panels/rate", "rad/s") == 1e9  # from the static start: nano-radians per second
     assert _factor(ents, "/panels/node25", "m") == 1e6   # displacements of micrometres
     tb, beams = sc["panels/T_beams"]
     raw = _at(sc, "thermal/T_mean", tb)
@@ -322,6 +322,8 @@ def test_orbit_layout_without_some_members_still_records(tmp_path, drop):
     s.connections = [c for c in s.connections if c.source.split(".")[0] not in drop
                      and c.target.split(".")[0] not in drop]
     s.order = [n for n in (s.order or []) if n not in drop] or None
+    if "hold" in s.algorithm_options:   # the links the scenario holds (its [algorithm] table)
+        s.algorithm_options["hold"] = [h for h in s.algorithm_options["hold"] if h.split(".")[0] not in drop]
     s.stop_time = 2.0
     from cosim.observers.rerun import RerunRecorder
 

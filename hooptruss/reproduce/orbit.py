@@ -64,10 +64,10 @@ def report(section: str, r: dict[str, Any]) -> list[str]:
          "quasi-static (the full FE's static solution at the recorded temperatures, an independent model); "
          f"momentum drift {r['scenario_momentum_drift_Nms']:.2e} N m s at {r['scenario_momentum_drift_time_s']:.1f} s "
          f"({r['scenario_momentum_drift_relative']:.1e} of the {r['scenario_momentum_exchanged_Nms']:.3f} N m s "
-         "the wheels exchange; from the 1 s rows). " if "max_node_disp_after_startup_m" in r else
-         f"Largest node displacement {r['max_node_disp_m']:.3e} m; ") + "largest attitude error "
-        f"{r['max_attitude_error_deg']:.3e} deg at {r['max_attitude_error_time_from_eclipse_exit_s']:+.0f} s "
-        f"from eclipse exit (the start-up transient); after {r['settled_s']:.0f} s the largest is "
+         "the wheels exchange; from the 1 s rows). Largest attitude error " if "max_node_disp_after_startup_m" in r
+         else f"Largest node displacement {r['max_node_disp_m']:.3e} m; largest attitude error ")
+        + f"{r['max_attitude_error_deg']:.3e} deg at {r['max_attitude_error_time_from_eclipse_exit_s']:+.0f} s "
+        f"from eclipse exit over the whole orbit; after {r['settled_s']:.0f} s the largest is "
         f"{r['max_attitude_error_after_transient_deg']:.3e} deg at "
         f"{r['max_attitude_error_after_transient_time_from_eclipse_exit_s']:+.0f} s from eclipse exit; "
         f"largest wheel momentum {r['max_wheel_momentum_Nms']:.3f} N m s "
@@ -102,10 +102,12 @@ def _thermal_lines(r: dict[str, Any]) -> list[str]:
              f"{ext(r['T_beam_max_K']['surface'])}."]
     cv = r.get("T_exit_convergence")
     if cv:
-        rows = " ".join(f"{h} s: {v['max_beam_diff_from_finest_K']:.3f} K;" for h, v in cv["ramps"].items())
+        def steps(d: dict[str, Any]) -> str:
+            return ", ".join(f"{h} s: {v['max_beam_diff_from_finest_K']:.3f} K" for h, v in d.items())
+
         lines += ["", f"T_mean at t = {cv['t_probe_s']:.0f} s (after the penumbra exit), largest beam difference "
-                  f"from the finest thermal step, input ramps: {rows} held inputs: "
-                  + " ".join(f"{h} s: {v['max_beam_diff_from_finest_K']:.3f} K;" for h, v in cv.get("held", {}).items())]
+                  f"from the finest thermal step, with input ramps: {steps(cv['ramps'])}"
+                  + (f"; with held inputs: {steps(cv['held'])}" if cv.get("held") else "") + "."]
     cases = r.get("coating_cases")
     if cases:
         lines += ["", "| coating | alpha_s / eps | beam T_mean min (K) | beam T_mean max (K) | surface min (K) | "
