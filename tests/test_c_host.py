@@ -160,13 +160,15 @@ def test_three_load_unload_cycles_in_one_host(host, built):
 
 
 @pytest.mark.slow
-def test_twenty_hosts_of_three_load_unload_cycles_never_abort(host, built):
+def test_a_hundred_hosts_of_three_load_unload_cycles_never_abort(host, built):
+    """100 host processes per FMI version, each loading, running and unloading the FMU three
+    times: every one ends with rc 0 (pythonfmu's binary aborted at exit in 5 of 5 such hosts)."""
     for fmi in (2, 3):
         folder = built[fmi, "CoupledMass"]
         md, outs, dt, t0 = _plan(folder)
         rcs = [_run_host(host, fmi, folder, "CoupledMass", outs, t0, dt, steps=3, cycles=3).returncode
-               for _ in range(20)]
-        assert rcs == [0] * 20, fmi
+               for _ in range(100)]
+        assert rcs == [0] * 100, (fmi, sorted(set(rcs)))
 
 
 @pytest.mark.parametrize("fmi", [2, 3])

@@ -149,13 +149,17 @@ def test_the_first_step_of_a_linear_run_is_the_held_one():
 @pytest.mark.parametrize("cls", [Jacobi, GaussSeidel])
 @pytest.mark.parametrize("extrapolation", ["linear", "quadratic"])
 def test_fmu_master_equals_inprocess_held_means_bit_for_bit(cls, extrapolation):
-    """Our FMUs take no input derivatives (pythonfmu 0.7's binary refuses them): the held-mean path,
-    the same as the in-process master with input_derivatives=False."""
+    """Our FMUs (our own binary) take the input derivatives the extrapolation gives
+    (fmi2SetRealInputDerivatives, orders 1 and 2): the same as the in-process master, bit for bit;
+    the held-mean path (input_derivatives=False) is another run."""
     fmu = _run(_oscillator(0.01, cls(extrapolation=extrapolation), stop=0.5), "fmu")
-    ref = _run(_oscillator(0.01, cls(extrapolation=extrapolation, input_derivatives=False), stop=0.5))
-    assert fmu.stats["input_derivatives_to"] == [] and ref.stats["input_derivatives_to"] == []
+    ref = _run(_oscillator(0.01, cls(extrapolation=extrapolation), stop=0.5))
+    assert sorted(fmu.stats["input_derivatives_to"]) == sorted(ref.stats["input_derivatives_to"]) \
+        == ["mass1", "mass2"]
     assert np.array_equal(fmu.values, ref.values)
     assert fmu.columns == ref.columns
+    held = _run(_oscillator(0.01, cls(extrapolation=extrapolation, input_derivatives=False), stop=0.5))
+    assert not np.array_equal(held.values, ref.values)
 
 
 def test_inprocess_components_get_the_derivatives():
