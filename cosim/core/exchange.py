@@ -250,6 +250,7 @@ class Exchange:
         self._published: dict[str, list[_Published]] = {n: [] for n in self.slaves}
         self._transfers: dict[str, list[_Transfer]] = {n: [] for n in self.slaves}
         self._shared: list[_SharedRead] = []
+        self._shared_by_source: dict[str, tuple[_SharedRead, dict[str, int]]] = {}
         links = _merged(self.links, self.slaves)
         self.version = {n: 0 for n in self.slaves}
         # a slave that can move values straight into the target (in-process components: port
@@ -315,6 +316,30 @@ class Exchange:
         pub = _Published(live, scalars=tuple(scalars), text=text)  # filled when the slaves are initialised
         self._published[name].append(pub)
         return lambda: pub.value
+
+    def check_reader(self, name: str, scalars: Sequence[str]) -> Callable[[], np.ndarray]:
+        """Reader of numeric outputs ``scalars`` of slave ``name`` for a check of their current values.
+
+        Outputs that a transfer already reads once per source version (a source
+        stepping every base step, without direct feedthrough) come from that read:
+        no second FMI get of values that cannot have changed. Otherwise as
+        :meth:`reader` (the array returned is used at once, not kept).
+        """
+        entry = self._shared_by_source.get(name)
+        if entry is None or not all(sc in entry[1] for sc in scalars):
+            return self.reader(name, scalars)
+        cache, pos = entry
+        version, live = self.version, cache.live
+        idx = np.array([pos[sc] for sc in scalars], dtype=np.intp)
+        whole = len(idx) == len(pos) and bool(np.array_equal(idx, np.arange(len(pos))))
+
+        def read() -> np.ndarray:
+            v = version[name]
+            if cache.seen != v:
+                cache.value = live()
+                cache.seen = v
+            return cache.value if whole else cache.value[idx]  # type: ignore[index]  # read just above
+        return read
 
     def publish_function(self) -> Callable[[int], None]:
         """The function ``publish(n)``: publish the multi-rate slaves whose step ends at base step ``n``.
@@ -480,7 +505,7 @@ class Exchange:
             self._transfers[name] = rest
 
     def _shared_reads(self, links: Sequence[Link]) -> dict[int, Callable[[], np.ndarray]]:
-        """One read per source and version for the numeric links of a source read by several targets.
+        """One read per source and version for the numeric links of a source (shared by its transfers).
 
         A source stepping every base step and without direct feedthrough changes
         its outputs only when it steps (its version): the outputs that several
@@ -494,10 +519,13 @@ class Exchange:
         out: dict[int, Callable[[], np.ndarray]] = {}
         for name, group in by_source.items():
             src = self.slaves[name]
-            if len(group) < 2 or not src.no_feedthrough([sc for g in group for sc in g.source_scalars]):
+            scalars = [sc for g in group for sc in g.source_scalars]
+            if not src.no_feedthrough(scalars):
                 continue
-            cache = _SharedRead(src.transfer_reader([sc for g in group for sc in g.source_scalars]))
+            # one link alone shares its read with the finite check of the recorder (check_reader)
+            cache = _SharedRead(src.transfer_reader(scalars))
             self._shared.append(cache)
+            self._shared_by_source[name] = (cache, {sc: i for i, sc in enumerate(scalars)})
             start = 0
             for link in group:
                 stop = start + len(link.source_scalars)

@@ -22,6 +22,15 @@ from cosim.slaves.base import Slave
 __all__ = ["Recorder"]
 
 
+#: arrays up to this size are summed as Python floats (numpy's reduction costs more for them)
+_SMALL = 32
+
+
+def _sum(x: np.ndarray) -> float:
+    """The sum of the values of ``x`` (in some order: only its finiteness is used)."""
+    return sum(x.tolist()) if len(x) <= _SMALL else float(x.sum())
+
+
 class Recorder:
     """The recorded columns of one execution and how to read them.
 
@@ -87,7 +96,7 @@ class Recorder:
                 continue
             extra = [sc for sc in link.source_scalars if (link.source, sc) not in recorded]
             if extra:
-                self._checks.append((link.source, extra, exchange.reader(link.source, extra)))
+                self._checks.append((link.source, extra, exchange.check_reader(link.source, extra)))
 
     def read_row(self) -> np.ndarray:
         """Current values of every numeric column (a new array)."""
@@ -108,7 +117,7 @@ class Recorder:
         """
         # a finite sum means every value is finite (a NaN or an infinity makes the sum NaN or
         # infinite); a sum that overflows falls through to the search below, which finds nothing
-        if math.isfinite(row.sum()) and all(math.isfinite(read().sum()) for _, _, read in self._checks):
+        if math.isfinite(_sum(row)) and all(math.isfinite(_sum(read())) for _, _, read in self._checks):
             return
         for comp, idx, _, names in self._col_slaves:
             bad = [nm for nm, x in zip(names, row[idx]) if not math.isfinite(x)]
