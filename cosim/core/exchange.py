@@ -338,7 +338,8 @@ class Exchange:
             if cache.seen != v:
                 cache.value = live()
                 cache.seen = v
-            return cache.value if whole else cache.value[idx]  # type: ignore[index]  # read just above
+            value: np.ndarray = cache.value  # type: ignore[assignment]  # read just above
+            return value if whole else value[idx]
         return read
 
     def publish_function(self) -> Callable[[int], None]:
