@@ -115,8 +115,18 @@ class _SharedRead:
     seen: int | None = None  # the source version last read (None: read again)
     value: np.ndarray | None = None
 
-    def slice(self, version: dict[str, int], name: str, start: int, stop: int) -> Callable[[], np.ndarray]:
+    def slice(self, version: dict[str, int], name: str, start: int, stop: int,
+              total: int) -> Callable[[], np.ndarray]:
         """A reader of elements ``start:stop`` of the shared read (a view, used at once by its transfer)."""
+        if start == 0 and stop == total:
+            def read_whole() -> np.ndarray:
+                v = version[name]
+                if self.seen != v:
+                    self.value = self.live()
+                    self.seen = v
+                return self.value  # type: ignore[return-value]  # read just above
+            return read_whole
+
         def read() -> np.ndarray:
             v = version[name]
             if self.seen != v:
@@ -530,7 +540,7 @@ class Exchange:
             start = 0
             for link in group:
                 stop = start + len(link.source_scalars)
-                out[id(link)] = cache.slice(self.version, name, start, stop)
+                out[id(link)] = cache.slice(self.version, name, start, stop, len(scalars))
                 start = stop
         return out
 

@@ -30,6 +30,7 @@ typedef struct {
 
 typedef struct {
     PyObject *slave, *queue, *strings;
+    PyObject *do_step; /* the slave's do_step, bound once */
     move_entry moves[MOVES];
     int nmoves;
     cb_log_fn log;
@@ -231,7 +232,7 @@ static PyObject *move_for(inst *I, int kind, int setting, const unsigned *vrs, s
 
 static void drop_slave(inst *I) {
     drop_moves(I);
-    Py_CLEAR(I->queue); Py_CLEAR(I->slave);
+    Py_CLEAR(I->do_step); Py_CLEAR(I->queue); Py_CLEAR(I->slave);
     Py_CLEAR(I->strings);
 }
 
@@ -241,7 +242,8 @@ static int bind_slave(inst *I) {
     I->queue = PyObject_GetAttrString(I->slave, "log_queue");
     PyObject *plan = I->queue ? PyObject_GetAttrString(I->slave, "_buffer_plan") : NULL;
     Py_XDECREF(plan);
-    if (!plan) {
+    I->do_step = plan ? PyObject_GetAttrString(I->slave, "do_step") : NULL;
+    if (!I->do_step) {
         int s = fail_exc(I, "the FMU's Python slave lacks the buffer methods of this binary");
         drop_slave(I);
         return s;
@@ -326,7 +328,9 @@ static int cb_do_step(void *h, double t, double dt, int *early, double *last) {
     if (last) *last = t;
     ENTER(I, CB_ERROR);
     int s = CB_OK;
-    PyObject *r = PyObject_CallMethod(I->slave, "do_step", "dd", t, dt);
+    PyObject *args[2] = {PyFloat_FromDouble(t), PyFloat_FromDouble(dt)};
+    PyObject *r = args[0] && args[1] ? PyObject_Vectorcall(I->do_step, args, 2, NULL) : NULL;
+    Py_XDECREF(args[0]); Py_XDECREF(args[1]);
     if (!r) s = fail_exc(I, "do_step");
     else if (!PyObject_IsTrue(r)) s = CB_ERROR;
     else if (last) *last = t + dt;
