@@ -13,7 +13,7 @@ No allocation per call; the status is checked on every call by the caller.
 from __future__ import annotations
 
 import ctypes
-from ctypes import CFUNCTYPE, c_double, c_int, c_size_t, c_ubyte, c_uint, c_void_p
+from ctypes import CFUNCTYPE, PYFUNCTYPE, c_double, c_int, c_size_t, c_ubyte, c_uint, c_void_p
 from typing import Any, Sequence
 
 import numpy as np
@@ -27,6 +27,10 @@ STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _GETSET = CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
 # fmi2Status fmi2DoStep(fmi2Component, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 _DOSTEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
+# the same, called with the GIL held: for a binary that runs Python itself and takes the GIL for
+# the whole call anyway (our own, fmus/native), releasing it first only to take it back is waste
+_GETSET_GIL = PYFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
+_DOSTEP_GIL = PYFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
 # fmiStatus <id>_fmiDoStep(fmiComponent, fmiReal t, fmiReal h, fmiBoolean newStep): FMI 1.0's Boolean is a char
 _DOSTEP1 = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_ubyte)
 
@@ -45,20 +49,25 @@ class RawFMI2:
         The FMU's loaded shared library (fmpy's ``FMU2Slave.dll``).
     component : int
         The ``fmi2Component`` returned by ``fmi2Instantiate``.
+    holds_gil : bool
+        Call with the GIL held (only for a binary that runs its model in this process's Python
+        and takes the GIL for each whole call: our own, fmus/native). Default: released during
+        each call, as for any C binary.
     """
 
     __slots__ = ("component", "get", "set", "doStep")
 
-    def __init__(self, dll: Any, component: int) -> None:
+    def __init__(self, dll: Any, component: int, holds_gil: bool = False) -> None:
         self.component = int(component)
+        getset, dostep = (_GETSET_GIL, _DOSTEP_GIL) if holds_gil else (_GETSET, _DOSTEP)
 
         def bind(proto: Any, name: str) -> Any:
             return proto(ctypes.cast(getattr(dll, name), c_void_p).value)
 
-        self.get = {t: bind(_GETSET, f"fmi2Get{t}") for t in ("Real", "Integer", "Boolean")}
-        self.set = {t: bind(_GETSET, f"fmi2Set{t}") for t in ("Real", "Integer", "Boolean")}
+        self.get = {t: bind(getset, f"fmi2Get{t}") for t in ("Real", "Integer", "Boolean")}
+        self.set = {t: bind(getset, f"fmi2Set{t}") for t in ("Real", "Integer", "Boolean")}
         # a model-exchange-only library has no fmi2DoStep (the model-exchange slave never steps it)
-        self.doStep = bind(_DOSTEP, "fmi2DoStep") if hasattr(dll, "fmi2DoStep") else None
+        self.doStep = bind(dostep, "fmi2DoStep") if hasattr(dll, "fmi2DoStep") else None
 
 
 class RawFMI1:

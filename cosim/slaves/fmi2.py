@@ -26,7 +26,7 @@ from cosim.errors import FMUError, TerminationRequested
 from cosim.slaves.archive import validate_variables
 from cosim.slaves.base import group_ports, VarInfo
 from cosim.slaves.fastfmi import Channel, RawFMI2
-from cosim.slaves.fmu import FMUBase, start_value
+from cosim.slaves.fmu import FMUBase, carries_own_binary, start_value
 
 __all__ = ["FMUSlave"]
 
@@ -142,6 +142,10 @@ class FMUSlave(FMUBase):
         return FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzip,
                          modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
 
+    def _own_binary(self) -> bool:
+        """Whether this FMU runs our own binary (its raw calls then keep the GIL: it takes it anyway)."""
+        return carries_own_binary(self._unzip)
+
     def _instantiate(self) -> None:
         from ctypes import byref
 
@@ -161,7 +165,7 @@ class FMUSlave(FMUBase):
             pass
         self._callbacks = cb  # keep alive: the FMU holds pointers into it
         self._call("fmi2Instantiate", self._fmu.instantiate, False, cb, True)
-        self._raw = RawFMI2(self._fmu.dll, self._fmu.component)
+        self._raw = RawFMI2(self._fmu.dll, self._fmu.component, holds_gil=self._own_binary())
         self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=self._t0))
 
     def enter_initialization(self) -> None:

@@ -82,6 +82,15 @@ def carries_pythonfmu_binary(folder: str | Path) -> bool:
     return (res / "slavemodule.txt").is_file() and not (res / "cosim_native.txt").is_file()
 
 
+def carries_own_binary(folder: str | Path | None) -> bool:
+    """Whether the extracted FMU in ``folder`` carries our own binary (fmus/native): the record of
+    its binary (``resources/cosim_native.txt``) and its Python bridge (``resources/cosim_bridge.so``)."""
+    if folder is None:
+        return False
+    res = Path(folder) / "resources"
+    return (res / "cosim_native.txt").is_file() and (res / "cosim_bridge.so").is_file()
+
+
 def mark_fmu_loaded(folder: str) -> None:
     """Note that an FMU was extracted to ``folder`` (removed at exit) and that its binary is being loaded.
 
