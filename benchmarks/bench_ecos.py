@@ -27,7 +27,10 @@ Prints the table and saves it (benchmarks/results/bench_ecos.json, benchmarks/RE
 section "ECOS"). Needs the ``bench`` extra (``pip install -e .[bench]``) and, on Debian, the
 TBB runtime ECOS links against (``apt-get install libtbb12``).
 
-    python benchmarks/bench_ecos.py [--repeat 5] [--case oscillator|paper|both]
+    python benchmarks/bench_ecos.py [--repeat 5] [--case oscillator|paper|both] [--baseline TREE]
+
+With ``--baseline TREE`` (a checkout of another commit) that tree's master runs the same archives
+as a third host, interleaved with the other two.
 """
 
 from __future__ import annotations
@@ -111,11 +114,13 @@ def child(master: str, ssp: str, record: str) -> None:
     os._exit(0)  # pythonfmu's binary can abort at interpreter teardown, after the results
 
 
-def _measure(master: str, ssp: Path, record: list[str] | None = None) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", master, "--ssp", str(ssp),
-           "--record", json.dumps(record) if record else ""]
-    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=3600, cwd=str(ROOT))
+def _measure(master: str, ssp: Path, record: list[str] | None = None, tree: Path | None = None) -> dict:
+    """One measurement in a fresh process; ``tree``: run our master from that checkout instead."""
+    root = tree or ROOT
+    env = dict(os.environ, PYTHONPATH=str(root))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "ours" if master == "base" else master,
+           "--ssp", str(ssp), "--record", json.dumps(record) if record else ""]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=3600, cwd=str(root))
     if out.returncode != 0 or not out.stdout.strip():
         raise SystemExit(f"bench_ecos: {master} on {ssp.name} failed (rc {out.returncode}): "
                          f"{out.stderr.strip()[-800:]}")
@@ -140,6 +145,8 @@ def main() -> None:
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--ssp", help=argparse.SUPPRESS)
     ap.add_argument("--record", default="", help=argparse.SUPPRESS)
+    ap.add_argument("--baseline", type=Path, default=None,
+                    help="a checkout of another commit: its master runs the same archives too (interleaved)")
     args = ap.parse_args()
     if args.child:
         child(args.child, args.ssp, args.record)
@@ -155,22 +162,27 @@ def main() -> None:
         for case in cases:
             ssp = export(case, Path(tmp) / f"{case}.ssp")
             diff = check_same(case, ssp)
-            runs: dict[str, list[dict]] = {"ours": [], "ecos": []}
+            runs: dict[str, list[dict]] = {"ours": [], "ecos": [], **({"base": []} if args.baseline else {})}
             for _ in range(args.repeat):
                 for master in runs:  # interleaved, one host per process
-                    runs[master].append(_measure(master, ssp))
+                    runs[master].append(_measure(master, ssp, tree=args.baseline if master == "base" else None))
             best = {m: {k: min(r[k] for r in rs) for k in ("start", "run")} for m, rs in runs.items()}
             for m, rs in runs.items():
                 best[m]["whole"] = min(r["start"] + r["run"] for r in rs)
             results[case] = {"runs": runs, "best": best, "end_values_max_rel_diff": diff,
                              "steps": int(round(CASES[case][1] / 1e-3))}
-    cmd = f"python benchmarks/bench_ecos.py --repeat {args.repeat} --case {args.case}"
+    cmd = f"python benchmarks/bench_ecos.py --repeat {args.repeat} --case {args.case}" + \
+        (f" --baseline {args.baseline}" if args.baseline else "")
     rows = []
     for case, r in results.items():
         b = r["best"]
         for k in ("run", "start", "whole"):
+            extra = f" {b['base'][k]:.3f} | {b['base'][k] / b['ours'][k]:.2f} |" if args.baseline else ""
             rows.append(f"| {case} ({r['steps']} steps) | {k} | {b['ours'][k]:.3f} | {b['ecos'][k]:.3f} | "
-                        f"{b['ecos'][k] / b['ours'][k]:.2f} |")
+                        f"{b['ecos'][k] / b['ours'][k]:.2f} |{extra}")
+    head = "| case | part | ours (s) | ECOS (s) | ECOS / ours |" + \
+        (" ours, baseline (s) | baseline / ours |" if args.baseline else "")
+    rule = "|---|---|---|---|---|" + ("---|---|" if args.baseline else "")
     body = "\n".join([
         "Our FMU master against ECOS (ecospy), the same SSP archive (`cosim export-ssp`: the same FMUs, "
         "parameter set and connections), Jacobi, every component every 1 ms macro step, nothing recorded; "
@@ -179,11 +191,12 @@ def main() -> None:
         "masters' outputs at the end time agree to 1e-12 relative (checked before timing).",
         f"Measured on {machine()} with `{cmd}`.",
         "",
-        "| case | part | ours (s) | ECOS (s) | ECOS / ours |",
-        "|---|---|---|---|---|",
+        head,
+        rule,
         *rows,
         "",
-        "- a ratio below 1 means ECOS is faster",
+        "- a ratio below 1 means ECOS is faster" +
+        (f"; baseline: our master from {args.baseline} on the same archives" if args.baseline else ""),
     ])
     print(body)
     save_json("bench_ecos", {"command": cmd, "machine": machine(), "repeat": args.repeat, "results": results,
