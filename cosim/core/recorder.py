@@ -107,6 +107,8 @@ class Recorder:
 
     def read_text(self) -> tuple[str, ...]:
         """Current values of every String column (empty when there are none)."""
+        if not self._text_readers:
+            return ()
         return tuple(x for read in self._text_readers for x in read())
 
     def check_finite(self, row: np.ndarray, t: float) -> None:
