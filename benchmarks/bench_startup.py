@@ -73,7 +73,7 @@ fresh interpreter, best of {args.repeat} interleaved runs, the FMUs already in t
 FMUs add {extra:.2f} s to the start; remembering the module closures
 (`fmus.adapter.CLOSURE_STORE`) saves {saved:.2f} s of it. The FMUs carry hash-checked `.pyc` files
 of their modules, so loading them compiles nothing on this Python; what is left is extracting
-them, starting pythonfmu's binary and importing the modules.
+them, loading the FMUs' binary and importing the modules inside each FMU.
 """)
     return 0
 
