@@ -98,7 +98,8 @@ class RawFMI1:
 
         self.get = {t: bind(_GETSET, f"fmiGet{t}") for t in ("Real", "Integer", "Boolean")}
         self.set = {t: bind(_GETSET, f"fmiSet{t}") for t in ("Real", "Integer", "Boolean")}
-        self.doStep = bind(_DOSTEP1, "fmiDoStep")
+        # a model-exchange library has no fmiDoStep
+        self.doStep = bind(_DOSTEP1, "fmiDoStep") if hasattr(dll, f"{identifier}_fmiDoStep") else None
 
 
 class Channel:

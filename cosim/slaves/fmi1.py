@@ -22,8 +22,8 @@ meets at run time, and in nothing else this master uses:
   and the model description is read through the same archive and variable
   checks as FMI 2.0's (:func:`cosim.slaves.archive.read_description`).
 
-FMI 1.0 model exchange is refused in one line (the FMU's co-simulation
-interface, ``<Implementation>``, is what this class runs).
+This class runs the FMU's co-simulation interface (``<Implementation>``); an FMI 1.0
+model-exchange FMU is :class:`cosim.slaves.me.FMU1MESlave`, integrated by the member.
 """
 
 from __future__ import annotations

@@ -40,12 +40,13 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import ConfigurationError, FMUError, SlaveStepError, TerminationRequested
+from cosim.slaves.fmi1 import FMU1Slave
 from cosim.slaves.fmi2 import FMUSlave
 from cosim.slaves.base import Slave
 from cosim.slaves.fmi3 import FMU3Slave, fmi_version, open_fmu
 from cosim.slaves.me_solver import EventInfo, EventIntegrator, SolverFailure, SolverOptions, Terminated
 
-__all__ = ["FMU2MESlave", "FMU3MESlave", "model_exchange_slave", "open_member", "interfaces", "INTERFACES"]
+__all__ = ["FMU1MESlave", "FMU2MESlave", "FMU3MESlave", "model_exchange_slave", "open_member", "interfaces", "INTERFACES"]
 
 #: the values of a member's ``interface`` key
 INTERFACES = ("co-simulation", "model-exchange")
@@ -71,8 +72,9 @@ def interfaces(path: str | Path) -> set[str]:
     found = set()
     if re.search(r"<\s*CoSimulation\b", text) or re.search(r"<\s*Implementation\b", text):
         found.add("co-simulation")
-    if re.search(r"<\s*ModelExchange\b", text):
-        found.add("model-exchange")
+    if re.search(r"<\s*ModelExchange\b", text) or (
+            re.search(r"fmiVersion\s*=\s*[\"']1\.0[\"']", text) and "co-simulation" not in found):
+        found.add("model-exchange")   # FMI 1.0: model exchange is the FMU without <Implementation>
     return found
 
 
@@ -147,8 +149,7 @@ def model_exchange_slave(name: str, path: str | Path, version: str, interface: s
     if version.startswith("3."):
         return FMU3MESlave(name, path, solver)
     if version == "1.0":
-        raise FMUError(f"slave {name!r}: {Path(path).name} is FMI 1.0 model exchange; model exchange is "
-                       "supported for FMI 2.0 and 3.0")
+        return FMU1MESlave(name, path, solver)
     return FMU2MESlave(name, path, solver)
 
 
@@ -395,3 +396,93 @@ class FMU3MESlave(_Driver, FMU3Slave):
     def _instantiate(self) -> None:
         self._call("fmi3InstantiateModelExchange", lambda: self._fmu.instantiate(
             visible=False, loggingOn=True, logMessage=self._logger))
+
+
+class FMU1MESlave(_Driver, FMU1Slave):
+    """An FMI 1.0 model-exchange FMU integrated by the member (see the module docstring).
+
+    FMI 1.0's model exchange has no event or continuous-time mode: ``fmiInitialize``
+    returns the first event information (its time event), ``fmiEventUpdate`` runs the
+    FMU's own event iteration (``iterationConverged`` false asks for another call),
+    ``fmiCompletedIntegratorStep`` answers ``callEventUpdate`` and there is no
+    termination request from it; ``terminateSimulation`` comes from the event
+    information. Functions carry the model identifier as a prefix, ``fmiBoolean`` is a
+    ``char`` (:class:`cosim.slaves.fmi1.FMU1Slave`). No FMU state: no rollback (the
+    implicit algorithm refuses the member in one line).
+
+    Parameters
+    ----------
+    name : str
+        Instance name in the system.
+    path : str or Path
+        The ``.fmu`` file.
+    solver : dict, optional
+        Solver options (:class:`~cosim.slaves.me_solver.SolverOptions`).
+    """
+
+    _FREE_INSTANCE = "fmi1FreeModelInstance"
+    _CALLS = {"set_time": ("fmiSetTime", "setTime"), "set_states": ("fmiSetContinuousStates", "setContinuousStates"),
+              "get_states": ("fmiGetContinuousStates", "getContinuousStates"),
+              "nominals": ("fmiGetNominalContinuousStates", "getNominalContinuousStates"),
+              "derivatives": ("fmiGetDerivatives", "getDerivatives"),
+              "indicators": ("fmiGetEventIndicators", "getEventIndicators")}
+
+    def __init__(self, name: str, path: str | Path, solver: dict[str, Any] | None = None) -> None:
+        super().__init__(name, path)
+        self._me_init(solver)
+        self._first_event: EventInfo | None = None
+
+    def _open_library(self) -> Any:
+        from fmpy.fmi1 import FMU1Model
+
+        return FMU1Model(guid=self.md.guid, unzipDirectory=self._unzip,
+                         modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName=self.name)
+
+    def _instantiate(self) -> None:
+        from fmpy.fmi1 import (calloc, fmi1CallbackAllocateMemoryTYPE, fmi1CallbackFreeMemoryTYPE,
+                               fmi1CallbackFunctions, fmi1CallbackLoggerTYPE, free)
+
+        from cosim.slaves.fastfmi import RawFMI1
+
+        cb = fmi1CallbackFunctions()
+        logger = fmi1CallbackLoggerTYPE(self._logger1)
+        cb.logger = logger
+        cb.allocateMemory = fmi1CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi1CallbackFreeMemoryTYPE(free)
+        cb.stepFinished = None
+        self._callbacks = (cb, logger)
+        self._call("fmiInstantiateModel", lambda: self._fmu.instantiate(functions=cb, loggingOn=False))
+        self._raw = RawFMI1(self._fmu.dll, self._fmu.component, self.md.modelExchange.modelIdentifier)
+
+    @staticmethod
+    def _info(raw: tuple) -> EventInfo:
+        converged, _refs_changed, values_changed, terminate, upcoming, t_next = raw
+        return EventInfo(not converged, bool(terminate), False, bool(values_changed),
+                         float(t_next) if upcoming else None)
+
+    def enter_initialization(self) -> None:
+        """``fmiSetTime(t0)`` and ``fmiInitialize`` once (start values and inputs are set before it)."""
+        if not self._in_init:
+            fmu = self._live()
+            self._call("fmiSetTime", fmu.setTime, self._t0)
+            rtol = self.solver.rtol
+            info = self._call("fmiInitialize", lambda: fmu.initialize(toleranceControlled=1, relativeTolerance=rtol))
+            self._first_event = self._info(info)
+            self._in_init = True
+
+    def completed_step(self) -> tuple[bool, bool]:
+        """``fmiCompletedIntegratorStep``: ``(callEventUpdate, False)``."""
+        return bool(self._call("fmiCompletedIntegratorStep", self._live().completedIntegratorStep)), False
+
+    def enter_event_mode(self) -> None:
+        """Nothing: FMI 1.0 has no event mode."""
+
+    def enter_continuous_mode(self) -> None:
+        """Nothing: FMI 1.0 has no continuous-time mode."""
+
+    def update_discrete(self) -> EventInfo:
+        """``fmiEventUpdate`` (the first call after initialisation: ``fmiInitialize``'s event information)."""
+        if self._first_event is not None:
+            info, self._first_event = self._first_event, None
+            return info
+        return self._info(self._call("fmiEventUpdate", lambda: self._live().eventUpdate(0)))
