@@ -155,7 +155,9 @@ class FMU1Slave(FMUSlave):
         expansion); each instance has its own callback, so the message is this slave's."""
         self._logger(status, category, message)
 
-    def _instantiate(self) -> None:
+    def _make_callbacks(self) -> Any:
+        """FMI 1.0's callback structure, this slave's logger in it (kept alive on the slave: the
+        FMU holds pointers into it); co-simulation and model exchange share it."""
         from fmpy.fmi1 import (calloc, fmi1CallbackAllocateMemoryTYPE, fmi1CallbackFreeMemoryTYPE,
                                fmi1CallbackFunctions, fmi1CallbackLoggerTYPE, free)
 
@@ -165,7 +167,11 @@ class FMU1Slave(FMUSlave):
         cb.allocateMemory = fmi1CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi1CallbackFreeMemoryTYPE(free)
         cb.stepFinished = None
-        self._callbacks = (cb, logger)  # keep alive: the FMU holds pointers into them
+        self._callbacks = (cb, logger)
+        return cb
+
+    def _instantiate(self) -> None:
+        cb = self._make_callbacks()
         self._call("fmiInstantiateSlave", lambda: self._fmu.instantiate(functions=cb, loggingOn=False))
         if not self._fmu.component:
             raise FMUError(f"slave {self.name!r}: fmiInstantiateSlave failed: the FMU returned no instance"

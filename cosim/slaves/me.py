@@ -439,18 +439,9 @@ class FMU1MESlave(_Driver, FMU1Slave):
                          modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName=self.name)
 
     def _instantiate(self) -> None:
-        from fmpy.fmi1 import (calloc, fmi1CallbackAllocateMemoryTYPE, fmi1CallbackFreeMemoryTYPE,
-                               fmi1CallbackFunctions, fmi1CallbackLoggerTYPE, free)
-
         from cosim.slaves.fastfmi import RawFMI1
 
-        cb = fmi1CallbackFunctions()
-        logger = fmi1CallbackLoggerTYPE(self._logger1)
-        cb.logger = logger
-        cb.allocateMemory = fmi1CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi1CallbackFreeMemoryTYPE(free)
-        cb.stepFinished = None
-        self._callbacks = (cb, logger)
+        cb = self._make_callbacks()
         self._call("fmiInstantiateModel", lambda: self._fmu.instantiate(functions=cb, loggingOn=False))
         self._raw = RawFMI1(self._fmu.dll, self._fmu.component, self.md.modelExchange.modelIdentifier)
 
