@@ -205,3 +205,28 @@ def test_deferred_blocks_in_other_threads_leave_the_main_threads_handlers_alone(
         t.join()
         assert signal.getsignal(signal.SIGINT) is inside  # the thread's block did not uninstall it
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_finished_command_ignores_late_signals_through_the_interpreters_teardown(tmp_path):
+    """``cosim`` ends by ignoring the signals it handles (Deferral.ignore_from_now), not by os._exit:
+    SIGINT, SIGTERM and SIGHUP sent while the interpreter tears down (from an exit handler, after
+    everything was written) leave the exit status the command's own, and the teardown runs."""
+    done = tmp_path / "teardown-ran"
+    script = f"""
+import atexit, os, signal, sys
+from cosim.core.signals import HANDLED, deferral
+deferral.hold()
+os.kill(os.getpid(), signal.SIGINT)  # noted by the held deferral, then dropped: the work was saved
+deferral.ignore_from_now()
+assert all(signal.getsignal(s) == signal.SIG_IGN for s in HANDLED)
+assert not deferral.active and not deferral.held and deferral.pending is None
+def late():
+    for s in HANDLED:
+        os.kill(os.getpid(), s)
+    open({str(done)!r}, "w").write("ok")
+atexit.register(late)
+sys.exit(7)
+"""
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 7, r.stderr
+    assert done.read_text() == "ok" and "Traceback" not in r.stderr

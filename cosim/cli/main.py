@@ -634,11 +634,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 def console_main() -> None:
     """The ``cosim`` console script and ``python -m cosim``: :func:`main`, then exit.
 
-    After FMUs with pythonfmu's binary were loaded (its exit code has a use-after-free that
-    can abort), always after ``cosim run``, and after a recording sink failed (see
-    :func:`cosim.observers.rerun.abandoned_sinks`), the process leaves without interpreter
-    teardown (:func:`cosim.slaves.fmu.exit_without_teardown`); everything is saved by then,
-    and a late signal cannot end it by the default handler that finalisation restores.
+    The process then exits normally, through the interpreter's teardown, except after FMUs
+    with pythonfmu's binary were loaded (its exit code has a use-after-free that can abort:
+    :func:`cosim.slaves.fmu.exit_without_teardown`) and after a recording sink failed (see
+    :func:`cosim.observers.rerun.abandoned_sinks`). Everything is saved by then, so the
+    signals the command handles are ignored from here on: a late Ctrl-C must not end a
+    finished run by the default handler that finalisation would put back (it leaves an
+    ignored signal ignored).
     """
     from cosim.core.signals import deferral
 
@@ -647,7 +649,9 @@ def console_main() -> None:
     from cosim.observers.rerun import abandoned_sinks
     from cosim.slaves.fmu import exit_without_teardown
 
-    exit_without_teardown(code, force=deferral.held)  # held: `cosim run` (its files are closed by now)
+    if deferral.held:
+        deferral.ignore_from_now()
+    exit_without_teardown(code)
     if abandoned_sinks():  # a recording sink failed: rerun's exit hook could wait for it for ever
         for stream in (sys.stdout, sys.stderr):
             try:

@@ -156,6 +156,19 @@ class Deferral:
         self._held = True
         self._install()
 
+    def ignore_from_now(self) -> None:
+        """Ignore the handled signals (``SIG_IGN``) for the rest of the process; nothing pending is delivered.
+
+        For a process whose work is done and saved (the ``cosim`` command before it exits):
+        Python's finalisation puts the default handler back in place of a Python one, so a
+        late signal would end the process by it, but leaves an ignored signal ignored.
+        Only the signals whose handlers are ours (:attr:`active`) change.
+        """
+        old, self._old = self._old, {}
+        self._held, self._unhandled = False, []
+        for s in old:
+            signal.signal(s, signal.SIG_IGN)
+
     def release(self, deliver: bool = True) -> None:
         """Undo :meth:`hold`; a pending signal is delivered (``deliver``) or dropped."""
         self._held = False

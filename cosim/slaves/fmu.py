@@ -126,9 +126,8 @@ def exit_without_teardown(code: int, force: bool = False) -> None:
     and flushed first by our observers; here we flush stdio and remove the
     extracted FMU folders). FMUs carrying our own binary (fmus/native) or C
     binaries need none of this: the process then returns and exits normally.
-    ``cosim run`` forces it for another reason: Python's finalisation puts the
-    default signal handlers back, so a late Ctrl-C would otherwise kill a finished run
-    by the signal after its one-line message.
+    pythonfmu's binary is in one of our FMUs only when it was built where no C
+    compiler was found.
 
     Parameters
     ----------
