@@ -190,18 +190,21 @@ def describe_system(path: str | Path, fmu_dir: str | Path | None = None) -> str:
         out.append("\nMembers:\n")
         out.append("| member | kind | model / FMU | step multiple | steps | parameters |")
         out.append("|---|---|---|---|---|---|")
+        group_of = {n: g.name for g in system.groups.values() for n in g.members}
         for name, spec in system.components.items():
-            m = ex.members[name]
-            s = m.slave
+            m = ex.members[group_of.get(name, name)]
+            s = m.slave if name not in group_of else _unwrapped(m.slave).members[name]
             if spec.fmu is not None:
                 from cosim.slaves.fmi3 import fmi_version
 
                 kind, what = f"FMU (FMI {fmi_version(spec.fmu) or '?'})", str(spec.fmu)
+                if name in group_of:
+                    kind += f", model-exchange group {group_of[name]}"
             elif spec.model is not None:
                 kind, what = "model", spec.model
             else:
                 kind, what = "component", type(spec.instance).__name__
-            mult = ex.members[name].step_multiple
+            mult = m.step_multiple
             n = -(-ex.grid.n_steps // mult)
             params = ", ".join(f"{k}={_cell(v, 30)}" for k, v in spec.parameters.items()) or "-"
             if s.model_name != what:  # an FMU file, or a model whose FMU is named otherwise: both
@@ -225,9 +228,19 @@ def describe_system(path: str | Path, fmu_dir: str | Path | None = None) -> str:
         ex.terminate()
 
 
+def _unwrapped(slave: Any) -> Any:
+    """The slave an isolated slave runs in its worker (a group's members are known here), else ``slave``."""
+    from cosim.slaves.isolation import IsolatedSlave
+
+    return slave.inner if isinstance(slave, IsolatedSlave) else slave
+
+
 def _port(ex: Any, ref: str) -> tuple[str, str, list[str]] | None:
     comp, _, rest = ref.partition(".")
     s = ex.slaves.get(comp)
+    if s is None:  # a member of a model-exchange group
+        s = next((g.members[comp] for g in map(_unwrapped, ex.slaves.values())
+                  if getattr(g, "kind", "") == "model-exchange group" and comp in g.members), None)
     if s is None:
         return None
     port, idx = split_element(rest)

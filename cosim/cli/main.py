@@ -116,7 +116,15 @@ def _input_files(system_path: str, system, ex) -> list[tuple[str, Path]]:
     from cosim.registry import registry
 
     out: list[tuple[str, Path]] = [("the system file", Path(system_path))]
-    for name, slave in ex.slaves.items():
+    slaves = dict(ex.slaves)
+    from cosim.slaves.isolation import IsolatedSlave
+
+    for name, slave in ex.slaves.items():  # a model-exchange group: its members' FMUs
+        inner = slave.inner if isinstance(slave, IsolatedSlave) else slave
+        if getattr(inner, "kind", "") == "model-exchange group":
+            slaves.pop(name)
+            slaves.update(inner.members)
+    for name, slave in slaves.items():
         if getattr(slave, "kind", "") == "fmu" and getattr(slave, "path", None) is not None:  # FMI 2 or 3
             out.append((f"the FMU of {name}", Path(slave.path)))
     for spec in system.components.values():

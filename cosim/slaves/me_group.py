@@ -9,9 +9,12 @@ evaluated at every right-hand side and every event-indicator evaluation (each ou
 and written to its inputs before the derivatives are asked for). The group is then exact
 inside the step, to the solver's tolerance, as the monolithic model.
 
-Grouping is opt-in: build the group from its model-exchange slaves and its inner
-connections and give it to :meth:`cosim.system.System.add` as ``component=`` (a slave
-object runs as itself). Its ports are the members' ports named ``member.port`` (connected
+Grouping is opt-in: name the members of a group in a system (``System.group``, a system
+file's ``[groups.NAME]`` table: :mod:`cosim.system.groups`), or build the group from its
+model-exchange slaves and its inner connections and give it to
+:meth:`cosim.system.System.add` as ``component=`` (a slave object runs as itself). A group
+can be reopened in a worker process (:meth:`MEGroupSlave.reopen_spec`: all its FMUs in one
+worker) when every member can. Its ports are the members' ports named ``member.port`` (connected
 from outside as ``group.member.port``), except the inputs fed inside the group. Events are
 the members' together: an event in one FMU is an event iteration of every FMU (each
 ``update_discrete`` called until none asks for more and the inner connections no longer
@@ -54,6 +57,17 @@ class _Inner:
         return changed
 
 
+def _reopened(spec: tuple[str, tuple]) -> Any:
+    """The slave a member's reopen spec ``(class path, arguments)`` describes."""
+    import importlib
+
+    module, _, qual = spec[0].rpartition(".")
+    cls = getattr(importlib.import_module(module), qual)
+    if not (isinstance(cls, type) and issubclass(cls, Slave)):
+        raise FMUError(f"model-exchange group: {spec[0]!r} is not a Slave class")
+    return cls(*spec[1])
+
+
 class MEGroupSlave(Slave):
     """Model-exchange FMUs directly connected to one another, integrated as one system (module docstring).
 
@@ -64,6 +78,8 @@ class MEGroupSlave(Slave):
     members : dict of str to Slave
         The group's model-exchange slaves (:class:`~cosim.slaves.me.FMU2MESlave` or
         :class:`~cosim.slaves.me.FMU3MESlave`), by their names inside the group; not yet set up.
+        A member may also be given by its :meth:`~cosim.slaves.base.Slave.reopen_spec`
+        ``(class path, arguments)``, as a worker process reopens the group.
     connections : sequence of (str, str)
         Inner connections ``("a.y", "b.u")``: an output of one member to an input of another.
     solver : dict, optional
@@ -82,7 +98,8 @@ class MEGroupSlave(Slave):
     def __init__(self, name: str, members: dict[str, Any], connections: Sequence[tuple[str, str]] = (),
                  solver: dict[str, Any] | None = None) -> None:
         self.name = name
-        self.members = dict(members)
+        self.members = {k: _reopened(m) if isinstance(m, tuple) else m for k, m in members.items()}
+        self._solver_table = None if solver is None else dict(solver)
         self.model_name = "+".join(getattr(m, "model_name", k) for k, m in self.members.items())
         problems = [f"{name}: member {k!r} is not a model-exchange slave" for k, m in self.members.items()
                     if not hasattr(m, "_me_init")]
@@ -219,6 +236,15 @@ class MEGroupSlave(Slave):
         self._integrator = None
         for m in self._order:
             m.terminate()
+
+    def reopen_spec(self) -> tuple[str, tuple] | None:
+        """``(this class's path, (name, the members' reopen specs, inner connections, solver options))``;
+        None when a member cannot be reopened."""
+        specs = {k: m.reopen_spec() for k, m in self.members.items()}
+        if any(s is None for s in specs.values()):
+            return None
+        cls = type(self)
+        return f"{cls.__module__}.{cls.__qualname__}", (self.name, specs, list(self.inner), self._solver_table)
 
     # -- state ------------------------------------------------------------------------------
     @property

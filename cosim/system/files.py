@@ -44,7 +44,7 @@ def system_from_toml(cls: Any, path: str | Path) -> Any:
     except ValueError as exc:  # an integer of thousands of digits (int's string conversion limit)
         raise ConfigurationError([f"{path}: a value cannot be read: {one_line(exc)}"]) from None
     problems = []
-    known_top = {"system", "components", "connections", "algorithm", "step_control", "initialization"}
+    known_top = {"system", "components", "connections", "algorithm", "step_control", "initialization", "groups"}
     for k in data:
         if k not in known_top:
             problems.append(f"{path.name}: unknown table [{k}]; expected {sorted(known_top)}")
@@ -123,10 +123,33 @@ def system_from_toml(cls: Any, path: str | Path) -> Any:
                             f"(and optionally 'convert'), got {got}")
             continue
         system.connect(c["from"], c["to"], c.get("convert"))
+    problems += _read_groups(system, data.get("groups", {}), path.name)
     if problems:
         raise ConfigurationError(problems, what=str(path))
     return system
 
+
+def _read_groups(system: Any, groups: Any, file: str) -> list[str]:
+    """The ``[groups.NAME]`` tables (``members``, optional ``solver``) into ``system.group`` (cosim.system.groups)."""
+    if not isinstance(groups, dict):
+        return [f"{file}: 'groups' must be tables [groups.NAME], got {type(groups).__name__}"]
+    problems = []
+    for name, g in groups.items():
+        if not isinstance(g, dict):
+            problems.append(f"groups.{name}: must be a table [groups.{name}] with 'members', got {type(g).__name__}")
+            continue
+        bad = set(g) - {"members", "solver"}
+        members, solver = g.get("members"), g.get("solver")
+        if bad:
+            problems.append(f"[groups.{name}]: unknown key(s) {sorted(bad)}; keys are ['members', 'solver']")
+        elif not (isinstance(members, list) and all(isinstance(m, str) for m in members)):
+            problems.append(f"[groups.{name}]: 'members' must be an array of member names, got {members!r}")
+        elif solver is not None and not isinstance(solver, dict):
+            problems.append(f"[groups.{name}]: 'solver' must be a table (method, rtol, atol, max_step), "
+                            f"got {type(solver).__name__}")
+        else:
+            system.group(name, members, solver)
+    return problems
 
 
 def read_system_file(path: Path) -> str:

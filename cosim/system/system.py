@@ -44,11 +44,12 @@ from cosim.observers.base import Observer
 from cosim.registry import registry
 from cosim.system.connections import CONVERSIONS, algebraic_loops, resolve_connections, unused_input_problems
 from cosim.system.files import MAX_SYSTEM_FILE_BYTES
+from cosim.system.groups import GroupSpec, SystemGroups
 from cosim.system.resolve import DEFAULT_RESOLVERS, Resolver, resolve_member
 from cosim.slaves.base import Slave
 from cosim.slaves.inprocess import InProcessSlave
 
-__all__ = ["System", "ComponentSpec", "Connection", "MASTERS", "MAX_SYSTEM_FILE_BYTES", "algebraic_loops", "foreign_fmu",
+__all__ = ["System", "ComponentSpec", "Connection", "GroupSpec", "MASTERS", "MAX_SYSTEM_FILE_BYTES", "algebraic_loops", "foreign_fmu",
            "PROJECT_AUTHOR"]
 
 MASTERS = ("fmu", "inprocess")
@@ -106,8 +107,8 @@ def _component_problems(specs: Sequence[ComponentSpec]) -> list[str]:
     return p
 
 
-class System:
-    """A co-simulation system (see module docstring).
+class System(SystemGroups):
+    """A co-simulation system (see module docstring); model-exchange members in groups: :meth:`group`.
 
     Parameters
     ----------
@@ -176,9 +177,8 @@ class System:
         self.name = name
         self.max_steps = max_steps
         self.allow_algebraic_loops = allow_algebraic_loops
-        #: the text of the system file (set by :meth:`from_toml`)
+        #: the text of the system file and the file (set by :meth:`from_toml`)
         self.source_text: str | None = None
-        #: the system file (set by :meth:`from_toml`)
         self.source_path: Path | None = None
         #: times not given (None): from a single FMU's DefaultExperiment, else DEFAULT_TIMES
         self._times = {"start_time": start_time, "stop_time": stop_time, "macro_step": macro_step}
@@ -190,6 +190,7 @@ class System:
         self.record_every = record_every
         self.components: dict[str, ComponentSpec] = {}
         self.connections: list[Connection] = []
+        self.groups: dict[str, GroupSpec] = {}  # cosim.system.groups
         self._duplicates: list[str] = []
         self.base_dir = Path.cwd()
 
@@ -295,13 +296,6 @@ class System:
         self.connections.append(Connection(source, target, convert))
         return self
 
-    @classmethod
-    def from_toml(cls, path: str | Path) -> "System":
-        """Read a system file (see ``examples/oscillator.toml`` for the format; :mod:`cosim.system.files`)."""
-        from cosim.system.files import system_from_toml
-
-        return system_from_toml(cls, path)
-
     # ------------------------------------------------------------------ checks
     def _check_settings(self) -> list[str]:
         p = []
@@ -405,6 +399,8 @@ class System:
             and its members say (with ``parallel``: isolated; by default the FMUs not
             built by this project).
         """
+        if self.groups:  # each group one member (cosim.system.groups)
+            return self._build_grouped(master, fmu_dir, observers, resolvers, isolate)
         self._default_times()
         problems = self._check_settings()
         if master not in MASTERS:
@@ -519,6 +515,8 @@ def foreign_fmu(slave: Any) -> bool:
     FMI errors; another tool's FMU is compiled code that can segfault, abort() or exit()
     and take the master with it. Told apart by the model description's ``author``.
     """
+    if getattr(slave, "kind", None) == "model-exchange group":  # a group of FMUs: any foreign one
+        return any(foreign_fmu(m) for m in slave.members.values())
     if getattr(slave, "kind", None) != "fmu":
         return False
     md = getattr(slave, "md", None)

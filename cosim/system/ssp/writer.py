@@ -119,6 +119,9 @@ def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None,
 
     if version not in ("1.0", "2.0"):
         raise SSPError(f"{system.name}: SSP version {version!r}; export writes SSP '1.0' or '2.0'")
+    if getattr(system, "groups", None):
+        raise SSPError(f"{system.name}: model-exchange group(s) {sorted(system.groups)}: an SSP archive here "
+                       "holds co-simulation components only; groups are written to system files (System.to_toml)")
     out = Path(out)
     ex = system.build(master="fmu", fmu_dir=fmu_dir)  # every check of the system, FMUs built
     try:
