@@ -625,7 +625,8 @@ def _hostile_cases(tmp: Path, c_fmu: Path) -> dict[str, tuple[Path, str]]:
         "signal_dictionary": (_archive(tmp / "signal_dictionary.ssp", good.replace(
             "</ssd:Connections></ssd:System>",
             '</ssd:Connections><ssd:SignalDictionaries><ssd:SignalDictionary name="d" source="d.ssb"/>'
-            "</ssd:SignalDictionaries></ssd:System>"), c_fmu), "<SignalDictionaries> is not supported"),
+            "</ssd:SignalDictionaries></ssd:System>"), c_fmu),
+            "signal dictionary 'd' of system Lag chain: source 'd.ssb' is not in the archive"),
         "model_exchange": (_archive(tmp / "model_exchange.ssp", good.replace(
             'name="Lag 2" source', 'name="Lag 2" implementation="ModelExchange" source'), c_fmu),
             "implementation 'ModelExchange' is not supported"),

@@ -51,7 +51,7 @@ _MESSAGES = {
     "total": "{prefix}: more than {limit} bytes uncompressed; refused",
     "ratio": "{prefix}: entry {name!r} expands {ratio:.0f}x (more than {limit}x); refused",
     "duplicate": "{prefix}: entry {name!r} appears twice",
-    "too_big": "{prefix}: entry {name!r} has {size} bytes, more than the {limit} allowed for an SSD or SSV file",
+    "too_big": "{prefix}: entry {name!r} has {size} bytes, more than the {limit} allowed for an SSD, SSV, SSM or SSB file",
     "declared": "{prefix}: entry {name!r} holds more than the {size} bytes it declares; refused",
 }
 

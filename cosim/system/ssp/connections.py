@@ -1,5 +1,6 @@
-"""Connections of an SSD: followed through system connectors to the component outputs that drive
-them, and scalar connections covering whole vectors merged into one port connection."""
+"""Connections of an SSD: signal dictionaries resolved into direct connections
+(:mod:`~cosim.system.ssp.dictionary`), followed through system connectors to the component outputs
+that drive them, and scalar connections covering whole vectors merged into one port connection."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from typing import Any
 from components.base import split_element
 
 from cosim.system.ssp.archive import SSPArchive
+from cosim.system.ssp.dictionary import resolve
 from cosim.system.ssp.elements import Element, levels
 from cosim.system.ssp.schema import SSD_NAME, annotation, q
 
@@ -46,6 +48,12 @@ def _incoming(ssp: SSPArchive, by_path: dict[tuple[str, ...], Element]) -> dict[
             a = annotation(c)
             convert = a.get("convert") if a is not None else None
             if ends[1] in incoming:
+                ref = by_path[ends[1][0]]
+                if ref.reference is not None:
+                    first, _, line = incoming[ends[1]]
+                    ssp.fail(f"{where}: entry {ends[1][1]!r} of signal dictionary {ref.reference!r} has two writers "
+                             f"through {ref.label}, {'.'.join(first[0] + (first[1],))!r} (line {line}) and "
+                             f"{'.'.join(ends[0][0] + (ends[0][1],))!r}; expected one")
                 ssp.fail(f"{where}: connector {'.'.join(ends[1][0] + (ends[1][1],))!r} has two sources")
             incoming[ends[1]] = (ends[0], convert, c.sourceline)
     return incoming
@@ -74,7 +82,7 @@ def connections(ssp: SSPArchive, top: Element, flat: dict[str, Element], sysvals
         ``{(target flat, variable): bound value}``.
     """
     by_path = {e.path: e for e in levels(top)}
-    incoming = _incoming(ssp, by_path)
+    incoming = resolve(ssp, by_path, _incoming(ssp, by_path))  # signal dictionaries: direct connections
     links = []
     fed: dict[tuple[str, str], Any] = {}
     for comp in flat.values():

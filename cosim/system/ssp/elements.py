@@ -66,6 +66,9 @@ class Element:
         Our annotation on the component.
     unit_defs : dict
         The FMU's unit definitions: :func:`~cosim.system.ssp.units.base_unit` tuples by name.
+    reference : str or None
+        A signal dictionary reference (``ssd:SignalDictionaryReference``): the name of the
+        dictionary it uses (resolved by :mod:`~cosim.system.ssp.dictionary`); None for the others.
     """
 
     path: tuple[str, ...]
@@ -81,12 +84,15 @@ class Element:
     enum_items: dict[str, dict[str, int]] = field(default_factory=dict)
     annotation: Any = None
     unit_defs: dict[str, tuple] = field(default_factory=dict)
+    reference: str | None = None
 
     @property
     def label(self) -> str:
-        """``"component A.B"`` or ``"system A"``, for the messages."""
+        """``"component A.B"``, ``"system A"`` or ``"signal dictionary reference A.R"``, for the messages."""
         name = ".".join(self.path) or self.node.get("name")
-        return ("system " if self.is_system else "component ") + name
+        kind = "system " if self.is_system else "component " if self.reference is None else \
+            "signal dictionary reference "
+        return kind + name
 
 
 def identifier(name: str) -> str:
@@ -117,7 +123,7 @@ def unsupported(ssp: SSPArchive, node: Any, what: str) -> None:
     node : lxml element
         The element, named with its line in the message.
     what : str
-        What it is (``"signal dictionaries"``).
+        What it is (``"connection transformations"``).
     """
     ssp.fail(f"{SSD_NAME} line {node.sourceline}: <{local_name(node.tag)}> is not supported ({what})")
 
@@ -151,17 +157,15 @@ def element_tree(ssp: SSPArchive, node: Any, path: tuple[str, ...], is_system: b
                                         c.sourceline)
     if not is_system:
         return el
-    if node.find(q("ssd", "SignalDictionaries")) is not None:
-        unsupported(ssp, node.find(q("ssd", "SignalDictionaries")), "signal dictionaries")
     elements = node.find(q("ssd", "Elements"))
     for child in (elements if elements is not None else []):
         kind = local_name(child.tag)
         name = child.get("name")
-        if kind == "SignalDictionaryReference":
-            unsupported(ssp, child, "signal dictionaries")
         if name in el.children:
             ssp.fail(f"{SSD_NAME} line {child.sourceline}: {el.label} has two elements named {name!r}")
         el.children[name] = element_tree(ssp, child, path + (name,), kind == "System")
+        if kind == "SignalDictionaryReference":  # connectors only; resolved into connections
+            el.children[name].reference = child.get("dictionary") or ""
     return el
 
 
@@ -176,12 +180,12 @@ def components(el: Element) -> Iterable[Element]:
     Yields
     ------
     Element
-        Each component (systems left out).
+        Each component (systems and signal dictionary references left out).
     """
     for c in el.children.values():
         if c.is_system:
             yield from components(c)
-        else:
+        elif c.reference is None:
             yield c
 
 

@@ -119,16 +119,18 @@ def _schema(name: str) -> Any:
 
 _SCHEMA_OF = {"SystemStructureDescription": "SystemStructureDescription.xsd",
               "ParameterSet": "SystemStructureParameterValues.xsd",
-              "ParameterMapping": "SystemStructureParameterMapping.xsd"}
+              "ParameterMapping": "SystemStructureParameterMapping.xsd",
+              "SignalDictionary": "SystemStructureSignalDictionary.xsd"}
 
 
 def validate(root: Any, what: str) -> list[str]:
-    """Problems of an SSD, SSV or SSM element tree against its SSP 1.0 schema (empty: valid).
+    """Problems of an SSD, SSV, SSM or SSB element tree against its SSP 1.0 schema (empty: valid).
 
     Parameters
     ----------
     root : lxml element
-        ``ssd:SystemStructureDescription``, ``ssv:ParameterSet`` or ``ssm:ParameterMapping``.
+        ``ssd:SystemStructureDescription``, ``ssv:ParameterSet``, ``ssm:ParameterMapping`` or
+        ``ssb:SignalDictionary``.
     what : str
         The file, for the messages.
 
@@ -139,9 +141,9 @@ def validate(root: Any, what: str) -> list[str]:
     """
     name = _SCHEMA_OF.get(local_name(root.tag))
     if name is None or root.tag not in (q("ssd", "SystemStructureDescription"), q("ssv", "ParameterSet"),
-                                        q("ssm", "ParameterMapping")):
-        return [f"{what}: root element {root.tag!r} is neither an SSP 1.0 ssd:SystemStructureDescription "
-                "nor an ssv:ParameterSet"]
+                                        q("ssm", "ParameterMapping"), q("ssb", "SignalDictionary")):
+        return [f"{what}: root element {root.tag!r} is none of ssd:SystemStructureDescription, "
+                "ssv:ParameterSet, ssm:ParameterMapping, ssb:SignalDictionary"]
     schema = _schema(name)
     if schema.validate(root):
         return []

@@ -49,7 +49,8 @@ _SSP_NS = frozenset(NS.values())
 #: The SSP 2.0 schema file of each root element.
 _SCHEMA2_OF = {"SystemStructureDescription": "SystemStructureDescription.xsd",
                "ParameterSet": "SystemStructureParameterValues.xsd",
-               "ParameterMapping": "SystemStructureParameterMapping.xsd"}
+               "ParameterMapping": "SystemStructureParameterMapping.xsd",
+               "SignalDictionary": "SystemStructureSignalDictionary.xsd"}
 
 
 def is_ssp2(root: Any) -> bool:
