@@ -11,14 +11,15 @@ connections, parameter bindings, units, default experiment), the component FMUs
   one source per input, start values) is the system's own, at
   :meth:`~cosim.system.system.System.build`. Here are only the SSP-specific ones: the archive
   (no ``..``, absolute or symlink entries; bounded size and compression ratio), the
-  SSD and SSV against the SSP 1.0 XML schemas that fmpy ships, and the SSD's
+  SSD, SSV, SSM and SSB against the SSP 1.0 XML schemas that fmpy ships, and the SSD's
   references (components, connectors, connector kinds and types, parameter names).
   Nested systems are flattened (component ``B.C`` becomes ``B_C``); names that are
   not identifiers (``"Lag 1"``) become identifiers (``Lag_1``). Parameter mappings
   (inline or ``.ssm``) and unit conversions of bound values are applied
-  (:mod:`~cosim.system.ssp.mapping`). What is not supported (signal dictionaries,
-  connection transformations, connector unit conversions, model-exchange or non-FMU
-  components) is refused with one line naming the element.
+  (:mod:`~cosim.system.ssp.mapping`). Signal dictionaries (inline or ``.ssb``) are resolved
+  into the direct connections they stand for (:mod:`~cosim.system.ssp.dictionary`; export writes
+  direct connections). What is not supported (connection transformations, connector unit
+  conversions, model-exchange or non-FMU components) is refused with one line naming the element.
 * :func:`write_ssp` writes a system as an archive: its FMUs (ours built into the
   cache as for ``--master fmu``) under ``resources/``, every parameter value the
   master would set in ``resources/<component>.ssv`` bound on its component (FMI scalar
@@ -40,7 +41,7 @@ class, XML parsing and the schemas), :mod:`~cosim.system.ssp.archive` (opening a
 safely, with the rules of :mod:`cosim.util.zipsafe`, and the FMU cache),
 :mod:`~cosim.system.ssp.units`, the reader (:mod:`~cosim.system.ssp.reader` with
 :mod:`~cosim.system.ssp.elements`, :mod:`~cosim.system.ssp.components`,
-:mod:`~cosim.system.ssp.parameters`, :mod:`~cosim.system.ssp.connections`,
+:mod:`~cosim.system.ssp.parameters`, :mod:`~cosim.system.ssp.connections`, :mod:`~cosim.system.ssp.dictionary`,
 :mod:`~cosim.system.ssp.experiment`) and the writer (:mod:`~cosim.system.ssp.writer`).
 """
 

@@ -4,8 +4,8 @@ bound, its FMUs checked as archives themselves and extracted into the content-ad
 The rules are those of :mod:`cosim.util.zipsafe` (shared with FMU extraction), with the limits
 below and this module's wording: no ``..``, absolute, backslash, symbolic-link or encrypted
 entries, no entry twice, at most :data:`MAX_ENTRIES` entries and :data:`MAX_TOTAL_BYTES`
-unpacked, no entry over 1 MiB that expands more than :data:`MAX_RATIO` times, no SSD or SSV
-over :data:`MAX_XML_BYTES`.
+unpacked, no entry over 1 MiB that expands more than :data:`MAX_RATIO` times, no SSD, SSV, SSM
+or SSB over :data:`MAX_XML_BYTES`.
 
 FMUs taken out of an archive are stored by content hash under ``$COSIM_FMU_CACHE/ssp/``
 (written to a temporary name, then renamed: a failure leaves nothing behind), so nothing is
@@ -32,7 +32,7 @@ __all__ = ["MAX_ENTRIES", "MAX_TOTAL_BYTES", "MAX_RATIO", "MAX_XML_BYTES", "SSPA
            "check_entries", "read_entry", "extract_fmu", "ssd_text", "archive_path"]
 
 #: Bounds on an archive: entries, total uncompressed bytes, compression ratio of an entry over
-#: 1 MiB, size of one SSD or SSV file.
+#: 1 MiB, size of one SSD, SSV, SSM or SSB file.
 MAX_ENTRIES = 10_000
 MAX_TOTAL_BYTES = 2 << 30
 MAX_RATIO = 200
@@ -98,7 +98,7 @@ def _reading(info: zipfile.ZipInfo, label: str) -> Iterator[None]:
 
 
 def read_entry(zf: zipfile.ZipFile, info: zipfile.ZipInfo, label: str) -> bytes:
-    """An SSD or SSV entry's bytes (at most :data:`MAX_XML_BYTES`).
+    """An SSD, SSV, SSM or SSB entry's bytes (at most :data:`MAX_XML_BYTES`).
 
     Parameters
     ----------
@@ -323,7 +323,7 @@ class SSPArchive:
             self.fail(f"{where}: {exc}")
 
     def read(self, name: str) -> bytes:
-        """An SSD or SSV entry's bytes (:func:`read_entry`).
+        """An SSD, SSV, SSM or SSB entry's bytes (:func:`read_entry`).
 
         Parameters
         ----------
