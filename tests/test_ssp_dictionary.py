@@ -21,7 +21,7 @@ from lxml import etree
 
 from cosim.system.ssp import NS, SSPError, read_ssp
 from cosim.system.system import System
-from tests.test_ssp import OSC, _run, _shortened
+from tests.test_ssp import OSC, _archive, _flat_ssd, _lag_reference, _run, _shortened
 
 STOP = 0.5
 SSD_NAME = "SystemStructure.ssd"
@@ -228,6 +228,54 @@ def test_cli_runs_a_dictionary_archive(exported, tmp_path):
     assert main(["run", str(path), "--quiet", "--stop-time", "0.2", "--csv", str(a)]) == 0
     assert main(["run", str(exported["1.0"]), "--quiet", "--stop-time", "0.2", "--csv", str(b)]) == 0
     assert a.read_bytes() == b.read_bytes()
+
+
+def _lag_chain_with_dictionary() -> str:
+    """The hand-written lag chain of tests/test_ssp.py with its input ``u_sys -> Lag 1.u`` and its
+    link ``Lag 1.y -> Lag 2.u`` through an inline dictionary, and ``Lag 2.y`` reaching the system
+    output through a second reference (a tap)."""
+    ssd = _flat_ssd()
+    entries = "".join(f'<ssb:DictionaryEntry name="{n}"><ssc:Real unit="K"/></ssb:DictionaryEntry>'
+                      for n in ("u", "y1", "y2"))
+    ref = ('<ssd:SignalDictionaryReference name="{name}" dictionary="sig"><ssd:Connectors>'
+           + "".join(f'<ssd:Connector name="{n}" kind="inout"><ssc:Real unit="K"/></ssd:Connector>'
+                     for n in ("u", "y1", "y2")) + "</ssd:Connectors></ssd:SignalDictionaryReference>")
+    for old, new in [
+        ('</ssd:Elements>', ref.format(name="sig") + ref.format(name="tap") + "</ssd:Elements>"),
+        ('<ssd:Connection startConnector="u_sys" endElement="Lag 1" endConnector="u"/>',
+         '<ssd:Connection startConnector="u_sys" endElement="sig" endConnector="u"/>'
+         '<ssd:Connection startElement="sig" startConnector="u" endElement="Lag 1" endConnector="u"/>'),
+        ('<ssd:Connection startElement="Lag 1" startConnector="y" endElement="Lag 2" endConnector="u"/>',
+         '<ssd:Connection startElement="Lag 1" startConnector="y" endElement="sig" endConnector="y1"/>'
+         '<ssd:Connection startElement="sig" startConnector="y1" endElement="Lag 2" endConnector="u"/>'),
+        ('<ssd:Connection startElement="Lag 2" startConnector="y" endConnector="y_out"/>',
+         '<ssd:Connection startElement="Lag 2" startConnector="y" endElement="sig" endConnector="y2"/>'
+         '<ssd:Connection startElement="tap" startConnector="y2" endConnector="y_out"/>'),
+        ("</ssd:Connections></ssd:System>",
+         '</ssd:Connections><ssd:SignalDictionaries><ssd:SignalDictionary name="sig">'
+         f'<ssb:SignalDictionary xmlns:ssb="{NS["ssb"]}" version="1.0">{entries}</ssb:SignalDictionary>'
+         "</ssd:SignalDictionary></ssd:SignalDictionaries></ssd:System>"),
+    ]:
+        assert old in ssd, old
+        ssd = ssd.replace(old, new, 1)
+    return ssd
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_lag_chain_through_a_dictionary(c_fmu, tmp_path, algorithm):
+    """A C FMU of a third party's kind: a system input bound to a value writes an entry (its value
+    reaches ``Lag 1.u`` as a start value), a component output writes another, a second reference
+    reads a third into a system output; the same system and run, bit for bit, as the chain built
+    in Python with direct connections."""
+    s = read_ssp(_archive(tmp_path / "chain.ssp", _lag_chain_with_dictionary(), c_fmu))
+    assert list(s.components) == ["Lag_1", "Lag_2"]
+    assert s.components["Lag_1"].parameters == {"y0": 0.1, "k": 2.0, "u": 1.0}
+    assert _connections(s) == [("Lag_1.y", "Lag_2.u", None)]
+    s.algorithm = algorithm
+    _, ref = _lag_reference(c_fmu, algorithm)
+    got = _run(s)
+    assert got.columns == ref.columns
+    np.testing.assert_array_equal(got.values, ref.values)
 
 
 # ------------------------------------------------------------------ hostile archives, one line each
