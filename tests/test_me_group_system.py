@@ -263,8 +263,8 @@ def test_export_ssp_refuses_a_grouped_system_in_one_line(linear, tmp_path):
     from cosim.system.ssp.schema import SSPError
 
     s = System.from_toml(_file(tmp_path, _toml(linear)))
-    with pytest.raises(SSPError, match=r"^pair: model-exchange group\(s\) \['plant'\]: an SSP archive here holds "
-                                       r"co-simulation components only") as e:
+    with pytest.raises(SSPError, match=r"^pair: model-exchange group\(s\) \['plant'\]: SSP has no such grouping; "
+                                       r"write the members ungrouped") as e:
         write_ssp(s, tmp_path / "pair.ssp")
     assert "\n" not in str(e.value)
 

@@ -629,7 +629,7 @@ def _hostile_cases(tmp: Path, c_fmu: Path) -> dict[str, tuple[Path, str]]:
             "signal dictionary 'd' of system Lag chain: source 'd.ssb' is not in the archive"),
         "model_exchange": (_archive(tmp / "model_exchange.ssp", good.replace(
             'name="Lag 2" source', 'name="Lag 2" implementation="ModelExchange" source'), c_fmu),
-            "implementation 'ModelExchange' is not supported"),
+            "implementation 'ModelExchange' but Lag FMU.fmu has no ModelExchange interface (it has: co-simulation)"),
         "corrupt_fmu": (_archive(tmp / "corrupt_fmu.ssp", good, None, {"resources/Lag FMU.fmu": lag[:2000]}),
                         "resources/Lag FMU.fmu is not a readable FMU"),
         "fmu_dotdot": (_archive(tmp / "fmu_dotdot.ssp", good, None, {"resources/Lag FMU.fmu": _fmu_with(

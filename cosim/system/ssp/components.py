@@ -6,9 +6,10 @@ from __future__ import annotations
 import posixpath
 from typing import Any
 
+from cosim.slaves.me import interfaces
 from cosim.system.ssp.archive import SSPArchive
 from cosim.system.ssp.elements import Element
-from cosim.system.ssp.schema import FMU_MIME, SSD_NAME, annotation
+from cosim.system.ssp.schema import COSIM_NS, FMU_MIME, SSD_NAME, annotation
 from cosim.system.ssp.units import base_unit, unit_text
 
 __all__ = ["CONNECTOR_KINDS", "load_component", "variable_unit", "ssp_type"]
@@ -73,22 +74,28 @@ def load_component(ssp: SSPArchive, el: Element, units: dict[str, tuple[int, tup
     Raises
     ------
     SSPError
-        The component is not a co-simulation FMU in the archive, or a connector or unit does not
-        match the FMU.
+        The component is not an FMU in the archive with the interface its ``implementation``
+        names, or a connector or unit does not match the FMU.
     """
     node = el.node
     where = f"{SSD_NAME} line {el.line}: {el.label}"
     typ = node.get("type", FMU_MIME)
     if typ != FMU_MIME:
         ssp.fail(f"{where}: type {typ!r} is not supported; only FMUs ({FMU_MIME})")
-    if node.get("implementation", "any") == "ModelExchange":
-        ssp.fail(f"{where}: implementation 'ModelExchange' is not supported; this master runs co-simulation FMUs")
+    impl = node.get("implementation", "any")
+    if impl not in IMPLEMENTATIONS:
+        ssp.fail(f"{where}: implementation {impl!r} is not supported; expected one of "
+                 f"{', '.join(map(repr, IMPLEMENTATIONS))}")
+    el.interface = IMPLEMENTATIONS[impl]
     src = node.get("source")
     arc = ssp.resolve(src, f"{where}: source")
     if arc not in ssp.entries:
         fmus = [n for n in ssp.entries if n.lower().endswith(".fmu")]
         ssp.fail(f"{where}: source {src!r} is not in the archive; its FMUs are: {', '.join(fmus) or '(none)'}")
     el.fmu, md = ssp.fmu(arc, where)
+    if el.interface is not None and el.interface not in interfaces(el.fmu):
+        ssp.fail(f"{where}: implementation {impl!r} but {posixpath.basename(arc)} has no "
+                 f"{impl} interface (it has: {', '.join(sorted(interfaces(el.fmu))) or 'none'})")
     el.source = arc
     el.variables = {v.name: v for v in md.modelVariables}
     for u in md.unitDefinitions or []:
@@ -122,3 +129,41 @@ def load_component(ssp: SSPArchive, el: Element, units: dict[str, tuple[int, tup
             ssp.fail(f"{cw}: unit {c.unit!r} but the FMU variable's unit is {unit!r} "
                      "(unit conversions are not supported)")
     el.annotation = annotation(node)
+    el.solver = solver_options(ssp, el, where)
+
+
+#: SSP's ``implementation`` of a component and the member's ``interface`` it gives
+IMPLEMENTATIONS: dict[str, str | None] = {"any": None, "CoSimulation": "co-simulation",
+                                          "ModelExchange": "model-exchange"}
+#: the solver options in our annotation's ``cosim:Solver`` element, by type (the rest are names)
+_SOLVER_NUMBERS = {"rtol": float, "atol": float, "max_step": float, "root_tolerance": float,
+                   "max_event_iterations": int, "max_events": int}
+
+
+def solver_options(ssp: SSPArchive, el: Element, where: str) -> dict[str, Any] | None:
+    """A model-exchange component's solver options: the attributes of the ``cosim:Solver``
+    element in our annotation (written by :func:`cosim.system.ssp.writer.write_ssp`), numbers
+    converted; None without one. The options themselves are checked when the member opens.
+
+    Raises
+    ------
+    SSPError
+        An option that is no number where one is expected, or a ``cosim:Solver`` on a
+        co-simulation component.
+    """
+    a = el.annotation
+    node = a.find(f"{{{COSIM_NS}}}Solver") if a is not None else None
+    if node is None:
+        return None
+    if el.interface != "model-exchange":
+        ssp.fail(f"{SSD_NAME} line {node.sourceline}: {el.label}: solver options for a component that is "
+                 "not implementation='ModelExchange'")
+    out: dict[str, Any] = {}
+    for k, v in node.attrib.items():
+        conv = _SOLVER_NUMBERS.get(k)
+        try:
+            out[k] = conv(v) if conv is not None else v
+        except ValueError:
+            ssp.fail(f"{SSD_NAME} line {node.sourceline}: {el.label}: solver option {k} = {v!r} is not "
+                     f"{'an integer' if conv is int else 'a number'}")
+    return out

@@ -69,6 +69,11 @@ class Element:
     reference : str or None
         A signal dictionary reference (``ssd:SignalDictionaryReference``): the name of the
         dictionary it uses (resolved by :mod:`~cosim.system.ssp.dictionary`); None for the others.
+    interface : str or None
+        A component's FMI interface from its ``implementation`` (``"model-exchange"``,
+        ``"co-simulation"``; None for ``any``: co-simulation when the FMU has it).
+    solver : dict or None
+        A model-exchange component's solver options, from our annotation.
     """
 
     path: tuple[str, ...]
@@ -85,6 +90,8 @@ class Element:
     annotation: Any = None
     unit_defs: dict[str, tuple] = field(default_factory=dict)
     reference: str | None = None
+    interface: str | None = None
+    solver: dict[str, Any] | None = None
 
     @property
     def label(self) -> str:

@@ -122,7 +122,8 @@ def build_system(ssp: SSPArchive, root: Any) -> Any:
         values[(cflat, var)] = bound_value(ssp, flat[cflat], var, *bound)
     for c in comps:
         params = {var: v for (cf, var), v in values.items() if cf == c.flat}
-        system.add(c.flat, fmu=c.fmu, parameters=params, step_multiple=multiples[c.flat])
+        system.add(c.flat, fmu=c.fmu, parameters=params, step_multiple=multiples[c.flat], interface=c.interface,
+                   solver=c.solver)
     for src, dst, convert in merge_vectors(links, flat):
         system.connect(src, dst, convert)
     return system

@@ -120,8 +120,9 @@ def write_ssp(system: Any, out: str | Path, fmu_dir: str | Path | None = None,
     if version not in ("1.0", "2.0"):
         raise SSPError(f"{system.name}: SSP version {version!r}; export writes SSP '1.0' or '2.0'")
     if getattr(system, "groups", None):
-        raise SSPError(f"{system.name}: model-exchange group(s) {sorted(system.groups)}: an SSP archive here "
-                       "holds co-simulation components only; groups are written to system files (System.to_toml)")
+        raise SSPError(f"{system.name}: model-exchange group(s) {sorted(system.groups)}: SSP has no such "
+                       "grouping; write the members ungrouped (each a model-exchange component) or use a system "
+                       "file (System.to_toml)")
     out = Path(out)
     ex = system.build(master="fmu", fmu_dir=fmu_dir)  # every check of the system, FMUs built
     try:
@@ -257,8 +258,10 @@ def _components(top: Any, system: Any, ex: Any, sources: dict[str, str], ssvs: d
     used_units: set[str] = set()
     for name, m in ex.members.items():
         s = m.slave
+        spec = system.components[name]
+        me = _interface(spec) == "model-exchange"
         c = S(elements, q("ssd", "Component"), name=name, type=FMU_MIME, source=sources[name],
-              implementation="CoSimulation")
+              implementation="ModelExchange" if me else "CoSimulation")
         conns = [v for v in s.variables.values() if v.causality in ("input", "output")]
         if conns:
             cs = S(c, q("ssd", "Connectors"))
@@ -279,10 +282,23 @@ def _components(top: Any, system: Any, ex: Any, sources: dict[str, str], ssvs: d
           value=format_double(m.step_multiple * system.macro_step))
         comp = S(ann, f"{{{COSIM_NS}}}Component")
         comp.set("stepMultiple", str(m.step_multiple))
-        spec = system.components[name]
         if spec.model is not None:
             comp.set("model", spec.model)
+        if me and spec.solver:
+            S(comp, f"{{{COSIM_NS}}}Solver", **{k: format_double(v) if isinstance(v, float) else str(v)
+                                                for k, v in spec.solver.items()})
     return used_units
+
+
+def _interface(spec: Any) -> str:
+    """The interface a member runs: its ``interface``, else co-simulation when its FMU has it."""
+    if spec.interface is not None:
+        return str(spec.interface)
+    if spec.fmu is None:
+        return "co-simulation"
+    from cosim.slaves.me import interfaces
+
+    return "model-exchange" if interfaces(spec.fmu) == {"model-exchange"} else "co-simulation"
 
 
 def _connections(top: Any, ex: Any, S: Callable) -> int:
