@@ -10,7 +10,8 @@ arrows 1.2 Mm long, not to scale), moving along the orbit with the attitude.
 :class:`OrbitPanels` is the blueprint of the orbit scenarios
 (``examples/orbit/eclipse.toml``, ``tumble.toml``): attitude error against
 the command per axis, body rate, control torque against the wheel limit, wheel
-momentum per wheel against its capacity, gravity-gradient torque, the lit
+momentum per wheel against its capacity, the environment torque (gravity
+gradient plus solar radiation pressure, ``T_env``; ``T_gg`` where only that was recorded), the lit
 fraction, the extremes of the 64 beam temperatures, modal coordinates and the
 displacement of nodes 5, 9 and 25. :class:`SlewPanels` is the slew's
 (``examples/orbit/slew.toml``): commanded against actual attitude per axis,
@@ -44,6 +45,9 @@ AXIS_LENGTH = 1.2
 #: Node displacements shown (the paper's numbering).
 NODES = (5, 9, 25)
 _SUN = np.array([250, 200, 40], dtype=np.uint8)
+#: the title of the environment-torque panel by the port it shows
+_ENV_TITLE = {"T_env": "environment torque ({u})",
+              "T_gg": "gravity-gradient torque ({u})"}
 _EARTH = np.array([40, 90, 170], dtype=np.uint8)
 _WHEELS = np.array([[220, 60, 60], [60, 170, 60], [60, 110, 230], [200, 140, 30]], dtype=np.uint8)
 
@@ -300,10 +304,16 @@ class OrbitPanels(_Scenario):
                 self.add(f"{g}/limit", ["+limit ({u})", "-limit ({u})"], _limit(self.limit), [GREY, GREY],
                          unit="N m", group=g)
         orb = member_with(run, "T_gg")
-        i = columns(cols, [f"{orb}.T_gg[{k}]" for k in (1, 2, 3)]) if orb else None
-        if i is not None:
-            self.add("panels/T_gg", [f"T_gg {c} ({{u}})" for c in "xyz"], lambda b, i=i: b[:, i], AXIS_COLORS,
-                     unit="N m")
+        # the torque that drives the attitude (T_env: gravity gradient + solar radiation pressure);
+        # an orbit recorded without it shows its gravity gradient
+        self.env_torque: str | None = None
+        for name in ("T_env", "T_gg"):
+            i = columns(cols, [f"{orb}.{name}[{k}]" for k in (1, 2, 3)]) if orb else None
+            if i is not None:
+                self.env_torque = name
+                self.add("panels/T_env", [f"{name} {c} ({{u}})" for c in "xyz"], lambda b, i=i: b[:, i],
+                         AXIS_COLORS, unit="N m")
+                break
         i = columns(cols, [f"{orb}.shadow"]) if orb else None
         if i is not None:
             self.add("panels/lit", ["lit fraction ({u})"], lambda b, i=i: b[:, i], [_SUN], unit="1")
@@ -317,7 +327,9 @@ class OrbitPanels(_Scenario):
         self._common()
         self._legend(["Orbit scenario. Attitude error: the Euler angles minus the controller's command "
                       "(folded into +-180 deg). Beam temperatures: the extremes and the mean over the "
-                      f"{nb} beams ({', '.join(BEAM_CLASSES)})." if nb else "Orbit scenario."])
+                      f"{nb} beams ({', '.join(BEAM_CLASSES)})." if nb else "Orbit scenario.",
+                      *(["Environment torque: gravity gradient plus solar radiation pressure (the orbit's T_env, "
+                         "what drives the attitude)."] if self.env_torque == "T_env" else [])])
 
     def layout(self, recorder: Any, run: Any) -> Any:
         """3D views and legend on the left, the plots on the right."""
@@ -326,7 +338,7 @@ class OrbitPanels(_Scenario):
         mid = self.views_of(("panels/rate", "body rate ({u})"),
                             ("panels/torque", "control torque ({u}), grey: limit"),
                             ("panels/wheel_h", "wheel momentum ({u}), grey: capacity"),
-                            ("panels/T_gg", "gravity-gradient torque ({u})"))
+                            ("panels/T_env", _ENV_TITLE.get(self.env_torque or "T_env", "")))
         low = self.views_of(("panels/lit", "lit fraction of the sun ({u})"),
                             ("panels/T_beams", "beam temperatures ({u}): max, mean, min"),
                             ("panels/eta", "modal coordinates ({u})"))

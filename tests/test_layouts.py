@@ -109,7 +109,7 @@ def test_orbit_panels_are_the_raw_ports_in_display_units(tmp_path):
     f = _factor(ents, "/panels/att_err/pitch", "deg")
     assert np.allclose(err[:, 0], f * np.degrees(wrap_angle(euler[:, 1] - cmd[1])), rtol=1e-12, atol=1e-12)
     for entity, raw, base, cut in (("rate", "attitude/w", "rad/s", slice(None)),
-                                   ("T_gg", "orbit/T_gg", "N m", slice(None)),
+                                   ("T_env", "orbit/T_env", "N m", slice(None)),
                                    ("node25", "structure/u_nodes", "m", slice(72, 75)),
                                    ("torque/Tc", "controller/Tc", "N m", slice(None))):
         t, v = sc[f"panels/{entity}"]
