@@ -151,6 +151,30 @@ def test_suppressed_unit_conversion_and_swap(c_fmu, tmp_path):
     assert s.components["Lag_1"].parameters["u"] == -250.0
 
 
+def test_template_entries_with_empty_source_map_nothing(c_fmu, tmp_path):
+    """Entries with ``source=""`` (the template entries OMSimulator's ``exportSSMTemplate`` writes, one
+    per parameter still to be mapped, left in its test-suite ``.ssm`` files) name no parameter: the
+    archive runs, the filled entries apply as without the templates, and a template to a target that
+    a filled entry also names is no second entry to that target."""
+    templates = ('<ssm:MappingEntry source="" target="gain"/><ssm:MappingEntry source="" target="Lag 1.y0"/>'
+                 '<ssm:MappingEntry source="" target="nope.nothing"/>')
+    ssm = (f'<?xml version="1.0" encoding="UTF-8"?>\n{SSM_HEAD}{templates}{ENTRIES}{templates}'
+           "</ssm:ParameterMapping>\n")
+    path = _ssp2_archive(tmp_path / "template.ssp", _mapped_ssd('<ssd:ParameterMapping source="resources/map.ssm"/>'),
+                         c_fmu, MAP_SSV, {"resources/map.ssm": ssm})
+    plain = _ssp2_archive(tmp_path / "plain.ssp", _mapped_ssd('<ssd:ParameterMapping source="resources/map.ssm"/>'),
+                          c_fmu, MAP_SSV, {"resources/map.ssm": f"{SSM_HEAD}{ENTRIES}</ssm:ParameterMapping>"})
+    s, ref = read_ssp(path), read_ssp(plain)
+    u_kelvin = -250.0 + 273.15
+    assert s.components["Lag_1"].parameters == {"y0": 0.1, "k": 4.0 * 0.5, "u": u_kelvin}
+    assert s.components["Lag_1"].parameters == ref.components["Lag_1"].parameters
+    np.testing.assert_array_equal(_run(s).values, _run(ref).values)
+    only = _ssp2_archive(tmp_path / "only.ssp", _mapped_ssd('<ssd:ParameterMapping source="resources/map.ssm"/>'),
+                         c_fmu, MAP_SSV, {"resources/map.ssm": f"{SSM_HEAD}{templates}</ssm:ParameterMapping>"})
+    # only templates: a mapping that applies nothing (the set's parameters are not applied unmapped)
+    assert read_ssp(only).components["Lag_1"].parameters == {"y0": 0.1}  # y0: the component's own binding
+
+
 @pytest.mark.parametrize("kind,table,bound,expected", [
     ("IntegerMappingTransformation", '<ssc:MapEntry source="3" target="30"/>', "3", 30),
     ("IntegerMappingTransformation", '<ssc:MapEntry source="4" target="40"/>', "3", 3),  # unmapped: kept

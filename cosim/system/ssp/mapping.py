@@ -6,7 +6,9 @@ A mapping of a binding (SSP, System Structure Parameter Mapping):
 * every entry maps a ``source`` parameter of the binding's set to a ``target`` name (below the
   element bound, with the binding's prefix); parameters no entry names are not applied; a
   parameter may go to several targets, but no two entries to one target; entries are applied
-  once (``a -> b`` and ``b -> a`` swap the two values, they do not chain);
+  once (``a -> b`` and ``b -> a`` swap the two values, they do not chain); an entry with an empty
+  ``source`` (a template entry, as OMSimulator's ``exportSSMTemplate`` writes one per parameter
+  still to be mapped) names no parameter and maps nothing;
 * an optional transformation of the value: ``ssc:LinearTransformation`` (``factor * x +
   offset``, after any unit conversion, Real values), ``ssc:BooleanMappingTransformation``,
   ``ssc:IntegerMappingTransformation`` and ``ssc:EnumerationMappingTransformation`` (a table of
@@ -203,6 +205,7 @@ def read_mapping(ssp: SSPArchive, binding: Any, where: str) -> list[MappingEntry
     if problem:
         ssp.fail(problem)
     entries = [mapping_entry(ssp, e, what) for e in root.findall(q("ssm", "MappingEntry"))]
+    entries = [e for e in entries if e.source]  # template entries (source="") map nothing
     targets: dict[str, MappingEntry] = {}
     for e in entries:
         if e.target in targets:
