@@ -74,6 +74,8 @@ def test_the_algorithm_table_names_the_algorithm_and_gives_its_options(tmp_path)
     ('[step_control]\ntolerance = 1e-6', 'algorithm = "jacobi"',
      "[step_control] holds the options of algorithm 'step-control'; the algorithm is 'jacobi'"),
     ('[[algorithm]]\nname = "jacobi"', "", "'algorithm' must be a table [algorithm], got list"),
+    ('[algorithm]\nname = "jacobi"\norder = ["b", "a"]', "",
+     "algorithm option 'order': the stepping order is not an algorithm option; give it as [system] order"),
 ])
 def test_bad_algorithm_tables_are_one_line_with_exit_2(tmp_path, tables, system, needle):
     proc = _cli("run", str(_file(tmp_path, system, tables)), "--master", "inprocess",
@@ -91,6 +93,10 @@ def test_set_algorithm_options_from_the_command_line(tmp_path):
     err = [line for line in bad.stderr.splitlines() if line.strip() and "no start time" not in line]
     assert bad.returncode == 2 and len(err) == 1 and "algorithm 'gauss-seidel' has no option 'parallel'" in err[0]
     assert not (tmp_path / "b.csv").exists()
+    order = _cli("run", str(_file(tmp_path)), "--master", "inprocess", "--set", 'algorithm.order=["b", "a"]',
+                 "--csv", str(tmp_path / "c.csv"))
+    err = [line for line in order.stderr.splitlines() if line.strip() and "no start time" not in line]
+    assert order.returncode == 2 and len(err) == 1 and "the stepping order is not an algorithm option" in err[0]
 
 
 def test_an_algorithm_object_takes_its_options_itself():

@@ -369,6 +369,9 @@ class System:
                                           "(algorithm_options, step_control)"], what=self.name)
             return self.algorithm
         options = dict(self.algorithm_options)
+        if "order" in options:
+            raise ConfigurationError(["algorithm option 'order': the stepping order is not an algorithm option; "
+                                      "give it as [system] order = [...]"], what=self.name)
         if self.step_control is not None:
             if self.algorithm != "step-control":
                 raise ConfigurationError([f"[step_control] holds the options of algorithm 'step-control'; "
