@@ -368,10 +368,7 @@ class System:
                 raise ConfigurationError(["give the options to the algorithm object, not to the system "
                                           "(algorithm_options, step_control)"], what=self.name)
             return self.algorithm
-        options = dict(self.algorithm_options)
-        if "order" in options:
-            raise ConfigurationError(["algorithm option 'order': the stepping order is not an algorithm option; "
-                                      "give it as [system] order = [...]"], what=self.name)
+        options = _algorithm_options(self.algorithm_options, self.name)
         if self.step_control is not None:
             if self.algorithm != "step-control":
                 raise ConfigurationError([f"[step_control] holds the options of algorithm 'step-control'; "
@@ -555,3 +552,11 @@ def _integer(x: Any) -> bool:
 def _expect(arg: str, value: Any, types: Any, what: str) -> None:
     if not isinstance(value, types):
         raise ArgumentTypeError(f"{arg} must be {what}, got {type(value).__name__} {value!r}")
+
+
+def _algorithm_options(options: dict, name: str) -> dict:
+    """A copy of the ``[algorithm]`` options; ``order`` is refused in one line (it is the system's)."""
+    if "order" in options:
+        raise ConfigurationError(["algorithm option 'order': the stepping order is not an algorithm option; "
+                                  "give it as [system] order = [...]"], what=name)
+    return dict(options)
