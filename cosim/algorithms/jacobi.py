@@ -6,6 +6,7 @@ from typing import Sequence
 
 
 from cosim.algorithms.base import Algorithm, MacroStep
+from cosim.algorithms.ordering import graph_order
 from cosim.algorithms.extrapolation import (EXTRAPOLATIONS, InputExtrapolation, extrapolation_problems, hold_problems,
                                             report_extrapolation)
 from cosim.core.plan import PlannedSlave, StepPlan, step_overlapped
@@ -20,8 +21,12 @@ class Jacobi(Algorithm):
     Parameters
     ----------
     order : sequence of str, optional
-        The order in which slaves are stepped (the values do not depend on it);
-        default: declaration order.
+        The order in which slaves are stepped and their inputs then moved; default: the
+        connection graph's order (:func:`~cosim.algorithms.ordering.graph_order`, sources before
+        their targets). The steps do not depend on it (every slave steps from the values at
+        ``t_n``); the moves do where a source has direct feedthrough: its outputs are read after
+        its own inputs moved, so a chain of direct-feedthrough members passes the values of
+        ``t_{n+1}`` along in one communication point, as OMSimulator's fixed-step master does.
     parallel : bool
         Overlap the steps of slaves that run in worker processes
         (``overlaps_steps``, :mod:`cosim.slaves.isolation`): every due one is
@@ -68,8 +73,8 @@ class Jacobi(Algorithm):
         return super().problems(names) + hold_problems(self.hold, names)
 
     def default_order(self, names, links) -> list[str]:
-        """Declaration order (the values do not depend on it)."""
-        return list(names)
+        """The connection graph's order (a direct-feedthrough source's inputs move before its targets')."""
+        return graph_order(names, links)
 
     def start(self, plan: StepPlan) -> MacroStep:
         """Move every input, then return the Jacobi macro step over ``plan``."""
