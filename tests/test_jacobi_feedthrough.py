@@ -12,13 +12,15 @@ import numpy as np
 from cosim.system.system import System
 
 
-def _chain(c_fmu, types_fmu, algorithm: str, order: list[str] | None = None):
+def _chain(c_fmu, types_fmu, algorithm: str, order: list[str] | None = None, feedback: bool = False):
     s = System(stop_time=0.5, macro_step=0.1, algorithm=algorithm, order=order)
     s.add("t2", fmu=types_fmu)  # declared before its source t1, which is declared before its source
     s.add("t1", fmu=types_fmu)
-    s.add("lag", fmu=c_fmu, parameters={"u": 1.0, "y0": 0.0, "k": 2.0})
+    s.add("lag", fmu=c_fmu, parameters={"y0": 0.1, "k": 2.0} if feedback else {"u": 1.0, "y0": 0.0, "k": 2.0})
     s.connect("lag.y", "t1.u")
     s.connect("t1.y", "t2.u")
+    if feedback:  # a cycle, not an algebraic loop: the lag's output is its state
+        s.connect("t2.y", "lag.u")
     with s.build("fmu") as ex:
         return ex.run()
 
@@ -41,3 +43,14 @@ def test_jacobi_in_declaration_order_lags_the_chain_one_step(c_fmu, types_fmu):
     lag = r.column("lag.y")
     np.testing.assert_array_equal(r.column("t1.y"), 2.0 * lag)
     np.testing.assert_array_equal(r.column("t2.y")[1:], 4.0 * lag[:-1])
+
+
+def test_jacobi_orders_by_the_feedthrough_links_inside_a_cycle(c_fmu, types_fmu):
+    """lag -> t1 -> t2 -> lag: the connection graph is one cycle (its order would start at t2, the
+    first declared); the order of the direct-feedthrough links alone (t1 -> t2 -> lag) still moves
+    t1's input before t2 reads t1, so the chain is exact at every communication point."""
+    r = _chain(c_fmu, types_fmu, "jacobi", feedback=True)
+    lag = r.column("lag.y")
+    assert len(lag) == 6 and np.all(np.diff(lag) > 0)  # y' = 2 (4 y - y): grows from 0.1
+    np.testing.assert_array_equal(r.column("t1.y"), 2.0 * lag)
+    np.testing.assert_array_equal(r.column("t2.y"), 4.0 * lag)

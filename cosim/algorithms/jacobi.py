@@ -21,9 +21,9 @@ class Jacobi(Algorithm):
     Parameters
     ----------
     order : sequence of str, optional
-        The order in which slaves are stepped and their inputs then moved; default: the
-        connection graph's order (:func:`~cosim.algorithms.ordering.graph_order`, sources before
-        their targets). The steps do not depend on it (every slave steps from the values at
+        The order in which slaves are stepped and their inputs then moved; default: the order of
+        the direct-feedthrough links (:data:`order_links`; sources before their targets, else
+        declaration order). The steps do not depend on it (every slave steps from the values at
         ``t_n``); the moves do where a source has direct feedthrough: its outputs are read after
         its own inputs moved, so a chain of direct-feedthrough members passes the values of
         ``t_{n+1}`` along in one communication point, as OMSimulator's fixed-step master does.
@@ -53,6 +53,9 @@ class Jacobi(Algorithm):
     """
 
     name = "jacobi"
+    #: The links the default order follows: those whose source has direct feedthrough
+    #: (:func:`~cosim.algorithms.ordering.feedthrough_links`); the others' values do not depend on it.
+    order_links = "feedthrough"
 
     def __init__(self, order: Sequence[str] | None = None, parallel: bool = False,
                  extrapolation: str = "constant", input_derivatives: bool = True,
@@ -73,7 +76,7 @@ class Jacobi(Algorithm):
         return super().problems(names) + hold_problems(self.hold, names)
 
     def default_order(self, names, links) -> list[str]:
-        """The connection graph's order (a direct-feedthrough source's inputs move before its targets')."""
+        """The graph of ``links`` (the direct-feedthrough ones): a source's inputs move before its targets'."""
         return graph_order(names, links)
 
     def start(self, plan: StepPlan) -> MacroStep:

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
-__all__ = ["graph_order", "order_problems", "cycle_groups"]
+__all__ = ["graph_order", "order_problems", "cycle_groups", "feedthrough_links"]
 
 
 def order_problems(order: Sequence[str] | None, names: Sequence[str]) -> list[str]:
@@ -126,3 +126,22 @@ def _reachable(start: str, feeds: dict[str, set[str]]) -> set[str]:
             seen.add(n)
             stack.extend(feeds[n])
     return seen
+
+
+def feedthrough_links(slaves: Mapping[str, Any], links: Iterable) -> list:
+    """The links whose source outputs depend directly on the source's inputs.
+
+    Parameters
+    ----------
+    slaves : mapping of str to Slave
+        The slaves by name (``no_feedthrough``: an FMU answers from its model structure).
+    links : iterable
+        Objects with ``source`` and ``source_scalars`` (:class:`cosim.core.exchange.Link`).
+
+    Returns
+    -------
+    list
+        Those links, in order: the source's values there change when its inputs are set, so its
+        own inputs must move before they are read.
+    """
+    return [link for link in links if not slaves[link.source].no_feedthrough(link.source_scalars)]

@@ -32,6 +32,7 @@ import numpy as np
 from components.errors import CosimError
 
 from cosim.algorithms.base import Algorithm, MacroStep
+from cosim.algorithms.ordering import feedthrough_links
 from cosim.core.description import MemberDescription, RunDescription
 from cosim.core.exchange import Exchange, Link
 from cosim.core.initialisation import Initialization, initialise
@@ -231,7 +232,9 @@ class Execution:
             self.terminate()
             raise ConfigurationError(problems, what=f"{self.name} initialisation")
         self._exchange.publish_all()
-        order = self.algorithm.order_for(list(self.members), self.links)
+        links = (feedthrough_links(self._slaves, self.links)  # Jacobi: the moves of feedthrough sources first
+                 if getattr(self.algorithm, "order_links", "all") == "feedthrough" else self.links)
+        order = self.algorithm.order_for(list(self.members), links)
         plan = self._plan(order)
         self._stats = plan.stats
         self._stats.update(started)
