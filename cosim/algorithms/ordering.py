@@ -129,19 +129,35 @@ def _reachable(start: str, feeds: dict[str, set[str]]) -> set[str]:
 
 
 def feedthrough_links(slaves: Mapping[str, Any], links: Iterable) -> list:
-    """The links whose source outputs depend directly on the source's inputs.
+    """The links whose source outputs depend directly on inputs of the source that links feed.
 
     Parameters
     ----------
     slaves : mapping of str to Slave
-        The slaves by name (``no_feedthrough``: an FMU answers from its model structure).
+        The slaves by name (``direct_inputs``: an FMU answers from its model structure, None
+        meaning every input).
     links : iterable
-        Objects with ``source`` and ``source_scalars`` (:class:`cosim.core.exchange.Link`).
+        Objects with ``source``, ``source_scalars``, ``target`` and ``target_scalars``
+        (:class:`cosim.core.exchange.Link`).
 
     Returns
     -------
     list
-        Those links, in order: the source's values there change when its inputs are set, so its
-        own inputs must move before they are read.
+        Those links, in order: the source's values there change when its connected inputs move,
+        so those inputs must move before the link is read. A link from an output that depends on
+        no connected input (a state, or unconnected inputs only) is left out: its order does not
+        matter.
     """
-    return [link for link in links if not slaves[link.source].no_feedthrough(link.source_scalars)]
+    links = list(links)
+    fed: dict[str, set[str]] = {}
+    for link in links:
+        fed.setdefault(link.target, set()).update(link.target_scalars)
+    out = []
+    for link in links:
+        moved = fed.get(link.source, set())
+        for y in link.source_scalars:
+            d = slaves[link.source].direct_inputs(y)
+            if moved and (d is None or moved & set(d)):
+                out.append(link)
+                break
+    return out
