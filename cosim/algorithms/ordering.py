@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
-__all__ = ["graph_order", "order_problems", "cycle_groups"]
+__all__ = ["graph_order", "order_problems", "cycle_groups", "feedthrough_links"]
 
 
 def order_problems(order: Sequence[str] | None, names: Sequence[str]) -> list[str]:
@@ -126,3 +126,38 @@ def _reachable(start: str, feeds: dict[str, set[str]]) -> set[str]:
             seen.add(n)
             stack.extend(feeds[n])
     return seen
+
+
+def feedthrough_links(slaves: Mapping[str, Any], links: Iterable) -> list:
+    """The links whose source outputs depend directly on inputs of the source that links feed.
+
+    Parameters
+    ----------
+    slaves : mapping of str to Slave
+        The slaves by name (``direct_inputs``: an FMU answers from its model structure, None
+        meaning every input).
+    links : iterable
+        Objects with ``source``, ``source_scalars``, ``target`` and ``target_scalars``
+        (:class:`cosim.core.exchange.Link`).
+
+    Returns
+    -------
+    list
+        Those links, in order: the source's values there change when its connected inputs move,
+        so those inputs must move before the link is read. A link from an output that depends on
+        no connected input (a state, or unconnected inputs only) is left out: its order does not
+        matter.
+    """
+    links = list(links)
+    fed: dict[str, set[str]] = {}
+    for link in links:
+        fed.setdefault(link.target, set()).update(link.target_scalars)
+    out = []
+    for link in links:
+        moved = fed.get(link.source, set())
+        for y in link.source_scalars:
+            d = slaves[link.source].direct_inputs(y)
+            if moved and (d is None or moved & set(d)):
+                out.append(link)
+                break
+    return out
