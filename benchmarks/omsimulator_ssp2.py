@@ -26,8 +26,8 @@ process (this interpreter, ``PYTHONPATH`` that ``lib/`` folder), which
 Then ``cosim run ARCHIVE --macro-step STEP --stop-time T --record ALL --csv F`` runs the same
 archive here (an OMSimulator 3 archive carries no step size; ``ALL``: every connector of every
 component, as OMSimulator's result has them). With ``--diagnose``, a row that is not within the
-tolerance is run again with ``fmi2SetupExperiment`` given OMSimulator's tolerance (1e-4), to tell
-that cause apart (README section). OMSimulator's MAT result (full double precision; its
+tolerance is run again with ``--tolerance 1e-4`` (every FMU's ``fmi2SetupExperiment`` given the
+tolerance OMSimulator's master gives it), to tell that cause apart (README section). OMSimulator's MAT result (full double precision; its
 CSV has 12 digits) is read at the last sample of each time (it writes a time twice: before and
 after its inputs are updated at that time); its column
 ``SYSTEM.A.B.v`` is compared with our ``A.B.v`` (nested systems flattened by both). For each archive
@@ -118,22 +118,6 @@ for case in [job["case"]]:
             out[case["name"]]["oms_error"] = f"{type(e).__name__}: {e}"
             break
 Path(job["out"]).write_text(json.dumps(out))
-'''
-
-
-#: Diagnostic (``--diagnose``): ``cosim run`` with every FMI 2 FMU's ``fmi2SetupExperiment`` given
-#: ``toleranceDefined = true, tolerance = 1e-4``, as OMSimulator's master calls it (its systems'
-#: default relative tolerance, fixed at instantiation); ours leaves the tolerance undefined.
-TOLERANCE_PATCH = r'''
-import fmpy.fmi2 as f2
-from cosim.core.signals import deferral
-deferral.hold()
-_setup = f2.FMU2Slave.setupExperiment
-def setup(self, tolerance=None, startTime=0.0, stopTime=None):
-    return _setup(self, tolerance=1e-4 if tolerance is None else tolerance, startTime=startTime, stopTime=stopTime)
-f2.FMU2Slave.setupExperiment = setup
-from cosim.cli.main import console_main
-console_main()
 '''
 
 
@@ -285,14 +269,15 @@ def main() -> int:
                                  refused="by OMSimulator: " + info[c["name"]]["oms_error"]))
                 continue
             for k, (step, result) in enumerate(zip(c["steps"], c["results"])):
-                runs = [("ours", ["-m", "cosim"])]
-                for label, head in runs:
+                runs: list[tuple[str, list[str]]] = [("ours", [])]
+                for label, extra in runs:
                     row = dict(base, step=step, run=label)
-                    row.update(_ours(tmp / f"case{i}-{label}-{k}.csv", head, Path(c["archive"]), Path(result), step,
+                    row.update(_ours(tmp / f"case{i}-{label}-{k}.csv", extra, Path(c["archive"]), Path(result), step,
                                      args.tol))
                     rows.append(row)
                     if args.diagnose and label == "ours" and not row["ok"] and "refused" not in row:
-                        runs.append(("ours, tolerance 1e-4", ["-c", TOLERANCE_PATCH]))
+                        # OMSimulator's master gives every FMU its system's tolerance (1e-4 by default)
+                        runs.append(("ours, tolerance 1e-4", ["--tolerance", "1e-4"]))
     table = _table(rows)
     print(table)
     meta = {"machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
@@ -304,14 +289,12 @@ def main() -> int:
     return 0 if all(r["ok"] for r in rows if r["run"] in ("ours", "-")) else 1
 
 
-def _ours(out: Path, head: list[str], archive: Path, result: Path, step: float, tol: float) -> dict:
-    """Run ``archive`` in ours (``python HEAD run ...``, every connector recorded) and compare with
+def _ours(out: Path, extra: list[str], archive: Path, result: Path, step: float, tol: float) -> dict:
+    """Run ``archive`` in ours (``cosim run ... EXTRA``, every connector recorded) and compare with
     OMSimulator's ``result``."""
     _, od = _read_mat(result)
-    cmd = [sys.executable, *head, "run", str(archive), "--macro-step", repr(step), "--stop-time",
-           repr(float(od[-1, 0])), "--record", ",".join(_connectors(archive)), "--csv", str(out), "--quiet"]
-    if head[0] == "-c":
-        cmd.append("--no-isolate")  # the patch is in this process
+    cmd = [sys.executable, "-m", "cosim", "run", str(archive), "--macro-step", repr(step), "--stop-time",
+           repr(float(od[-1, 0])), "--record", ",".join(_connectors(archive)), "--csv", str(out), "--quiet", *extra]
     q = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     if q.returncode != 0:
         return {"ok": False, "refused": q.stderr.strip().splitlines()[-1] if q.stderr.strip() else f"exit {q.returncode}"}
@@ -381,12 +364,13 @@ column's largest |value|. Where a row is not `yes`, why:
 - **embrace rows at h = 1e-3 and without the tolerance**: the five FMUs (Dymola 2020 co-simulation
   with CVODE inside, and a Simulink FMU) are sensitive to two things no archive says:
   `fmi2SetupExperiment`'s tolerance (OMSimulator always passes `toleranceDefined = true`, `1e-4`, its
-  systems' default, fixed at instantiation; ours leaves it undefined, so the FMU takes its own) and
-  communication points that differ in their last bits (OMSimulator's accumulated `t += h` against
-  our `t0 + n h`: with the tolerance patched and h = 1e-3 the runs part at step 14; with h = 2^-10 s
-  both times are exact and they do not part). The diagnostic rows `ours, tolerance 1e-4`
-  (`--diagnose`: fmpy's `setupExperiment` patched in that `cosim run` to pass 1e-4) at h = 2^-10 s
-  are OMSimulator's results bit for bit in every column (242: inputs, outputs, parameters).
+  systems' default, fixed at instantiation, which its SSP 2.0 export does not write; ours leaves it
+  undefined unless told, `cosim run --tolerance` or the system's `tolerance`, so the FMU takes its
+  own) and communication points that differ in their last bits (OMSimulator's accumulated `t += h`
+  against our `t0 + n h`: with the tolerance given and h = 1e-3 the runs part at step 14; with
+  h = 2^-10 s both times are exact and they do not part). The diagnostic rows `ours, tolerance
+  1e-4` (`--diagnose`: `cosim run --tolerance 1e-4`) at h = 2^-10 s are OMSimulator's results bit
+  for bit in every column (242: inputs, outputs, parameters).
   Both masters move the values of a macro step in the order of the direct-feedthrough links
   (AdaptionUnit's `sWsignals.TLiquid` depends on its `LHexTout`, so ECS_SW gets the value of the
   same communication point); before our Jacobi ordered its moves so, `ECS_SW.Input.TLiquid` lagged

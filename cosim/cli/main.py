@@ -190,6 +190,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         system.macro_step = args.macro_step
     if args.stop_time is not None:
         system.stop_time = args.stop_time
+    if args.tolerance is not None:
+        system.tolerance = args.tolerance
     if args.algorithm is not None:
         system.algorithm = args.algorithm
     if args.parallel:
@@ -500,6 +502,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default: fmu)")
     r.add_argument("--macro-step", type=float, help="base macro step (s); overrides the system file")
     r.add_argument("--stop-time", type=float, help="stop time (s); overrides the system file")
+    r.add_argument("--tolerance", type=float,
+                   help="relative tolerance given to every FMU at set-up (fmi2SetupExperiment, "
+                        "fmi3EnterInitializationMode), for FMUs with their own variable-step solver; "
+                        "overrides the system file (default: none defined)")
     r.add_argument("--algorithm", choices=sorted(registry.algorithms),
                    help="co-simulation algorithm: jacobi (all slaves from the same inputs), "
                         "gauss-seidel (in order, each from the newest outputs), implicit (each step "

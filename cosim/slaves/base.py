@@ -248,6 +248,12 @@ class Slave(ABC):
     #: sees ``u(t) = u + du (t - t_n) + d2u (t - t_n)^2 / 2 ...`` instead of a held ``u``.
     can_interpolate_inputs: bool = False
 
+    #: The relative tolerance the master gives an FMU when it sets the experiment up
+    #: (``fmi2SetupExperiment``'s ``toleranceDefined``/``tolerance``, FMI 3's
+    #: ``fmi3EnterInitializationMode``), set before :meth:`setup` (the system's ``tolerance``);
+    #: None: not defined (the FMU's own default). Slaves that take none ignore it.
+    tolerance: float | None = None
+
     # life cycle ------------------------------------------------------------
     @abstractmethod
     def setup(self, start_time: float, stop_time: float) -> None:

@@ -193,7 +193,8 @@ class FMUSlave(FMUBase):
         self._callbacks = cb  # keep alive: the FMU holds pointers into it
         self._call("fmi2Instantiate", self._fmu.instantiate, False, cb, True)
         self._raw = RawFMI2(self._fmu.dll, self._fmu.component, holds_gil=self._own_binary())
-        self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=self._t0))
+        self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(tolerance=self.tolerance,
+                                                                            startTime=self._t0))
 
     def enter_initialization(self) -> None:
         """fmi2EnterInitializationMode, once (start values are set before it, as FMI 2.0 allows)."""

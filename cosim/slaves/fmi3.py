@@ -332,7 +332,7 @@ class FMU3Slave(FMUBase):
         if not self._in_init:
             fmu = self._live()
             self._call("fmi3EnterInitializationMode", lambda: fmu.enterInitializationMode(
-                startTime=self._t0, stopTime=self._stop))
+                tolerance=self.tolerance, startTime=self._t0, stopTime=self._stop))
             self._in_init = True
 
     def _vector(self, key: str) -> tuple[list[str], tuple[int, ...]] | None:

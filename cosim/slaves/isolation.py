@@ -167,6 +167,7 @@ def _worker_main(rfd: int, wfd: int, parent: int) -> None:
                 apply(req[1])
                 out = read_all()
             elif op == "setup":
+                slave.tolerance = req[3]
                 slave.setup(req[1], req[2])
                 out = None
             elif op == "params":
@@ -438,7 +439,8 @@ class IsolatedSlave(Slave):
     def setup(self, start_time: float, stop_time: float) -> None:
         """Send the set-up (the reply is read by the next request that waits)."""
         self._t = float(start_time)
-        self._request(("setup", float(start_time), float(stop_time)), f"instantiating {self._what}", wait=False)
+        self._request(("setup", float(start_time), float(stop_time), self.tolerance), f"instantiating {self._what}",
+                      wait=False)
         self._in_init = False
 
     def enter_initialization(self) -> None:

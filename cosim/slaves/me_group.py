@@ -171,6 +171,7 @@ class MEGroupSlave(Slave):
         """Set up every member; plan the inner connections."""
         self._t0 = float(start_time)
         for m in self._order:
+            m.tolerance = self.tolerance
             m.setup(start_time, stop_time)
         self._links = []
         for src, dst in self.inner:

@@ -54,6 +54,7 @@ def system_from_toml(cls: Any, path: str | Path) -> Any:
         s = {}
     s = dict(s)
     known_sys = {"name", "start_time", "stop_time", "macro_step", "algorithm", "order", "record", "record_every",
+                 "tolerance",
                  "max_steps", "allow_algebraic_loops", "isolate", "parallel"}
     for k in list(s):
         if k not in known_sys:

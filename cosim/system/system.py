@@ -155,6 +155,10 @@ class System(SystemGroups):
     initialization : dict or Initialization, optional
         How slaves are initialised (``[initialization]``, :mod:`cosim.core.initialisation`):
         ``{"cycles": "sweep"}`` sweeps each cycle's inputs to a fixed point; default one by one.
+    tolerance : float, optional
+        The relative tolerance given to every FMU at set-up (``fmi2SetupExperiment``, FMI 3's
+        ``fmi3EnterInitializationMode``; :attr:`cosim.slaves.base.Slave.tolerance`), as
+        OMSimulator gives its own; default: none defined (each FMU's own).
     """
 
     #: The master's times when neither the system nor (single-FMU system) the FMU gives them.
@@ -168,8 +172,10 @@ class System(SystemGroups):
                  allow_algebraic_loops: bool = False, isolate: bool | None = None, parallel: bool = False,
                  algorithm_options: Mapping[str, Any] | None = None,
                  step_control: Mapping[str, Any] | None = None,
-                 initialization: Mapping[str, Any] | Initialization | None = None) -> None:
+                 initialization: Mapping[str, Any] | Initialization | None = None,
+                 tolerance: float | None = None) -> None:
         self.isolate = isolate
+        self.tolerance = tolerance
         self.initialization = initialization
         self.algorithm_options: dict[str, Any] = dict(algorithm_options or {})
         self.step_control: dict[str, Any] | None = dict(step_control) if step_control is not None else None
@@ -328,26 +334,12 @@ class System(SystemGroups):
             p.append(f"component name {d!r} is used twice")
         if self.isolate is not None and not isinstance(self.isolate, bool):
             p.append(f"isolate must be true or false, got {self.isolate!r}")
-        p += self._parallel_problems()
+        p += _parallel_problems(self.parallel, self.algorithm)
+        p += _tolerance_problems(self.tolerance)
         p += _component_problems(list(self.components.values()))
         if self.order is not None:
             p += order_problems(self.order, list(self.components))
         return p
-
-    def _parallel_problems(self) -> list[str]:
-        if not isinstance(self.parallel, bool):
-            return [f"parallel must be true or false, got {self.parallel!r}"]
-        if not self.parallel:
-            return []
-        alg = self.algorithm
-        name = alg.name if isinstance(alg, Algorithm) else alg
-        if isinstance(alg, Algorithm) and not (isinstance(alg, Jacobi) and alg.parallel):
-            return [f"parallel = true with an algorithm object ({type(alg).__name__}): give Jacobi(parallel=True) "
-                    "as the algorithm instead"]
-        if not isinstance(alg, Algorithm) and name != "jacobi":
-            return [f"parallel = true needs algorithm = \"jacobi\", got {name!r}: under {name} each slave steps "
-                    "from the outputs of those before it, so no two steps can overlap"]
-        return []
 
     def _parallel(self) -> bool:
         """Whether the FMU slaves overlap their steps (the system's ``parallel`` or a parallel Jacobi object)."""
@@ -435,6 +427,9 @@ class System(SystemGroups):
                     problems.append(str(exc))
         if problems:
             give_up()
+        if self.tolerance is not None:
+            for m in members.values():
+                m.slave.tolerance = float(self.tolerance)
         problems += self._check_parameters(members)
         links, p2 = resolve_connections(self.connections, {n: m.slave for n, m in members.items()})
         problems += p2 + unused_input_problems(links, _model_classes(self.components.values()))
@@ -506,6 +501,29 @@ class System(SystemGroups):
 
 #: The ``author`` this project's FMU builder writes into every model description (fmus/).
 PROJECT_AUTHOR = "hooptruss-cosim"
+
+
+def _parallel_problems(parallel: Any, alg: Any) -> list[str]:
+    """The problems of a system's ``parallel`` with its ``algorithm``."""
+    if not isinstance(parallel, bool):
+        return [f"parallel must be true or false, got {parallel!r}"]
+    if not parallel:
+        return []
+    name = alg.name if isinstance(alg, Algorithm) else alg
+    if isinstance(alg, Algorithm) and not (isinstance(alg, Jacobi) and alg.parallel):
+        return [f"parallel = true with an algorithm object ({type(alg).__name__}): give Jacobi(parallel=True) "
+                "as the algorithm instead"]
+    if not isinstance(alg, Algorithm) and name != "jacobi":
+        return [f"parallel = true needs algorithm = \"jacobi\", got {name!r}: under {name} each slave steps "
+                "from the outputs of those before it, so no two steps can overlap"]
+    return []
+
+
+def _tolerance_problems(tol: Any) -> list[str]:
+    """The problem of a system's ``tolerance``: None or a positive finite number below 1."""
+    if tol is None or (_number(tol) and 0 < tol < 1):
+        return []
+    return [f"tolerance must be a number between 0 and 1 (the relative tolerance given to the FMUs), got {tol!r}"]
 
 
 def foreign_fmu(slave: Any) -> bool:

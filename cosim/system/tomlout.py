@@ -72,7 +72,7 @@ def _settings(system: Any) -> list[str]:
                                   "a system file names a registered algorithm"])
     given = {k: v for k, v in system._times.items() if v is not None}
     defaults = {"record": "outputs", "record_every": 1, "max_steps": DEFAULT_MAX_STEPS,
-                "allow_algebraic_loops": False, "isolate": None, "parallel": False, "order": None}
+                "allow_algebraic_loops": False, "isolate": None, "parallel": False, "order": None, "tolerance": None}
     lines = ["[system]", f"name = {toml_value(system.name)}", *(f"{k} = {toml_value(v)}" for k, v in given.items()),
              f"algorithm = {toml_value(system.algorithm)}"]
     lines += [f"{k} = {toml_value(getattr(system, k), k)}" for k, d in defaults.items() if getattr(system, k) != d]

@@ -11,7 +11,7 @@ from cosim.system.ssp.elements import Element
 from cosim.system.ssp.schema import ANNOTATION_TYPE, COSIM_NS, OMS_TYPE, OSP_NS, OSP_TYPE, SSD_NAME, annotation, \
     local_name, q
 
-__all__ = ["system_settings", "settings", "osp_step", "oms_step", "step_multiple"]
+__all__ = ["system_settings", "settings", "osp_step", "oms_settings", "step_multiple"]
 
 
 def system_settings(ssp: SSPArchive, root: Any, top_node: Any) -> dict[str, Any]:
@@ -31,7 +31,8 @@ def system_settings(ssp: SSPArchive, root: Any, top_node: Any) -> dict[str, Any]
     dict
         ``start_time``, ``stop_time`` (the ``DefaultExperiment``), then what :func:`settings`
         reads from our annotation (on the top system, else on the root); the macro step from
-        :func:`osp_step` or :func:`oms_step` when our annotation has none.
+        :func:`osp_step` or :func:`oms_settings` when our annotation has none (the latter also
+        OMSimulator's relative tolerance, which its master gives the FMUs, as ``tolerance``).
     """
     a = annotation(top_node)
     if a is None:
@@ -47,7 +48,7 @@ def system_settings(ssp: SSPArchive, root: Any, top_node: Any) -> dict[str, Any]
     if "macro_step" not in kw:  # an SSP written for libcosim / OSP tools
         kw.update(osp_step(ssp, root))
     if "macro_step" not in kw:  # an SSP written by OMSimulator
-        kw.update(oms_step(ssp, top_node))
+        kw.update(oms_settings(ssp, top_node))
     return kw
 
 
@@ -64,7 +65,7 @@ def settings(ssp: SSPArchive, a: Any) -> dict[str, Any]:
     Returns
     -------
     dict
-        Any of ``macro_step``, ``record_every``, ``algorithm``, ``order``, ``record``.
+        Any of ``macro_step``, ``record_every``, ``tolerance``, ``algorithm``, ``order``, ``record``.
     """
     kw: dict[str, Any] = {}
     where = f"{SSD_NAME} line {a.sourceline}: annotation {ANNOTATION_TYPE}"
@@ -73,6 +74,8 @@ def settings(ssp: SSPArchive, a: Any) -> dict[str, Any]:
             kw["macro_step"] = float(a.get("macroStep"))
         if a.get("recordEvery") is not None:
             kw["record_every"] = int(a.get("recordEvery"))
+        if a.get("tolerance") is not None:
+            kw["tolerance"] = float(a.get("tolerance"))
     except ValueError as exc:
         ssp.fail(f"{where}: {exc}")
     if a.get("algorithm"):
@@ -116,9 +119,11 @@ def osp_step(ssp: SSPArchive, root: Any) -> dict[str, Any]:
                  f"{fs.get('baseStepSize')!r} is not a number")
 
 
-def oms_step(ssp: SSPArchive, top_node: Any) -> dict[str, Any]:
-    """The macro step of OMSimulator's ``org.openmodelica`` annotation (``FixedStepMaster
-    stepSize``, on the top system or on the nested one that holds the FMUs), if any.
+def oms_settings(ssp: SSPArchive, top_node: Any) -> dict[str, Any]:
+    """The macro step and tolerance of OMSimulator's ``org.openmodelica`` annotation
+    (``FixedStepMaster stepSize`` and ``relativeTolerance``, on the top system or on the nested
+    one that holds the FMUs), if any. OMSimulator's master gives that tolerance to every FMU
+    (``fmi2SetupExperiment``), so it is the system's ``tolerance`` here.
 
     Parameters
     ----------
@@ -130,28 +135,34 @@ def oms_step(ssp: SSPArchive, top_node: Any) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``{"macro_step": step}``, or empty.
+        ``macro_step`` and ``tolerance`` where given, or empty.
 
     Raises
     ------
     SSPError
-        A step size that is no number, or nested systems with different ones.
+        A step size or tolerance that is no number, or nested systems with different ones.
     """
     steps: dict[float, int] = {}
+    tols: dict[float, int] = {}
     for a in top_node.iter(q("ssc", "Annotation")):
         if a.get("type") != OMS_TYPE:
             continue
         for e in a.iter():
-            if isinstance(e.tag, str) and local_name(e.tag) == "FixedStepMaster" and e.get("stepSize"):
-                try:
-                    steps.setdefault(float(e.get("stepSize")), e.sourceline)
-                except ValueError:
-                    ssp.fail(f"{SSD_NAME} line {e.sourceline}: FixedStepMaster stepSize "
-                             f"{e.get('stepSize')!r} is not a number")
-    if len(steps) > 1:
-        ssp.fail(f"{SSD_NAME} line {max(steps.values())}: {OMS_TYPE} annotations give different step "
-                 f"sizes {sorted(steps)} to nested systems; one macro step is supported")
-    return {"macro_step": next(iter(steps))} if steps else {}
+            if isinstance(e.tag, str) and local_name(e.tag) == "FixedStepMaster":
+                for attr, found in (("stepSize", steps), ("relativeTolerance", tols)):
+                    if e.get(attr) is None:
+                        continue
+                    try:
+                        found.setdefault(float(e.get(attr)), e.sourceline)
+                    except ValueError:
+                        ssp.fail(f"{SSD_NAME} line {e.sourceline}: FixedStepMaster {attr} "
+                                 f"{e.get(attr)!r} is not a number")
+    for what, found in (("step sizes", steps), ("relative tolerances", tols)):
+        if len(found) > 1:
+            ssp.fail(f"{SSD_NAME} line {max(found.values())}: {OMS_TYPE} annotations give different {what} "
+                     f"{sorted(found)} to nested systems; one is supported")
+    out = {"macro_step": next(iter(steps))} if steps else {}
+    return out | ({"tolerance": next(iter(tols))} if tols else {})
 
 
 def step_multiple(ssp: SSPArchive, c: Element, macro_step: float) -> int:

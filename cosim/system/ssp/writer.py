@@ -324,6 +324,8 @@ def _settings(top: Any, system: Any, S: Callable) -> None:
     st.set("macroStep", format_double(system.macro_step))
     st.set("algorithm", system.algorithm)
     st.set("recordEvery", str(system.record_every))
+    if system.tolerance is not None:
+        st.set("tolerance", format_double(system.tolerance))
     rec = system.record
     st.set("record", rec if isinstance(rec, str) else "list")
     for o in system.order or []:
