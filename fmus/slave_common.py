@@ -90,11 +90,19 @@ class ComponentSlave:
     _BUFFER_DTYPES = {0: "float64", 1: "int32", 2: "int32", 3: "uint8"}
     _BUFFER_CACHE = 256  # distinct VR lists remembered per instance and direction
 
+    def _buffer_view(self, kind, buf):
+        """The numpy array (dtype of ``kind``, see ``_BUFFER_DTYPES``) over buffer ``buf``, a
+        memoryview of the host's values: what the moves of :meth:`_buffer_plan` take. The binary
+        keeps it for the next call that passes the same host buffer."""
+        import numpy as np
+
+        return np.frombuffer(buf, dtype=self._BUFFER_DTYPES[kind])
+
     def _buffer_plan(self, kind, vrs, setting):
         """The function moving the values of value references ``vrs`` (a buffer of uint32) between
-        a buffer and the variables: ``move(buffer)`` writes them into it (``setting`` False) or
-        sets them from it. The binary asks once per VR list and keeps the function; it is
-        cached here too (by kind and list)."""
+        an array over the host's values (:meth:`_buffer_view`) and the variables: ``move(values)``
+        writes them into it (``setting`` False) or sets them from it. The binary asks once per VR
+        list and keeps the function; it is cached here too (by kind and list)."""
         key = (kind, bytes(vrs))
         moves = self._buffer_moves[1 if setting else 0]
         move = moves.get(key)
@@ -109,17 +117,16 @@ class ComponentSlave:
         (values converted with numpy); a template may plan some kinds faster."""
         import numpy as np
 
-        dtype = np.dtype(self._BUFFER_DTYPES[kind])
         refs = np.frombuffer(vrs, dtype=np.uint32).tolist()
         method = getattr(self, self._BUFFER_METHODS[kind][1 if setting else 0])
         boolean = kind in (2, 3)
         if setting:
-            def move(buf):
-                values = np.frombuffer(buf, dtype=dtype).tolist()
+            def move(values):
+                values = values.tolist()
                 method(refs, [bool(v) for v in values] if boolean else values)
         else:
-            def move(buf):
-                np.frombuffer(buf, dtype=dtype)[:] = method(refs)
+            def move(values):
+                values[:] = method(refs)
         return move
 
     # -- failures, parameters, outputs in Initialization Mode ---------------------------

@@ -287,7 +287,7 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
 
     # our own binary (fmus/native) moves values as buffers (_buffer_plan, fmus/slave_common.py);
     # a Real VR list planned without error moves its values with numpy, straight between the
-    # buffer and the port arrays (no lists)
+    # array over the host's buffer and the port arrays (no lists)
     def _make_buffer_plan(self, kind, vrs, setting):
         refs = np.frombuffer(vrs, dtype=np.uint32).tolist()
         plan = self._plan(refs, "Real", setting) if kind == 0 else None
@@ -296,18 +296,14 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
         _, segments, outputs, order, whole = plan
         generic = super()._make_buffer_plan(kind, vrs, setting)
         if setting:
-            setter = self._setter(segments, whole, order, "Real")
-
-            def move(buf):
-                setter(np.frombuffer(buf, dtype=np.float64))
+            move = self._setter(segments, whole, order, "Real")
         else:
             c = self._c
             moves = [(pname, kind_, idx, sl) for pname, kind_, idx, sl, _ in segments]
 
-            def move(buf):
+            def move(out):
                 if outputs and self._init_mode:  # outputs computed on demand: the template's path
-                    return generic(buf)
-                out = np.frombuffer(buf, dtype=np.float64)
+                    return generic(out)
                 values = c.values  # looked up per call: set_state replaces the mapping
                 for pname, kind_, idx, sl in moves:
                     if kind_ == 1:

@@ -6,7 +6,8 @@ every macro step. Here each reader or writer owns, once and for all, its
 value-reference array and a value buffer with a numpy view on it
 (:class:`Channel`), and calls the FMU's own ``fmi2GetReal`` .. ``fmi2DoStep``
 function pointers (:class:`RawFMI2`, bound from the loaded library with plain
-integer-address prototypes, so ctypes converts nothing but ints and floats).
+integer-address prototypes: C builtins of :mod:`cosim.slaves.fmicall` where its
+helper compiles, else ctypes function pointers, which convert nothing but ints and floats).
 No allocation per call; the status is checked on every call by the caller.
 """
 
@@ -17,6 +18,8 @@ from ctypes import CFUNCTYPE, PYFUNCTYPE, c_double, c_int, c_size_t, c_ubyte, c_
 from typing import Any, Sequence
 
 import numpy as np
+
+from cosim.slaves.fmicall import binder
 
 __all__ = ["RawFMI2", "RawFMI1", "Channel", "STATUS"]
 
@@ -60,9 +63,13 @@ class RawFMI2:
     def __init__(self, dll: Any, component: int, holds_gil: bool = False) -> None:
         self.component = int(component)
         getset, dostep = (_GETSET_GIL, _DOSTEP_GIL) if holds_gil else (_GETSET, _DOSTEP)
+        # the same calls as C builtins where the helper module compiles (cosim.slaves.fmicall)
+        fast = {getset: binder("getset", holds_gil), dostep: binder("dostep", holds_gil)}
 
         def bind(proto: Any, name: str) -> Any:
-            return proto(ctypes.cast(getattr(dll, name), c_void_p).value)
+            address = ctypes.cast(getattr(dll, name), c_void_p).value
+            make = fast[proto]
+            return proto(address) if make is None else make(address)
 
         self.get = {t: bind(getset, f"fmi2Get{t}") for t in ("Real", "Integer", "Boolean")}
         self.set = {t: bind(getset, f"fmi2Set{t}") for t in ("Real", "Integer", "Boolean")}

@@ -7,7 +7,9 @@
  * never finalises it, and turns every Python exception into an FMI error status whose
  * traceback goes to the FMU's logger. Values move as buffers: the slave plans each value
  * reference list once (_buffer_plan, fmus/slave_common.py); that function, bound once per list
- * and instance (kept here), then receives a memoryview of the values on every call. */
+ * and instance (kept here), then receives a numpy array over the host's values on every call
+ * (made by the slave's _buffer_view from a memoryview, and kept with the list while the host
+ * passes the same buffer again, as a master moving values through buffers of its own does). */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <signal.h>
@@ -19,18 +21,23 @@
 
 #define EXPORT __attribute__((visibility("default")))
 
-/* a value reference list seen before and the slave's function moving its values (bound once) */
+/* a value reference list seen before, the slave's function moving its values (bound once) and
+ * the array over the host's buffer of the last call (buf, nbuf values) */
 #define MOVES 32
 typedef struct {
     int kind, setting;
     size_t n;
     unsigned *vrs;
     PyObject *move;
+    void *buf;
+    size_t nbuf;
+    PyObject *arr;
 } move_entry;
 
 typedef struct {
     PyObject *slave, *queue, *strings;
     PyObject *do_step; /* the slave's do_step, bound once */
+    PyObject *view;    /* the slave's _buffer_view, bound once */
     move_entry moves[MOVES];
     int nmoves;
     cb_log_fn log;
@@ -202,20 +209,25 @@ static PyObject *make_slave(inst *I) {
 static void drop_moves(inst *I) {
     for (int i = 0; i < I->nmoves; i++) {
         Py_CLEAR(I->moves[i].move);
+        Py_CLEAR(I->moves[i].arr);
         free(I->moves[i].vrs);
     }
     I->nmoves = 0;
 }
 
 /* The slave's move for this list (borrowed), planned on first sight (its _buffer_plan), or NULL
- * with the exception set; lists beyond MOVES are planned per call (returned as a new reference
- * in *owned). */
-static PyObject *move_for(inst *I, int kind, int setting, const unsigned *vrs, size_t n, PyObject **owned) {
+ * with the exception set; its entry in *entry. Lists beyond MOVES are planned per call (returned
+ * as a new reference in *owned, *entry NULL). */
+static PyObject *move_for(inst *I, int kind, int setting, const unsigned *vrs, size_t n, PyObject **owned,
+                          move_entry **entry) {
     *owned = NULL;
+    *entry = NULL;
     for (int i = 0; i < I->nmoves; i++) {
         move_entry *e = &I->moves[i];
-        if (e->kind == kind && e->setting == setting && e->n == n && memcmp(e->vrs, vrs, n * sizeof(unsigned)) == 0)
+        if (e->kind == kind && e->setting == setting && e->n == n && memcmp(e->vrs, vrs, n * sizeof(unsigned)) == 0) {
+            *entry = e;
             return e->move;
+        }
     }
     PyObject *mv = PyMemoryView_FromMemory((char *)vrs, (Py_ssize_t)(n * sizeof(unsigned)), PyBUF_READ);
     PyObject *move = mv ? PyObject_CallMethod(I->slave, "_buffer_plan", "iOO", kind, mv, setting ? Py_True : Py_False)
@@ -227,12 +239,14 @@ static PyObject *move_for(inst *I, int kind, int setting, const unsigned *vrs, s
     memcpy(copy, vrs, n * sizeof(unsigned));
     move_entry *e = &I->moves[I->nmoves++];
     e->kind = kind; e->setting = setting; e->n = n; e->vrs = copy; e->move = move;
+    e->buf = NULL; e->nbuf = 0; e->arr = NULL;
+    *entry = e;
     return move;
 }
 
 static void drop_slave(inst *I) {
     drop_moves(I);
-    Py_CLEAR(I->do_step); Py_CLEAR(I->queue); Py_CLEAR(I->slave);
+    Py_CLEAR(I->do_step); Py_CLEAR(I->view); Py_CLEAR(I->queue); Py_CLEAR(I->slave);
     Py_CLEAR(I->strings);
 }
 
@@ -242,7 +256,8 @@ static int bind_slave(inst *I) {
     I->queue = PyObject_GetAttrString(I->slave, "log_queue");
     PyObject *plan = I->queue ? PyObject_GetAttrString(I->slave, "_buffer_plan") : NULL;
     Py_XDECREF(plan);
-    I->do_step = plan ? PyObject_GetAttrString(I->slave, "do_step") : NULL;
+    I->view = plan ? PyObject_GetAttrString(I->slave, "_buffer_view") : NULL;
+    I->do_step = I->view ? PyObject_GetAttrString(I->slave, "do_step") : NULL;
     if (!I->do_step) {
         int s = fail_exc(I, "the FMU's Python slave lacks the buffer methods of this binary");
         drop_slave(I);
@@ -347,13 +362,24 @@ static int cb_move(void *h, int kind, int setting, const unsigned *vrs, size_t n
     if (kind < 0 || kind > CB_BOOL8) return CB_ERROR;
     ENTER(I, CB_ERROR);
     int s = CB_OK;
-    PyObject *owned;
-    PyObject *move = move_for(I, kind, setting, vrs, n, &owned);
-    PyObject *b = move ? PyMemoryView_FromMemory(buf, (Py_ssize_t)(nvalues * ITEMSIZE[kind]),
-                                                 setting ? PyBUF_READ : PyBUF_WRITE) : NULL;
-    PyObject *r = b ? PyObject_CallOneArg(move, b) : NULL;
+    PyObject *owned, *arr = NULL;
+    move_entry *e;
+    PyObject *move = move_for(I, kind, setting, vrs, n, &owned, &e);
+    if (move && e && e->arr && e->buf == buf && e->nbuf == nvalues) {
+        arr = Py_NewRef(e->arr); /* the same host buffer as last time: the same array over it */
+    } else if (move) {
+        PyObject *b = PyMemoryView_FromMemory(buf, (Py_ssize_t)(nvalues * ITEMSIZE[kind]),
+                                              setting ? PyBUF_READ : PyBUF_WRITE);
+        arr = b ? PyObject_CallFunction(I->view, "iO", kind, b) : NULL;
+        Py_XDECREF(b);
+        if (arr && e) {
+            Py_XSETREF(e->arr, Py_NewRef(arr));
+            e->buf = buf; e->nbuf = nvalues;
+        }
+    }
+    PyObject *r = arr ? PyObject_CallOneArg(move, arr) : NULL;
     if (!r) s = fail_exc(I, setting ? "setting values" : "getting values");
-    Py_XDECREF(r); Py_XDECREF(b); Py_XDECREF(owned);
+    Py_XDECREF(r); Py_XDECREF(arr); Py_XDECREF(owned);
     s = finish(I, s);
     LEAVE();
     return s;
