@@ -17,7 +17,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _keeps_gil(fn) -> bool:
-    return bool(fn._flags_ & ctypes._FUNCFLAG_PYTHONAPI)
+    if isinstance(fn, ctypes._CFuncPtr):  # ctypes' pointer (no compiler for cosim.slaves.fmicall)
+        return bool(fn._flags_ & ctypes._FUNCFLAG_PYTHONAPI)
+    return fn.__name__.endswith("_hold")  # cosim.slaves.fmicall's builtins: getset_hold, dostep_release ...
 
 
 def test_our_binary_keeps_the_gil_foreign_releases_it(tmp_path, c_fmu):
