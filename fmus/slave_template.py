@@ -300,6 +300,13 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
         else:
             c = self._c
             moves = [(pname, kind_, idx, sl) for pname, kind_, idx, sl, _ in segments]
+            whole_ports = self._whole_ports(moves, len(refs))
+            if whole_ports is not None:  # whole vector ports end to end: one concatenate into the buffer
+                def move_whole(out):
+                    if outputs and self._init_mode:
+                        return generic(out)
+                    np.concatenate(whole_ports(c.values), out=out)
+                return move_whole
 
             def move(out):
                 if outputs and self._init_mode:  # outputs computed on demand: the template's path
@@ -313,6 +320,21 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
                     else:
                         out[sl] = values[pname][idx]
         return move
+
+    def _whole_ports(self, moves, n):
+        """An ``operator.itemgetter`` of the ports of ``moves`` when they are two or more whole
+        one-dimensional vector ports filling ``0..n`` in order (else None)."""
+        from operator import itemgetter
+
+        stop = 0
+        for pname, kind, _, sl in moves:
+            value = self._c.values.get(pname)
+            if kind != 1 or sl.start != stop or not isinstance(value, np.ndarray) or value.ndim != 1:
+                return None
+            stop = sl.stop
+        if len(moves) < 2 or stop != n:
+            return None
+        return itemgetter(*[m[0] for m in moves])
 
     # get_real / set_real: pythonfmu calls them for every Real get/set; a VR list seen before
     # (every transfer, every recorded row) goes straight to its closure

@@ -297,7 +297,8 @@ def validate_variables(variables: Iterable[Any]) -> list[str]:
 
 
 def read_description(path: Path, who: str, scan: bool = True) -> Any:
-    """fmpy's model description of the FMU at ``path``, after the archive checks.
+    """fmpy's model description of the FMU at ``path``, after the archive checks (kept per file:
+    :mod:`cosim.slaves.descriptions`).
 
     The file must exist and be a zip archive whose ``modelDescription.xml`` is at
     most :data:`MAX_MODEL_DESCRIPTION` bytes; with ``scan`` (FMI 2.0) the raw XML
@@ -325,10 +326,15 @@ def read_description(path: Path, who: str, scan: bool = True) -> Any:
     """
     from fmpy import read_model_description
 
+    from cosim.slaves import descriptions
+
     if not path.exists():
         raise FMUError(f"{who}: FMU file not found: {path}")
     if not path.is_file():
         raise FMUError(f"{who}: {path} is not a file (expected an .fmu archive)")
+    known = descriptions.load(path, scan)  # this very file read and checked before
+    if known is not None:
+        return known
     if not zipfile.is_zipfile(path):
         raise FMUError(f"{who}: {path} is not an FMU (not a zip archive)")
     guard = ZipGuard(FMUError, _TOO_BIG, prefix=who, archive=str(path))
@@ -341,7 +347,9 @@ def read_description(path: Path, who: str, scan: bool = True) -> Any:
         if raw:
             more = f" (and {len(raw) - 5} more)" if len(raw) > 5 else ""
             raise FMUError(f"{who}: {path.name}: invalid modelDescription.xml: " + "; ".join(raw[:5]) + more)
-        return read_model_description(str(path), validate=False)
+        md = read_model_description(str(path), validate=False)
+        descriptions.store(path, scan, md)
+        return md
     except FMUError:
         raise
     except KeyError:

@@ -301,16 +301,17 @@ class FMUSlave(FMUBase):
         names = list(scalars)
         if len(parts) == 1:
             ch = parts[0][1]
-            vra, bufa, n, values, fn = ch.vr_address, ch.buffer_address, ch.n, ch.values, self._FN + "Get" + ch.function
+            vra, bufa, n, values, f = ch.vr_address, ch.buffer_address, ch.n, ch.values, ch.function
+            fn = self._FN + "Get" + f
             # the positions of a single group are 0..n-1: the buffer is the result
             convert = ch.fmi_type != "Real"
             copy = fresh or convert
 
             def read_one() -> np.ndarray:
                 raw = self._raw
-                if raw is None:
+                if raw is None or ch is None:  # (ch referenced: its buffers must outlive the closure)
                     raise self._not_instantiated()
-                status = raw.get[ch.function](raw.component, vra, n, bufa)
+                status = raw.get[f](raw.component, vra, n, bufa)
                 if status > 1 or self._errors:
                     raise self._value_error(fn, status, names)
                 return values.astype(float) if convert else (values.copy() if copy else values)
