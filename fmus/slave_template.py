@@ -217,6 +217,29 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
                             d[key][idx] = 0.0
         return set_and_forget
 
+    def _ports_setter(self, names, slices):
+        """The setter of whole vector inputs ``names`` from the ``slices`` of the values, in place.
+
+        Our binary passes the same array over the host's buffer on every call of a VR list: its
+        slices (views) are kept while the same array comes again."""
+        c = self._c
+        fail = self._fail
+        seen = [None, None]  # the last array set from, and its slices
+
+        def set_ports(values):
+            self._dirty = True
+            if values is not seen[0]:
+                seen[0] = values
+                seen[1] = [values[sl] for sl in slices] if isinstance(values, np.ndarray) else None
+            parts = seen[1] if seen[1] is not None else [values[sl] for sl in slices]
+            current = c.values
+            try:
+                for pname, part in zip(names, parts):
+                    current[pname][:] = part
+            except Exception as exc:
+                fail(str(exc) or "setting values failed")
+        return set_ports
+
     def _plain_setter(self, segments, whole, order, typ):
         c = self._c
         fail = self._fail
@@ -228,6 +251,8 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
                 except Exception as exc:
                     fail(str(exc) or "setting values failed")
             return set_whole
+        if order is None and len(segments) > 1 and all(kind == 1 and not par for _, kind, _, _, par in segments):
+            return self._ports_setter([s[0] for s in segments], [s[3] for s in segments])
         pytype = _PYTYPE[typ]
         put = c.put  # a scalar is stored whole; a vector port's array is written in place
 
