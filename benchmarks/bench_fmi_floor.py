@@ -1,16 +1,18 @@
 """What an FMI call into one of our FMUs costs, and how much of the FMU master's overhead that is.
 
-Our FMUs are pythonfmu FMUs: the master calls ``fmi2GetReal`` (a C function of
-pythonfmu's binary), which builds Python lists of the value references (and
-values), calls the slave's ``get_real`` / ``set_real`` / ``do_step`` method
-(our template: :mod:`fmus.slave_template`) and converts the result back, value
-by value. This script separates the two parts of every call:
+With our own binary (fmus/native) the master calls ``fmi2GetReal`` through a
+``METH_FASTCALL`` builtin (:mod:`cosim.slaves.fmicall`); the binary's bridge finds the
+value-reference list's buffer move (planned once, ``_buffer_plan``) and calls it with
+the numpy array it keeps over the master's buffer. With pythonfmu's binary (no C
+compiler), the call builds Python lists of the value references and values and calls
+the template's ``get_real`` / ``set_real``. This script separates the two parts of
+every call:
 
-* **Python**: the template's method, called directly on the live slave object
-  the binary created (found with :mod:`gc`);
-* **glue**: the whole raw FMI call (``cosim.slaves.fastfmi``'s function pointers, as the
-  master makes it) minus the Python part: ctypes, pythonfmu's C++ conversions
-  and method call, its log-buffer check.
+* **Python**: the template's part (the buffer move on an array, or ``get_real`` /
+  ``set_real`` on lists; ``do_step``), called directly on the live slave object the
+  binary created (found with :mod:`gc`);
+* **glue**: the whole raw FMI call (as the master makes it) minus the Python part:
+  the master's call, the binary's C and its bridge, the log check.
 
 Each is timed for ``n`` values (1 .. 192, Real outputs and inputs of the paper's
 structure FMU; best of 15 batches) and fitted as ``fixed + n * per value``.
@@ -56,6 +58,7 @@ def _fit(ns, ts) -> tuple[float, float]:
 def call_costs() -> dict:
     """Raw call, Python part and glue of get/set/doStep on the paper's structure FMU."""
     from cosim.slaves.fastfmi import Channel
+    from cosim.slaves.fmu import carries_own_binary
     from cosim.system.system import System
 
     s = System.from_toml(PAPER)
@@ -76,17 +79,23 @@ def call_costs() -> dict:
                 continue
             ch = Channel("Real", vrs[:n])
             vr_list = list(vrs[:n])
+            # the Python part: what our binary calls (the VR list's buffer move on the array over the
+            # host's buffer); with pythonfmu's binary, the template's get_real / set_real on lists
+            own = hasattr(py, "_buffer_plan") and carries_own_binary(sl._unzip)
+            move = py._buffer_plan(0, bytes(ch._vr)[:4 * n], kind == "set") if own else None
             if kind == "get":
                 ch.values[:] = 0.0
                 fn = raw.get["Real"]
                 t_raw = best_call_us(lambda: fn(comp, ch.vr_address, n, ch.buffer_address)) * 1e-6
-                t_py = best_call_us(lambda: py.get_real(vr_list)) * 1e-6
+                out = np.empty(n)
+                t_py = best_call_us((lambda: move(out)) if own else (lambda: py.get_real(vr_list))) * 1e-6
             else:
                 ch.values[:] = np.asarray(py.get_real(vr_list))  # the values it holds: nothing changes
                 values = ch.values.tolist()
                 fn = raw.set["Real"]
                 t_raw = best_call_us(lambda: fn(comp, ch.vr_address, n, ch.buffer_address)) * 1e-6
-                t_py = best_call_us(lambda: py.set_real(vr_list, values)) * 1e-6
+                arr = ch.values.copy()
+                t_py = best_call_us((lambda: move(arr)) if own else (lambda: py.set_real(vr_list, values))) * 1e-6
             rows.append({"call": f"fmi2{kind.capitalize()}Real", "n": n, "raw_us": t_raw * 1e6,
                          "python_us": t_py * 1e6, "glue_us": (t_raw - t_py) * 1e6})
     # doStep on the controller: between samples its step does next to nothing
@@ -186,9 +195,12 @@ def main() -> None:
     extra = over["fmu"] - over["inprocess"]
     cmd = f"python benchmarks/bench_fmi_floor.py --steps {args.steps} --repeat {args.repeat}"
     lines = [
-        "Each FMI call into one of our (pythonfmu) FMUs, split into the template's Python method and the "
-        "glue around it (ctypes, pythonfmu's C++ list building and method call, its log check), on the "
-        "paper's structure FMU (doStep: the controller's, between samples); best of 15 batches.",
+        "Each FMI call into one of our FMUs, split into the template's Python part and the glue around "
+        "it, on the paper's structure FMU (doStep: the controller's, between samples); best of 15 batches. "
+        "With our own binary (fmus/native) the Python part is the VR list's buffer move on an array "
+        "(`_buffer_plan`) and the glue the master's raw call (cosim.slaves.fmicall) and the binary's "
+        "bridge; with pythonfmu's binary, the template's `get_real`/`set_real` on lists and ctypes plus "
+        "pythonfmu's C++ list building. A glue below 0 is noise around a glue of about nothing.",
         f"Measured on {machine()} with `{cmd}`.",
         "",
         "| call | values | raw call (us) | Python part (us) | glue (us) |",
@@ -211,7 +223,7 @@ def main() -> None:
     lines += [f"| all | {total_calls:.2f} | {total_vals:.1f} | {floor:.1f} |", "",
               f"- no-op system (bench_master's mirrors), CPU of the stepping thread per macro step: FMU "
               f"{over['fmu']:.1f} us, in process {over['inprocess']:.1f} us; the FMU path adds **{extra:.1f} us**",
-              f"- of which pythonfmu's glue on these calls: **{floor:.1f} us** ({100 * floor / extra:.0f}%); "
+              f"- of which the glue on these calls: **{floor:.1f} us** ({100 * floor / extra:.0f}%); "
               f"the rest ({extra - floor:.1f} us) is the template's Python methods and our master's raw calls"]
     body = "\n".join(lines)
     print(body)
