@@ -217,6 +217,29 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
                             d[key][idx] = 0.0
         return set_and_forget
 
+    def _ports_setter(self, names, slices):
+        """The setter of whole vector inputs ``names`` from the ``slices`` of the values, in place.
+
+        Our binary passes the same array over the host's buffer on every call of a VR list: its
+        slices (views) are kept while the same array comes again."""
+        c = self._c
+        fail = self._fail
+        seen = [None, None]  # the last array set from, and its slices
+
+        def set_ports(values):
+            self._dirty = True
+            if values is not seen[0]:
+                seen[0] = values
+                seen[1] = [values[sl] for sl in slices] if isinstance(values, np.ndarray) else None
+            parts = seen[1] if seen[1] is not None else [values[sl] for sl in slices]
+            current = c.values
+            try:
+                for pname, part in zip(names, parts):
+                    current[pname][:] = part
+            except Exception as exc:
+                fail(str(exc) or "setting values failed")
+        return set_ports
+
     def _plain_setter(self, segments, whole, order, typ):
         c = self._c
         fail = self._fail
@@ -228,6 +251,8 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
                 except Exception as exc:
                     fail(str(exc) or "setting values failed")
             return set_whole
+        if order is None and len(segments) > 1 and all(kind == 1 and not par for _, kind, _, _, par in segments):
+            return self._ports_setter([s[0] for s in segments], [s[3] for s in segments])
         pytype = _PYTYPE[typ]
         put = c.put  # a scalar is stored whole; a vector port's array is written in place
 
@@ -287,7 +312,7 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
 
     # our own binary (fmus/native) moves values as buffers (_buffer_plan, fmus/slave_common.py);
     # a Real VR list planned without error moves its values with numpy, straight between the
-    # buffer and the port arrays (no lists)
+    # array over the host's buffer and the port arrays (no lists)
     def _make_buffer_plan(self, kind, vrs, setting):
         refs = np.frombuffer(vrs, dtype=np.uint32).tolist()
         plan = self._plan(refs, "Real", setting) if kind == 0 else None
@@ -296,18 +321,21 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
         _, segments, outputs, order, whole = plan
         generic = super()._make_buffer_plan(kind, vrs, setting)
         if setting:
-            setter = self._setter(segments, whole, order, "Real")
-
-            def move(buf):
-                setter(np.frombuffer(buf, dtype=np.float64))
+            move = self._setter(segments, whole, order, "Real")
         else:
             c = self._c
             moves = [(pname, kind_, idx, sl) for pname, kind_, idx, sl, _ in segments]
+            whole_ports = self._whole_ports(moves, len(refs))
+            if whole_ports is not None:  # whole vector ports end to end: one concatenate into the buffer
+                def move_whole(out):
+                    if outputs and self._init_mode:
+                        return generic(out)
+                    np.concatenate(whole_ports(c.values), out=out)
+                return move_whole
 
-            def move(buf):
+            def move(out):
                 if outputs and self._init_mode:  # outputs computed on demand: the template's path
-                    return generic(buf)
-                out = np.frombuffer(buf, dtype=np.float64)
+                    return generic(out)
                 values = c.values  # looked up per call: set_state replaces the mapping
                 for pname, kind_, idx, sl in moves:
                     if kind_ == 1:
@@ -317,6 +345,21 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
                     else:
                         out[sl] = values[pname][idx]
         return move
+
+    def _whole_ports(self, moves, n):
+        """An ``operator.itemgetter`` of the ports of ``moves`` when they are two or more whole
+        one-dimensional vector ports filling ``0..n`` in order (else None)."""
+        from operator import itemgetter
+
+        stop = 0
+        for pname, kind, _, sl in moves:
+            value = self._c.values.get(pname)
+            if kind != 1 or sl.start != stop or not isinstance(value, np.ndarray) or value.ndim != 1:
+                return None
+            stop = sl.stop
+        if len(moves) < 2 or stop != n:
+            return None
+        return itemgetter(*[m[0] for m in moves])
 
     # get_real / set_real: pythonfmu calls them for every Real get/set; a VR list seen before
     # (every transfer, every recorded row) goes straight to its closure
