@@ -22,8 +22,6 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
-import shlex
-import shutil
 import subprocess
 import sys
 import sysconfig
@@ -40,22 +38,6 @@ _WHICH = {("getset", True): 0, ("getset", False): 1, ("dostep", True): 2, ("dost
 _LOADED: list[ModuleType | None] = []
 
 
-def _compiler() -> list[str] | None:
-    cc = shlex.split(sysconfig.get_config_var("CC") or "")
-    if cc and shutil.which(cc[0]):
-        return cc
-    found = shutil.which("cc")
-    return [found] if found else None
-
-
-def _cache_dir() -> Path:
-    env = os.environ.get("COSIM_NATIVE_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "hooptruss-cosim" / "native"
-
-
 def _build() -> Path | None:
     """The compiled module's path (compiled if not cached), or None."""
     if sys.platform == "win32" or not _SOURCE.exists():
@@ -64,11 +46,13 @@ def _build() -> Path | None:
     include = sysconfig.get_paths()["include"]
     h = hashlib.sha256(_SOURCE.read_bytes())
     h.update(sys.version.encode() + include.encode() + suffix.encode())
-    folder = _cache_dir() / f"fmicall-{h.hexdigest()[:16]}"
+    from fmus.native_build import cache_dir, compiler  # the FMU binary's compiler and cache
+
+    folder = cache_dir() / f"fmicall-{h.hexdigest()[:16]}"
     target = folder / f"_fmicall{suffix}"
     if target.exists():
         return target
-    cc = _compiler()
+    cc = compiler()
     if cc is None:
         return None
     try:
