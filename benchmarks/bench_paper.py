@@ -234,7 +234,7 @@ def main() -> None:
     cib = cbest["this/inprocess"] / cbest["this/bare"]
     cir = cbest["this/inprocess"] / cbest["this/replay"]
     lines += ["",
-              f"- FMU / in-process: **{fi:.2f}x** (target <= 1.25)",
+              f"- FMU / in-process: **{fi:.2f}x** (target <= 1.15)",
               f"- in-process / bare, the run's inputs replayed: **{ir:.2f}x** (target <= 1.15); with the inputs "
               f"held: {ib:.2f}x",
               f"- the same in CPU time: FMU / in-process {cfi:.2f}x, in-process / bare {cir:.2f}x (replayed), "
