@@ -46,7 +46,8 @@ from cosim.slaves.base import Slave
 from cosim.slaves.fmi3 import FMU3Slave, fmi_version, open_fmu
 from cosim.slaves.me_solver import EventInfo, EventIntegrator, SolverFailure, SolverOptions, Terminated
 
-__all__ = ["FMU1MESlave", "FMU2MESlave", "FMU3MESlave", "model_exchange_slave", "open_member", "interfaces", "INTERFACES"]
+__all__ = ["FMU1MESlave", "FMU2MESlave", "FMU3MESlave", "model_exchange_slave", "open_member", "interfaces",
+           "default_interface", "INTERFACES"]
 
 #: the values of a member's ``interface`` key
 INTERFACES = ("co-simulation", "model-exchange")
@@ -76,6 +77,12 @@ def interfaces(path: str | Path) -> set[str]:
             re.search(r"fmiVersion\s*=\s*[\"']1\.0[\"']", text) and "co-simulation" not in found):
         found.add("model-exchange")   # FMI 1.0: model exchange is the FMU without <Implementation>
     return found
+
+
+def default_interface(have: set[str]) -> str:
+    """The interface a member without ``interface`` runs, given its FMU's :func:`interfaces`:
+    co-simulation when the FMU has it (or says nothing), else model exchange."""
+    return "model-exchange" if have == {"model-exchange"} else "co-simulation"
 
 
 def open_member(name: str, path: str | Path, interface: str | None = None,
@@ -136,7 +143,7 @@ def model_exchange_slave(name: str, path: str | Path, version: str, interface: s
                                   f"{', '.join(map(repr, INTERFACES))}"])
     have = interfaces(path) if Path(path).is_file() else set()
     if interface is None:
-        interface = "model-exchange" if have == {"model-exchange"} else "co-simulation"
+        interface = default_interface(have)
     elif have and interface not in have:
         raise ConfigurationError([f"{name}: interface = {interface!r} but {Path(path).name} has "
                                   f"{' and '.join(sorted(have))} only"])

@@ -296,9 +296,9 @@ def _interface(spec: Any) -> str:
         return str(spec.interface)
     if spec.fmu is None:
         return "co-simulation"
-    from cosim.slaves.me import interfaces
+    from cosim.slaves.me import default_interface, interfaces
 
-    return "model-exchange" if interfaces(spec.fmu) == {"model-exchange"} else "co-simulation"
+    return default_interface(interfaces(spec.fmu))
 
 
 def _connections(top: Any, ex: Any, S: Callable) -> int:
