@@ -807,7 +807,9 @@ def test_concurrent_builders_leave_one_verified_entry(tmp_path):
         outs.append(out.strip())
     assert len(set(outs)) == 1
     entry = Path(outs[0])
-    assert sorted(q.name for q in entry.parent.iterdir()) == [".lock", entry.name, entry.name + ".sha256"]
+    # the archive, its recorded SHA-256 and the record of its full check: no temporary left
+    assert sorted(q.name for q in entry.parent.iterdir()) == [".lock", entry.name, entry.name + ".sha256",
+                                                              entry.name + ".verified"]
 
 
 def test_entity_expansion_bomb_in_the_model_description(tmp_path):

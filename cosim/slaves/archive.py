@@ -128,7 +128,7 @@ def unsafe_entry(info: zipfile.ZipInfo) -> str | None:
     return None if rule is None else _UNSAFE[rule]
 
 
-def safe_extract(path: str | Path, who: str) -> str:
+def safe_extract(path: str | Path, who: str, where: str | Path | None = None) -> str:
     """Extract an FMU into a new temporary folder and return the folder's path.
 
     Parameters
@@ -137,6 +137,8 @@ def safe_extract(path: str | Path, who: str) -> str:
         The ``.fmu`` archive.
     who : str
         Names the slave in error messages (``"slave 'x'"``).
+    where : path, optional
+        The folder to make the temporary folder in (default: the system's).
 
     Returns
     -------
@@ -160,7 +162,7 @@ def safe_extract(path: str | Path, who: str) -> str:
         infos = z.infolist()
         guard.check(infos, packed=archive_size)
         try:
-            folder = tempfile.mkdtemp(prefix="cosim_fmu_")
+            folder = tempfile.mkdtemp(prefix=".cosim_fmu_" if where is not None else "cosim_fmu_", dir=where)
         except OSError as exc:
             raise FMUError(f"{who}: cannot create a temporary folder to extract {path.name} into: "
                            f"{one_line(exc, limit=300)}") from None

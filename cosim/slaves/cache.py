@@ -21,6 +21,7 @@ import hashlib
 import json
 import logging
 import os
+import shutil
 import sys
 import threading
 import zipfile
@@ -29,7 +30,7 @@ from typing import Any, Mapping
 
 from components.errors import ComponentError
 
-__all__ = ["fmu_for", "cache_dir", "structural_key", "verify_entry"]
+__all__ = ["fmu_for", "cache_dir", "structural_key", "verify_entry", "unpacked_entry"]
 
 _LOCK = threading.Lock()
 #: One INFO line per FMU build ("building Thermal.fmu ..."); no handler: silent.
@@ -73,18 +74,28 @@ def _digest(path: Path) -> str:
     return h.hexdigest()
 
 
+def _file_stamp(path: Path) -> list[int]:
+    """What changes whenever ``path`` is written, moved or replaced: its size, modification and
+    change times and inode (the change time cannot be set back by anyone)."""
+    st = path.stat()
+    return [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino]
+
+
 def verify_entry(path: Path) -> str | None:
     """Why the cached FMU ``path`` cannot be used (None: it is intact).
 
     An entry is intact when ``<path>.sha256`` (written with it) holds the
     SHA-256 of the archive, and the archive is a readable zip with a
-    ``modelDescription.xml`` and a ``binaries/`` folder.
+    ``modelDescription.xml`` and a ``binaries/`` folder. A full check is
+    remembered in ``<path>.verified`` with the stamps of archive and record
+    (:func:`_file_stamp`): while neither file is touched, later processes
+    take the entry without reading it again.
     """
     try:
-        st = path.stat()
         record = path.with_name(path.name + ".sha256")
-        stamp = (st.st_size, st.st_mtime_ns, record.stat().st_mtime_ns)
-        if _VERIFIED.get(str(path)) == stamp:
+        stamp = (*_file_stamp(path), *_file_stamp(record))
+        if _VERIFIED.get(str(path)) == stamp or _verified_before(path, stamp):
+            _VERIFIED[str(path)] = stamp
             return None
         recorded = record.read_text().split()
         if not recorded or recorded[0] != _digest(path):
@@ -100,7 +111,69 @@ def verify_entry(path: Path) -> str | None:
     except (OSError, zipfile.BadZipFile, UnicodeDecodeError, EOFError) as exc:
         return f"it cannot be read ({type(exc).__name__}: {exc})"
     _VERIFIED[str(path)] = stamp
+    try:
+        _write_atomically(path.with_name(path.name + ".verified"), json.dumps(list(stamp)).encode())
+    except OSError:
+        pass  # a read-only cache is checked in full every time
     return None
+
+
+def _verified_before(path: Path, stamp: tuple[int, ...]) -> bool:
+    """Whether ``<path>.verified`` records a full check of the entry as it is now."""
+    try:
+        return tuple(json.loads(path.with_name(path.name + ".verified").read_text())) == stamp
+    except (OSError, ValueError, TypeError, UnicodeDecodeError):
+        return False
+
+
+def unpacked_entry(path: str | Path, who: str) -> str | None:
+    """A lasting extracted copy of the intact cache entry ``path``; None if ``path`` is not one.
+
+    Extracting an FMU is a tenth of a second of every start with FMUs. An entry of the
+    cache is our own build and never changes, so it is extracted once, with the checks of
+    :func:`cosim.slaves.archive.safe_extract`, into ``<entry>.<digest>.unpacked`` beside
+    it (named by the archive's SHA-256: a rebuilt entry gets a new folder), renamed into
+    place only when complete, and used as it is by every later run. Any other FMU file is
+    extracted into a temporary folder each time, as FMI hosts do.
+
+    Raises
+    ------
+    FMUError
+        The extraction failed (one line naming ``who``).
+    """
+    from cosim.slaves.archive import safe_extract
+
+    path = Path(path)
+    try:
+        if path.suffix != ".fmu" or path.parent.parent.resolve() != cache_dir().resolve() \
+                or verify_entry(path) is not None:
+            return None
+        digest = path.with_name(path.name + ".sha256").read_text().split()[0]
+    except (OSError, IndexError, ComponentError):
+        return None
+    target = path.with_name(f"{path.stem}.{digest[:16]}.unpacked")
+    if (target / _UNPACKED_MARK).is_file():
+        return str(target)
+    try:
+        tmp = safe_extract(path, who, where=path.parent)
+    except Exception:
+        return None  # a cache folder that cannot take it: the caller extracts into a temporary one
+    try:
+        (Path(tmp) / _UNPACKED_MARK).write_text(digest + "\n")
+        if target.exists() and not (target / _UNPACKED_MARK).is_file():
+            shutil.rmtree(target, ignore_errors=True)  # not one we made: copies are renamed in whole
+        os.rename(tmp, target)
+    except OSError:  # another process put it there first (or the folder cannot take it)
+        shutil.rmtree(tmp, ignore_errors=True)
+        return str(target) if (target / _UNPACKED_MARK).is_file() else None
+    for old in path.parent.glob(f"{path.stem}.*.unpacked"):  # copies of a rebuilt entry's older archive
+        if old != target:
+            shutil.rmtree(old, ignore_errors=True)
+    return str(target)
+
+
+#: The file an entry's lasting extracted copy holds last: its archive's SHA-256 (the copy is complete).
+_UNPACKED_MARK = ".cosim-unpacked"
 
 
 def _usable_folder(folder: Path) -> None:

@@ -91,8 +91,9 @@ def carries_own_binary(folder: str | Path | None) -> bool:
     return (res / "cosim_native.txt").is_file() and (res / "cosim_bridge.so").is_file()
 
 
-def mark_fmu_loaded(folder: str) -> None:
-    """Note that an FMU was extracted to ``folder`` (removed at exit) and that its binary is being loaded.
+def mark_fmu_loaded(folder: str, remove: bool = True) -> None:
+    """Note that an FMU was extracted to ``folder`` (removed at exit unless not ``remove``) and that
+    its binary is being loaded.
 
     If it carries pythonfmu's binary (:func:`carries_pythonfmu_binary`),
     :func:`exit_without_teardown` leaves the process with ``os._exit`` from then on.
@@ -101,8 +102,11 @@ def mark_fmu_loaded(folder: str) -> None:
     ----------
     folder : str
         The folder :func:`cosim.slaves.archive.safe_extract` made.
+    remove : bool
+        False for a lasting copy (:func:`cosim.slaves.cache.unpacked_entry`): kept at exit.
     """
-    _EXTRACTED.append(folder)
+    if remove:
+        _EXTRACTED.append(folder)
     _STATE["loaded"] = True
     if carries_pythonfmu_binary(folder):
         _STATE["pythonfmu"] = True
@@ -290,6 +294,7 @@ class FMUBase(Slave):
         self.ports: dict[str, PortInfo] = {}
         self._fmu: Any = None  # fmpy's FMU object, while instantiated
         self._unzip: str | None = None
+        self._lasting = False  # _unzip is a lasting copy of a cache entry (never removed)
         self._log: list[str] = []  # the FMU's messages (warning and worse) since the last call that cleared it
         self._errors = 0  # messages with status error or worse among them
         self._in_init = False
@@ -473,12 +478,25 @@ class FMUBase(Slave):
     # -- life cycle ------------------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
         """Extract the FMU, load its binary, instantiate it (errors: one line naming the slave)."""
-        self._unzip = safe_extract(self.path, f"slave {self.name!r}")  # size, ratio and entry checks
-        mark_fmu_loaded(self._unzip)
+        from cosim.slaves.cache import unpacked_entry
+
+        who = f"slave {self.name!r}"
+        lasting = unpacked_entry(self.path, who)  # an entry of the FMU cache: extracted once for all runs
+        self._unzip = lasting or safe_extract(self.path, who)  # size, ratio and entry checks
+        self._lasting = lasting is not None
+        mark_fmu_loaded(self._unzip, remove=not self._lasting)
         self._t0, self._stop = float(start_time), float(stop_time)
         cwd = os.getcwd()
         try:
-            self._fmu = self._open_library()
+            try:
+                self._fmu = self._open_library()
+            except Exception:
+                if not self._lasting:
+                    raise
+                _restore_cwd(cwd)  # a lasting copy someone damaged: this run extracts afresh
+                self._unzip, self._lasting = safe_extract(self.path, who), False
+                mark_fmu_loaded(self._unzip)
+                self._fmu = self._open_library()
         except Exception as exc:
             # fmpy changes into the library's folder to load it and stays there on failure
             _restore_cwd(cwd)
@@ -492,7 +510,8 @@ class FMUBase(Slave):
     def _forget_extracted(self) -> None:
         """Remove this slave's extracted folder now (its library was not loaded)."""
         if self._unzip is not None:
-            shutil.rmtree(self._unzip, ignore_errors=True)
+            if not self._lasting:
+                shutil.rmtree(self._unzip, ignore_errors=True)
             if self._unzip in _EXTRACTED:
                 _EXTRACTED.remove(self._unzip)
             self._unzip = None
