@@ -13,7 +13,9 @@ each build we:
 2. copy those modules into private packages named ``fmu_<package>_<build
    id>``, unique to this FMU file (a user's absolute imports of the protocol
    are rewritten to the private name), so an FMU carries the exact code it
-   runs and two FMUs never share modules in one process;
+   runs. Each plain module gets a deep digest (:mod:`fmus.shared_code`):
+   FMUs loaded in one process share a module whose digest they have in
+   common, as two instances of one FMU share all of theirs;
 3. write the slave script ``cosim_<Model>_<build id>.py`` from the template
    (its own module name per FMU), with the unit definitions computed here,
    and private copies of the modules every template imports
@@ -49,6 +51,8 @@ from components.errors import ComponentError
 from components.units import parse_unit
 
 from . import native_build
+from .shared_code import SCHEME as SHARED_CODE_SCHEME
+from .shared_code import deep_digests as shared_code_digests
 
 __all__ = ["build_fmu", "code_files", "code_hash", "resolve_class", "pythonfmu_builder", "PROTOCOL",
            "TEMPLATES", "SHARED"]
@@ -173,23 +177,50 @@ def _stamp(paths: list[str]) -> list[list[Any]]:
     is cheap; parsing them is what the store saves."""
     out: list[list[Any]] = []
     for p in sorted(paths):
-        data = Path(p).read_bytes()
-        out.append([p, len(data), hashlib.blake2b(data, digest_size=16).hexdigest()])
+        out.append([p, *_file_digest(Path(p))])
     for d in sorted({os.path.dirname(p) for p in paths}):
         names = sorted(n for n in os.listdir(d) if n.endswith(".py") or os.path.isdir(os.path.join(d, n)))
         out.append([d, -1, hashlib.blake2b("\0".join(names).encode(), digest_size=16).hexdigest()])
     return out
 
 
+#: Files read in this process: path -> (their stat stamp, size, digest); see :func:`_file_digest`.
+_DIGESTS: dict[str, tuple[tuple[int, ...], int, str]] = {}
+
+
+def _file_digest(path: Path) -> tuple[int, str]:
+    """Size and BLAKE2b digest of ``path``'s bytes, read once per process while its size,
+    times and inode stay the same (four FMUs' closures share most of their files)."""
+    st = path.stat()
+    stamp = (st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino)
+    hit = _DIGESTS.get(str(path))
+    if hit is not None and hit[0] == stamp:
+        return hit[1], hit[2]
+    data = path.read_bytes()
+    _DIGESTS[str(path)] = (stamp, len(data), hashlib.blake2b(data, digest_size=16).hexdigest())
+    return _DIGESTS[str(path)][1:]
+
+
+#: The store as last read in this process, with the stamp of its file.
+_STORE_READ: tuple[tuple[int, ...], dict[str, Any]] | None = None
+
+
 def _store_read() -> dict[str, Any]:
     """The store's entries; {} when there is none or it cannot be read (it is only a cache)."""
+    global _STORE_READ
     if CLOSURE_STORE is None:
         return {}
     try:
-        if not Path(CLOSURE_STORE).is_file() or Path(CLOSURE_STORE).stat().st_size > 16 << 20:
+        st = Path(CLOSURE_STORE).stat()
+        stamp = (st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino, hash(str(CLOSURE_STORE)))
+        if _STORE_READ is not None and _STORE_READ[0] == stamp:
+            return dict(_STORE_READ[1])
+        if not Path(CLOSURE_STORE).is_file() or st.st_size > 16 << 20:
             return {}
         data = json.loads(Path(CLOSURE_STORE).read_text())
-        return data if isinstance(data, dict) else {}
+        data = data if isinstance(data, dict) else {}
+        _STORE_READ = (stamp, data)
+        return dict(data)
     except (OSError, ValueError, UnicodeDecodeError, RecursionError):
         return {}
 
@@ -340,11 +371,12 @@ def code_hash(target: type | str, extra: str = "", fmi: int = 2, arrays: bool = 
     for top, (root, files) in code_files(target).items():
         for p in files:
             h.update(f"{top}/{p.relative_to(root)}".encode())
-            h.update(p.read_bytes())
+            h.update("{}:{}".format(*_file_digest(p)).encode())  # size and digest of its bytes
     h.update((_HERE / TEMPLATES[_fmi_version(fmi)][0]).read_bytes())
     for shared in SHARED.values():
         h.update((_HERE / shared).read_bytes())
     h.update(Path(__file__).read_bytes())
+    h.update((_HERE / "shared_code.py").read_bytes())  # the digests the FMU shares its modules by
     if _fmi_version(fmi) in NATIVE_FMI:
         h.update(native_build.native_token().encode())  # which binary the FMU carries
         h.update(Path(native_build.__file__).read_bytes())  # and how it is packed
@@ -461,6 +493,10 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
                  f"{hashlib.sha256(structural_json.encode()).hexdigest()[:12]}")
     rel_module = cls.__module__[len(top) + 1:]
 
+    texts = {f: (_rewrite_protocol_imports(f.read_text(), private[PROTOCOL])
+                 if t != PROTOCOL and PROTOCOL in private else f.read_text())
+             for t, (_root, files) in packages.items() for f in files}
+    shared_code = shared_code_digests(packages, private, texts, lambda f, d, t: _imports_of(f, d, t)[0])
     template = (_HERE / template_file).read_text()
     version = _version()
     units_json = json.dumps(_unit_definitions(cls, probe.structural), sort_keys=True)
@@ -471,6 +507,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
               .replace("'@STRUCTURAL@'", repr(structural_json)).replace("'@UNITS@'", repr(units_json))
               .replace("@STATEKEY@", state_key).replace("@ARRAYS@", str(bool(arrays)))
               .replace("'@PRIVATE@'", repr(json.dumps({q: t for t, q in private.items()}, sort_keys=True)))
+              .replace("'@SHAREDCODE@'", repr(json.dumps(shared_code, sort_keys=True)))
               .replace("@VERSION@", version).replace("@GENERATOR@", f"hooptruss-cosim {version}"))
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -487,10 +524,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
             for p in files:
                 target_path = tmp / private[t] / p.relative_to(root)
                 target_path.parent.mkdir(parents=True, exist_ok=True)
-                text = p.read_text()
-                if t != PROTOCOL and PROTOCOL in private:
-                    text = _rewrite_protocol_imports(text, private[PROTOCOL])
-                target_path.write_text(text)
+                target_path.write_text(texts[p])
         try:
             state = ({"canGetAndSetFMUstate": True, "canSerializeFMUstate": True} if fmi == 2 else
                      {"canGetAndSetFMUState": True, "canSerializeFMUState": True})
@@ -507,6 +541,7 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
                 if name == script_module or name in shared.values() \
                         or any(name == q or name.startswith(q + ".") for q in private.values()):
                     del sys.modules[name]
+            _unshare(private.values())
             while str(tmp) in sys.path:
                 sys.path.remove(str(tmp))
     problem = _missing_binary(dest, model, fmi)
@@ -518,6 +553,19 @@ def build_fmu(target: type | str, out_dir: str | Path = _HERE, structural: Mappi
                              input_derivative_order=int(cls.input_derivative_order) if cls.interpolates_inputs else 0)
     _add_bytecode(dest)
     return dest
+
+
+def _unshare(packages: Any) -> None:
+    """Take the modules of the build's private ``packages`` out of the process's table of shared
+    modules (``fmus/slave_common.py``): the build imported them from a folder it removes."""
+    prefixes = tuple(f"{q}." for q in packages)
+    for table in (f for f in sys.meta_path if getattr(f, "mark", None) == SHARED_CODE_SCHEME):
+        for name in [n for n in table.names if n.startswith(prefixes)]:
+            digest = table.names.pop(name)
+            module = table.modules.get(digest)
+            if module is not None and module.__name__.startswith(prefixes):
+                del table.modules[digest]
+            table.files[digest] = [f for f in table.files.get(digest, []) if f"{os.sep}{name.split('.')[0]}{os.sep}" not in f]
 
 
 def _check_dependencies(probe: Component, model: str) -> None:

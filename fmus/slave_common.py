@@ -27,6 +27,10 @@ logged with status error (the host sees the message at once) and the next
 """
 
 import importlib
+import importlib.machinery
+import importlib.util
+import os
+import sys
 import traceback
 from xml.etree.ElementTree import Element, SubElement
 
@@ -36,9 +40,105 @@ __all__ = ["ComponentSlave", "PYTYPE", "component_class"]
 PYTYPE = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
-def component_class(package, module, name):
-    """The component class ``name`` of module ``module`` of the FMU's private package ``package``."""
-    return getattr(importlib.import_module(package + "." + module), name)
+def component_class(package, module, name, shared=None):
+    """The component class ``name`` of module ``module`` of the FMU's private package ``package``.
+
+    ``shared`` (``private package -> {module -> deep digest}``, see fmus/shared_code.py): the
+    plain modules an earlier FMU of this process imported under the same digest are that
+    FMU's module objects, not new copies (``COSIM_FMU_SHARED_CODE=0``: never).
+    """
+    table = None
+    if shared and os.environ.get("COSIM_FMU_SHARED_CODE", "1").strip() != "0":
+        table = _shared_table()
+        for pkg, digests in shared.items():
+            for mod, digest in digests.items():
+                table.names.setdefault(pkg + "." + mod, digest)
+    cls = getattr(importlib.import_module(package + "." + module), name)
+    if table is not None:  # what this FMU imported itself, for the next FMUs
+        for pkg, digests in shared.items():
+            folder = getattr(sys.modules.get(pkg), "__path__", [None])[0]
+            for mod, digest in digests.items():
+                table.share(sys.modules.get(pkg + "." + mod), digest)
+                if folder is not None:  # where a module not imported yet can be found
+                    table.files.setdefault(digest, []).append(os.path.join(folder, *mod.split(".")) + ".py")
+    return cls
+
+
+#: The marker of the process-wide table of shared modules on ``sys.meta_path``: the digest
+#: scheme of fmus/shared_code.py (``SCHEME``, equal by test), so tables of other rules never mix.
+_SHARED_MARK = "hooptruss-cosim shared code 1"
+
+
+class _SharedModules:
+    """The process-wide table of shared modules, and the finder that serves them.
+
+    ``names`` maps a private module name of any FMU to its deep digest, ``modules`` a
+    digest to the module object the first FMU with it imported, ``files`` a digest to the
+    files of that content in the FMUs' folders. Asked for a name whose digest has a module,
+    the finder gives that object (nothing is executed again). A name whose module nobody
+    imported yet (a late import inside a function of a shared module, which names the
+    package of the FMU that imported it first) is imported from any of those files that
+    still exists, and shared from then on. Every other name is left to the usual finders.
+    """
+
+    def __init__(self):
+        self.mark = _SHARED_MARK
+        self.names = {}
+        self.modules = {}
+        self.files = {}
+
+    def share(self, module, digest):
+        """Offer ``module`` (None: nothing) under ``digest`` if none is offered yet."""
+        if module is not None:
+            self.modules.setdefault(digest, module)
+
+    def find_spec(self, fullname, path=None, target=None):
+        digest = self.names.get(fullname)
+        if digest is None:
+            return None
+        module = self.modules.get(digest)
+        if module is not None:
+            return importlib.util.spec_from_loader(fullname, _SharedLoader(module))
+        for file in self.files.get(digest, ()):
+            if os.path.isfile(file):
+                return importlib.util.spec_from_file_location(
+                    fullname, file, loader=_SharingLoader(fullname, file, self, digest))
+        return None
+
+
+class _SharedLoader:
+    """Loads one shared module: the object itself, its attributes untouched, run no more."""
+
+    def __init__(self, module):
+        self.module = module
+
+    def create_module(self, spec):
+        return self.module
+
+    def exec_module(self, module):
+        return None
+
+
+class _SharingLoader(importlib.machinery.SourceFileLoader):
+    """Loads a module of shared content from a file, then offers it to the next FMUs."""
+
+    def __init__(self, fullname, path, table, digest):
+        super().__init__(fullname, path)
+        self.table, self.digest = table, digest
+
+    def exec_module(self, module):
+        super().exec_module(module)
+        self.table.share(module, self.digest)
+
+
+def _shared_table():
+    """The process's table of shared modules, put first on ``sys.meta_path`` by the first FMU."""
+    for finder in sys.meta_path:
+        if getattr(finder, "mark", None) == _SHARED_MARK:
+            return finder
+    table = _SharedModules()
+    sys.meta_path.insert(0, table)
+    return table
 
 
 class ComponentSlave:

@@ -26,6 +26,8 @@ _PKG = "@PKG@"
 _MODULE = "@MODULE@"
 _CLASS = "@CLASS@"
 _STRUCTURAL = json.loads('@STRUCTURAL@')
+#: module name -> deep digest of each plain module of the private packages (fmus/shared_code.py)
+_SHARED_CODE = json.loads('@SHAREDCODE@')
 _GENERATOR = "@GENERATOR@"
 #: what every template shares (fmus/slave_common.py), private copy @COMMON@
 _COMMON = importlib.import_module("@COMMON@")
@@ -59,7 +61,7 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._start(_COMMON.component_class(_PKG, _MODULE, _CLASS), _STRUCTURAL, DefaultExperiment)
+        self._start(_COMMON.component_class(_PKG, _MODULE, _CLASS, _SHARED_CODE), _STRUCTURAL, DefaultExperiment)
         #: by value reference: (name, port, element index or None, FMI type, causality)
         self._table = []
         self._plans = {False: {}, True: {}}  # set? -> type -> {VRs: how to move them} (see _plan)

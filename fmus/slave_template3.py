@@ -32,6 +32,8 @@ _PKG = "@PKG@"
 _MODULE = "@MODULE@"
 _CLASS = "@CLASS@"
 _STRUCTURAL = json.loads('@STRUCTURAL@')
+#: module name -> deep digest of each plain module of the private packages (fmus/shared_code.py)
+_SHARED_CODE = json.loads('@SHAREDCODE@')
 _GENERATOR = "@GENERATOR@"
 #: vector ports as FMI 3 arrays (True) or as scalars x[1]..x[n] (False), set by fmus.adapter
 _ARRAYS = "@ARRAYS@" == "True"
@@ -75,7 +77,7 @@ class SlaveTemplate(_COMMON.ComponentSlave, Fmi3Slave):
         self.license = "MIT"
         self.version = "@VERSION@"
         self.modelName = "SlaveTemplate"
-        self._start(_COMMON.component_class(_PKG, _MODULE, _CLASS), _STRUCTURAL, DefaultExperiment)
+        self._start(_COMMON.component_class(_PKG, _MODULE, _CLASS, _SHARED_CODE), _STRUCTURAL, DefaultExperiment)
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous,
                                        description="Simulation time", getter=lambda: self._time),

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import re
 import struct
 from typing import Any, Callable
 
@@ -324,6 +325,11 @@ def private_type_name(t: type, private: dict[str, str]) -> str:
     for priv, top in private.items():
         if mod == priv or mod.startswith(priv + "."):
             return top + mod[len(priv):] + ":" + t.__qualname__
+    # a class of a module shared with another FMU of identical code (fmus/shared_code.py)
+    head, dot, rest = mod.partition(".")
+    for top in private.values():
+        if re.fullmatch(rf"fmu_{re.escape(top)}_[0-9a-f]{{12}}", head):
+            return top + dot + rest + ":" + t.__qualname__
     raise TypeError(f"{mod}.{t.__qualname__} is not a class of this FMU")
 
 
