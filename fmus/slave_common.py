@@ -111,12 +111,15 @@ class _SharedLoader:
 
     def __init__(self, module):
         self.module = module
+        self.spec = getattr(module, "__spec__", None)
 
     def create_module(self, spec):
         return self.module
 
     def exec_module(self, module):
-        return None
+        # the import system gave the module the new name's spec: its own goes back, so that its
+        # relative imports keep resolving in the package it was imported from (__package__)
+        module.__spec__ = self.spec
 
 
 class _SharingLoader(importlib.machinery.SourceFileLoader):

@@ -128,10 +128,11 @@ def _paper(tmp_path: Path, shared: str) -> tuple[list[int], object]:
 
     out = tmp_path / f"paper_{shared}"
     code = PAPER_RUN.format(toml=str(ROOT / "examples" / "paper" / "paper.toml"))
-    env = dict(os.environ, PYTHONPATH=str(ROOT), COSIM_FMU_SHARED_CODE=shared)
+    env = dict(os.environ, PYTHONPATH=str(ROOT), COSIM_FMU_SHARED_CODE=shared, PYTHONWARNINGS="default")
     r = subprocess.run([sys.executable, "-c", code, str(out)], env=env, cwd=tmp_path, capture_output=True,
                        text=True, timeout=TIMEOUT)
     assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stderr == "", r.stderr[-2000:]  # no ImportWarning: a shared module keeps its own spec
     return [int(x) for x in r.stdout.split()[-3:]], np.load(str(out) + ".npy")
 
 
@@ -215,10 +216,11 @@ def test_a_late_import_survives_the_removal_of_the_first_fmus_folder(share_packa
 
     a = build_fmu("sharepkg.sharea:ShareA", tmp_path / "out")
     b = build_fmu("sharepkg.shareb:ShareB", tmp_path / "out")
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="default")
     r = subprocess.run([sys.executable, "-c", LATE_RUN, str(a), str(b)], env=env, cwd=tmp_path,
                        capture_output=True, text=True, timeout=TIMEOUT)
     assert r.returncode == 0, r.stderr[-2000:]
+    assert "Warning" not in r.stderr, r.stderr[-2000:]
     assert float(r.stdout.split()[-1]) == 7.25
 
 
