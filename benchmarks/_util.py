@@ -15,6 +15,15 @@ def machine() -> str:
     return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
+def child_env(root: Path) -> dict:
+    """The environment of a timed ``cosim`` child process: ``root`` on ``PYTHONPATH``, and Python's
+    bytecode cache on as a user's Python has it (``PYTHONDONTWRITEBYTECODE`` dropped: with it, every
+    start compiles the master's and the components' modules again, in process and with FMUs alike)."""
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
 def run_wall(system, master: str, observers=()) -> float:
     """Wall time of ``system.build(master).run()`` alone (build and initialisation excluded)."""
     import time

@@ -48,7 +48,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from _util import machine, save_json, update_section  # noqa: E402
+from _util import child_env, machine, save_json, update_section  # noqa: E402
 
 #: case -> (system file, stop time, outputs compared at the end)
 CASES = {
@@ -117,7 +117,7 @@ def child(master: str, ssp: str, record: str) -> None:
 def _measure(master: str, ssp: Path, record: list[str] | None = None, tree: Path | None = None) -> dict:
     """One measurement in a fresh process; ``tree``: run our master from that checkout instead."""
     root = tree or ROOT
-    env = dict(os.environ, PYTHONPATH=str(root))
+    env = child_env(root)  # the bytecode cache on, as a user has it
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "ours" if master == "base" else master,
            "--ssp", str(ssp), "--record", json.dumps(record) if record else ""]
     out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=3600, cwd=str(root))

@@ -12,7 +12,6 @@ are built into the cache first, so no build is timed.
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -20,7 +19,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _util import machine, save_json, update_section  # noqa: E402
+from _util import child_env, machine, save_json, update_section  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "examples" / "paper" / "paper.toml"
@@ -37,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = child_env(ROOT)
     with tempfile.TemporaryDirectory() as tmp:
         csv = Path(tmp) / "s.csv"
         _run("fmu", csv, env)  # builds or finds the FMUs, fills the closure store
@@ -71,9 +70,15 @@ fresh interpreter, best of {args.repeat} interleaved runs, the FMUs already in t
 | FMUs, closure store unusable (every start parses the modules) | {best['fmu_no_store']:.2f} |
 
 FMUs add {extra:.2f} s to the start; remembering the module closures
-(`fmus.adapter.CLOSURE_STORE`) saves {saved:.2f} s of it. The FMUs carry hash-checked `.pyc` files
-of their modules, so loading them compiles nothing on this Python; what is left is extracting
-them, loading the FMUs' binary and importing the modules inside each FMU.
+(`fmus.adapter.CLOSURE_STORE`) saves {saved:.2f} s of it. The children run with Python's bytecode
+cache on, as a user's Python has it (`PYTHONDONTWRITEBYTECODE` dropped from their environment).
+The FMUs carry hash-checked `.pyc` files of their modules, so loading them compiles nothing on
+this Python; a cache entry's full check is remembered (`<entry>.verified`) and it is extracted
+once (`<entry>.<sha>.unpacked`); the four FMUs share the modules they have in common
+(`fmus/shared_code.py`), so the structure's modal model is computed once. What is left is fmpy's
+import, reading the four model descriptions back from their store, loading the binaries, the
+FMUs' variable tables, and the master importing the components a second time (for their
+parameters and the cache key) beside the FMUs' copy.
 """)
     return 0
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import filecmp
-import os
 import subprocess
 import sys
 import tempfile
@@ -25,7 +24,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _util import machine, save_json, update_section  # noqa: E402
+from _util import child_env, machine, save_json, update_section  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "examples" / "paper" / "paper.toml"
@@ -43,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--stop-time", type=float, default=10.0)
     args = ap.parse_args(argv)
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = child_env(ROOT)
     best = {"fmu": float("inf"), "inprocess": float("inf")}
     with tempfile.TemporaryDirectory() as tmp:
         csv = {m: Path(tmp) / f"{m}.csv" for m in best}
@@ -61,7 +60,9 @@ def main(argv: list[str] | None = None) -> int:
     update_section("Whole run: FMUs against in process", f"""
 Measured on {machine()} with `{cmd}`: `cosim run examples/paper/paper.toml --stop-time
 {args.stop_time:g} --master fmu|inprocess --quiet --csv FILE` in a fresh interpreter (start-up, run and CSV),
-best of {args.repeat} interleaved runs, the FMUs already in the cache; both CSVs equal byte for byte.
+best of {args.repeat} interleaved runs, the FMUs already in the cache; both CSVs equal byte for byte. The
+children run with Python's bytecode cache on, as a user's Python has it (`PYTHONDONTWRITEBYTECODE`
+dropped from their environment: with it, both masters compile their modules again at every start).
 
 | run | wall (s) |
 |---|---|
