@@ -233,14 +233,19 @@ def main() -> None:
     cfi = cbest["this/fmu"] / cbest["this/inprocess"]
     cib = cbest["this/inprocess"] / cbest["this/bare"]
     cir = cbest["this/inprocess"] / cbest["this/replay"]
+    # the ratio of each interleaved pair (the FMU run and the in-process run right after it): on a
+    # machine whose speed drifts over minutes, the two bests can come from different spells
+    pairs = sorted(a / b for a, b in zip(walls["this/fmu"], walls["this/inprocess"]))
+    pair = pairs[len(pairs) // 2] if len(pairs) % 2 else 0.5 * (pairs[len(pairs) // 2 - 1] + pairs[len(pairs) // 2])
     lines += ["",
-              f"- FMU / in-process: **{fi:.2f}x** (target <= 1.15)",
+              f"- FMU / in-process: **{fi:.2f}x** (target <= 1.15); the median of the {len(pairs)} interleaved "
+              f"pairs' ratios: {pair:.2f}x (from {pairs[0]:.2f} to {pairs[-1]:.2f})",
               f"- in-process / bare, the run's inputs replayed: **{ir:.2f}x** (target <= 1.15); with the inputs "
               f"held: {ib:.2f}x",
               f"- the same in CPU time: FMU / in-process {cfi:.2f}x, in-process / bare {cir:.2f}x (replayed), "
               f"{cib:.2f}x (held)",
               f"- the FMU run against real time: **{stop / best['this/fmu']:.2f}x** faster than real time (target >= 2)"]
-    ratios = {"fmu_over_inprocess": fi, "inprocess_over_bare": ib, "inprocess_over_replay": ir,
+    ratios = {"fmu_over_inprocess": fi, "fmu_over_inprocess_pair_median": pair, "inprocess_over_bare": ib, "inprocess_over_replay": ir,
               "cpu_inprocess_over_replay": cir, "fmu_realtime_factor": stop / best["this/fmu"],
               "cpu_fmu_over_inprocess": cfi, "cpu_inprocess_over_bare": cib}
     if args.baseline is not None:
