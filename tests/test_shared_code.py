@@ -309,3 +309,18 @@ def test_a_read_only_cache_extracts_into_a_temporary_folder(cache, monkeypatch):
     monkeypatch.setattr(archive, "safe_extract", refuse)
     assert c.unpacked_entry(p, "slave 'm'") is None
     assert c.unpacked_entry(p.parent / "elsewhere.fmu", "slave 'm'") is None  # not an entry
+
+
+def test_a_rebuilt_entry_gets_a_new_copy_and_the_old_one_goes(cache, capsys):
+    from cosim.slaves import cache as c
+
+    p = c.fmu_for("CoupledMass")
+    old = c.unpacked_entry(p, "slave 'm'")
+    b = bytearray(p.read_bytes())
+    b[len(b) // 2] ^= 0xFF
+    p.write_bytes(bytes(b))  # damaged: the next look-up rebuilds it (another build, another SHA-256)
+    assert c.unpacked_entry(p, "slave 'm'") is None  # a damaged entry is never extracted
+    assert c.fmu_for("CoupledMass") == p and "rebuilding it" in capsys.readouterr().err
+    new = c.unpacked_entry(p, "slave 'm'")
+    assert new is not None and new != old and not Path(old).exists()
+    assert [q.name for q in p.parent.glob("*.unpacked")] == [Path(new).name]

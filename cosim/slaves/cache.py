@@ -136,10 +136,8 @@ def unpacked_entry(path: str | Path, who: str) -> str | None:
     place only when complete, and used as it is by every later run. Any other FMU file is
     extracted into a temporary folder each time, as FMI hosts do.
 
-    Raises
-    ------
-    FMUError
-        The extraction failed (one line naming ``who``).
+    Never raises: when the copy cannot be made (a read-only cache, a full disk) the answer is
+    None and the caller extracts into a temporary folder, whose errors name ``who``.
     """
     from cosim.slaves.archive import safe_extract
 
