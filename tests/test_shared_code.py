@@ -20,6 +20,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -324,3 +325,26 @@ def test_a_rebuilt_entry_gets_a_new_copy_and_the_old_one_goes(cache, capsys):
     new = c.unpacked_entry(p, "slave 'm'")
     assert new is not None and new != old and not Path(old).exists()
     assert [q.name for q in p.parent.glob("*.unpacked")] == [Path(new).name]
+
+
+@pytest.mark.parametrize("obstacle", ["file", "fifo"])
+def test_something_else_in_the_copys_place_means_a_temporary_extraction(cache, obstacle):
+    from cosim.slaves import cache as c
+    from cosim.system.system import System
+
+    p = c.fmu_for("CoupledMass")
+    digest = p.with_name(p.name + ".sha256").read_text().split()[0]
+    target = p.with_name(f"{p.stem}.{digest[:16]}.unpacked")
+    if obstacle == "file":
+        target.write_text("not a folder")
+    else:
+        os.mkfifo(target)
+    assert c.unpacked_entry(p, "slave 'm1'") is None
+    assert not [q for q in p.parent.iterdir() if q.name.startswith(".cosim_fmu_")]  # no temporary left
+    s = System(stop_time=0.05, macro_step=0.01)
+    s.add("m1", model="CoupledMass", parameters={"x0": 0.1})
+    s.add("m2", model="CoupledMass")
+    s.connect("m1.x", "m2.x_other").connect("m2.x", "m1.x_other")
+    with s.build(master="fmu") as ex:
+        r = ex.run()
+    assert r.values.shape[0] == 6 and np.isfinite(r.values).all()

@@ -152,6 +152,8 @@ def unpacked_entry(path: str | Path, who: str) -> str | None:
     target = path.with_name(f"{path.stem}.{digest[:16]}.unpacked")
     if (target / _UNPACKED_MARK).is_file():
         return str(target)
+    if target.is_symlink() or (target.exists() and not target.is_dir()):
+        return None  # something else in the copy's place (a file, a FIFO): left alone, extracted per run
     try:
         tmp = safe_extract(path, who, where=path.parent)
     except Exception:
